@@ -1,0 +1,61 @@
+"""What every engine takes and returns."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..body import Body
+from ..world import World
+
+
+@dataclass(frozen=True)
+class Job:
+    """One homogeneous batch: stickles sharing a body, a world and NS.
+
+    genomes: (batch, n_dof, ns, 2) float64, amplitude and phase per sine.
+    record: indices into the batch whose per-frame vertices are kept.
+    """
+
+    genomes: np.ndarray
+    body: Body
+    world: World
+    record: tuple[int, ...] = ()
+
+    @property
+    def batch(self) -> int:
+        return self.genomes.shape[0]
+
+    @property
+    def ns(self) -> int:
+        return self.genomes.shape[2]
+
+
+@dataclass
+class State:
+    """The full state of a batch after `frame` frames (docs/physics.md §3).
+
+    p: (batch, 3) pelvis; R: (batch, 3, 3) torso orientation; w: (batch,
+    n_vertices, 3) world vertices; contact: (batch, n_vertices) bool; com0:
+    (batch,) the centre of mass's x at t = 0. Arrays are in the working precision.
+    """
+
+    frame: int
+    p: np.ndarray
+    R: np.ndarray
+    w: np.ndarray
+    contact: np.ndarray
+    com0: np.ndarray
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Fitness of a job and, for the recorded stickles, their trajectories.
+
+    fitness: (batch,) float64 holding working-precision values.
+    vertices: (n_record, frames + 1, n_vertices, 3) world positions.
+    contacts: (n_record, frames + 1, n_vertices) bool.
+    """
+
+    fitness: np.ndarray
+    vertices: np.ndarray | None = None
+    contacts: np.ndarray | None = None

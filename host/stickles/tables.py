@@ -1,0 +1,102 @@
+"""Host-computed inputs shared by both engines (docs/physics.md §1, §2, §5).
+
+Everything here is computed in float64 and rounded once to the working
+precision, so the numpy reference and the kernel start from the same bits.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .body import Body
+from .errors import StickleError
+from .numerics import dtype_of
+from .world import World
+
+
+@dataclass(frozen=True)
+class BodyTables:
+    """A body as flat arrays in the working precision.
+
+    Per bone (n_bones,): parent, start, end, base, has_offset, offset (n_bones, 3),
+    ldir = length * direction (n_bones, 3), dof_first, dof_count, weight
+    (0.5 * mass / total mass). Per DOF (n_dof,): axis, neutral, up, down (rad).
+    """
+
+    n_vertices: int
+    parent: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    base: np.ndarray
+    has_offset: np.ndarray
+    offset: np.ndarray
+    ldir: np.ndarray
+    dof_first: np.ndarray
+    dof_count: np.ndarray
+    weight: np.ndarray
+    axis: np.ndarray
+    neutral: np.ndarray
+    up: np.ndarray
+    down: np.ndarray
+
+
+def body_tables(body: Body, precision: str) -> BodyTables:
+    """Flatten `body` for the engines, rounding once to `precision`."""
+    dt = dtype_of(precision)
+    bones = body.bones
+    total = math.fsum(b.mass for b in bones)
+    first, count = [], []
+    for bi in range(len(bones)):
+        idx = [j for j, d in enumerate(body.dofs) if d.bone == bi]
+        first.append(idx[0] if idx else 0)
+        count.append(len(idx))
+    rad = math.pi / 180.0
+    return BodyTables(
+        n_vertices=body.n_vertices,
+        parent=np.array([b.parent for b in bones], dtype=np.int32),
+        start=np.array([b.start for b in bones], dtype=np.int32),
+        end=np.array([b.end for b in bones], dtype=np.int32),
+        base=np.array([b.base for b in bones], dtype=np.int32),
+        has_offset=np.array([any(b.offset) for b in bones], dtype=np.int32),
+        offset=np.array([b.offset for b in bones], dtype=np.float64).astype(dt),
+        ldir=np.array([[b.length * c for c in b.direction] for b in bones],
+                      dtype=np.float64).astype(dt),
+        dof_first=np.array(first, dtype=np.int32),
+        dof_count=np.array(count, dtype=np.int32),
+        weight=np.array([0.5 * b.mass / total for b in bones]).astype(dt),
+        axis=np.array([d.axis for d in body.dofs], dtype=np.int32),
+        neutral=np.array([d.neutral * rad for d in body.dofs]).astype(dt),
+        up=np.array([(d.hi - d.neutral) * rad for d in body.dofs]).astype(dt),
+        down=np.array([(d.neutral - d.lo) * rad for d in body.dofs]).astype(dt),
+    )
+
+
+def sine_table(world: World, ns: int, precision: str) -> tuple[np.ndarray, np.ndarray]:
+    """S, C of shape (frames + 1, ns): sin and cos of 2*pi*k*t/P at t = n*dt."""
+    n = np.arange(world.frames + 1, dtype=np.float64)[:, None]
+    k = np.arange(1, ns + 1, dtype=np.float64)[None, :]
+    arg = 2.0 * np.pi * k * (n / world.fps) / world.period
+    dt = dtype_of(precision)
+    return np.sin(arg).astype(dt), np.cos(arg).astype(dt)
+
+
+def check_genomes(genomes: np.ndarray, body: Body) -> np.ndarray:
+    """Validate a genome batch (batch, n_dof, ns, 2) for `body`; float64 copy."""
+    g = np.asarray(genomes, dtype=np.float64)
+    if g.ndim != 4 or g.shape[1] != body.n_dof or g.shape[3] != 2 or g.shape[2] < 1:
+        raise StickleError(
+            f"genomes must have shape (batch, {body.n_dof}, ns, 2) for body "
+            f"{body.name!r}, got {g.shape}"
+        )
+    if not np.isfinite(g).all():
+        raise StickleError("genomes contain NaN or infinity")
+    return g
+
+
+def gene_coefficients(genomes: np.ndarray, precision: str) -> tuple[np.ndarray, np.ndarray]:
+    """A = a*cos(2*pi*phi), B = a*sin(2*pi*phi), each (batch, n_dof, ns)."""
+    a = genomes[..., 0]
+    phi = 2.0 * np.pi * genomes[..., 1]
+    dt = dtype_of(precision)
+    return (a * np.cos(phi)).astype(dt), (a * np.sin(phi)).astype(dt)

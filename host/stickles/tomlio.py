@@ -1,0 +1,91 @@
+"""Strict TOML tables into frozen dataclasses: unknown keys and wrong types fail.
+
+Each error names the file and the key, in one line, as a `StickleError`.
+"""
+
+import dataclasses
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+from .errors import StickleError
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file, turning syntax errors into a clear message."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise StickleError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise StickleError(f"{path}: not valid TOML: {e}") from None
+
+
+def _type_ok(value: Any, hint: Any) -> bool:
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        return any(_type_ok(value, h) for h in typing.get_args(hint))
+    if hint is type(None):
+        return value is None
+    if hint is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if origin is typing.Literal:
+        return value in typing.get_args(hint)
+    return isinstance(value, hint)
+
+
+def _describe(hint: Any) -> str:
+    if typing.get_origin(hint) is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(hint))
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return " or ".join(_describe(h) for h in typing.get_args(hint))
+    return {float: "a number", int: "an integer", bool: "true or false",
+            str: "a string", type(None): "absent"}.get(hint, str(hint))
+
+
+def build(cls: type, table: dict[str, Any], where: str) -> Any:
+    """Build the frozen dataclass `cls` from `table`; `where` prefixes errors.
+
+    Nested dataclass fields take sub-tables. After construction the class's
+    `check()` (if any) returns a list of `(key, problem)` for values out of range.
+    """
+    if not isinstance(table, dict):
+        raise StickleError(f"{where}: expected a table, got {table!r}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(table) - names)
+    if unknown:
+        raise StickleError(
+            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(names))})"
+        )
+    kwargs = {}
+    for key, value in table.items():
+        hint = hints[key]
+        if dataclasses.is_dataclass(hint):
+            kwargs[key] = build(hint, value, f"{where}: [{key}]")
+            continue
+        if not _type_ok(value, hint):
+            raise StickleError(
+                f"{where}: key {key!r} must be {_describe(hint)}, got {value!r}"
+            )
+        kwargs[key] = float(value) if hint is float else value
+    obj = cls(**kwargs)
+    problems = obj.check() if hasattr(obj, "check") else []
+    if problems:
+        key, problem = problems[0]
+        raise StickleError(f"{where}: key {key!r} {problem}")
+    return obj
+
+
+def to_table(obj: Any) -> dict[str, Any]:
+    """The inverse of `build`: a plain dict (TOML/JSON-ready) of a dataclass."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        out[f.name] = to_table(value) if dataclasses.is_dataclass(value) else value
+    return out

@@ -1,0 +1,53 @@
+"""The world a stickle moves in: clock, cushion, gait period, gravity, rotation."""
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from .resources import resolve_named
+from .tomlio import build, read_toml
+
+
+@dataclass(frozen=True)
+class World:
+    """Frozen parameters of Stickleworld (docs/physics.md §3)."""
+
+    name: str = "rotating"
+    fps: int = 60  # paper: "15 seconds at 60 frames/second"
+    duration: float = 15.0  # s, paper: "15 seconds"
+    cushion: float = 0.02  # m, T: paper's "small but positive" contact tolerance
+    period: float = 1.0  # s, P: gait period of the controller's first harmonic
+    gravity: float = 9.81  # m/s^2, g0 of the toppling rate
+    rotation: bool = True  # false: the paper's red, torso-locked world
+
+    def check(self) -> list[tuple[str, str]]:
+        out = []
+        if not 1 <= self.fps <= 10_000:
+            out.append(("fps", f"must be in 1..10000, got {self.fps}"))
+        for key in ("duration", "cushion", "period", "gravity"):
+            if not getattr(self, key) > 0:
+                out.append((key, f"must be > 0, got {getattr(self, key)}"))
+        if self.duration > 0 and self.frames < 1:
+            out.append(("duration", "must last at least one frame"))
+        return out
+
+    @property
+    def frames(self) -> int:
+        """Number of simulated frames after t = 0."""
+        return round(self.duration * self.fps)
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.fps
+
+    def with_frames(self, frames: int) -> "World":
+        """The same world, run for `frames` frames (for short tests and benches)."""
+        return dataclasses.replace(self, duration=frames / self.fps)
+
+
+def load_world(name_or_path: str | Path) -> World:
+    """A shipped world by name (`rotating`, `torso-locked`) or a TOML file."""
+    path = resolve_named("worlds", name_or_path)
+    table = read_toml(path)
+    table.setdefault("name", path.stem)
+    return build(World, table, str(path))
