@@ -13,6 +13,16 @@ from ..tables import BodyTables, body_tables, gene_coefficients, sine_table
 from .base import Evaluation, Job, State
 
 
+def _max(a, b):
+    """max as the kernel's ternary `a > b ? a : b` (same signed zeros)."""
+    return np.where(a > b, a, b)
+
+
+def _min(a, b):
+    """min as the kernel's ternary `a < b ? a : b`."""
+    return np.where(a < b, a, b)
+
+
 def sincos(x: np.ndarray, k: dict[str, float], dt: type) -> tuple[np.ndarray, np.ndarray]:
     """The recipe's polynomial sin and cos of x, |x| <= pi (physics.md §5)."""
     one = dt(1)
@@ -63,9 +73,9 @@ class _Rollout:
         for k in range(self.ns):
             F = F + self.A[:, k] * self.S[n, k]
             F = F + self.B[:, k] * self.C[n, k]
-        F = np.minimum(np.maximum(F, dt(-1)), dt(1))
-        Fp = np.maximum(F, dt(0))
-        Fn = np.maximum(-F, dt(0))
+        F = _min(_max(F, dt(-1)), dt(1))
+        Fp = _max(F, dt(0))
+        Fn = _max(-F, dt(0))
         return (b.neutral[:, None] + Fp * b.up[:, None]) - Fn * b.down[:, None]
 
     def pose(self, n: int, R: np.ndarray) -> np.ndarray:
@@ -141,7 +151,7 @@ class _Rollout:
         ee = ex * ex + ey * ey
         pos = ee > zero
         t = np.where(pos, -(ux[I] * ex + uy[I] * ey) / np.where(pos, ee, one), zero)
-        t = np.minimum(np.maximum(t, zero), one)
+        t = _min(_max(t, zero), one)
         qx = ux[I] + t * ex
         qy = uy[I] + t * ey
         d2 = np.where(C[I] & C[J], qx * qx + qy * qy, np.inf)
@@ -162,7 +172,7 @@ class _Rollout:
         Ls = np.where(L > zero, L, one)
         g0 = dt(self.world.gravity)
         phi = (np.sqrt(g0 / Ls) * (delta / Ls)) * dt(self.world.dt)
-        phi = np.minimum(phi, H / Ls)
+        phi = _min(phi, H / Ls)
         s, c = sincos(phi, k, dt)
         ax, ay = -hy, hx
         kk = one - c
