@@ -1,0 +1,146 @@
+"""Packing jobs into the kernel's buffers (the layout in kernels/stickleworld.cl).
+
+Stickles go into chunks of VW lanes (one work-item each). A chunk holds
+stickles of one job only, so its lanes share a body, a world and NS; padding
+lanes carry a zero genome and are dropped on the way out.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..numerics import dtype_of
+from ..tables import body_tables, gene_coefficients, sine_table
+from .base import Job, State
+
+CH_INTS = 9
+B_INTS = 7
+B_REALS = 7
+
+
+def state_len(max_v: int) -> int:
+    """Vectors of state per chunk: p, R, w, contact, com0."""
+    return 3 + 9 + 3 * max_v + max_v + 1
+
+
+@dataclass
+class Packed:
+    """The kernel's inputs for a list of jobs.
+
+    chunks: (n_chunks, CH_INTS) int32; itab int32; rtab, coef: flat REAL arrays;
+    spans: per job (first chunk, n_chunks); rec_slots: per job, per recorded
+    stickle, (rec offset in vectors, lane).
+    """
+
+    chunks: np.ndarray
+    itab: np.ndarray
+    rtab: np.ndarray
+    coef: np.ndarray
+    spans: list[tuple[int, int]]
+    rec_slots: list[list[tuple[int, int]]]
+    rec_vectors: int
+    max_v: int
+    max_bones: int
+
+
+def _body_arrays(job_body, precision):
+    t = body_tables(job_body, precision)
+    nb = len(t.parent)
+    ints = np.stack([t.parent, t.start, t.end, t.base, t.has_offset, t.dof_first,
+                     t.dof_count], axis=1)
+    itab = np.concatenate([[nb, t.n_vertices], ints.ravel(), t.axis]).astype(np.int32)
+    reals = np.concatenate([t.offset, t.ldir, t.weight[:, None]], axis=1)
+    dofs = np.stack([t.neutral, t.up, t.down], axis=1)
+    return itab, np.concatenate([reals.ravel(), dofs.ravel()])
+
+
+def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
+    """Lay out `jobs` for one launch with `vw` lanes per work-item."""
+    dt = dtype_of(precision)
+    itab, rtab, coef, chunks, spans, rec_slots = [], [], [], [], [], []
+    n_int = n_real = n_coef = n_rec = 0
+    bodies: dict[int, tuple[int, int]] = {}
+    worlds: dict[tuple, tuple[int, int]] = {}
+    for job in jobs:
+        key = id(job.body)
+        if key not in bodies:
+            bi, br = _body_arrays(job.body, precision)
+            bodies[key] = (n_int, n_real)
+            itab.append(bi)
+            rtab.append(br.astype(dt))
+            n_int += bi.size
+            n_real += br.size
+        ns = job.ns
+        wkey = (job.world, ns)
+        if wkey not in worlds:
+            S, C = sine_table(job.world, ns, precision)
+            w = job.world
+            head = np.array([w.cushion, w.gravity, w.dt]).astype(dt)
+            table = np.stack([S, C], axis=2).ravel()
+            worlds[wkey] = (n_real, ns)
+            rtab.append(np.concatenate([head, table]))
+            n_real += head.size + table.size
+        A, B = gene_coefficients(job.genomes, precision)
+        n_chunks = -(-job.batch // vw)
+        lanes = n_chunks * vw
+        g = np.zeros((lanes, job.body.n_dof, ns, 2), dtype=dt)
+        g[: job.batch, ..., 0] = A
+        g[: job.batch, ..., 1] = B
+        # (chunk, dof, k, 2, lane): lanes innermost, one vector per gene term
+        g = g.reshape(n_chunks, vw, -1).transpose(0, 2, 1)
+        spans.append((len(chunks), n_chunks))
+        recorded = sorted({i // vw for i in job.record})
+        frames = job.world.frames
+        slot_of = {}
+        for c in range(n_chunks):
+            rec = -1
+            if c in recorded:
+                rec = n_rec
+                slot_of[c] = rec
+                n_rec += (frames + 1) * 4 * job.body.n_vertices
+            chunks.append([bodies[key][0], bodies[key][1], worlds[wkey][0], ns,
+                           n_coef + c * g.shape[1], rec, worlds[wkey][1],
+                           int(job.world.rotation), frames])
+        rec_slots.append([(slot_of[i // vw], i % vw) for i in job.record])
+        coef.append(g.ravel())
+        n_coef += g.shape[0] * g.shape[1]
+    return Packed(
+        chunks=np.array(chunks, dtype=np.int32),
+        itab=np.concatenate(itab).astype(np.int32),
+        rtab=np.concatenate(rtab).astype(dt),
+        coef=np.concatenate(coef).astype(dt),
+        spans=spans,
+        rec_slots=rec_slots,
+        rec_vectors=max(n_rec, 1),
+        max_v=max(j.body.n_vertices for j in jobs),
+        max_bones=max(len(j.body.bones) for j in jobs),
+    )
+
+
+def state_to_lanes(state: State, n_chunks: int, vw: int, max_v: int,
+                   dtype: type) -> np.ndarray:
+    """A batch-first State as the kernel's (n_chunks, state_len, vw) array."""
+    batch, nv = state.w.shape[:2]
+    out = np.zeros((n_chunks * vw, state_len(max_v)), dtype=dtype)
+    out[:batch, 0:3] = state.p
+    out[:batch, 3:12] = state.R.reshape(batch, 9)
+    out[:batch, 12:12 + 3 * nv] = state.w.reshape(batch, 3 * nv)
+    c0 = 12 + 3 * max_v
+    out[:batch, c0:c0 + nv] = state.contact
+    out[:batch, c0 + max_v] = state.com0
+    return out.reshape(n_chunks, vw, -1).transpose(0, 2, 1).copy()
+
+
+def lanes_to_state(lanes: np.ndarray, frame: int, batch: int, nv: int,
+                   max_v: int) -> State:
+    """The inverse of `state_to_lanes` for the first `batch` lanes."""
+    flat = lanes.transpose(0, 2, 1).reshape(-1, lanes.shape[1])[:batch]
+    c0 = 12 + 3 * max_v
+    return State(
+        frame=frame,
+        p=flat[:, 0:3].copy(),
+        R=flat[:, 3:12].reshape(batch, 3, 3).copy(),
+        w=flat[:, 12:12 + 3 * nv].reshape(batch, nv, 3).copy(),
+        contact=flat[:, c0:c0 + nv] > 0,
+        com0=flat[:, c0 + max_v].copy(),
+    )

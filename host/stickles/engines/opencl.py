@@ -1,0 +1,271 @@
+"""The OpenCL engine: kernels/stickleworld.cl, one launch per generation.
+
+Runs on PoCL's CPU device (pocl-binary-distribution) by default, on another
+device with `device=` or PYOPENCL_CTX. The context and program are built once
+per process and cached; the compiled binary is cached across processes by the
+ICD (PoCL's kernel cache) or by pyopencl's own cache for other drivers.
+"""
+
+import hashlib
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import StickleError
+from ..numerics import constants, dtype_of, hex_literal
+from ..resources import kernels_dir
+from .base import Evaluation, Job, State
+from .layout import Packed, lanes_to_state, pack, state_len, state_to_lanes
+
+KERNEL_FILE = "stickleworld.cl"
+_NO_PLATFORM = (
+    "no OpenCL platform found: install PoCL's CPU device "
+    "(pip install pocl-binary-distribution) or a vendor driver, "
+    "or use --engine numpy"
+)
+
+
+def _cl():
+    try:
+        import pyopencl as cl
+    except ImportError as e:
+        raise StickleError(f"pyopencl is not importable ({e}); use --engine numpy") from None
+    return cl
+
+
+def list_devices() -> list[tuple[str, str]]:
+    """(spec, description) of every OpenCL device, spec as 'platform:device'."""
+    cl = _cl()
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error:
+        return []
+    out = []
+    for pi, p in enumerate(platforms):
+        for di, d in enumerate(p.get_devices()):
+            out.append((f"{pi}:{di}", f"{d.name.strip()} ({p.name.strip()})"))
+    return out
+
+
+def select_device(spec: str | None = None):
+    """An OpenCL device: `spec` ('P:D' indices or a name substring), else
+    PYOPENCL_CTX, else PoCL's CPU device, else the first device."""
+    cl = _cl()
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error:
+        platforms = []
+    devices = [(pi, di, d) for pi, p in enumerate(platforms)
+               for di, d in enumerate(p.get_devices())]
+    if not devices:
+        raise StickleError(_NO_PLATFORM)
+    spec = spec if spec is not None else os.environ.get("PYOPENCL_CTX")
+    if spec:
+        for pi, di, d in devices:
+            if spec in (f"{pi}:{di}", str(pi) if len(devices) == 1 else None):
+                return d
+            if spec.lower() in d.name.lower() or spec.lower() in d.platform.name.lower():
+                return d
+        known = "; ".join(f"{s} = {n}" for s, n in list_devices())
+        raise StickleError(f"no OpenCL device matches {spec!r} (devices: {known})")
+    for _, _, d in devices:
+        if "portable computing language" in d.platform.name.lower():
+            return d
+    return devices[0][2]
+
+
+def _default_vw(device, precision: str) -> int:
+    cl = _cl()
+    if not device.type & cl.device_type.CPU:
+        return 1
+    width = (device.native_vector_width_float if precision == "float32"
+             else device.native_vector_width_double)
+    return max(1, min(16, int(width)))
+
+
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for path in sorted(kernels_dir().glob("*")):
+        if path.suffix in (".cl", ".h"):
+            h.update(path.name.encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def build_options(precision: str, vw: int, max_v: int, max_bones: int) -> list[str]:
+    """The -D defines and flags of one program build (no fast-math, no mad)."""
+    real = "float" if precision == "float32" else "double"
+    opts = [f"-DREAL={real}", f"-DMASKT={'int' if real == 'float' else 'long'}",
+            f"-DVW={vw}", f"-DMAX_V={max_v}", f"-DMAX_BONES={max_bones}",
+            f"-DSTICKLE_SOURCE={_source_hash()}"]
+    if precision == "float64":
+        opts.append("-DUSE_FP64")
+    k = constants(precision)
+    k["HALF"] = 0.5
+    k["BIG"] = 1e30
+    for name, value in sorted(k.items()):
+        opts.append(f"-D{name}={hex_literal(value, precision)}")
+    opts += ["-cl-fp32-correctly-rounded-divide-sqrt", f"-I{kernels_dir()}"]
+    return opts
+
+
+@dataclass
+class _Program:
+    kernel: object
+    options: list[str]
+    build_seconds: float
+
+
+class OpenCLEngine:
+    """Kernel engine behind the same interface as the numpy reference.
+
+    precision: "float32" (default) or "float64" (needs cl_khr_fp64).
+    device: 'P:D' or a name substring; vw: stickles per work-item (default from
+    the device: its native SIMD width on CPUs, 1 on GPUs); local_size: work-items
+    per work-group (default 1 on CPUs so that small batches use every core).
+    """
+
+    name = "opencl"
+    default_precision = "float32"
+    _contexts: dict = {}
+    _programs: dict = {}
+
+    def __init__(self, precision: str | None = None, device: str | None = None,
+                 vw: int | None = None, local_size: int | None = None):
+        cl = _cl()
+        self.precision = precision or self.default_precision
+        self.dtype = dtype_of(self.precision)
+        self.device = select_device(device)
+        if self.precision == "float64" and "cl_khr_fp64" not in self.device.extensions:
+            raise StickleError(
+                f"device {self.device.name.strip()!r} has no float64 (cl_khr_fp64): "
+                "use --precision float32 or --engine numpy"
+            )
+        self.vw = vw or _default_vw(self.device, self.precision)
+        if self.vw not in (1, 2, 4, 8, 16):
+            raise StickleError(f"vector width must be 1, 2, 4, 8 or 16, got {self.vw}")
+        is_cpu = bool(self.device.type & cl.device_type.CPU)
+        self.local_size = local_size or (1 if is_cpu else 64)
+        key = self.device.int_ptr
+        if key not in self._contexts:
+            ctx = cl.Context([self.device])
+            queue = cl.CommandQueue(
+                ctx, properties=cl.command_queue_properties.PROFILING_ENABLE)
+            self._contexts[key] = (ctx, queue)
+        self.ctx, self.queue = self._contexts[key]
+        self._buffers: dict[str, tuple[int, object]] = {}
+        self.last_build_seconds = 0.0
+        self.last_kernel_seconds = 0.0
+        self.last_host_seconds = 0.0
+
+    @property
+    def device_name(self) -> str:
+        return self.device.name.strip()
+
+    def program(self, max_v: int, max_bones: int) -> _Program:
+        """The built kernel for bodies up to this size (built once per process)."""
+        cl = _cl()
+        opts = build_options(self.precision, self.vw, max_v, max_bones)
+        key = (self.device.int_ptr, tuple(opts))
+        if key not in self._programs:
+            src = (kernels_dir() / KERNEL_FILE).read_text()
+            t0 = time.perf_counter()
+            try:
+                prg = cl.Program(self.ctx, src).build(options=opts)
+            except cl.Error as e:
+                raise StickleError(
+                    f"building {KERNEL_FILE} for {self.device_name} failed.\n"
+                    f"options: {' '.join(opts)}\n{e}"
+                ) from None
+            self._programs[key] = _Program(prg.stickleworld, opts,
+                                           time.perf_counter() - t0)
+            self.last_build_seconds = self._programs[key].build_seconds
+        return self._programs[key]
+
+    def _buffer(self, name: str, array: np.ndarray | None, nbytes: int = 0):
+        """A device buffer reused between launches, grown when too small."""
+        cl = _cl()
+        nbytes = max(array.nbytes if array is not None else nbytes, 16)
+        size, buf = self._buffers.get(name, (0, None))
+        if size < nbytes:
+            buf = cl.Buffer(self.ctx, cl.mem_flags.READ_WRITE, nbytes)
+            self._buffers[name] = (nbytes, buf)
+        if array is not None:
+            cl.enqueue_copy(self.queue, buf, np.ascontiguousarray(array))
+        return buf
+
+    def _launch(self, packed: Packed, n0: int, n1: int,
+                state: np.ndarray | None = None):
+        """Run frames n0+1..n1 for every chunk; returns (fitness, state, rec)."""
+        cl = _cl()
+        t0 = time.perf_counter()
+        prog = self.program(packed.max_v, packed.max_bones)
+        n_chunks = packed.chunks.shape[0]
+        slen = state_len(packed.max_v)
+        bufs = [self._buffer("chunks", packed.chunks), self._buffer("itab", packed.itab),
+                self._buffer("rtab", packed.rtab), self._buffer("coef", packed.coef)]
+        item = self.dtype().itemsize * self.vw
+        st = self._buffer("state", state, n_chunks * slen * item)
+        fit = self._buffer("fitness", None, n_chunks * item)
+        rec = self._buffer("rec", None, packed.rec_vectors * item)
+        ls = self.local_size
+        gsize = -(-n_chunks // ls) * ls
+        host = time.perf_counter() - t0
+        ev = prog.kernel(self.queue, (gsize,), (ls,), *bufs, st, fit, rec,
+                         np.int32(state is not None), np.int32(n0), np.int32(n1),
+                         np.int32(n_chunks))
+        ev.wait()
+        t1 = time.perf_counter()
+        fitness = np.empty(n_chunks * self.vw, dtype=self.dtype)
+        cl.enqueue_copy(self.queue, fitness, fit)
+        lanes = np.empty((n_chunks, slen, self.vw), dtype=self.dtype)
+        cl.enqueue_copy(self.queue, lanes, st)
+        recs = None
+        if any(packed.rec_slots):
+            recs = np.empty((packed.rec_vectors, self.vw), dtype=self.dtype)
+            cl.enqueue_copy(self.queue, recs, rec)
+        self.last_kernel_seconds = (ev.profile.end - ev.profile.start) * 1e-9
+        self.last_host_seconds = host + (time.perf_counter() - t1)
+        return fitness, lanes, recs
+
+    def evaluate_many(self, jobs: list[Job]) -> list[Evaluation]:
+        """Evaluate several jobs (bodies, worlds, NS may differ) in ONE launch."""
+        t0 = time.perf_counter()
+        packed = pack(jobs, self.precision, self.vw)
+        pack_seconds = time.perf_counter() - t0
+        n1 = max(j.world.frames for j in jobs)
+        fitness, _, recs = self._launch(packed, 0, n1)
+        t1 = time.perf_counter()
+        out = []
+        for job, (c0, nc), slots in zip(jobs, packed.spans, packed.rec_slots,
+                                        strict=True):
+            f = fitness[c0 * self.vw: c0 * self.vw + job.batch].astype(np.float64)
+            if not slots:
+                out.append(Evaluation(f))
+                continue
+            nv, frames = job.body.n_vertices, job.world.frames
+            tr = np.stack([recs[off: off + (frames + 1) * 4 * nv, lane]
+                           .reshape(frames + 1, nv, 4) for off, lane in slots])
+            out.append(Evaluation(f, tr[..., :3].copy(), tr[..., 3] > 0))
+        self.last_host_seconds += pack_seconds + (time.perf_counter() - t1)
+        return out
+
+    def evaluate(self, job: Job) -> Evaluation:
+        return self.evaluate_many([job])[0]
+
+    def initial_state(self, job: Job) -> State:
+        return self.advance(job, None, 0)
+
+    def advance(self, job: Job, state: State | None, frames: int) -> State:
+        """The state after `frames` more frames (from t = 0 if state is None)."""
+        packed = pack([job], self.precision, self.vw)
+        n_chunks = packed.chunks.shape[0]
+        n0 = 0 if state is None else state.frame
+        lanes_in = None
+        if state is not None:
+            lanes_in = state_to_lanes(state, n_chunks, self.vw, packed.max_v,
+                                      self.dtype)
+        _, lanes, _ = self._launch(packed, n0, n0 + frames, lanes_in)
+        return lanes_to_state(lanes, n0 + frames, job.batch, job.body.n_vertices,
+                              packed.max_v)

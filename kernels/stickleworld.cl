@@ -1,0 +1,365 @@
+/* Stickleworld: one work-item moves VW stickles (one per SIMD lane) through
+ * frames n0+1 .. n1 of a generation, as docs/physics.md specifies (from
+ * t = 0 when `load` is 0, else from the state buffer). Every
+ * expression mirrors host/stickles/engines/reference.py operation for
+ * operation, so that both engines give the same bits.
+ *
+ * Buffers (offsets in the chunk table count REALs for rtab, ints for itab, and
+ * vectors of VW REALs for coef, state and rec):
+ *   chunks  per work-item: CH_* fields below
+ *   itab    per body: n_bones, n_v, then per bone B_* fields, then per DOF axis
+ *   rtab    per body: per bone offset[3], ldir[3], weight; per DOF neutral,
+ *           up, down. Per world: cushion, gravity, dt, then S[n][k], C[n][k]
+ *   coef    per chunk: A[dof][k], B[dof][k] interleaved as [dof][k][2]
+ *   state   per chunk: p[3], R[3][3], w[MAX_V][3], contact[MAX_V], com0
+ */
+#include "stickle_types.h"
+#include "stickle_sincos.h"
+
+#define CH_IBODY 0
+#define CH_RBODY 1
+#define CH_WORLD 2
+#define CH_NS 3
+#define CH_COEF 4
+#define CH_REC 5
+#define CH_NS_STRIDE 6
+#define CH_ROTATION 7
+#define CH_FRAMES 8
+#define CH_INTS 9
+
+#define B_PARENT 0
+#define B_START 1
+#define B_END 2
+#define B_BASE 3
+#define B_HAS_OFFSET 4
+#define B_DOF_FIRST 5
+#define B_DOF_COUNT 6
+#define B_INTS 7
+#define B_REALS 7
+
+#define ST_P 0
+#define ST_R 3
+#define ST_W 12
+#define ST_C (ST_W + 3 * MAX_V)
+#define ST_COM0 (ST_C + MAX_V)
+#define ST_LEN (ST_COM0 + 1)
+
+typedef struct {
+    __global const int *bi;   /* per bone ints */
+    __global const int *axis; /* per DOF */
+    __global const REAL *br;  /* per bone reals */
+    __global const REAL *dr;  /* per DOF reals: neutral, up, down */
+    int nb, nv;
+} body_t;
+
+/* Vertex offsets r (3 x MAX_V) for the joint angles at frame n, from R. */
+static void pose(const body_t *b, __global const REAL *coef, int ns,
+                 __global const REAL *tab, int ns_stride, int n,
+                 const realv R[9], realv rx[MAX_V], realv ry[MAX_V],
+                 realv rz[MAX_V])
+{
+    realv fr[MAX_BONES][9]; /* bone frames, column-major: fr[b][3 * col + row] */
+    __global const REAL *row = tab + 2 * ns_stride * n;
+    for (int bi = 0; bi < b->nb; bi++) {
+        __global const int *I = b->bi + B_INTS * bi;
+        __global const REAL *Q = b->br + B_REALS * bi;
+        realv c[9];
+        const int parent = I[B_PARENT];
+        if (parent < 0) {
+            for (int col = 0; col < 3; col++)
+                for (int k = 0; k < 3; k++)
+                    c[3 * col + k] = R[3 * k + col];
+            rx[I[B_START]] = ZERO;
+            ry[I[B_START]] = ZERO;
+            rz[I[B_START]] = ZERO;
+        } else {
+            for (int k = 0; k < 9; k++)
+                c[k] = fr[parent][k];
+            if (I[B_HAS_OFFSET]) {
+                const int s = I[B_START], base = I[B_BASE];
+                const REAL o0 = Q[0], o1 = Q[1], o2 = Q[2];
+                rx[s] = rx[base] + ((c[0] * o0 + c[3] * o1) + c[6] * o2);
+                ry[s] = ry[base] + ((c[1] * o0 + c[4] * o1) + c[7] * o2);
+                rz[s] = rz[base] + ((c[2] * o0 + c[5] * o1) + c[8] * o2);
+            }
+            const int j0 = I[B_DOF_FIRST], j1 = j0 + I[B_DOF_COUNT];
+            for (int j = j0; j < j1; j++) {
+                /* controller: F = sum_k A S + B C, clamped, mapped to the range */
+                realv F = ZERO;
+                __global const REAL *g = coef + 0;
+                for (int k = 0; k < ns; k++) {
+                    const int e = 2 * (j * ns + k);
+                    F = F + VLOAD(g, e) * (realv)(row[2 * k]);
+                    F = F + VLOAD(g, e + 1) * (realv)(row[2 * k + 1]);
+                }
+                F = MINV(MAXV(F, -ONE), ONE);
+                const realv Fp = MAXV(F, ZERO);
+                const realv Fn = MAXV(-F, ZERO);
+                __global const REAL *D = b->dr + 3 * j;
+                const realv th = ((realv)(D[0]) + Fp * (realv)(D[1]))
+                                 - Fn * (realv)(D[2]);
+                realv sn, cs;
+                stickle_sincos(th, &sn, &cs);
+                const int ax = b->axis[j];
+                const int i1 = ax == 0 ? 1 : (ax == 1 ? 2 : 0);
+                const int i2 = ax == 0 ? 2 : (ax == 1 ? 0 : 1);
+                for (int k = 0; k < 3; k++) {
+                    const realv ci = c[3 * i1 + k], cj = c[3 * i2 + k];
+                    c[3 * i1 + k] = cs * ci + sn * cj;
+                    c[3 * i2 + k] = cs * cj - sn * ci;
+                }
+            }
+        }
+        for (int k = 0; k < 9; k++)
+            fr[bi][k] = c[k];
+        const int s = I[B_START], e = I[B_END];
+        const REAL l0 = Q[3], l1 = Q[4], l2 = Q[5];
+        rx[e] = rx[s] + ((c[0] * l0 + c[3] * l1) + c[6] * l2);
+        ry[e] = ry[s] + ((c[1] * l0 + c[4] * l1) + c[7] * l2);
+        rz[e] = rz[s] + ((c[2] * l0 + c[5] * l1) + c[8] * l2);
+    }
+}
+
+static realv snap(int nv, const realv rz[MAX_V])
+{
+    realv m = rz[0];
+    for (int v = 1; v < nv; v++)
+        m = (rz[v] < m) ? rz[v] : m;
+    return -m;
+}
+
+static void contacts(int nv, realv pz, const realv rz[MAX_V], REAL cushion,
+                     maskv C[MAX_V])
+{
+    for (int v = 0; v < nv; v++)
+        C[v] = (pz + rz[v]) < (realv)(cushion);
+}
+
+/* G: centre of mass relative to the pelvis (x, y, z) from offsets r. */
+static void com(const body_t *b, const realv rx[MAX_V], const realv ry[MAX_V],
+                const realv rz[MAX_V], realv G[3])
+{
+    G[0] = ZERO;
+    G[1] = ZERO;
+    G[2] = ZERO;
+    for (int bi = 0; bi < b->nb; bi++) {
+        const int s = b->bi[B_INTS * bi + B_START], e = b->bi[B_INTS * bi + B_END];
+        const realv m = (realv)(b->br[B_REALS * bi + 6]);
+        G[0] = G[0] + m * (rx[s] + rx[e]);
+        G[1] = G[1] + m * (ry[s] + ry[e]);
+        G[2] = G[2] + m * (rz[s] + rz[e]);
+    }
+}
+
+static realv com_x(const body_t *b, const realv wx[MAX_V])
+{
+    realv X = ZERO;
+    for (int bi = 0; bi < b->nb; bi++) {
+        const int s = b->bi[B_INTS * bi + B_START], e = b->bi[B_INTS * bi + B_END];
+        X = X + (realv)(b->br[B_REALS * bi + 6]) * (wx[s] + wx[e]);
+    }
+    return X;
+}
+
+/* Section 4: toppling. Updates p.xy, R and r where the stickle falls. */
+static void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
+                   realv R[9], realv rx[MAX_V], realv ry[MAX_V], realv rz[MAX_V],
+                   const maskv C[MAX_V])
+{
+    const int nv = b->nv;
+    realv G[3];
+    com(b, rx, ry, rz, G);
+    realv ux[MAX_V], uy[MAX_V];
+    for (int v = 0; v < nv; v++) {
+        ux[v] = rx[v] - G[0];
+        uy[v] = ry[v] - G[1];
+    }
+    realv best = (realv)(BIG), Qx = ZERO, Qy = ZERO;
+    for (int i = 0; i < nv; i++) {
+        for (int j = i; j < nv; j++) {
+            const maskv valid = C[i] & C[j];
+            if (!ANY(valid))
+                continue;
+            const realv ex = ux[j] - ux[i];
+            const realv ey = uy[j] - uy[i];
+            const realv ee = ex * ex + ey * ey;
+            const maskv pos = ee > ZERO;
+            realv t = pos ? -(ux[i] * ex + uy[i] * ey) / (pos ? ee : ONE) : ZERO;
+            t = MINV(MAXV(t, ZERO), ONE);
+            const realv qx = ux[i] + t * ex;
+            const realv qy = uy[i] + t * ey;
+            const realv d2 = qx * qx + qy * qy;
+            const maskv better = valid & (d2 < best);
+            best = better ? d2 : best;
+            Qx = better ? qx : Qx;
+            Qy = better ? qy : Qy;
+        }
+    }
+    const realv delta = sqrt(Qx * Qx + Qy * Qy);
+    const realv ds = (delta > ZERO) ? delta : ONE;
+    const realv hx = -Qx / ds;
+    const realv hy = -Qy / ds;
+    maskv inside = (maskv)(0);
+    for (int v = 0; v < nv; v++) {
+        const realv dot = (ux[v] - Qx) * hx + (uy[v] - Qy) * hy;
+        inside = inside | (C[v] & (dot > (realv)(HULL_EPS)));
+    }
+    const maskv falls = !((delta <= (realv)(BALANCE_EPS)) | inside);
+    if (!ANY(falls))
+        return;
+    const realv H = p[2] + G[2];
+    const realv L = sqrt(delta * delta + H * H);
+    const realv Ls = (L > ZERO) ? L : ONE;
+    realv phi = (sqrt((realv)(gravity) / Ls) * (delta / Ls)) * (realv)(dt);
+    phi = MINV(phi, H / Ls);
+    realv s, c;
+    stickle_sincos(phi, &s, &c);
+    const realv ax = -hy, ay = hx;
+    const realv kk = ONE - c;
+    const realv M01 = (ax * ay) * kk;
+    const realv M[9] = {c + (ax * ax) * kk, M01, ay * s,
+                        M01, c + (ay * ay) * kk, -(ax * s),
+                        -(ay * s), ax * s, c};
+    for (int col = 0; col < 3; col++) {
+        const realv x = R[col], y = R[3 + col], z = R[6 + col];
+        for (int i = 0; i < 3; i++) {
+            const realv v = (M[3 * i] * x + M[3 * i + 1] * y) + M[3 * i + 2] * z;
+            R[3 * i + col] = falls ? v : R[3 * i + col];
+        }
+    }
+    for (int v = 0; v < nv; v++) {
+        const realv x = rx[v], y = ry[v], z = rz[v];
+        const realv nx = (M[0] * x + M[1] * y) + M[2] * z;
+        const realv ny = (M[3] * x + M[4] * y) + M[5] * z;
+        const realv nz = (M[6] * x + M[7] * y) + M[8] * z;
+        rx[v] = falls ? nx : x;
+        ry[v] = falls ? ny : y;
+        rz[v] = falls ? nz : z;
+    }
+    const realv px = G[0] + Qx, py = G[1] + Qy;
+    const realv vx = -px, vy = -py, vz = p[2];
+    const realv mvx = (M[0] * vx + M[1] * vy) + M[2] * vz;
+    const realv mvy = (M[3] * vx + M[4] * vy) + M[5] * vz;
+    p[0] = falls ? p[0] + (px + mvx) : p[0];
+    p[1] = falls ? p[1] + (py + mvy) : p[1];
+}
+
+__kernel void stickleworld(__global const int *chunks, __global const int *itab,
+                           __global const REAL *rtab, __global const REAL *coef,
+                           __global REAL *state, __global REAL *fitness,
+                           __global REAL *rec, const int load, const int n0,
+                           const int n1, const int n_chunks)
+{
+    const int gid = get_global_id(0);
+    if (gid >= n_chunks)
+        return;
+    __global const int *ch = chunks + CH_INTS * gid;
+    __global const int *ib = itab + ch[CH_IBODY];
+    body_t b;
+    b.nb = ib[0];
+    b.nv = ib[1];
+    b.bi = ib + 2;
+    b.axis = ib + 2 + B_INTS * b.nb;
+    b.br = rtab + ch[CH_RBODY];
+    b.dr = b.br + B_REALS * b.nb;
+    __global const REAL *wt = rtab + ch[CH_WORLD];
+    const REAL cushion = wt[0], gravity = wt[1], dt = wt[2];
+    __global const REAL *tab = wt + 3;
+    const int ns = ch[CH_NS], ns_stride = ch[CH_NS_STRIDE];
+    const int rotation = ch[CH_ROTATION];
+    const int last = min(n1, ch[CH_FRAMES]);
+    __global const REAL *g = coef + (size_t)ch[CH_COEF] * VW;
+    __global REAL *st = state + (size_t)gid * ST_LEN * VW;
+    __global REAL *rc = rec + (size_t)(ch[CH_REC] < 0 ? 0 : ch[CH_REC]) * VW;
+    const int nv = b.nv;
+
+    realv p[3], R[9], wx[MAX_V], wy[MAX_V], wz[MAX_V];
+    realv rx[MAX_V], ry[MAX_V], rz[MAX_V];
+    maskv C[MAX_V];
+    realv com0;
+    if (!load) {
+        for (int k = 0; k < 9; k++)
+            R[k] = (k % 4 == 0) ? ONE : ZERO;
+        p[0] = ZERO;
+        p[1] = ZERO;
+        pose(&b, g, ns, tab, ns_stride, 0, R, rx, ry, rz);
+        p[2] = snap(nv, rz);
+        contacts(nv, p[2], rz, cushion, C);
+        for (int v = 0; v < nv; v++) {
+            wx[v] = p[0] + rx[v];
+            wy[v] = p[1] + ry[v];
+            wz[v] = p[2] + rz[v];
+        }
+        com0 = com_x(&b, wx);
+    } else {
+        for (int k = 0; k < 3; k++)
+            p[k] = VLOAD(st, ST_P + k);
+        for (int k = 0; k < 9; k++)
+            R[k] = VLOAD(st, ST_R + k);
+        for (int v = 0; v < nv; v++) {
+            wx[v] = VLOAD(st, ST_W + 3 * v);
+            wy[v] = VLOAD(st, ST_W + 3 * v + 1);
+            wz[v] = VLOAD(st, ST_W + 3 * v + 2);
+            C[v] = VLOAD(st, ST_C + v) > ZERO;
+        }
+        com0 = VLOAD(st, ST_COM0);
+    }
+    const int recording = ch[CH_REC] >= 0;
+    if (recording && !load) {
+        for (int v = 0; v < nv; v++) {
+            VSTORE(wx[v], rc, 4 * v);
+            VSTORE(wy[v], rc, 4 * v + 1);
+            VSTORE(wz[v], rc, 4 * v + 2);
+            VSTORE(MASK_TO_REAL(C[v]), rc, 4 * v + 3);
+        }
+    }
+
+    for (int n = n0 + 1; n <= last; n++) {
+        pose(&b, g, ns, tab, ns_stride, n, R, rx, ry, rz);
+        /* friction: mean slip of the previous contacts */
+        realv cnt = ZERO, sx = ZERO, sy = ZERO;
+        for (int v = 0; v < nv; v++) {
+            cnt = cnt + MASK_TO_REAL(C[v]);
+            sx = sx + (C[v] ? wx[v] - (p[0] + rx[v]) : ZERO);
+            sy = sy + (C[v] ? wy[v] - (p[1] + ry[v]) : ZERO);
+        }
+        const maskv some = cnt > ZERO;
+        const realv safe = some ? cnt : ONE;
+        p[0] = p[0] + (some ? sx / safe : ZERO);
+        p[1] = p[1] + (some ? sy / safe : ZERO);
+        p[2] = snap(nv, rz);
+        contacts(nv, p[2], rz, cushion, C);
+        if (rotation) {
+            topple(&b, gravity, dt, p, R, rx, ry, rz, C);
+            p[2] = snap(nv, rz);
+            contacts(nv, p[2], rz, cushion, C);
+        }
+        for (int v = 0; v < nv; v++) {
+            wx[v] = p[0] + rx[v];
+            wy[v] = p[1] + ry[v];
+            wz[v] = p[2] + rz[v];
+        }
+        if (recording) {
+            __global REAL *out = rc + (size_t)n * 4 * nv * VW;
+            for (int v = 0; v < nv; v++) {
+                VSTORE(wx[v], out, 4 * v);
+                VSTORE(wy[v], out, 4 * v + 1);
+                VSTORE(wz[v], out, 4 * v + 2);
+                VSTORE(MASK_TO_REAL(C[v]), out, 4 * v + 3);
+            }
+        }
+    }
+
+    for (int k = 0; k < 3; k++)
+        VSTORE(p[k], st, ST_P + k);
+    for (int k = 0; k < 9; k++)
+        VSTORE(R[k], st, ST_R + k);
+    for (int v = 0; v < nv; v++) {
+        VSTORE(wx[v], st, ST_W + 3 * v);
+        VSTORE(wy[v], st, ST_W + 3 * v + 1);
+        VSTORE(wz[v], st, ST_W + 3 * v + 2);
+        VSTORE(MASK_TO_REAL(C[v]), st, ST_C + v);
+    }
+    VSTORE(com0, st, ST_COM0);
+    VSTORE(com_x(&b, wx) - com0, fitness, gid);
+}
