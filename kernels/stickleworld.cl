@@ -44,35 +44,50 @@
 #define ST_COM0 (ST_C + MAX_V)
 #define ST_LEN (ST_COM0 + 1)
 
+/* SPEC_ITAB: a body topology known at build time (every chunk of the launch
+ * shares it), so that loops unroll and private arrays stay in registers. */
+#if defined(SPEC_ITAB)
+__constant int spec_itab[] = {SPEC_ITAB};
+typedef __constant const int *itab_ptr;
+#define UNROLL _Pragma("unroll")
+#else
+typedef __global const int *itab_ptr;
+#define UNROLL
+#endif
+
 typedef struct {
-    __global const int *bi;   /* per bone ints */
-    __global const int *axis; /* per DOF */
+    itab_ptr bi;              /* per bone ints */
+    itab_ptr axis;            /* per DOF */
     __global const REAL *br;  /* per bone reals */
     __global const REAL *dr;  /* per DOF reals: neutral, up, down */
     int nb, nv;
 } body_t;
 
 /* Vertex offsets r (3 x MAX_V) for the joint angles at frame n, from R. */
-static void pose(const body_t *b, __global const REAL *coef, int ns,
+__attribute__((always_inline)) static void pose(const body_t *b, __global const REAL *coef, int ns,
                  __global const REAL *tab, int ns_stride, int n,
                  const realv R[9], realv rx[MAX_V], realv ry[MAX_V],
                  realv rz[MAX_V])
 {
     realv fr[MAX_BONES][9]; /* bone frames, column-major: fr[b][3 * col + row] */
     __global const REAL *row = tab + 2 * ns_stride * n;
+    UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
-        __global const int *I = b->bi + B_INTS * bi;
+        itab_ptr I = b->bi + B_INTS * bi;
         __global const REAL *Q = b->br + B_REALS * bi;
         realv c[9];
         const int parent = I[B_PARENT];
         if (parent < 0) {
+            UNROLL
             for (int col = 0; col < 3; col++)
+                UNROLL
                 for (int k = 0; k < 3; k++)
                     c[3 * col + k] = R[3 * k + col];
             rx[I[B_START]] = ZERO;
             ry[I[B_START]] = ZERO;
             rz[I[B_START]] = ZERO;
         } else {
+            UNROLL
             for (int k = 0; k < 9; k++)
                 c[k] = fr[parent][k];
             if (I[B_HAS_OFFSET]) {
@@ -83,10 +98,12 @@ static void pose(const body_t *b, __global const REAL *coef, int ns,
                 rz[s] = rz[base] + ((c[2] * o0 + c[5] * o1) + c[8] * o2);
             }
             const int j0 = I[B_DOF_FIRST], j1 = j0 + I[B_DOF_COUNT];
+            UNROLL
             for (int j = j0; j < j1; j++) {
                 /* controller: F = sum_k A S + B C, clamped, mapped to the range */
                 realv F = ZERO;
                 __global const REAL *g = coef + 0;
+                UNROLL
                 for (int k = 0; k < ns; k++) {
                     const int e = 2 * (j * ns + k);
                     F = F + VLOAD(g, e) * (realv)(row[2 * k]);
@@ -103,6 +120,7 @@ static void pose(const body_t *b, __global const REAL *coef, int ns,
                 const int ax = b->axis[j];
                 const int i1 = ax == 0 ? 1 : (ax == 1 ? 2 : 0);
                 const int i2 = ax == 0 ? 2 : (ax == 1 ? 0 : 1);
+                UNROLL
                 for (int k = 0; k < 3; k++) {
                     const realv ci = c[3 * i1 + k], cj = c[3 * i2 + k];
                     c[3 * i1 + k] = cs * ci + sn * cj;
@@ -110,6 +128,7 @@ static void pose(const body_t *b, __global const REAL *coef, int ns,
                 }
             }
         }
+        UNROLL
         for (int k = 0; k < 9; k++)
             fr[bi][k] = c[k];
         const int s = I[B_START], e = I[B_END];
@@ -120,28 +139,31 @@ static void pose(const body_t *b, __global const REAL *coef, int ns,
     }
 }
 
-static realv snap(int nv, const realv rz[MAX_V])
+__attribute__((always_inline)) static realv snap(int nv, const realv rz[MAX_V])
 {
     realv m = rz[0];
+    UNROLL
     for (int v = 1; v < nv; v++)
         m = (rz[v] < m) ? rz[v] : m;
     return -m;
 }
 
-static void contacts(int nv, realv pz, const realv rz[MAX_V], REAL cushion,
+__attribute__((always_inline)) static void contacts(int nv, realv pz, const realv rz[MAX_V], REAL cushion,
                      maskv C[MAX_V])
 {
+    UNROLL
     for (int v = 0; v < nv; v++)
         C[v] = (pz + rz[v]) < (realv)(cushion);
 }
 
 /* G: centre of mass relative to the pelvis (x, y, z) from offsets r. */
-static void com(const body_t *b, const realv rx[MAX_V], const realv ry[MAX_V],
+__attribute__((always_inline)) static void com(const body_t *b, const realv rx[MAX_V], const realv ry[MAX_V],
                 const realv rz[MAX_V], realv G[3])
 {
     G[0] = ZERO;
     G[1] = ZERO;
     G[2] = ZERO;
+    UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
         const int s = b->bi[B_INTS * bi + B_START], e = b->bi[B_INTS * bi + B_END];
         const realv m = (realv)(b->br[B_REALS * bi + 6]);
@@ -151,9 +173,10 @@ static void com(const body_t *b, const realv rx[MAX_V], const realv ry[MAX_V],
     }
 }
 
-static realv com_x(const body_t *b, const realv wx[MAX_V])
+__attribute__((always_inline)) static realv com_x(const body_t *b, const realv wx[MAX_V])
 {
     realv X = ZERO;
+    UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
         const int s = b->bi[B_INTS * bi + B_START], e = b->bi[B_INTS * bi + B_END];
         X = X + (realv)(b->br[B_REALS * bi + 6]) * (wx[s] + wx[e]);
@@ -162,7 +185,7 @@ static realv com_x(const body_t *b, const realv wx[MAX_V])
 }
 
 /* Section 4: toppling. Updates p.xy, R and r where the stickle falls. */
-static void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
+__attribute__((always_inline)) static void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
                    realv R[9], realv rx[MAX_V], realv ry[MAX_V], realv rz[MAX_V],
                    const maskv C[MAX_V])
 {
@@ -170,12 +193,15 @@ static void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     realv G[3];
     com(b, rx, ry, rz, G);
     realv ux[MAX_V], uy[MAX_V];
+    UNROLL
     for (int v = 0; v < nv; v++) {
         ux[v] = rx[v] - G[0];
         uy[v] = ry[v] - G[1];
     }
     realv best = (realv)(BIG), Qx = ZERO, Qy = ZERO;
+    UNROLL
     for (int i = 0; i < nv; i++) {
+        UNROLL
         for (int j = i; j < nv; j++) {
             const maskv valid = C[i] & C[j];
             if (!ANY(valid))
@@ -200,6 +226,7 @@ static void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     const realv hx = -Qx / ds;
     const realv hy = -Qy / ds;
     maskv inside = (maskv)(0);
+    UNROLL
     for (int v = 0; v < nv; v++) {
         const realv dot = (ux[v] - Qx) * hx + (uy[v] - Qy) * hy;
         inside = inside | (C[v] & (dot > (realv)(HULL_EPS)));
@@ -220,13 +247,16 @@ static void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     const realv M[9] = {c + (ax * ax) * kk, M01, ay * s,
                         M01, c + (ay * ay) * kk, -(ax * s),
                         -(ay * s), ax * s, c};
+    UNROLL
     for (int col = 0; col < 3; col++) {
         const realv x = R[col], y = R[3 + col], z = R[6 + col];
+        UNROLL
         for (int i = 0; i < 3; i++) {
             const realv v = (M[3 * i] * x + M[3 * i + 1] * y) + M[3 * i + 2] * z;
             R[3 * i + col] = falls ? v : R[3 * i + col];
         }
     }
+    UNROLL
     for (int v = 0; v < nv; v++) {
         const realv x = rx[v], y = ry[v], z = rz[v];
         const realv nx = (M[0] * x + M[1] * y) + M[2] * z;
@@ -254,7 +284,11 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     if (gid >= n_chunks)
         return;
     __global const int *ch = chunks + CH_INTS * gid;
-    __global const int *ib = itab + ch[CH_IBODY];
+#if defined(SPEC_ITAB)
+    itab_ptr ib = spec_itab;
+#else
+    itab_ptr ib = itab + ch[CH_IBODY];
+#endif
     body_t b;
     b.nb = ib[0];
     b.nv = ib[1];
@@ -278,6 +312,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     maskv C[MAX_V];
     realv com0;
     if (!load) {
+        UNROLL
         for (int k = 0; k < 9; k++)
             R[k] = (k % 4 == 0) ? ONE : ZERO;
         p[0] = ZERO;
@@ -285,6 +320,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         pose(&b, g, ns, tab, ns_stride, 0, R, rx, ry, rz);
         p[2] = snap(nv, rz);
         contacts(nv, p[2], rz, cushion, C);
+        UNROLL
         for (int v = 0; v < nv; v++) {
             wx[v] = p[0] + rx[v];
             wy[v] = p[1] + ry[v];
@@ -292,10 +328,13 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         }
         com0 = com_x(&b, wx);
     } else {
+        UNROLL
         for (int k = 0; k < 3; k++)
             p[k] = VLOAD(st, ST_P + k);
+        UNROLL
         for (int k = 0; k < 9; k++)
             R[k] = VLOAD(st, ST_R + k);
+        UNROLL
         for (int v = 0; v < nv; v++) {
             wx[v] = VLOAD(st, ST_W + 3 * v);
             wy[v] = VLOAD(st, ST_W + 3 * v + 1);
@@ -306,6 +345,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     }
     const int recording = ch[CH_REC] >= 0;
     if (recording && !load) {
+        UNROLL
         for (int v = 0; v < nv; v++) {
             VSTORE(wx[v], rc, 4 * v);
             VSTORE(wy[v], rc, 4 * v + 1);
@@ -318,6 +358,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         pose(&b, g, ns, tab, ns_stride, n, R, rx, ry, rz);
         /* friction: mean slip of the previous contacts */
         realv cnt = ZERO, sx = ZERO, sy = ZERO;
+        UNROLL
         for (int v = 0; v < nv; v++) {
             cnt = cnt + MASK_TO_REAL(C[v]);
             sx = sx + (C[v] ? wx[v] - (p[0] + rx[v]) : ZERO);
@@ -334,6 +375,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             p[2] = snap(nv, rz);
             contacts(nv, p[2], rz, cushion, C);
         }
+        UNROLL
         for (int v = 0; v < nv; v++) {
             wx[v] = p[0] + rx[v];
             wy[v] = p[1] + ry[v];
@@ -341,6 +383,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         }
         if (recording) {
             __global REAL *out = rc + (size_t)n * 4 * nv * VW;
+            UNROLL
             for (int v = 0; v < nv; v++) {
                 VSTORE(wx[v], out, 4 * v);
                 VSTORE(wy[v], out, 4 * v + 1);
@@ -350,10 +393,13 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         }
     }
 
+    UNROLL
     for (int k = 0; k < 3; k++)
         VSTORE(p[k], st, ST_P + k);
+    UNROLL
     for (int k = 0; k < 9; k++)
         VSTORE(R[k], st, ST_R + k);
+    UNROLL
     for (int v = 0; v < nv; v++) {
         VSTORE(wx[v], st, ST_W + 3 * v);
         VSTORE(wy[v], st, ST_W + 3 * v + 1);

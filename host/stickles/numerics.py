@@ -40,6 +40,8 @@ def constants(precision: str) -> dict[str, float]:
         "PIO2_LO": math.pi / 2 - float(pio2_hi),
         "BALANCE_EPS": BALANCE_EPS,
         "HULL_EPS": HULL_EPS,
+        "HALF": 0.5,
+        "BIG": 1e30,  # above any squared distance: the hull scan's start value
     }
     for i in range(1, m + 1):
         values[f"S{i}"] = (-1) ** i / math.factorial(2 * i + 1)

@@ -41,6 +41,7 @@ class Packed:
     rec_vectors: int
     max_v: int
     max_bones: int
+    topology: tuple[int, ...] | None  # the body ints, when every job shares them
 
 
 def _body_arrays(job_body, precision):
@@ -60,12 +61,14 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
     itab, rtab, coef, chunks, spans, rec_slots = [], [], [], [], [], []
     n_int = n_real = n_coef = n_rec = 0
     bodies: dict[int, tuple[int, int]] = {}
+    topologies = set()
     worlds: dict[tuple, tuple[int, int]] = {}
     for job in jobs:
         key = id(job.body)
         if key not in bodies:
             bi, br = _body_arrays(job.body, precision)
             bodies[key] = (n_int, n_real)
+            topologies.add(tuple(int(x) for x in bi))
             itab.append(bi)
             rtab.append(br.astype(dt))
             n_int += bi.size
@@ -114,6 +117,7 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         rec_vectors=max(n_rec, 1),
         max_v=max(j.body.n_vertices for j in jobs),
         max_bones=max(len(j.body.bones) for j in jobs),
+        topology=topologies.pop() if len(topologies) == 1 else None,
     )
 
 

@@ -93,17 +93,22 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def build_options(precision: str, vw: int, max_v: int, max_bones: int) -> list[str]:
-    """The -D defines and flags of one program build (no fast-math, no mad)."""
+def build_options(precision: str, vw: int, max_v: int, max_bones: int,
+                  topology: tuple[int, ...] | None = None) -> list[str]:
+    """The -D defines and flags of one program build (no fast-math, no mad).
+
+    topology: the body ints shared by every chunk, built into the program so
+    that the compiler unrolls the body loops (None: read them at run time).
+    """
     real = "float" if precision == "float32" else "double"
     opts = [f"-DREAL={real}", f"-DMASKT={'int' if real == 'float' else 'long'}",
             f"-DVW={vw}", f"-DMAX_V={max_v}", f"-DMAX_BONES={max_bones}",
             f"-DSTICKLE_SOURCE={_source_hash()}"]
     if precision == "float64":
         opts.append("-DUSE_FP64")
+    if topology is not None:
+        opts.append("-DSPEC_ITAB=" + ",".join(str(x) for x in topology))
     k = constants(precision)
-    k["HALF"] = 0.5
-    k["BIG"] = 1e30
     for name, value in sorted(k.items()):
         opts.append(f"-D{name}={hex_literal(value, precision)}")
     opts += ["-cl-fp32-correctly-rounded-divide-sqrt", f"-I{kernels_dir()}"]
@@ -123,7 +128,9 @@ class OpenCLEngine:
     precision: "float32" (default) or "float64" (needs cl_khr_fp64).
     device: 'P:D' or a name substring; vw: stickles per work-item (default from
     the device: its native SIMD width on CPUs, 1 on GPUs); local_size: work-items
-    per work-group (default 1 on CPUs so that small batches use every core).
+    per work-group (default 1 on CPUs so that small batches use every core);
+    specialise: build the body topology into the program when a launch has one
+    (False: always the generic, table-driven kernel).
     """
 
     name = "opencl"
@@ -132,7 +139,8 @@ class OpenCLEngine:
     _programs: dict = {}
 
     def __init__(self, precision: str | None = None, device: str | None = None,
-                 vw: int | None = None, local_size: int | None = None):
+                 vw: int | None = None, local_size: int | None = None,
+                 specialise: bool = True):
         cl = _cl()
         self.precision = precision or self.default_precision
         self.dtype = dtype_of(self.precision)
@@ -142,6 +150,7 @@ class OpenCLEngine:
                 f"device {self.device.name.strip()!r} has no float64 (cl_khr_fp64): "
                 "use --precision float32 or --engine numpy"
             )
+        self.specialise = specialise
         self.vw = vw or _default_vw(self.device, self.precision)
         if self.vw not in (1, 2, 4, 8, 16):
             raise StickleError(f"vector width must be 1, 2, 4, 8 or 16, got {self.vw}")
@@ -163,10 +172,12 @@ class OpenCLEngine:
     def device_name(self) -> str:
         return self.device.name.strip()
 
-    def program(self, max_v: int, max_bones: int) -> _Program:
-        """The built kernel for bodies up to this size (built once per process)."""
+    def program(self, packed: Packed) -> _Program:
+        """The built kernel for this layout's bodies (built once per process)."""
         cl = _cl()
-        opts = build_options(self.precision, self.vw, max_v, max_bones)
+        topology = packed.topology if self.specialise else None
+        opts = build_options(self.precision, self.vw, packed.max_v, packed.max_bones,
+                             topology)
         key = (self.device.int_ptr, tuple(opts))
         if key not in self._programs:
             src = (kernels_dir() / KERNEL_FILE).read_text()
@@ -200,7 +211,7 @@ class OpenCLEngine:
         """Run frames n0+1..n1 for every chunk; returns (fitness, state, rec)."""
         cl = _cl()
         t0 = time.perf_counter()
-        prog = self.program(packed.max_v, packed.max_bones)
+        prog = self.program(packed)
         n_chunks = packed.chunks.shape[0]
         slen = state_len(packed.max_v)
         bufs = [self._buffer("chunks", packed.chunks), self._buffer("itab", packed.itab),

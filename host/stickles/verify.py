@@ -1,0 +1,144 @@
+"""Agreement of the OpenCL kernel with the numpy reference (`stickles verify`).
+
+Two checks, the habit of gymnax's and brax's agreement tests:
+
+* whole trajectories: the same random genomes through both engines with every
+  stickle recorded; a stickle agrees when every vertex position, contact flag
+  and its fitness are bit-identical over all frames. For one that differs, the
+  first frame and quantity where they part, and the size of the difference.
+* one step: states taken from the reference trajectory are loaded into both
+  engines, stepped one frame, and every quantity (p, R, w, contacts) compared;
+  this stays meaningful where bit-identity is lost on some device.
+"""
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .body import Body
+from .engines.base import Job, State
+from .world import World
+
+QUANTITIES = ("p", "R", "w", "contact")
+
+
+@dataclass
+class Divergence:
+    """Where one stickle's two trajectories first part."""
+
+    index: int
+    frame: int
+    quantity: str
+    difference: float
+
+
+@dataclass
+class CaseReport:
+    """Agreement for one (body, world, NS) case."""
+
+    body: str
+    world: str
+    ns: int
+    n: int
+    identical: int
+    divergences: list[Divergence] = field(default_factory=list)
+    max_fitness_difference: float = 0.0
+    step_checks: int = 0
+    step_identical: int = 0
+    step_max_difference: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def fraction(self) -> float:
+        return self.identical / self.n if self.n else 1.0
+
+
+def random_genomes(rng: np.random.Generator, n: int, body: Body, ns: int) -> np.ndarray:
+    """(n, n_dof, ns, 2) genomes with amplitudes in [-1, 1]: every joint moves
+    over its whole range, so contacts, falls and limits are all exercised."""
+    a = rng.uniform(-1.0, 1.0, (n, body.n_dof, ns))
+    phi = rng.uniform(0.0, 1.0, (n, body.n_dof, ns))
+    return np.stack([a, phi], axis=-1)
+
+
+def _first_divergence(i: int, ref, ker, body: Body) -> Divergence:
+    dv = np.abs(ref.vertices[i] - ker.vertices[i])  # (frames+1, nv, 3)
+    dc = ref.contacts[i] != ker.contacts[i]
+    bad = (dv > 0).any(axis=(1, 2)) | dc.any(axis=1)
+    frame = int(np.argmax(bad))
+    if (dv[frame] > 0).any():
+        v, c = np.unravel_index(int(np.argmax(dv[frame])), dv[frame].shape)
+        return Divergence(i, frame, f"{body.vertex_names[v]}.{'xyz'[c]}",
+                          float(dv[frame, v, c]))
+    v = int(np.argmax(dc[frame]))
+    return Divergence(i, frame, f"contact of {body.vertex_names[v]}", 1.0)
+
+
+def _pick_state(traj_job: Job, ref_engine, frames: list[int]) -> list[State]:
+    states, state = [], ref_engine.initial_state(traj_job)
+    for f in sorted(frames):
+        state = ref_engine.advance(traj_job, state, f - state.frame)
+        states.append(state)
+    return states
+
+
+def _compare_states(a: State, b: State) -> dict[str, np.ndarray]:
+    """Per quantity, the max absolute difference per stickle (batch,)."""
+    out = {}
+    for q in QUANTITIES:
+        x = getattr(a, q).astype(np.float64)
+        y = getattr(b, q).astype(np.float64)
+        out[q] = np.abs(x - y).reshape(x.shape[0], -1).max(axis=1)
+    return out
+
+
+def check_case(body: Body, world: World, ns: int, n: int, rng: np.random.Generator,
+               reference, kernel, step_frames: int = 4) -> CaseReport:
+    """Whole-trajectory and one-step agreement of `kernel` with `reference`."""
+    genomes = random_genomes(rng, n, body, ns)
+    job = Job(genomes, body, world, record=tuple(range(n)))
+    ref = reference.evaluate(job)
+    ker = kernel.evaluate(job)
+    same_v = (ref.vertices == ker.vertices).all(axis=(1, 2, 3))
+    same_c = (ref.contacts == ker.contacts).all(axis=(1, 2))
+    same_f = ref.fitness == ker.fitness
+    ok = same_v & same_c & same_f
+    rep = CaseReport(body.name, world.name, ns, n, int(ok.sum()))
+    rep.max_fitness_difference = float(np.abs(ref.fitness - ker.fitness).max())
+    for i in np.flatnonzero(~ok):
+        if same_v[i] and same_c[i]:
+            rep.divergences.append(Divergence(int(i), world.frames, "fitness",
+                                              float(abs(ref.fitness[i] - ker.fitness[i]))))
+        else:
+            rep.divergences.append(_first_divergence(int(i), ref, ker, body))
+    frames = sorted(set(rng.integers(0, world.frames, step_frames).tolist()))
+    plain = Job(genomes, body, world)
+    worst = dict.fromkeys(QUANTITIES, 0.0)
+    for state in _pick_state(plain, reference, frames):
+        a = reference.advance(plain, state, 1)
+        b = kernel.advance(plain, state, 1)
+        diffs = _compare_states(a, b)
+        same = np.ones(n, dtype=bool)
+        for q, d in diffs.items():
+            worst[q] = max(worst[q], float(d.max()))
+            same &= d == 0
+        rep.step_checks += n
+        rep.step_identical += int(same.sum())
+    rep.step_max_difference = worst
+    return rep
+
+
+def verify(cases: Iterable[tuple[Body, World, int]], n: int, seed: int,
+           reference, kernel,
+           progress: Callable[[CaseReport], None] | None = None) -> list[CaseReport]:
+    """Run `check_case` over the cases, `n` stickles in all (split evenly)."""
+    cases = list(cases)
+    rng = np.random.default_rng(seed)
+    per = max(1, -(-n // len(cases)))
+    reports = []
+    for body, world, ns in cases:
+        rep = check_case(body, world, ns, per, rng, reference, kernel)
+        reports.append(rep)
+        if progress is not None:
+            progress(rep)
+    return reports

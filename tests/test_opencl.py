@@ -1,0 +1,269 @@
+"""The OpenCL kernel against the numpy reference: bit for bit (docs/physics.md §5)."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from stickles.body import load_body
+from stickles.engines.base import Job
+from stickles.engines.reference import ReferenceEngine
+from stickles.errors import StickleError
+from stickles.verify import random_genomes
+from stickles.world import load_world
+
+cl = pytest.importorskip("pyopencl")
+from stickles.engines import opencl  # noqa: E402
+
+SHIPPED = ("stickle", "long-limbs", "short-limbs", "asym-leg")
+FRAMES = 120
+
+# A body the code has never seen: another topology (a tail, no head, one arm),
+# other lengths, limits and masses, an offset attachment on a child.
+ODD_BODY = """
+name = "odd"
+[[bone]]
+name = "trunk"
+length = 0.5
+mass = 20.0
+direction = [0, 0, 1]
+[[bone]]
+name = "tail"
+parent = "trunk"
+attach = "start"
+offset = [-0.1, 0, 0.05]
+length = 0.7
+mass = 4.0
+direction = [-1, 0, -1]
+  [[bone.dof]]
+  name = "tail_swing"
+  axis = "z"
+  lo = -60
+  neutral = 0
+  hi = 60
+  group = "head"
+  [[bone.dof]]
+  name = "tail_lift"
+  axis = "y"
+  lo = -30
+  neutral = 10
+  hi = 80
+  group = "head"
+[[bone]]
+name = "arm"
+parent = "trunk"
+offset = [0, 0.25, 0]
+length = 0.8
+mass = 3.0
+direction = [0, 0, -1]
+  [[bone.dof]]
+  name = "arm_flex"
+  axis = "y"
+  lo = -170
+  neutral = -20
+  hi = 40
+  group = "left_arm"
+[[bone]]
+name = "hand"
+parent = "arm"
+offset = [0.05, 0, 0]
+length = 0.2
+mass = 0.5
+direction = [1, 0, 0]
+  [[bone.dof]]
+  name = "wrist"
+  axis = "x"
+  lo = -90
+  neutral = 0
+  hi = 90
+  group = "left_arm"
+[[bone]]
+name = "leg"
+parent = "trunk"
+attach = "start"
+length = 0.9
+mass = 9.0
+direction = [0, -0.2, -1]
+  [[bone.dof]]
+  name = "hip"
+  axis = "y"
+  lo = -120
+  neutral = 0
+  hi = 30
+  group = "right_leg"
+  [[bone.dof]]
+  name = "hip_out"
+  axis = "x"
+  lo = -40
+  neutral = 0
+  hi = 10
+  group = "right_leg"
+"""
+
+
+@pytest.fixture(scope="module")
+def odd_body(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bodies") / "odd.toml"
+    path.write_text(ODD_BODY)
+    return load_body(path)
+
+
+def _job(body, world_name, ns, n=12, seed=0, frames=FRAMES):
+    rng = np.random.default_rng(seed)
+    world = load_world(world_name).with_frames(frames)
+    return Job(random_genomes(rng, n, body, ns), body, world, record=tuple(range(n)))
+
+
+def _assert_identical(ref, ker):
+    np.testing.assert_array_equal(ker.fitness, ref.fitness)
+    np.testing.assert_array_equal(ker.vertices, ref.vertices)
+    np.testing.assert_array_equal(ker.contacts, ref.contacts)
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("world", ["rotating", "torso-locked"])
+@pytest.mark.parametrize("body", SHIPPED)
+def test_shipped_bodies_bit_identical(precision, world, body):
+    job = _job(load_body(body), world, ns=3)
+    ref = ReferenceEngine(precision).evaluate(job)
+    ker = opencl.OpenCLEngine(precision).evaluate(job)
+    assert ker.contacts.any() and (ref.fitness != 0).all()
+    _assert_identical(ref, ker)
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("world", ["rotating", "torso-locked"])
+def test_unseen_body_bit_identical(precision, world, odd_body):
+    job = _job(odd_body, world, ns=2, frames=200)
+    ref = ReferenceEngine(precision).evaluate(job)
+    for specialise in (True, False):
+        ker = opencl.OpenCLEngine(precision, specialise=specialise).evaluate(job)
+        _assert_identical(ref, ker)
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_mixed_launch_equals_separate_runs(precision, odd_body):
+    """Bodies, worlds and NS mixed in ONE launch give each job's own bits."""
+    jobs = [
+        _job(load_body("stickle"), "rotating", 2, n=5, seed=1),
+        _job(odd_body, "torso-locked", 15, n=9, seed=2),
+        _job(load_body("long-limbs"), "torso-locked", 3, n=3, seed=3, frames=80),
+    ]
+    eng = opencl.OpenCLEngine(precision)
+    together = eng.evaluate_many(jobs)
+    for job, got in zip(jobs, together, strict=True):
+        _assert_identical(ReferenceEngine(precision).evaluate(job), got)
+
+
+@pytest.mark.parametrize("vw", [1, 2, 16])
+def test_vector_widths_agree(vw):
+    job = _job(load_body("stickle"), "rotating", 3, n=7)
+    ref = ReferenceEngine("float32").evaluate(job)
+    _assert_identical(ref, opencl.OpenCLEngine("float32", vw=vw).evaluate(job))
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_one_step_from_a_loaded_state(precision):
+    """Step-wise agreement: the same state in, one frame, every quantity equal."""
+    job = _job(load_body("stickle"), "rotating", 3, n=10)
+    job = Job(job.genomes, job.body, job.world)
+    ref_eng = ReferenceEngine(precision)
+    ker_eng = opencl.OpenCLEngine(precision)
+    state = ref_eng.advance(job, ref_eng.initial_state(job), 37)
+    a = ref_eng.advance(job, state, 1)
+    b = ker_eng.advance(job, state, 1)
+    assert b.frame == a.frame == 38
+    for q in ("p", "R", "w", "contact", "com0"):
+        np.testing.assert_array_equal(getattr(b, q), getattr(a, q), err_msg=q)
+    # and the kernel's own initial state equals the reference's
+    s0 = ker_eng.initial_state(job)
+    np.testing.assert_array_equal(s0.w, ref_eng.initial_state(job).w)
+
+
+def test_recorded_kernel_trajectories_keep_invariants():
+    body = load_body("stickle")
+    job = _job(body, "rotating", 3, n=8, frames=300)
+    ev = opencl.OpenCLEngine("float64").evaluate(job)
+    v = ev.vertices
+    assert np.abs(v[..., 2].min(axis=2)).max() <= 1e-9
+    for bone in body.bones:
+        seg = np.linalg.norm(v[:, :, bone.end] - v[:, :, bone.start], axis=-1)
+        np.testing.assert_allclose(seg, bone.length, rtol=1e-9)
+
+
+def test_zero_genome_stands_still():
+    body = load_body("stickle")
+    g = np.zeros((3, body.n_dof, 3, 2))
+    for world in ("rotating", "torso-locked"):
+        job = Job(g, body, load_world(world).with_frames(60), record=(0,))
+        ev = opencl.OpenCLEngine("float32").evaluate(job)
+        assert (ev.fitness == 0).all()
+        assert (ev.vertices[0] == ev.vertices[0, :1]).all()
+
+
+def test_cold_cache_build_then_cached(tmp_path):
+    """A build with an empty PoCL cache works; a second process needs no compile."""
+    script = textwrap.dedent("""
+        import time, numpy as np
+        from stickles.body import load_body
+        from stickles.world import load_world
+        from stickles.engines.base import Job
+        from stickles.engines.opencl import OpenCLEngine
+        e = OpenCLEngine("float32")
+        job = Job(np.zeros((2, 18, 2, 2)), load_body("stickle"),
+                  load_world("rotating").with_frames(3))
+        t = time.perf_counter(); e.evaluate(job); print(time.perf_counter() - t)
+    """)
+    env = dict(os.environ, POCL_CACHE_DIR=str(tmp_path / "pocl"))
+    if "PoCL" not in opencl.select_device(None).platform.version:
+        pytest.skip("the default device is not PoCL")
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", script], env=env, check=True,
+                             capture_output=True, text=True)
+        return float(out.stdout.strip().splitlines()[-1])
+
+    cold = run()
+    assert any((tmp_path / "pocl").rglob("*.so")), "PoCL cached no binary"
+    warm = run()
+    assert warm < cold / 3, (cold, warm)
+
+
+def test_build_failure_names_log_and_options(tmp_path, monkeypatch):
+    (tmp_path / opencl.KERNEL_FILE).write_text("__kernel void stickleworld( {")
+    monkeypatch.setattr(opencl, "kernels_dir", lambda: tmp_path)
+    eng = opencl.OpenCLEngine("float32", vw=2)
+    job = _job(load_body("stickle"), "rotating", 2, n=2, frames=2)
+    with pytest.raises(StickleError) as e:
+        eng.evaluate(job)
+    msg = str(e.value)
+    assert "failed" in msg and "-DVW=2" in msg and "error" in msg.lower()
+
+
+def test_unknown_device_lists_devices():
+    with pytest.raises(StickleError, match="no OpenCL device matches 'no-such-gpu'"):
+        opencl.OpenCLEngine("float32", device="no-such-gpu")
+
+
+def test_no_platform_is_one_clear_message(monkeypatch):
+    def none():
+        raise cl.LogicError("clGetPlatformIDs failed: PLATFORM_NOT_FOUND_KHR")
+
+    monkeypatch.setattr(cl, "get_platforms", none)
+    with pytest.raises(StickleError, match="no OpenCL platform found.*--engine numpy"):
+        opencl.select_device(None)
+
+
+def test_float64_refused_without_fp64(monkeypatch):
+    real = opencl.select_device(None)
+
+    class NoFp64:
+        name = real.name
+        extensions = real.extensions.replace("cl_khr_fp64", "")
+
+    monkeypatch.setattr(opencl, "select_device", lambda spec: NoFp64())
+    with pytest.raises(StickleError, match="has no float64.*--engine numpy"):
+        opencl.OpenCLEngine("float64")
