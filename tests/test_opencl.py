@@ -222,8 +222,13 @@ def test_cold_cache_build_then_cached(tmp_path):
         pytest.skip("the default device is not PoCL")
 
     def run():
-        out = subprocess.run([sys.executable, "-c", script], env=env, check=True,
-                             capture_output=True, text=True)
+        out = subprocess.run(
+            [sys.executable, "-c", script],
+            env=env,
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         return float(out.stdout.strip().splitlines()[-1])
 
     cold = run()

@@ -17,8 +17,16 @@ from .tomlio import read_toml
 
 GROUPS = ("head", "left_arm", "right_arm", "left_leg", "right_leg")
 AXES = {"x": 0, "y": 1, "z": 2}
-_BONE_KEYS = {"name", "parent", "length", "mass", "attach", "offset", "direction",
-              "dof"}
+_BONE_KEYS = {
+    "name",
+    "parent",
+    "length",
+    "mass",
+    "attach",
+    "offset",
+    "direction",
+    "dof",
+}
 _ROOT_KEYS = {"name", "length", "mass", "direction"}
 _DOF_KEYS = {"name", "axis", "lo", "neutral", "hi", "group"}
 
@@ -117,7 +125,12 @@ def _vector(path, bone, key, value, unit=False) -> tuple[float, float, float]:
 def _check_keys(path, bone, table, allowed, required, what="") -> None:
     for key in table:
         if key not in allowed:
-            _fail(path, bone, key, f"unknown key{what} (known: {', '.join(sorted(allowed))})")
+            _fail(
+                path,
+                bone,
+                key,
+                f"unknown key{what} (known: {', '.join(sorted(allowed))})",
+            )
     for key in sorted(required):
         if key not in table:
             _fail(path, bone, key, f"missing{what}")
@@ -132,17 +145,29 @@ def _parse_dof(path, bone_name, bone_index, table) -> Dof:
         _fail(path, bone_name, "dof.name", f"must be a string, got {name!r}")
     axis = table["axis"]
     if axis not in AXES:
-        _fail(path, bone_name, f"dof {name!r}: axis", f"must be x, y or z, got {axis!r}")
+        _fail(
+            path, bone_name, f"dof {name!r}: axis", f"must be x, y or z, got {axis!r}"
+        )
     group = table["group"]
     if group not in GROUPS:
-        _fail(path, bone_name, f"dof {name!r}: group",
-              f"must be one of {', '.join(GROUPS)}, got {group!r}")
-    lo, neutral, hi = (_number(path, bone_name, f"dof {name!r}: {k}", table[k])
-                       for k in ("lo", "neutral", "hi"))
+        _fail(
+            path,
+            bone_name,
+            f"dof {name!r}: group",
+            f"must be one of {', '.join(GROUPS)}, got {group!r}",
+        )
+    lo, neutral, hi = (
+        _number(path, bone_name, f"dof {name!r}: {k}", table[k])
+        for k in ("lo", "neutral", "hi")
+    )
     if not -180 <= lo <= neutral <= hi <= 180:
-        _fail(path, bone_name, f"dof {name!r}",
-              f"needs -180 <= lo <= neutral <= hi <= 180, got lo={lo:g}, "
-              f"neutral={neutral:g}, hi={hi:g}")
+        _fail(
+            path,
+            bone_name,
+            f"dof {name!r}",
+            f"needs -180 <= lo <= neutral <= hi <= 180, got lo={lo:g}, "
+            f"neutral={neutral:g}, hi={hi:g}",
+        )
     return Dof(name, bone_index, AXES[axis], lo, neutral, hi, group)
 
 
@@ -153,19 +178,30 @@ def _parent_first(path: Path, raw: list[dict[str, Any]]) -> list[dict[str, Any]]
             _fail(path, name, "name", "appears more than once")
     roots = [b["name"] for b in raw if "parent" not in b]
     if len(roots) != 1:
-        _fail(path, None, None,
-              f"needs exactly one root bone (without a parent), found {roots or 'none'}")
+        _fail(
+            path,
+            None,
+            None,
+            f"needs exactly one root bone (without a parent), found {roots or 'none'}",
+        )
     for b in raw:
         if "parent" in b and b["parent"] not in names:
             _fail(path, b["name"], "parent", f"unknown bone {b['parent']!r}")
     order, placed = [], set()
     while len(order) < len(raw):
-        ready = [b for b in raw if b["name"] not in placed
-                 and ("parent" not in b or b["parent"] in placed)]
+        ready = [
+            b
+            for b in raw
+            if b["name"] not in placed and ("parent" not in b or b["parent"] in placed)
+        ]
         if not ready:
             stuck = [b["name"] for b in raw if b["name"] not in placed]
-            _fail(path, stuck[0], "parent",
-                  f"the parents form a cycle among {', '.join(stuck)}")
+            _fail(
+                path,
+                stuck[0],
+                "parent",
+                f"the parents form a cycle among {', '.join(stuck)}",
+            )
         order.append(ready[0])
         placed.add(ready[0]["name"])
     return order
@@ -192,11 +228,13 @@ def parse_body(table: dict[str, Any], path: Path) -> Body:
         name = b["name"]
         root = "parent" not in b
         if root:
-            _check_keys(path, name, b, _ROOT_KEYS, _ROOT_KEYS - {"name"},
-                        " for the root bone")
+            _check_keys(
+                path, name, b, _ROOT_KEYS, _ROOT_KEYS - {"name"}, " for the root bone"
+            )
         else:
-            _check_keys(path, name, b, _BONE_KEYS,
-                        {"parent", "length", "mass", "direction"})
+            _check_keys(
+                path, name, b, _BONE_KEYS, {"parent", "length", "mass", "direction"}
+            )
         length = _number(path, name, "length", b["length"], positive=True)
         mass = _number(path, name, "mass", b["mass"], positive=True)
         direction = _vector(path, name, "direction", b["direction"], unit=True)
@@ -224,8 +262,20 @@ def parse_body(table: dict[str, Any], path: Path) -> Body:
             _fail(path, name, "dof", "missing: a joint needs at least one dof")
         dofs.extend(_parse_dof(path, name, bi, d) for d in raw_dofs)
         vertex_names.append(f"{name}.end")
-        bones.append(Bone(name, parent, length, mass, attach, offset, direction,
-                          start, len(vertex_names) - 1, base))
+        bones.append(
+            Bone(
+                name,
+                parent,
+                length,
+                mass,
+                attach,
+                offset,
+                direction,
+                start,
+                len(vertex_names) - 1,
+                base,
+            )
+        )
         index[name] = bi
     dof_names = [d.name for d in dofs]
     for d in dofs:

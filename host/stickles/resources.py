@@ -41,6 +41,5 @@ def resolve_named(kind: str, name_or_path: str | Path) -> Path:
     known = sorted(p.stem for p in (configs_dir() / kind).glob("*.toml"))
     label = {"bodies": "body"}.get(kind, kind.rstrip("s"))
     raise StickleError(
-        f"unknown {label} {text!r}: "
-        f"give a .toml file or one of {', '.join(known)}"
+        f"unknown {label} {text!r}: give a .toml file or one of {', '.join(known)}"
     )

@@ -60,8 +60,9 @@ def body_tables(body: Body, precision: str) -> BodyTables:
         base=np.array([b.base for b in bones], dtype=np.int32),
         has_offset=np.array([any(b.offset) for b in bones], dtype=np.int32),
         offset=np.array([b.offset for b in bones], dtype=np.float64).astype(dt),
-        ldir=np.array([[b.length * c for c in b.direction] for b in bones],
-                      dtype=np.float64).astype(dt),
+        ldir=np.array(
+            [[b.length * c for c in b.direction] for b in bones], dtype=np.float64
+        ).astype(dt),
         dof_first=np.array(first, dtype=np.int32),
         dof_count=np.array(count, dtype=np.int32),
         weight=np.array([0.5 * b.mass / total for b in bones]).astype(dt),
@@ -94,7 +95,9 @@ def check_genomes(genomes: np.ndarray, body: Body) -> np.ndarray:
     return g
 
 
-def gene_coefficients(genomes: np.ndarray, precision: str) -> tuple[np.ndarray, np.ndarray]:
+def gene_coefficients(
+    genomes: np.ndarray, precision: str
+) -> tuple[np.ndarray, np.ndarray]:
     """A = a*cos(2*pi*phi), B = a*sin(2*pi*phi), each (batch, n_dof, ns)."""
     a = genomes[..., 0]
     phi = 2.0 * np.pi * genomes[..., 1]

@@ -44,8 +44,13 @@ def _describe(hint: Any) -> str:
         return "one of " + ", ".join(repr(a) for a in typing.get_args(hint))
     if typing.get_origin(hint) in (typing.Union, types.UnionType):
         return " or ".join(_describe(h) for h in typing.get_args(hint))
-    return {float: "a number", int: "an integer", bool: "true or false",
-            str: "a string", type(None): "absent"}.get(hint, str(hint))
+    return {
+        float: "a number",
+        int: "an integer",
+        bool: "true or false",
+        str: "a string",
+        type(None): "absent",
+    }.get(hint, str(hint))
 
 
 def build(cls: type, table: dict[str, Any], where: str) -> Any:

@@ -68,8 +68,9 @@ def _first_divergence(i: int, ref, ker, body: Body) -> Divergence:
     frame = int(np.argmax(bad))
     if (dv[frame] > 0).any():
         v, c = np.unravel_index(int(np.argmax(dv[frame])), dv[frame].shape)
-        return Divergence(i, frame, f"{body.vertex_names[v]}.{'xyz'[c]}",
-                          float(dv[frame, v, c]))
+        return Divergence(
+            i, frame, f"{body.vertex_names[v]}.{'xyz'[c]}", float(dv[frame, v, c])
+        )
     v = int(np.argmax(dc[frame]))
     return Divergence(i, frame, f"contact of {body.vertex_names[v]}", 1.0)
 
@@ -92,8 +93,16 @@ def _compare_states(a: State, b: State) -> dict[str, np.ndarray]:
     return out
 
 
-def check_case(body: Body, world: World, ns: int, n: int, rng: np.random.Generator,
-               reference, kernel, step_frames: int = 4) -> CaseReport:
+def check_case(
+    body: Body,
+    world: World,
+    ns: int,
+    n: int,
+    rng: np.random.Generator,
+    reference,
+    kernel,
+    step_frames: int = 4,
+) -> CaseReport:
     """Whole-trajectory and one-step agreement of `kernel` with `reference`."""
     genomes = random_genomes(rng, n, body, ns)
     job = Job(genomes, body, world, record=tuple(range(n)))
@@ -107,8 +116,14 @@ def check_case(body: Body, world: World, ns: int, n: int, rng: np.random.Generat
     rep.max_fitness_difference = float(np.abs(ref.fitness - ker.fitness).max())
     for i in np.flatnonzero(~ok):
         if same_v[i] and same_c[i]:
-            rep.divergences.append(Divergence(int(i), world.frames, "fitness",
-                                              float(abs(ref.fitness[i] - ker.fitness[i]))))
+            rep.divergences.append(
+                Divergence(
+                    int(i),
+                    world.frames,
+                    "fitness",
+                    float(abs(ref.fitness[i] - ker.fitness[i])),
+                )
+            )
         else:
             rep.divergences.append(_first_divergence(int(i), ref, ker, body))
     frames = sorted(set(rng.integers(0, world.frames, step_frames).tolist()))
@@ -128,9 +143,14 @@ def check_case(body: Body, world: World, ns: int, n: int, rng: np.random.Generat
     return rep
 
 
-def verify(cases: Iterable[tuple[Body, World, int]], n: int, seed: int,
-           reference, kernel,
-           progress: Callable[[CaseReport], None] | None = None) -> list[CaseReport]:
+def verify(
+    cases: Iterable[tuple[Body, World, int]],
+    n: int,
+    seed: int,
+    reference,
+    kernel,
+    progress: Callable[[CaseReport], None] | None = None,
+) -> list[CaseReport]:
     """Run `check_case` over the cases, `n` stickles in all (split evenly)."""
     cases = list(cases)
     rng = np.random.default_rng(seed)

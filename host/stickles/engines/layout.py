@@ -47,8 +47,10 @@ class Packed:
 def _body_arrays(job_body, precision):
     t = body_tables(job_body, precision)
     nb = len(t.parent)
-    ints = np.stack([t.parent, t.start, t.end, t.base, t.has_offset, t.dof_first,
-                     t.dof_count], axis=1)
+    ints = np.stack(
+        [t.parent, t.start, t.end, t.base, t.has_offset, t.dof_first, t.dof_count],
+        axis=1,
+    )
     itab = np.concatenate([[nb, t.n_vertices], ints.ravel(), t.axis]).astype(np.int32)
     reals = np.concatenate([t.offset, t.ldir, t.weight[:, None]], axis=1)
     dofs = np.stack([t.neutral, t.up, t.down], axis=1)
@@ -101,9 +103,19 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
                 rec = n_rec
                 slot_of[c] = rec
                 n_rec += (frames + 1) * 4 * job.body.n_vertices
-            chunks.append([bodies[key][0], bodies[key][1], worlds[wkey][0], ns,
-                           n_coef + c * g.shape[1], rec, worlds[wkey][1],
-                           int(job.world.rotation), frames])
+            chunks.append(
+                [
+                    bodies[key][0],
+                    bodies[key][1],
+                    worlds[wkey][0],
+                    ns,
+                    n_coef + c * g.shape[1],
+                    rec,
+                    worlds[wkey][1],
+                    int(job.world.rotation),
+                    frames,
+                ]
+            )
         rec_slots.append([(slot_of[i // vw], i % vw) for i in job.record])
         coef.append(g.ravel())
         n_coef += g.shape[0] * g.shape[1]
@@ -121,22 +133,24 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
     )
 
 
-def state_to_lanes(state: State, n_chunks: int, vw: int, max_v: int,
-                   dtype: type) -> np.ndarray:
+def state_to_lanes(
+    state: State, n_chunks: int, vw: int, max_v: int, dtype: type
+) -> np.ndarray:
     """A batch-first State as the kernel's (n_chunks, state_len, vw) array."""
     batch, nv = state.w.shape[:2]
     out = np.zeros((n_chunks * vw, state_len(max_v)), dtype=dtype)
     out[:batch, 0:3] = state.p
     out[:batch, 3:12] = state.R.reshape(batch, 9)
-    out[:batch, 12:12 + 3 * nv] = state.w.reshape(batch, 3 * nv)
+    out[:batch, 12 : 12 + 3 * nv] = state.w.reshape(batch, 3 * nv)
     c0 = 12 + 3 * max_v
-    out[:batch, c0:c0 + nv] = state.contact
+    out[:batch, c0 : c0 + nv] = state.contact
     out[:batch, c0 + max_v] = state.com0
     return out.reshape(n_chunks, vw, -1).transpose(0, 2, 1).copy()
 
 
-def lanes_to_state(lanes: np.ndarray, frame: int, batch: int, nv: int,
-                   max_v: int) -> State:
+def lanes_to_state(
+    lanes: np.ndarray, frame: int, batch: int, nv: int, max_v: int
+) -> State:
     """The inverse of `state_to_lanes` for the first `batch` lanes."""
     flat = lanes.transpose(0, 2, 1).reshape(-1, lanes.shape[1])[:batch]
     c0 = 12 + 3 * max_v
@@ -144,7 +158,7 @@ def lanes_to_state(lanes: np.ndarray, frame: int, batch: int, nv: int,
         frame=frame,
         p=flat[:, 0:3].copy(),
         R=flat[:, 3:12].reshape(batch, 3, 3).copy(),
-        w=flat[:, 12:12 + 3 * nv].reshape(batch, nv, 3).copy(),
-        contact=flat[:, c0:c0 + nv] > 0,
+        w=flat[:, 12 : 12 + 3 * nv].reshape(batch, nv, 3).copy(),
+        contact=flat[:, c0 : c0 + nv] > 0,
         com0=flat[:, c0 + max_v].copy(),
     )

@@ -31,7 +31,9 @@ def _cl():
     try:
         import pyopencl as cl
     except ImportError as e:
-        raise StickleError(f"pyopencl is not importable ({e}); use --engine numpy") from None
+        raise StickleError(
+            f"pyopencl is not importable ({e}); use --engine numpy"
+        ) from None
     return cl
 
 
@@ -57,8 +59,11 @@ def select_device(spec: str | None = None):
         platforms = cl.get_platforms()
     except cl.Error:
         platforms = []
-    devices = [(pi, di, d) for pi, p in enumerate(platforms)
-               for di, d in enumerate(p.get_devices())]
+    devices = [
+        (pi, di, d)
+        for pi, p in enumerate(platforms)
+        for di, d in enumerate(p.get_devices())
+    ]
     if not devices:
         raise StickleError(_NO_PLATFORM)
     spec = spec if spec is not None else os.environ.get("PYOPENCL_CTX")
@@ -66,7 +71,10 @@ def select_device(spec: str | None = None):
         for pi, di, d in devices:
             if spec in (f"{pi}:{di}", str(pi) if len(devices) == 1 else None):
                 return d
-            if spec.lower() in d.name.lower() or spec.lower() in d.platform.name.lower():
+            if (
+                spec.lower() in d.name.lower()
+                or spec.lower() in d.platform.name.lower()
+            ):
                 return d
         known = "; ".join(f"{s} = {n}" for s, n in list_devices())
         raise StickleError(f"no OpenCL device matches {spec!r} (devices: {known})")
@@ -80,8 +88,11 @@ def _default_vw(device, precision: str) -> int:
     cl = _cl()
     if not device.type & cl.device_type.CPU:
         return 1
-    width = (device.native_vector_width_float if precision == "float32"
-             else device.native_vector_width_double)
+    width = (
+        device.native_vector_width_float
+        if precision == "float32"
+        else device.native_vector_width_double
+    )
     return max(1, min(16, int(width)))
 
 
@@ -93,17 +104,27 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def build_options(precision: str, vw: int, max_v: int, max_bones: int,
-                  topology: tuple[int, ...] | None = None) -> list[str]:
+def build_options(
+    precision: str,
+    vw: int,
+    max_v: int,
+    max_bones: int,
+    topology: tuple[int, ...] | None = None,
+) -> list[str]:
     """The -D defines and flags of one program build (no fast-math, no mad).
 
     topology: the body ints shared by every chunk, built into the program so
     that the compiler unrolls the body loops (None: read them at run time).
     """
     real = "float" if precision == "float32" else "double"
-    opts = [f"-DREAL={real}", f"-DMASKT={'int' if real == 'float' else 'long'}",
-            f"-DVW={vw}", f"-DMAX_V={max_v}", f"-DMAX_BONES={max_bones}",
-            f"-DSTICKLE_SOURCE={_source_hash()}"]
+    opts = [
+        f"-DREAL={real}",
+        f"-DMASKT={'int' if real == 'float' else 'long'}",
+        f"-DVW={vw}",
+        f"-DMAX_V={max_v}",
+        f"-DMAX_BONES={max_bones}",
+        f"-DSTICKLE_SOURCE={_source_hash()}",
+    ]
     if precision == "float64":
         opts.append("-DUSE_FP64")
     if topology is not None:
@@ -138,9 +159,14 @@ class OpenCLEngine:
     _contexts: dict = {}
     _programs: dict = {}
 
-    def __init__(self, precision: str | None = None, device: str | None = None,
-                 vw: int | None = None, local_size: int | None = None,
-                 specialise: bool = True):
+    def __init__(
+        self,
+        precision: str | None = None,
+        device: str | None = None,
+        vw: int | None = None,
+        local_size: int | None = None,
+        specialise: bool = True,
+    ):
         cl = _cl()
         self.precision = precision or self.default_precision
         self.dtype = dtype_of(self.precision)
@@ -160,7 +186,8 @@ class OpenCLEngine:
         if key not in self._contexts:
             ctx = cl.Context([self.device])
             queue = cl.CommandQueue(
-                ctx, properties=cl.command_queue_properties.PROFILING_ENABLE)
+                ctx, properties=cl.command_queue_properties.PROFILING_ENABLE
+            )
             self._contexts[key] = (ctx, queue)
         self.ctx, self.queue = self._contexts[key]
         self._buffers: dict[str, tuple[int, object]] = {}
@@ -176,8 +203,9 @@ class OpenCLEngine:
         """The built kernel for this layout's bodies (built once per process)."""
         cl = _cl()
         topology = packed.topology if self.specialise else None
-        opts = build_options(self.precision, self.vw, packed.max_v, packed.max_bones,
-                             topology)
+        opts = build_options(
+            self.precision, self.vw, packed.max_v, packed.max_bones, topology
+        )
         key = (self.device.int_ptr, tuple(opts))
         if key not in self._programs:
             src = (kernels_dir() / KERNEL_FILE).read_text()
@@ -189,8 +217,9 @@ class OpenCLEngine:
                     f"building {KERNEL_FILE} for {self.device_name} failed.\n"
                     f"options: {' '.join(opts)}\n{e}"
                 ) from None
-            self._programs[key] = _Program(prg.stickleworld, opts,
-                                           time.perf_counter() - t0)
+            self._programs[key] = _Program(
+                prg.stickleworld, opts, time.perf_counter() - t0
+            )
             self.last_build_seconds = self._programs[key].build_seconds
         return self._programs[key]
 
@@ -206,16 +235,21 @@ class OpenCLEngine:
             cl.enqueue_copy(self.queue, buf, np.ascontiguousarray(array))
         return buf
 
-    def _launch(self, packed: Packed, n0: int, n1: int,
-                state: np.ndarray | None = None):
+    def _launch(
+        self, packed: Packed, n0: int, n1: int, state: np.ndarray | None = None
+    ):
         """Run frames n0+1..n1 for every chunk; returns (fitness, state, rec)."""
         cl = _cl()
         t0 = time.perf_counter()
         prog = self.program(packed)
         n_chunks = packed.chunks.shape[0]
         slen = state_len(packed.max_v)
-        bufs = [self._buffer("chunks", packed.chunks), self._buffer("itab", packed.itab),
-                self._buffer("rtab", packed.rtab), self._buffer("coef", packed.coef)]
+        bufs = [
+            self._buffer("chunks", packed.chunks),
+            self._buffer("itab", packed.itab),
+            self._buffer("rtab", packed.rtab),
+            self._buffer("coef", packed.coef),
+        ]
         item = self.dtype().itemsize * self.vw
         st = self._buffer("state", state, n_chunks * slen * item)
         fit = self._buffer("fitness", None, n_chunks * item)
@@ -223,9 +257,19 @@ class OpenCLEngine:
         ls = self.local_size
         gsize = -(-n_chunks // ls) * ls
         host = time.perf_counter() - t0
-        ev = prog.kernel(self.queue, (gsize,), (ls,), *bufs, st, fit, rec,
-                         np.int32(state is not None), np.int32(n0), np.int32(n1),
-                         np.int32(n_chunks))
+        ev = prog.kernel(
+            self.queue,
+            (gsize,),
+            (ls,),
+            *bufs,
+            st,
+            fit,
+            rec,
+            np.int32(state is not None),
+            np.int32(n0),
+            np.int32(n1),
+            np.int32(n_chunks),
+        )
         ev.wait()
         t1 = time.perf_counter()
         fitness = np.empty(n_chunks * self.vw, dtype=self.dtype)
@@ -249,15 +293,22 @@ class OpenCLEngine:
         fitness, _, recs = self._launch(packed, 0, n1)
         t1 = time.perf_counter()
         out = []
-        for job, (c0, nc), slots in zip(jobs, packed.spans, packed.rec_slots,
-                                        strict=True):
-            f = fitness[c0 * self.vw: c0 * self.vw + job.batch].astype(np.float64)
+        for job, (c0, _), slots in zip(
+            jobs, packed.spans, packed.rec_slots, strict=True
+        ):
+            f = fitness[c0 * self.vw : c0 * self.vw + job.batch].astype(np.float64)
             if not slots:
                 out.append(Evaluation(f))
                 continue
             nv, frames = job.body.n_vertices, job.world.frames
-            tr = np.stack([recs[off: off + (frames + 1) * 4 * nv, lane]
-                           .reshape(frames + 1, nv, 4) for off, lane in slots])
+            tr = np.stack(
+                [
+                    recs[off : off + (frames + 1) * 4 * nv, lane].reshape(
+                        frames + 1, nv, 4
+                    )
+                    for off, lane in slots
+                ]
+            )
             out.append(Evaluation(f, tr[..., :3].copy(), tr[..., 3] > 0))
         self.last_host_seconds += pack_seconds + (time.perf_counter() - t1)
         return out
@@ -275,8 +326,10 @@ class OpenCLEngine:
         n0 = 0 if state is None else state.frame
         lanes_in = None
         if state is not None:
-            lanes_in = state_to_lanes(state, n_chunks, self.vw, packed.max_v,
-                                      self.dtype)
+            lanes_in = state_to_lanes(
+                state, n_chunks, self.vw, packed.max_v, self.dtype
+            )
         _, lanes, _ = self._launch(packed, n0, n0 + frames, lanes_in)
-        return lanes_to_state(lanes, n0 + frames, job.batch, job.body.n_vertices,
-                              packed.max_v)
+        return lanes_to_state(
+            lanes, n0 + frames, job.batch, job.body.n_vertices, packed.max_v
+        )

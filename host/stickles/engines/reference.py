@@ -23,7 +23,9 @@ def _min(a, b):
     return np.where(a < b, a, b)
 
 
-def sincos(x: np.ndarray, k: dict[str, float], dt: type) -> tuple[np.ndarray, np.ndarray]:
+def sincos(
+    x: np.ndarray, k: dict[str, float], dt: type
+) -> tuple[np.ndarray, np.ndarray]:
     """The recipe's polynomial sin and cos of x, |x| <= pi (physics.md §5)."""
     one = dt(1)
     n = ((x > dt(k["PIO4"])).astype(dt) + (x > dt(k["PIO4_3"])).astype(dt)) - (
@@ -62,8 +64,11 @@ class _Rollout:
         self.batch = job.batch
         self.ns = job.ns
         self.pairs = np.array(
-            [(i, j) for i in range(self.body.n_vertices)
-             for j in range(i, self.body.n_vertices)]
+            [
+                (i, j)
+                for i in range(self.body.n_vertices)
+                for j in range(i, self.body.n_vertices)
+            ]
         )
 
     def angles(self, n: int) -> np.ndarray:
@@ -145,16 +150,16 @@ class _Rollout:
         G = self.com(r)
         ux = r[0] - G[0]
         uy = r[1] - G[1]
-        I, J = self.pairs[:, 0], self.pairs[:, 1]
-        ex = ux[J] - ux[I]
-        ey = uy[J] - uy[I]
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        ex = ux[j] - ux[i]
+        ey = uy[j] - uy[i]
         ee = ex * ex + ey * ey
         pos = ee > zero
-        t = np.where(pos, -(ux[I] * ex + uy[I] * ey) / np.where(pos, ee, one), zero)
+        t = np.where(pos, -(ux[i] * ex + uy[i] * ey) / np.where(pos, ee, one), zero)
         t = _min(_max(t, zero), one)
-        qx = ux[I] + t * ex
-        qy = uy[I] + t * ey
-        d2 = np.where(C[I] & C[J], qx * qx + qy * qy, np.inf)
+        qx = ux[i] + t * ex
+        qy = uy[i] + t * ey
+        d2 = np.where(C[i] & C[j], qx * qx + qy * qy, np.inf)
         best = np.argmin(d2, axis=0)[None]
         Qx = np.take_along_axis(qx, best, 0)[0]
         Qy = np.take_along_axis(qy, best, 0)[0]
@@ -177,9 +182,11 @@ class _Rollout:
         ax, ay = -hy, hx
         kk = one - c
         M01 = (ax * ay) * kk
-        M = ((c + (ax * ax) * kk, M01, ay * s),
-             (M01, c + (ay * ay) * kk, -(ax * s)),
-             (-(ay * s), ax * s, c))
+        M = (
+            (c + (ax * ax) * kk, M01, ay * s),
+            (M01, c + (ay * ay) * kk, -(ax * s)),
+            (-(ay * s), ax * s, c),
+        )
 
         def mul(x, y, z):
             return tuple((Mi[0] * x + Mi[1] * y) + Mi[2] * z for Mi in M)
@@ -191,8 +198,12 @@ class _Rollout:
         px, py = G[0] + Qx, G[1] + Qy
         vx, vy, _ = mul(-px, -py, p[2])
         pxy = np.array([p[0] + (px + vx), p[1] + (py + vy)])
-        return (np.where(falls, pxy, p[:2]), np.where(falls, R2, R),
-                np.where(falls, r2, r), falls)
+        return (
+            np.where(falls, pxy, p[:2]),
+            np.where(falls, R2, R),
+            np.where(falls, r2, r),
+            falls,
+        )
 
     def step(self, state: State, n: int) -> State:
         dt = self.dt
@@ -231,12 +242,22 @@ class _Rollout:
         return (X - state.com0).astype(np.float64)
 
     def _pack(self, n, p, R, w, C, com0) -> State:
-        return State(n, p.T.copy(), np.moveaxis(R, -1, 0).copy(),
-                     w.transpose(2, 1, 0).copy(), C.T.copy(), com0.copy())
+        return State(
+            n,
+            p.T.copy(),
+            np.moveaxis(R, -1, 0).copy(),
+            w.transpose(2, 1, 0).copy(),
+            C.T.copy(),
+            com0.copy(),
+        )
 
     def _unpack(self, s: State):
-        return (s.p.T.copy(), np.moveaxis(s.R, 0, -1).copy(),
-                s.w.transpose(2, 1, 0).copy(), s.contact.T.copy())
+        return (
+            s.p.T.copy(),
+            np.moveaxis(s.R, 0, -1).copy(),
+            s.w.transpose(2, 1, 0).copy(),
+            s.contact.T.copy(),
+        )
 
 
 class ReferenceEngine:
