@@ -198,22 +198,41 @@ __attribute__((always_inline)) static void topple(const body_t *b, REAL gravity,
         ux[v] = rx[v] - G[0];
         uy[v] = ry[v] - G[1];
     }
+    /* Each lane's contacts, compacted in vertex order into slots: the slot
+     * pairs a <= b are that lane's contact pairs i <= j in the spec's scan
+     * order, so the result is the spec's with far fewer pairs per chunk. */
+    realv sx[MAX_V], sy[MAX_V];
+    realv cnt = ZERO;
+    int filled = 0;
+    for (int v = 0; v < nv; v++) {
+        if (!ANY(C[v]))
+            continue;
+        sx[filled] = ZERO;
+        sy[filled] = ZERO;
+        for (int k = 0; k <= filled; k++) {
+            const maskv put = C[v] & (cnt == (realv)((REAL)k));
+            sx[k] = put ? ux[v] : sx[k];
+            sy[k] = put ? uy[v] : sy[k];
+        }
+        cnt = cnt + MASK_TO_REAL(C[v]);
+        filled++;
+    }
     realv best = (realv)(BIG), Qx = ZERO, Qy = ZERO;
-    UNROLL
-    for (int i = 0; i < nv; i++) {
-        UNROLL
-        for (int j = i; j < nv; j++) {
-            const maskv valid = C[i] & C[j];
+    for (int a = 0; a < filled; a++) {
+        if (!ANY((realv)((REAL)a) < cnt))
+            break;
+        for (int b2 = a; b2 < filled; b2++) {
+            const maskv valid = (realv)((REAL)b2) < cnt;
             if (!ANY(valid))
-                continue;
-            const realv ex = ux[j] - ux[i];
-            const realv ey = uy[j] - uy[i];
+                break;
+            const realv ex = sx[b2] - sx[a];
+            const realv ey = sy[b2] - sy[a];
             const realv ee = ex * ex + ey * ey;
             const maskv pos = ee > ZERO;
-            realv t = pos ? -(ux[i] * ex + uy[i] * ey) / (pos ? ee : ONE) : ZERO;
+            realv t = pos ? -(sx[a] * ex + sy[a] * ey) / (pos ? ee : ONE) : ZERO;
             t = MINV(MAXV(t, ZERO), ONE);
-            const realv qx = ux[i] + t * ex;
-            const realv qy = uy[i] + t * ey;
+            const realv qx = sx[a] + t * ex;
+            const realv qy = sy[a] + t * ey;
             const realv d2 = qx * qx + qy * qy;
             const maskv better = valid & (d2 < best);
             best = better ? d2 : best;
@@ -226,10 +245,9 @@ __attribute__((always_inline)) static void topple(const body_t *b, REAL gravity,
     const realv hx = -Qx / ds;
     const realv hy = -Qy / ds;
     maskv inside = (maskv)(0);
-    UNROLL
-    for (int v = 0; v < nv; v++) {
-        const realv dot = (ux[v] - Qx) * hx + (uy[v] - Qy) * hy;
-        inside = inside | (C[v] & (dot > (realv)(HULL_EPS)));
+    for (int k = 0; k < filled; k++) {
+        const realv dot = (sx[k] - Qx) * hx + (sy[k] - Qy) * hy;
+        inside = inside | (((realv)((REAL)k) < cnt) & (dot > (realv)(HULL_EPS)));
     }
     const maskv falls = !((delta <= (realv)(BALANCE_EPS)) | inside);
     if (!ANY(falls))
