@@ -30,9 +30,23 @@ typedef int maskv;
 #else
 typedef CAT(REAL, VW) realv;
 typedef CAT(MASKT, VW) maskv;
-#define ANY(m) any(m)
-#define VLOAD(p, i) CAT(vload, VW)((i), (p))
-#define VSTORE(v, p, i) CAT(vstore, VW)((v), (i), (p))
+/* Buffers are allocated by the runtime (aligned far beyond a vector) and every
+ * offset counts whole vectors, so plain vector pointers are safe: PoCL does not
+ * inline vloadN/vstoreN/any, and the calls cost more than the physics. */
+#define VLOAD(p, i) (((__global const realv *)(p))[i])
+#define VSTORE(v, p, i) (((__global realv *)(p))[i] = (v))
+#if VW == 2
+#define ANY(m) (((m).s0 | (m).s1) < 0)
+#elif VW == 4
+#define ANY(m) (((m).s0 | (m).s1 | (m).s2 | (m).s3) < 0)
+#elif VW == 8
+#define ANY(m) (((m).s0 | (m).s1 | (m).s2 | (m).s3 | (m).s4 | (m).s5 | (m).s6 \
+                 | (m).s7) < 0)
+#elif VW == 16
+#define ANY(m) (((m).s0 | (m).s1 | (m).s2 | (m).s3 | (m).s4 | (m).s5 | (m).s6 \
+                 | (m).s7 | (m).s8 | (m).s9 | (m).sa | (m).sb | (m).sc | (m).sd \
+                 | (m).se | (m).sf) < 0)
+#endif
 #endif
 
 #define ZERO ((realv)((REAL)0))
