@@ -12,7 +12,20 @@
 #ifndef STICKLE_TYPES_H
 #define STICKLE_TYPES_H
 
+/* FAST_MATH: the measured-against build (contraction, native sqrt, with
+ * -cl-fast-relaxed-math from the host). It is NOT bit-identical to the
+ * reference; the default build is. */
+#if defined(FAST_MATH)
+#pragma OPENCL FP_CONTRACT ON
+#if defined(USE_FP64)
+#define SQRT(x) sqrt(x)
+#else
+#define SQRT(x) native_sqrt(x)
+#endif
+#else
 #pragma OPENCL FP_CONTRACT OFF
+#define SQRT(x) sqrt(x)
+#endif
 
 #if defined(USE_FP64)
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable

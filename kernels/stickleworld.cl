@@ -240,7 +240,7 @@ __attribute__((always_inline)) static void topple(const body_t *b, REAL gravity,
             Qy = better ? qy : Qy;
         }
     }
-    const realv delta = sqrt(Qx * Qx + Qy * Qy);
+    const realv delta = SQRT(Qx * Qx + Qy * Qy);
     const realv ds = (delta > ZERO) ? delta : ONE;
     const realv hx = -Qx / ds;
     const realv hy = -Qy / ds;
@@ -253,9 +253,9 @@ __attribute__((always_inline)) static void topple(const body_t *b, REAL gravity,
     if (!ANY(falls))
         return;
     const realv H = p[2] + G[2];
-    const realv L = sqrt(delta * delta + H * H);
+    const realv L = SQRT(delta * delta + H * H);
     const realv Ls = (L > ZERO) ? L : ONE;
-    realv phi = (sqrt((realv)(gravity) / Ls) * (delta / Ls)) * (realv)(dt);
+    realv phi = (SQRT((realv)(gravity) / Ls) * (delta / Ls)) * (realv)(dt);
     phi = MINV(phi, H / Ls);
     realv s, c;
     stickle_sincos(phi, &s, &c);

@@ -5,6 +5,7 @@ the OpenCL engine passes the very same values to the kernel as hex literals.
 """
 
 import math
+from decimal import Decimal
 
 import numpy as np
 
@@ -15,6 +16,9 @@ SINCOS_TERMS = {"float32": 4, "float64": 7}
 
 BALANCE_EPS = 1e-6  # m: centre of mass this close to the hull is balanced
 HULL_EPS = 1e-5  # m: a contact this far beyond q means q is inside the hull
+
+# pi/2 to 40 digits: the tail below the working precision's pi/2 (PIO2_LO)
+_PIO2 = Decimal("1.570796326794896619231321691639751442099")
 
 
 def dtype_of(precision: str) -> type:
@@ -32,12 +36,12 @@ def constants(precision: str) -> dict[str, float]:
     """Named constants of the recipe, rounded to `precision`, as Python floats."""
     dt = dtype_of(precision)
     m = SINCOS_TERMS[precision]
-    pio2_hi = dt(math.pi / 2)
+    pio2_hi = float(dt(math.pi / 2))
     values = {
         "PIO4": math.pi / 4,
         "PIO4_3": 3 * math.pi / 4,
-        "PIO2_HI": float(pio2_hi),
-        "PIO2_LO": math.pi / 2 - float(pio2_hi),
+        "PIO2_HI": pio2_hi,
+        "PIO2_LO": float(_PIO2 - Decimal(pio2_hi)),
         "BALANCE_EPS": BALANCE_EPS,
         "HULL_EPS": HULL_EPS,
         "HALF": 0.5,

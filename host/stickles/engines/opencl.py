@@ -110,11 +110,14 @@ def build_options(
     max_v: int,
     max_bones: int,
     topology: tuple[int, ...] | None = None,
+    fast_math: bool = False,
 ) -> list[str]:
     """The -D defines and flags of one program build (no fast-math, no mad).
 
     topology: the body ints shared by every chunk, built into the program so
     that the compiler unrolls the body loops (None: read them at run time).
+    fast_math: contraction, native sqrt and -cl-fast-relaxed-math; faster, but
+    no longer bit-identical to the reference (to measure what exactness costs).
     """
     real = "float" if precision == "float32" else "double"
     opts = [
@@ -132,7 +135,11 @@ def build_options(
     k = constants(precision)
     for name, value in sorted(k.items()):
         opts.append(f"-D{name}={hex_literal(value, precision)}")
-    opts += ["-cl-fp32-correctly-rounded-divide-sqrt", f"-I{kernels_dir()}"]
+    if fast_math:
+        opts += ["-DFAST_MATH", "-cl-fast-relaxed-math", "-cl-mad-enable"]
+    else:
+        opts.append("-cl-fp32-correctly-rounded-divide-sqrt")
+    opts.append(f"-I{kernels_dir()}")
     return opts
 
 
@@ -151,7 +158,8 @@ class OpenCLEngine:
     the device: its native SIMD width on CPUs, 1 on GPUs); local_size: work-items
     per work-group (default 1 on CPUs so that small batches use every core);
     specialise: build the body topology into the program when a launch has one
-    (False: always the generic, table-driven kernel).
+    (False: always the generic, table-driven kernel); fast_math: see
+    `build_options` (off by default: the default build is exact).
     """
 
     name = "opencl"
@@ -166,6 +174,7 @@ class OpenCLEngine:
         vw: int | None = None,
         local_size: int | None = None,
         specialise: bool = True,
+        fast_math: bool = False,
     ):
         cl = _cl()
         self.precision = precision or self.default_precision
@@ -177,6 +186,7 @@ class OpenCLEngine:
                 "use --precision float32 or --engine numpy"
             )
         self.specialise = specialise
+        self.fast_math = fast_math
         self.vw = vw or _default_vw(self.device, self.precision)
         if self.vw not in (1, 2, 4, 8, 16):
             raise StickleError(f"vector width must be 1, 2, 4, 8 or 16, got {self.vw}")
@@ -204,7 +214,12 @@ class OpenCLEngine:
         cl = _cl()
         topology = packed.topology if self.specialise else None
         opts = build_options(
-            self.precision, self.vw, packed.max_v, packed.max_bones, topology
+            self.precision,
+            self.vw,
+            packed.max_v,
+            packed.max_bones,
+            topology,
+            self.fast_math,
         )
         key = (self.device.int_ptr, tuple(opts))
         if key not in self._programs:
