@@ -317,7 +317,11 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     __global const REAL *wt = rtab + ch[CH_WORLD];
     const REAL cushion = wt[0], gravity = wt[1], dt = wt[2];
     __global const REAL *tab = wt + 3;
+#if defined(SPEC_NS)
+    const int ns = SPEC_NS, ns_stride = SPEC_NS;
+#else
     const int ns = ch[CH_NS], ns_stride = ch[CH_NS_STRIDE];
+#endif
     const int rotation = ch[CH_ROTATION];
     const int last = min(n1, ch[CH_FRAMES]);
     __global const REAL *g = coef + (size_t)ch[CH_COEF] * VW;

@@ -42,6 +42,7 @@ class Packed:
     max_v: int
     max_bones: int
     topology: tuple[int, ...] | None  # the body ints, when every job shares them
+    ns: int | None  # NS, when every job shares it
 
 
 def _body_arrays(job_body, precision):
@@ -130,6 +131,7 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         max_v=max(j.body.n_vertices for j in jobs),
         max_bones=max(len(j.body.bones) for j in jobs),
         topology=topologies.pop() if len(topologies) == 1 else None,
+        ns=jobs[0].ns if len({j.ns for j in jobs}) == 1 else None,
     )
 
 

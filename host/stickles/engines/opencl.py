@@ -111,11 +111,13 @@ def build_options(
     max_bones: int,
     topology: tuple[int, ...] | None = None,
     fast_math: bool = False,
+    ns: int | None = None,
 ) -> list[str]:
     """The -D defines and flags of one program build (no fast-math, no mad).
 
     topology: the body ints shared by every chunk, built into the program so
-    that the compiler unrolls the body loops (None: read them at run time).
+    that the compiler unrolls the body loops (None: read them at run time);
+    ns likewise for the controller's sum, when every chunk shares NS.
     fast_math: contraction, native sqrt and -cl-fast-relaxed-math; faster, but
     no longer bit-identical to the reference (to measure what exactness costs).
     """
@@ -132,6 +134,8 @@ def build_options(
         opts.append("-DUSE_FP64")
     if topology is not None:
         opts.append("-DSPEC_ITAB=" + ",".join(str(x) for x in topology))
+    if ns is not None:
+        opts.append(f"-DSPEC_NS={ns}")
     k = constants(precision)
     for name, value in sorted(k.items()):
         opts.append(f"-D{name}={hex_literal(value, precision)}")
@@ -220,6 +224,7 @@ class OpenCLEngine:
             packed.max_bones,
             topology,
             self.fast_math,
+            packed.ns if self.specialise else None,
         )
         key = (self.device.int_ptr, tuple(opts))
         if key not in self._programs:
