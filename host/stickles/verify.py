@@ -162,3 +162,95 @@ def verify(
         if progress is not None:
             progress(rep)
     return reports
+
+
+SHIPPED_BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
+SHIPPED_WORLDS = ("rotating", "torso-locked")
+DEFAULT_NS = (2, 3, 15)
+BAR = 1.0  # the documented bar: every stickle bit-identical on the device
+
+
+def run_verify(
+    n: int = 1000,
+    seed: int = 0,
+    precision: str = "float64",
+    bodies: tuple[str, ...] = (),
+    worlds: tuple[str, ...] = (),
+    ns: tuple[int, ...] = (),
+    frames: int | None = None,
+    device: str | None = None,
+    bar: float = BAR,
+    console=None,
+) -> int:
+    """`stickles verify`: print the agreement table; 0 when it meets `bar`.
+
+    bodies, worlds: names or files (default: every shipped one); ns: NS values
+    (default 2, 3, 15); frames: shorten the worlds (default: their own length).
+    """
+    from rich.console import Console
+    from rich.table import Table
+
+    from .body import load_body
+    from .engines.opencl import OpenCLEngine
+    from .engines.reference import ReferenceEngine
+    from .world import load_world
+
+    console = console or Console()
+    body_list = [load_body(b) for b in (bodies or SHIPPED_BODIES)]
+    world_list = [load_world(w) for w in (worlds or SHIPPED_WORLDS)]
+    if frames is not None:
+        world_list = [w.with_frames(frames) for w in world_list]
+    cases = [
+        (b, w, k) for b in body_list for w in world_list for k in (ns or DEFAULT_NS)
+    ]
+    kernel = OpenCLEngine(precision, device=device)
+    console.print(
+        f"verify: {n} stickles over {len(cases)} cases, {precision}, "
+        f"numpy reference against {kernel.device_name} (VW={kernel.vw})"
+    )
+    with console.status("simulating...") as status:
+
+        def tick(rep: CaseReport) -> None:
+            status.update(f"done {rep.body} / {rep.world} / NS={rep.ns}")
+
+        reports = verify(cases, n, seed, ReferenceEngine(precision), kernel, tick)
+    table = Table(title="kernel against reference")
+    for col in (
+        "body",
+        "world",
+        "NS",
+        "stickles",
+        "bit-identical",
+        "one-step",
+        "max |fitness diff|",
+    ):
+        table.add_column(col, justify="right" if col != "body" else "left")
+    for r in reports:
+        table.add_row(
+            r.body,
+            r.world,
+            str(r.ns),
+            str(r.n),
+            f"{r.fraction:.1%}",
+            f"{r.step_identical}/{r.step_checks}",
+            f"{r.max_fitness_difference:.3g}",
+        )
+    console.print(table)
+    for r in reports:
+        for d in r.divergences[:3]:
+            console.print(
+                f"  {r.body}/{r.world}/NS={r.ns} stickle {d.index}: parts at frame "
+                f"{d.frame} in {d.quantity} by {d.difference:.3g}"
+            )
+        worst = {q: v for q, v in r.step_max_difference.items() if v > 0}
+        if worst:
+            console.print(f"  {r.body}/{r.world}/NS={r.ns} one-step max diff: {worst}")
+    total = sum(r.n for r in reports)
+    same = sum(r.identical for r in reports)
+    fraction = same / total if total else 1.0
+    ok = fraction >= bar
+    console.print(
+        f"{'[green]PASS' if ok else '[red]FAIL'}[/]: {same}/{total} stickles "
+        f"bit-identical ({fraction:.2%}; bar {bar:.0%})"
+    )
+    return 0 if ok else 1
