@@ -117,7 +117,8 @@ def _vector(path, bone, key, value, unit=False) -> tuple[float, float, float]:
 def _check_keys(path, bone, table, allowed, required, what="") -> None:
     for key in table:
         if key not in allowed:
-            _fail(path, bone, key, f"unknown key{what} (known: {', '.join(sorted(allowed))})")
+            known = ", ".join(sorted(allowed))
+            _fail(path, bone, key, f"unknown key{what} (known: {known})")
     for key in sorted(required):
         if key not in table:
             _fail(path, bone, key, f"missing{what}")
@@ -132,7 +133,8 @@ def _parse_dof(path, bone_name, bone_index, table) -> Dof:
         _fail(path, bone_name, "dof.name", f"must be a string, got {name!r}")
     axis = table["axis"]
     if axis not in AXES:
-        _fail(path, bone_name, f"dof {name!r}: axis", f"must be x, y or z, got {axis!r}")
+        _fail(path, bone_name, f"dof {name!r}: axis",
+              f"must be x, y or z, got {axis!r}")
     group = table["group"]
     if group not in GROUPS:
         _fail(path, bone_name, f"dof {name!r}: group",
@@ -154,7 +156,8 @@ def _parent_first(path: Path, raw: list[dict[str, Any]]) -> list[dict[str, Any]]
     roots = [b["name"] for b in raw if "parent" not in b]
     if len(roots) != 1:
         _fail(path, None, None,
-              f"needs exactly one root bone (without a parent), found {roots or 'none'}")
+              "needs exactly one root bone (without a parent), "
+              f"found {roots or 'none'}")
     for b in raw:
         if "parent" in b and b["parent"] not in names:
             _fail(path, b["name"], "parent", f"unknown bone {b['parent']!r}")

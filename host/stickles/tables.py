@@ -94,7 +94,9 @@ def check_genomes(genomes: np.ndarray, body: Body) -> np.ndarray:
     return g
 
 
-def gene_coefficients(genomes: np.ndarray, precision: str) -> tuple[np.ndarray, np.ndarray]:
+def gene_coefficients(
+    genomes: np.ndarray, precision: str
+) -> tuple[np.ndarray, np.ndarray]:
     """A = a*cos(2*pi*phi), B = a*sin(2*pi*phi), each (batch, n_dof, ns)."""
     a = genomes[..., 0]
     phi = 2.0 * np.pi * genomes[..., 1]

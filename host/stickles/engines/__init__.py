@@ -21,7 +21,9 @@ def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **optio
         from .reference import ReferenceEngine
 
         if options:
-            raise StickleError(f"engine 'numpy' takes no options, got {sorted(options)}")
+            raise StickleError(
+                f"engine 'numpy' takes no options, got {sorted(options)}"
+            )
         return ReferenceEngine(precision)
     if name == "opencl":
         from .opencl import OpenCLEngine

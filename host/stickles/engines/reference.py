@@ -13,7 +13,9 @@ from ..tables import BodyTables, body_tables, gene_coefficients, sine_table
 from .base import Evaluation, Job, State
 
 
-def sincos(x: np.ndarray, k: dict[str, float], dt: type) -> tuple[np.ndarray, np.ndarray]:
+def sincos(
+    x: np.ndarray, k: dict[str, float], dt: type
+) -> tuple[np.ndarray, np.ndarray]:
     """The recipe's polynomial sin and cos of x, |x| <= pi (physics.md §5)."""
     one = dt(1)
     n = ((x > dt(k["PIO4"])).astype(dt) + (x > dt(k["PIO4_3"])).astype(dt)) - (
@@ -135,7 +137,7 @@ class _Rollout:
         G = self.com(r)
         ux = r[0] - G[0]
         uy = r[1] - G[1]
-        I, J = self.pairs[:, 0], self.pairs[:, 1]
+        I, J = self.pairs[:, 0], self.pairs[:, 1]  # noqa: E741
         ex = ux[J] - ux[I]
         ey = uy[J] - uy[I]
         ee = ex * ex + ey * ey
