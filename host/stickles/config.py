@@ -1,0 +1,214 @@
+"""An experiment: which body in which world, the controller's size and the GA's
+numbers, read from a TOML file (`configs/experiments/*.toml`) or built from
+defaults, with command-line style overrides.
+
+Every error is one `StickleError` line naming the file (or "command line") and
+the key. The body and world names are resolved when an experiment is loaded, so
+a bad name fails before any work starts.
+"""
+
+import copy
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from .body import Body, parse_body
+from .engines import DEFAULT_ENGINE, ENGINES
+from .errors import StickleError
+from .resources import resolve_named
+from .tomlio import build, read_toml, to_table
+from .world import World
+
+Precision = Literal["float32", "float64"]
+
+
+@dataclass(frozen=True)
+class Controller:
+    """The sum-of-sines controller of every joint (docs/physics.md §2)."""
+
+    ns: int = 3  # paper: NS=3 runs ("NS means number of sines per joint")
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.ns < 1:
+            return [("ns", f"must be >= 1, got {self.ns}")]
+        return []
+
+
+@dataclass(frozen=True)
+class GA:
+    """The paper's genetic algorithm: breed the best, mutate every child."""
+
+    initial_population: int = 64  # paper: "64 initial beings"
+    top_k: int = 4  # paper: "The top four scorers are selected"
+    mutation: float = 0.15  # paper: "mutation rate .15"
+    diversity: float = 0.15  # paper: "initial diversity .15"
+    elite: int = 0  # paper: none; the best `elite` parents survive unmutated
+
+    def check(self) -> list[tuple[str, str]]:
+        out = []
+        if self.initial_population < 1:
+            out.append(("initial_population",
+                        f"must be >= 1, got {self.initial_population}"))
+        if self.top_k < 1:
+            out.append(("top_k", f"must be >= 1, got {self.top_k}"))
+        elif self.top_k > self.initial_population:
+            out.append(("top_k", f"must be <= initial_population "
+                                 f"({self.initial_population}), got {self.top_k}"))
+        for key in ("mutation", "diversity"):
+            value = getattr(self, key)
+            if not 0 <= value < float("inf"):
+                out.append((key, f"must be a finite number >= 0, got {value}"))
+        if self.elite < 0:
+            out.append(("elite", f"must be >= 0, got {self.elite}"))
+        elif self.elite > self.top_k:
+            out.append(("elite", f"must be <= top_k ({self.top_k}), got {self.elite}"))
+        return out
+
+    @property
+    def children(self) -> int:
+        """Population size after generation 0: 2 * top_k**2 children + elite."""
+        return 2 * self.top_k * self.top_k + self.elite
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One GA run's configuration (the top level of an experiment file)."""
+
+    body: str = "stickle"  # a shipped body name or a .toml path
+    world: str = "rotating"  # a shipped world name or a .toml path
+    seed: int = 0
+    generations: int = 30
+    engine: str = DEFAULT_ENGINE
+    precision: Precision | None = None  # None: the engine's default
+    controller: Controller = field(default_factory=Controller)
+    ga: GA = field(default_factory=GA)
+
+    def check(self) -> list[tuple[str, str]]:
+        out = []
+        if self.seed < 0:
+            out.append(("seed", f"must be >= 0, got {self.seed}"))
+        if self.generations < 1:
+            out.append(("generations", f"must be >= 1, got {self.generations}"))
+        if self.engine not in ENGINES:
+            out.append(("engine", f"must be one of {', '.join(ENGINES)}, "
+                                  f"got {self.engine!r}"))
+        return out
+
+
+@dataclass(frozen=True)
+class Setup:
+    """An experiment with its body and world loaded.
+
+    body_table and world_table are the parsed definitions (JSON-able), kept so
+    that a stored run can be rebuilt without the files it came from.
+    """
+
+    experiment: Experiment
+    body: Body
+    world: World
+    body_table: dict[str, Any]
+    world_table: dict[str, Any]
+
+    def to_json(self) -> str:
+        """The resolved configuration as one JSON object."""
+        return json.dumps({"experiment": to_table(self.experiment),
+                           "body": self.body_table, "world": self.world_table},
+                          sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str, where: str = "stored config") -> "Setup":
+        """The inverse of `to_json` (needs no body or world file)."""
+        data = json.loads(text)
+        exp = build(Experiment, data["experiment"], where)
+        body = parse_body(data["body"], Path(f"{where}: body"))
+        world = build(World, data["world"], f"{where}: world")
+        return cls(exp, body, world, data["body"], data["world"])
+
+
+def _load_body(name: str) -> tuple[Body, dict[str, Any]]:
+    path = resolve_named("bodies", name)
+    table = read_toml(path)
+    body = parse_body(table, path)
+    table = {**table, "name": body.name}
+    return body, table
+
+
+def _load_world(name: str) -> tuple[World, dict[str, Any]]:
+    path = resolve_named("worlds", name)
+    table = {"name": path.stem, **read_toml(path)}
+    world = build(World, table, str(path))
+    return world, to_table(world)
+
+
+def resolve(exp: Experiment, where: str = "experiment",
+            world_where: str | None = None) -> Setup:
+    """Load the experiment's body and world; a bad name fails naming the key.
+
+    where: the source named in errors (world_where, if given, for the world).
+    """
+    try:
+        body, body_table = _load_body(exp.body)
+    except StickleError as e:
+        raise StickleError(f"{where}: key 'body': {e}") from None
+    try:
+        world, world_table = _load_world(exp.world)
+    except StickleError as e:
+        raise StickleError(f"{world_where or where}: key 'world': {e}") from None
+    return Setup(exp, body, world, body_table, world_table)
+
+
+def _known_keys(cls: type, prefix: str = "") -> list[str]:
+    keys = []
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(f.type):
+            keys.extend(_known_keys(f.type, f"{prefix}{f.name}."))
+        else:
+            keys.append(prefix + f.name)
+    return keys
+
+
+def _apply(exp: Experiment, overrides: dict[str, Any], where: str) -> Experiment:
+    table = copy.deepcopy(to_table(exp))
+    known = _known_keys(Experiment)
+    for key, value in overrides.items():
+        if key not in known:
+            raise StickleError(
+                f"{where}: unknown key {key!r} (known: {', '.join(known)})"
+            )
+        *parents, leaf = key.split(".")
+        sub = table
+        for p in parents:
+            sub = sub[p]
+        sub[leaf] = value
+    return build(Experiment, table, where)
+
+
+def with_overrides(exp: Experiment, overrides: dict[str, Any],
+                   where: str = "command line") -> Experiment:
+    """`exp` with dotted keys replaced, validated as a file is, names resolved.
+
+    overrides: e.g. {"controller.ns": 4, "world": "torso-locked"}; an unknown
+    key, a wrong type or a value out of range fails naming the key.
+    """
+    out = _apply(exp, overrides, where)
+    resolve(out, where)
+    return out
+
+
+def load_experiment(path: str | Path | None = None,
+                    overrides: dict[str, Any] | None = None) -> Setup:
+    """An experiment file (a shipped name or a .toml path; None: the defaults)
+    with dotted-key overrides applied, resolved to a `Setup`."""
+    if path is None:
+        exp, where = Experiment(), "defaults"
+    else:
+        file = resolve_named("experiments", path)
+        where = str(file)
+        exp = build(Experiment, read_toml(file), where)
+    overrides = overrides or {}
+    if overrides:
+        exp = _apply(exp, overrides, "command line")
+    return resolve(exp, "command line" if "body" in overrides else where,
+                   "command line" if "world" in overrides else where)
