@@ -1,0 +1,352 @@
+"""The results store: one SQLite file (WAL, foreign keys) holding many runs.
+
+A single `stickles evolve` writes one run into `runs/NAME/run.db`; a sweep
+writes many runs into one file with the same schema. Every reader (show,
+record, plots) goes through `Store` and so reads both.
+
+Arrays are stored as raw little-endian float64 bytes with their shape as a
+JSON list. Each generation is written in one transaction: its statistics, its
+population and scores, and the checkpoint to resume from, or none of them.
+"""
+
+import json
+import socket
+import sqlite3
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from .errors import StickleError
+
+SCHEMA_VERSION = 1
+STATUSES = ("running", "done", "interrupted")
+
+_SCHEMA = """
+CREATE TABLE runs (
+    run_id TEXT PRIMARY KEY,
+    sweep_id TEXT,
+    name TEXT NOT NULL,
+    config TEXT NOT NULL,
+    seed INTEGER NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('running', 'done', 'interrupted')),
+    created TEXT NOT NULL,
+    updated TEXT NOT NULL,
+    host TEXT NOT NULL,
+    engine TEXT NOT NULL,
+    precision TEXT NOT NULL,
+    kernel_seconds REAL NOT NULL DEFAULT 0,
+    host_seconds REAL NOT NULL DEFAULT 0
+);
+CREATE INDEX runs_by_sweep ON runs (sweep_id);
+CREATE TABLE generations (
+    run_id TEXT NOT NULL REFERENCES runs (run_id) ON DELETE CASCADE,
+    gen INTEGER NOT NULL,
+    best REAL NOT NULL,
+    mean REAL NOT NULL,
+    median REAL NOT NULL,
+    worst REAL NOT NULL,
+    best_index INTEGER NOT NULL,
+    eval_seconds REAL NOT NULL,
+    host_seconds REAL NOT NULL,
+    PRIMARY KEY (run_id, gen)
+);
+CREATE TABLE populations (
+    run_id TEXT NOT NULL,
+    gen INTEGER NOT NULL,
+    shape TEXT NOT NULL,
+    genomes BLOB NOT NULL,
+    fitness BLOB NOT NULL,
+    PRIMARY KEY (run_id, gen),
+    FOREIGN KEY (run_id, gen) REFERENCES generations (run_id, gen)
+        ON DELETE CASCADE
+);
+CREATE TABLE checkpoints (
+    run_id TEXT PRIMARY KEY REFERENCES runs (run_id) ON DELETE CASCADE,
+    next_gen INTEGER NOT NULL,
+    shape TEXT NOT NULL,
+    population BLOB NOT NULL,
+    rng TEXT NOT NULL
+);
+"""
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def to_blob(a: np.ndarray) -> tuple[str, bytes]:
+    """(shape as a JSON list, raw little-endian float64 bytes) of an array."""
+    a = np.ascontiguousarray(a, dtype="<f8")
+    return json.dumps(list(a.shape)), a.tobytes()
+
+
+def from_blob(shape: str | list[int], blob: bytes) -> np.ndarray:
+    """The float64 array stored by `to_blob` (a writable copy)."""
+    dims = json.loads(shape) if isinstance(shape, str) else shape
+    return np.frombuffer(blob, dtype="<f8").reshape(dims).astype(np.float64)
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """One row of `runs`; config is the resolved configuration's JSON text."""
+
+    run_id: str
+    sweep_id: str | None
+    name: str
+    config: str
+    seed: int
+    status: str
+    created: str
+    updated: str
+    host: str
+    engine: str
+    precision: str
+    kernel_seconds: float
+    host_seconds: float
+
+
+@dataclass(frozen=True)
+class GenerationStats:
+    """One row of `generations`: the scores of generation `gen` summarised."""
+
+    gen: int
+    best: float
+    mean: float
+    median: float
+    worst: float
+    best_index: int
+    eval_seconds: float
+    host_seconds: float
+
+    @classmethod
+    def of(cls, gen: int, fitness: np.ndarray, eval_seconds: float,
+           host_seconds: float) -> "GenerationStats":
+        """Statistics of fitness (population,); best_index: first maximum."""
+        f = np.asarray(fitness, dtype=np.float64)
+        return cls(gen, float(f.max()), float(f.mean()), float(np.median(f)),
+                   float(f.min()), int(np.argmax(f)), float(eval_seconds),
+                   float(host_seconds))
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """What resumes a run: the population (n, n_dof, ns, 2) of `next_gen`, not
+    yet evaluated, and the generator state (JSON-able dict) after breeding it."""
+
+    next_gen: int
+    population: np.ndarray
+    rng: dict
+
+
+class Store:
+    """A results file; `Store(path)` opens it, creating the schema if new."""
+
+    def __init__(self, path: str | Path, create: bool = True):
+        self.path = Path(path)
+        if not create and not self.path.is_file():
+            raise StickleError(f"{self.path}: no such run database")
+        try:
+            self.db = sqlite3.connect(self.path, isolation_level=None)
+            self.db.execute("PRAGMA foreign_keys = ON")
+            self._check_schema()
+            self.db.execute("PRAGMA journal_mode = WAL")
+        except sqlite3.DatabaseError as e:
+            raise StickleError(
+                f"{self.path}: not a stickles run database ({e})"
+            ) from None
+
+    def _check_schema(self) -> None:
+        """Create the schema in a new file; refuse a foreign or newer one."""
+        with self._transaction() as db:
+            version = db.execute("PRAGMA user_version").fetchone()[0]
+            tables = db.execute(
+                "SELECT count(*) FROM sqlite_master WHERE type = 'table'"
+            ).fetchone()[0]
+            if version == 0 and not tables:
+                for statement in _SCHEMA.split(";"):
+                    if statement.strip():
+                        db.execute(statement)
+                db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+            elif version != SCHEMA_VERSION:
+                raise StickleError(
+                    f"{self.path}: not a stickles run database of schema version "
+                    f"{SCHEMA_VERSION} (its user_version is {version})"
+                )
+
+    def close(self) -> None:
+        self.db.close()
+
+    def __enter__(self) -> "Store":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        """BEGIN IMMEDIATE ... COMMIT, rolled back on any exception (Ctrl-C too);
+        database errors become a `StickleError` naming the file."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            yield self.db
+            self.db.execute("COMMIT")
+        except BaseException as e:
+            if self.db.in_transaction:
+                self.db.execute("ROLLBACK")
+            if isinstance(e, sqlite3.Error):
+                raise StickleError(f"{self.path}: {e}") from e
+            raise
+
+    # -- writing -------------------------------------------------------------
+
+    def create_run(self, run_id: str, name: str, config: str, seed: int,
+                   engine: str, precision: str, sweep_id: str | None = None) -> None:
+        """A new run in status 'running'; an existing run_id is refused."""
+        now = _now()
+        try:
+            with self._transaction() as db:
+                db.execute(
+                    "INSERT INTO runs (run_id, sweep_id, name, config, seed, status,"
+                    " created, updated, host, engine, precision)"
+                    " VALUES (?, ?, ?, ?, ?, 'running', ?, ?, ?, ?, ?)",
+                    (run_id, sweep_id, name, config, seed, now, now,
+                     socket.gethostname(), engine, precision),
+                )
+        except StickleError as e:
+            if isinstance(e.__cause__, sqlite3.IntegrityError):
+                raise StickleError(
+                    f"{self.path}: run {run_id!r} already exists"
+                ) from None
+            raise
+
+    def commit_generation(self, run_id: str, stats: GenerationStats,
+                          genomes: np.ndarray, fitness: np.ndarray,
+                          checkpoint: Checkpoint) -> None:
+        """Generation `stats.gen` of a run in ONE transaction: its statistics,
+        genomes (n, n_dof, ns, 2) and fitness (n,), the checkpoint, the run's
+        time totals. Writing the same generation again replaces it."""
+        shape, g_blob = to_blob(genomes)
+        _, f_blob = to_blob(fitness)
+        c_shape, c_blob = to_blob(checkpoint.population)
+        rng = json.dumps(checkpoint.rng)
+        s = stats
+        with self._transaction() as db:
+            db.execute(
+                "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
+                " best_index, eval_seconds, host_seconds)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)"
+                " ON CONFLICT (run_id, gen) DO UPDATE SET best = excluded.best,"
+                " mean = excluded.mean, median = excluded.median,"
+                " worst = excluded.worst, best_index = excluded.best_index,"
+                " eval_seconds = excluded.eval_seconds,"
+                " host_seconds = excluded.host_seconds",
+                (run_id, s.gen, s.best, s.mean, s.median, s.worst, s.best_index,
+                 s.eval_seconds, s.host_seconds),
+            )
+            db.execute(
+                "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
+                " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id, gen) DO UPDATE SET"
+                " shape = excluded.shape, genomes = excluded.genomes,"
+                " fitness = excluded.fitness",
+                (run_id, s.gen, shape, g_blob, f_blob),
+            )
+            db.execute(
+                "INSERT INTO checkpoints (run_id, next_gen, shape, population, rng)"
+                " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id) DO UPDATE SET"
+                " next_gen = excluded.next_gen, shape = excluded.shape,"
+                " population = excluded.population, rng = excluded.rng",
+                (run_id, checkpoint.next_gen, c_shape, c_blob, rng),
+            )
+            db.execute(
+                "UPDATE runs SET updated = ?,"
+                " kernel_seconds = (SELECT total(eval_seconds) FROM generations"
+                "  WHERE run_id = ?),"
+                " host_seconds = (SELECT total(host_seconds) FROM generations"
+                "  WHERE run_id = ?) WHERE run_id = ?",
+                (_now(), run_id, run_id, run_id),
+            )
+
+    def set_status(self, run_id: str, status: str) -> None:
+        """Mark a run 'running', 'done' or 'interrupted'."""
+        if status not in STATUSES:
+            raise StickleError(f"unknown run status {status!r}")
+        with self._transaction() as db:
+            db.execute("UPDATE runs SET status = ?, updated = ? WHERE run_id = ?",
+                       (status, _now(), run_id))
+
+    # -- reading -------------------------------------------------------------
+
+    def runs(self, sweep_id: str | None = None) -> list[RunInfo]:
+        """All runs (of one sweep, if given), oldest first."""
+        sql = "SELECT * FROM runs"
+        args: tuple = ()
+        if sweep_id is not None:
+            sql, args = sql + " WHERE sweep_id = ?", (sweep_id,)
+        rows = self.db.execute(sql + " ORDER BY created, rowid", args).fetchall()
+        return [RunInfo(*row) for row in rows]
+
+    def run(self, run_id: str | None = None) -> RunInfo:
+        """One run by id; without an id, the file's only run."""
+        if run_id is None:
+            runs = self.runs()
+            if len(runs) != 1:
+                ids = ", ".join(r.run_id for r in runs) or "none"
+                raise StickleError(
+                    f"{self.path}: holds {len(runs)} runs, name one (run ids: {ids})"
+                )
+            return runs[0]
+        row = self.db.execute("SELECT * FROM runs WHERE run_id = ?",
+                              (run_id,)).fetchone()
+        if row is None:
+            raise StickleError(f"{self.path}: no run {run_id!r}")
+        return RunInfo(*row)
+
+    def generations(self, run_id: str) -> list[GenerationStats]:
+        """The finished generations of a run, in order."""
+        rows = self.db.execute(
+            "SELECT gen, best, mean, median, worst, best_index, eval_seconds,"
+            " host_seconds FROM generations WHERE run_id = ? ORDER BY gen",
+            (run_id,),
+        ).fetchall()
+        return [GenerationStats(*row) for row in rows]
+
+    def population(self, run_id: str, gen: int) -> tuple[np.ndarray, np.ndarray]:
+        """Genomes (n, n_dof, ns, 2) and fitness (n,) of generation `gen`."""
+        row = self.db.execute(
+            "SELECT shape, genomes, fitness FROM populations"
+            " WHERE run_id = ? AND gen = ?", (run_id, gen),
+        ).fetchone()
+        if row is None:
+            done = len(self.generations(run_id))
+            raise StickleError(
+                f"{self.path}: run {run_id!r} has no generation {gen} "
+                f"({done} finished: 0..{done - 1})"
+            )
+        shape = json.loads(row[0])
+        return from_blob(shape, row[1]), from_blob(shape[:1], row[2])
+
+    def best(self, run_id: str) -> tuple[int, int, float, np.ndarray]:
+        """(gen, index, fitness, genome (n_dof, ns, 2)) of the best stickle of
+        the whole run (the earliest generation wins a tie)."""
+        row = self.db.execute(
+            "SELECT gen, best_index, best FROM generations WHERE run_id = ?"
+            " ORDER BY best DESC, gen LIMIT 1", (run_id,),
+        ).fetchone()
+        if row is None:
+            raise StickleError(f"{self.path}: run {run_id!r} has no generations")
+        genomes, _ = self.population(run_id, row[0])
+        return row[0], row[1], row[2], genomes[row[1]]
+
+    def checkpoint(self, run_id: str) -> Checkpoint | None:
+        """The state to resume `run_id` from, or None before generation 0."""
+        row = self.db.execute(
+            "SELECT next_gen, shape, population, rng FROM checkpoints"
+            " WHERE run_id = ?", (run_id,),
+        ).fetchone()
+        if row is None:
+            return None
+        return Checkpoint(row[0], from_blob(row[1], row[2]), json.loads(row[3]))
