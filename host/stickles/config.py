@@ -19,7 +19,7 @@ from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
 from .resources import resolve_named
 from .tomlio import build, read_toml, to_table
-from .world import World
+from .world import World, load_world
 
 Precision = Literal["float32", "float64"]
 
@@ -101,20 +101,21 @@ class Experiment:
 class Setup:
     """An experiment with its body and world loaded.
 
-    body_table and world_table are the parsed definitions (JSON-able), kept so
-    that a stored run can be rebuilt without the files it came from.
+    body_table is the body file as parsed (JSON-able), kept so that a stored
+    run can be rebuilt without the files it came from. `dataclasses.replace`
+    may swap the world (e.g. `world.with_frames(60)` for short runs).
     """
 
     experiment: Experiment
     body: Body
     world: World
     body_table: dict[str, Any]
-    world_table: dict[str, Any]
 
     def to_json(self) -> str:
-        """The resolved configuration as one JSON object."""
+        """The resolved configuration as one JSON object: experiment, body
+        (in the body file's format) and world."""
         return json.dumps({"experiment": to_table(self.experiment),
-                           "body": self.body_table, "world": self.world_table},
+                           "body": self.body_table, "world": to_table(self.world)},
                           sort_keys=True)
 
     @classmethod
@@ -124,7 +125,7 @@ class Setup:
         exp = build(Experiment, data["experiment"], where)
         body = parse_body(data["body"], Path(f"{where}: body"))
         world = build(World, data["world"], f"{where}: world")
-        return cls(exp, body, world, data["body"], data["world"])
+        return cls(exp, body, world, data["body"])
 
 
 def _load_body(name: str) -> tuple[Body, dict[str, Any]]:
@@ -133,13 +134,6 @@ def _load_body(name: str) -> tuple[Body, dict[str, Any]]:
     body = parse_body(table, path)
     table = {**table, "name": body.name}
     return body, table
-
-
-def _load_world(name: str) -> tuple[World, dict[str, Any]]:
-    path = resolve_named("worlds", name)
-    table = {"name": path.stem, **read_toml(path)}
-    world = build(World, table, str(path))
-    return world, to_table(world)
 
 
 def resolve(exp: Experiment, where: str = "experiment",
@@ -153,10 +147,10 @@ def resolve(exp: Experiment, where: str = "experiment",
     except StickleError as e:
         raise StickleError(f"{where}: key 'body': {e}") from None
     try:
-        world, world_table = _load_world(exp.world)
+        world = load_world(exp.world)
     except StickleError as e:
         raise StickleError(f"{world_where or where}: key 'world': {e}") from None
-    return Setup(exp, body, world, body_table, world_table)
+    return Setup(exp, body, world, body_table)
 
 
 def _known_keys(cls: type, prefix: str = "") -> list[str]:

@@ -1,0 +1,242 @@
+"""The driver: a run of the paper's GA, stored generation by generation.
+
+`Run` is one run's generation step, separated from evaluation: `ask()` gives
+the genomes, the caller evaluates them (alone, or together with other runs'
+populations in one engine call), and `tell(fitness, eval_seconds)` breeds the
+next generation and commits this one to the store. `evolve` and `resume` loop
+that with one engine, a progress bar and a line per generation.
+"""
+
+import dataclasses
+import time
+import uuid
+from collections.abc import Callable
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+from .config import Setup
+from .engines import Job, get_engine
+from .errors import StickleError
+from .ga import GAState, PaperGA
+from .plot import plot_best_by_generation
+from .store import Checkpoint, GenerationStats, Store
+from .tables import check_genomes
+
+RUNS_DIR = Path("runs")
+DB_NAME = "run.db"
+PLOT_NAME = "best-by-generation.png"
+
+
+class Run:
+    """One run in a store: its setup, its GA state and its generation step."""
+
+    def __init__(self, store: Store, run_id: str, setup: Setup, state: GAState):
+        self.store = store
+        self.run_id = run_id
+        self.setup = setup
+        exp = setup.experiment
+        self.strategy = PaperGA(exp.ga, setup.body, exp.controller.ns)
+        self.state = state
+        self._pending: tuple[np.ndarray, float] | None = None
+
+    @classmethod
+    def create(cls, store: Store, setup: Setup, name: str,
+               run_id: str | None = None, sweep_id: str | None = None) -> "Run":
+        """A new run at generation 0; setup's precision must be resolved."""
+        exp = setup.experiment
+        if exp.precision is None:
+            raise StickleError("a stored run needs a resolved precision")
+        run_id = run_id or uuid.uuid4().hex
+        store.create_run(run_id, name, setup.to_json(), exp.seed, exp.engine,
+                         exp.precision, sweep_id)
+        strategy = PaperGA(exp.ga, setup.body, exp.controller.ns)
+        return cls(store, run_id, setup, strategy.init(exp.seed))
+
+    @classmethod
+    def open(cls, store: Store, run_id: str | None = None) -> "Run":
+        """A stored run, at its checkpoint (the next unfinished generation)."""
+        info = store.run(run_id)
+        setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
+        cp = store.checkpoint(info.run_id)
+        if cp is None:
+            exp = setup.experiment
+            state = PaperGA(exp.ga, setup.body, exp.controller.ns).init(exp.seed)
+        else:
+            state = GAState.from_state({"population": cp.population,
+                                        "generation": cp.next_gen, "rng": cp.rng})
+        return cls(store, info.run_id, setup, state)
+
+    @property
+    def generation(self) -> int:
+        """The generation that `ask` gives (= the number finished)."""
+        return self.state.generation
+
+    @property
+    def done(self) -> bool:
+        return self.generation >= self.setup.experiment.generations
+
+    def ask(self) -> np.ndarray:
+        """The genomes of the current generation (population, n_dof, ns, 2)."""
+        t0 = time.perf_counter()
+        genomes = check_genomes(self.strategy.ask(self.state), self.setup.body)
+        self._pending = (genomes, time.perf_counter() - t0)
+        return genomes
+
+    def tell(self, fitness: np.ndarray, eval_seconds: float) -> GenerationStats:
+        """Score the asked genomes (fitness (population,)), breed the next
+        generation and commit this one with its checkpoint in one transaction.
+
+        host_seconds of the generation: the time spent in `ask` and `tell`.
+        """
+        if self._pending is None:
+            raise StickleError("tell() needs a preceding ask()")
+        t0 = time.perf_counter()
+        genomes, ask_seconds = self._pending
+        fitness = np.asarray(fitness, dtype=np.float64)
+        own = GAState.from_state(self.state.state_dict())  # retry-safe on failure
+        nxt = self.strategy.tell(own, fitness)
+        saved = nxt.state_dict()
+        checkpoint = Checkpoint(saved["generation"], saved["population"],
+                                saved["rng"])
+        host = ask_seconds + (time.perf_counter() - t0)
+        stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
+        self.store.commit_generation(self.run_id, stats, genomes, fitness,
+                                     checkpoint)
+        self.state = nxt
+        self._pending = None
+        return stats
+
+
+def open_store(path: str | Path) -> Store:
+    """The store of a run folder (runs/NAME, holding run.db) or a .db file."""
+    path = Path(path)
+    if path.is_dir():
+        if not (path / DB_NAME).is_file():
+            raise StickleError(f"{path}: not a run folder (it has no {DB_NAME})")
+        return Store(path / DB_NAME, create=False)
+    if path.is_file():
+        return Store(path, create=False)
+    raise StickleError(f"{path}: no such run folder")
+
+
+def default_name(setup: Setup) -> str:
+    """body-world-nsN-sSEED-YYYYmmdd-HHMMSS."""
+    exp = setup.experiment
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return (f"{setup.body.name}-{setup.world.name}-ns{exp.controller.ns}"
+            f"-s{exp.seed}-{stamp}")
+
+
+def _summary(stats: GenerationStats, total: int) -> str:
+    width = len(str(total - 1))
+    return (f"gen {stats.gen:>{width}}  best {stats.best:7.3f}  "
+            f"mean {stats.mean:7.3f}  median {stats.median:7.3f}  "
+            f"[dim]eval {stats.eval_seconds:.2f} s[/dim]")
+
+
+def write_plot(store: Store, run_id: str, path: Path) -> Path | None:
+    """The best-by-generation PNG of a run; None before any generation."""
+    gens = store.generations(run_id)
+    if not gens:
+        return None
+    info = store.run(run_id)
+    setup = Setup.from_json(info.config)
+    exp = setup.experiment
+    label = (f"{setup.body.name}, {setup.world.name}, NS={exp.controller.ns}, "
+             f"seed {exp.seed}")
+    return plot_best_by_generation([(label, [g.best for g in gens])], path)
+
+
+def _drive(run: Run, engine, folder: Path, console: Console,
+           callback: Callable[[GenerationStats], None] | None) -> Path:
+    """Evaluate, tell, repeat until done; the run is 'interrupted' if anything
+    (Ctrl-C included) stops it early, with its finished generations kept."""
+    setup, store = run.setup, run.store
+    exp = setup.experiment
+    store.set_status(run.run_id, "running")
+    columns = ("[progress.description]{task.description}", BarColumn(),
+               MofNCompleteColumn(), TimeElapsedColumn())
+    try:
+        with Progress(*columns, console=console, transient=True) as progress:
+            task = progress.add_task("generations", total=exp.generations,
+                                     completed=run.generation)
+            while not run.done:
+                genomes = run.ask()
+                t0 = time.perf_counter()
+                ev = engine.evaluate(Job(genomes, setup.body, setup.world))
+                stats = run.tell(ev.fitness, time.perf_counter() - t0)
+                progress.console.print(_summary(stats, exp.generations), soft_wrap=True)
+                progress.advance(task)
+                if callback is not None:
+                    callback(stats)
+    except BaseException:
+        store.set_status(run.run_id, "interrupted")
+        write_plot(store, run.run_id, folder / PLOT_NAME)
+        raise
+    store.set_status(run.run_id, "done")
+    plot = write_plot(store, run.run_id, folder / PLOT_NAME)
+    info = store.run(run.run_id)
+    n = len(store.generations(run.run_id))
+    gen, index, best, _ = store.best(run.run_id)
+    console.print(f"best {best:.4f} m (generation {gen}, stickle {index})",
+                  soft_wrap=True)
+    console.print(f"time over {n} generations: eval (kernel) "
+                  f"{info.kernel_seconds:.2f} s, host {info.host_seconds:.2f} s "
+                  f"({exp.engine}, {exp.precision})", soft_wrap=True)
+    console.print(f"wrote {plot} and {folder / DB_NAME}", soft_wrap=True)
+    return folder
+
+
+def evolve(setup: Setup, out: str | Path | None = None,
+           console: Console | None = None,
+           callback: Callable[[GenerationStats], None] | None = None) -> Path:
+    """Run an experiment into a new folder (default runs/<default_name>).
+
+    An existing non-empty folder is refused (resume it instead). callback, if
+    given, is called with each committed generation's statistics. Returns the
+    run folder, holding run.db and best-by-generation.png.
+    """
+    console = console or Console()
+    folder = Path(out) if out is not None else RUNS_DIR / default_name(setup)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise StickleError(
+            f"{folder} already exists: continue it with `stickles evolve --resume "
+            f"{folder}` or choose another --out"
+        )
+    exp = setup.experiment
+    engine = get_engine(exp.engine, exp.precision)
+    setup = dataclasses.replace(
+        setup, experiment=dataclasses.replace(exp, precision=engine.precision)
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    with Store(folder / DB_NAME) as store:
+        run = Run.create(store, setup, folder.name)
+        console.print(f"run {folder}: {setup.body.name} in {setup.world.name}, "
+                      f"NS={exp.controller.ns}, seed {exp.seed}, "
+                      f"{exp.generations} generations on {exp.engine} "
+                      f"({engine.precision})")
+        return _drive(run, engine, folder, console, callback)
+
+
+def resume(folder: str | Path, console: Console | None = None,
+           callback: Callable[[GenerationStats], None] | None = None) -> Path:
+    """Continue the run in `folder` from its last finished generation; the
+    result is the one an uninterrupted run gives."""
+    console = console or Console()
+    path = Path(folder)
+    folder = path if path.is_dir() else path.parent
+    with open_store(path) as store:
+        run = Run.open(store)
+        exp = run.setup.experiment
+        engine = get_engine(exp.engine, exp.precision)
+        total = exp.generations
+        if run.done:
+            console.print(f"run {folder}: all {total} generations are done")
+        else:
+            console.print(f"run {folder}: resuming at generation "
+                          f"{run.generation} of {total}")
+        return _drive(run, engine, folder, console, callback)
