@@ -23,11 +23,10 @@ from .engines import Job, get_engine
 from .errors import StickleError
 from .ga import GAState, PaperGA
 from .plot import plot_best_by_generation
-from .store import Checkpoint, GenerationStats, Store
+from .store import DB_NAME, Checkpoint, GenerationStats, Store, open_store
 from .tables import check_genomes
 
 RUNS_DIR = Path("runs")
-DB_NAME = "run.db"
 PLOT_NAME = "best-by-generation.png"
 
 
@@ -109,18 +108,6 @@ class Run:
         self.state = nxt
         self._pending = None
         return stats
-
-
-def open_store(path: str | Path) -> Store:
-    """The store of a run folder (runs/NAME, holding run.db) or a .db file."""
-    path = Path(path)
-    if path.is_dir():
-        if not (path / DB_NAME).is_file():
-            raise StickleError(f"{path}: not a run folder (it has no {DB_NAME})")
-        return Store(path / DB_NAME, create=False)
-    if path.is_file():
-        return Store(path, create=False)
-    raise StickleError(f"{path}: no such run folder")
 
 
 def default_name(setup: Setup) -> str:

@@ -23,6 +23,7 @@ import numpy as np
 from .errors import StickleError
 
 SCHEMA_VERSION = 1
+DB_NAME = "run.db"  # the store inside a run folder
 STATUSES = ("running", "done", "interrupted")
 
 _SCHEMA = """
@@ -350,3 +351,15 @@ class Store:
         if row is None:
             return None
         return Checkpoint(row[0], from_blob(row[1], row[2]), json.loads(row[3]))
+
+
+def open_store(path: str | Path) -> Store:
+    """The store of a run folder (runs/NAME, holding run.db) or a .db file."""
+    path = Path(path)
+    if path.is_dir():
+        if not (path / DB_NAME).is_file():
+            raise StickleError(f"{path}: not a run folder (it has no {DB_NAME})")
+        return Store(path / DB_NAME, create=False)
+    if path.is_file():
+        return Store(path, create=False)
+    raise StickleError(f"{path}: no such run folder")

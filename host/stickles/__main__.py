@@ -1,0 +1,5 @@
+"""`python -m stickles` is the `stickles` command."""
+
+from .cli import main
+
+main()

@@ -1,0 +1,122 @@
+"""The `stickles` command line: evolve, record, show.
+
+Every `StickleError` (a bad config, an unknown engine, a missing run folder)
+ends the command with one red line `error: ...` on stderr and exit status 2.
+"""
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.text import Text
+
+from .config import load_experiment
+from .errors import StickleError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Evolve crawling stick figures in Stickleworld.")
+
+
+def _console() -> Console:
+    return Console(highlight=False)
+
+
+@app.command()
+def evolve(
+    config: Annotated[str | None, typer.Option(
+        help="Experiment file or shipped name (default: the paper's numbers).")
+    ] = None,
+    body: Annotated[str | None, typer.Option(help="Body name or .toml file.")] = None,
+    world: Annotated[str | None, typer.Option(
+        help="World name or .toml file.")] = None,
+    ns: Annotated[int | None, typer.Option(help="Sines per joint (NS).")] = None,
+    generations: Annotated[int | None, typer.Option(
+        help="Generations to run.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of the generator.")] = None,
+    engine: Annotated[str | None, typer.Option(
+        help="Evaluation engine: opencl or numpy.")] = None,
+    precision: Annotated[str | None, typer.Option(
+        help="float32 or float64 (default: the engine's).")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Run folder (default: runs/BODY-WORLD-nsN-sSEED-TIME).")] = None,
+    resume: Annotated[Path | None, typer.Option(
+        help="Continue the run in this folder.")] = None,
+) -> None:
+    """Run the paper's GA and store every generation in a run folder."""
+    from . import evolve as driver
+
+    overrides = {"body": body, "world": world, "controller.ns": ns,
+                 "generations": generations, "seed": seed, "engine": engine,
+                 "precision": precision}
+    given = {k: v for k, v in overrides.items() if v is not None}
+    console = _console()
+    try:
+        if resume is not None:
+            if given or config is not None or out is not None:
+                raise StickleError(
+                    "--resume continues a run with its stored configuration: "
+                    "give no other option"
+                )
+            driver.resume(resume, console)
+        else:
+            setup = load_experiment(config, given)
+            out = out or driver.RUNS_DIR / driver.default_name(setup)
+            driver.evolve(setup, out, console)
+    except KeyboardInterrupt:
+        console.print(f"interrupted: the finished generations are kept; continue "
+                      f"with `stickles evolve --resume {resume or out}`",
+                      soft_wrap=True)
+        raise typer.Exit(130) from None
+
+
+@app.command()
+def record(
+    run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
+    generation: Annotated[int, typer.Option(help="Generation number.")],
+    index: Annotated[int, typer.Option(help="Stickle index in the generation.")],
+    out: Annotated[Path, typer.Option(help="Output .npz file.")],
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id, for a file holding several runs.")] = None,
+) -> None:
+    """Re-simulate one stickle of a run and write its trajectory (.npz)."""
+    from .record import record_run
+
+    data = record_run(run, generation, index, out, run_id)
+    console = _console()
+    frames = data["vertices"].shape[0]
+    console.print(f"wrote {out}: {frames} frames, fitness {data['fitness']:.6f}",
+                  soft_wrap=True)
+    if data["fitness"] != data["stored_fitness"]:
+        console.print(f"[yellow]warning: the stored fitness was "
+                      f"{data['stored_fitness']:.6f}[/yellow]", soft_wrap=True)
+
+
+@app.command()
+def show(
+    run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id, for a file holding several runs.")] = None,
+) -> None:
+    """Summarise a stored run: its configuration and every generation."""
+    from .show import show_run
+
+    show_run(run, run_id, _console())
+
+
+def error_line(message: str) -> None:
+    """Print `error: message` in red on stderr, as one unwrapped line."""
+    Console(stderr=True, highlight=False).print(
+        Text(f"error: {message}", style="red"), soft_wrap=True
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The console script: run the app, turning a `StickleError` into one red
+    line on stderr and exit status 2."""
+    try:
+        app(args=argv, prog_name="stickles")
+    except StickleError as e:
+        error_line(str(e))
+        sys.exit(2)

@@ -1,0 +1,108 @@
+"""Trajectories of single stickles, re-simulated and written as .npz files.
+
+The format is documented in docs/record-format.md.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .body import Body
+from .config import Setup
+from .controller import joint_angles
+from .engines import Job, get_engine
+from .errors import StickleError
+from .store import open_store
+from .tomlio import to_table
+from .world import World
+
+
+def segment_names(body: Body) -> list[str]:
+    """One name per `body.segments()` pair: the bone's name, or
+    "<bone>.offset" for the rigid connector to an offset attachment point."""
+    names = []
+    for b in body.bones:
+        if b.base >= 0 and b.base != b.start:
+            names.append(f"{b.name}.offset")
+        names.append(b.name)
+    return names
+
+
+def centre_of_mass(vertices: np.ndarray, body: Body) -> np.ndarray:
+    """Centre of mass (..., 3) of world vertices (..., n_vertices, 3): bone
+    midpoints weighted by mass, summed in bone order, in float64."""
+    v = np.asarray(vertices, dtype=np.float64)
+    total = sum(b.mass for b in body.bones)
+    g = np.zeros(v.shape[:-2] + (3,))
+    for b in body.bones:
+        g = g + (0.5 * b.mass / total) * (v[..., b.start, :] + v[..., b.end, :])
+    return g
+
+
+def trajectory(genome: np.ndarray, body: Body, world: World, engine: str,
+               precision: str) -> dict[str, np.ndarray]:
+    """Re-simulate one genome (n_dof, ns, 2) and return the per-frame arrays
+    (see docs/record-format.md) plus its fitness."""
+    g = np.asarray(genome, dtype=np.float64)[None]
+    ev = get_engine(engine, precision).evaluate(Job(g, body, world, (0,)))
+    vertices = np.asarray(ev.vertices[0], dtype=np.float64)
+    return {
+        "time": np.arange(world.frames + 1) / world.fps,
+        "vertices": vertices,
+        "contacts": np.asarray(ev.contacts[0], dtype=bool),
+        "joint_angles": joint_angles(g, body, world, precision)[0].astype(np.float64),
+        "com": centre_of_mass(vertices, body),
+        "fitness": np.float64(ev.fitness[0]),
+    }
+
+
+def body_arrays(body: Body) -> dict[str, np.ndarray]:
+    """The once-per-file description of a body's geometry and joints."""
+    return {
+        "bones": np.array(body.segments(), dtype=np.int32).reshape(-1, 2),
+        "bone_names": np.array(segment_names(body)),
+        "vertex_names": np.array(body.vertex_names),
+        "dof_names": np.array([d.name for d in body.dofs]),
+        "dof_groups": np.array([d.group for d in body.dofs]),
+        "dof_limits": np.array([(d.lo, d.neutral, d.hi) for d in body.dofs],
+                               dtype=np.float64).reshape(-1, 3),
+    }
+
+
+def record_run(path: str | Path, generation: int, index: int, out: str | Path,
+               run_id: str | None = None) -> dict[str, np.ndarray]:
+    """Re-simulate stickle `index` of generation `generation` of a stored run
+    with the run's engine and precision, and write it to `out` (.npz).
+
+    path: a run folder or a results file (name the run with run_id if the
+    file holds several). Returns the arrays written.
+    """
+    out = Path(out)
+    if out.suffix != ".npz":
+        raise StickleError(f"{out}: the output file must end in .npz")
+    with open_store(path) as store:
+        info = store.run(run_id)
+        setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
+        genomes, fitness = store.population(info.run_id, generation)
+    if not 0 <= index < genomes.shape[0]:
+        raise StickleError(
+            f"generation {generation} has stickles 0..{genomes.shape[0] - 1}, "
+            f"not {index}"
+        )
+    data = trajectory(genomes[index], setup.body, setup.world, info.engine,
+                      info.precision)
+    data.update(body_arrays(setup.body))
+    data.update({
+        "genome": genomes[index],
+        "stored_fitness": np.float64(fitness[index]),
+        "world": np.array(json.dumps(to_table(setup.world), sort_keys=True)),
+        "body": np.array(json.dumps(setup.body_table, sort_keys=True)),
+        "run": np.array(json.dumps({
+            "run_id": info.run_id, "name": info.name, "generation": generation,
+            "index": index, "engine": info.engine, "precision": info.precision,
+        }, sort_keys=True)),
+    })
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out, **data)
+    return data
