@@ -1,0 +1,185 @@
+"""The results store: schema, many runs per file, all-or-nothing generations."""
+
+import sqlite3
+
+import numpy as np
+import pytest
+
+from stickles.errors import StickleError
+from stickles.store import (
+    SCHEMA_VERSION,
+    Checkpoint,
+    GenerationStats,
+    Store,
+    from_blob,
+    open_store,
+    to_blob,
+)
+
+RNG = {"bit_generator": "PCG64", "state": {"state": 2**100 + 1, "inc": 7},
+       "has_uint32": 0, "uinteger": 0}
+
+
+def population(seed: int, n: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1, 1, size=(n, 18, 3, 2)), rng.normal(size=n)
+
+
+def commit(store: Store, run_id: str, gen: int, eval_seconds: float = 1.0):
+    genomes, fitness = population(gen)
+    stats = GenerationStats.of(gen, fitness, eval_seconds, 0.5)
+    cp = Checkpoint(gen + 1, population(gen + 100)[0], {**RNG, "uinteger": gen})
+    store.commit_generation(run_id, stats, genomes, fitness, cp)
+    return genomes, fitness
+
+
+@pytest.fixture
+def store(tmp_path):
+    with Store(tmp_path / "run.db") as s:
+        s.create_run("r1", "first", '{"a": 1}', 3, "numpy", "float64")
+        yield s
+
+
+def test_a_new_file_gets_the_schema_wal_and_foreign_keys(store):
+    db = store.db
+    tables = {r[0] for r in db.execute(
+        "SELECT name FROM sqlite_master WHERE type = 'table'")}
+    assert tables == {"runs", "generations", "populations", "checkpoints"}
+    assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert db.execute("PRAGMA foreign_keys").fetchone()[0] == 1
+
+
+def test_blobs_are_little_endian_float64_with_their_shape():
+    a = np.arange(6, dtype=np.float32).reshape(2, 3) / 3
+    shape, blob = to_blob(a)
+    assert shape == "[2, 3]"
+    assert blob == a.astype("<f8").tobytes()
+    back = from_blob(shape, blob)
+    assert back.dtype == np.float64 and (back == a.astype(np.float64)).all()
+    back[0, 0] = 5.0  # a writable copy
+
+
+def test_a_generation_reads_back_bit_for_bit(store):
+    genomes, fitness = commit(store, "r1", 0)
+    g, f = store.population("r1", 0)
+    assert g.tobytes() == genomes.tobytes() and f.tobytes() == fitness.tobytes()
+    [stats] = store.generations("r1")
+    assert stats == GenerationStats.of(0, fitness, 1.0, 0.5)
+    assert stats.best == fitness.max() and stats.best_index == fitness.argmax()
+    cp = store.checkpoint("r1")
+    assert cp.next_gen == 1 and cp.rng == RNG
+    assert (cp.population == population(100)[0]).all()
+
+
+def test_generations_accumulate_and_totals_follow(store):
+    for gen in range(3):
+        commit(store, "r1", gen, eval_seconds=gen + 1.0)
+    info = store.run("r1")
+    assert info.kernel_seconds == 6.0 and info.host_seconds == 1.5
+    assert [g.gen for g in store.generations("r1")] == [0, 1, 2]
+    assert store.checkpoint("r1").next_gen == 3
+    gen, index, best, genome = store.best("r1")
+    bests = [population(g)[1].max() for g in range(3)]
+    assert gen == int(np.argmax(bests)) and best == max(bests)
+    assert (genome == population(gen)[0][index]).all()
+
+
+def test_writing_a_generation_again_is_idempotent(store):
+    commit(store, "r1", 0)
+    commit(store, "r1", 0)
+    assert len(store.generations("r1")) == 1
+    assert store.db.execute("SELECT count(*) FROM populations").fetchone()[0] == 1
+    assert store.run("r1").kernel_seconds == 1.0
+
+
+def test_a_failed_generation_leaves_nothing_behind(store):
+    commit(store, "r1", 0)
+    store.db.execute(
+        "CREATE TRIGGER fail BEFORE INSERT ON checkpoints WHEN 0 = 0"
+        " BEGIN SELECT RAISE(ABORT, 'disk full'); END")
+    store.db.execute(
+        "CREATE TRIGGER fail2 BEFORE UPDATE ON checkpoints"
+        " BEGIN SELECT RAISE(ABORT, 'disk full'); END")
+    with pytest.raises(StickleError, match="disk full"):
+        commit(store, "r1", 1)
+    assert [g.gen for g in store.generations("r1")] == [0]
+    assert store.db.execute("SELECT count(*) FROM populations").fetchone()[0] == 1
+    assert store.checkpoint("r1").next_gen == 1
+    assert store.run("r1").kernel_seconds == 1.0
+
+
+class InterruptAfter:
+    """A connection that raises KeyboardInterrupt once, after `n` statements."""
+
+    def __init__(self, db: sqlite3.Connection, n: int):
+        self.db, self.n = db, n
+
+    def execute(self, *args):
+        self.n -= 1
+        if self.n == -1:
+            raise KeyboardInterrupt
+        return self.db.execute(*args)
+
+    @property
+    def in_transaction(self) -> bool:
+        return self.db.in_transaction
+
+
+@pytest.mark.parametrize("statements", [1, 2, 3, 4, 5])
+def test_ctrl_c_inside_a_generation_rolls_it_back(store, statements):
+    commit(store, "r1", 0)
+    real = store.db
+    store.db = InterruptAfter(real, statements)  # BEGIN, 4 writes, COMMIT
+    with pytest.raises(KeyboardInterrupt):
+        commit(store, "r1", 1)
+    store.db = real
+    assert not real.in_transaction
+    assert [g.gen for g in store.generations("r1")] == [0]
+    assert real.execute("SELECT count(*) FROM populations").fetchone()[0] == 1
+    assert store.checkpoint("r1").next_gen == 1
+
+
+def test_one_file_holds_many_runs_of_many_sweeps(tmp_path):
+    with Store(tmp_path / "sweep.db") as s:
+        for i in range(6):
+            s.create_run(f"run{i}", f"n{i}", "{}", i, "numpy", "float32",
+                         sweep_id="a" if i < 4 else "b")
+            commit(s, f"run{i}", 0)
+        assert [r.run_id for r in s.runs(sweep_id="a")] == [f"run{i}"
+                                                             for i in range(4)]
+        assert len(s.runs()) == 6
+        with pytest.raises(StickleError, match="holds 6 runs"):
+            s.run()
+        assert s.run("run5").sweep_id == "b"
+        with pytest.raises(StickleError, match="already exists"):
+            s.create_run("run5", "again", "{}", 0, "numpy", "float32")
+
+
+def test_statuses_and_foreign_keys(store):
+    store.set_status("r1", "interrupted")
+    assert store.run("r1").status == "interrupted"
+    with pytest.raises(StickleError, match="unknown run status"):
+        store.set_status("r1", "paused")
+    with pytest.raises(StickleError, match="FOREIGN KEY"):
+        commit(store, "no-such-run", 0)
+
+
+def test_reading_what_is_not_there_fails_clearly(store, tmp_path):
+    assert store.checkpoint("r1") is None
+    with pytest.raises(StickleError, match="no generation 4"):
+        store.population("r1", 4)
+    with pytest.raises(StickleError, match="no run 'r9'"):
+        store.run("r9")
+    with pytest.raises(StickleError, match="no such run folder"):
+        open_store(tmp_path / "nothing")
+    with pytest.raises(StickleError, match="not a run folder"):
+        open_store(tmp_path / "..")
+    junk = tmp_path / "junk.db"
+    junk.write_bytes(b"not sqlite at all" * 100)
+    with pytest.raises(StickleError, match="not a stickles run database"):
+        Store(junk)
+    other = tmp_path / "other.db"
+    sqlite3.connect(other).execute("CREATE TABLE t (x)").connection.commit()
+    with pytest.raises(StickleError, match="not a stickles run database"):
+        Store(other)
