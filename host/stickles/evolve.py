@@ -13,6 +13,7 @@ import uuid
 from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rich.console import Console
@@ -45,10 +46,12 @@ class Run:
     @classmethod
     def create(cls, store: Store, setup: Setup, name: str,
                run_id: str | None = None, sweep_id: str | None = None) -> "Run":
-        """A new run at generation 0; setup's precision must be resolved."""
+        """A new run at generation 0 (see `engine_for` to resolve precision)."""
         exp = setup.experiment
         if exp.precision is None:
-            raise StickleError("a stored run needs a resolved precision")
+            raise StickleError(
+                "a stored run needs a precision: use engine_for(setup) first"
+            )
         run_id = run_id or uuid.uuid4().hex
         store.create_run(run_id, name, setup.to_json(), exp.seed, exp.engine,
                          exp.precision, sweep_id)
@@ -110,6 +113,15 @@ class Run:
         return stats
 
 
+def engine_for(setup: Setup) -> tuple[Setup, Any]:
+    """The setup's engine, and the setup with that engine's precision filled
+    in (an experiment's precision None means the engine's default)."""
+    exp = setup.experiment
+    engine = get_engine(exp.engine, exp.precision)
+    exp = dataclasses.replace(exp, precision=engine.precision)
+    return dataclasses.replace(setup, experiment=exp), engine
+
+
 def default_name(setup: Setup) -> str:
     """body-world-nsN-sSEED-YYYYmmdd-HHMMSS."""
     exp = setup.experiment
@@ -138,7 +150,7 @@ def write_plot(store: Store, run_id: str, path: Path) -> Path | None:
     return plot_best_by_generation([(label, [g.best for g in gens])], path)
 
 
-def _drive(run: Run, engine, folder: Path, console: Console,
+def _drive(run: Run, engine: Any, folder: Path, console: Console,
            callback: Callable[[GenerationStats], None] | None) -> Path:
     """Evaluate, tell, repeat until done; the run is 'interrupted' if anything
     (Ctrl-C included) stops it early, with its finished generations kept."""
@@ -194,18 +206,15 @@ def evolve(setup: Setup, out: str | Path | None = None,
             f"{folder} already exists: continue it with `stickles evolve --resume "
             f"{folder}` or choose another --out"
         )
+    setup, engine = engine_for(setup)
     exp = setup.experiment
-    engine = get_engine(exp.engine, exp.precision)
-    setup = dataclasses.replace(
-        setup, experiment=dataclasses.replace(exp, precision=engine.precision)
-    )
     folder.mkdir(parents=True, exist_ok=True)
     with Store(folder / DB_NAME) as store:
         run = Run.create(store, setup, folder.name)
         console.print(f"run {folder}: {setup.body.name} in {setup.world.name}, "
                       f"NS={exp.controller.ns}, seed {exp.seed}, "
                       f"{exp.generations} generations on {exp.engine} "
-                      f"({engine.precision})")
+                      f"({exp.precision})", soft_wrap=True)
         return _drive(run, engine, folder, console, callback)
 
 

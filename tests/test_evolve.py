@@ -1,0 +1,171 @@
+"""The driver: runs in a folder, interruption, exact resume."""
+
+import dataclasses
+import io
+
+import numpy as np
+import pytest
+from rich.console import Console
+
+from stickles import evolve as driver
+from stickles.config import load_experiment
+from stickles.errors import StickleError
+from stickles.evolve import Run, engine_for, evolve, resume
+from stickles.store import Store, open_store
+
+
+def short_setup(seed: int = 1, generations: int = 5):
+    setup = load_experiment(None, {
+        "engine": "numpy", "generations": generations, "seed": seed,
+        "ga.initial_population": 12, "ga.top_k": 3,
+    })
+    return dataclasses.replace(setup, world=setup.world.with_frames(15))
+
+
+def quiet() -> Console:
+    return Console(file=io.StringIO(), width=200)
+
+
+def contents(folder):
+    """Everything deterministic about a stored run: stats and populations."""
+    with open_store(folder) as store:
+        info = store.run()
+        gens = store.generations(info.run_id)
+        stats = [(g.gen, g.best, g.mean, g.median, g.worst, g.best_index)
+                 for g in gens]
+        pops = [tuple(a.tobytes() for a in store.population(info.run_id, g.gen))
+                for g in gens]
+        cp = store.checkpoint(info.run_id)
+        return (info.status, info.config, stats, pops, cp.next_gen,
+                cp.population.tobytes(), cp.rng)
+
+
+class Stop(Exception):
+    pass
+
+
+def interrupt_after(gen: int, exc: type[BaseException] = KeyboardInterrupt):
+    def callback(stats):
+        if stats.gen == gen:
+            raise exc
+
+    return callback
+
+
+def test_a_run_folder_holds_the_db_and_the_plot(tmp_path):
+    console = quiet()
+    folder = evolve(short_setup(), tmp_path / "run", console)
+    assert (folder / "run.db").is_file()
+    png = (folder / "best-by-generation.png").read_bytes()
+    assert png.startswith(b"\x89PNG")
+    text = console.file.getvalue()
+    assert "gen 0  best" in text and "gen 4  best" in text
+    assert "eval (kernel)" in text and "host" in text
+    status, config, stats, pops, next_gen, *_ = contents(folder)
+    assert status == "done" and len(stats) == 5 and next_gen == 5
+    assert '"precision": "float64"' in config  # resolved from the engine
+
+
+@pytest.mark.parametrize("k", [0, 2])
+def test_resume_after_ctrl_c_equals_the_uninterrupted_run(tmp_path, k):
+    whole = evolve(short_setup(), tmp_path / "whole", quiet())
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        evolve(short_setup(), cut, quiet(), callback=interrupt_after(k))
+    status, _, stats, *_ = contents(cut)
+    assert status == "interrupted" and len(stats) == k + 1
+    assert (cut / "best-by-generation.png").is_file()
+    resume(cut, quiet())
+    assert contents(cut) == contents(whole)
+
+
+def test_resume_survives_two_interruptions_and_any_failure(tmp_path):
+    whole = evolve(short_setup(seed=4), tmp_path / "whole", quiet())
+    cut = tmp_path / "cut"
+    with pytest.raises(Stop):
+        evolve(short_setup(seed=4), cut, quiet(), callback=interrupt_after(0, Stop))
+    with pytest.raises(KeyboardInterrupt):
+        resume(cut, quiet(), callback=interrupt_after(3))
+    resume(cut, quiet())
+    assert contents(cut) == contents(whole)
+
+
+def test_ctrl_c_during_an_evaluation_keeps_the_finished_generations(
+        tmp_path, monkeypatch):
+    real = driver.get_engine
+
+    class Flaky:
+        calls = 0
+
+        def __init__(self, *args):
+            self.engine = real(*args)
+            self.precision = self.engine.precision
+
+        def evaluate(self, job):
+            Flaky.calls += 1
+            if Flaky.calls == 3:
+                raise KeyboardInterrupt
+            return self.engine.evaluate(job)
+
+    monkeypatch.setattr(driver, "get_engine", Flaky)
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        evolve(short_setup(), cut, quiet())
+    status, _, stats, *_ = contents(cut)
+    assert status == "interrupted" and [s[0] for s in stats] == [0, 1]
+    monkeypatch.setattr(driver, "get_engine", real)
+    resume(cut, quiet())
+    assert contents(cut) == contents(evolve(short_setup(), tmp_path / "w", quiet()))
+
+
+def test_same_seed_same_run_different_seed_differs(tmp_path):
+    a = contents(evolve(short_setup(seed=2), tmp_path / "a", quiet()))
+    b = contents(evolve(short_setup(seed=2), tmp_path / "b", quiet()))
+    c = contents(evolve(short_setup(seed=3), tmp_path / "c", quiet()))
+    assert a == b
+    assert a[2] != c[2] and a[3] != c[3]
+
+
+def test_an_existing_run_folder_is_not_overwritten(tmp_path):
+    folder = evolve(short_setup(generations=1), tmp_path / "run", quiet())
+    before = (folder / "run.db").read_bytes()
+    with pytest.raises(StickleError, match="already exists.*--resume"):
+        evolve(short_setup(generations=1), folder, quiet())
+    assert (folder / "run.db").read_bytes() == before
+    (tmp_path / "empty").mkdir()
+    evolve(short_setup(generations=1), tmp_path / "empty", quiet())
+
+
+def test_resuming_a_finished_run_changes_nothing(tmp_path):
+    folder = evolve(short_setup(generations=2), tmp_path / "run", quiet())
+    before = contents(folder)
+    console = quiet()
+    resume(folder, console)
+    assert "all 2 generations are done" in console.file.getvalue()
+    assert contents(folder) == before
+
+
+def test_runs_step_in_lockstep_with_one_engine_call(tmp_path):
+    """Two runs' populations evaluated together give what they give alone."""
+    from stickles.engines import evaluate
+
+    with Store(tmp_path / "sweep.db") as store:
+        setups = [engine_for(short_setup(seed=s, generations=3))[0]
+                  for s in (5, 6)]
+        runs = [Run.create(store, setup, f"s{setup.experiment.seed}",
+                           sweep_id="sw") for setup in setups]
+        for _ in range(3):
+            genomes = [r.ask() for r in runs]
+            setup = runs[0].setup
+            f = evaluate(np.concatenate(genomes), setup.body, setup.world,
+                         engine="numpy").fitness
+            runs[0].tell(f[: len(genomes[0])], 0.0)
+            runs[1].tell(f[len(genomes[0]):], 0.0)
+        assert all(r.done for r in runs)
+        together = [store.generations(r.run_id) for r in runs]
+    for s, gens in zip((5, 6), together, strict=True):
+        alone = evolve(short_setup(seed=s, generations=3), tmp_path / f"a{s}",
+                       quiet())
+        with open_store(alone) as st:
+            solo = st.generations(st.run().run_id)
+        assert [g.best for g in gens] == [g.best for g in solo]
