@@ -1,0 +1,207 @@
+"""The command line: evolve, resume, record, show, and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from stickles import evolve as driver
+from stickles.body import load_body
+from stickles.cli import main
+from stickles.engines import DEFAULT_ENGINE
+from stickles.store import open_store
+
+SHORT_WORLD = """fps = 60
+duration = 0.25
+cushion = 0.02
+period = 1.0
+gravity = 9.81
+rotation = true
+"""
+
+
+@pytest.fixture
+def small(tmp_path):
+    """An experiment file: 12 then 18 stickles, 15 frames, 3 generations."""
+    world = tmp_path / "short.toml"
+    world.write_text(SHORT_WORLD)
+    exp = tmp_path / "small.toml"
+    exp.write_text(f"world = '{world}'\nengine = 'numpy'\ngenerations = 3\n"
+                   "seed = 2\n[ga]\ninitial_population = 12\ntop_k = 3\n")
+    return exp
+
+
+def run_cli(capsys, *args: str) -> tuple[int, str, str]:
+    with pytest.raises(SystemExit) as info:
+        main(list(args))
+    out, err = capsys.readouterr()
+    return info.value.code, out, err
+
+
+def assert_one_error_line(code: int, err: str, *needles: str) -> None:
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ")
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0]
+
+
+@pytest.mark.parametrize("text, args, needles", [
+    ("nope = 1\n", [], ["unknown key 'nope'"]),
+    ("seed = 'x'\n", [], ["key 'seed'", "integer"]),
+    ("[ga]\ntop_k = 70\n", [], ["key 'top_k'", "initial_population"]),
+    ("[controller]\nns = 0\n", [], ["key 'ns'", ">= 1"]),
+    ("body = 'blob'\n", [], ["key 'body'", "unknown body 'blob'"]),
+    ("", ["--ns", "0"], ["command line", "key 'ns'"]),
+    ("", ["--body", "blob"], ["command line", "unknown body 'blob'"]),
+    ("", ["--engine", "cuda"], ["command line", "key 'engine'"]),
+    ("", ["--precision", "half"], ["key 'precision'"]),
+])
+def test_bad_configs_stop_with_one_red_line_and_status_2(
+        tmp_path, capsys, text, args, needles):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code, _, err = run_cli(capsys, "evolve", "--config", str(path),
+                           "--out", str(tmp_path / "run"), *args)
+    assert_one_error_line(code, err, *needles)
+    assert not (tmp_path / "run").exists()  # stopped before any work
+
+
+def test_the_installed_command_prints_no_traceback(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[ga]\ntop_k = 70\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "stickles", "evolve", "--config", str(path)],
+        capture_output=True, text=True, cwd=tmp_path, timeout=60,
+    )
+    assert_one_error_line(proc.returncode, proc.stderr, "key 'top_k'")
+    assert proc.stdout == ""
+
+
+def test_missing_run_folders_are_one_line_errors(tmp_path, capsys):
+    missing = str(tmp_path / "runs" / "none")
+    for args in (["show", missing], ["evolve", "--resume", missing],
+                 ["record", missing, "--generation", "0", "--index", "0",
+                  "--out", str(tmp_path / "x.npz")]):
+        code, _, err = run_cli(capsys, *args)
+        assert_one_error_line(code, err, "no such run folder")
+
+
+def test_evolve_show_record_end_to_end(tmp_path, capsys, small):
+    out = tmp_path / "runs" / "small"
+    code, text, _ = run_cli(capsys, "evolve", "--config", str(small), "--out",
+                            str(out))
+    assert code in (0, None)
+    assert "gen 2  best" in text and "eval (kernel)" in text
+    assert (out / "best-by-generation.png").is_file()
+
+    code, text, _ = run_cli(capsys, "show", str(out))
+    assert code in (0, None)
+    assert "status done" in text and "(3 of 3 generations)" in text
+    assert "median" in text
+
+    with open_store(out) as store:
+        info = store.run()
+        genomes, fitness = store.population(info.run_id, 1)
+    npz = tmp_path / "traj.npz"
+    code, text, _ = run_cli(capsys, "record", str(out), "--generation", "1",
+                            "--index", "4", "--out", str(npz))
+    assert code in (0, None) and "16 frames" in text
+    body = load_body("stickle")
+    with np.load(npz) as d:
+        assert d["vertices"].shape == (16, body.n_vertices, 3)
+        assert d["contacts"].shape == (16, body.n_vertices)
+        assert d["joint_angles"].shape == (16, body.n_dof)
+        assert d["com"].shape == (16, 3)
+        assert d["fitness"] == d["stored_fitness"] == fitness[4]
+        assert (d["genome"] == genomes[4]).all()
+        assert np.isclose(d["com"][-1, 0] - d["com"][0, 0], d["fitness"],
+                          rtol=0, atol=1e-12)
+        assert abs(d["vertices"][..., 2].min(axis=1)).max() < 1e-9
+        lo, hi = np.radians(d["dof_limits"][:, 0]), np.radians(d["dof_limits"][:, 2])
+        assert ((d["joint_angles"] >= lo - 1e-12)
+                & (d["joint_angles"] <= hi + 1e-12)).all()
+        assert [tuple(p) for p in d["bones"]] == body.segments()
+        assert len(d["bone_names"]) == len(d["bones"])
+        assert list(d["dof_names"]) == [x.name for x in body.dofs]
+        assert json.loads(str(d["world"]))["duration"] == 0.25
+        assert json.loads(str(d["body"]))["name"] == "stickle"
+        assert json.loads(str(d["run"]))["engine"] == "numpy"
+
+
+def test_record_refuses_a_bad_index_or_generation(tmp_path, capsys, small):
+    out = tmp_path / "run"
+    run_cli(capsys, "evolve", "--config", str(small), "--out", str(out))
+    npz = str(tmp_path / "t.npz")
+    code, _, err = run_cli(capsys, "record", str(out), "--generation", "0",
+                           "--index", "12", "--out", npz)
+    assert_one_error_line(code, err, "stickles 0..11")
+    code, _, err = run_cli(capsys, "record", str(out), "--generation", "9",
+                           "--index", "0", "--out", npz)
+    assert_one_error_line(code, err, "no generation 9")
+
+
+def test_an_existing_run_folder_needs_resume(tmp_path, capsys, small):
+    out = str(tmp_path / "run")
+    run_cli(capsys, "evolve", "--config", str(small), "--out", out)
+    code, _, err = run_cli(capsys, "evolve", "--config", str(small), "--out", out)
+    assert_one_error_line(code, err, "already exists", "--resume")
+    code, _, err = run_cli(capsys, "evolve", "--resume", out, "--seed", "3")
+    assert_one_error_line(code, err, "give no other option")
+
+
+def test_ctrl_c_then_resume_from_the_command_line(tmp_path, capsys, small,
+                                                  monkeypatch):
+    real = driver.get_engine
+    calls = []
+
+    def interrupting(*args):
+        engine = real(*args)
+        evaluate = engine.evaluate
+
+        def flaky(job):
+            calls.append(1)
+            if len(calls) == 2:
+                raise KeyboardInterrupt
+            return evaluate(job)
+
+        engine.evaluate = flaky
+        return engine
+
+    cut, whole = str(tmp_path / "cut"), str(tmp_path / "whole")
+    monkeypatch.setattr(driver, "get_engine", interrupting)
+    code, text, _ = run_cli(capsys, "evolve", "--config", str(small), "--out", cut)
+    assert code == 130 and f"stickles evolve --resume {cut}" in text
+    monkeypatch.setattr(driver, "get_engine", real)
+    run_cli(capsys, "evolve", "--resume", cut)
+    run_cli(capsys, "evolve", "--config", str(small), "--out", whole)
+    with open_store(cut) as a, open_store(whole) as b:
+        ra, rb = a.run(), b.run()
+        assert ra.status == rb.status == "done"
+        for ga, gb in zip(a.generations(ra.run_id), b.generations(rb.run_id),
+                          strict=True):
+            assert (ga.best, ga.mean, ga.median, ga.worst) == (
+                gb.best, gb.mean, gb.median, gb.worst)
+            pa = a.population(ra.run_id, ga.gen)
+            pb = b.population(rb.run_id, gb.gen)
+            assert all(x.tobytes() == y.tobytes() for x, y in zip(pa, pb,
+                                                                  strict=True))
+
+
+def test_the_default_engine_is_the_packages_default(tmp_path, capsys, small,
+                                                    monkeypatch):
+    real, asked = driver.get_engine, []
+
+    def spy(name, precision=None):
+        asked.append(name)
+        return real("numpy", precision)
+
+    monkeypatch.setattr(driver, "get_engine", spy)
+    small.write_text(small.read_text().replace("engine = 'numpy'\n", ""))
+    run_cli(capsys, "evolve", "--config", str(small), "--out",
+            str(tmp_path / "run"), "--generations", "1")
+    assert asked == [DEFAULT_ENGINE]
