@@ -183,7 +183,7 @@ def _drive(run: Run, engine: Any, folder: Path, console: Console,
     gen, index, best, _ = store.best(run.run_id)
     console.print(f"best {best:.4f} m (generation {gen}, stickle {index})",
                   soft_wrap=True)
-    console.print(f"time over {n} generations: eval (kernel) "
+    console.print(f"time over {n} generation{'s' if n != 1 else ''}: eval (kernel) "
                   f"{info.kernel_seconds:.2f} s, host {info.host_seconds:.2f} s "
                   f"({exp.engine}, {exp.precision})", soft_wrap=True)
     console.print(f"wrote {plot} and {folder / DB_NAME}", soft_wrap=True)
