@@ -1,5 +1,6 @@
 """The command line: evolve, resume, record, show, and one-line errors."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -10,8 +11,10 @@ import pytest
 from stickles import evolve as driver
 from stickles.body import load_body
 from stickles.cli import main
-from stickles.engines import DEFAULT_ENGINE
-from stickles.store import open_store
+from stickles.config import load_experiment
+from stickles.engines import DEFAULT_ENGINE, evaluate
+from stickles.evolve import Run, engine_for
+from stickles.store import Store, open_store
 
 SHORT_WORLD = """fps = 60
 duration = 0.25
@@ -205,3 +208,32 @@ def test_the_default_engine_is_the_packages_default(tmp_path, capsys, small,
     run_cli(capsys, "evolve", "--config", str(small), "--out",
             str(tmp_path / "run"), "--generations", "1")
     assert asked == [DEFAULT_ENGINE]
+
+
+def test_show_and_record_read_a_file_holding_many_runs(tmp_path, capsys):
+    db = tmp_path / "sweep.db"
+    with Store(db) as store:
+        for seed in (1, 2):
+            setup = load_experiment(None, {
+                "engine": "numpy", "generations": 2, "seed": seed,
+                "ga.initial_population": 6, "ga.top_k": 2})
+            setup = dataclasses.replace(setup, world=setup.world.with_frames(5))
+            run = Run.create(store, engine_for(setup)[0], f"seed{seed}",
+                             run_id=f"r{seed}", sweep_id="sw")
+            while not run.done:
+                g = run.ask()
+                run.tell(evaluate(g, setup.body, setup.world, "numpy").fitness, 0.0)
+    code, text, _ = run_cli(capsys, "show", str(db))
+    assert code in (0, None) and "2 runs" in text
+    assert "seed1" in text and "seed2" in text and "sw" in text
+    code, text, _ = run_cli(capsys, "show", str(db), "--run-id", "r2")
+    assert code in (0, None) and "seed2" in text and "(2 of 2 generations)" in text
+    npz = tmp_path / "r2.npz"
+    code, _, err = run_cli(capsys, "record", str(db), "--generation", "1",
+                           "--index", "0", "--out", str(npz))
+    assert_one_error_line(code, err, "holds 2 runs")
+    run_cli(capsys, "record", str(db), "--generation", "1", "--index", "0",
+            "--out", str(npz), "--run-id", "r2")
+    with np.load(npz) as d:
+        assert json.loads(str(d["run"]))["run_id"] == "r2"
+        assert d["fitness"] == d["stored_fitness"]
