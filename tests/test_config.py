@@ -72,7 +72,7 @@ def test_every_shipped_experiment_loads():
     ("[ga]\ndiversity = -0.1\n", ["key 'diversity'", ">= 0"]),
     ("[controller]\nns = 0\n", ["[controller]", "key 'ns'", ">= 1"]),
     ("generations = 0\n", ["key 'generations'", ">= 1"]),
-    ("seed = -1\n", ["key 'seed'", ">= 0"]),
+    ("seed = -1\n", ["key 'seed'", "0 .. 2**63 - 1"]),
     ("engine = 'cuda'\n", ["key 'engine'", "opencl, numpy"]),
     ("precision = 'float16'\n", ["key 'precision'", "'float32'"]),
     ("body = 'stikle'\n", ["key 'body'", "unknown body 'stikle'", "stickle"]),

@@ -73,8 +73,7 @@ def test_tell_breeds_the_top_k_in_rank_order_then_mutates():
     assert nxt.generation == 1
     assert nxt.population.shape == (32, BODY.n_dof, NS, 2)
     assert (nxt.population[..., 0] == want[..., 0]).all()
-    assert np.allclose(nxt.population[..., 1], np.mod(want[..., 1], 1.0),
-                       rtol=0, atol=0)
+    assert (nxt.population[..., 1] == np.mod(want[..., 1], 1.0)).all()
 
 
 def test_elite_parents_are_appended_unmutated():

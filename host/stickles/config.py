@@ -87,8 +87,8 @@ class Experiment:
 
     def check(self) -> list[tuple[str, str]]:
         out = []
-        if self.seed < 0:
-            out.append(("seed", f"must be >= 0, got {self.seed}"))
+        if not 0 <= self.seed < 2**63:
+            out.append(("seed", f"must be in 0 .. 2**63 - 1, got {self.seed}"))
         if self.generations < 1:
             out.append(("generations", f"must be >= 1, got {self.generations}"))
         if self.engine not in ENGINES:

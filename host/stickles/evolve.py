@@ -83,6 +83,8 @@ class Run:
 
     def ask(self) -> np.ndarray:
         """The genomes of the current generation (population, n_dof, ns, 2)."""
+        if self.done:
+            raise StickleError(f"run {self.run_id} has finished all its generations")
         t0 = time.perf_counter()
         genomes = check_genomes(self.strategy.ask(self.state), self.setup.body)
         self._pending = (genomes, time.perf_counter() - t0)
