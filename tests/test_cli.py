@@ -237,3 +237,25 @@ def test_show_and_record_read_a_file_holding_many_runs(tmp_path, capsys):
     with np.load(npz) as d:
         assert json.loads(str(d["run"]))["run_id"] == "r2"
         assert d["fitness"] == d["stored_fitness"]
+
+
+def test_verify_command_passes_and_refuses_bad_arguments(capsys):
+    code, out, _ = run_cli(capsys, "verify", "--n", "4", "--frames", "20", "--ns",
+                           "2", "--body", "stickle", "--world", "torso-locked")
+    assert code == 0 and "PASS: 4/4 stickles bit-identical" in out
+    code, _, err = run_cli(capsys, "verify", "--n", "0")
+    assert_one_error_line(code, err, "--n must be at least 1")
+    code, _, err = run_cli(capsys, "verify", "--precision", "float16", "--n", "2")
+    assert_one_error_line(code, err, "unknown precision 'float16'")
+    code, _, err = run_cli(capsys, "verify", "--n", "2", "--body", "no-such-body")
+    assert_one_error_line(code, err, "unknown body 'no-such-body'")
+
+
+def test_device_option_errors_are_one_line(capsys, tmp_path):
+    code, _, err = run_cli(capsys, "evolve", "--device", "no-such-device",
+                           "--out", str(tmp_path / "r"))
+    assert_one_error_line(code, err, "no OpenCL device matches 'no-such-device'")
+    assert not (tmp_path / "r").exists()
+    code, _, err = run_cli(capsys, "evolve", "--engine", "numpy", "--device", "0:0",
+                           "--out", str(tmp_path / "r"))
+    assert_one_error_line(code, err, "engine 'numpy' takes no device option")

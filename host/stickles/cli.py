@@ -43,6 +43,9 @@ def evolve(
         help="Run folder (default: runs/BODY-WORLD-nsN-sSEED-TIME).")] = None,
     resume: Annotated[Path | None, typer.Option(
         help="Continue the run in this folder.")] = None,
+    device: Annotated[str | None, typer.Option(
+        help="OpenCL device, 'P:D' or a name substring (see `stickles devices`; "
+             "default: PYOPENCL_CTX, else PoCL's CPU device).")] = None,
 ) -> None:
     """Run the paper's GA and store every generation in a run folder."""
     from . import evolve as driver
@@ -59,11 +62,11 @@ def evolve(
                     "--resume continues a run with its stored configuration: "
                     "give no other option"
                 )
-            driver.resume(resume, console)
+            driver.resume(resume, console, device=device)
         else:
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
-            driver.evolve(setup, out, console)
+            driver.evolve(setup, out, console, device=device)
     except KeyboardInterrupt:
         console.print(f"interrupted: the finished generations are kept; continue "
                       f"with `stickles evolve --resume {resume or out}`",
@@ -103,6 +106,52 @@ def show(
     from .show import show_run
 
     show_run(run, run_id, _console())
+
+
+@app.command()
+def verify(
+    n: Annotated[int, typer.Option(help="Random stickles in all.")] = 1000,
+    seed: Annotated[int, typer.Option(help="Seed of the genomes.")] = 0,
+    precision: Annotated[str, typer.Option(
+        help="float64 or float32.")] = "float64",
+    body: Annotated[list[str] | None, typer.Option(
+        help="Body name or file (repeat; default: every shipped body).")] = None,
+    world: Annotated[list[str] | None, typer.Option(
+        help="World name or file (repeat; default: both shipped worlds).")] = None,
+    ns: Annotated[list[int] | None, typer.Option(
+        help="NS values (repeat; default: 2, 3, 15).")] = None,
+    frames: Annotated[int | None, typer.Option(
+        help="Shorten each world to this many frames.")] = None,
+    device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
+) -> None:
+    """Check that the OpenCL kernel and the numpy reference agree bit for bit.
+
+    Exits 1 when fewer than all stickles are bit-identical.
+    """
+    from .verify import run_verify
+
+    if n < 1:
+        raise StickleError(f"--n must be at least 1, got {n}")
+    if frames is not None and frames < 1:
+        raise StickleError(f"--frames must be at least 1, got {frames}")
+    code = run_verify(n=n, seed=seed, precision=precision, bodies=tuple(body or ()),
+                      worlds=tuple(world or ()), ns=tuple(ns or ()), frames=frames,
+                      device=device, console=_console())
+    raise typer.Exit(code)
+
+
+@app.command()
+def devices() -> None:
+    """List the OpenCL devices (give one to --device as 'P:D')."""
+    from .engines.opencl import list_devices
+
+    found = list_devices()
+    if not found:
+        raise StickleError("no OpenCL platform found: pip install "
+                           "pocl-binary-distribution, or use --engine numpy")
+    console = _console()
+    for spec, name in found:
+        console.print(f"{spec}  {name}", soft_wrap=True)
 
 
 def error_line(message: str) -> None:

@@ -115,11 +115,16 @@ class Run:
         return stats
 
 
-def engine_for(setup: Setup) -> tuple[Setup, Any]:
+def _options(device: str | None) -> dict[str, str]:
+    return {} if device is None else {"device": device}
+
+
+def engine_for(setup: Setup, device: str | None = None) -> tuple[Setup, Any]:
     """The setup's engine, and the setup with that engine's precision filled
-    in (an experiment's precision None means the engine's default)."""
+    in (an experiment's precision None means the engine's default). device:
+    an OpenCL device ('P:D' or a name substring) for the opencl engine."""
     exp = setup.experiment
-    engine = get_engine(exp.engine, exp.precision)
+    engine = get_engine(exp.engine, exp.precision, **_options(device))
     exp = dataclasses.replace(exp, precision=engine.precision)
     return dataclasses.replace(setup, experiment=exp), engine
 
@@ -194,7 +199,8 @@ def _drive(run: Run, engine: Any, folder: Path, console: Console,
 
 def evolve(setup: Setup, out: str | Path | None = None,
            console: Console | None = None,
-           callback: Callable[[GenerationStats], None] | None = None) -> Path:
+           callback: Callable[[GenerationStats], None] | None = None,
+           device: str | None = None) -> Path:
     """Run an experiment into a new folder (default runs/<default_name>).
 
     An existing non-empty folder is refused (resume it instead). callback, if
@@ -208,7 +214,7 @@ def evolve(setup: Setup, out: str | Path | None = None,
             f"{folder} already exists: continue it with `stickles evolve --resume "
             f"{folder}` or choose another --out"
         )
-    setup, engine = engine_for(setup)
+    setup, engine = engine_for(setup, device)
     exp = setup.experiment
     folder.mkdir(parents=True, exist_ok=True)
     with Store(folder / DB_NAME) as store:
@@ -221,7 +227,8 @@ def evolve(setup: Setup, out: str | Path | None = None,
 
 
 def resume(folder: str | Path, console: Console | None = None,
-           callback: Callable[[GenerationStats], None] | None = None) -> Path:
+           callback: Callable[[GenerationStats], None] | None = None,
+           device: str | None = None) -> Path:
     """Continue the run in `folder` from its last finished generation; the
     result is the one an uninterrupted run gives."""
     console = console or Console()
@@ -230,7 +237,7 @@ def resume(folder: str | Path, console: Console | None = None,
     with open_store(path) as store:
         run = Run.open(store)
         exp = run.setup.experiment
-        engine = get_engine(exp.engine, exp.precision)
+        engine = get_engine(exp.engine, exp.precision, **_options(device))
         total = exp.generations
         if run.done:
             console.print(f"run {folder}: all {total} generations are done")

@@ -22,7 +22,8 @@ def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **optio
 
         if options:
             raise StickleError(
-                f"engine 'numpy' takes no options, got {sorted(options)}"
+                f"engine 'numpy' takes no {', '.join(sorted(options))} option: "
+                "it is the opencl engine's"
             )
         return ReferenceEngine(precision)
     if name == "opencl":
