@@ -44,7 +44,8 @@ def test_a_new_file_gets_the_schema_wal_and_foreign_keys(store):
     db = store.db
     tables = {r[0] for r in db.execute(
         "SELECT name FROM sqlite_master WHERE type = 'table'")}
-    assert tables == {"runs", "generations", "populations", "checkpoints"}
+    assert tables == {"runs", "generations", "populations", "checkpoints",
+                      "best_genomes", "sweeps", "sweep_runs"}
     assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
     assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     assert db.execute("PRAGMA foreign_keys").fetchone()[0] == 1
@@ -183,3 +184,34 @@ def test_reading_what_is_not_there_fails_clearly(store, tmp_path):
     sqlite3.connect(other).execute("CREATE TABLE t (x)").connection.commit()
     with pytest.raises(StickleError, match="not a stickles run database"):
         Store(other)
+
+
+def test_a_version_1_file_gets_the_new_tables_and_stays_readable(tmp_path):
+    path = tmp_path / "old.db"
+    with Store(path) as s:
+        s.create_run("r1", "old", "{}", 1, "numpy", "float64")
+        genomes, _ = commit(s, "r1", 0)
+        for table in ("sweep_runs", "sweeps", "best_genomes"):
+            s.db.execute(f"DROP TABLE {table}")
+        s.db.execute("PRAGMA user_version = 1")
+    with open_store(path) as s:
+        assert s.db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+        assert s.run().name == "old"
+        gen, index, _, genome = s.best("r1")
+        assert (genome == genomes[index]).all()  # from the population
+
+
+def test_without_populations_only_the_best_genome_is_there(store):
+    genomes, fitness = commit(store, "r1", 0)
+    store.db.execute("DELETE FROM populations")
+    best = int(np.argmax(fitness))
+    genome, f = store.genome("r1", 0, best)
+    assert (genome == genomes[best]).all() and f == fitness.max()
+    assert (store.best("r1")[3] == genomes[best]).all()
+    other = (best + 1) % len(fitness)
+    with pytest.raises(StickleError, match=f"only the best genome.*stickle {best}"):
+        store.genome("r1", 0, other)
+    with pytest.raises(StickleError, match="stored no populations"):
+        store.population("r1", 0)
+    with pytest.raises(StickleError, match="no generation 3"):
+        store.genome("r1", 3, 0)

@@ -76,7 +76,9 @@ def record_run(path: str | Path, generation: int, index: int, out: str | Path,
     with the run's engine and precision, and write it to `out` (.npz).
 
     path: a run folder or a results file (name the run with run_id if the
-    file holds several). Returns the arrays written.
+    file holds several). A run stored without populations (a sweep's, by
+    default) has only each generation's best stickle. Returns the arrays
+    written.
     """
     out = Path(out)
     if out.suffix != ".npz":
@@ -84,18 +86,13 @@ def record_run(path: str | Path, generation: int, index: int, out: str | Path,
     with open_store(path) as store:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
-        genomes, fitness = store.population(info.run_id, generation)
-    if not 0 <= index < genomes.shape[0]:
-        raise StickleError(
-            f"generation {generation} has stickles 0..{genomes.shape[0] - 1}, "
-            f"not {index}"
-        )
-    data = trajectory(genomes[index], setup.body, setup.world, info.engine,
+        genome, stored_fitness = store.genome(info.run_id, generation, index)
+    data = trajectory(genome, setup.body, setup.world, info.engine,
                       info.precision)
     data.update(body_arrays(setup.body))
     data.update({
-        "genome": genomes[index],
-        "stored_fitness": np.float64(fitness[index]),
+        "genome": genome,
+        "stored_fitness": np.float64(stored_fitness),
         "world": np.array(json.dumps(to_table(setup.world), sort_keys=True)),
         "body": np.array(json.dumps(setup.body_table, sort_keys=True)),
         "run": np.array(json.dumps({

@@ -6,7 +6,12 @@ record, plots) goes through `Store` and so reads both.
 
 Arrays are stored as raw little-endian float64 bytes with their shape as a
 JSON list. Each generation is written in one transaction: its statistics, its
-population and scores, and the checkpoint to resume from, or none of them.
+best genome, its population and scores, and the checkpoint to resume from, or
+none of them. A sweep keeps each generation's statistics and best genome but,
+by default, no populations (see stickles.sweep.store).
+
+Schema version 2 added the tables `best_genomes`, `sweeps` and `sweep_runs`; a
+version 1 file gets them (empty) when it is opened.
 """
 
 import json
@@ -22,7 +27,7 @@ import numpy as np
 
 from .errors import StickleError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 DB_NAME = "run.db"  # the store inside a run folder
 STATUSES = ("running", "done", "interrupted")
 
@@ -74,8 +79,45 @@ CREATE TABLE checkpoints (
 );
 """
 
+_SCHEMA_V2 = """
+CREATE TABLE best_genomes (
+    run_id TEXT NOT NULL,
+    gen INTEGER NOT NULL,
+    shape TEXT NOT NULL,
+    genome BLOB NOT NULL,
+    PRIMARY KEY (run_id, gen),
+    FOREIGN KEY (run_id, gen) REFERENCES generations (run_id, gen)
+        ON DELETE CASCADE
+);
+CREATE TABLE sweeps (
+    sweep_id TEXT PRIMARY KEY,
+    name TEXT NOT NULL,
+    spec TEXT NOT NULL,
+    created TEXT NOT NULL
+);
+CREATE TABLE sweep_runs (
+    run_id TEXT PRIMARY KEY REFERENCES runs (run_id) ON DELETE CASCADE,
+    sweep_id TEXT NOT NULL REFERENCES sweeps (sweep_id),
+    cell TEXT NOT NULL,
+    worker TEXT NOT NULL,
+    device TEXT NOT NULL,
+    shard_id TEXT NOT NULL,
+    shard_runs INTEGER NOT NULL,
+    wall_seconds REAL NOT NULL,
+    finished TEXT NOT NULL
+);
+CREATE INDEX sweep_runs_by_sweep ON sweep_runs (sweep_id);
+"""
 
-def _now() -> str:
+
+def _execute_script(db: sqlite3.Connection, script: str) -> None:
+    """Each statement of `script` inside the caller's transaction."""
+    for statement in script.split(";"):
+        if statement.strip():
+            db.execute(statement)
+
+
+def now() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds")
 
 
@@ -161,16 +203,18 @@ class Store:
             ) from None
 
     def _check_schema(self) -> None:
-        """Create the schema in a new file; refuse a foreign or newer one."""
-        with self._transaction() as db:
+        """Create the schema in a new file, add version 2's tables to a version
+        1 file; refuse a foreign or newer one."""
+        with self.transaction() as db:
             version = db.execute("PRAGMA user_version").fetchone()[0]
             tables = db.execute(
                 "SELECT count(*) FROM sqlite_master WHERE type = 'table'"
             ).fetchone()[0]
             if version == 0 and not tables:
-                for statement in _SCHEMA.split(";"):
-                    if statement.strip():
-                        db.execute(statement)
+                _execute_script(db, _SCHEMA + _SCHEMA_V2)
+                db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+            elif version == 1:
+                _execute_script(db, _SCHEMA_V2)
                 db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
             elif version != SCHEMA_VERSION:
                 raise StickleError(
@@ -188,7 +232,7 @@ class Store:
         self.close()
 
     @contextmanager
-    def _transaction(self) -> Iterator[sqlite3.Connection]:
+    def transaction(self) -> Iterator[sqlite3.Connection]:
         """BEGIN IMMEDIATE ... COMMIT, rolled back on any exception (Ctrl-C too);
         database errors become a `StickleError` naming the file."""
         self.db.execute("BEGIN IMMEDIATE")
@@ -207,14 +251,14 @@ class Store:
     def create_run(self, run_id: str, name: str, config: str, seed: int,
                    engine: str, precision: str, sweep_id: str | None = None) -> None:
         """A new run in status 'running'; an existing run_id is refused."""
-        now = _now()
+        stamp = now()
         try:
-            with self._transaction() as db:
+            with self.transaction() as db:
                 db.execute(
                     "INSERT INTO runs (run_id, sweep_id, name, config, seed, status,"
                     " created, updated, host, engine, precision)"
                     " VALUES (?, ?, ?, ?, ?, 'running', ?, ?, ?, ?, ?)",
-                    (run_id, sweep_id, name, config, seed, now, now,
+                    (run_id, sweep_id, name, config, seed, stamp, stamp,
                      socket.gethostname(), engine, precision),
                 )
         except StickleError as e:
@@ -228,14 +272,15 @@ class Store:
                           genomes: np.ndarray, fitness: np.ndarray,
                           checkpoint: Checkpoint) -> None:
         """Generation `stats.gen` of a run in ONE transaction: its statistics,
-        genomes (n, n_dof, ns, 2) and fitness (n,), the checkpoint, the run's
-        time totals. Writing the same generation again replaces it."""
+        best genome, genomes (n, n_dof, ns, 2) and fitness (n,), the checkpoint,
+        the run's time totals. Writing the same generation again replaces it."""
         shape, g_blob = to_blob(genomes)
         _, f_blob = to_blob(fitness)
+        b_shape, b_blob = to_blob(genomes[stats.best_index])
         c_shape, c_blob = to_blob(checkpoint.population)
         rng = json.dumps(checkpoint.rng)
         s = stats
-        with self._transaction() as db:
+        with self.transaction() as db:
             db.execute(
                 "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
                 " best_index, eval_seconds, host_seconds)"
@@ -256,6 +301,12 @@ class Store:
                 (run_id, s.gen, shape, g_blob, f_blob),
             )
             db.execute(
+                "INSERT INTO best_genomes (run_id, gen, shape, genome)"
+                " VALUES (?, ?, ?, ?) ON CONFLICT (run_id, gen) DO UPDATE SET"
+                " shape = excluded.shape, genome = excluded.genome",
+                (run_id, s.gen, b_shape, b_blob),
+            )
+            db.execute(
                 "INSERT INTO checkpoints (run_id, next_gen, shape, population, rng)"
                 " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id) DO UPDATE SET"
                 " next_gen = excluded.next_gen, shape = excluded.shape,"
@@ -268,16 +319,16 @@ class Store:
                 "  WHERE run_id = ?),"
                 " host_seconds = (SELECT total(host_seconds) FROM generations"
                 "  WHERE run_id = ?) WHERE run_id = ?",
-                (_now(), run_id, run_id, run_id),
+                (now(), run_id, run_id, run_id),
             )
 
     def set_status(self, run_id: str, status: str) -> None:
         """Mark a run 'running', 'done' or 'interrupted'."""
         if status not in STATUSES:
             raise StickleError(f"unknown run status {status!r}")
-        with self._transaction() as db:
+        with self.transaction() as db:
             db.execute("UPDATE runs SET status = ?, updated = ? WHERE run_id = ?",
-                       (status, _now(), run_id))
+                       (status, now(), run_id))
 
     # -- reading -------------------------------------------------------------
 
@@ -315,6 +366,30 @@ class Store:
         ).fetchall()
         return [GenerationStats(*row) for row in rows]
 
+    def _no_generation(self, run_id: str, gen: int) -> StickleError:
+        done = len(self.generations(run_id))
+        return StickleError(
+            f"{self.path}: run {run_id!r} has no generation {gen} "
+            f"({done} finished: 0..{done - 1})"
+        )
+
+    def _stats(self, run_id: str, gen: int) -> GenerationStats:
+        row = self.db.execute(
+            "SELECT gen, best, mean, median, worst, best_index, eval_seconds,"
+            " host_seconds FROM generations WHERE run_id = ? AND gen = ?",
+            (run_id, gen),
+        ).fetchone()
+        if row is None:
+            raise self._no_generation(run_id, gen)
+        return GenerationStats(*row)
+
+    def has_populations(self, run_id: str) -> bool:
+        """Whether the run's full populations are stored (a sweep's, by
+        default, are not: only each generation's best genome)."""
+        return self.db.execute(
+            "SELECT 1 FROM populations WHERE run_id = ? LIMIT 1", (run_id,)
+        ).fetchone() is not None
+
     def population(self, run_id: str, gen: int) -> tuple[np.ndarray, np.ndarray]:
         """Genomes (n, n_dof, ns, 2) and fitness (n,) of generation `gen`."""
         row = self.db.execute(
@@ -322,13 +397,39 @@ class Store:
             " WHERE run_id = ? AND gen = ?", (run_id, gen),
         ).fetchone()
         if row is None:
-            done = len(self.generations(run_id))
+            stats = self._stats(run_id, gen)
             raise StickleError(
-                f"{self.path}: run {run_id!r} has no generation {gen} "
-                f"({done} finished: 0..{done - 1})"
+                f"{self.path}: run {run_id!r} stored no populations, only the best "
+                f"genome of each generation (generation {gen}: stickle "
+                f"{stats.best_index})"
             )
         shape = json.loads(row[0])
         return from_blob(shape, row[1]), from_blob(shape[:1], row[2])
+
+    def genome(self, run_id: str, gen: int, index: int) -> tuple[np.ndarray, float]:
+        """Genome (n_dof, ns, 2) and stored fitness of stickle `index` of
+        generation `gen`: from the population, or, where none was stored, the
+        generation's best genome (the only stickle then available)."""
+        stats = self._stats(run_id, gen)
+        if self.has_populations(run_id):
+            genomes, fitness = self.population(run_id, gen)
+            if not 0 <= index < genomes.shape[0]:
+                raise StickleError(
+                    f"generation {gen} has stickles 0..{genomes.shape[0] - 1}, "
+                    f"not {index}"
+                )
+            return genomes[index], float(fitness[index])
+        row = self.db.execute(
+            "SELECT shape, genome FROM best_genomes WHERE run_id = ? AND gen = ?",
+            (run_id, gen),
+        ).fetchone()
+        if row is None or index != stats.best_index:
+            raise StickleError(
+                f"{self.path}: run {run_id!r} stored no populations, only the best "
+                f"genome of each generation (generation {gen}: stickle "
+                f"{stats.best_index}), not stickle {index}"
+            )
+        return from_blob(row[0], row[1]), stats.best
 
     def best(self, run_id: str) -> tuple[int, int, float, np.ndarray]:
         """(gen, index, fitness, genome (n_dof, ns, 2)) of the best stickle of
@@ -339,8 +440,8 @@ class Store:
         ).fetchone()
         if row is None:
             raise StickleError(f"{self.path}: run {run_id!r} has no generations")
-        genomes, _ = self.population(run_id, row[0])
-        return row[0], row[1], row[2], genomes[row[1]]
+        genome, _ = self.genome(run_id, row[0], row[1])
+        return row[0], row[1], row[2], genome
 
     def checkpoint(self, run_id: str) -> Checkpoint | None:
         """The state to resume `run_id` from, or None before generation 0."""
