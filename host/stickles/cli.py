@@ -1,4 +1,5 @@
-"""The `stickles` command line: evolve, record, show.
+"""The `stickles` command line: evolve, record, show, verify, devices, and
+sweeps (`stickles sweep run|status|report`, `stickles worker`).
 
 Every `StickleError` (a bad config, an unknown engine, a missing run folder)
 ends the command with one red line `error: ...` on stderr and exit status 2.
@@ -14,9 +15,12 @@ from rich.text import Text
 
 from .config import load_experiment
 from .errors import StickleError
+from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Evolve crawling stick figures in Stickleworld.")
+app.add_typer(sweep_app, name="sweep")
+app.command()(worker)
 
 
 def _console() -> Console:

@@ -33,6 +33,19 @@ def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **optio
     raise StickleError(f"unknown engine {name!r}: use one of {', '.join(ENGINES)}")
 
 
+def default_precision(name: str) -> str:
+    """The precision engine `name` uses when none is given (builds nothing)."""
+    if name == "numpy":
+        from .reference import ReferenceEngine
+
+        return ReferenceEngine.default_precision
+    if name == "opencl":
+        from .opencl import OpenCLEngine
+
+        return OpenCLEngine.default_precision
+    raise StickleError(f"unknown engine {name!r}: use one of {', '.join(ENGINES)}")
+
+
 def evaluate(
     genomes: np.ndarray,
     body: Body,
@@ -52,4 +65,5 @@ def evaluate(
     return get_engine(engine, precision).evaluate(Job(g, body, world, tuple(record)))
 
 
-__all__ = ["ENGINES", "Evaluation", "Job", "State", "evaluate", "get_engine"]
+__all__ = ["ENGINES", "Evaluation", "Job", "State", "default_precision", "evaluate",
+           "get_engine"]

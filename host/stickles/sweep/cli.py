@@ -1,0 +1,112 @@
+"""The command line of sweeps: `stickles sweep run|status|report` and
+`stickles worker` (registered by stickles.cli)."""
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+sweep_app = typer.Typer(no_args_is_help=True, help=(
+    "Parameter sweeps: many runs in lockstep into one results file."))
+
+
+def _console() -> Console:
+    return Console(highlight=False)
+
+
+def _share(part: float, whole: float) -> str:
+    return f"{100 * part / whole:.0f}%" if whole > 0 else "-"
+
+
+@sweep_app.command("run")
+def run(
+    file: Annotated[str, typer.Argument(
+        help="Sweep file or shipped name (paper, smoke).")],
+    db: Annotated[Path | None, typer.Option(
+        help="Results file (default: runs/NAME.db); run again to finish it.")
+    ] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        help="Dask scheduler, tcp://HOST:8786 (default: run here).")] = None,
+    shard_runs: Annotated[int | None, typer.Option(
+        help="Runs per shard (default: enough for 4096 stickles a launch).")
+    ] = None,
+    device: Annotated[str | None, typer.Option(
+        help="OpenCL device of a local sweep, 'P:D' or a name substring.")
+    ] = None,
+) -> None:
+    """Run a sweep's unfinished runs: here, or on a Dask cluster."""
+    from .driver import run_sweep
+    from .spec import load_sweep
+
+    sweep = load_sweep(file)
+    db = db or Path("runs") / f"{sweep.spec.name}.db"
+    console = _console()
+    try:
+        out = run_sweep(sweep, db, shard_runs, scheduler, device, console)
+    except KeyboardInterrupt:
+        console.print(f"interrupted: the finished runs are kept; finish the rest "
+                      f"with `stickles sweep run {file} --db {db}`", soft_wrap=True)
+        raise typer.Exit(130) from None
+    t = out.timings
+    host = t.wall - t.kernel
+    console.print(f"{out.written} runs written in {out.wall_seconds:.1f} s "
+                  f"({out.skipped} were done, {out.total} in all), {out.shards} "
+                  f"shard{'s' if out.shards != 1 else ''}", soft_wrap=True)
+    if out.shards:
+        console.print(
+            f"shard time {t.wall:.1f} s: kernel {t.kernel:.1f} s "
+            f"({_share(t.kernel, t.wall)}), host {host:.1f} s: GA {t.ga:.1f} s, "
+            f"packing and transfers {t.transfer:.1f} s, kernel builds "
+            f"{t.build:.1f} s; writing the store {out.store_seconds:.2f} s",
+            soft_wrap=True)
+    console.print(f"next: stickles sweep report {db}", soft_wrap=True)
+
+
+@sweep_app.command("status")
+def status(db: Annotated[Path, typer.Argument(help="A sweep's results file.")]
+           ) -> None:
+    """Progress of the sweeps in a results file: done, running, left, ETA."""
+    from .report import sweep_status
+
+    sweep_status(db, _console())
+
+
+@sweep_app.command("report")
+def report(
+    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    out: Annotated[Path | None, typer.Option(
+        help="Folder for the plots and exports (default: DB-report beside DB).")
+    ] = None,
+    sweep: Annotated[str | None, typer.Option(
+        help="The sweep's name, for a file holding several.")] = None,
+) -> None:
+    """Per-cell table (mean final best, 95% t-interval over seeds), a plot
+    per axis, and cells/generations as CSV (and Parquet with pyarrow)."""
+    from .report import sweep_report
+
+    sweep_report(db, out, sweep, _console())
+
+
+def worker(
+    scheduler: Annotated[str, typer.Option(
+        help="Dask scheduler, tcp://HOST:8786.")],
+    device: Annotated[str | None, typer.Option(
+        help="This worker's OpenCL device, 'P:D' or a name substring.")] = None,
+    name: Annotated[str | None, typer.Option(help="The worker's name.")] = None,
+) -> None:
+    """A Dask worker for sweeps: builds the kernel, then takes shards."""
+    from .dask import serve_worker
+
+    console = _console()
+
+    def ready(device_name: str) -> None:
+        console.print(f"kernel ready on {device_name}; joining {scheduler}",
+                      soft_wrap=True)
+
+    try:
+        serve_worker(scheduler, device, name, ready)
+    except KeyboardInterrupt:
+        console.print("worker stopped")
+        raise typer.Exit(130) from None
+

@@ -1,0 +1,130 @@
+"""Shards on a Dask cluster (the `distributed` package, the `sweep` extra).
+
+The client submits every shard as a task; each worker evaluates its shards on
+its own OpenCL device, one at a time, and the results come back to the client
+as they complete, to be written there (workers write nothing). A task is a
+pure function of its shard's spec: a worker lost mid-shard costs that shard's
+time, and the scheduler runs it again on another worker (`RETRIES` more
+covers a task that raises).
+
+Workers: `stickles worker --scheduler tcp://HOST:8786 [--device D]`, or
+`dask worker tcp://HOST:8786 --nthreads 1 --preload stickles.sweep.preload`;
+either builds the kernel before taking a task.
+"""
+
+import asyncio
+import dataclasses
+import os
+from collections.abc import Callable, Iterator
+
+import numpy as np
+
+from ..config import load_experiment
+from ..engines import Job, get_engine
+from ..errors import StickleError
+from .lockstep import ShardResult, ShardSpec, run_shard
+
+RETRIES = 2  # reruns of a shard whose task raised (a lost worker is not one)
+CONNECT_TIMEOUT = 30  # s to reach the scheduler, for a client or a worker
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise StickleError("a sweep on a cluster needs Dask's 'distributed' "
+                           "package: pip install 'stickles[sweep]'") from None
+    return distributed
+
+
+def shard_task(spec: ShardSpec) -> ShardResult:
+    """A shard on a Dask worker: `run_shard`, marked with the worker's address."""
+    from distributed import get_worker
+
+    result = run_shard(spec)
+    return dataclasses.replace(result, worker=get_worker().address)
+
+
+class DaskCluster:
+    """A client of the scheduler at `address` ('tcp://HOST:8786')."""
+
+    def __init__(self, address: str):
+        distributed = _distributed()
+        try:
+            self.client = distributed.Client(address, timeout=CONNECT_TIMEOUT,
+                                             set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise StickleError(
+                f"cannot reach the Dask scheduler at {address}: {e}"
+            ) from None
+
+    def workers(self) -> int:
+        """Workers connected now."""
+        return len(self.client.scheduler_info()["workers"])
+
+    def results(self, shards: list[ShardSpec],
+                starting: Callable[[ShardSpec], None]) -> Iterator[ShardResult]:
+        """Submit every shard (`starting(shard)` just before), then yield the
+        results in the order they complete. A shard that still fails after
+        its retries ends the sweep with one line; leaving cancels the rest."""
+        distributed = _distributed()
+        futures = {}
+        for shard in shards:
+            starting(shard)
+            future = self.client.submit(shard_task, shard, retries=RETRIES,
+                                        key=f"stickles-shard-{shard.shard_id}")
+            futures[future] = shard
+        try:
+            for future in distributed.as_completed(futures):
+                try:
+                    yield future.result()
+                except Exception as e:
+                    raise StickleError(
+                        f"shard {futures[future].shard_id} failed on the cluster: "
+                        f"{type(e).__name__}: {e}"
+                    ) from None
+        finally:
+            self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        self.client.close()
+
+
+def warm_up() -> str:
+    """Build the kernel of the default experiment on this process's OpenCL
+    device (the PYOPENCL_CTX variable, else the default) and evaluate four
+    stickles for two frames; returns the device's name."""
+    setup = load_experiment(None)
+    engine = get_engine("opencl")
+    genomes = np.zeros((4, setup.body.n_dof, setup.experiment.controller.ns, 2))
+    engine.evaluate(Job(genomes, setup.body, setup.world.with_frames(2)))
+    return engine.device_name
+
+
+async def _serve(address: str, name: str | None) -> None:
+    distributed = _distributed()
+    try:
+        async with distributed.Worker(address, nthreads=1, name=name,
+                                      death_timeout=CONNECT_TIMEOUT) as worker:
+            await worker.finished()
+    except (OSError, TimeoutError) as e:
+        raise StickleError(
+            f"cannot reach the Dask scheduler at {address}: {e}"
+        ) from None
+
+
+def serve_worker(address: str, device: str | None = None,
+                 name: str | None = None,
+                 ready: Callable[[str], None] | None = None) -> None:
+    """A Dask worker of one thread on one OpenCL device, its kernel built
+    before it joins; runs until the scheduler or Ctrl-C ends it.
+
+    ready(device name), if given, is called once the kernel is built.
+    """
+    _distributed()
+    if device is not None:
+        os.environ["PYOPENCL_CTX"] = device
+    name_of_device = warm_up()
+    if ready is not None:
+        ready(name_of_device)
+    asyncio.run(_serve(address, name))

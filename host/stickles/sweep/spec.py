@@ -1,0 +1,234 @@
+"""A sweep file (`configs/sweeps/*.toml`) expanded into one `RunPlan` per grid
+cell and seed, every cell validated before any work starts.
+
+    name = "paper"                  # default: the file's name without .toml
+    base = "paper"                  # an experiment name or .toml file, or [base]
+    seeds = 5                       # seeds 0..4, or a list such as [0, 7, 9]
+    generations = 30                # per run (default: the base experiment's)
+    # frames = 120                  # shorten every world to this many frames
+    # populations = false           # keep every generation's whole population
+    [axes]
+    "controller.ns" = [2, 3, 4, 15] # any dotted experiment key
+    world = ["rotating", "torso-locked"]
+
+The grid is every combination of the axes' values (the first axis varies
+slowest). A run's id is a hash of the sweep's id and the run's resolved
+configuration (its cell and seed included), so a restarted sweep recognises
+the runs it has finished.
+"""
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..config import Experiment, Setup, resolve, with_overrides
+from ..engines import default_precision
+from ..errors import StickleError
+from ..resources import resolve_named
+from ..tomlio import build, read_toml, to_table
+
+TOP_KEYS = ("name", "base", "axes", "seeds", "generations", "frames", "populations")
+MAX_SEED = 2**63
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep, resolved: the JSON of this is what the sweep's id hashes."""
+
+    name: str
+    base: dict[str, Any] = field(default_factory=lambda: to_table(Experiment()))
+    axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()  # (dotted key, values)
+    seeds: tuple[int, ...] = (0,)
+    generations: int = 30  # per run; an axis on "generations" overrides it
+    frames: int | None = None  # None: each world's own length (15 s at 60 fps)
+    populations: bool = False  # False: each generation's best genome only
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> "SweepSpec":
+        d = json.loads(text)
+        axes = tuple((key, tuple(values)) for key, values in d.pop("axes"))
+        return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
+
+    @property
+    def sweep_id(self) -> str:
+        digest = hashlib.sha256(self.to_json().encode()).hexdigest()
+        return f"{self.name}-{digest[:10]}"
+
+    @property
+    def n_runs(self) -> int:
+        return math.prod(len(v) for _, v in self.axes) * len(self.seeds)
+
+    def cells(self) -> list[dict[str, Any]]:
+        """Every combination of the axes' values, as {dotted key: value}."""
+        keys = [key for key, _ in self.axes]
+        return [dict(zip(keys, combo, strict=True))
+                for combo in itertools.product(*(v for _, v in self.axes))]
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """One run of a sweep: its id, its grid cell, its seed and its setup."""
+
+    run_id: str
+    name: str
+    cell: dict[str, Any]
+    seed: int
+    setup: Setup
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep and its runs (cell by cell, seeds innermost)."""
+
+    spec: SweepSpec
+    runs: tuple[RunPlan, ...]
+
+    @property
+    def sweep_id(self) -> str:
+        return self.spec.sweep_id
+
+
+def cell_label(cell: dict[str, Any]) -> str:
+    """`controller.ns=2,world=rotating` (`base` for the empty grid)."""
+    return ",".join(f"{k}={v}" for k, v in cell.items()) or "base"
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """[axes] entries as (dotted key, value): `controller.ns = [...]` written
+    without quotes is a sub-table in TOML."""
+    out = []
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.extend(_flatten(value, f"{prefix}{key}."))
+        else:
+            out.append((prefix + key, value))
+    return out
+
+
+def _int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _base(value: Any, where: str) -> Experiment:
+    if isinstance(value, dict):
+        return build(Experiment, value, f"{where}: [base]")
+    if isinstance(value, str):
+        path = resolve_named("experiments", value)
+        return build(Experiment, read_toml(path), str(path))
+    raise StickleError(f"{where}: key 'base' must be an experiment name or file, "
+                       f"or a table, got {value!r}")
+
+
+def _seeds(value: Any, where: str) -> tuple[int, ...]:
+    if _int(value):
+        if value < 1:
+            raise StickleError(f"{where}: key 'seeds' must be >= 1, got {value}")
+        return tuple(range(value))
+    if not isinstance(value, list) or not value:
+        raise StickleError(f"{where}: key 'seeds' must be a count or a non-empty "
+                           f"list of seeds, got {value!r}")
+    for s in value:
+        if not _int(s) or not 0 <= s < MAX_SEED:
+            raise StickleError(f"{where}: key 'seeds': {s!r} is not a seed "
+                               "(an integer in 0 .. 2**63 - 1)")
+    if len(set(value)) != len(value):
+        raise StickleError(f"{where}: key 'seeds' lists a seed twice")
+    return tuple(value)
+
+
+def _positive(table: dict[str, Any], key: str, where: str) -> int | None:
+    value = table.get(key)
+    if value is not None and (not _int(value) or value < 1):
+        raise StickleError(f"{where}: key {key!r} must be an integer >= 1, "
+                           f"got {value!r}")
+    return value
+
+
+def _axes(table: Any, base: Experiment,
+          where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    if not isinstance(table, dict):
+        raise StickleError(f"{where}: [axes] must be a table of lists, got {table!r}")
+    out = []
+    for key, values in _flatten(table):
+        if key == "seed":
+            raise StickleError(f"{where}: axis 'seed': give the seeds with the "
+                               "top-level key 'seeds'")
+        if not isinstance(values, list) or not values:
+            raise StickleError(f"{where}: axis {key!r} must be a non-empty list of "
+                               f"values, got {values!r}")
+        for i, value in enumerate(values):
+            if value in values[:i]:
+                raise StickleError(f"{where}: axis {key!r}: value {value!r} is "
+                                   "listed twice")
+            with_overrides(base, {key: value}, f"{where}: axis {key!r} value {value!r}")
+        out.append((key, tuple(values)))
+    return tuple(out)
+
+
+def parse_sweep(table: dict[str, Any], where: str, name: str) -> Sweep:
+    """A sweep from a parsed sweep file; every error is one line naming
+    `where` and the key, or the axis and value, or the grid cell.
+
+    name: the sweep's name unless the table gives one.
+    """
+    unknown = sorted(set(table) - set(TOP_KEYS))
+    if unknown:
+        raise StickleError(f"{where}: unknown key {unknown[0]!r} "
+                           f"(known: {', '.join(TOP_KEYS)})")
+    name = table.get("name", name)
+    if not isinstance(name, str) or not name:
+        raise StickleError(f"{where}: key 'name' must be a non-empty string")
+    base = _base(table["base"], where) if "base" in table else Experiment()
+    generations = _positive(table, "generations", where) or base.generations
+    frames = _positive(table, "frames", where)
+    populations = table.get("populations", False)
+    if not isinstance(populations, bool):
+        raise StickleError(f"{where}: key 'populations' must be true or false, "
+                           f"got {populations!r}")
+    base = dataclasses.replace(base, generations=generations)
+    spec = SweepSpec(name=name, base=to_table(base),
+                     axes=_axes(table.get("axes", {}), base, where),
+                     seeds=_seeds(table.get("seeds", 1), where),
+                     generations=generations, frames=frames,
+                     populations=populations)
+    return Sweep(spec, expand(spec, where))
+
+
+def expand(spec: SweepSpec, where: str = "sweep") -> tuple[RunPlan, ...]:
+    """The runs of a sweep, each cell validated and resolved (bodies and worlds
+    loaded, the engine's default precision filled in)."""
+    base = build(Experiment, spec.base, f"{where}: [base]")
+    sweep_id = spec.sweep_id
+    runs = []
+    for cell in spec.cells():
+        label = cell_label(cell)
+        cell_where = f"{where}: cell {label}"
+        exp = with_overrides(base, cell, cell_where)
+        if exp.precision is None:
+            exp = dataclasses.replace(exp, precision=default_precision(exp.engine))
+        setup = resolve(exp, cell_where)
+        if spec.frames is not None:
+            setup = dataclasses.replace(setup,
+                                        world=setup.world.with_frames(spec.frames))
+        for seed in spec.seeds:
+            run = dataclasses.replace(
+                setup, experiment=dataclasses.replace(exp, seed=seed))
+            digest = hashlib.sha256(f"{sweep_id}\n{run.to_json()}".encode())
+            runs.append(RunPlan(digest.hexdigest()[:20], f"{spec.name}/{label}/s{seed}",
+                                cell, seed, run))
+    return tuple(runs)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """A sweep file by path or shipped name (`paper`, `smoke`)."""
+    file = resolve_named("sweeps", path)
+    table = read_toml(file)
+    return parse_sweep(table, str(file), file.stem)

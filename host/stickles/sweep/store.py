@@ -1,0 +1,157 @@
+"""A sweep's runs in a results file (stickles.store's schema, version 2).
+
+The client is the only writer. It registers the sweep (`sweeps`: id, name,
+resolved spec), marks the runs it starts 'running', and writes each finished
+run (all its generations, their best genomes, its `sweep_runs` row: cell,
+where it ran, timings) in ONE transaction keyed by the run's id: a run already
+'done' is skipped inside that transaction, and the generations' primary key
+refuses a duplicate, so a run is never half written nor written twice.
+"""
+
+import json
+import socket
+from dataclasses import dataclass
+
+from ..errors import StickleError
+from ..store import Store, now, to_blob
+from .lockstep import RunResult, ShardResult
+from .spec import RunPlan, Sweep, SweepSpec
+
+
+def register(store: Store, sweep: Sweep) -> None:
+    """Record the sweep, or check that the file's sweep of that name is this one."""
+    spec = sweep.spec
+    with store.transaction() as db:
+        row = db.execute("SELECT sweep_id FROM sweeps WHERE name = ?",
+                         (spec.name,)).fetchone()
+        if row is None:
+            db.execute("INSERT INTO sweeps (sweep_id, name, spec, created)"
+                       " VALUES (?, ?, ?, ?)",
+                       (sweep.sweep_id, spec.name, spec.to_json(), now()))
+        elif row[0] != sweep.sweep_id:
+            raise StickleError(
+                f"{store.path}: holds sweep {spec.name!r} with other settings "
+                f"(id {row[0]}, this file's is {sweep.sweep_id}): give another "
+                "--db, or the sweep another name"
+            )
+
+
+def done_ids(store: Store, sweep_id: str) -> set[str]:
+    """The run ids of the sweep's finished runs."""
+    rows = store.db.execute(
+        "SELECT run_id FROM runs WHERE sweep_id = ? AND status = 'done'",
+        (sweep_id,)).fetchall()
+    return {r[0] for r in rows}
+
+
+def mark_running(store: Store, sweep_id: str, plans: list[RunPlan]) -> None:
+    """The runs as 'running' (created if new), in one transaction."""
+    stamp, host = now(), socket.gethostname()
+    with store.transaction() as db:
+        for p in plans:
+            exp = p.setup.experiment
+            db.execute(
+                "INSERT INTO runs (run_id, sweep_id, name, config, seed, status,"
+                " created, updated, host, engine, precision)"
+                " VALUES (?, ?, ?, ?, ?, 'running', ?, ?, ?, ?, ?)"
+                " ON CONFLICT (run_id) DO UPDATE SET status = 'running',"
+                " updated = excluded.updated WHERE status != 'done'",
+                (p.run_id, sweep_id, p.name, p.setup.to_json(), p.seed, stamp,
+                 stamp, host, exp.engine, exp.precision),
+            )
+
+
+def mark_interrupted(store: Store, run_ids: list[str]) -> None:
+    """Runs that were started and not finished become 'interrupted'."""
+    with store.transaction() as db:
+        db.executemany("UPDATE runs SET status = 'interrupted', updated = ?"
+                       " WHERE run_id = ? AND status = 'running'",
+                       [(now(), r) for r in run_ids])
+
+
+def write_run(store: Store, sweep_id: str, plan: RunPlan, run: RunResult,
+              shard: ShardResult) -> bool:
+    """A finished run in ONE transaction; False (and nothing written) if the
+    file already has it done."""
+    exp = plan.setup.experiment
+    kernel = sum(g.eval_seconds for g in run.generations)
+    host = sum(g.host_seconds for g in run.generations)
+    stamp = now()
+    with store.transaction() as db:
+        row = db.execute("SELECT status FROM runs WHERE run_id = ?",
+                         (plan.run_id,)).fetchone()
+        if row is not None and row[0] == "done":
+            return False
+        db.execute(
+            "INSERT INTO runs (run_id, sweep_id, name, config, seed, status, created,"
+            " updated, host, engine, precision, kernel_seconds, host_seconds)"
+            " VALUES (?, ?, ?, ?, ?, 'done', ?, ?, ?, ?, ?, ?, ?)"
+            " ON CONFLICT (run_id) DO UPDATE SET status = 'done',"
+            " updated = excluded.updated, host = excluded.host,"
+            " kernel_seconds = excluded.kernel_seconds,"
+            " host_seconds = excluded.host_seconds",
+            (plan.run_id, sweep_id, plan.name, plan.setup.to_json(), plan.seed,
+             stamp, stamp, shard.host, exp.engine, exp.precision, kernel, host),
+        )
+        db.executemany(
+            "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
+            " best_index, eval_seconds, host_seconds)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            [(plan.run_id, g.gen, g.best, g.mean, g.median, g.worst, g.best_index,
+              g.eval_seconds, g.host_seconds) for g in run.generations],
+        )
+        db.executemany(
+            "INSERT INTO best_genomes (run_id, gen, shape, genome)"
+            " VALUES (?, ?, ?, ?)",
+            [(plan.run_id, g.gen, *to_blob(genome))
+             for g, genome in zip(run.generations, run.best_genomes, strict=True)],
+        )
+        if run.populations is not None:
+            db.executemany(
+                "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
+                " VALUES (?, ?, ?, ?, ?)",
+                [(plan.run_id, g.gen, *to_blob(genomes), to_blob(fitness)[1])
+                 for g, (genomes, fitness) in zip(run.generations, run.populations,
+                                                  strict=True)],
+            )
+        db.execute(
+            "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
+            " shard_id, shard_runs, wall_seconds, finished)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (plan.run_id, sweep_id, json.dumps(plan.cell), shard.worker,
+             shard.device, shard.shard_id, len(shard.runs),
+             shard.timings.wall / len(shard.runs), stamp),
+        )
+    return True
+
+
+@dataclass(frozen=True)
+class SweepRecord:
+    """A sweep as its results file holds it."""
+
+    sweep_id: str
+    name: str
+    spec: SweepSpec
+    created: str
+
+
+def sweeps(store: Store) -> list[SweepRecord]:
+    """The file's sweeps, oldest first."""
+    rows = store.db.execute(
+        "SELECT sweep_id, name, spec, created FROM sweeps ORDER BY created, rowid"
+    ).fetchall()
+    return [SweepRecord(i, n, SweepSpec.from_json(s), c) for i, n, s, c in rows]
+
+
+def one_sweep(store: Store, name: str | None = None) -> SweepRecord:
+    """The sweep called `name`, or the file's only sweep."""
+    found = sweeps(store)
+    if not found:
+        raise StickleError(f"{store.path}: holds no sweep")
+    chosen = [s for s in found if name in (None, s.name)]
+    if len(chosen) != 1:
+        names = ", ".join(s.name for s in found)
+        what = f"no sweep {name!r}" if name is not None else f"{len(found)} sweeps"
+        raise StickleError(f"{store.path}: holds {what} (sweeps: {names}); "
+                           "name one with --sweep")
+    return chosen[0]
