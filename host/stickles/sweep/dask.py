@@ -75,7 +75,7 @@ class DaskCluster:
                                         key=f"stickles-shard-{shard.shard_id}")
             futures[future] = shard
         try:
-            for future in distributed.as_completed(futures):
+            for future in distributed.as_completed(futures, loop=self.client.loop):
                 try:
                     yield future.result()
                 except Exception as e:

@@ -1,0 +1,376 @@
+"""Sweeps: files and grids, lockstep against a lone evolve, the store, resume
+after Ctrl-C, a Dask cluster on loopback (a worker killed mid-shard), reports."""
+
+import csv
+import io
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+from rich.console import Console
+
+from stickles.cli import main
+from stickles.errors import StickleError
+from stickles.store import open_store
+from stickles.sweep import driver
+from stickles.sweep.driver import run_sweep
+from stickles.sweep.spec import load_sweep
+from stickles.sweep.stats import half_generation, mean_interval, t_quantile
+
+WORLD = """fps = 60
+duration = 0.25
+cushion = 0.02
+period = 1.0
+gravity = 9.81
+rotation = {rotation}
+"""
+
+
+def quiet() -> Console:
+    return Console(file=io.StringIO(), width=200)
+
+
+def run_cli(capsys, *args: str) -> tuple[int, str, str]:
+    with pytest.raises(SystemExit) as info:
+        main(list(args))
+    out, err = capsys.readouterr()
+    return info.value.code, out, err
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """A short experiment (8 then 8 stickles, 15 frames, 3 generations) and a
+    sweep of it: NS 2 and 3 in two worlds, 2 seeds, 8 runs."""
+    folder = tmp_path_factory.mktemp("sweep-files")
+    worlds = []
+    for name, rotation in (("short-rot", "true"), ("short-locked", "false")):
+        path = folder / f"{name}.toml"
+        path.write_text(WORLD.format(rotation=rotation))
+        worlds.append(str(path))
+    exp = folder / "exp.toml"
+    exp.write_text(f"world = '{worlds[0]}'\nengine = 'opencl'\ngenerations = 3\n"
+                   "[ga]\ninitial_population = 8\ntop_k = 2\n")
+    sweep = folder / "tiny.toml"
+    sweep.write_text(f"base = '{exp}'\nseeds = 2\n[axes]\n"
+                     f"'controller.ns' = [2, 3]\nworld = {worlds!r}\n")
+    return {"exp": exp, "sweep": sweep, "worlds": worlds, "folder": folder}
+
+
+@pytest.fixture(scope="module")
+def local_db(files):
+    """The tiny sweep run here, uninterrupted, in one shard."""
+    db = files["folder"] / "local.db"
+    out = run_sweep(load_sweep(files["sweep"]), db, console=quiet())
+    assert (out.written, out.shards) == (8, 1)
+    return db
+
+
+def contents(db) -> dict:
+    """Everything deterministic of a sweep file, by run id, after checking
+    that every run and generation is there exactly once."""
+    with open_store(db) as s:
+        runs = s.runs()
+        count = dict(s.db.execute(
+            "SELECT 'generations', count(*) FROM generations UNION ALL"
+            " SELECT 'sweep_runs', count(*) FROM sweep_runs UNION ALL"
+            " SELECT 'best_genomes', count(*) FROM best_genomes").fetchall())
+        assert count == {"generations": 3 * len(runs), "sweep_runs": len(runs),
+                         "best_genomes": 3 * len(runs)}
+        out = {}
+        for r in runs:
+            gens = s.generations(r.run_id)
+            cell = s.db.execute("SELECT cell FROM sweep_runs WHERE run_id = ?",
+                                (r.run_id,)).fetchone()[0]
+            best = [s.genome(r.run_id, g.gen, g.best_index)[0].tobytes()
+                    for g in gens]
+            out[r.run_id] = (r.status, r.config, r.seed, cell, best,
+                             [(g.gen, g.best, g.mean, g.median, g.worst,
+                               g.best_index) for g in gens])
+        return out
+
+
+# -- sweep files ---------------------------------------------------------------
+
+
+def test_the_shipped_sweeps_cover_the_paper(files):
+    paper = load_sweep("paper")
+    axes = dict(paper.spec.axes)
+    assert axes["controller.ns"] == (2, 3, 4, 15)
+    assert set(axes["world"]) == {"rotating", "torso-locked"}
+    assert set(axes["body"]) == {"stickle", "long-limbs", "short-limbs", "asym-leg"}
+    exp = paper.runs[0].setup.experiment
+    assert (exp.ga.mutation, exp.ga.diversity, exp.ga.initial_population) == (
+        0.15, 0.15, 64)
+    assert exp.precision == "float32" and paper.runs[0].setup.world.frames == 900
+    assert len(paper.runs) == 4 * 2 * 4 * len(paper.spec.seeds)
+    ids = [r.run_id for r in paper.runs]
+    assert len(set(ids)) == len(ids)
+    assert ids == [r.run_id for r in load_sweep("paper").runs]  # deterministic
+    smoke = load_sweep("smoke")
+    assert len(smoke.runs) == 8 and smoke.runs[0].setup.world.frames == 30
+
+
+@pytest.mark.parametrize("text, needles", [
+    ("nope = 1\n", ["unknown key 'nope'"]),
+    ("[axes]\n'ga.mutaton' = [0.1]\n", ["axis 'ga.mutaton'", "unknown key"]),
+    ("[axes]\nworld = []\n", ["axis 'world'", "non-empty list"]),
+    ("[axes]\n'controller.ns' = [2, 0]\n", ["axis 'controller.ns' value 0",
+                                            "key 'ns'", ">= 1"]),
+    ("[axes]\nbody = ['stickle', 'blob']\n", ["axis 'body' value 'blob'",
+                                              "unknown body 'blob'"]),
+    ("[axes]\nga.mutation = [0.1, 'x']\n", ["axis 'ga.mutation' value 'x'",
+                                            "a number"]),
+    ("[base.ga]\ntop_k = 2\n[axes]\n'ga.initial_population' = [3, 8]\n"
+     "'ga.top_k' = [2, 4]\n", ["cell ga.initial_population=3,ga.top_k=4",
+                               "key 'top_k'"]),
+    ("[axes]\nseed = [1, 2]\n", ["axis 'seed'", "'seeds'"]),
+    ("[axes]\nworld = ['rotating', 'rotating']\n", ["value 'rotating'", "twice"]),
+    ("seeds = 0\n", ["key 'seeds'"]),
+    ("generations = 0\n", ["key 'generations'"]),
+    ("base = 'no-such-experiment'\n", ["unknown experiment"]),
+])
+def test_bad_sweep_files_stop_with_one_line_before_any_work(tmp_path, capsys,
+                                                            text, needles):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    db = tmp_path / "bad.db"
+    code, _, err = run_cli(capsys, "sweep", "run", str(path), "--db", str(db))
+    assert code == 2 and "Traceback" not in err
+    [line] = err.strip().splitlines()
+    assert line.startswith("error: ")
+    for needle in needles:
+        assert needle in line
+    assert not db.exists()
+
+
+def test_student_t_interval_over_seeds():
+    for df, t in ((1, 12.7062), (2, 4.3027), (4, 2.7764), (9, 2.2622),
+                  (30, 2.0423)):
+        assert t_quantile(0.95, df) == pytest.approx(t, abs=5e-5)
+    mean, lo, hi = mean_interval([1.0, 2.0, 3.0])
+    assert mean == 2.0 and hi - mean == pytest.approx(4.3027 / np.sqrt(3), 1e-4)
+    assert mean_interval([5.0]) == (5.0, None, None)
+    assert half_generation([0.1, 0.4, 0.6, 1.0]) == 2
+    assert half_generation([-1.0, -0.5]) is None
+
+
+# -- lockstep, the store, resume ----------------------------------------------
+
+
+def test_lockstep_runs_equal_a_lone_stickles_evolve(files, local_db, capsys,
+                                                   tmp_path):
+    """Mixed NS and worlds in one launch; each run alone gives the same bits."""
+    sweep = load_sweep(files["sweep"])
+    with open_store(local_db) as s:
+        assert {r.status for r in s.runs()} == {"done"}
+        for plan in (sweep.runs[1], sweep.runs[6]):  # NS 2 and 3, both worlds
+            exp = plan.setup.experiment
+            out = tmp_path / plan.run_id
+            code, _, _ = run_cli(capsys, "evolve", "--config", str(files["exp"]),
+                                 "--ns", str(exp.controller.ns), "--world",
+                                 exp.world, "--seed", str(plan.seed), "--out",
+                                 str(out))
+            assert code in (0, None)
+            with open_store(out) as alone:
+                lone = alone.run()
+                assert lone.config == plan.setup.to_json()
+                pairs = zip(s.generations(plan.run_id),
+                            alone.generations(lone.run_id), strict=True)
+                for a, b in pairs:
+                    assert (a.best, a.mean, a.median, a.worst, a.best_index) == (
+                        b.best, b.mean, b.median, b.worst, b.best_index)
+                    ga = s.genome(plan.run_id, a.gen, a.best_index)[0]
+                    gb = alone.genome(lone.run_id, b.gen, b.best_index)[0]
+                    assert ga.tobytes() == gb.tobytes()
+
+
+def test_an_interrupted_sweep_finishes_to_the_same_store(files, local_db, capsys,
+                                                        tmp_path, monkeypatch):
+    real, written = driver.write_run, []
+
+    def interrupting(*args):
+        if len(written) == 4:
+            raise KeyboardInterrupt
+        written.append(real(*args))
+        return written[-1]
+
+    db = str(tmp_path / "cut.db")
+    sweep = str(files["sweep"])
+    monkeypatch.setattr(driver, "write_run", interrupting)
+    code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db,
+                           "--shard-runs", "3")
+    assert code == 130 and f"stickles sweep run {sweep} --db {db}" in out
+    with open_store(db) as s:
+        statuses = sorted(r.status for r in s.runs())
+    assert statuses == ["done"] * 4 + ["interrupted"] * 2  # shard 3 not started
+    code, out, _ = run_cli(capsys, "sweep", "status", db)
+    assert "8 runs: 4 done, 0 running, 4 left (2 of them interrupted)" in out
+    monkeypatch.setattr(driver, "write_run", real)
+    code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db,
+                           "--shard-runs", "3")
+    assert code in (0, None) and "4 runs written" in out and "4 were done" in out
+    assert contents(db) == contents(local_db)
+    code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db)
+    assert "8 runs, 8 done, 0 to run" in out and "0 runs written" in out
+    assert contents(db) == contents(local_db)
+
+
+def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):
+    from stickles.store import Store
+    from stickles.sweep.lockstep import make_shards, run_shard
+    from stickles.sweep.store import write_run
+
+    sweep = load_sweep(files["sweep"])
+    [shard] = make_shards(list(sweep.runs[:1]))
+    result = run_shard(shard)
+    with Store(local_db) as s:
+        assert not write_run(s, sweep.sweep_id, sweep.runs[0], result.runs[0],
+                             result)
+    assert len(contents(local_db)) == 8
+    changed = files["folder"] / "changed.toml"
+    changed.write_text("name = 'tiny'\n" + files["sweep"].read_text().replace(
+        "seeds = 2", "seeds = 3"))
+    with pytest.raises(StickleError, match="holds sweep 'tiny' with other settings"):
+        run_sweep(load_sweep(changed), local_db, console=quiet())
+    assert len(contents(local_db)) == 8
+
+
+# -- reading results -----------------------------------------------------------
+
+
+def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys,
+                                                   tmp_path):
+    code, out, _ = run_cli(capsys, "sweep", "status", str(local_db))
+    assert code in (0, None)
+    assert "8 runs: 8 done, 0 running, 0 left" in out and ": done;" in out
+    report = tmp_path / "report"
+    code, out, _ = run_cli(capsys, "sweep", "report", str(local_db), "--out",
+                           str(report))
+    assert code in (0, None) and "8 of 8 runs done" in out and "95%" in out
+    for png in ("best-by-controller.ns.png", "best-by-world.png"):
+        assert (report / png).read_bytes().startswith(b"\x89PNG")
+    with open(report / "cells.csv") as f:
+        cells = list(csv.DictReader(f))
+    assert len(cells) == 4 and {c["seeds"] for c in cells} == {"2"}
+    assert {"controller.ns", "world", "final_best_mean", "ci95_low", "ci95_high",
+            "half_gen"} <= set(cells[0])
+    with open(report / "generations.csv") as f:
+        gens = list(csv.DictReader(f))
+    assert len(gens) == 8 * 3 and {g["gen"] for g in gens} == {"0", "1", "2"}
+    try:
+        import pyarrow  # noqa: F401
+        assert (report / "cells.parquet").is_file()
+    except ImportError:
+        assert "pyarrow is not installed: wrote CSV only" in out
+
+    with open_store(local_db) as s:
+        run = s.runs()[0]
+        g1 = s.generations(run.run_id)[1]
+    code, out, _ = run_cli(capsys, "show", str(local_db), "--run-id", run.run_id)
+    assert code in (0, None) and "(3 of 3 generations)" in out
+    npz = tmp_path / "best.npz"
+    code, out, _ = run_cli(capsys, "record", str(local_db), "--run-id", run.run_id,
+                           "--generation", "1", "--index", str(g1.best_index),
+                           "--out", str(npz))
+    assert code in (0, None) and "16 frames" in out
+    with np.load(npz) as d:
+        assert d["fitness"] == d["stored_fitness"] == g1.best
+    other = (g1.best_index + 1) % 8
+    code, _, err = run_cli(capsys, "record", str(local_db), "--run-id", run.run_id,
+                           "--generation", "1", "--index", str(other), "--out",
+                           str(npz))
+    assert code == 2 and "only the best genome" in err and len(err.splitlines()) == 1
+
+
+# -- a Dask cluster on loopback ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                  processes=True, host="127.0.0.1",
+                                  dashboard_address=None,
+                                  preload=["stickles.sweep.preload"]) as c:
+        yield c
+
+
+def test_a_cluster_sweep_equals_the_local_one(files, local_db, cluster, tmp_path):
+    db = tmp_path / "cluster.db"
+    out = run_sweep(load_sweep(files["sweep"]), db, shard_runs=2,
+                    scheduler=cluster.scheduler_address, console=quiet())
+    assert (out.written, out.shards) == (8, 4)
+    assert contents(db) == contents(local_db)
+    with open_store(db) as s:
+        workers = {w for (w,) in s.db.execute("SELECT worker FROM sweep_runs")}
+    assert all(w.startswith("tcp://127.0.0.1:") for w in workers)
+
+
+def test_a_worker_killed_mid_shard_costs_no_run(files, local_db, cluster, tmp_path,
+                                               monkeypatch):
+    from stickles.sweep import dask as sweep_dask
+
+    gate = tmp_path / "gate"
+    gate.mkdir()
+
+    def gated(spec):
+        """The first shard to start waits to be killed; the rest, and its
+        retry, run as usual (this function travels by value to the workers)."""
+        import os
+        import time
+
+        from stickles.sweep.dask import shard_task
+
+        try:
+            os.close(os.open(gate / "claimed", os.O_CREAT | os.O_EXCL))
+        except FileExistsError:
+            return shard_task(spec)
+        (gate / "pid.tmp").write_text(str(os.getpid()))
+        os.rename(gate / "pid.tmp", gate / "pid")
+        while True:
+            time.sleep(0.05)
+
+    killed = []
+
+    def killer():
+        deadline = time.monotonic() + 60
+        while not (gate / "pid").exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        pid = int((gate / "pid").read_text())
+        os.kill(pid, signal.SIGKILL)
+        killed.append(pid)
+
+    monkeypatch.setattr(sweep_dask, "shard_task", gated)
+    thread = threading.Thread(target=killer, daemon=True)
+    thread.start()
+    db = tmp_path / "killed.db"
+    out = run_sweep(load_sweep(files["sweep"]), db, shard_runs=3,
+                    scheduler=cluster.scheduler_address, console=quiet())
+    thread.join(timeout=5)
+    assert killed and out.written == 8 and out.shards == 3
+    assert contents(db) == contents(local_db)
+
+
+def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
+    import sys
+
+    from stickles.sweep import dask as sweep_dask
+
+    sweep = str(files["sweep"])
+    monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT", 1)
+    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db",
+                           str(tmp_path / "a.db"), "--scheduler",
+                           "tcp://127.0.0.1:9")
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db",
+                           str(tmp_path / "b.db"), "--scheduler", "tcp://x:8786")
+    assert code == 2 and "pip install 'stickles[sweep]'" in err
+    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db",
+                           str(tmp_path / "c.db"), "--scheduler", "tcp://x:8786",
+                           "--device", "0:0")
+    assert code == 2 and "--device is for a local sweep" in err
