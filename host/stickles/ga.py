@@ -41,8 +41,8 @@ def select(fitness: np.ndarray, k: int) -> np.ndarray:
 
 
 def crossover(a: np.ndarray, b: np.ndarray, from_a: np.ndarray) -> np.ndarray:
-    """A child (n_dof, ns, 2): the DOFs where `from_a` (n_dof,) is true from
-    parent `a`, the others from parent `b`."""
+    """Children (..., n_dof, ns, 2): the DOFs where `from_a` (n_dof,) is true
+    from parents `a`, the others from parents `b` (a and b alike shaped)."""
     return np.where(from_a[:, None, None], a, b)
 
 
@@ -55,12 +55,11 @@ def breed(parents: np.ndarray, body: Body) -> np.ndarray:
     """
     left = body.group_mask(LEFT_FROM_A)
     arms = ~body.group_mask(LEGS_FROM_B)
-    children = []
-    for a in parents:
-        for b in parents:
-            children.append(crossover(a, b, left))
-            children.append(crossover(a, b, arms))
-    return np.stack(children)
+    k = parents.shape[0]
+    a = np.repeat(parents, k, axis=0)  # A of each ordered pair (A, B)
+    b = np.tile(parents, (k, 1, 1, 1))  # B of each
+    children = np.stack([crossover(a, b, left), crossover(a, b, arms)], axis=1)
+    return children.reshape(2 * k * k, *parents.shape[1:])
 
 
 def mutate(genomes: np.ndarray, rng: np.random.Generator, m: float) -> np.ndarray:
