@@ -14,6 +14,7 @@ from rich.console import Console
 
 from stickles.cli import main
 from stickles.errors import StickleError
+from stickles.evolve import write_plot
 from stickles.store import open_store
 from stickles.sweep import driver
 from stickles.sweep.driver import run_sweep
@@ -271,6 +272,9 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys,
         g1 = s.generations(run.run_id)[1]
     code, out, _ = run_cli(capsys, "show", str(local_db), "--run-id", run.run_id)
     assert code in (0, None) and "(3 of 3 generations)" in out
+    with open_store(local_db) as s:
+        png = write_plot(s, run.run_id, tmp_path / "run.png")
+    assert png.read_bytes().startswith(b"\x89PNG")
     npz = tmp_path / "best.npz"
     code, out, _ = run_cli(capsys, "record", str(local_db), "--run-id", run.run_id,
                            "--generation", "1", "--index", str(g1.best_index),
@@ -357,6 +361,7 @@ def test_a_worker_killed_mid_shard_costs_no_run(files, local_db, cluster, tmp_pa
 def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
     import sys
 
+    pytest.importorskip("distributed")
     from stickles.sweep import dask as sweep_dask
 
     sweep = str(files["sweep"])

@@ -57,6 +57,7 @@ class DaskCluster:
             raise StickleError(
                 f"cannot reach the Dask scheduler at {address}: {e}"
             ) from None
+        self.futures: dict = {}  # future -> its shard
 
     def workers(self) -> int:
         """Workers connected now."""
@@ -65,28 +66,32 @@ class DaskCluster:
     def results(self, shards: list[ShardSpec],
                 starting: Callable[[ShardSpec], None]) -> Iterator[ShardResult]:
         """Submit every shard (`starting(shard)` just before), then yield the
-        results in the order they complete. A shard that still fails after
-        its retries ends the sweep with one line; leaving cancels the rest."""
+        results in the order they complete, each let go once the caller has
+        it written. A shard that still fails after its retries ends the sweep
+        with one line."""
         distributed = _distributed()
-        futures = {}
         for shard in shards:
             starting(shard)
             future = self.client.submit(shard_task, shard, retries=RETRIES,
                                         key=f"stickles-shard-{shard.shard_id}")
-            futures[future] = shard
-        try:
-            for future in distributed.as_completed(futures, loop=self.client.loop):
-                try:
-                    yield future.result()
-                except Exception as e:
-                    raise StickleError(
-                        f"shard {futures[future].shard_id} failed on the cluster: "
-                        f"{type(e).__name__}: {e}"
-                    ) from None
-        finally:
-            self.client.cancel(list(futures))
+            self.futures[future] = shard
+        for future in distributed.as_completed(list(self.futures),
+                                               loop=self.client.loop):
+            try:
+                result = future.result()
+            except Exception as e:
+                raise StickleError(
+                    f"shard {self.futures[future].shard_id} failed on the cluster: "
+                    f"{type(e).__name__}: {e}"
+                ) from None
+            yield result
+            del self.futures[future]  # written: the scheduler may let it go
+            future.release()
 
     def close(self) -> None:
+        """Cancel the shards not yet back (after Ctrl-C or a failure), then
+        leave the scheduler."""
+        self.client.cancel(list(self.futures))
         self.client.close()
 
 
