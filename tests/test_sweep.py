@@ -371,6 +371,10 @@ def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
                            "tcp://127.0.0.1:9")
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err
+    code, _, err = run_cli(capsys, "worker", "--scheduler", "tcp://127.0.0.1:9")
+    assert code == 2
+    assert err.strip().splitlines()[-1].startswith(
+        "error: cannot reach the Dask scheduler at tcp://127.0.0.1:9")
     monkeypatch.setitem(sys.modules, "distributed", None)
     code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db",
                            str(tmp_path / "b.db"), "--scheduler", "tcp://x:8786")

@@ -68,7 +68,8 @@ class Timings:
     wall: float = 0.0  # the whole shard, the engine's start included
     kernel: float = 0.0  # the kernel (OpenCL profiling), or numpy's evaluation
     build: float = 0.0  # building kernel programs not built before
-    transfer: float = 0.0  # packing a launch, copying to and from the device
+    transfer: float = 0.0  # the rest of the engine calls: packing, copies, and
+    # the driver's compile of a new program at its first launch (PoCL's)
     ga: float = 0.0  # ask and tell: selection, crossover, mutation, statistics
 
     def __add__(self, other: "Timings") -> "Timings":

@@ -185,7 +185,7 @@ def plot_axis(runs: list[DoneRun], key: str | None, values: Sequence[Any],
             continue
         mean, dev = _mean_curve(mine)
         gens = np.arange(len(mean))
-        label = "all runs" if key is None else f"{value}"
+        label = "all runs" if key is None else f"{key.split('.')[-1]} = {value}"
         line, = ax.plot(gens, mean, marker="o", markersize=3,
                         label=f"{label} ({len(mine)} runs)")
         ax.fill_between(gens, mean - dev, mean + dev, color=line.get_color(),
