@@ -100,3 +100,27 @@ def gene_coefficients(genomes: np.ndarray, precision: str) -> tuple[np.ndarray, 
     phi = 2.0 * np.pi * genomes[..., 1]
     dt = dtype_of(precision)
     return (a * np.cos(phi)).astype(dt), (a * np.sin(phi)).astype(dt)
+
+
+def joint_angles(
+    genomes: np.ndarray, body: Body, world: World, precision: str
+) -> np.ndarray:
+    """Joint angles (batch, frames + 1, n_dof) in radians, as the engines pose them.
+
+    docs/physics.md §2 in the working precision and in the spec's order, from the
+    same host tables the engines use: F = 0; for k: F = F + A·S, F = F + B·C;
+    clamp F to [-1, 1]; θ = (neutral + max(F, 0)·up) - max(-F, 0)·down.
+    """
+    dt = dtype_of(precision)
+    g = check_genomes(genomes, body)
+    S, C = sine_table(world, g.shape[2], precision)  # (frames + 1, ns)
+    A, B = gene_coefficients(g, precision)  # (batch, n_dof, ns)
+    t = body_tables(body, precision)
+    F = np.zeros((g.shape[0], world.frames + 1, body.n_dof), dtype=dt)
+    for k in range(g.shape[2]):
+        F = F + A[:, None, :, k] * S[None, :, None, k]
+        F = F + B[:, None, :, k] * C[None, :, None, k]
+    F = np.minimum(np.maximum(F, dt(-1)), dt(1))
+    up = np.maximum(F, dt(0)) * t.up
+    down = np.maximum(-F, dt(0)) * t.down
+    return (t.neutral + up) - down
