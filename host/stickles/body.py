@@ -139,8 +139,11 @@ def _parse_dof(path, bone_name, bone_index, table) -> Dof:
               f"must be one of {', '.join(GROUPS)}, got {group!r}")
     lo, neutral, hi = (_number(path, bone_name, f"dof {name!r}: {k}", table[k])
                        for k in ("lo", "neutral", "hi"))
-    if not -180 <= lo <= neutral <= hi <= 180:
-        _fail(path, bone_name, f"dof {name!r}",
+    order = (("lo", -180 <= lo), ("lo", lo <= neutral), ("hi", neutral <= hi),
+             ("hi", hi <= 180))
+    bad = next((key for key, ok in order if not ok), None)
+    if bad is not None:
+        _fail(path, bone_name, f"dof {name!r}: {bad}",
               f"needs -180 <= lo <= neutral <= hi <= 180, got lo={lo:g}, "
               f"neutral={neutral:g}, hi={hi:g}")
     return Dof(name, bone_index, AXES[axis], lo, neutral, hi, group)
