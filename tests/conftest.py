@@ -1,0 +1,28 @@
+"""Shared fixtures: every engine-generic test runs once per engine in ENGINES.
+
+An engine has `precision` ("float64" or "float32"), `evaluate(Job) ->
+Evaluation`, `initial_state(Job) -> State` and `advance(Job, State, frames) ->
+State` (stickles.engines.base). To test another engine, append a
+`(test id, factory)` pair to ENGINES; a factory may call `pytest.skip` when its
+engine cannot run here (no OpenCL device, say).
+"""
+
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+from stickles.engines.reference import ReferenceEngine
+
+ENGINES: list[tuple[str, Callable[[], Any]]] = [
+    ("numpy-float64", lambda: ReferenceEngine("float64")),
+    ("numpy-float32", lambda: ReferenceEngine("float32")),
+]
+
+
+@pytest.fixture(scope="session", params=[f for _, f in ENGINES],
+                ids=[name for name, _ in ENGINES])
+def engine(request):
+    """One engine instance per entry of ENGINES, shared by the whole session
+    (session scope also keeps it usable inside hypothesis tests)."""
+    return request.param()
