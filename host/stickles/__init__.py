@@ -16,5 +16,13 @@ try:
 except PackageNotFoundError:  # running from a checkout without installing
     __version__ = "0+unknown"
 
-__all__ = ["Body", "StickleError", "World", "evaluate", "get_engine", "load_body",
-           "load_world", "__version__"]
+__all__ = [
+    "Body",
+    "StickleError",
+    "World",
+    "evaluate",
+    "get_engine",
+    "load_body",
+    "load_world",
+    "__version__",
+]

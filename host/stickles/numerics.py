@@ -58,3 +58,13 @@ def hex_literal(value: float, precision: str) -> str:
     """An exact OpenCL C literal for `value` (already representable)."""
     text = float(value).hex()
     return f"({text}f)" if precision == "float32" else f"({text})"
+
+
+def select_max(a, b):
+    """max as the kernel's ternary `a > b ? a : b` (the same signed zeros)."""
+    return np.where(a > b, a, b)
+
+
+def select_min(a, b):
+    """min as the kernel's ternary `a < b ? a : b`."""
+    return np.where(a < b, a, b)

@@ -8,9 +8,11 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 
-def plot_best_by_generation(series: Sequence[tuple[str, Sequence[float]]],
-                            path: str | Path, title: str = "Best movement "
-                            "(by generation)") -> Path:
+def plot_best_by_generation(
+    series: Sequence[tuple[str, Sequence[float]]],
+    path: str | Path,
+    title: str = "Best movement (by generation)",
+) -> Path:
     """Write a PNG with one line per (label, best score of generation 0, 1, ...).
 
     Scores are metres travelled in +x by the centre of mass.

@@ -124,13 +124,21 @@ class GenerationStats:
     host_seconds: float
 
     @classmethod
-    def of(cls, gen: int, fitness: np.ndarray, eval_seconds: float,
-           host_seconds: float) -> "GenerationStats":
+    def of(
+        cls, gen: int, fitness: np.ndarray, eval_seconds: float, host_seconds: float
+    ) -> "GenerationStats":
         """Statistics of fitness (population,); best_index: first maximum."""
         f = np.asarray(fitness, dtype=np.float64)
-        return cls(gen, float(f.max()), float(f.mean()), float(np.median(f)),
-                   float(f.min()), int(np.argmax(f)), float(eval_seconds),
-                   float(host_seconds))
+        return cls(
+            gen,
+            float(f.max()),
+            float(f.mean()),
+            float(np.median(f)),
+            float(f.min()),
+            int(np.argmax(f)),
+            float(eval_seconds),
+            float(host_seconds),
+        )
 
 
 @dataclass(frozen=True)
@@ -204,8 +212,16 @@ class Store:
 
     # -- writing -------------------------------------------------------------
 
-    def create_run(self, run_id: str, name: str, config: str, seed: int,
-                   engine: str, precision: str, sweep_id: str | None = None) -> None:
+    def create_run(
+        self,
+        run_id: str,
+        name: str,
+        config: str,
+        seed: int,
+        engine: str,
+        precision: str,
+        sweep_id: str | None = None,
+    ) -> None:
         """A new run in status 'running'; an existing run_id is refused."""
         now = _now()
         try:
@@ -214,8 +230,18 @@ class Store:
                     "INSERT INTO runs (run_id, sweep_id, name, config, seed, status,"
                     " created, updated, host, engine, precision)"
                     " VALUES (?, ?, ?, ?, ?, 'running', ?, ?, ?, ?, ?)",
-                    (run_id, sweep_id, name, config, seed, now, now,
-                     socket.gethostname(), engine, precision),
+                    (
+                        run_id,
+                        sweep_id,
+                        name,
+                        config,
+                        seed,
+                        now,
+                        now,
+                        socket.gethostname(),
+                        engine,
+                        precision,
+                    ),
                 )
         except StickleError as e:
             if isinstance(e.__cause__, sqlite3.IntegrityError):
@@ -224,9 +250,14 @@ class Store:
                 ) from None
             raise
 
-    def commit_generation(self, run_id: str, stats: GenerationStats,
-                          genomes: np.ndarray, fitness: np.ndarray,
-                          checkpoint: Checkpoint) -> None:
+    def commit_generation(
+        self,
+        run_id: str,
+        stats: GenerationStats,
+        genomes: np.ndarray,
+        fitness: np.ndarray,
+        checkpoint: Checkpoint,
+    ) -> None:
         """Generation `stats.gen` of a run in ONE transaction: its statistics,
         genomes (n, n_dof, ns, 2) and fitness (n,), the checkpoint, the run's
         time totals. Writing the same generation again replaces it."""
@@ -245,8 +276,17 @@ class Store:
                 " worst = excluded.worst, best_index = excluded.best_index,"
                 " eval_seconds = excluded.eval_seconds,"
                 " host_seconds = excluded.host_seconds",
-                (run_id, s.gen, s.best, s.mean, s.median, s.worst, s.best_index,
-                 s.eval_seconds, s.host_seconds),
+                (
+                    run_id,
+                    s.gen,
+                    s.best,
+                    s.mean,
+                    s.median,
+                    s.worst,
+                    s.best_index,
+                    s.eval_seconds,
+                    s.host_seconds,
+                ),
             )
             db.execute(
                 "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
@@ -276,8 +316,10 @@ class Store:
         if status not in STATUSES:
             raise StickleError(f"unknown run status {status!r}")
         with self._transaction() as db:
-            db.execute("UPDATE runs SET status = ?, updated = ? WHERE run_id = ?",
-                       (status, _now(), run_id))
+            db.execute(
+                "UPDATE runs SET status = ?, updated = ? WHERE run_id = ?",
+                (status, _now(), run_id),
+            )
 
     # -- reading -------------------------------------------------------------
 
@@ -300,8 +342,9 @@ class Store:
                     f"{self.path}: holds {len(runs)} runs, name one (run ids: {ids})"
                 )
             return runs[0]
-        row = self.db.execute("SELECT * FROM runs WHERE run_id = ?",
-                              (run_id,)).fetchone()
+        row = self.db.execute(
+            "SELECT * FROM runs WHERE run_id = ?", (run_id,)
+        ).fetchone()
         if row is None:
             raise StickleError(f"{self.path}: no run {run_id!r}")
         return RunInfo(*row)
@@ -319,7 +362,8 @@ class Store:
         """Genomes (n, n_dof, ns, 2) and fitness (n,) of generation `gen`."""
         row = self.db.execute(
             "SELECT shape, genomes, fitness FROM populations"
-            " WHERE run_id = ? AND gen = ?", (run_id, gen),
+            " WHERE run_id = ? AND gen = ?",
+            (run_id, gen),
         ).fetchone()
         if row is None:
             done = len(self.generations(run_id))
@@ -335,7 +379,8 @@ class Store:
         the whole run (the earliest generation wins a tie)."""
         row = self.db.execute(
             "SELECT gen, best_index, best FROM generations WHERE run_id = ?"
-            " ORDER BY best DESC, gen LIMIT 1", (run_id,),
+            " ORDER BY best DESC, gen LIMIT 1",
+            (run_id,),
         ).fetchone()
         if row is None:
             raise StickleError(f"{self.path}: run {run_id!r} has no generations")
@@ -345,8 +390,8 @@ class Store:
     def checkpoint(self, run_id: str) -> Checkpoint | None:
         """The state to resume `run_id` from, or None before generation 0."""
         row = self.db.execute(
-            "SELECT next_gen, shape, population, rng FROM checkpoints"
-            " WHERE run_id = ?", (run_id,),
+            "SELECT next_gen, shape, population, rng FROM checkpoints WHERE run_id = ?",
+            (run_id,),
         ).fetchone()
         if row is None:
             return None
