@@ -567,8 +567,9 @@
   ui.play.addEventListener("click", () => setPlaying(!state.playing));
   ui.speed.addEventListener("change", () => { state.speed = Number(ui.speed.value); });
   ui.scrub.addEventListener("input", () => {
+    const n = Number(ui.scrub.value); // read before setPlaying redraws the scrubber
     setPlaying(false);
-    setFrame(Number(ui.scrub.value));
+    setFrame(n);
   });
   ui.gen.addEventListener("change", () => setGeneration(Number(ui.gen.value)));
   ui.free.addEventListener("click", resetView);

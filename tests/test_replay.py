@@ -1,0 +1,406 @@
+"""The replay page (in headless Chromium), its data encoding, and the GIF."""
+
+import base64
+import io
+import json
+import re
+import tempfile
+import zlib
+
+import numpy as np
+import pytest
+from cdp import Browser, find_chromium
+from PIL import Image
+
+from stickles.body import load_body
+from stickles.engines import evaluate
+from stickles.errors import StickleError
+from stickles.replay import Scene, build_page, render_gif
+from stickles.replay.camera import Camera
+from stickles.replay.page import DATA_ID
+from stickles.verify import random_genomes
+from stickles.world import load_world
+
+FRAMES = 60
+SIZE = (1000, 640)  # browser viewport, CSS pixels
+ROTATING_BG = (241, 214, 74)
+LOCKED_BG = (199, 52, 42)
+
+
+def simulate(world_name: str, seed: int, n: int, ns: int, label: str) -> Scene:
+    """n random stickles of the shipped body, all recorded (numpy engine)."""
+    body = load_body("stickle")
+    world = load_world(world_name).with_frames(FRAMES)
+    genomes = random_genomes(np.random.default_rng(seed), n, body, ns) * 0.6
+    ev = evaluate(genomes, body, world, engine="numpy", record=tuple(range(n)))
+    return Scene(label, ev.vertices, ev.fitness)
+
+
+@pytest.fixture(scope="module")
+def body():
+    return load_body("stickle")
+
+
+@pytest.fixture(scope="module")
+def worlds():
+    return {w: load_world(w).with_frames(FRAMES) for w in ("rotating", "torso-locked")}
+
+
+@pytest.fixture(scope="module")
+def scenes():
+    """Two generations in the rotating world and one in the torso-locked one."""
+    return {
+        "rotating": [
+            simulate("rotating", 1, 5, 3, "generation 0"),
+            simulate("rotating", 2, 4, 2, "generation 1"),
+        ],
+        "torso-locked": [simulate("torso-locked", 3, 4, 3, "generation 7")],
+    }
+
+
+@pytest.fixture(scope="module")
+def pages(tmp_path_factory, scenes, worlds, body):
+    folder = tmp_path_factory.mktemp("pages")
+    return {
+        name: build_page(scenes[name], worlds[name], body, folder / f"{name}.html")
+        for name in scenes
+    }
+
+
+def page_data(path) -> dict:
+    text = path.read_text(encoding="utf-8")
+    m = re.search(
+        rf'<script type="application/json" id="{DATA_ID}">(.*?)</script>',
+        text,
+        re.DOTALL,
+    )
+    return json.loads(m.group(1))
+
+
+def decode(scene: dict, n_vertices: int) -> np.ndarray:
+    """The page's positions (n, frames + 1, n_vertices, 3) in metres, decoded
+    as codec.py describes (independently of the viewer's decoder)."""
+    raw = np.frombuffer(zlib.decompress(base64.b64decode(scene["positions"])), "u1")
+    low, high = raw.reshape(2, -1).astype(np.uint16)
+    deltas = (low | high << 8).view(np.int16)
+    n, t = scene["n"], scene["frames"] + 1
+    q = np.cumsum(deltas.reshape(n, 3, n_vertices, t), axis=-1, dtype=np.int16)
+    offsets = np.array(scene["offsets_mm"], dtype=np.float64)[:, :, None, None]
+    mm = q * float(scene["step_mm"]) + offsets
+    return mm.transpose(0, 3, 2, 1) / 1000.0
+
+
+@pytest.mark.parametrize("name", ["rotating", "torso-locked"])
+def test_the_page_holds_the_engine_trajectories_within_the_step(
+    name, pages, scenes, body
+):
+    data = page_data(pages[name])
+    assert data["world"] == {
+        "name": name,
+        "rotation": name == "rotating",
+        "fps": 60,
+    }
+    assert data["body"]["segments"] == [list(p) for p in body.segments()]
+    assert len(data["scenes"]) == len(scenes[name])
+    for got, want in zip(data["scenes"], scenes[name], strict=True):
+        assert got["label"] == want.label
+        assert got["frames"] == FRAMES and got["n"] == want.n_stickles
+        assert got["step_mm"] == 1
+        assert got["scores"] == [float(x) for x in want.scores]
+        assert got["best"] == int(np.argmax(want.scores))
+        error = np.abs(decode(got, body.n_vertices) - want.vertices).max()
+        assert error <= 0.0005 + 1e-9  # half of the 1 mm step
+
+
+def test_a_long_journey_gets_a_coarser_step(scenes, worlds, body, tmp_path):
+    base = scenes["rotating"][0]
+    drift = np.linspace(0.0, 100.0, FRAMES + 1)[None, :, None, None] * [1, 0, 0]
+    far = Scene("far", base.vertices + drift, base.scores)
+    data = page_data(build_page([far], worlds["rotating"], body, tmp_path / "f.html"))
+    step = data["scenes"][0]["step_mm"]
+    assert step == 2
+    error = np.abs(decode(data["scenes"][0], body.n_vertices) - far.vertices).max()
+    assert error <= step / 2000 + 1e-9
+
+
+def test_the_page_is_one_file_with_nothing_to_fetch(pages):
+    text = pages["rotating"].read_text(encoding="utf-8")
+    outside_data = re.sub(
+        r'<script type="application/json".*?</script>', "", text, flags=re.DOTALL
+    )
+    for needle in ("http:", "https:", "<link", " src=", "@import", "url("):
+        assert needle not in outside_data.lower()
+    assert "connect-src 'none'" in text  # the page may not fetch, by policy
+
+
+def test_scenes_that_do_not_fit_the_body_are_refused(scenes, worlds, body, tmp_path):
+    good = scenes["rotating"][0]
+    bad = [
+        Scene("cut", good.vertices[:, :, :5], good.scores),
+        Scene("short", good.vertices, good.scores[:2]),
+        Scene("best", good.vertices, good.scores, best=99),
+    ]
+    for scene in bad:
+        with pytest.raises(StickleError, match=scene.label):
+            build_page([scene], worlds["rotating"], body, tmp_path / "x.html")
+    with pytest.raises(StickleError, match="at least one scene"):
+        build_page([], worlds["rotating"], body, tmp_path / "x.html")
+
+
+# ---- the page in a real browser ----
+
+
+@pytest.fixture(scope="module")
+def browser():
+    exe = find_chromium()
+    if exe is None:
+        pytest.skip("chromium not installed: apt-get install chromium")
+    with tempfile.TemporaryDirectory() as profile:
+        b = Browser(exe, profile)
+        yield b
+        b.close()
+
+
+def load(browser, path, fragment=""):
+    page = browser.open(path.resolve().as_uri() + fragment, SIZE)
+    page.wait_for("window.stickles && window.stickles.ready")
+    return page
+
+
+def canvas_pixels(page) -> np.ndarray:
+    """The canvas's part of a screenshot, (h, w, 3) uint8."""
+    r = page.evaluate(
+        "JSON.stringify(document.getElementById('view').getBoundingClientRect())"
+    )
+    r = json.loads(r)
+    shot = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+    x, y = int(r["x"]), int(r["y"])
+    return shot[y : y + int(r["height"]), x : x + int(r["width"])]
+
+
+def assert_clean(page, path):
+    assert page.errors == []
+    assert {u.split("#")[0] for u in page.requests} == {path.resolve().as_uri()}
+
+
+def test_the_page_draws_the_stickles_with_no_error_or_request(browser, pages):
+    path = pages["rotating"]
+    page = load(browser, path, "#frame=30")
+    pixels = canvas_pixels(page).astype(np.int64)
+    assert pixels.std() > 10  # not blank
+    corner = pixels[5, -5]
+    assert np.abs(corner - ROTATING_BG).max() <= 2  # the yellow world
+    ink = (pixels.max(axis=2) < 60).sum()  # the stickles' near-black bones
+    best = (
+        np.abs(pixels - (23, 71, 209)).max(axis=2) < 40
+    ).sum()  # the best one, highlighted
+    assert ink > 200 and best > 50
+    assert page.evaluate("document.getElementById('list').children.length") == 5
+    assert_clean(page, path)
+
+
+def test_the_torso_locked_world_is_red(browser, pages):
+    path = pages["torso-locked"]
+    page = load(browser, path, "#frame=0")
+    pixels = canvas_pixels(page).astype(np.int64)
+    assert np.abs(pixels[5, -5] - LOCKED_BG).max() <= 2
+    assert "torso locked" in page.evaluate(
+        "document.getElementById('world').textContent"
+    )
+    assert_clean(page, path)
+
+
+def test_the_viewer_decodes_what_the_engine_recorded(browser, pages, scenes):
+    page = load(browser, pages["rotating"])
+    for i, scene in enumerate(scenes["rotating"]):
+        got = np.array(page.evaluate(f"Array.from(window.stickles.decoded[{i}])"))
+        error = np.abs(got.reshape(scene.vertices.shape) - scene.vertices).max()
+        assert error <= 0.0005 + 1e-5  # half the step, plus float32 rounding
+
+
+def test_the_url_fragment_picks_the_frame_and_the_generation(browser, pages):
+    path = pages["rotating"]
+    shots = {}
+    for frag in ("#frame=0&gen=0", "#frame=60&gen=0", "#frame=60&gen=1"):
+        page = load(browser, path, frag)
+        state = page.evaluate("window.stickles.state()")
+        assert (state["frame"], state["gen"], state["playing"]) == (
+            int(frag.split("frame=")[1].split("&")[0]),
+            int(frag[-1]),
+            False,
+        )
+        shots[frag] = canvas_pixels(page).astype(np.int64)
+        assert_clean(page, path)
+    clock = page.evaluate("document.getElementById('clock').textContent")
+    assert clock == "t = 1.00 s · frame 60 / 60"
+    keys = list(shots)
+    for a, b in zip(keys, keys[1:], strict=False):
+        assert np.abs(shots[a] - shots[b]).mean() > 0.05, (a, b)
+
+
+def test_the_scrubber_and_the_selector_change_the_picture(browser, pages):
+    path = pages["rotating"]
+    page = load(browser, path, "#frame=0")
+    first = canvas_pixels(page).astype(np.int64)
+    page.evaluate(
+        "(() => { const s = document.getElementById('scrub'); s.value = '45';"
+        " s.dispatchEvent(new Event('input')); })()"
+    )
+    assert page.evaluate("window.stickles.state().frame") == 45
+    scrubbed = canvas_pixels(page).astype(np.int64)
+    page.evaluate(
+        "(() => { const g = document.getElementById('gen'); g.value = '1';"
+        " g.dispatchEvent(new Event('change')); })()"
+    )
+    state = page.evaluate("window.stickles.state()")
+    assert (state["gen"], state["frame"]) == (1, 45)
+    other = canvas_pixels(page).astype(np.int64)
+    assert np.abs(first - scrubbed).mean() > 0.05
+    assert np.abs(scrubbed - other).mean() > 0.05
+    assert page.evaluate("document.getElementById('list').children.length") == 4
+    assert_clean(page, path)
+
+
+def mouse(page, kind, x, y, **extra):
+    page.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, **extra)
+
+
+def test_mouse_orbits_pans_zooms_hovers_and_follows(browser, pages, scenes):
+    path = pages["rotating"]
+    page = load(browser, path, "#frame=40")
+    cam = page.evaluate("window.stickles.state().camera")
+    mouse(page, "mousePressed", 300, 300, button="left", clickCount=1)
+    mouse(page, "mouseMoved", 400, 330, button="left", buttons=1)
+    mouse(page, "mouseReleased", 400, 330, button="left", clickCount=1)
+    moved = page.evaluate("window.stickles.state().camera")
+    assert moved["yaw"] != cam["yaw"] and moved["pitch"] != cam["pitch"]
+    assert moved["target"] == cam["target"]
+    mouse(page, "mousePressed", 300, 300, button="right", clickCount=1)
+    mouse(page, "mouseMoved", 350, 300, button="right", buttons=2)
+    mouse(page, "mouseReleased", 350, 300, button="right", clickCount=1)
+    panned = page.evaluate("window.stickles.state().camera")
+    assert panned["target"] != moved["target"]
+    mouse(page, "mouseWheel", 300, 300, deltaX=0, deltaY=300)
+    assert page.evaluate("window.stickles.state().camera.dist") > panned["dist"]
+
+    # Clicking a stickle in the list makes the camera follow it.
+    best = int(np.argmax(scenes["rotating"][0].scores))
+    page.evaluate(f"document.querySelector('#list li[data-index=\"{best}\"]').click()")
+    state = page.evaluate("window.stickles.state()")
+    pelvis = scenes["rotating"][0].vertices[best, 40, 0]
+    assert state["follow"] == best
+    assert np.allclose(state["camera"]["target"][:2], pelvis[:2], atol=1e-3)
+
+    # Hovering over a stickle names it and its score; clicking it follows it.
+    # Where its torso is on screen: the page's camera, in Python (camera.py).
+    rect = json.loads(
+        page.evaluate(
+            "JSON.stringify(document.getElementById('view').getBoundingClientRect())"
+        )
+    )
+    c = state["camera"]
+    camera = Camera(
+        tuple(c["target"]),
+        c["dist"],
+        (rect["width"], rect["height"]),
+        c["yaw"],
+        c["pitch"],
+        c["fov"],
+    )
+    torso = scenes["rotating"][0].vertices[best, 40, :2].mean(axis=0)
+    x, y = camera.to_screen(camera.to_camera(torso))
+    hit = (rect["x"] + x, rect["y"] + y)
+    mouse(page, "mouseMoved", *hit)
+    assert page.evaluate("window.stickles.state().hover") >= 0
+    tip = page.evaluate("document.getElementById('tip').textContent")
+    assert re.fullmatch(r"#\d+ · -?\d+\.\d\d m · rank \d+", tip)
+    hovered = page.evaluate("window.stickles.state().hover")
+    mouse(page, "mousePressed", *hit, button="left", clickCount=1)
+    mouse(page, "mouseReleased", *hit, button="left", clickCount=1)
+    assert page.evaluate("window.stickles.state().follow") == hovered
+    assert_clean(page, path)
+
+
+def test_touch_pinch_zooms(browser, pages):
+    path = pages["rotating"]
+    page = load(browser, path, "#frame=10")
+    page.call("Emulation.setTouchEmulationEnabled", enabled=True, maxTouchPoints=2)
+    dist = page.evaluate("window.stickles.state().camera.dist")
+
+    def touch(kind, points):
+        page.call(
+            "Input.dispatchTouchEvent",
+            type=kind,
+            touchPoints=[{"x": x, "y": y, "id": i} for i, (x, y) in enumerate(points)],
+        )
+
+    touch("touchStart", [(300, 300), (400, 300)])
+    touch("touchMove", [(250, 300), (450, 300)])
+    touch("touchEnd", [])
+    assert page.evaluate("window.stickles.state().camera.dist") < dist
+    assert_clean(page, path)
+
+
+# ---- the animation ----
+
+
+def test_the_gif_has_one_image_per_shown_frame(scenes, worlds, body, tmp_path):
+    out = render_gif(
+        scenes["rotating"][0],
+        worlds["rotating"],
+        body,
+        tmp_path / "a.gif",
+        size=(320, 180),
+        every=3,
+    )
+    with Image.open(out) as im:
+        assert im.size == (320, 180)
+        assert im.n_frames == FRAMES // 3 + 1
+        assert im.info["duration"] == 50  # 60 fps / 3: real time
+        im.seek(0)
+        first = np.asarray(im.convert("RGB")).astype(np.int64)
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("RGB")).astype(np.int64)
+    assert np.abs(first[2, -2] - ROTATING_BG).max() <= 8
+    assert np.abs(first - last).mean() > 0.05
+
+
+def test_a_following_gif_in_the_red_world(scenes, worlds, body, tmp_path):
+    scene = scenes["torso-locked"][0]
+    out = render_gif(
+        scene,
+        worlds["torso-locked"],
+        body,
+        tmp_path / "b.gif",
+        size=(240, 160),
+        every=4,
+        fps=10,
+        follow=scene.best_index(),
+    )
+    with Image.open(out) as im:
+        assert (im.size, im.n_frames, im.info["duration"]) == ((240, 160), 16, 100)
+        assert np.abs(np.asarray(im.convert("RGB"))[2, -2] - LOCKED_BG).max() <= 8
+
+
+def test_an_mp4_needs_imageio_ffmpeg(scenes, worlds, body, tmp_path):
+    scene = scenes["rotating"][0]
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        with pytest.raises(StickleError, match="imageio-ffmpeg"):
+            render_gif(scene, worlds["rotating"], body, tmp_path / "a.mp4")
+        return
+    out = render_gif(
+        scene, worlds["rotating"], body, tmp_path / "a.mp4", size=(320, 180)
+    )
+    assert out.stat().st_size > 1000
+
+
+def test_bad_animation_requests_are_refused(scenes, worlds, body, tmp_path):
+    scene, world = scenes["rotating"][0], worlds["rotating"]
+    with pytest.raises(StickleError, match=".gif or an .mp4"):
+        render_gif(scene, world, body, tmp_path / "a.png")
+    with pytest.raises(StickleError, match="every"):
+        render_gif(scene, world, body, tmp_path / "a.gif", every=0)
+    with pytest.raises(StickleError, match="follow"):
+        render_gif(scene, world, body, tmp_path / "a.gif", follow=scene.n_stickles)
