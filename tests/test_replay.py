@@ -86,7 +86,8 @@ def decode(scene: dict, n_vertices: int) -> np.ndarray:
     n, t = scene["n"], scene["frames"] + 1
     q = np.cumsum(deltas.reshape(n, 3, n_vertices, t), axis=-1, dtype=np.int16)
     offsets = np.array(scene["offsets_mm"], dtype=np.float64)[:, :, None, None]
-    mm = q * float(scene["step_mm"]) + offsets
+    steps = np.array(scene["step_mm"], dtype=np.float64)[:, None, None, None]
+    mm = q * steps + offsets
     return mm.transpose(0, 3, 2, 1) / 1000.0
 
 
@@ -105,7 +106,7 @@ def test_the_page_holds_the_engine_trajectories_within_the_step(
     for got, want in zip(data["scenes"], scenes[name], strict=True):
         assert got["label"] == want.label
         assert got["frames"] == FRAMES and got["n"] == want.n_stickles
-        assert got["step_mm"] == 1
+        assert got["step_mm"] == [1] * want.n_stickles
         assert got["scores"] == [float(x) for x in want.scores]
         assert got["best"] == int(np.argmax(want.scores))
         error = np.abs(decode(got, body.n_vertices) - want.vertices).max()
@@ -114,13 +115,14 @@ def test_the_page_holds_the_engine_trajectories_within_the_step(
 
 def test_a_long_journey_gets_a_coarser_step(scenes, worlds, body, tmp_path):
     base = scenes["rotating"][0]
-    drift = np.linspace(0.0, 100.0, FRAMES + 1)[None, :, None, None] * [1, 0, 0]
+    drift = np.zeros(base.vertices.shape)
+    drift[1, :, :, 0] = np.linspace(0.0, 100.0, FRAMES + 1)[:, None]  # stickle 1
     far = Scene("far", base.vertices + drift, base.scores)
     data = page_data(build_page([far], worlds["rotating"], body, tmp_path / "f.html"))
-    step = data["scenes"][0]["step_mm"]
-    assert step == 2
-    error = np.abs(decode(data["scenes"][0], body.n_vertices) - far.vertices).max()
-    assert error <= step / 2000 + 1e-9
+    assert data["scenes"][0]["step_mm"] == [1, 2, 1, 1, 1]
+    error = np.abs(decode(data["scenes"][0], body.n_vertices) - far.vertices)
+    assert error[1].max() <= 0.001 + 1e-9
+    assert np.delete(error, 1, axis=0).max() <= 0.0005 + 1e-9
 
 
 def test_the_page_is_one_file_with_nothing_to_fetch(pages):
@@ -391,9 +393,12 @@ def test_an_mp4_needs_imageio_ffmpeg(scenes, worlds, body, tmp_path):
             render_gif(scene, worlds["rotating"], body, tmp_path / "a.mp4")
         return
     out = render_gif(
-        scene, worlds["rotating"], body, tmp_path / "a.mp4", size=(320, 180)
+        scene, worlds["rotating"], body, tmp_path / "a.mp4", size=(320, 180), every=2
     )
-    assert out.stat().st_size > 1000
+    frames = imageio_ffmpeg.read_frames(str(out))
+    meta = next(frames)
+    assert (tuple(meta["size"]), meta["fps"]) == ((320, 180), 30)
+    assert sum(1 for _ in frames) == FRAMES // 2 + 1
 
 
 def test_bad_animation_requests_are_refused(scenes, worlds, body, tmp_path):

@@ -2,10 +2,10 @@
 
 The format, decoded by viewer.js (and by the tests):
 
-* positions are quantised to an integer step of `step_mm` millimetres around a
-  per-stickle, per-axis offset in millimetres (the centre of its range), so each
-  value fits an int16. `step_mm` is 1 unless a stickle ranges over more than
-  65 m on some axis, when the step grows to fit;
+* each stickle's positions are quantised to its integer step of `step_mm`
+  millimetres around its per-axis offset in millimetres (the centre of its
+  range), so each value fits an int16. The step is 1 mm unless the stickle
+  ranges over more than 65 m on some axis, when it grows to fit;
 * the int16 values are laid out (n_stickles, 3, n_vertices, frames + 1), each
   time series replaced by its first value and then its frame-to-frame
   differences (wrapping modulo 2**16, as int16 arithmetic does);
@@ -13,12 +13,11 @@ The format, decoded by viewer.js (and by the tests):
   (zlib stream) and base64 encoded.
 
 Decoding: base64, inflate, join the planes (value = low | high << 8 as int16),
-running sum over frames in int16, then `position_m = (q * step_mm + offset_mm)
-/ 1000`.
+running sum over frames in int16, then `position_m = (q * step_mm[stickle] +
+offset_mm[stickle, axis]) / 1000`.
 """
 
 import base64
-import math
 import zlib
 from dataclasses import dataclass
 
@@ -31,11 +30,11 @@ _SPAN = 65000  # steps a stickle's range may use of int16's 65536 (rounding slac
 class Encoded:
     """One scene's positions as text.
 
-    step_mm: quantisation step (mm); offsets_mm: (n_stickles, 3) int64; data:
-    base64 of the deflated byte planes.
+    step_mm: (n_stickles,) int64 quantisation steps (mm); offsets_mm:
+    (n_stickles, 3) int64; data: base64 of the deflated byte planes.
     """
 
-    step_mm: int
+    step_mm: np.ndarray
     offsets_mm: np.ndarray
     data: str
 
@@ -45,9 +44,9 @@ def encode_positions(vertices: np.ndarray) -> Encoded:
     mm = np.asarray(vertices, dtype=np.float64) * 1000.0
     lo = mm.min(axis=(1, 2))  # (n, 3)
     hi = mm.max(axis=(1, 2))
-    step = max(1, math.ceil(float((hi - lo).max()) / _SPAN))
+    step = np.maximum(1, np.ceil((hi - lo).max(axis=1) / _SPAN)).astype(np.int64)
     offsets = np.round((lo + hi) / 2.0).astype(np.int64)
-    q = np.round((mm - offsets[:, None, None, :]) / step)
+    q = np.round((mm - offsets[:, None, None, :]) / step[:, None, None, None])
     assert np.abs(q).max() <= 32767, "the step must fit every range in int16"
     series = q.astype(np.int16).transpose(0, 3, 2, 1)  # (n, 3, nv, frames + 1)
     deltas = np.diff(series, axis=-1, prepend=np.int16(0))

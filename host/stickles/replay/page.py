@@ -53,7 +53,7 @@ def page_data(scenes: list[Scene], world: World, body: Body, title: str) -> dict
                 "best": s.best_index(),
                 "ids": s.stickle_ids().tolist(),
                 "scores": [float(x) for x in np.asarray(s.scores, dtype=np.float64)],
-                "step_mm": enc.step_mm,
+                "step_mm": enc.step_mm.tolist(),
                 "offsets_mm": enc.offsets_mm.tolist(),
                 "positions": enc.data,
             }

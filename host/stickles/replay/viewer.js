@@ -62,12 +62,13 @@
     for (let s = 0; s < sc.n; s++) {
       for (let c = 0; c < 3; c++) {
         const off = sc.offsets_mm[s][c];
+        const step = sc.step_mm[s];
         for (let v = 0; v < NV; v++) {
           let q = 0;
           for (let f = 0; f < T; f++, k++) {
             const d = ((bytes[k] | (bytes[k + count] << 8)) << 16) >> 16;
             q = ((q + d) << 16) >> 16;
-            out[((s * T + f) * NV + v) * 3 + c] = (q * sc.step_mm + off) / 1000;
+            out[((s * T + f) * NV + v) * 3 + c] = (q * step + off) / 1000;
           }
         }
       }
