@@ -166,6 +166,7 @@ class _Painter:
             self._strokes(draw, ends[mine], depth[mine], colour, None, scale)
             if self.head is not None:
                 self._head(draw, h0[k], h1[k], colour, scale)
+        self._compass(draw)
         label = f"{s.label} · t = {f / self.world.fps:.2f} s"
         top = f"best #{s.stickle_ids()[best]} {float(s.scores[best]):.2f} m"
         draw.text(
@@ -175,6 +176,25 @@ class _Painter:
             font=self.bold,
         )
         return im.reduce(SUPERSAMPLE)
+
+    def _compass(self, draw) -> None:
+        """An arrow in the corner pointing where +X points on screen."""
+        _, rows = self.cam.basis
+        d = np.array([rows[0, 0], -rows[1, 0]])
+        ux, uy = d / (np.linalg.norm(d) or 1.0)
+        k = SUPERSAMPLE
+        cx, cy, n = self.size[0] - 60 * k, self.size[1] - 36 * k, 22 * k
+        tip = (cx + ux * n, cy + uy * n)
+        ink = self.theme["ink"]
+        draw.line((cx - ux * n, cy - uy * n, *tip), fill=ink, width=3 * k)
+        for side in (1, -1):
+            barb = (
+                tip[0] - ux * 8 * k - side * uy * 5 * k,
+                tip[1] - uy * 8 * k + side * ux * 5 * k,
+            )
+            draw.line((*tip, *barb), fill=ink, width=3 * k)
+        at = (cx + ux * (n + 13 * k), cy + uy * (n + 13 * k))
+        draw.text(at, "+X", fill=ink, font=self.bold, anchor="mm")
 
     def _head(self, draw, h0: np.ndarray, h1: np.ndarray, colour, scale: float):
         """A circle on the head bone h0-h1 (3,), ending at its end point."""

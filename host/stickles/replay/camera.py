@@ -33,7 +33,7 @@ class Camera:
         return self.size[1] / 2 / math.tan(self.fov / 2)
 
     @cached_property
-    def _basis(self) -> tuple[np.ndarray, np.ndarray]:
+    def basis(self) -> tuple[np.ndarray, np.ndarray]:
         """The eye (3,) and the rows right, up, forward (3, 3)."""
         cp, sp = math.cos(self.pitch), math.sin(self.pitch)
         back = np.array([cp * math.cos(self.yaw), cp * math.sin(self.yaw), sp])
@@ -45,7 +45,7 @@ class Camera:
 
     def to_camera(self, points: np.ndarray) -> np.ndarray:
         """(..., 3) world points to (..., 3) right, up and depth coordinates."""
-        eye, rows = self._basis
+        eye, rows = self.basis
         return (np.asarray(points, dtype=np.float64) - eye) @ rows.T
 
     def to_screen(self, cam: np.ndarray) -> np.ndarray:

@@ -225,6 +225,28 @@
     label([x1, 0, 0], "+X");
   }
 
+  // A compass in the corner: which way +X (the score direction) points on screen.
+  function drawCompass() {
+    const dx = view.r[0], dy = -view.u[0];
+    const n = Math.hypot(dx, dy) || 1;
+    const [ux, uy] = [dx / n, dy / n];
+    const [cx, cy, L] = [state.width - 70, state.height - 45, 26];
+    ctx.strokeStyle = THEME.ink;
+    ctx.fillStyle = THEME.ink;
+    ctx.lineWidth = 3;
+    ctx.beginPath();
+    ctx.moveTo(cx - ux * L, cy - uy * L);
+    ctx.lineTo(cx + ux * L, cy + uy * L);
+    for (const side of [1, -1]) {
+      ctx.moveTo(cx + ux * L, cy + uy * L);
+      ctx.lineTo(cx + ux * (L - 9) - side * uy * 6, cy + uy * (L - 9) + side * ux * 6);
+    }
+    ctx.stroke();
+    ctx.font = "bold 13px system-ui, sans-serif";
+    ctx.textAlign = "center";
+    ctx.fillText("+X", cx + ux * (L + 14), cy + uy * (L + 14) + 4);
+  }
+
   function label(p, text) {
     const c = toCamera(p);
     if (c[2] < NEAR) return;
@@ -324,6 +346,7 @@
       drawStickle(state.follow, f, THEME.ink, 1.4);
     }
     drawStickle(sc.best, f, THEME.best, 1.5);
+    drawCompass();
     updateText(f);
   }
 
