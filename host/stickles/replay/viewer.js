@@ -55,7 +55,8 @@
     const T = sc.frames + 1;
     const count = sc.n * 3 * NV * T;
     if (bytes.length !== 2 * count) {
-      throw new Error(`scene ${sc.label}: ${bytes.length} bytes, expected ${2 * count}`);
+      throw new Error(
+        `scene ${sc.label}: ${bytes.length} bytes, expected ${2 * count}`);
     }
     const out = new Float32Array(count);
     let k = 0;
@@ -464,7 +465,8 @@
   function distToSegment(px, py, ax, ay, bx, by) {
     const ex = bx - ax, ey = by - ay;
     const ee = ex * ex + ey * ey;
-    const s = ee > 0 ? Math.max(0, Math.min(1, ((px - ax) * ex + (py - ay) * ey) / ee)) : 0;
+    const along = ee > 0 ? ((px - ax) * ex + (py - ay) * ey) / ee : 0;
+    const s = Math.max(0, Math.min(1, along));
     return Math.hypot(px - ax - s * ex, py - ay - s * ey);
   }
 
@@ -638,7 +640,9 @@
     DATA.scenes.forEach((sc, i) => ui.gen.add(new Option(sc.label, String(i))));
     $("genbox").hidden = DATA.scenes.length < 2;
     ui.overlay.textContent = "decoding…";
-    for (const sc of DATA.scenes) decoded.push(decodeScene(sc, await inflate(sc.positions)));
+    for (const sc of DATA.scenes) {
+      decoded.push(decodeScene(sc, await inflate(sc.positions)));
+    }
     resize();
     new ResizeObserver(resize).observe(canvas);
     buildList();
