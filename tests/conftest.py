@@ -42,3 +42,23 @@ def engine(request):
     """One engine instance per entry of ENGINES, shared by the whole session
     (session scope also keeps it usable inside hypothesis tests)."""
     return request.param()
+
+
+SHORT_WORLD = """fps = 60
+duration = 0.25
+cushion = 0.02
+period = 1.0
+gravity = 9.81
+rotation = true
+"""
+
+
+@pytest.fixture
+def small(tmp_path):
+    """An experiment file: 12 then 18 stickles, 15 frames, 3 generations."""
+    world = tmp_path / "short.toml"
+    world.write_text(SHORT_WORLD)
+    exp = tmp_path / "small.toml"
+    exp.write_text(f"world = '{world}'\nengine = 'numpy'\ngenerations = 3\n"
+                   "seed = 2\n[ga]\ninitial_population = 12\ntop_k = 3\n")
+    return exp

@@ -16,25 +16,6 @@ from stickles.engines import DEFAULT_ENGINE, evaluate
 from stickles.evolve import Run, engine_for
 from stickles.store import Store, open_store
 
-SHORT_WORLD = """fps = 60
-duration = 0.25
-cushion = 0.02
-period = 1.0
-gravity = 9.81
-rotation = true
-"""
-
-
-@pytest.fixture
-def small(tmp_path):
-    """An experiment file: 12 then 18 stickles, 15 frames, 3 generations."""
-    world = tmp_path / "short.toml"
-    world.write_text(SHORT_WORLD)
-    exp = tmp_path / "small.toml"
-    exp.write_text(f"world = '{world}'\nengine = 'numpy'\ngenerations = 3\n"
-                   "seed = 2\n[ga]\ninitial_population = 12\ntop_k = 3\n")
-    return exp
-
 
 def run_cli(capsys, *args: str) -> tuple[int, str, str]:
     with pytest.raises(SystemExit) as info:

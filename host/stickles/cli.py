@@ -136,6 +136,47 @@ def show(
 
 
 @app.command()
+def replay(
+    run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
+    generation: Annotated[str, typer.Option(
+        help="'last', 'best' (the generation of the best score) or numbers such "
+             "as 0,1,2,35.")] = "last",
+    top: Annotated[int | None, typer.Option(
+        help="Only each generation's N best stickles.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="The HTML page (default: RUN/replay.html).")] = None,
+    gif: Annotated[Path | None, typer.Option(
+        help="Also (or only, without --out) an animation: .gif, or .mp4 with "
+             "imageio-ffmpeg.")] = None,
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id, for a file holding several runs.")] = None,
+    device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
+) -> None:
+    """Re-simulate generations of a run into a self-contained HTML page."""
+    from .replay.from_run import replay_run
+
+    replay_run(run, generation, top, out, gif, run_id, device, _console())
+
+
+@app.command()
+def plot(
+    runs: Annotated[list[Path], typer.Argument(
+        help="Run folders or results files.")],
+    out: Annotated[Path, typer.Option(
+        help="The PNG to write.")] = Path("best-by-generation.png"),
+) -> None:
+    """Best score by generation of many runs (the paper's Figure 7), labelled
+    by what differs in their configurations."""
+    from .compare import plot_runs
+
+    path, labels = plot_runs(list(runs), out)
+    console = _console()
+    console.print(f"wrote {path}: {len(labels)} runs as "
+                  f"{len(set(labels))} lines ({', '.join(dict.fromkeys(labels))})",
+                  soft_wrap=True)
+
+
+@app.command()
 def verify(
     n: Annotated[int, typer.Option(help="Random stickles in all.")] = 1000,
     seed: Annotated[int, typer.Option(help="Seed of the genomes.")] = 0,

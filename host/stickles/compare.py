@@ -1,0 +1,64 @@
+"""`stickles plot`: the paper's Figure 7 for many stored runs at once.
+
+Each run is labelled by what differs in its configuration from the others
+(e.g. NS=3 against NS=15); runs that differ only by seed share a label and are
+drawn as their mean with the spread shaded.
+"""
+
+import json
+from pathlib import Path
+
+from .errors import StickleError
+from .plot import plot_best_by_generation
+from .store import open_store
+
+_SHORT = {"controller.ns": "NS", "ga.mutation": "mutation", "ga.diversity":
+          "diversity", "ga.initial_population": "population", "ga.top_k": "top",
+          "ga.elite": "elite"}
+_IGNORED = {"seed", "generations"}
+
+
+def _flatten(table: dict, prefix: str = "") -> dict[str, object]:
+    out = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{name}."))
+        elif name not in _IGNORED:
+            out[name] = value
+    return out
+
+
+def labels_by_difference(configs: list[dict[str, object]]) -> list[str]:
+    """One label per flattened config: the keys whose values differ between
+    configs (all keys that describe the run when none differ)."""
+    keys = sorted({k for c in configs for k in c})
+    differing = [k for k in keys if len({repr(c.get(k)) for c in configs}) > 1]
+    shown = differing or [k for k in ("controller.ns", "world", "body") if k in keys]
+
+    def part(c, k):
+        value = c.get(k)
+        return str(value) if k in ("world", "body") else f"{_SHORT.get(k, k)}={value}"
+
+    return [", ".join(part(c, k) for k in shown) for c in configs]
+
+
+def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]]:
+    """Plot best-by-generation of every run in `paths` (run folders or results
+    files) into `out`; returns the path and the label of each run."""
+    if not paths:
+        raise StickleError("give at least one run folder or results file")
+    configs, series = [], []
+    for path in paths:
+        with open_store(path) as store:
+            for info in store.runs():
+                gens = store.generations(info.run_id)
+                if not gens:
+                    continue
+                configs.append(_flatten(json.loads(info.config)["experiment"]))
+                series.append([g.best for g in gens])
+    if not series:
+        raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
+    labels = labels_by_difference(configs)
+    path = plot_best_by_generation(list(zip(labels, series, strict=True)), out)
+    return path, labels

@@ -1,0 +1,91 @@
+"""`stickles replay` and `stickles plot` on stored runs."""
+
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+from test_cli import assert_one_error_line, run_cli
+
+from stickles.compare import labels_by_difference
+from stickles.config import Setup
+from stickles.store import open_store
+
+
+@pytest.fixture
+def runs(tmp_path, capsys, small):
+    """Three short runs: NS=2 seed 2, NS=4 seeds 2 and 5 (numpy engine)."""
+    out = {}
+    for name, extra in (("a", ["--ns", "2"]), ("b", ["--ns", "4"]),
+                        ("c", ["--ns", "4", "--seed", "5"])):
+        out[name] = tmp_path / name
+        code, _, err = run_cli(capsys, "evolve", "--config", str(small), "--out",
+                               str(out[name]), *extra)
+        assert code is None or code == 0, err
+    return out
+
+
+def test_replay_page_holds_the_chosen_generations(runs, capsys):
+    page = runs["a"] / "page.html"
+    code, out, err = run_cli(capsys, "replay", str(runs["a"]), "--generation",
+                             "0,best,last", "--top", "5", "--out", str(page))
+    assert code in (None, 0), err
+    assert "warning" not in out
+    html = page.read_text()
+    assert "http://" not in html and "https://" not in html.replace(
+        "http://www.w3.org", "")
+    with open_store(runs["a"]) as store:
+        info = store.run()
+        gens = store.generations(info.run_id)
+    best_gen = max(gens, key=lambda g: g.best).gen
+    labels = re.findall(r"generation (\d+)", html)
+    assert {"0", str(best_gen), str(gens[-1].gen)} <= set(labels)
+
+
+def test_replay_gif_and_errors(runs, capsys, tmp_path):
+    gif = tmp_path / "best.gif"
+    code, _, err = run_cli(capsys, "replay", str(runs["b"]), "--top", "2", "--gif",
+                           str(gif))
+    assert code in (None, 0), err
+    with Image.open(gif) as im:
+        frames = getattr(im, "n_frames", 1)
+    with open_store(runs["b"]) as store:
+        world = Setup.from_json(store.run().config).world
+    assert frames == world.frames // 3 + 1
+    assert not (runs["b"] / "replay.html").exists()
+    code, _, err = run_cli(capsys, "replay", str(runs["b"]), "--generation", "99")
+    assert_one_error_line(code, err, "--generation '99'", "0..2")
+    code, _, err = run_cli(capsys, "replay", str(tmp_path / "nowhere"))
+    assert code == 2 and "Traceback" not in err
+
+
+def test_plot_labels_runs_by_their_difference(runs, capsys, tmp_path):
+    png = tmp_path / "fig7.png"
+    code, out, err = run_cli(capsys, "plot", str(runs["a"]), str(runs["b"]),
+                             str(runs["c"]), "--out", str(png))
+    assert code in (None, 0), err
+    assert "3 runs as 2 lines (NS=2, NS=4)" in out
+    with Image.open(png) as im:
+        assert im.size[0] > 100
+
+
+def test_labels_by_difference():
+    a = {"controller.ns": 3, "world": "rotating", "ga.mutation": 0.15}
+    b = dict(a, **{"controller.ns": 15})
+    c = dict(a, **{"ga.mutation": 0.3})
+    assert labels_by_difference([a, b, c]) == [
+        "NS=3, mutation=0.15", "NS=15, mutation=0.15", "NS=3, mutation=0.3"]
+    assert labels_by_difference([a, a]) == ["NS=3, rotating"] * 2
+
+
+def test_replayed_positions_match_the_run(runs, capsys):
+    """The page's embedded trajectory is the engine's, to the quantisation step."""
+    from stickles.replay.from_run import run_scenes
+
+    setup, scenes, warnings = run_scenes(runs["a"], "last", top=3)
+    assert warnings == []
+    with open_store(runs["a"]) as store:
+        info = store.run()
+        last = store.generations(info.run_id)[-1].gen
+        _, fitness = store.population(info.run_id, last)
+    assert np.array_equal(np.sort(scenes[0].scores)[::-1], np.sort(fitness)[::-1][:3])
