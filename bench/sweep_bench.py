@@ -66,17 +66,29 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=64)
     ap.add_argument("--generations", type=int, default=20)
     ap.add_argument("--frames", type=int, default=900)
-    ap.add_argument("--repeat", type=int, default=3,
-                    help="lockstep and one-by-one, alternately, this many times")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=3,
+        help="lockstep and one-by-one, alternately, this many times",
+    )
     args = ap.parse_args()
-    table = {"name": "bench", "base": "paper", "seeds": args.runs,
-             "generations": args.generations, "frames": args.frames}
+    table = {
+        "name": "bench",
+        "base": "paper",
+        "seeds": args.runs,
+        "generations": args.generations,
+        "frames": args.frames,
+    }
     sweep = parse_sweep(table, "bench", "bench")
-    warm = parse_sweep({**table, "seeds": 1, "generations": 1, "frames": 2},
-                       "warm-up", "warm")
+    warm = parse_sweep(
+        {**table, "seeds": 1, "generations": 1, "frames": 2}, "warm-up", "warm"
+    )
     n = args.runs
-    print(f"{n} runs x {args.generations} generations, {args.frames} frames, "
-          f"{args.repeat} repeats; load average before: {_load()}")
+    print(
+        f"{n} runs x {args.generations} generations, {args.frames} frames, "
+        f"{args.repeat} repeats; load average before: {_load()}"
+    )
     locks, alones = [], []
     with tempfile.TemporaryDirectory() as tmp:
         run_sweep(warm, Path(tmp) / "warm.db", console=Console(file=io.StringIO()))
@@ -85,26 +97,41 @@ def main() -> None:
             folder.mkdir()
             locks.append(_lockstep(sweep, folder))
             alones.append(_one_by_one(sweep, folder))
-            print(f"  repeat {i}: lockstep {locks[-1][0]:6.1f} s, one by one "
-                  f"{alones[-1][0]:6.1f} s; load average {_load()}")
-        same = all(_bests(Path(tmp) / "0" / "sweep.db", p.run_id)
-                   == _bests(Path(tmp) / "0" / p.run_id, None) for p in sweep.runs)
+            print(
+                f"  repeat {i}: lockstep {locks[-1][0]:6.1f} s, one by one "
+                f"{alones[-1][0]:6.1f} s; load average {_load()}"
+            )
+        same = all(
+            _bests(Path(tmp) / "0" / "sweep.db", p.run_id)
+            == _bests(Path(tmp) / "0" / p.run_id, None)
+            for p in sweep.runs
+        )
     lockstep, out = sorted(locks, key=lambda x: x[0])[len(locks) // 2]
     alone, evals, ga = sorted(alones)[len(alones) // 2]
-    print(f"median lockstep: {lockstep:6.1f} s  {3600 * n / lockstep:7.0f} runs/hour "
-          f"({out.shards} shard, {args.generations} launches)")
-    print(f"median one by one: {alone:4.1f} s  {3600 * n / alone:7.0f} runs/hour "
-          f"({n * args.generations} launches); lockstep is {alone / lockstep:.1f}x")
+    print(
+        f"median lockstep: {lockstep:6.1f} s  {3600 * n / lockstep:7.0f} runs/hour "
+        f"({out.shards} shard, {args.generations} launches)"
+    )
+    print(
+        f"median one by one: {alone:4.1f} s  {3600 * n / alone:7.0f} runs/hour "
+        f"({n * args.generations} launches); lockstep is {alone / lockstep:.1f}x"
+    )
     t = out.timings
-    parts = {"kernel (profiled)": t.kernel, "packing + transfers": t.transfer,
-             "GA: ask/tell (selection, crossover, mutation)": t.ga,
-             "kernel build/cache load": t.build, "store writes": out.store_seconds}
+    parts = {
+        "kernel (profiled)": t.kernel,
+        "packing + transfers": t.transfer,
+        "GA: ask/tell (selection, crossover, mutation)": t.ga,
+        "kernel build/cache load": t.build,
+        "store writes": out.store_seconds,
+    }
     parts["other (setup, progress)"] = lockstep - sum(parts.values())
     print("median lockstep's wall time by kind of work:")
     for name, seconds in parts.items():
         print(f"  {name:48s} {seconds:7.2f} s  {100 * seconds / lockstep:5.1f}%")
-    print(f"median one by one: engine calls {evals:.1f} s, GA {ga:.1f} s, the rest "
-          f"(store, plots, console) {alone - evals - ga:.1f} s")
+    print(
+        f"median one by one: engine calls {evals:.1f} s, GA {ga:.1f} s, the rest "
+        f"(store, plots, console) {alone - evals - ga:.1f} s"
+    )
     print(f"same best scores in every generation of every run: {same}")
 
 

@@ -52,11 +52,15 @@ def files(tmp_path_factory):
         path.write_text(WORLD.format(rotation=rotation))
         worlds.append(str(path))
     exp = folder / "exp.toml"
-    exp.write_text(f"world = '{worlds[0]}'\nengine = 'opencl'\ngenerations = 3\n"
-                   "[ga]\ninitial_population = 8\ntop_k = 2\n")
+    exp.write_text(
+        f"world = '{worlds[0]}'\nengine = 'opencl'\ngenerations = 3\n"
+        "[ga]\ninitial_population = 8\ntop_k = 2\n"
+    )
     sweep = folder / "tiny.toml"
-    sweep.write_text(f"base = '{exp}'\nseeds = 2\n[axes]\n"
-                     f"'controller.ns' = [2, 3]\nworld = {worlds!r}\n")
+    sweep.write_text(
+        f"base = '{exp}'\nseeds = 2\n[axes]\n"
+        f"'controller.ns' = [2, 3]\nworld = {worlds!r}\n"
+    )
     return {"exp": exp, "sweep": sweep, "worlds": worlds, "folder": folder}
 
 
@@ -74,22 +78,36 @@ def contents(db) -> dict:
     that every run and generation is there exactly once."""
     with open_store(db) as s:
         runs = s.runs()
-        count = dict(s.db.execute(
-            "SELECT 'generations', count(*) FROM generations UNION ALL"
-            " SELECT 'sweep_runs', count(*) FROM sweep_runs UNION ALL"
-            " SELECT 'best_genomes', count(*) FROM best_genomes").fetchall())
-        assert count == {"generations": 3 * len(runs), "sweep_runs": len(runs),
-                         "best_genomes": 3 * len(runs)}
+        count = dict(
+            s.db.execute(
+                "SELECT 'generations', count(*) FROM generations UNION ALL"
+                " SELECT 'sweep_runs', count(*) FROM sweep_runs UNION ALL"
+                " SELECT 'best_genomes', count(*) FROM best_genomes"
+            ).fetchall()
+        )
+        assert count == {
+            "generations": 3 * len(runs),
+            "sweep_runs": len(runs),
+            "best_genomes": 3 * len(runs),
+        }
         out = {}
         for r in runs:
             gens = s.generations(r.run_id)
-            cell = s.db.execute("SELECT cell FROM sweep_runs WHERE run_id = ?",
-                                (r.run_id,)).fetchone()[0]
-            best = [s.genome(r.run_id, g.gen, g.best_index)[0].tobytes()
-                    for g in gens]
-            out[r.run_id] = (r.status, r.config, r.seed, cell, best,
-                             [(g.gen, g.best, g.mean, g.median, g.worst,
-                               g.best_index) for g in gens])
+            cell = s.db.execute(
+                "SELECT cell FROM sweep_runs WHERE run_id = ?", (r.run_id,)
+            ).fetchone()[0]
+            best = [s.genome(r.run_id, g.gen, g.best_index)[0].tobytes() for g in gens]
+            out[r.run_id] = (
+                r.status,
+                r.config,
+                r.seed,
+                cell,
+                best,
+                [
+                    (g.gen, g.best, g.mean, g.median, g.worst, g.best_index)
+                    for g in gens
+                ],
+            )
         return out
 
 
@@ -104,7 +122,10 @@ def test_the_shipped_sweeps_cover_the_paper(files):
     assert set(axes["body"]) == {"stickle", "long-limbs", "short-limbs", "asym-leg"}
     exp = paper.runs[0].setup.experiment
     assert (exp.ga.mutation, exp.ga.diversity, exp.ga.initial_population) == (
-        0.15, 0.15, 64)
+        0.15,
+        0.15,
+        64,
+    )
     assert exp.precision == "float32" and paper.runs[0].setup.world.frames == 900
     assert len(paper.runs) == 4 * 2 * 4 * len(paper.spec.seeds)
     ids = [r.run_id for r in paper.runs]
@@ -114,27 +135,39 @@ def test_the_shipped_sweeps_cover_the_paper(files):
     assert len(smoke.runs) == 8 and smoke.runs[0].setup.world.frames == 30
 
 
-@pytest.mark.parametrize("text, needles", [
-    ("nope = 1\n", ["unknown key 'nope'"]),
-    ("[axes]\n'ga.mutaton' = [0.1]\n", ["axis 'ga.mutaton'", "unknown key"]),
-    ("[axes]\nworld = []\n", ["axis 'world'", "non-empty list"]),
-    ("[axes]\n'controller.ns' = [2, 0]\n", ["axis 'controller.ns' value 0",
-                                            "key 'ns'", ">= 1"]),
-    ("[axes]\nbody = ['stickle', 'blob']\n", ["axis 'body' value 'blob'",
-                                              "unknown body 'blob'"]),
-    ("[axes]\nga.mutation = [0.1, 'x']\n", ["axis 'ga.mutation' value 'x'",
-                                            "a number"]),
-    ("[base.ga]\ntop_k = 2\n[axes]\n'ga.initial_population' = [3, 8]\n"
-     "'ga.top_k' = [2, 4]\n", ["cell ga.initial_population=3,ga.top_k=4",
-                               "key 'top_k'"]),
-    ("[axes]\nseed = [1, 2]\n", ["axis 'seed'", "'seeds'"]),
-    ("[axes]\nworld = ['rotating', 'rotating']\n", ["value 'rotating'", "twice"]),
-    ("seeds = 0\n", ["key 'seeds'"]),
-    ("generations = 0\n", ["key 'generations'"]),
-    ("base = 'no-such-experiment'\n", ["unknown experiment"]),
-])
-def test_bad_sweep_files_stop_with_one_line_before_any_work(tmp_path, capsys,
-                                                            text, needles):
+@pytest.mark.parametrize(
+    "text, needles",
+    [
+        ("nope = 1\n", ["unknown key 'nope'"]),
+        ("[axes]\n'ga.mutaton' = [0.1]\n", ["axis 'ga.mutaton'", "unknown key"]),
+        ("[axes]\nworld = []\n", ["axis 'world'", "non-empty list"]),
+        (
+            "[axes]\n'controller.ns' = [2, 0]\n",
+            ["axis 'controller.ns' value 0", "key 'ns'", ">= 1"],
+        ),
+        (
+            "[axes]\nbody = ['stickle', 'blob']\n",
+            ["axis 'body' value 'blob'", "unknown body 'blob'"],
+        ),
+        (
+            "[axes]\nga.mutation = [0.1, 'x']\n",
+            ["axis 'ga.mutation' value 'x'", "a number"],
+        ),
+        (
+            "[base.ga]\ntop_k = 2\n[axes]\n'ga.initial_population' = [3, 8]\n"
+            "'ga.top_k' = [2, 4]\n",
+            ["cell ga.initial_population=3,ga.top_k=4", "key 'top_k'"],
+        ),
+        ("[axes]\nseed = [1, 2]\n", ["axis 'seed'", "'seeds'"]),
+        ("[axes]\nworld = ['rotating', 'rotating']\n", ["value 'rotating'", "twice"]),
+        ("seeds = 0\n", ["key 'seeds'"]),
+        ("generations = 0\n", ["key 'generations'"]),
+        ("base = 'no-such-experiment'\n", ["unknown experiment"]),
+    ],
+)
+def test_bad_sweep_files_stop_with_one_line_before_any_work(
+    tmp_path, capsys, text, needles
+):
     path = tmp_path / "bad.toml"
     path.write_text(text)
     db = tmp_path / "bad.db"
@@ -148,8 +181,7 @@ def test_bad_sweep_files_stop_with_one_line_before_any_work(tmp_path, capsys,
 
 
 def test_student_t_interval_over_seeds():
-    for df, t in ((1, 12.7062), (2, 4.3027), (4, 2.7764), (9, 2.2622),
-                  (30, 2.0423)):
+    for df, t in ((1, 12.7062), (2, 4.3027), (4, 2.7764), (9, 2.2622), (30, 2.0423)):
         assert t_quantile(0.95, df) == pytest.approx(t, abs=5e-5)
     mean, lo, hi = mean_interval([1.0, 2.0, 3.0])
     assert mean == 2.0 and hi - mean == pytest.approx(4.3027 / np.sqrt(3), 1e-4)
@@ -161,8 +193,7 @@ def test_student_t_interval_over_seeds():
 # -- lockstep, the store, resume ----------------------------------------------
 
 
-def test_lockstep_runs_equal_a_lone_stickles_evolve(files, local_db, capsys,
-                                                   tmp_path):
+def test_lockstep_runs_equal_a_lone_stickles_evolve(files, local_db, capsys, tmp_path):
     """Mixed NS and worlds in one launch; each run alone gives the same bits."""
     sweep = load_sweep(files["sweep"])
     with open_store(local_db) as s:
@@ -170,26 +201,45 @@ def test_lockstep_runs_equal_a_lone_stickles_evolve(files, local_db, capsys,
         for plan in (sweep.runs[1], sweep.runs[6]):  # NS 2 and 3, both worlds
             exp = plan.setup.experiment
             out = tmp_path / plan.run_id
-            code, _, _ = run_cli(capsys, "evolve", "--config", str(files["exp"]),
-                                 "--ns", str(exp.controller.ns), "--world",
-                                 exp.world, "--seed", str(plan.seed), "--out",
-                                 str(out))
+            code, _, _ = run_cli(
+                capsys,
+                "evolve",
+                "--config",
+                str(files["exp"]),
+                "--ns",
+                str(exp.controller.ns),
+                "--world",
+                exp.world,
+                "--seed",
+                str(plan.seed),
+                "--out",
+                str(out),
+            )
             assert code in (0, None)
             with open_store(out) as alone:
                 lone = alone.run()
                 assert lone.config == plan.setup.to_json()
-                pairs = zip(s.generations(plan.run_id),
-                            alone.generations(lone.run_id), strict=True)
+                pairs = zip(
+                    s.generations(plan.run_id),
+                    alone.generations(lone.run_id),
+                    strict=True,
+                )
                 for a, b in pairs:
                     assert (a.best, a.mean, a.median, a.worst, a.best_index) == (
-                        b.best, b.mean, b.median, b.worst, b.best_index)
+                        b.best,
+                        b.mean,
+                        b.median,
+                        b.worst,
+                        b.best_index,
+                    )
                     ga = s.genome(plan.run_id, a.gen, a.best_index)[0]
                     gb = alone.genome(lone.run_id, b.gen, b.best_index)[0]
                     assert ga.tobytes() == gb.tobytes()
 
 
-def test_an_interrupted_sweep_finishes_to_the_same_store(files, local_db, capsys,
-                                                        tmp_path, monkeypatch):
+def test_an_interrupted_sweep_finishes_to_the_same_store(
+    files, local_db, capsys, tmp_path, monkeypatch
+):
     real, written = driver.write_run, []
 
     def interrupting(*args):
@@ -201,8 +251,9 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(files, local_db, capsys
     db = str(tmp_path / "cut.db")
     sweep = str(files["sweep"])
     monkeypatch.setattr(driver, "write_run", interrupting)
-    code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db,
-                           "--shard-runs", "3")
+    code, out, _ = run_cli(
+        capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "3"
+    )
     assert code == 130 and f"stickles sweep run {sweep} --db {db}" in out
     with open_store(db) as s:
         statuses = sorted(r.status for r in s.runs())
@@ -210,8 +261,9 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(files, local_db, capsys
     code, out, _ = run_cli(capsys, "sweep", "status", db)
     assert "8 runs: 4 done, 0 running, 4 left (2 of them interrupted)" in out
     monkeypatch.setattr(driver, "write_run", real)
-    code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db,
-                           "--shard-runs", "3")
+    code, out, _ = run_cli(
+        capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "3"
+    )
     assert code in (0, None) and "4 runs written" in out and "4 were done" in out
     assert contents(db) == contents(local_db)
     code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db)
@@ -228,12 +280,12 @@ def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):
     [shard] = make_shards(list(sweep.runs[:1]))
     result = run_shard(shard)
     with Store(local_db) as s:
-        assert not write_run(s, sweep.sweep_id, sweep.runs[0], result.runs[0],
-                             result)
+        assert not write_run(s, sweep.sweep_id, sweep.runs[0], result.runs[0], result)
     assert len(contents(local_db)) == 8
     changed = files["folder"] / "changed.toml"
-    changed.write_text("name = 'tiny'\n" + files["sweep"].read_text().replace(
-        "seeds = 2", "seeds = 3"))
+    changed.write_text(
+        "name = 'tiny'\n" + files["sweep"].read_text().replace("seeds = 2", "seeds = 3")
+    )
     with pytest.raises(StickleError, match="holds sweep 'tiny' with other settings"):
         run_sweep(load_sweep(changed), local_db, console=quiet())
     assert len(contents(local_db)) == 8
@@ -242,27 +294,34 @@ def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):
 # -- reading results -----------------------------------------------------------
 
 
-def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys,
-                                                   tmp_path):
+def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp_path):
     code, out, _ = run_cli(capsys, "sweep", "status", str(local_db))
     assert code in (0, None)
     assert "8 runs: 8 done, 0 running, 0 left" in out and ": done;" in out
     report = tmp_path / "report"
-    code, out, _ = run_cli(capsys, "sweep", "report", str(local_db), "--out",
-                           str(report))
+    code, out, _ = run_cli(
+        capsys, "sweep", "report", str(local_db), "--out", str(report)
+    )
     assert code in (0, None) and "8 of 8 runs done" in out and "95%" in out
     for png in ("best-by-controller.ns.png", "best-by-world.png"):
         assert (report / png).read_bytes().startswith(b"\x89PNG")
     with open(report / "cells.csv") as f:
         cells = list(csv.DictReader(f))
     assert len(cells) == 4 and {c["seeds"] for c in cells} == {"2"}
-    assert {"controller.ns", "world", "final_best_mean", "ci95_low", "ci95_high",
-            "half_gen"} <= set(cells[0])
+    assert {
+        "controller.ns",
+        "world",
+        "final_best_mean",
+        "ci95_low",
+        "ci95_high",
+        "half_gen",
+    } <= set(cells[0])
     with open(report / "generations.csv") as f:
         gens = list(csv.DictReader(f))
     assert len(gens) == 8 * 3 and {g["gen"] for g in gens} == {"0", "1", "2"}
     try:
         import pyarrow  # noqa: F401
+
         assert (report / "cells.parquet").is_file()
     except ImportError:
         assert "pyarrow is not installed: wrote CSV only" in out
@@ -276,17 +335,51 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys,
         png = write_plot(s, run.run_id, tmp_path / "run.png")
     assert png.read_bytes().startswith(b"\x89PNG")
     npz = tmp_path / "best.npz"
-    code, out, _ = run_cli(capsys, "record", str(local_db), "--run-id", run.run_id,
-                           "--generation", "1", "--index", str(g1.best_index),
-                           "--out", str(npz))
+    code, out, _ = run_cli(
+        capsys,
+        "record",
+        str(local_db),
+        "--run-id",
+        run.run_id,
+        "--generation",
+        "1",
+        "--index",
+        str(g1.best_index),
+        "--out",
+        str(npz),
+    )
     assert code in (0, None) and "16 frames" in out
     with np.load(npz) as d:
         assert d["fitness"] == d["stored_fitness"] == g1.best
     other = (g1.best_index + 1) % 8
-    code, _, err = run_cli(capsys, "record", str(local_db), "--run-id", run.run_id,
-                           "--generation", "1", "--index", str(other), "--out",
-                           str(npz))
+    code, _, err = run_cli(
+        capsys,
+        "record",
+        str(local_db),
+        "--run-id",
+        run.run_id,
+        "--generation",
+        "1",
+        "--index",
+        str(other),
+        "--out",
+        str(npz),
+    )
     assert code == 2 and "only the best genome" in err and len(err.splitlines()) == 1
+    code, _, err = run_cli(
+        capsys,
+        "replay",
+        str(local_db),
+        "--run-id",
+        run.run_id,
+        "--out",
+        str(tmp_path / "replay.html"),
+    )
+    assert code == 2 and "stored no populations" in err
+    code, out, _ = run_cli(
+        capsys, "plot", str(local_db), "--out", str(tmp_path / "all.png")
+    )
+    assert code in (0, None) and "8 runs as 4 lines" in out
 
 
 # -- a Dask cluster on loopback ---------------------------------------------------
@@ -295,17 +388,26 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys,
 @pytest.fixture(scope="module")
 def cluster():
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
-                                  processes=True, host="127.0.0.1",
-                                  dashboard_address=None,
-                                  preload=["stickles.sweep.preload"]) as c:
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        preload=["stickles.sweep.preload"],
+    ) as c:
         yield c
 
 
 def test_a_cluster_sweep_equals_the_local_one(files, local_db, cluster, tmp_path):
     db = tmp_path / "cluster.db"
-    out = run_sweep(load_sweep(files["sweep"]), db, shard_runs=2,
-                    scheduler=cluster.scheduler_address, console=quiet())
+    out = run_sweep(
+        load_sweep(files["sweep"]),
+        db,
+        shard_runs=2,
+        scheduler=cluster.scheduler_address,
+        console=quiet(),
+    )
     assert (out.written, out.shards) == (8, 4)
     assert contents(db) == contents(local_db)
     with open_store(db) as s:
@@ -313,8 +415,9 @@ def test_a_cluster_sweep_equals_the_local_one(files, local_db, cluster, tmp_path
     assert all(w.startswith("tcp://127.0.0.1:") for w in workers)
 
 
-def test_a_worker_killed_mid_shard_costs_no_run(files, local_db, cluster, tmp_path,
-                                               monkeypatch):
+def test_a_worker_killed_mid_shard_costs_no_run(
+    files, local_db, cluster, tmp_path, monkeypatch
+):
     from stickles.sweep import dask as sweep_dask
 
     gate = tmp_path / "gate"
@@ -351,8 +454,13 @@ def test_a_worker_killed_mid_shard_costs_no_run(files, local_db, cluster, tmp_pa
     thread = threading.Thread(target=killer, daemon=True)
     thread.start()
     db = tmp_path / "killed.db"
-    out = run_sweep(load_sweep(files["sweep"]), db, shard_runs=3,
-                    scheduler=cluster.scheduler_address, console=quiet())
+    out = run_sweep(
+        load_sweep(files["sweep"]),
+        db,
+        shard_runs=3,
+        scheduler=cluster.scheduler_address,
+        console=quiet(),
+    )
     thread.join(timeout=5)
     assert killed and out.written == 8 and out.shards == 3
     assert contents(db) == contents(local_db)
@@ -366,20 +474,47 @@ def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
 
     sweep = str(files["sweep"])
     monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT", 1)
-    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db",
-                           str(tmp_path / "a.db"), "--scheduler",
-                           "tcp://127.0.0.1:9")
+    code, _, err = run_cli(
+        capsys,
+        "sweep",
+        "run",
+        sweep,
+        "--db",
+        str(tmp_path / "a.db"),
+        "--scheduler",
+        "tcp://127.0.0.1:9",
+    )
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err
     code, _, err = run_cli(capsys, "worker", "--scheduler", "tcp://127.0.0.1:9")
     assert code == 2
-    assert err.strip().splitlines()[-1].startswith(
-        "error: cannot reach the Dask scheduler at tcp://127.0.0.1:9")
+    assert (
+        err.strip()
+        .splitlines()[-1]
+        .startswith("error: cannot reach the Dask scheduler at tcp://127.0.0.1:9")
+    )
     monkeypatch.setitem(sys.modules, "distributed", None)
-    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db",
-                           str(tmp_path / "b.db"), "--scheduler", "tcp://x:8786")
+    code, _, err = run_cli(
+        capsys,
+        "sweep",
+        "run",
+        sweep,
+        "--db",
+        str(tmp_path / "b.db"),
+        "--scheduler",
+        "tcp://x:8786",
+    )
     assert code == 2 and "pip install 'stickles[sweep]'" in err
-    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db",
-                           str(tmp_path / "c.db"), "--scheduler", "tcp://x:8786",
-                           "--device", "0:0")
+    code, _, err = run_cli(
+        capsys,
+        "sweep",
+        "run",
+        sweep,
+        "--db",
+        str(tmp_path / "c.db"),
+        "--scheduler",
+        "tcp://x:8786",
+        "--device",
+        "0:0",
+    )
     assert code == 2 and "--device is for a local sweep" in err

@@ -1,5 +1,5 @@
-"""The `stickles` command line: evolve, record, show, verify, devices, and
-sweeps (`stickles sweep run|status|report`, `stickles worker`).
+"""The `stickles` command line: evolve, record, show, replay, verify, devices,
+and sweeps (`stickles sweep run|status|report`, `stickles worker`).
 
 Every `StickleError` (a bad config, an unknown engine, a missing run folder)
 ends the command with one red line `error: ...` on stderr and exit status 2.
@@ -17,8 +17,11 @@ from .config import load_experiment
 from .errors import StickleError
 from .sweep.cli import sweep_app, worker
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="Evolve crawling stick figures in Stickleworld.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Evolve crawling stick figures in Stickleworld.",
+)
 app.add_typer(sweep_app, name="sweep")
 app.command()(worker)
 
@@ -29,34 +32,50 @@ def _console() -> Console:
 
 @app.command()
 def evolve(
-    config: Annotated[str | None, typer.Option(
-        help="Experiment file or shipped name (default: the paper's numbers).")
+    config: Annotated[
+        str | None,
+        typer.Option(
+            help="Experiment file or shipped name (default: the paper's numbers)."
+        ),
     ] = None,
     body: Annotated[str | None, typer.Option(help="Body name or .toml file.")] = None,
-    world: Annotated[str | None, typer.Option(
-        help="World name or .toml file.")] = None,
+    world: Annotated[str | None, typer.Option(help="World name or .toml file.")] = None,
     ns: Annotated[int | None, typer.Option(help="Sines per joint (NS).")] = None,
-    generations: Annotated[int | None, typer.Option(
-        help="Generations to run.")] = None,
+    generations: Annotated[int | None, typer.Option(help="Generations to run.")] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the generator.")] = None,
-    engine: Annotated[str | None, typer.Option(
-        help="Evaluation engine: opencl or numpy.")] = None,
-    precision: Annotated[str | None, typer.Option(
-        help="float32 or float64 (default: the engine's).")] = None,
-    out: Annotated[Path | None, typer.Option(
-        help="Run folder (default: runs/BODY-WORLD-nsN-sSEED-TIME).")] = None,
-    resume: Annotated[Path | None, typer.Option(
-        help="Continue the run in this folder.")] = None,
-    device: Annotated[str | None, typer.Option(
-        help="OpenCL device, 'P:D' or a name substring (see `stickles devices`; "
-             "default: PYOPENCL_CTX, else PoCL's CPU device).")] = None,
+    engine: Annotated[
+        str | None, typer.Option(help="Evaluation engine: opencl or numpy.")
+    ] = None,
+    precision: Annotated[
+        str | None, typer.Option(help="float32 or float64 (default: the engine's).")
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Run folder (default: runs/BODY-WORLD-nsN-sSEED-TIME)."),
+    ] = None,
+    resume: Annotated[
+        Path | None, typer.Option(help="Continue the run in this folder.")
+    ] = None,
+    device: Annotated[
+        str | None,
+        typer.Option(
+            help="OpenCL device, 'P:D' or a name substring (see `stickles devices`; "
+            "default: PYOPENCL_CTX, else PoCL's CPU device)."
+        ),
+    ] = None,
 ) -> None:
     """Run the paper's GA and store every generation in a run folder."""
     from . import evolve as driver
 
-    overrides = {"body": body, "world": world, "controller.ns": ns,
-                 "generations": generations, "seed": seed, "engine": engine,
-                 "precision": precision}
+    overrides = {
+        "body": body,
+        "world": world,
+        "controller.ns": ns,
+        "generations": generations,
+        "seed": seed,
+        "engine": engine,
+        "precision": precision,
+    }
     given = {k: v for k, v in overrides.items() if v is not None}
     console = _console()
     try:
@@ -72,9 +91,11 @@ def evolve(
             out = out or driver.RUNS_DIR / driver.default_name(setup)
             driver.evolve(setup, out, console, device=device)
     except KeyboardInterrupt:
-        console.print(f"interrupted: the finished generations are kept; continue "
-                      f"with `stickles evolve --resume {resume or out}`",
-                      soft_wrap=True)
+        console.print(
+            f"interrupted: the finished generations are kept; continue "
+            f"with `stickles evolve --resume {resume or out}`",
+            soft_wrap=True,
+        )
         raise typer.Exit(130) from None
 
 
@@ -84,8 +105,9 @@ def record(
     generation: Annotated[int, typer.Option(help="Generation number.")],
     index: Annotated[int, typer.Option(help="Stickle index in the generation.")],
     out: Annotated[Path, typer.Option(help="Output .npz file.")],
-    run_id: Annotated[str | None, typer.Option(
-        help="Run id, for a file holding several runs.")] = None,
+    run_id: Annotated[
+        str | None, typer.Option(help="Run id, for a file holding several runs.")
+    ] = None,
 ) -> None:
     """Re-simulate one stickle of a run and write its trajectory (.npz)."""
     from .record import record_run
@@ -93,18 +115,23 @@ def record(
     data = record_run(run, generation, index, out, run_id)
     console = _console()
     frames = data["vertices"].shape[0]
-    console.print(f"wrote {out}: {frames} frames, fitness {data['fitness']:.6f}",
-                  soft_wrap=True)
+    console.print(
+        f"wrote {out}: {frames} frames, fitness {data['fitness']:.6f}", soft_wrap=True
+    )
     if data["fitness"] != data["stored_fitness"]:
-        console.print(f"[yellow]warning: the stored fitness was "
-                      f"{data['stored_fitness']:.6f}[/yellow]", soft_wrap=True)
+        console.print(
+            f"[yellow]warning: the stored fitness was "
+            f"{data['stored_fitness']:.6f}[/yellow]",
+            soft_wrap=True,
+        )
 
 
 @app.command()
 def show(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    run_id: Annotated[str | None, typer.Option(
-        help="Run id, for a file holding several runs.")] = None,
+    run_id: Annotated[
+        str | None, typer.Option(help="Run id, for a file holding several runs.")
+    ] = None,
 ) -> None:
     """Summarise a stored run: its configuration and every generation."""
     from .show import show_run
@@ -113,19 +140,65 @@ def show(
 
 
 @app.command()
+def replay(
+    run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
+    generation: Annotated[str, typer.Option(
+        help="'last', 'best' (the generation of the best score) or numbers such "
+             "as 0,1,2,35.")] = "last",
+    top: Annotated[int | None, typer.Option(
+        help="Only each generation's N best stickles.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="The HTML page (default: RUN/replay.html).")] = None,
+    gif: Annotated[Path | None, typer.Option(
+        help="Also (or only, without --out) an animation: .gif, or .mp4 with "
+             "imageio-ffmpeg.")] = None,
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id, for a file holding several runs.")] = None,
+    device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
+) -> None:
+    """Re-simulate generations of a run into a self-contained HTML page."""
+    from .replay.from_run import replay_run
+
+    replay_run(run, generation, top, out, gif, run_id, device, _console())
+
+
+@app.command()
+def plot(
+    runs: Annotated[list[Path], typer.Argument(
+        help="Run folders or results files.")],
+    out: Annotated[Path, typer.Option(
+        help="The PNG to write.")] = Path("best-by-generation.png"),
+) -> None:
+    """Best score by generation of many runs (the paper's Figure 7), labelled
+    by what differs in their configurations."""
+    from .compare import plot_runs
+
+    path, labels = plot_runs(list(runs), out)
+    console = _console()
+    console.print(f"wrote {path}: {len(labels)} runs as "
+                  f"{len(set(labels))} lines ({', '.join(dict.fromkeys(labels))})",
+                  soft_wrap=True)
+
+
+@app.command()
 def verify(
     n: Annotated[int, typer.Option(help="Random stickles in all.")] = 1000,
     seed: Annotated[int, typer.Option(help="Seed of the genomes.")] = 0,
-    precision: Annotated[str, typer.Option(
-        help="float64 or float32.")] = "float64",
-    body: Annotated[list[str] | None, typer.Option(
-        help="Body name or file (repeat; default: every shipped body).")] = None,
-    world: Annotated[list[str] | None, typer.Option(
-        help="World name or file (repeat; default: both shipped worlds).")] = None,
-    ns: Annotated[list[int] | None, typer.Option(
-        help="NS values (repeat; default: 2, 3, 15).")] = None,
-    frames: Annotated[int | None, typer.Option(
-        help="Shorten each world to this many frames.")] = None,
+    precision: Annotated[str, typer.Option(help="float64 or float32.")] = "float64",
+    body: Annotated[
+        list[str] | None,
+        typer.Option(help="Body name or file (repeat; default: every shipped body)."),
+    ] = None,
+    world: Annotated[
+        list[str] | None,
+        typer.Option(help="World name or file (repeat; default: both shipped worlds)."),
+    ] = None,
+    ns: Annotated[
+        list[int] | None, typer.Option(help="NS values (repeat; default: 2, 3, 15).")
+    ] = None,
+    frames: Annotated[
+        int | None, typer.Option(help="Shorten each world to this many frames.")
+    ] = None,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
 ) -> None:
     """Check that the OpenCL kernel and the numpy reference agree bit for bit.
@@ -138,9 +211,17 @@ def verify(
         raise StickleError(f"--n must be at least 1, got {n}")
     if frames is not None and frames < 1:
         raise StickleError(f"--frames must be at least 1, got {frames}")
-    code = run_verify(n=n, seed=seed, precision=precision, bodies=tuple(body or ()),
-                      worlds=tuple(world or ()), ns=tuple(ns or ()), frames=frames,
-                      device=device, console=_console())
+    code = run_verify(
+        n=n,
+        seed=seed,
+        precision=precision,
+        bodies=tuple(body or ()),
+        worlds=tuple(world or ()),
+        ns=tuple(ns or ()),
+        frames=frames,
+        device=device,
+        console=_console(),
+    )
     raise typer.Exit(code)
 
 
@@ -151,8 +232,10 @@ def devices() -> None:
 
     found = list_devices()
     if not found:
-        raise StickleError("no OpenCL platform found: pip install "
-                           "pocl-binary-distribution, or use --engine numpy")
+        raise StickleError(
+            "no OpenCL platform found: pip install "
+            "pocl-binary-distribution, or use --engine numpy"
+        )
     console = _console()
     for spec, name in found:
         console.print(f"{spec}  {name}", soft_wrap=True)

@@ -49,13 +49,19 @@ class GA:
     def check(self) -> list[tuple[str, str]]:
         out = []
         if self.initial_population < 1:
-            out.append(("initial_population",
-                        f"must be >= 1, got {self.initial_population}"))
+            out.append(
+                ("initial_population", f"must be >= 1, got {self.initial_population}")
+            )
         if self.top_k < 1:
             out.append(("top_k", f"must be >= 1, got {self.top_k}"))
         elif self.top_k > self.initial_population:
-            out.append(("top_k", f"must be <= initial_population "
-                                 f"({self.initial_population}), got {self.top_k}"))
+            out.append(
+                (
+                    "top_k",
+                    f"must be <= initial_population "
+                    f"({self.initial_population}), got {self.top_k}",
+                )
+            )
         for key in ("mutation", "diversity"):
             value = getattr(self, key)
             if not 0 <= value < float("inf"):
@@ -92,8 +98,9 @@ class Experiment:
         if self.generations < 1:
             out.append(("generations", f"must be >= 1, got {self.generations}"))
         if self.engine not in ENGINES:
-            out.append(("engine", f"must be one of {', '.join(ENGINES)}, "
-                                  f"got {self.engine!r}"))
+            out.append(
+                ("engine", f"must be one of {', '.join(ENGINES)}, got {self.engine!r}")
+            )
         return out
 
 
@@ -114,9 +121,14 @@ class Setup:
     def to_json(self) -> str:
         """The resolved configuration as one JSON object: experiment, body
         (in the body file's format) and world."""
-        return json.dumps({"experiment": to_table(self.experiment),
-                           "body": self.body_table, "world": to_table(self.world)},
-                          sort_keys=True)
+        return json.dumps(
+            {
+                "experiment": to_table(self.experiment),
+                "body": self.body_table,
+                "world": to_table(self.world),
+            },
+            sort_keys=True,
+        )
 
     @classmethod
     def from_json(cls, text: str, where: str = "stored config") -> "Setup":
@@ -136,8 +148,9 @@ def _load_body(name: str) -> tuple[Body, dict[str, Any]]:
     return body, table
 
 
-def resolve(exp: Experiment, where: str = "experiment",
-            world_where: str | None = None) -> Setup:
+def resolve(
+    exp: Experiment, where: str = "experiment", world_where: str | None = None
+) -> Setup:
     """Load the experiment's body and world; a bad name fails naming the key.
 
     where: the source named in errors (world_where, if given, for the world).
@@ -179,8 +192,9 @@ def _apply(exp: Experiment, overrides: dict[str, Any], where: str) -> Experiment
     return build(Experiment, table, where)
 
 
-def with_overrides(exp: Experiment, overrides: dict[str, Any],
-                   where: str = "command line") -> Experiment:
+def with_overrides(
+    exp: Experiment, overrides: dict[str, Any], where: str = "command line"
+) -> Experiment:
     """`exp` with dotted keys replaced, validated as a file is, names resolved.
 
     overrides: e.g. {"controller.ns": 4, "world": "torso-locked"}; an unknown
@@ -191,8 +205,9 @@ def with_overrides(exp: Experiment, overrides: dict[str, Any],
     return out
 
 
-def load_experiment(path: str | Path | None = None,
-                    overrides: dict[str, Any] | None = None) -> Setup:
+def load_experiment(
+    path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> Setup:
     """An experiment file (a shipped name or a .toml path; None: the defaults)
     with dotted-key overrides applied, resolved to a `Setup`."""
     if path is None:
@@ -204,5 +219,8 @@ def load_experiment(path: str | Path | None = None,
     overrides = overrides or {}
     if overrides:
         exp = _apply(exp, overrides, "command line")
-    return resolve(exp, "command line" if "body" in overrides else where,
-                   "command line" if "world" in overrides else where)
+    return resolve(
+        exp,
+        "command line" if "body" in overrides else where,
+        "command line" if "world" in overrides else where,
+    )

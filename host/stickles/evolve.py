@@ -44,8 +44,14 @@ class Run:
         self._pending: tuple[np.ndarray, float] | None = None
 
     @classmethod
-    def create(cls, store: Store, setup: Setup, name: str,
-               run_id: str | None = None, sweep_id: str | None = None) -> "Run":
+    def create(
+        cls,
+        store: Store,
+        setup: Setup,
+        name: str,
+        run_id: str | None = None,
+        sweep_id: str | None = None,
+    ) -> "Run":
         """A new run at generation 0 (see `engine_for` to resolve precision)."""
         exp = setup.experiment
         if exp.precision is None:
@@ -53,8 +59,9 @@ class Run:
                 "a stored run needs a precision: use engine_for(setup) first"
             )
         run_id = run_id or uuid.uuid4().hex
-        store.create_run(run_id, name, setup.to_json(), exp.seed, exp.engine,
-                         exp.precision, sweep_id)
+        store.create_run(
+            run_id, name, setup.to_json(), exp.seed, exp.engine, exp.precision, sweep_id
+        )
         strategy = PaperGA(exp.ga, setup.body, exp.controller.ns)
         return cls(store, run_id, setup, strategy.init(exp.seed))
 
@@ -68,8 +75,9 @@ class Run:
             exp = setup.experiment
             state = PaperGA(exp.ga, setup.body, exp.controller.ns).init(exp.seed)
         else:
-            state = GAState.from_state({"population": cp.population,
-                                        "generation": cp.next_gen, "rng": cp.rng})
+            state = GAState.from_state(
+                {"population": cp.population, "generation": cp.next_gen, "rng": cp.rng}
+            )
         return cls(store, info.run_id, setup, state)
 
     @property
@@ -104,12 +112,10 @@ class Run:
         own = GAState.from_state(self.state.state_dict())  # retry-safe on failure
         nxt = self.strategy.tell(own, fitness)
         saved = nxt.state_dict()
-        checkpoint = Checkpoint(saved["generation"], saved["population"],
-                                saved["rng"])
+        checkpoint = Checkpoint(saved["generation"], saved["population"], saved["rng"])
         host = ask_seconds + (time.perf_counter() - t0)
         stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
-        self.store.commit_generation(self.run_id, stats, genomes, fitness,
-                                     checkpoint)
+        self.store.commit_generation(self.run_id, stats, genomes, fitness, checkpoint)
         self.state = nxt
         self._pending = None
         return stats
@@ -133,15 +139,19 @@ def default_name(setup: Setup) -> str:
     """body-world-nsN-sSEED-YYYYmmdd-HHMMSS."""
     exp = setup.experiment
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return (f"{setup.body.name}-{setup.world.name}-ns{exp.controller.ns}"
-            f"-s{exp.seed}-{stamp}")
+    return (
+        f"{setup.body.name}-{setup.world.name}-ns{exp.controller.ns}"
+        f"-s{exp.seed}-{stamp}"
+    )
 
 
 def _summary(stats: GenerationStats, total: int) -> str:
     width = len(str(total - 1))
-    return (f"gen {stats.gen:>{width}}  best {stats.best:7.3f}  "
-            f"mean {stats.mean:7.3f}  median {stats.median:7.3f}  "
-            f"[dim]eval {stats.eval_seconds:.2f} s[/dim]")
+    return (
+        f"gen {stats.gen:>{width}}  best {stats.best:7.3f}  "
+        f"mean {stats.mean:7.3f}  median {stats.median:7.3f}  "
+        f"[dim]eval {stats.eval_seconds:.2f} s[/dim]"
+    )
 
 
 def write_plot(store: Store, run_id: str, path: Path) -> Path | None:
@@ -152,24 +162,36 @@ def write_plot(store: Store, run_id: str, path: Path) -> Path | None:
     info = store.run(run_id)
     setup = Setup.from_json(info.config)
     exp = setup.experiment
-    label = (f"{setup.body.name}, {setup.world.name}, NS={exp.controller.ns}, "
-             f"seed {exp.seed}")
+    label = (
+        f"{setup.body.name}, {setup.world.name}, NS={exp.controller.ns}, "
+        f"seed {exp.seed}"
+    )
     return plot_best_by_generation([(label, [g.best for g in gens])], path)
 
 
-def _drive(run: Run, engine: Any, folder: Path, console: Console,
-           callback: Callable[[GenerationStats], None] | None) -> Path:
+def _drive(
+    run: Run,
+    engine: Any,
+    folder: Path,
+    console: Console,
+    callback: Callable[[GenerationStats], None] | None,
+) -> Path:
     """Evaluate, tell, repeat until done; the run is 'interrupted' if anything
     (Ctrl-C included) stops it early, with its finished generations kept."""
     setup, store = run.setup, run.store
     exp = setup.experiment
     store.set_status(run.run_id, "running")
-    columns = ("[progress.description]{task.description}", BarColumn(),
-               MofNCompleteColumn(), TimeElapsedColumn())
+    columns = (
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
     try:
         with Progress(*columns, console=console, transient=True) as progress:
-            task = progress.add_task("generations", total=exp.generations,
-                                     completed=run.generation)
+            task = progress.add_task(
+                "generations", total=exp.generations, completed=run.generation
+            )
             while not run.done:
                 genomes = run.ask()
                 t0 = time.perf_counter()
@@ -188,19 +210,26 @@ def _drive(run: Run, engine: Any, folder: Path, console: Console,
     info = store.run(run.run_id)
     n = len(store.generations(run.run_id))
     gen, index, best, _ = store.best(run.run_id)
-    console.print(f"best {best:.4f} m (generation {gen}, stickle {index})",
-                  soft_wrap=True)
-    console.print(f"time over {n} generation{'s' if n != 1 else ''}: eval (kernel) "
-                  f"{info.kernel_seconds:.2f} s, host {info.host_seconds:.2f} s "
-                  f"({exp.engine}, {exp.precision})", soft_wrap=True)
+    console.print(
+        f"best {best:.4f} m (generation {gen}, stickle {index})", soft_wrap=True
+    )
+    console.print(
+        f"time over {n} generation{'s' if n != 1 else ''}: eval (kernel) "
+        f"{info.kernel_seconds:.2f} s, host {info.host_seconds:.2f} s "
+        f"({exp.engine}, {exp.precision})",
+        soft_wrap=True,
+    )
     console.print(f"wrote {plot} and {folder / DB_NAME}", soft_wrap=True)
     return folder
 
 
-def evolve(setup: Setup, out: str | Path | None = None,
-           console: Console | None = None,
-           callback: Callable[[GenerationStats], None] | None = None,
-           device: str | None = None) -> Path:
+def evolve(
+    setup: Setup,
+    out: str | Path | None = None,
+    console: Console | None = None,
+    callback: Callable[[GenerationStats], None] | None = None,
+    device: str | None = None,
+) -> Path:
     """Run an experiment into a new folder (default runs/<default_name>).
 
     An existing non-empty folder is refused (resume it instead). callback, if
@@ -219,16 +248,22 @@ def evolve(setup: Setup, out: str | Path | None = None,
     folder.mkdir(parents=True, exist_ok=True)
     with Store(folder / DB_NAME) as store:
         run = Run.create(store, setup, folder.name)
-        console.print(f"run {folder}: {setup.body.name} in {setup.world.name}, "
-                      f"NS={exp.controller.ns}, seed {exp.seed}, "
-                      f"{exp.generations} generations on {exp.engine} "
-                      f"({exp.precision})", soft_wrap=True)
+        console.print(
+            f"run {folder}: {setup.body.name} in {setup.world.name}, "
+            f"NS={exp.controller.ns}, seed {exp.seed}, "
+            f"{exp.generations} generations on {exp.engine} "
+            f"({exp.precision})",
+            soft_wrap=True,
+        )
         return _drive(run, engine, folder, console, callback)
 
 
-def resume(folder: str | Path, console: Console | None = None,
-           callback: Callable[[GenerationStats], None] | None = None,
-           device: str | None = None) -> Path:
+def resume(
+    folder: str | Path,
+    console: Console | None = None,
+    callback: Callable[[GenerationStats], None] | None = None,
+    device: str | None = None,
+) -> Path:
     """Continue the run in `folder` from its last finished generation; the
     result is the one an uninterrupted run gives."""
     console = console or Console()
@@ -242,6 +277,7 @@ def resume(folder: str | Path, console: Console | None = None,
         if run.done:
             console.print(f"run {folder}: all {total} generations are done")
         else:
-            console.print(f"run {folder}: resuming at generation "
-                          f"{run.generation} of {total}")
+            console.print(
+                f"run {folder}: resuming at generation {run.generation} of {total}"
+            )
         return _drive(run, engine, folder, console, callback)

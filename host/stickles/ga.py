@@ -25,8 +25,9 @@ LEFT_FROM_A = ("head", "left_arm", "left_leg")  # left-bred: the rest from B
 LEGS_FROM_B = ("left_leg", "right_leg")  # leg-bred: the rest from A
 
 
-def random_genomes(rng: np.random.Generator, n: int, n_dof: int, ns: int,
-                   diversity: float) -> np.ndarray:
+def random_genomes(
+    rng: np.random.Generator, n: int, n_dof: int, ns: int, diversity: float
+) -> np.ndarray:
     """Generation 0: (n, n_dof, ns, 2); amplitudes uniform in [-d, d], then
     phases uniform in [0, 1), each drawn as one array."""
     g = np.empty((n, n_dof, ns, 2))
@@ -82,9 +83,11 @@ class GAState:
 
     def state_dict(self) -> dict:
         """{"population": array, "generation": int, "rng": JSON-able dict}."""
-        return {"population": self.population.copy(),
-                "generation": self.generation,
-                "rng": json.loads(json.dumps(self.rng.bit_generator.state))}
+        return {
+            "population": self.population.copy(),
+            "generation": self.generation,
+            "rng": json.loads(json.dumps(self.rng.bit_generator.state)),
+        }
 
     @classmethod
     def from_state(cls, d: dict) -> "GAState":
@@ -92,8 +95,11 @@ class GAState:
         rng_state = d["rng"]
         bit_generator = getattr(np.random, rng_state["bit_generator"])()
         bit_generator.state = rng_state
-        return cls(np.array(d["population"], dtype=np.float64),
-                   int(d["generation"]), np.random.Generator(bit_generator))
+        return cls(
+            np.array(d["population"], dtype=np.float64),
+            int(d["generation"]),
+            np.random.Generator(bit_generator),
+        )
 
 
 class PaperGA:
@@ -108,8 +114,9 @@ class PaperGA:
         """Generation 0 drawn from `np.random.default_rng(seed)`."""
         rng = np.random.default_rng(seed)
         p = self.params
-        pop = random_genomes(rng, p.initial_population, self.body.n_dof, self.ns,
-                             p.diversity)
+        pop = random_genomes(
+            rng, p.initial_population, self.body.n_dof, self.ns, p.diversity
+        )
         return GAState(pop, 0, rng)
 
     def ask(self, state: GAState) -> np.ndarray:

@@ -10,10 +10,10 @@ import numpy as np
 
 from .body import Body
 from .config import Setup
-from .controller import joint_angles
 from .engines import Job, get_engine
 from .errors import StickleError
 from .store import open_store
+from .tables import joint_angles
 from .tomlio import to_table
 from .world import World
 
@@ -40,8 +40,9 @@ def centre_of_mass(vertices: np.ndarray, body: Body) -> np.ndarray:
     return g
 
 
-def trajectory(genome: np.ndarray, body: Body, world: World, engine: str,
-               precision: str) -> dict[str, np.ndarray]:
+def trajectory(
+    genome: np.ndarray, body: Body, world: World, engine: str, precision: str
+) -> dict[str, np.ndarray]:
     """Re-simulate one genome (n_dof, ns, 2) and return the per-frame arrays
     (see docs/record-format.md) plus its fitness."""
     g = np.asarray(genome, dtype=np.float64)[None]
@@ -65,13 +66,19 @@ def body_arrays(body: Body) -> dict[str, np.ndarray]:
         "vertex_names": np.array(body.vertex_names),
         "dof_names": np.array([d.name for d in body.dofs]),
         "dof_groups": np.array([d.group for d in body.dofs]),
-        "dof_limits": np.array([(d.lo, d.neutral, d.hi) for d in body.dofs],
-                               dtype=np.float64).reshape(-1, 3),
+        "dof_limits": np.array(
+            [(d.lo, d.neutral, d.hi) for d in body.dofs], dtype=np.float64
+        ).reshape(-1, 3),
     }
 
 
-def record_run(path: str | Path, generation: int, index: int, out: str | Path,
-               run_id: str | None = None) -> dict[str, np.ndarray]:
+def record_run(
+    path: str | Path,
+    generation: int,
+    index: int,
+    out: str | Path,
+    run_id: str | None = None,
+) -> dict[str, np.ndarray]:
     """Re-simulate stickle `index` of generation `generation` of a stored run
     with the run's engine and precision, and write it to `out` (.npz).
 
@@ -87,19 +94,29 @@ def record_run(path: str | Path, generation: int, index: int, out: str | Path,
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
         genome, stored_fitness = store.genome(info.run_id, generation, index)
-    data = trajectory(genome, setup.body, setup.world, info.engine,
-                      info.precision)
+    data = trajectory(genome, setup.body, setup.world, info.engine, info.precision)
     data.update(body_arrays(setup.body))
-    data.update({
-        "genome": genome,
-        "stored_fitness": np.float64(stored_fitness),
-        "world": np.array(json.dumps(to_table(setup.world), sort_keys=True)),
-        "body": np.array(json.dumps(setup.body_table, sort_keys=True)),
-        "run": np.array(json.dumps({
-            "run_id": info.run_id, "name": info.name, "generation": generation,
-            "index": index, "engine": info.engine, "precision": info.precision,
-        }, sort_keys=True)),
-    })
+    data.update(
+        {
+            "genome": genome,
+            "stored_fitness": np.float64(stored_fitness),
+            "world": np.array(json.dumps(to_table(setup.world), sort_keys=True)),
+            "body": np.array(json.dumps(setup.body_table, sort_keys=True)),
+            "run": np.array(
+                json.dumps(
+                    {
+                        "run_id": info.run_id,
+                        "name": info.name,
+                        "generation": generation,
+                        "index": index,
+                        "engine": info.engine,
+                        "precision": info.precision,
+                    },
+                    sort_keys=True,
+                )
+            ),
+        }
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, **data)
     return data

@@ -8,19 +8,9 @@ matmul, no np.sin in the physics, and every branch a masked select.
 
 import numpy as np
 
-from ..numerics import constants, dtype_of
+from ..numerics import constants, dtype_of, select_max, select_min
 from ..tables import BodyTables, body_tables, gene_coefficients, sine_table
 from .base import Evaluation, Job, State
-
-
-def _max(a, b):
-    """max as the kernel's ternary `a > b ? a : b` (same signed zeros)."""
-    return np.where(a > b, a, b)
-
-
-def _min(a, b):
-    """min as the kernel's ternary `a < b ? a : b`."""
-    return np.where(a < b, a, b)
 
 
 def sincos(
@@ -78,9 +68,9 @@ class _Rollout:
         for k in range(self.ns):
             F = F + self.A[:, k] * self.S[n, k]
             F = F + self.B[:, k] * self.C[n, k]
-        F = _min(_max(F, dt(-1)), dt(1))
-        Fp = _max(F, dt(0))
-        Fn = _max(-F, dt(0))
+        F = select_min(select_max(F, dt(-1)), dt(1))
+        Fp = select_max(F, dt(0))
+        Fn = select_max(-F, dt(0))
         return (b.neutral[:, None] + Fp * b.up[:, None]) - Fn * b.down[:, None]
 
     def pose(self, n: int, R: np.ndarray) -> np.ndarray:
@@ -156,7 +146,7 @@ class _Rollout:
         ee = ex * ex + ey * ey
         pos = ee > zero
         t = np.where(pos, -(ux[i] * ex + uy[i] * ey) / np.where(pos, ee, one), zero)
-        t = _min(_max(t, zero), one)
+        t = select_min(select_max(t, zero), one)
         qx = ux[i] + t * ex
         qy = uy[i] + t * ey
         d2 = np.where(C[i] & C[j], qx * qx + qy * qy, np.inf)
@@ -177,7 +167,7 @@ class _Rollout:
         Ls = np.where(L > zero, L, one)
         g0 = dt(self.world.gravity)
         phi = (np.sqrt(g0 / Ls) * (delta / Ls)) * dt(self.world.dt)
-        phi = _min(phi, H / Ls)
+        phi = select_min(phi, H / Ls)
         s, c = sincos(phi, k, dt)
         ax, ay = -hy, hx
         kk = one - c

@@ -7,8 +7,10 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-sweep_app = typer.Typer(no_args_is_help=True, help=(
-    "Parameter sweeps: many runs in lockstep into one results file."))
+sweep_app = typer.Typer(
+    no_args_is_help=True,
+    help=("Parameter sweeps: many runs in lockstep into one results file."),
+)
 
 
 def _console() -> Console:
@@ -21,18 +23,28 @@ def _share(part: float, whole: float) -> str:
 
 @sweep_app.command("run")
 def run(
-    file: Annotated[str, typer.Argument(
-        help="Sweep file or shipped name (paper, smoke).")],
-    db: Annotated[Path | None, typer.Option(
-        help="Results file (default: runs/NAME.db); run again to finish it.")
+    file: Annotated[
+        str, typer.Argument(help="Sweep file or shipped name (paper, smoke).")
+    ],
+    db: Annotated[
+        Path | None,
+        typer.Option(
+            help="Results file (default: runs/NAME.db); run again to finish it."
+        ),
     ] = None,
-    scheduler: Annotated[str | None, typer.Option(
-        help="Dask scheduler, tcp://HOST:8786 (default: run here).")] = None,
-    shard_runs: Annotated[int | None, typer.Option(
-        help="Runs per shard (default: enough for 4096 stickles a launch).")
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler, tcp://HOST:8786 (default: run here)."),
     ] = None,
-    device: Annotated[str | None, typer.Option(
-        help="OpenCL device of a local sweep, 'P:D' or a name substring.")
+    shard_runs: Annotated[
+        int | None,
+        typer.Option(
+            help="Runs per shard (default: enough for 4096 stickles a launch)."
+        ),
+    ] = None,
+    device: Annotated[
+        str | None,
+        typer.Option(help="OpenCL device of a local sweep, 'P:D' or a name substring."),
     ] = None,
 ) -> None:
     """Run a sweep's unfinished runs: here, or on a Dask cluster."""
@@ -45,14 +57,20 @@ def run(
     try:
         out = run_sweep(sweep, db, shard_runs, scheduler, device, console)
     except KeyboardInterrupt:
-        console.print(f"interrupted: the finished runs are kept; finish the rest "
-                      f"with `stickles sweep run {file} --db {db}`", soft_wrap=True)
+        console.print(
+            f"interrupted: the finished runs are kept; finish the rest "
+            f"with `stickles sweep run {file} --db {db}`",
+            soft_wrap=True,
+        )
         raise typer.Exit(130) from None
     t = out.timings
     host = t.wall - t.kernel
-    console.print(f"{out.written} runs written in {out.wall_seconds:.1f} s "
-                  f"({out.skipped} were done, {out.total} in all), {out.shards} "
-                  f"shard{'s' if out.shards != 1 else ''}", soft_wrap=True)
+    console.print(
+        f"{out.written} runs written in {out.wall_seconds:.1f} s "
+        f"({out.skipped} were done, {out.total} in all), {out.shards} "
+        f"shard{'s' if out.shards != 1 else ''}",
+        soft_wrap=True,
+    )
     if out.shards:
         console.print(
             f"shard time {t.wall:.1f} s: kernel {t.kernel:.1f} s "
@@ -60,13 +78,13 @@ def run(
             f"packing, transfers and first-launch compiles {t.transfer:.1f} s, "
             f"kernel builds {t.build:.1f} s; writing the store "
             f"{out.store_seconds:.2f} s",
-            soft_wrap=True)
+            soft_wrap=True,
+        )
     console.print(f"next: stickles sweep report {db}", soft_wrap=True)
 
 
 @sweep_app.command("status")
-def status(db: Annotated[Path, typer.Argument(help="A sweep's results file.")]
-           ) -> None:
+def status(db: Annotated[Path, typer.Argument(help="A sweep's results file.")]) -> None:
     """Progress of the sweeps in a results file: done, running, left, ETA."""
     from .report import sweep_status
 
@@ -76,11 +94,15 @@ def status(db: Annotated[Path, typer.Argument(help="A sweep's results file.")]
 @sweep_app.command("report")
 def report(
     db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
-    out: Annotated[Path | None, typer.Option(
-        help="Folder for the plots and exports (default: DB-report beside DB).")
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="Folder for the plots and exports (default: DB-report beside DB)."
+        ),
     ] = None,
-    sweep: Annotated[str | None, typer.Option(
-        help="The sweep's name, for a file holding several.")] = None,
+    sweep: Annotated[
+        str | None, typer.Option(help="The sweep's name, for a file holding several.")
+    ] = None,
 ) -> None:
     """Per-cell table (mean final best, 95% t-interval over seeds), a plot
     per axis, and cells/generations as CSV (and Parquet with pyarrow)."""
@@ -90,10 +112,11 @@ def report(
 
 
 def worker(
-    scheduler: Annotated[str, typer.Option(
-        help="Dask scheduler, tcp://HOST:8786.")],
-    device: Annotated[str | None, typer.Option(
-        help="This worker's OpenCL device, 'P:D' or a name substring.")] = None,
+    scheduler: Annotated[str, typer.Option(help="Dask scheduler, tcp://HOST:8786.")],
+    device: Annotated[
+        str | None,
+        typer.Option(help="This worker's OpenCL device, 'P:D' or a name substring."),
+    ] = None,
     name: Annotated[str | None, typer.Option(help="The worker's name.")] = None,
 ) -> None:
     """A Dask worker for sweeps: builds the kernel, then takes shards."""
@@ -102,12 +125,12 @@ def worker(
     console = _console()
 
     def ready(device_name: str) -> None:
-        console.print(f"kernel ready on {device_name}; joining {scheduler}",
-                      soft_wrap=True)
+        console.print(
+            f"kernel ready on {device_name}; joining {scheduler}", soft_wrap=True
+        )
 
     try:
         serve_worker(scheduler, device, name, ready)
     except KeyboardInterrupt:
         console.print("worker stopped")
         raise typer.Exit(130) from None
-

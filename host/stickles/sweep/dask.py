@@ -32,8 +32,10 @@ def _distributed():
     try:
         import distributed
     except ImportError:
-        raise StickleError("a sweep on a cluster needs Dask's 'distributed' "
-                           "package: pip install 'stickles[sweep]'") from None
+        raise StickleError(
+            "a sweep on a cluster needs Dask's 'distributed' "
+            "package: pip install 'stickles[sweep]'"
+        ) from None
     return distributed
 
 
@@ -51,8 +53,9 @@ class DaskCluster:
     def __init__(self, address: str):
         distributed = _distributed()
         try:
-            self.client = distributed.Client(address, timeout=CONNECT_TIMEOUT,
-                                             set_as_default=False)
+            self.client = distributed.Client(
+                address, timeout=CONNECT_TIMEOUT, set_as_default=False
+            )
         except (OSError, TimeoutError, ValueError) as e:
             raise StickleError(
                 f"cannot reach the Dask scheduler at {address}: {e}"
@@ -63,8 +66,9 @@ class DaskCluster:
         """Workers connected now."""
         return len(self.client.scheduler_info()["workers"])
 
-    def results(self, shards: list[ShardSpec],
-                starting: Callable[[ShardSpec], None]) -> Iterator[ShardResult]:
+    def results(
+        self, shards: list[ShardSpec], starting: Callable[[ShardSpec], None]
+    ) -> Iterator[ShardResult]:
         """Submit every shard (`starting(shard)` just before), then yield the
         results in the order they complete, each let go once the caller has
         it written. A shard that still fails after its retries ends the sweep
@@ -72,11 +76,16 @@ class DaskCluster:
         distributed = _distributed()
         for shard in shards:
             starting(shard)
-            future = self.client.submit(shard_task, shard, retries=RETRIES,
-                                        key=f"stickles-shard-{shard.shard_id}")
+            future = self.client.submit(
+                shard_task,
+                shard,
+                retries=RETRIES,
+                key=f"stickles-shard-{shard.shard_id}",
+            )
             self.futures[future] = shard
-        for future in distributed.as_completed(list(self.futures),
-                                               loop=self.client.loop):
+        for future in distributed.as_completed(
+            list(self.futures), loop=self.client.loop
+        ):
             try:
                 result = future.result()
             except Exception as e:
@@ -109,8 +118,9 @@ def warm_up() -> str:
 async def _serve(address: str, name: str | None) -> None:
     distributed = _distributed()
     try:
-        async with distributed.Worker(address, nthreads=1, name=name,
-                                      death_timeout=CONNECT_TIMEOUT) as worker:
+        async with distributed.Worker(
+            address, nthreads=1, name=name, death_timeout=CONNECT_TIMEOUT
+        ) as worker:
             await worker.finished()
     except (OSError, TimeoutError) as e:
         raise StickleError(
@@ -118,9 +128,12 @@ async def _serve(address: str, name: str | None) -> None:
         ) from None
 
 
-def serve_worker(address: str, device: str | None = None,
-                 name: str | None = None,
-                 ready: Callable[[str], None] | None = None) -> None:
+def serve_worker(
+    address: str,
+    device: str | None = None,
+    name: str | None = None,
+    ready: Callable[[str], None] | None = None,
+) -> None:
     """A Dask worker of one thread on one OpenCL device, its kernel built
     before it joins; runs until the scheduler or Ctrl-C ends it.
 

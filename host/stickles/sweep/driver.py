@@ -39,8 +39,9 @@ class SweepOutcome:
     wall_seconds: float  # this call, start to end
 
 
-def _local(shards: list[ShardSpec], starting: Callable[[ShardSpec], None],
-           progress: Progress) -> Iterator[ShardResult]:
+def _local(
+    shards: list[ShardSpec], starting: Callable[[ShardSpec], None], progress: Progress
+) -> Iterator[ShardResult]:
     """The shards one after another in this process, a bar for generations."""
     bar = progress.add_task("generations", total=None, visible=False)
 
@@ -53,9 +54,14 @@ def _local(shards: list[ShardSpec], starting: Callable[[ShardSpec], None],
         yield run_shard(shard, on_generation)
 
 
-def run_sweep(sweep: Sweep, db: str | Path, shard_runs: int | None = None,
-              scheduler: str | None = None, device: str | None = None,
-              console: Console | None = None) -> SweepOutcome:
+def run_sweep(
+    sweep: Sweep,
+    db: str | Path,
+    shard_runs: int | None = None,
+    scheduler: str | None = None,
+    device: str | None = None,
+    console: Console | None = None,
+) -> SweepOutcome:
     """Run the sweep's unfinished runs into the results file `db`.
 
     shard_runs: runs a shard (None: enough for one full launch, and on a
@@ -66,8 +72,10 @@ def run_sweep(sweep: Sweep, db: str | Path, shard_runs: int | None = None,
     if shard_runs is not None and shard_runs < 1:
         raise StickleError(f"--shard-runs must be at least 1, got {shard_runs}")
     if scheduler is not None and device is not None:
-        raise StickleError("--device is for a local sweep: give each worker its "
-                           "device with `stickles worker --device`")
+        raise StickleError(
+            "--device is for a local sweep: give each worker its "
+            "device with `stickles worker --device`"
+        )
     console = console or Console()
     t0 = time.perf_counter()
     db = Path(db)
@@ -78,9 +86,11 @@ def run_sweep(sweep: Sweep, db: str | Path, shard_runs: int | None = None,
         done = done_ids(store, sweep.sweep_id)
         todo = [p for p in sweep.runs if p.run_id not in done]
         skipped = len(sweep.runs) - len(todo)
-        console.print(f"sweep {spec.name} ({sweep.sweep_id}): {len(sweep.runs)} "
-                      f"runs, {skipped} done, {len(todo)} to run into {db}",
-                      soft_wrap=True)
+        console.print(
+            f"sweep {spec.name} ({sweep.sweep_id}): {len(sweep.runs)} "
+            f"runs, {skipped} done, {len(todo)} to run into {db}",
+            soft_wrap=True,
+        )
         plans = {p.run_id: p for p in todo}
         started: set[str] = set()
         finished: set[str] = set()
@@ -90,13 +100,19 @@ def run_sweep(sweep: Sweep, db: str | Path, shard_runs: int | None = None,
             started.update(shard.run_ids)
 
         timings, store_seconds, written, n_shards = Timings(), 0.0, 0, 0
-        columns = ("[progress.description]{task.description}", BarColumn(),
-                   MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+        columns = (
+            "[progress.description]{task.description}",
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+        )
         cluster = None
         try:
             with Progress(*columns, console=console, transient=True) as progress:
-                runs_bar = progress.add_task("runs", total=len(sweep.runs),
-                                             completed=skipped)
+                runs_bar = progress.add_task(
+                    "runs", total=len(sweep.runs), completed=skipped
+                )
                 if scheduler is None:
                     shards = make_shards(todo, shard_runs, spec.populations, device)
                     results = _local(shards, starting, progress)
@@ -115,8 +131,9 @@ def run_sweep(sweep: Sweep, db: str | Path, shard_runs: int | None = None,
                     timings += result.timings
                     t1 = time.perf_counter()
                     for run in result.runs:
-                        written += write_run(store, sweep.sweep_id,
-                                             plans[run.run_id], run, result)
+                        written += write_run(
+                            store, sweep.sweep_id, plans[run.run_id], run, result
+                        )
                         finished.add(run.run_id)
                         progress.advance(runs_bar)
                     store_seconds += time.perf_counter() - t1
@@ -124,12 +141,21 @@ def run_sweep(sweep: Sweep, db: str | Path, shard_runs: int | None = None,
                         f"shard {result.shard_id}: {len(result.runs)} runs, "
                         f"{result.launches} launches on {result.device} "
                         f"({result.worker}, {result.host}) in "
-                        f"{result.timings.wall:.1f} s", soft_wrap=True)
+                        f"{result.timings.wall:.1f} s",
+                        soft_wrap=True,
+                    )
         except BaseException:
             mark_interrupted(store, sorted(started - finished))
             raise
         finally:
             if cluster is not None:
                 cluster.close()
-    return SweepOutcome(len(sweep.runs), skipped, written, n_shards, timings,
-                        store_seconds, time.perf_counter() - t0)
+    return SweepOutcome(
+        len(sweep.runs),
+        skipped,
+        written,
+        n_shards,
+        timings,
+        store_seconds,
+        time.perf_counter() - t0,
+    )

@@ -73,9 +73,14 @@ class Timings:
     ga: float = 0.0  # ask and tell: selection, crossover, mutation, statistics
 
     def __add__(self, other: "Timings") -> "Timings":
-        return Timings(*(a + b for a, b in zip(dataclasses.astuple(self),
-                                               dataclasses.astuple(other),
-                                               strict=True)))
+        return Timings(
+            *(
+                a + b
+                for a, b in zip(
+                    dataclasses.astuple(self), dataclasses.astuple(other), strict=True
+                )
+            )
+        )
 
 
 @dataclass(frozen=True)
@@ -103,9 +108,14 @@ class _Collector:
     def create_run(self, run_id: str, *_) -> None:
         self.stats[run_id], self.best[run_id], self.pops[run_id] = [], [], []
 
-    def commit_generation(self, run_id: str, stats: GenerationStats,
-                          genomes: np.ndarray, fitness: np.ndarray,
-                          checkpoint: Checkpoint) -> None:
+    def commit_generation(
+        self,
+        run_id: str,
+        stats: GenerationStats,
+        genomes: np.ndarray,
+        fitness: np.ndarray,
+        checkpoint: Checkpoint,
+    ) -> None:
         self.stats[run_id].append(stats)
         self.best[run_id].append(genomes[stats.best_index].copy())
         if self.populations:
@@ -113,8 +123,9 @@ class _Collector:
 
     def result(self, run_id: str) -> RunResult:
         pops = tuple(self.pops[run_id]) if self.populations else None
-        return RunResult(run_id, tuple(self.stats[run_id]),
-                         np.stack(self.best[run_id]), pops)
+        return RunResult(
+            run_id, tuple(self.stats[run_id]), np.stack(self.best[run_id]), pops
+        )
 
 
 def _evaluate(engine, jobs: list[Job]) -> list[Evaluation]:
@@ -124,8 +135,9 @@ def _evaluate(engine, jobs: list[Job]) -> list[Evaluation]:
     return many(jobs) if many is not None else [engine.evaluate(j) for j in jobs]
 
 
-def run_shard(spec: ShardSpec,
-              on_generation: Callable[[int, int], None] | None = None) -> ShardResult:
+def run_shard(
+    spec: ShardSpec, on_generation: Callable[[int, int], None] | None = None
+) -> ShardResult:
     """Run a shard's runs in lockstep to their last generation.
 
     on_generation(finished, total), if given, is called after each generation
@@ -166,8 +178,9 @@ def run_shard(spec: ShardSpec,
     ga = sum(g.host_seconds for r in results for g in r.generations)
     timings = Timings(time.perf_counter() - t0, kernel, build, transfer, ga)
     device = getattr(engine, "device_name", spec.engine)
-    return ShardResult(spec.shard_id, results, socket.gethostname(), device,
-                       "local", timings, launches)
+    return ShardResult(
+        spec.shard_id, results, socket.gethostname(), device, "local", timings, launches
+    )
 
 
 def fill_runs(plan: RunPlan) -> int:
@@ -176,9 +189,12 @@ def fill_runs(plan: RunPlan) -> int:
     return max(1, math.ceil(LAUNCH_STICKLES / plan.setup.experiment.ga.children))
 
 
-def make_shards(plans: list[RunPlan], shard_runs: int | None = None,
-                populations: bool = False,
-                device: str | None = None) -> list[ShardSpec]:
+def make_shards(
+    plans: list[RunPlan],
+    shard_runs: int | None = None,
+    populations: bool = False,
+    device: str | None = None,
+) -> list[ShardSpec]:
     """Shards of at most `shard_runs` runs (None: `fill_runs`), each of one
     engine and precision, in plan order."""
     groups: dict[tuple[str, str], list[RunPlan]] = {}
@@ -192,7 +208,15 @@ def make_shards(plans: list[RunPlan], shard_runs: int | None = None,
             part = group[i : i + size]
             ids = tuple(p.run_id for p in part)
             digest = hashlib.sha256("\n".join(ids).encode()).hexdigest()[:12]
-            shards.append(ShardSpec(digest, ids,
-                                    tuple(p.setup.to_json() for p in part),
-                                    engine, precision, populations, device))
+            shards.append(
+                ShardSpec(
+                    digest,
+                    ids,
+                    tuple(p.setup.to_json() for p in part),
+                    engine,
+                    precision,
+                    populations,
+                    device,
+                )
+            )
     return shards

@@ -46,16 +46,22 @@ def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
     rows = store.db.execute(
         "SELECT r.run_id, s.cell, r.seed FROM runs r JOIN sweep_runs s"
         " ON r.run_id = s.run_id WHERE s.sweep_id = ? AND r.status = 'done'"
-        " ORDER BY s.rowid", (sweep_id,)).fetchall()
+        " ORDER BY s.rowid",
+        (sweep_id,),
+    ).fetchall()
     gens: dict[str, list[tuple[float, ...]]] = {r[0]: [] for r in rows}
     for run_id, *values in store.db.execute(
-            "SELECT g.run_id, g.best, g.mean, g.median, g.worst FROM generations g"
-            " JOIN sweep_runs s ON g.run_id = s.run_id WHERE s.sweep_id = ?"
-            " ORDER BY g.run_id, g.gen", (sweep_id,)):
+        "SELECT g.run_id, g.best, g.mean, g.median, g.worst FROM generations g"
+        " JOIN sweep_runs s ON g.run_id = s.run_id WHERE s.sweep_id = ?"
+        " ORDER BY g.run_id, g.gen",
+        (sweep_id,),
+    ):
         if run_id in gens:
             gens[run_id].append(tuple(values))
-    return [DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
-            for r, c, s in rows]
+    return [
+        DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
+        for r, c, s in rows
+    ]
 
 
 def _duration(seconds: float) -> str:
@@ -77,21 +83,28 @@ def sweep_status(db: str | Path, console: Console) -> None:
         if not found:
             console.print(f"{store.path}: holds no sweep", soft_wrap=True)
         for sw in found:
-            counts = dict(store.db.execute(
-                "SELECT status, count(*) FROM runs WHERE sweep_id = ?"
-                " GROUP BY status", (sw.sweep_id,)).fetchall())
+            counts = dict(
+                store.db.execute(
+                    "SELECT status, count(*) FROM runs WHERE sweep_id = ?"
+                    " GROUP BY status",
+                    (sw.sweep_id,),
+                ).fetchall()
+            )
             done, running = counts.get("done", 0), counts.get("running", 0)
             left = sw.spec.n_runs - done - running
             console.print(
                 f"[bold]{sw.name}[/bold] ({sw.sweep_id}): {sw.spec.n_runs} runs: "
                 f"{done} done, {running} running, {left} left "
                 f"({counts.get('interrupted', 0)} of them interrupted)",
-                soft_wrap=True)
+                soft_wrap=True,
+            )
             pace, workers, kernel, host, last = store.db.execute(
                 "SELECT avg(s.wall_seconds), count(DISTINCT s.worker),"
                 " total(r.kernel_seconds), total(r.host_seconds), max(s.finished)"
                 " FROM sweep_runs s JOIN runs r ON r.run_id = s.run_id"
-                " WHERE s.sweep_id = ?", (sw.sweep_id,)).fetchone()
+                " WHERE s.sweep_id = ?",
+                (sw.sweep_id,),
+            ).fetchone()
             if not done:
                 continue
             todo = left + running
@@ -100,7 +113,8 @@ def sweep_status(db: str | Path, console: Console) -> None:
                 f"  {pace:.2f} s a run on each of {workers} worker"
                 f"{'s' if workers != 1 else ''}: {eta}; finished runs' time: "
                 f"eval {kernel:.1f} s, host {host:.1f} s; last finished {last}",
-                soft_wrap=True)
+                soft_wrap=True,
+            )
 
 
 @dataclass(frozen=True)
@@ -138,13 +152,23 @@ def cell_rows(record: SweepRecord, runs: list[DoneRun]) -> list[CellRow]:
     for cell in record.spec.cells():
         mine = by_cell.get(json.dumps(cell), [])
         if not mine:
-            rows.append(CellRow(cell, 0, len(record.spec.seeds), None, None, None,
-                                None))
+            rows.append(
+                CellRow(cell, 0, len(record.spec.seeds), None, None, None, None)
+            )
             continue
         mean, low, high = mean_interval([r.stats[-1, 0] for r in mine])
         curve, _ = _mean_curve([r.stats[:, 0] for r in mine])
-        rows.append(CellRow(cell, len(mine), len(record.spec.seeds), mean, low,
-                            high, half_generation(curve)))
+        rows.append(
+            CellRow(
+                cell,
+                len(mine),
+                len(record.spec.seeds),
+                mean,
+                low,
+                high,
+                half_generation(curve),
+            )
+        )
     return rows
 
 
@@ -153,8 +177,10 @@ def _fmt(x: float | None, digits: int = 4) -> str:
 
 
 def _table(record: SweepRecord, rows: list[CellRow]) -> Table:
-    table = Table(title=f"{record.name}: final best (m in +x), mean over seeds "
-                        "with its 95% t-interval")
+    table = Table(
+        title=f"{record.name}: final best (m in +x), mean over seeds "
+        "with its 95% t-interval"
+    )
     keys = [k for k, _ in record.spec.axes]
     for k in keys:
         table.add_column(k)
@@ -162,9 +188,13 @@ def _table(record: SweepRecord, rows: list[CellRow]) -> Table:
         table.add_column(col, justify="right")
     for r in rows:
         interval = "" if r.low is None else f"{r.low:.4f} .. {r.high:.4f}"
-        table.add_row(*(str(r.cell[k]) for k in keys), f"{r.seeds}/{r.planned}",
-                      _fmt(r.final_mean), interval,
-                      "" if r.half_gen is None else str(r.half_gen))
+        table.add_row(
+            *(str(r.cell[k]) for k in keys),
+            f"{r.seeds}/{r.planned}",
+            _fmt(r.final_mean),
+            interval,
+            "" if r.half_gen is None else str(r.half_gen),
+        )
     return table
 
 
@@ -172,8 +202,9 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
 
 
-def plot_axis(runs: list[DoneRun], key: str | None, values: Sequence[Any],
-              path: Path, title: str) -> Path:
+def plot_axis(
+    runs: list[DoneRun], key: str | None, values: Sequence[Any], path: Path, title: str
+) -> Path:
     """Best by generation, one line per value of axis `key` (all runs for
     None): the mean over its runs, shaded one standard deviation each side."""
     fig = Figure(figsize=(6.4, 4.0), dpi=100)
@@ -186,10 +217,12 @@ def plot_axis(runs: list[DoneRun], key: str | None, values: Sequence[Any],
         mean, dev = _mean_curve(mine)
         gens = np.arange(len(mean))
         label = "all runs" if key is None else f"{key.split('.')[-1]} = {value}"
-        line, = ax.plot(gens, mean, marker="o", markersize=3,
-                        label=f"{label} ({len(mine)} runs)")
-        ax.fill_between(gens, mean - dev, mean + dev, color=line.get_color(),
-                        alpha=0.2, linewidth=0)
+        (line,) = ax.plot(
+            gens, mean, marker="o", markersize=3, label=f"{label} ({len(mine)} runs)"
+        )
+        ax.fill_between(
+            gens, mean - dev, mean + dev, color=line.get_color(), alpha=0.2, linewidth=0
+        )
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("generation")
     ax.set_ylabel("best distance in +x (m), mean ± sd")
@@ -218,9 +251,12 @@ def _parquet():
     return pyarrow
 
 
-def sweep_report(db: str | Path, out: str | Path | None = None,
-                 name: str | None = None,
-                 console: Console | None = None) -> list[Path]:
+def sweep_report(
+    db: str | Path,
+    out: str | Path | None = None,
+    name: str | None = None,
+    console: Console | None = None,
+) -> list[Path]:
     """The cell table (printed), a best-by-generation plot per axis, and
     cells.csv and generations.csv (and .parquet, if pyarrow is importable)
     in `out` (default: DB's folder / DB-NAME-report). Returns the files."""
@@ -233,23 +269,44 @@ def sweep_report(db: str | Path, out: str | Path | None = None,
     folder.mkdir(parents=True, exist_ok=True)
     keys = [k for k, _ in record.spec.axes]
     rows = cell_rows(record, runs)
-    console.print(f"{record.name} ({record.sweep_id}): {len(runs)} of "
-                  f"{record.spec.n_runs} runs done", soft_wrap=True)
+    console.print(
+        f"{record.name} ({record.sweep_id}): {len(runs)} of "
+        f"{record.spec.n_runs} runs done",
+        soft_wrap=True,
+    )
     console.print(_table(record, rows))
     files = []
     if runs:
         axes = record.spec.axes or ((None, (None,)),)
         for key, values in axes:
             path = folder / f"best-by-{_slug(key) if key else 'generation'}.png"
-            title = f"{record.name}: best by generation" + (f", by {key}" if key
-                                                            else "")
+            title = f"{record.name}: best by generation" + (
+                f", by {key}" if key else ""
+            )
             files.append(plot_axis(runs, key, values, path, title))
-    cells = [{**r.cell, "seeds": r.seeds, "planned_seeds": r.planned,
-              "final_best_mean": r.final_mean, "ci95_low": r.low,
-              "ci95_high": r.high, "half_gen": r.half_gen} for r in rows]
-    gens = [{"run_id": r.run_id, **r.cell, "seed": r.seed, "gen": g,
-             **dict(zip(STATS, (float(x) for x in r.stats[g]), strict=True))}
-            for r in runs for g in range(len(r.stats))]
+    cells = [
+        {
+            **r.cell,
+            "seeds": r.seeds,
+            "planned_seeds": r.planned,
+            "final_best_mean": r.final_mean,
+            "ci95_low": r.low,
+            "ci95_high": r.high,
+            "half_gen": r.half_gen,
+        }
+        for r in rows
+    ]
+    gens = [
+        {
+            "run_id": r.run_id,
+            **r.cell,
+            "seed": r.seed,
+            "gen": g,
+            **dict(zip(STATS, (float(x) for x in r.stats[g]), strict=True)),
+        }
+        for r in runs
+        for g in range(len(r.stats))
+    ]
     if not keys:
         cells = [{"cell": cell_label({}), **c} for c in cells]
     tables = {"cells": cells, "generations": gens}
@@ -257,8 +314,11 @@ def sweep_report(db: str | Path, out: str | Path | None = None,
         files.append(_write_csv(folder / f"{stem}.csv", table))
     pyarrow = _parquet()
     if pyarrow is None:
-        console.print("pyarrow is not installed: wrote CSV only (pip install "
-                      "pyarrow for Parquet)", soft_wrap=True)
+        console.print(
+            "pyarrow is not installed: wrote CSV only (pip install "
+            "pyarrow for Parquet)",
+            soft_wrap=True,
+        )
     else:
         for stem, table in tables.items():
             path = folder / f"{stem}.parquet"
@@ -267,4 +327,3 @@ def sweep_report(db: str | Path, out: str | Path | None = None,
     for path in files:
         console.print(f"wrote {path}", soft_wrap=True)
     return files
-

@@ -69,8 +69,10 @@ class SweepSpec:
     def cells(self) -> list[dict[str, Any]]:
         """Every combination of the axes' values, as {dotted key: value}."""
         keys = [key for key, _ in self.axes]
-        return [dict(zip(keys, combo, strict=True))
-                for combo in itertools.product(*(v for _, v in self.axes))]
+        return [
+            dict(zip(keys, combo, strict=True))
+            for combo in itertools.product(*(v for _, v in self.axes))
+        ]
 
 
 @dataclass(frozen=True)
@@ -123,8 +125,10 @@ def _base(value: Any, where: str) -> Experiment:
     if isinstance(value, str):
         path = resolve_named("experiments", value)
         return build(Experiment, read_toml(path), str(path))
-    raise StickleError(f"{where}: key 'base' must be an experiment name or file, "
-                       f"or a table, got {value!r}")
+    raise StickleError(
+        f"{where}: key 'base' must be an experiment name or file, "
+        f"or a table, got {value!r}"
+    )
 
 
 def _seeds(value: Any, where: str) -> tuple[int, ...]:
@@ -133,12 +137,16 @@ def _seeds(value: Any, where: str) -> tuple[int, ...]:
             raise StickleError(f"{where}: key 'seeds' must be >= 1, got {value}")
         return tuple(range(value))
     if not isinstance(value, list) or not value:
-        raise StickleError(f"{where}: key 'seeds' must be a count or a non-empty "
-                           f"list of seeds, got {value!r}")
+        raise StickleError(
+            f"{where}: key 'seeds' must be a count or a non-empty "
+            f"list of seeds, got {value!r}"
+        )
     for s in value:
         if not _int(s) or not 0 <= s < MAX_SEED:
-            raise StickleError(f"{where}: key 'seeds': {s!r} is not a seed "
-                               "(an integer in 0 .. 2**63 - 1)")
+            raise StickleError(
+                f"{where}: key 'seeds': {s!r} is not a seed "
+                "(an integer in 0 .. 2**63 - 1)"
+            )
     if len(set(value)) != len(value):
         raise StickleError(f"{where}: key 'seeds' lists a seed twice")
     return tuple(value)
@@ -147,27 +155,33 @@ def _seeds(value: Any, where: str) -> tuple[int, ...]:
 def _positive(table: dict[str, Any], key: str, where: str) -> int | None:
     value = table.get(key)
     if value is not None and (not _int(value) or value < 1):
-        raise StickleError(f"{where}: key {key!r} must be an integer >= 1, "
-                           f"got {value!r}")
+        raise StickleError(
+            f"{where}: key {key!r} must be an integer >= 1, got {value!r}"
+        )
     return value
 
 
-def _axes(table: Any, base: Experiment,
-          where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+def _axes(
+    table: Any, base: Experiment, where: str
+) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     if not isinstance(table, dict):
         raise StickleError(f"{where}: [axes] must be a table of lists, got {table!r}")
     out = []
     for key, values in _flatten(table):
         if key == "seed":
-            raise StickleError(f"{where}: axis 'seed': give the seeds with the "
-                               "top-level key 'seeds'")
+            raise StickleError(
+                f"{where}: axis 'seed': give the seeds with the top-level key 'seeds'"
+            )
         if not isinstance(values, list) or not values:
-            raise StickleError(f"{where}: axis {key!r} must be a non-empty list of "
-                               f"values, got {values!r}")
+            raise StickleError(
+                f"{where}: axis {key!r} must be a non-empty list of "
+                f"values, got {values!r}"
+            )
         for i, value in enumerate(values):
             if value in values[:i]:
-                raise StickleError(f"{where}: axis {key!r}: value {value!r} is "
-                                   "listed twice")
+                raise StickleError(
+                    f"{where}: axis {key!r}: value {value!r} is listed twice"
+                )
             with_overrides(base, {key: value}, f"{where}: axis {key!r} value {value!r}")
         out.append((key, tuple(values)))
     return tuple(out)
@@ -181,8 +195,9 @@ def parse_sweep(table: dict[str, Any], where: str, name: str) -> Sweep:
     """
     unknown = sorted(set(table) - set(TOP_KEYS))
     if unknown:
-        raise StickleError(f"{where}: unknown key {unknown[0]!r} "
-                           f"(known: {', '.join(TOP_KEYS)})")
+        raise StickleError(
+            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(TOP_KEYS)})"
+        )
     name = table.get("name", name)
     if not isinstance(name, str) or not name:
         raise StickleError(f"{where}: key 'name' must be a non-empty string")
@@ -191,14 +206,19 @@ def parse_sweep(table: dict[str, Any], where: str, name: str) -> Sweep:
     frames = _positive(table, "frames", where)
     populations = table.get("populations", False)
     if not isinstance(populations, bool):
-        raise StickleError(f"{where}: key 'populations' must be true or false, "
-                           f"got {populations!r}")
+        raise StickleError(
+            f"{where}: key 'populations' must be true or false, got {populations!r}"
+        )
     base = dataclasses.replace(base, generations=generations)
-    spec = SweepSpec(name=name, base=to_table(base),
-                     axes=_axes(table.get("axes", {}), base, where),
-                     seeds=_seeds(table.get("seeds", 1), where),
-                     generations=generations, frames=frames,
-                     populations=populations)
+    spec = SweepSpec(
+        name=name,
+        base=to_table(base),
+        axes=_axes(table.get("axes", {}), base, where),
+        seeds=_seeds(table.get("seeds", 1), where),
+        generations=generations,
+        frames=frames,
+        populations=populations,
+    )
     return Sweep(spec, expand(spec, where))
 
 
@@ -216,14 +236,23 @@ def expand(spec: SweepSpec, where: str = "sweep") -> tuple[RunPlan, ...]:
             exp = dataclasses.replace(exp, precision=default_precision(exp.engine))
         setup = resolve(exp, cell_where)
         if spec.frames is not None:
-            setup = dataclasses.replace(setup,
-                                        world=setup.world.with_frames(spec.frames))
+            setup = dataclasses.replace(
+                setup, world=setup.world.with_frames(spec.frames)
+            )
         for seed in spec.seeds:
             run = dataclasses.replace(
-                setup, experiment=dataclasses.replace(exp, seed=seed))
+                setup, experiment=dataclasses.replace(exp, seed=seed)
+            )
             digest = hashlib.sha256(f"{sweep_id}\n{run.to_json()}".encode())
-            runs.append(RunPlan(digest.hexdigest()[:20], f"{spec.name}/{label}/s{seed}",
-                                cell, seed, run))
+            runs.append(
+                RunPlan(
+                    digest.hexdigest()[:20],
+                    f"{spec.name}/{label}/s{seed}",
+                    cell,
+                    seed,
+                    run,
+                )
+            )
     return tuple(runs)
 
 

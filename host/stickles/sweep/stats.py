@@ -39,8 +39,9 @@ def t_quantile(level: float, df: int) -> float:
     return 0.5 * (lo + hi)
 
 
-def mean_interval(values: Sequence[float],
-                  level: float = 0.95) -> tuple[float, float | None, float | None]:
+def mean_interval(
+    values: Sequence[float], level: float = 0.95
+) -> tuple[float, float | None, float | None]:
     """(mean, low, high): the Student t interval of the mean over seeds,
     mean -/+ t(level, n - 1) * sd / sqrt(n); no interval (None) for one value."""
     v = np.asarray(values, dtype=np.float64)
