@@ -91,6 +91,10 @@ def run_sweep(
             f"runs, {skipped} done, {len(todo)} to run into {db}",
             soft_wrap=True,
         )
+        if not todo:
+            return SweepOutcome(
+                len(sweep.runs), skipped, 0, 0, Timings(), 0.0, time.perf_counter() - t0
+            )
         plans = {p.run_id: p for p in todo}
         started: set[str] = set()
         finished: set[str] = set()
@@ -121,7 +125,7 @@ def run_sweep(
 
                     cluster = DaskCluster(scheduler)
                     size = shard_runs
-                    if size is None and todo:
+                    if size is None:
                         spread = math.ceil(len(todo) / max(1, cluster.workers()))
                         size = min(fill_runs(todo[0]), spread)
                     shards = make_shards(todo, size, spec.populations)
