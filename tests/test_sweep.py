@@ -237,6 +237,36 @@ def test_lockstep_runs_equal_a_lone_stickles_evolve(files, local_db, capsys, tmp
                     assert ga.tobytes() == gb.tobytes()
 
 
+def test_a_sweep_keeping_populations_stores_what_evolve_stores(files, capsys, tmp_path):
+    sweep_file = tmp_path / "pops.toml"
+    sweep_file.write_text(
+        f"base = '{files['exp']}'\nseeds = [5]\npopulations = true\n"
+        "[axes]\n'ga.mutation' = [0.15]\n"
+    )
+    sweep = load_sweep(sweep_file)
+    run_sweep(sweep, tmp_path / "pops.db", console=quiet())
+    [plan] = sweep.runs
+    out = tmp_path / "alone"
+    run_cli(
+        capsys,
+        "evolve",
+        "--config",
+        str(files["exp"]),
+        "--seed",
+        "5",
+        "--out",
+        str(out),
+    )
+    with open_store(tmp_path / "pops.db") as s, open_store(out) as alone:
+        lone = alone.run()
+        assert lone.config == plan.setup.to_json() and s.has_populations(plan.run_id)
+        for gen in range(3):
+            mine = s.population(plan.run_id, gen)
+            theirs = alone.population(lone.run_id, gen)
+            assert [a.tobytes() for a in mine] == [b.tobytes() for b in theirs]
+        assert s.genome(plan.run_id, 2, 7)[1] == mine[1][7]
+
+
 def test_an_interrupted_sweep_finishes_to_the_same_store(
     files, local_db, capsys, tmp_path, monkeypatch
 ):
