@@ -150,12 +150,14 @@ def replay(
              "imageio-ffmpeg.")] = None,
     run_id: Annotated[str | None, typer.Option(
         help="Run id, for a file holding several runs.")] = None,
+    follow: Annotated[bool, typer.Option(
+        help="The animation's camera follows the best stickle.")] = False,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
 ) -> None:
     """Re-simulate generations of a run into a self-contained HTML page."""
     from .replay.from_run import replay_run
 
-    replay_run(run, generation, top, out, gif, run_id, device, _console())
+    replay_run(run, generation, top, out, gif, run_id, device, _console(), follow)
 
 
 @app.command()

@@ -87,9 +87,11 @@ def replay_run(
     run_id: str | None = None,
     device: str | None = None,
     console: Console | None = None,
+    follow: bool = False,
 ) -> list[Path]:
     """`stickles replay`: write the HTML page (default RUN/replay.html) and,
-    with `gif`, an animation of the first chosen generation. Returns the files."""
+    with `gif`, an animation of the first chosen generation (the camera on its
+    best stickle with `follow`). Returns the files."""
     console = console or Console()
     setup, scenes, warnings = run_scenes(path, generations, top, run_id, device)
     for w in warnings:
@@ -102,7 +104,9 @@ def replay_run(
                    title=f"stickles replay: {folder.name}")
         written.append(page)
     if gif is not None:
-        written.append(render_gif(scenes[0], setup.world, setup.body, gif))
+        best = scenes[0].best_index() if follow else None
+        written.append(render_gif(scenes[0], setup.world, setup.body, gif,
+                                  follow=best))
     for f in written:
         console.print(f"wrote {f} ({f.stat().st_size / 1e6:.2f} MB)", soft_wrap=True)
     return written
