@@ -109,13 +109,19 @@ class Run:
         t0 = time.perf_counter()
         genomes, ask_seconds = self._pending
         fitness = np.asarray(fitness, dtype=np.float64)
-        own = GAState.from_state(self.state.state_dict())  # retry-safe on failure
-        nxt = self.strategy.tell(own, fitness)
-        saved = nxt.state_dict()
-        checkpoint = Checkpoint(saved["generation"], saved["population"], saved["rng"])
-        host = ask_seconds + (time.perf_counter() - t0)
-        stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
-        self.store.commit_generation(self.run_id, stats, genomes, fitness, checkpoint)
+        rng = self.state.rng.bit_generator
+        before = rng.state  # restored if breeding or the commit fails: retry-safe
+        try:
+            nxt = self.strategy.tell(self.state, fitness)
+            checkpoint = Checkpoint(nxt.generation, nxt.population, rng.state)
+            host = ask_seconds + (time.perf_counter() - t0)
+            stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
+            self.store.commit_generation(
+                self.run_id, stats, genomes, fitness, checkpoint
+            )
+        except BaseException:
+            rng.state = before
+            raise
         self.state = nxt
         self._pending = None
         return stats

@@ -42,9 +42,9 @@ def select(fitness: np.ndarray, k: int) -> np.ndarray:
 
 
 def crossover(a: np.ndarray, b: np.ndarray, from_a: np.ndarray) -> np.ndarray:
-    """Children (..., n_dof, ns, 2): the DOFs where `from_a` (n_dof,) is true
-    from parents `a`, the others from parents `b` (a and b alike shaped)."""
-    return np.where(from_a[:, None, None], a, b)
+    """Children (..., n_dof, ns, 2): the DOFs where `from_a` ((n_dof,), or one
+    row per child (..., n_dof)) is true from parents `a`, the others from `b`."""
+    return np.where(from_a[..., None, None], a, b)
 
 
 def breed(parents: np.ndarray, body: Body) -> np.ndarray:
@@ -54,13 +54,15 @@ def breed(parents: np.ndarray, body: Body) -> np.ndarray:
     (head, left arm, left leg from A; right arm, right leg from B), then the
     leg-bred child (head and both arms from A; both legs from B).
     """
-    left = body.group_mask(LEFT_FROM_A)
-    arms = ~body.group_mask(LEGS_FROM_B)
     k = parents.shape[0]
-    a = np.repeat(parents, k, axis=0)  # A of each ordered pair (A, B)
-    b = np.tile(parents, (k, 1, 1, 1))  # B of each
-    children = np.stack([crossover(a, b, left), crossover(a, b, arms)], axis=1)
-    return children.reshape(2 * k * k, *parents.shape[1:])
+    pair = np.arange(2 * k * k) // 2  # children 2i, 2i+1 come from pair i
+    a, b = pair // k, pair % k  # A and B of each ordered pair (A, B)
+    from_a = np.where(
+        (np.arange(2 * k * k) % 2 == 0)[:, None],
+        body.group_mask(LEFT_FROM_A),
+        ~body.group_mask(LEGS_FROM_B),
+    )
+    return crossover(parents[a], parents[b], from_a)
 
 
 def mutate(genomes: np.ndarray, rng: np.random.Generator, m: float) -> np.ndarray:

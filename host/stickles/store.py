@@ -171,11 +171,13 @@ class GenerationStats:
     ) -> "GenerationStats":
         """Statistics of fitness (population,); best_index: first maximum."""
         f = np.asarray(fitness, dtype=np.float64)
+        s = np.sort(f)  # the median as np.median gives it, without its overhead
+        median = (s[(len(s) - 1) // 2] + s[len(s) // 2]) / 2.0
         return cls(
             gen,
             float(f.max()),
             float(f.mean()),
-            float(np.median(f)),
+            float(median),
             float(f.min()),
             int(np.argmax(f)),
             float(eval_seconds),
