@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import StickleError
+
 _SPAN = 65000  # steps a stickle's range may use of int16's 65536 (rounding slack)
 
 
@@ -42,12 +44,13 @@ class Encoded:
 def encode_positions(vertices: np.ndarray) -> Encoded:
     """Encode (n_stickles, frames + 1, n_vertices, 3) positions in metres."""
     mm = np.asarray(vertices, dtype=np.float64) * 1000.0
+    if not np.isfinite(mm).all():
+        raise StickleError("replay positions contain NaN or infinity")
     lo = mm.min(axis=(1, 2))  # (n, 3)
     hi = mm.max(axis=(1, 2))
     step = np.maximum(1, np.ceil((hi - lo).max(axis=1) / _SPAN)).astype(np.int64)
     offsets = np.round((lo + hi) / 2.0).astype(np.int64)
     q = np.round((mm - offsets[:, None, None, :]) / step[:, None, None, None])
-    assert np.abs(q).max() <= 32767, "the step must fit every range in int16"
     series = q.astype(np.int16).transpose(0, 3, 2, 1)  # (n, 3, nv, frames + 1)
     deltas = np.diff(series, axis=-1, prepend=np.int16(0))
     planes = np.ascontiguousarray(deltas, dtype="<i2").view(np.uint8).reshape(-1, 2).T
