@@ -292,6 +292,33 @@ __attribute__((always_inline)) static void topple(const body_t *b, REAL gravity,
     p[1] = falls ? p[1] + (py + mvy) : p[1];
 }
 
+/* World positions w = p + r of every vertex. */
+__attribute__((always_inline)) static void place(
+    int nv, const realv p[3], const realv rx[MAX_V], const realv ry[MAX_V],
+    const realv rz[MAX_V], realv wx[MAX_V], realv wy[MAX_V], realv wz[MAX_V])
+{
+    UNROLL
+    for (int v = 0; v < nv; v++) {
+        wx[v] = p[0] + rx[v];
+        wy[v] = p[1] + ry[v];
+        wz[v] = p[2] + rz[v];
+    }
+}
+
+/* One recorded frame: x, y, z and the contact flag of every vertex. */
+__attribute__((always_inline)) static void record_frame(
+    __global REAL *out, int nv, const realv wx[MAX_V], const realv wy[MAX_V],
+    const realv wz[MAX_V], const maskv C[MAX_V])
+{
+    UNROLL
+    for (int v = 0; v < nv; v++) {
+        VSTORE(wx[v], out, 4 * v);
+        VSTORE(wy[v], out, 4 * v + 1);
+        VSTORE(wz[v], out, 4 * v + 2);
+        VSTORE(MASK_TO_REAL(C[v]), out, 4 * v + 3);
+    }
+}
+
 __kernel void stickleworld(__global const int *chunks, __global const int *itab,
                            __global const REAL *rtab, __global const REAL *coef,
                            __global REAL *state, __global REAL *fitness,
@@ -342,12 +369,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         pose(&b, g, ns, tab, ns_stride, 0, R, rx, ry, rz);
         p[2] = snap(nv, rz);
         contacts(nv, p[2], rz, cushion, C);
-        UNROLL
-        for (int v = 0; v < nv; v++) {
-            wx[v] = p[0] + rx[v];
-            wy[v] = p[1] + ry[v];
-            wz[v] = p[2] + rz[v];
-        }
+        place(nv, p, rx, ry, rz, wx, wy, wz);
         com0 = com_x(&b, wx);
     } else {
         UNROLL
@@ -366,15 +388,8 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         com0 = VLOAD(st, ST_COM0);
     }
     const int recording = ch[CH_REC] >= 0;
-    if (recording && !load) {
-        UNROLL
-        for (int v = 0; v < nv; v++) {
-            VSTORE(wx[v], rc, 4 * v);
-            VSTORE(wy[v], rc, 4 * v + 1);
-            VSTORE(wz[v], rc, 4 * v + 2);
-            VSTORE(MASK_TO_REAL(C[v]), rc, 4 * v + 3);
-        }
-    }
+    if (recording && !load)
+        record_frame(rc, nv, wx, wy, wz, C);
 
     for (int n = n0 + 1; n <= last; n++) {
         pose(&b, g, ns, tab, ns_stride, n, R, rx, ry, rz);
@@ -397,22 +412,9 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             p[2] = snap(nv, rz);
             contacts(nv, p[2], rz, cushion, C);
         }
-        UNROLL
-        for (int v = 0; v < nv; v++) {
-            wx[v] = p[0] + rx[v];
-            wy[v] = p[1] + ry[v];
-            wz[v] = p[2] + rz[v];
-        }
-        if (recording) {
-            __global REAL *out = rc + (size_t)n * 4 * nv * VW;
-            UNROLL
-            for (int v = 0; v < nv; v++) {
-                VSTORE(wx[v], out, 4 * v);
-                VSTORE(wy[v], out, 4 * v + 1);
-                VSTORE(wz[v], out, 4 * v + 2);
-                VSTORE(MASK_TO_REAL(C[v]), out, 4 * v + 3);
-            }
-        }
+        place(nv, p, rx, ry, rz, wx, wy, wz);
+        if (recording)
+            record_frame(rc + (size_t)n * 4 * nv * VW, nv, wx, wy, wz, C);
     }
 
     UNROLL
