@@ -62,6 +62,10 @@ typedef CAT(MASKT, VW) maskv;
 #endif
 #endif
 
+/* Every helper is inlined: PoCL keeps calls otherwise, and inlining is what
+ * lets a built-in body topology unroll the loops. */
+#define INLINE __attribute__((always_inline)) static
+
 #define ZERO ((realv)((REAL)0))
 #define ONE ((realv)((REAL)1))
 

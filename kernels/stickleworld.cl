@@ -64,7 +64,7 @@ typedef struct {
 } body_t;
 
 /* Vertex offsets r (3 x MAX_V) for the joint angles at frame n, from R. */
-__attribute__((always_inline)) static void pose(const body_t *b, __global const REAL *coef, int ns,
+INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
                  __global const REAL *tab, int ns_stride, int n,
                  const realv R[9], realv rx[MAX_V], realv ry[MAX_V],
                  realv rz[MAX_V])
@@ -139,7 +139,7 @@ __attribute__((always_inline)) static void pose(const body_t *b, __global const 
     }
 }
 
-__attribute__((always_inline)) static realv snap(int nv, const realv rz[MAX_V])
+INLINE realv snap(int nv, const realv rz[MAX_V])
 {
     realv m = rz[0];
     UNROLL
@@ -148,7 +148,7 @@ __attribute__((always_inline)) static realv snap(int nv, const realv rz[MAX_V])
     return -m;
 }
 
-__attribute__((always_inline)) static void contacts(int nv, realv pz, const realv rz[MAX_V], REAL cushion,
+INLINE void contacts(int nv, realv pz, const realv rz[MAX_V], REAL cushion,
                      maskv C[MAX_V])
 {
     UNROLL
@@ -157,7 +157,7 @@ __attribute__((always_inline)) static void contacts(int nv, realv pz, const real
 }
 
 /* G: centre of mass relative to the pelvis (x, y, z) from offsets r. */
-__attribute__((always_inline)) static void com(const body_t *b, const realv rx[MAX_V], const realv ry[MAX_V],
+INLINE void com(const body_t *b, const realv rx[MAX_V], const realv ry[MAX_V],
                 const realv rz[MAX_V], realv G[3])
 {
     G[0] = ZERO;
@@ -173,7 +173,7 @@ __attribute__((always_inline)) static void com(const body_t *b, const realv rx[M
     }
 }
 
-__attribute__((always_inline)) static realv com_x(const body_t *b, const realv wx[MAX_V])
+INLINE realv com_x(const body_t *b, const realv wx[MAX_V])
 {
     realv X = ZERO;
     UNROLL
@@ -185,7 +185,7 @@ __attribute__((always_inline)) static realv com_x(const body_t *b, const realv w
 }
 
 /* Section 4: toppling. Updates p.xy, R and r where the stickle falls. */
-__attribute__((always_inline)) static void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
+INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
                    realv R[9], realv rx[MAX_V], realv ry[MAX_V], realv rz[MAX_V],
                    const maskv C[MAX_V])
 {
@@ -293,9 +293,9 @@ __attribute__((always_inline)) static void topple(const body_t *b, REAL gravity,
 }
 
 /* World positions w = p + r of every vertex. */
-__attribute__((always_inline)) static void place(
-    int nv, const realv p[3], const realv rx[MAX_V], const realv ry[MAX_V],
-    const realv rz[MAX_V], realv wx[MAX_V], realv wy[MAX_V], realv wz[MAX_V])
+INLINE void place(int nv, const realv p[3], const realv rx[MAX_V],
+                  const realv ry[MAX_V], const realv rz[MAX_V], realv wx[MAX_V],
+                  realv wy[MAX_V], realv wz[MAX_V])
 {
     UNROLL
     for (int v = 0; v < nv; v++) {
@@ -306,9 +306,9 @@ __attribute__((always_inline)) static void place(
 }
 
 /* One recorded frame: x, y, z and the contact flag of every vertex. */
-__attribute__((always_inline)) static void record_frame(
-    __global REAL *out, int nv, const realv wx[MAX_V], const realv wy[MAX_V],
-    const realv wz[MAX_V], const maskv C[MAX_V])
+INLINE void record_frame(__global REAL *out, int nv, const realv wx[MAX_V],
+                         const realv wy[MAX_V], const realv wz[MAX_V],
+                         const maskv C[MAX_V])
 {
     UNROLL
     for (int v = 0; v < nv; v++) {
