@@ -21,6 +21,7 @@ import json
 import os
 import platform
 import re
+import resource
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -111,15 +112,23 @@ class Bencher:
     engine: object
     build_seconds: float = 0.0
 
-    def run(self, job: Job) -> tuple[float, float | None, float | None]:
-        """(wall, kernel, engine host) seconds of one evaluation; kernel and
-        host (packing, transfers, launch) only for OpenCL."""
-        t0 = time.perf_counter()
+    def run(self, job: Job) -> tuple[float, float | None, float | None, float]:
+        """(wall, kernel, engine host, CPU) seconds of one evaluation; kernel
+        and host (packing, transfers, launch) only for OpenCL; CPU: the
+        process's user + system time over all its threads."""
+        c0, t0 = cpu_seconds(), time.perf_counter()
         self.engine.evaluate(job)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, cpu_seconds() - c0
         if self.kind != "opencl":
-            return wall, None, None
-        return wall, self.engine.last_kernel_seconds, self.engine.last_host_seconds
+            return wall, None, None, cpu
+        e = self.engine
+        return wall, e.last_kernel_seconds, e.last_host_seconds, cpu
+
+
+def cpu_seconds() -> float:
+    """User + system CPU seconds of this process, all threads."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Bencher:
@@ -177,6 +186,7 @@ class _Cell:
     wall: list[float] = field(default_factory=list)
     kernel: list[float] = field(default_factory=list)
     host: list[float] = field(default_factory=list)
+    cpu: list[float] = field(default_factory=list)
 
 
 def _measure(benchers, batches, frames, repeat, body, world, ns, seed, say):
@@ -193,11 +203,12 @@ def _measure(benchers, batches, frames, repeat, body, world, ns, seed, say):
                 cell = cells[e.name, b]
                 job = Job(genomes[b], body, world.with_frames(cell.frames))
                 say(f"round {r}/{repeat} batch {b} {e.name} ({cell.frames} frames)")
-                wall, kernel, host = e.run(job)
+                wall, kernel, host, cpu = e.run(job)
                 if r == 0:
                     cell.first = wall
                     continue
                 cell.wall.append(wall)
+                cell.cpu.append(cpu)
                 if kernel is not None:
                     cell.kernel.append(kernel)
                     cell.host.append(host)
@@ -215,6 +226,7 @@ def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
         "build_seconds": e.build_seconds,
         "wall_seconds": summary(cell.wall),
         "msfps": summary(sf / w for w in cell.wall),
+        "cpu_msfps": summary(sf / c for c in cell.cpu),
     }
     if cell.kernel:
         out["kernel_seconds"] = summary(cell.kernel)
@@ -523,11 +535,13 @@ def _throughput(bencher: Bencher, job: Job, repeat: int) -> dict:
     bencher.run(job)
     runs = [bencher.run(job) for _ in range(repeat)]
     wall = float(np.median([r[0] for r in runs]))
-    out = {"wall_seconds": wall, "msfps": job.batch * job.world.frames / wall / 1e6}
+    cpu = float(np.median([r[3] for r in runs]))
+    sf = job.batch * job.world.frames / 1e6
+    out = {"wall_seconds": wall, "msfps": sf / wall, "cpu_msfps": sf / cpu}
     if runs[0][1] is not None:
         kernel = float(np.median([r[1] for r in runs]))
         out["kernel_seconds"] = kernel
-        out["kernel_msfps"] = job.batch * job.world.frames / kernel / 1e6
+        out["kernel_msfps"] = sf / kernel
     return out
 
 
@@ -756,7 +770,8 @@ def bench_table(report: dict):
     from rich.table import Table
 
     table = Table(title="M stickle-frames/s (median over repeats; spread min-max)")
-    for col in ("engine", "batch", "frames", "wall", "spread", "kernel", "x numpy"):
+    cols = ("engine", "batch", "frames", "wall", "spread", "kernel", "per CPU-s")
+    for col in (*cols, "x numpy"):
         table.add_column(col, justify="left" if col == "engine" else "right")
     for r in report["results"]:
         s = r["msfps"]
@@ -768,6 +783,7 @@ def bench_table(report: dict):
             f"{s['median']:.3g}",
             f"{s['min']:.3g}-{s['max']:.3g}",
             "" if kernel is None else f"{kernel:.3g}",
+            f"{r['cpu_msfps']['median']:.3g}",
             f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
         )
     return table
@@ -841,4 +857,79 @@ def main(
         )
     for line in limit_lines(report):
         console.print(line)
+    return report
+
+
+def scaling_tables(report: dict) -> list:
+    """Rich tables of a `run_scaling` report."""
+    from rich.table import Table
+
+    def table(title, key, rows, extra=()):
+        t = Table(title=title)
+        for col in (key, "wall M/s", "kernel M/s", "per CPU-s", *extra):
+            t.add_column(col, justify="right")
+        for r in rows:
+            cells = [str(r[key])] + [
+                f"{r[k]:.3g}" for k in ("msfps", "kernel_msfps", "cpu_msfps")
+            ]
+            cells += [_cell(r, c) for c in extra]
+            t.add_row(*cells)
+        return t
+
+    fr = report["frames"]
+    frames = table("seconds against frames (batch 1024)", "frames", fr["rows"])
+    frames.caption = (
+        f"kernel: {1e3 * fr['seconds_per_frame']:.3f} ms per frame, "
+        f"intercept {1e3 * fr['intercept_seconds']:.1f} ms"
+    )
+    host = Table(title="host overhead of a generation")
+    for col in ("batch", "wall s", "kernel s", "GA s", "engine host s", "outside"):
+        host.add_column(col, justify="right")
+    for h in report["host_overhead"]:
+        host.add_row(
+            str(h["batch"]),
+            f"{h['wall_seconds']:.4f}",
+            f"{h['kernel_seconds']:.4f}",
+            f"{h['ga_seconds']:.4f}" if h["ga"] else "no stickles.ga",
+            f"{h['engine_host_seconds']:.4f}",
+            f"{100 * h['outside_kernel']:.1f}%",
+        )
+    return [
+        table("throughput against batch size", "batch", report["batch"]),
+        frames,
+        table("against NS (batch 4096)", "ns", report["ns"], ("flops", "gflops")),
+        table(
+            "against contacts (batch 4096)",
+            "case",
+            report["contacts"],
+            ("pairs", "falls", "flops", "gflops"),
+        ),
+        host,
+    ]
+
+
+def _cell(row: dict, col: str) -> str:
+    if col in ("pairs", "falls"):
+        value = row.get("hull", {}).get(col)
+    else:
+        value = row.get(col)
+    return "" if value is None else f"{value:.3g}"
+
+
+def scaling_main(
+    engine: str = "opencl-f32",
+    body: str = "stickle",
+    ns: int = 3,
+    repeat: int = 3,
+    json_path: str | Path | None = None,
+    quiet: bool = False,
+) -> dict:
+    """run_scaling with progress, then its tables."""
+    from rich.console import Console
+
+    console = Console()
+    progress = None if quiet else (lambda msg: console.log(msg))
+    report = run_scaling(engine, body, ns, repeat, json_path, progress)
+    for t in scaling_tables(report):
+        console.print(t)
     return report
