@@ -744,7 +744,7 @@ def plot_throughput(report: dict, path: str | Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
     for name in report["settings"]["engines"]:
         rows = [r for r in report["results"] if r["engine"] == name]
         x = [r["batch"] for r in rows]
@@ -759,7 +759,7 @@ def plot_throughput(report: dict, path: str | Path) -> None:
     m = report["machine"]
     ax.set_title(f"{m['cpu']}, {m['cores']} cores", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
