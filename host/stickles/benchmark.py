@@ -21,7 +21,6 @@ import json
 import os
 import platform
 import re
-import resource
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -126,9 +125,8 @@ class Bencher:
 
 
 def cpu_seconds() -> float:
-    """User + system CPU seconds of this process, all threads."""
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
+    """CPU seconds of this process, all threads (user + system)."""
+    return time.process_time()
 
 
 def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Bencher:

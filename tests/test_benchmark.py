@@ -1,0 +1,73 @@
+"""The benchmark module on tiny settings: report shape, flop model, peak."""
+
+import json
+
+import numpy as np
+import pytest
+
+from stickles import benchmark
+from stickles.body import load_body
+from stickles.errors import StickleError
+
+pytest.importorskip("pyopencl")
+
+
+def test_tiny_bench_report_json_and_plot(tmp_path):
+    report = benchmark.run_bench(
+        batches=(8, 16),
+        frames=6,
+        engines=("opencl-f32", "numpy"),
+        repeat=2,
+        json_path=tmp_path / "bench.json",
+        plot_path=tmp_path / "bench.png",
+    )
+    assert json.loads((tmp_path / "bench.json").read_text())["settings"]["frames"] == 6
+    assert (tmp_path / "bench.png").stat().st_size > 0
+    rows = {(r["engine"], r["batch"]): r for r in report["results"]}
+    assert set(rows) == {(e, b) for e in ("opencl-f32", "numpy") for b in (8, 16)}
+    cl = rows["opencl-f32", 8]
+    assert cl["frames_timed"] == 6 and cl["kernel_msfps"]["median"] > 0
+    assert rows["numpy", 16]["ratio_to_numpy"] == 1.0
+    assert report["machine"]["opencl"]["opencl-f32"]["vw"] >= 1
+    limit = report["limit"]["engines"]["opencl-f32"]
+    assert limit["flops"]["total"] > 0 and len(limit["by_batch"]) == 2
+    assert benchmark.limit_lines(report) and benchmark.bench_table(report).row_count
+
+
+def test_slow_engines_time_fewer_frames():
+    assert benchmark.frames_timed("numpy", 16384, 900) == benchmark.MIN_FRAMES
+    assert benchmark.frames_timed("numpy", 32, 900) == 900
+    assert benchmark.frames_timed("opencl", 16384, 900) == 900
+
+
+def test_engine_names():
+    assert benchmark.parse_engine("opencl") == ("opencl", "float32")
+    assert benchmark.parse_engine("numba-f32") == ("numba", "float32")
+    assert benchmark.parse_engine("numpy") == ("numpy", "float64")
+    with pytest.raises(StickleError, match="unknown bench engine"):
+        benchmark.parse_engine("cuda-f16")
+
+
+def test_flop_model_without_toppling_is_the_straight_line_count():
+    body = load_body("stickle")  # 18 DOFs, 10 bones (4 offset), 15 vertices
+    f = benchmark.flop_model(body, 3, "float32", rotation=False)
+    assert f["total"] == 18 * (16 + 28 + 18) + 18 * 14 + (7 * 15 + 4) + 15 + 45
+    g = benchmark.flop_model(body, 3, "float64", True, pairs=2, slots=2, falls=0.5)
+    assert g["hull scan"] == 34 and g["fall"] == 0.5 * (97 + 28 + 225)
+
+
+def test_nominal_peak_from_given_factors():
+    p = benchmark.nominal_peak(cores=2, simd_lanes=8, fma_units=1, ghz=2.0)
+    assert p["gflops_fp32"] == 64.0 and p["gflops_fp64"] == 32.0
+    assert p["factors"]["cores"]["source"] == "given"
+
+
+def test_flat_body_lies_on_the_ground():
+    flat = benchmark.flat_body()
+    from stickles.engines.base import Job
+    from stickles.engines.reference import ReferenceEngine
+    from stickles.world import load_world
+
+    job = Job(np.zeros((1, flat.n_dof, 2, 2)), flat, load_world("rotating"))
+    state = ReferenceEngine("float64").initial_state(job)
+    assert state.contact.all() and np.abs(state.w[..., 2]).max() < 1e-12
