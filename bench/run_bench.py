@@ -30,7 +30,15 @@ def main(argv: list[str] | None = None) -> None:
         help="instead: batch/frames/NS/contacts scaling and host overhead",
     )
     p.add_argument("--scaling-engine", default="opencl-f32")
+    for name, kind in (("cores", int), ("simd-lanes", int), ("fma-units", int)):
+        p.add_argument(f"--{name}", type=kind, help="override the peak's factor")
+    p.add_argument("--ghz", type=float, help="override the peak's clock")
     a = p.parse_args(argv)
+    peak = {
+        k: getattr(a, k)
+        for k in ("cores", "simd_lanes", "fma_units", "ghz")
+        if getattr(a, k) is not None
+    }
     if a.scaling:
         benchmark.scaling_main(a.scaling_engine, a.body, a.ns, json_path=a.scaling)
         return
@@ -44,6 +52,7 @@ def main(argv: list[str] | None = None) -> None:
         a.body,
         a.json,
         a.plot,
+        peak=peak,
     )
 
 

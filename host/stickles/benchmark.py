@@ -255,13 +255,15 @@ def run_bench(
     plot_path: str | Path | None = None,
     progress: Progress = None,
     seed: int = 0,
+    peak: dict | None = None,
 ) -> dict:
     """Throughput of every engine at every batch size; returns the report.
 
     The report (also written to `json_path`) holds the machine, the settings,
     per (engine, batch) the wall time, throughput in M stickle-frames/s
     (median, min, max, quartiles over `repeat` runs), for OpenCL the kernel's
-    own time from its profiling events, and the machine's limit.
+    own time from its profiling events, and the machine's limit. peak:
+    overrides of `nominal_peak`'s factors (cores, simd_lanes, fma_units, ghz).
     """
     say = progress or (lambda msg: None)
     batches, engines = [int(b) for b in batches], list(engines)
@@ -293,7 +295,7 @@ def run_bench(
         "results": results,
     }
     say("machine limit: recording hull statistics")
-    report["limit"] = machine_limit(benchers, results, bd, wd, ns, seed)
+    report["limit"] = machine_limit(benchers, results, bd, wd, ns, seed, peak)
     if json_path:
         Path(json_path).write_text(json.dumps(report, indent=1, default=_jsonable))
     if plot_path:
@@ -498,10 +500,11 @@ def flop_model(
     return out
 
 
-def machine_limit(benchers, results, body, world, ns, seed) -> dict:
+def machine_limit(benchers, results, body, world, ns, seed, peak=None) -> dict:
     """Flops per stickle-frame of each OpenCL engine, GFLOP/s at each batch
-    (kernel time) and the fraction of the nominal peak of its precision."""
-    peak = nominal_peak()
+    (kernel time) and the fraction of the nominal peak of its precision
+    (peak: overrides of nominal_peak's factors)."""
+    peak = nominal_peak(**(peak or {}))
     out = {"peak": peak, "engines": {}}
     for e in benchers:
         if e.kind != "opencl":
@@ -827,15 +830,18 @@ def main(
     json_path: str | Path | None = None,
     plot_path: str | Path | None = None,
     quiet: bool = False,
+    peak: dict | None = None,
 ) -> dict:
-    """`stickles bench`: run_bench with progress, then the table and limit."""
+    """`stickles bench`: run_bench with progress, then the table and limit.
+
+    peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}."""
     from rich.console import Console
 
     console = Console()
     progress = None if quiet else (lambda msg: console.log(msg))
     report = run_bench(
         batches, frames, engines, repeat, ns, world, body, json_path, plot_path,
-        progress,
+        progress, peak=peak,
     )  # fmt: skip
     m = report["machine"]
     console.print(
