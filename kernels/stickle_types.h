@@ -48,7 +48,12 @@ typedef CAT(MASKT, VW) maskv;
  * inline vloadN/vstoreN/any, and the calls cost more than the physics. */
 #define VLOAD(p, i) (((__global const realv *)(p))[i])
 #define VSTORE(v, p, i) (((__global realv *)(p))[i] = (v))
-#if VW == 2
+#if defined(__AVX__) && VW == 8 && !defined(USE_FP64)
+/* one vmovmskps where the compiler targets AVX (PoCL on x86-64) */
+#define ANY(m) (__builtin_ia32_movmskps256(as_float8(m)) != 0)
+#elif defined(__AVX__) && VW == 4 && defined(USE_FP64)
+#define ANY(m) (__builtin_ia32_movmskpd256(as_double4(m)) != 0)
+#elif VW == 2
 #define ANY(m) (((m).s0 | (m).s1) < 0)
 #elif VW == 4
 #define ANY(m) (((m).s0 | (m).s1 | (m).s2 | (m).s3) < 0)
@@ -74,5 +79,30 @@ typedef CAT(MASKT, VW) maskv;
 #define MAXV(a, b) (((a) > (b)) ? (a) : (b))
 #define MINV(a, b) (((a) < (b)) ? (a) : (b))
 #define MASK_TO_REAL(m) ((m) ? ONE : ZERO)
+
+/* The largest lane of v, by halving (ternaries, like MAXV). */
+INLINE REAL hmax(realv v)
+{
+#if VW == 1
+    return v;
+#else
+#if VW == 16
+    CAT(REAL, 8) v8 = MAXV(v.lo, v.hi);
+#elif VW == 8
+    CAT(REAL, 8) v8 = v;
+#endif
+#if VW >= 8
+    CAT(REAL, 4) v4 = MAXV(v8.lo, v8.hi);
+#elif VW == 4
+    CAT(REAL, 4) v4 = v;
+#endif
+#if VW >= 4
+    CAT(REAL, 2) v2 = MAXV(v4.lo, v4.hi);
+#else
+    CAT(REAL, 2) v2 = v;
+#endif
+    return MAXV(v2.s0, v2.s1);
+#endif
+}
 
 #endif

@@ -217,14 +217,12 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
         cnt = cnt + MASK_TO_REAL(C[v]);
         filled++;
     }
+    /* slots at or past a lane's count are masked; none is past every lane's */
+    const int top = (int)hmax(cnt);
     realv best = (realv)(BIG), Qx = ZERO, Qy = ZERO;
-    for (int a = 0; a < filled; a++) {
-        if (!ANY((realv)((REAL)a) < cnt))
-            break;
-        for (int b2 = a; b2 < filled; b2++) {
+    for (int a = 0; a < top; a++) {
+        for (int b2 = a; b2 < top; b2++) {
             const maskv valid = (realv)((REAL)b2) < cnt;
-            if (!ANY(valid))
-                break;
             const realv ex = sx[b2] - sx[a];
             const realv ey = sy[b2] - sy[a];
             const realv ee = ex * ex + ey * ey;
@@ -245,7 +243,7 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     const realv hx = -Qx / ds;
     const realv hy = -Qy / ds;
     maskv inside = (maskv)(0);
-    for (int k = 0; k < filled; k++) {
+    for (int k = 0; k < top; k++) {
         const realv dot = (sx[k] - Qx) * hx + (sy[k] - Qy) * hy;
         inside = inside | (((realv)((REAL)k) < cnt) & (dot > (realv)(HULL_EPS)));
     }

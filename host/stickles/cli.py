@@ -182,6 +182,49 @@ def plot(
                   soft_wrap=True)
 
 
+def _int_list(text: str, option: str) -> list[int]:
+    try:
+        values = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise StickleError(f"{option} takes integers separated by commas, got "
+                           f"{text!r}") from None
+    if not values or min(values) < 1:
+        raise StickleError(f"{option} takes positive integers, got {text!r}")
+    return values
+
+
+@app.command()
+def bench(
+    batch: Annotated[str, typer.Option(
+        help="Batch sizes, comma separated.")] = "32,256,1024,4096,16384",
+    frames: Annotated[int, typer.Option(help="Frames per evaluation.")] = 900,
+    engines: Annotated[str, typer.Option(
+        help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, numba, "
+             "numba-f32 (numba: pip install '.[bench]' in a checkout).")
+    ] = "opencl-f32,opencl-f64,numpy,numba",
+    repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
+    ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,
+    world: Annotated[str, typer.Option(help="World name or file.")] = "rotating",
+    body: Annotated[str, typer.Option(help="Body name or file.")] = "stickle",
+    json: Annotated[Path | None, typer.Option(help="Write the report here.")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        help="Throughput against batch size (PNG).")] = None,
+    scaling: Annotated[Path | None, typer.Option(
+        help="Instead: cost against batch, frames, NS and contacts, and host "
+             "overhead, as JSON here.")] = None,
+) -> None:
+    """Throughput of the engines side by side (stickle-frames per second)."""
+    from . import benchmark
+
+    if frames < 1 or repeat < 1 or ns < 1:
+        raise StickleError("--frames, --repeat and --ns must be at least 1")
+    if scaling is not None:
+        benchmark.scaling_main(engines.split(",")[0], body, ns, json_path=scaling)
+        return
+    benchmark.main(_int_list(batch, "--batch"), frames, engines.split(","), repeat,
+                   ns, world, body, json, plot)
+
+
 @app.command()
 def verify(
     n: Annotated[int, typer.Option(help="Random stickles in all.")] = 1000,

@@ -6,10 +6,12 @@ per process and cached; the compiled binary is cached across processes by the
 ICD (PoCL's kernel cache) or by pyopencl's own cache for other drivers.
 """
 
+import functools
 import hashlib
 import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -97,8 +99,15 @@ def _default_vw(device, precision: str) -> int:
 
 
 def _source_hash() -> str:
+    return _hash_folder(kernels_dir())
+
+
+@functools.lru_cache(maxsize=8)
+def _hash_folder(folder: Path) -> str:
+    """A digest of the kernel sources (a build option, so that a changed
+    header is never served from a compiler cache keyed on the main file)."""
     h = hashlib.sha256()
-    for path in sorted(kernels_dir().glob("*")):
+    for path in sorted(folder.glob("*")):
         if path.suffix in (".cl", ".h"):
             h.update(path.name.encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:16]
