@@ -78,6 +78,9 @@ def parse_engine(name: str) -> tuple[str, str]:
     return kind, precision
 
 
+FAST = "-fast"  # suffix of an opencl engine name: contraction, native sqrt
+
+
 @functools.cache
 def numba_peer():
     """The numba peer module (bench/peers/numba_peer.py of a source checkout)."""
@@ -132,11 +135,14 @@ def cpu_seconds() -> float:
 def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Bencher:
     """An engine by bench name, built (compiled) on a tiny job whose time is
     `build_seconds`. options: OpenCL `vw`, `local_size`, `device`."""
-    kind, precision = parse_engine(name)
+    fast = name.endswith(FAST)  # the fast-math build: what exactness costs
+    kind, precision = parse_engine(name.removesuffix(FAST) if fast else name)
+    if fast and kind != "opencl":
+        raise StickleError(f"{name!r}: only the opencl engines have a {FAST} build")
     if kind == "opencl":
         from .engines.opencl import OpenCLEngine
 
-        engine = OpenCLEngine(precision, **options)
+        engine = OpenCLEngine(precision, fast_math=fast, **options)
     elif kind == "numpy":
         from .engines.reference import ReferenceEngine
 

@@ -200,7 +200,8 @@ def bench(
     frames: Annotated[int, typer.Option(help="Frames per evaluation.")] = 900,
     engines: Annotated[str, typer.Option(
         help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, numba, "
-             "numba-f32 (numba: pip install '.[bench]' in a checkout).")
+             "numba-f32 (numba: pip install '.[bench]' in a checkout); add -fast "
+             "to an opencl name for its fast-math build.")
     ] = "opencl-f32,opencl-f64,numpy,numba",
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,

@@ -41,6 +41,7 @@ class Packed:
     rec_vectors: int
     max_v: int
     max_bones: int
+    vw: int  # lanes per work-item of this layout
     topology: tuple[int, ...] | None  # the body ints, when every job shares them
     ns: int | None  # NS, when every job shares it
 
@@ -130,6 +131,7 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         rec_vectors=max(n_rec, 1),
         max_v=max(j.body.n_vertices for j in jobs),
         max_bones=max(len(j.body.bones) for j in jobs),
+        vw=vw,
         topology=topologies.pop() if len(topologies) == 1 else None,
         ns=jobs[0].ns if len({j.ns for j in jobs}) == 1 else None,
     )

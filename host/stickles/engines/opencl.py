@@ -228,7 +228,7 @@ class OpenCLEngine:
         topology = packed.topology if self.specialise else None
         opts = build_options(
             self.precision,
-            self.vw,
+            packed.vw,
             packed.max_v,
             packed.max_bones,
             topology,
@@ -265,9 +265,15 @@ class OpenCLEngine:
         return buf
 
     def _launch(
-        self, packed: Packed, n0: int, n1: int, state: np.ndarray | None = None
+        self,
+        packed: Packed,
+        n0: int,
+        n1: int,
+        state: np.ndarray | None = None,
+        want_state: bool = False,
     ):
-        """Run frames n0+1..n1 for every chunk; returns (fitness, state, rec)."""
+        """Run frames n0+1..n1 for every chunk; returns (fitness, state or None
+        unless want_state, recordings or None)."""
         cl = _cl()
         t0 = time.perf_counter()
         prog = self.program(packed)
@@ -279,7 +285,8 @@ class OpenCLEngine:
             self._buffer("rtab", packed.rtab),
             self._buffer("coef", packed.coef),
         ]
-        item = self.dtype().itemsize * self.vw
+        vw = packed.vw
+        item = self.dtype().itemsize * vw
         st = self._buffer("state", state, n_chunks * slen * item)
         fit = self._buffer("fitness", None, n_chunks * item)
         rec = self._buffer("rec", None, packed.rec_vectors * item)
@@ -301,13 +308,15 @@ class OpenCLEngine:
         )
         ev.wait()
         t1 = time.perf_counter()
-        fitness = np.empty(n_chunks * self.vw, dtype=self.dtype)
+        fitness = np.empty(n_chunks * vw, dtype=self.dtype)
         cl.enqueue_copy(self.queue, fitness, fit)
-        lanes = np.empty((n_chunks, slen, self.vw), dtype=self.dtype)
-        cl.enqueue_copy(self.queue, lanes, st)
+        lanes = None
+        if want_state:
+            lanes = np.empty((n_chunks, slen, vw), dtype=self.dtype)
+            cl.enqueue_copy(self.queue, lanes, st)
         recs = None
         if any(packed.rec_slots):
-            recs = np.empty((packed.rec_vectors, self.vw), dtype=self.dtype)
+            recs = np.empty((packed.rec_vectors, vw), dtype=self.dtype)
             cl.enqueue_copy(self.queue, recs, rec)
         self.last_kernel_seconds = (ev.profile.end - ev.profile.start) * 1e-9
         self.last_host_seconds = host + (time.perf_counter() - t1)
@@ -325,7 +334,8 @@ class OpenCLEngine:
         for job, (c0, _), slots in zip(
             jobs, packed.spans, packed.rec_slots, strict=True
         ):
-            f = fitness[c0 * self.vw : c0 * self.vw + job.batch].astype(np.float64)
+            f = fitness[c0 * packed.vw : c0 * packed.vw + job.batch]
+            f = f.astype(np.float64)
             if not slots:
                 out.append(Evaluation(f))
                 continue
@@ -356,9 +366,9 @@ class OpenCLEngine:
         lanes_in = None
         if state is not None:
             lanes_in = state_to_lanes(
-                state, n_chunks, self.vw, packed.max_v, self.dtype
+                state, n_chunks, packed.vw, packed.max_v, self.dtype
             )
-        _, lanes, _ = self._launch(packed, n0, n0 + frames, lanes_in)
+        _, lanes, _ = self._launch(packed, n0, n0 + frames, lanes_in, True)
         return lanes_to_state(
             lanes, n0 + frames, job.batch, job.body.n_vertices, packed.max_v
         )
