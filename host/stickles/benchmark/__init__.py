@@ -1,0 +1,51 @@
+"""Throughput of the engines (`stickles bench`) and the machine's limit.
+
+* `run_bench`: stickle-frames per second for each engine and batch size, every
+  engine measured interleaved in one process (for each repeat, for each batch,
+  for each engine) so that their ratios hold on a noisy machine. The first run
+  of each (engine, batch) and the build are excluded and reported apart.
+* `flop_model`, `hull_statistics`, `nominal_peak`: the kernel's arithmetic per
+  stickle-frame, counted from kernels/stickleworld.cl, against the CPU's
+  nominal peak.
+* `run_scaling`: cost against batch size, frames, NS and contacts, and the host
+  overhead of a generation.
+
+Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
+`numba` (float64), `numba-f32`. The numba peer lives in bench/peers/ of a source
+checkout (numba is a bench extra).
+"""
+
+from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES
+from .engines import frames_timed, make_bencher, paper_genomes, parse_engine
+from .flops import flop_model, hull_statistics, machine_limit
+from .machine import nominal_peak
+from .output import bench_table, limit_lines, main, scaling_main, scaling_tables
+from .plotting import plot_throughput
+from .runner import run_bench
+from .scaling import contact_cases, flat_body, host_overhead, run_scaling
+
+__all__ = [
+    "BATCHES",
+    "BUDGET",
+    "ENGINES",
+    "MIN_FRAMES",
+    "bench_table",
+    "contact_cases",
+    "flat_body",
+    "flop_model",
+    "frames_timed",
+    "host_overhead",
+    "hull_statistics",
+    "limit_lines",
+    "machine_limit",
+    "main",
+    "make_bencher",
+    "nominal_peak",
+    "paper_genomes",
+    "parse_engine",
+    "plot_throughput",
+    "run_bench",
+    "run_scaling",
+    "scaling_main",
+    "scaling_tables",
+]

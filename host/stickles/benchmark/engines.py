@@ -1,0 +1,129 @@
+"""Engines under test: names, construction (compile excluded) and timing."""
+
+import functools
+import importlib.util
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..body import Body
+from ..engines.base import Job
+from ..errors import StickleError
+from ..world import World
+from .common import BUDGET, MIN_FRAMES, PAPER_AMPLITUDE
+
+
+def parse_engine(name: str) -> tuple[str, str]:
+    """(kind, precision) of an engine name such as `opencl-f32` or `numba`."""
+    kind, _, suffix = name.partition("-")
+    default = "float32" if kind == "opencl" else "float64"
+    precision = {"": default, "f32": "float32", "f64": "float64"}.get(suffix)
+    if kind not in ("opencl", "numpy", "numba") or precision is None:
+        raise StickleError(
+            f"unknown bench engine {name!r}: use opencl-f32, opencl-f64, numpy, "
+            "numpy-f32, numba or numba-f32"
+        )
+    return kind, precision
+
+
+FAST = "-fast"  # suffix of an opencl engine name: contraction, native sqrt
+
+
+@functools.cache
+def numba_peer():
+    """The numba peer module (bench/peers/numba_peer.py of a source checkout)."""
+    if importlib.util.find_spec("numba") is None:
+        raise StickleError("numba is not importable: pip install 'stickles[bench]'")
+    where = Path("bench") / "peers" / "numba_peer.py"
+    found = [
+        p / where
+        for p in (Path(__file__).resolve().parents[3], Path.cwd())
+        if (p / where).is_file()
+    ]
+    if not found:
+        raise StickleError(
+            "the numba peer ships in bench/peers/ of a source checkout, "
+            "not in the wheel: run the bench from a checkout"
+        )
+    path = found[0]
+    spec = importlib.util.spec_from_file_location("stickles_numba_peer", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@dataclass
+class Bencher:
+    """One engine under test; `run` times one evaluation."""
+
+    name: str
+    kind: str
+    precision: str
+    engine: object
+    build_seconds: float = 0.0
+
+    def run(self, job: Job) -> tuple[float, float | None, float | None, float]:
+        """(wall, kernel, engine host, CPU) seconds of one evaluation; kernel
+        and host (packing, transfers, launch) only for OpenCL; CPU: the
+        process's user + system time over all its threads."""
+        c0, t0 = cpu_seconds(), time.perf_counter()
+        self.engine.evaluate(job)
+        wall, cpu = time.perf_counter() - t0, cpu_seconds() - c0
+        if self.kind != "opencl":
+            return wall, None, None, cpu
+        e = self.engine
+        return wall, e.last_kernel_seconds, e.last_host_seconds, cpu
+
+
+def cpu_seconds() -> float:
+    """CPU seconds of this process, all threads (user + system)."""
+    return time.process_time()
+
+
+def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Bencher:
+    """An engine by bench name, built (compiled) on a tiny job whose time is
+    `build_seconds`. options: OpenCL `vw`, `local_size`, `device`."""
+    fast = name.endswith(FAST)  # the fast-math build: what exactness costs
+    kind, precision = parse_engine(name.removesuffix(FAST) if fast else name)
+    if fast and kind != "opencl":
+        raise StickleError(f"{name!r}: only the opencl engines have a {FAST} build")
+    if kind == "opencl":
+        from .engines.opencl import OpenCLEngine
+
+        engine = OpenCLEngine(precision, fast_math=fast, **options)
+    elif kind == "numpy":
+        from .engines.reference import ReferenceEngine
+
+        engine = ReferenceEngine(precision)
+    else:
+        engine = numba_peer().NumbaEngine(precision)
+    bencher = Bencher(name, kind, precision, engine)
+    tiny = Job(paper_genomes(2, body, ns, 0), body, world.with_frames(1))
+    bencher.build_seconds = bencher.run(tiny)[0]
+    return bencher
+
+
+def paper_genomes(batch: int, body: Body, ns: int, seed: int) -> np.ndarray:
+    """(batch, n_dof, ns, 2) paper-like genomes: amplitudes uniform in
+    [-0.15, 0.15], phases uniform in [0, 1), from `default_rng(seed)`."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-PAPER_AMPLITUDE, PAPER_AMPLITUDE, (batch, body.n_dof, ns))
+    phi = rng.uniform(0.0, 1.0, (batch, body.n_dof, ns))
+    return np.stack([a, phi], axis=-1)
+
+
+def frames_timed(kind: str, batch: int, frames: int) -> int:
+    """Frames a timed run of `kind` simulates at `batch` (see BUDGET)."""
+    if kind not in BUDGET:
+        return frames
+    return min(frames, max(MIN_FRAMES, BUDGET[kind] // batch))
+
+
+def summary(values: Iterable[float]) -> dict[str, float]:
+    """median, min, max, q1, q3 of `values`."""
+    v = np.asarray(list(values), dtype=np.float64)
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return {"median": med, "min": v.min(), "max": v.max(), "q1": q1, "q3": q3}

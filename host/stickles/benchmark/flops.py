@@ -1,0 +1,116 @@
+"""The kernel's flops per stickle-frame by construction, and the achieved
+fraction of the nominal peak."""
+
+import numpy as np
+
+from ..body import Body
+from ..engines.base import Job
+from ..numerics import SINCOS_TERMS
+from ..tables import body_tables
+from .common import SAMPLE
+from .engines import paper_genomes
+from .machine import nominal_peak
+
+
+def hull_statistics(engine, job: Job) -> dict:
+    """Per chunk of `engine.vw` lanes and frame, from a run frame by frame:
+    contact slots filled, slot pairs visited and whether any lane falls (the
+    kernel's topple() compaction), and per lane the same for comparison.
+
+    Contacts are those at the end of each frame (exact where nothing falls);
+    a lane falls in frame n when its R changes. job.batch must be a multiple of
+    engine.vw (no padding lanes).
+    """
+    vw = engine.vw
+    state = engine.initial_state(job)
+    slots, pairs, falls, lane_pairs, lane_falls = [], [], [], [], []
+    for _ in range(job.world.frames):
+        nxt = engine.advance(job, state, 1)
+        fell = (nxt.R != state.R).any(axis=(1, 2)).reshape(-1, vw)
+        c = nxt.contact.reshape(-1, vw, nxt.contact.shape[1])  # (chunk, lane, v)
+        cnt = c.sum(axis=2)
+        top = cnt.max(axis=1)
+        slots.append(c.any(axis=1).sum(axis=1))
+        pairs.append(top * (top + 1) / 2)
+        falls.append(fell.any(axis=1))
+        lane_pairs.append(cnt * (cnt + 1) / 2)
+        lane_falls.append(fell)
+        state = nxt
+    return {
+        "vw": vw,
+        "sample": job.batch,
+        "slots": float(np.mean(slots)),
+        "pairs": float(np.mean(pairs)),
+        "falls": float(np.mean(falls)),
+        "lane_pairs": float(np.mean(lane_pairs)),
+        "lane_falls": float(np.mean(lane_falls)),
+    }
+
+
+def flop_model(
+    body: Body,
+    ns: int,
+    precision: str,
+    rotation: bool,
+    pairs: float = 0.0,
+    slots: float = 0.0,
+    falls: float = 0.0,
+) -> dict[str, float]:
+    """Floating-point operations (+ - * / sqrt) per stickle-frame of the kernel
+    by section of kernels/stickleworld.cl, as vector instructions per chunk and
+    frame (each lane of a vector op counts once).
+
+    pairs, slots: hull slot pairs visited and slots filled per chunk-frame;
+    falls: fraction of chunk-frames where some lane falls (hull_statistics).
+    Compares, selects, min/max and negations are not counted.
+    """
+    t = body_tables(body, precision)
+    nd, nb, nv = body.n_dof, len(t.parent), t.n_vertices
+    m = SINCOS_TERMS[precision]
+    sincos = 12 + 4 * m  # quadrant 3, reduction 4, z 1, sin 2(m-1)+3, cos 2m+3
+    out = {
+        "controller": nd * (4 * ns + 4),  # F: 2 mul 2 add per sine; theta 4
+        "joint sincos": nd * sincos,
+        "joint rotations": nd * 18,  # 3 rows x (4 mul, 2 add)
+        "bone points": 18 * (nb + int(t.has_offset.sum())),  # 3 x (3 mul 3 add)
+        "friction": 7 * nv + 4,
+        "contacts": nv,
+        "remember": 3 * nv,
+    }
+    if rotation:
+        out |= {
+            "centre of mass": 9 * nb + 2 * nv,
+            "hull scan": 16 * pairs + slots,  # per pair: 7 mul, 8 add/sub, 1 div
+            "balance test": 6 + 5 * slots,
+            "fall": falls * (97 + 4 * m + 15 * nv),
+            "contacts again": nv,
+        }
+    out["total"] = sum(out.values())
+    return out
+
+
+def machine_limit(benchers, results, body, world, ns, seed, peak=None) -> dict:
+    """Flops per stickle-frame of each OpenCL engine, GFLOP/s at each batch
+    (kernel time) and the fraction of the nominal peak of its precision
+    (peak: overrides of nominal_peak's factors)."""
+    peak = nominal_peak(**(peak or {}))
+    out = {"peak": peak, "engines": {}}
+    for e in benchers:
+        if e.kind != "opencl":
+            continue
+        sample = -(-SAMPLE // e.engine.vw) * e.engine.vw
+        job = Job(paper_genomes(sample, body, ns, seed), body, world)
+        stats = hull_statistics(e.engine, job) if world.rotation else {}
+        model = flop_model(body, ns, e.precision, world.rotation, **hull_summary(stats))
+        top = peak["gflops_fp32" if e.precision == "float32" else "gflops_fp64"]
+        rows = []
+        for r in results:
+            if r["engine"] == e.name:
+                gf = model["total"] * r["kernel_msfps"]["median"] / 1e3
+                rows.append({"batch": r["batch"], "gflops": gf, "of_peak": gf / top})
+        out["engines"][e.name] = {"hull": stats, "flops": model, "by_batch": rows}
+    return out
+
+
+def hull_summary(stats: dict) -> dict:
+    return {k: stats.get(k, 0.0) for k in ("pairs", "slots", "falls")}

@@ -1,0 +1,181 @@
+"""Tables, plots and the `stickles bench` entry points."""
+
+from collections.abc import Iterable
+from pathlib import Path
+
+from .common import BATCHES, ENGINES
+from .runner import run_bench
+from .scaling import run_scaling
+
+
+def bench_table(report: dict):
+    """The rich table of a `run_bench` report."""
+    from rich.table import Table
+
+    table = Table(title="M stickle-frames/s (median over repeats; spread min-max)")
+    cols = ("engine", "batch", "frames", "wall", "spread", "kernel", "per CPU-s")
+    for col in (*cols, "x numpy"):
+        table.add_column(col, justify="left" if col == "engine" else "right")
+    for r in report["results"]:
+        s = r["msfps"]
+        kernel = r.get("kernel_msfps", {}).get("median")
+        table.add_row(
+            r["engine"],
+            str(r["batch"]),
+            str(r["frames_timed"]),
+            f"{s['median']:.3g}",
+            f"{s['min']:.3g}-{s['max']:.3g}",
+            "" if kernel is None else f"{kernel:.3g}",
+            f"{r['cpu_msfps']['median']:.3g}",
+            f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
+        )
+    return table
+
+
+def limit_lines(report: dict) -> list[str]:
+    """The machine-limit summary of a `run_bench` report, line by line."""
+    lim = report["limit"]
+    peak = lim["peak"]
+    lines = [
+        f"nominal peak {peak['gflops_fp32']:.1f} GFLOP/s fp32 "
+        f"({peak['gflops_fp64']:.1f} fp64) = "
+        + " x ".join(
+            f"{k} {v['value']:g} ({v['source']})" for k, v in peak["factors"].items()
+        )
+        + " x 2 (FMA)"
+    ]
+    for name, e in lim["engines"].items():
+        h = e["hull"]
+        hull = (
+            f"; hull per chunk-frame: {h['pairs']:.1f} pairs, {h['slots']:.1f} "
+            f"slots, falls {h['falls']:.2f} (VW {h['vw']})"
+            if h
+            else ""
+        )
+        lines.append(f"{name}: {e['flops']['total']:.0f} flops/stickle-frame{hull}")
+        for row in e["by_batch"]:
+            lines.append(
+                f"  batch {row['batch']}: {row['gflops']:.2f} GFLOP/s, "
+                f"{100 * row['of_peak']:.1f}% of nominal peak"
+            )
+    return lines
+
+
+def main(
+    batches: Iterable[int] = BATCHES,
+    frames: int = 900,
+    engines: Iterable[str] = ENGINES,
+    repeat: int = 5,
+    ns: int = 3,
+    world: str = "rotating",
+    body: str = "stickle",
+    json_path: str | Path | None = None,
+    plot_path: str | Path | None = None,
+    quiet: bool = False,
+    peak: dict | None = None,
+) -> dict:
+    """`stickles bench`: run_bench with progress, then the table and limit.
+
+    peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}."""
+    from rich.console import Console
+
+    console = Console()
+    progress = None if quiet else (lambda msg: console.log(msg))
+    report = run_bench(
+        batches, frames, engines, repeat, ns, world, body, json_path, plot_path,
+        progress, peak=peak,
+    )  # fmt: skip
+    m = report["machine"]
+    console.print(
+        f"{m['cpu']} ({m['cores']} cores); {m.get('device', 'no OpenCL device')} "
+        f"{m.get('platform_version', '')}; load average before "
+        f"{report['load_average']['before'][0]:.2f}, after "
+        f"{report['load_average']['after'][0]:.2f}"
+    )
+    console.print(bench_table(report))
+    slow = sorted(
+        {r["engine"] for r in report["results"] if r["frames_timed"] < frames}
+    )
+    if slow:
+        console.print(
+            f"{', '.join(slow)}: timed on fewer frames (column 'frames'); the "
+            "cost is linear in frames"
+        )
+    for line in limit_lines(report):
+        console.print(line)
+    return report
+
+
+def scaling_tables(report: dict) -> list:
+    """Rich tables of a `run_scaling` report."""
+    from rich.table import Table
+
+    def table(title, key, rows, extra=()):
+        t = Table(title=title)
+        for col in (key, "wall M/s", "kernel M/s", "per CPU-s", *extra):
+            t.add_column(col, justify="right")
+        for r in rows:
+            cells = [str(r[key])] + [
+                f"{r[k]:.3g}" for k in ("msfps", "kernel_msfps", "cpu_msfps")
+            ]
+            cells += [_cell(r, c) for c in extra]
+            t.add_row(*cells)
+        return t
+
+    fr = report["frames"]
+    frames = table("seconds against frames (batch 1024)", "frames", fr["rows"])
+    frames.caption = (
+        f"kernel: {1e3 * fr['seconds_per_frame']:.3f} ms per frame, "
+        f"intercept {1e3 * fr['intercept_seconds']:.1f} ms"
+    )
+    host = Table(title="host overhead of a generation")
+    for col in ("batch", "wall s", "kernel s", "GA s", "engine host s", "outside"):
+        host.add_column(col, justify="right")
+    for h in report["host_overhead"]:
+        host.add_row(
+            str(h["batch"]),
+            f"{h['wall_seconds']:.4f}",
+            f"{h['kernel_seconds']:.4f}",
+            f"{h['ga_seconds']:.4f}" if h["ga"] else "no stickles.ga",
+            f"{h['engine_host_seconds']:.4f}",
+            f"{100 * h['outside_kernel']:.1f}%",
+        )
+    return [
+        table("throughput against batch size", "batch", report["batch"]),
+        frames,
+        table("against NS (batch 4096)", "ns", report["ns"], ("flops", "gflops")),
+        table(
+            "against contacts (batch 4096)",
+            "case",
+            report["contacts"],
+            ("pairs", "falls", "flops", "gflops"),
+        ),
+        host,
+    ]
+
+
+def _cell(row: dict, col: str) -> str:
+    if col in ("pairs", "falls"):
+        value = row.get("hull", {}).get(col)
+    else:
+        value = row.get(col)
+    return "" if value is None else f"{value:.3g}"
+
+
+def scaling_main(
+    engine: str = "opencl-f32",
+    body: str = "stickle",
+    ns: int = 3,
+    repeat: int = 3,
+    json_path: str | Path | None = None,
+    quiet: bool = False,
+) -> dict:
+    """run_scaling with progress, then its tables."""
+    from rich.console import Console
+
+    console = Console()
+    progress = None if quiet else (lambda msg: console.log(msg))
+    report = run_scaling(engine, body, ns, repeat, json_path, progress)
+    for t in scaling_tables(report):
+        console.print(t)
+    return report

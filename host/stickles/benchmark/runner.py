@@ -1,0 +1,153 @@
+"""The interleaved throughput bench (`run_bench`)."""
+
+import json
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..body import load_body
+from ..engines.base import Job
+from ..errors import StickleError
+from ..world import load_world
+from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES, Progress
+from .engines import Bencher, frames_timed, make_bencher, paper_genomes, summary
+from .flops import machine_limit
+from .machine import machine_info
+from .plotting import plot_throughput
+
+
+@dataclass
+class _Cell:
+    """Samples of one (engine, batch)."""
+
+    frames: int
+    first: float = 0.0
+    wall: list[float] = field(default_factory=list)
+    kernel: list[float] = field(default_factory=list)
+    host: list[float] = field(default_factory=list)
+    cpu: list[float] = field(default_factory=list)
+
+
+def _measure(benchers, batches, frames, repeat, body, world, ns, seed, say):
+    """Interleaved timings: {(engine, batch): _Cell}; round 0 is the first run."""
+    genomes = {b: paper_genomes(b, body, ns, seed + b) for b in batches}
+    cells = {
+        (e.name, b): _Cell(frames_timed(e.kind, b, frames))
+        for e in benchers
+        for b in batches
+    }
+    for r in range(repeat + 1):
+        for b in batches:
+            for e in benchers:
+                cell = cells[e.name, b]
+                job = Job(genomes[b], body, world.with_frames(cell.frames))
+                say(f"round {r}/{repeat} batch {b} {e.name} ({cell.frames} frames)")
+                wall, kernel, host, cpu = e.run(job)
+                if r == 0:
+                    cell.first = wall
+                    continue
+                cell.wall.append(wall)
+                cell.cpu.append(cpu)
+                if kernel is not None:
+                    cell.kernel.append(kernel)
+                    cell.host.append(host)
+    return cells
+
+
+def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
+    sf = batch * cell.frames / 1e6
+    out = {
+        "engine": e.name,
+        "precision": e.precision,
+        "batch": batch,
+        "frames_timed": cell.frames,
+        "first_seconds": cell.first,
+        "build_seconds": e.build_seconds,
+        "wall_seconds": summary(cell.wall),
+        "msfps": summary(sf / w for w in cell.wall),
+        "cpu_msfps": summary(sf / c for c in cell.cpu),
+    }
+    if cell.kernel:
+        out["kernel_seconds"] = summary(cell.kernel)
+        out["host_seconds"] = summary(cell.host)
+        out["kernel_msfps"] = summary(sf / k for k in cell.kernel)
+    return out
+
+
+def _ratios(results: list[dict]) -> None:
+    """Add each result's median-throughput ratio to numpy at the same batch."""
+    numpy = {
+        r["batch"]: r["msfps"]["median"] for r in results if r["engine"] == "numpy"
+    }
+    for r in results:
+        if r["batch"] in numpy:
+            r["ratio_to_numpy"] = r["msfps"]["median"] / numpy[r["batch"]]
+
+
+def run_bench(
+    batches: Iterable[int] = BATCHES,
+    frames: int = 900,
+    engines: Iterable[str] = ENGINES,
+    repeat: int = 5,
+    ns: int = 3,
+    world: str = "rotating",
+    body: str = "stickle",
+    json_path: str | Path | None = None,
+    plot_path: str | Path | None = None,
+    progress: Progress = None,
+    seed: int = 0,
+    peak: dict | None = None,
+) -> dict:
+    """Throughput of every engine at every batch size; returns the report.
+
+    The report (also written to `json_path`) holds the machine, the settings,
+    per (engine, batch) the wall time, throughput in M stickle-frames/s
+    (median, min, max, quartiles over `repeat` runs), for OpenCL the kernel's
+    own time from its profiling events, and the machine's limit. peak:
+    overrides of `nominal_peak`'s factors (cores, simd_lanes, fma_units, ghz).
+    """
+    say = progress or (lambda msg: None)
+    batches, engines = [int(b) for b in batches], list(engines)
+    if repeat < 1 or frames < 1 or not batches or min(batches) < 1:
+        raise StickleError("bench needs repeat >= 1, frames >= 1 and batches >= 1")
+    bd, wd = load_body(body), load_world(world).with_frames(frames)
+    load_before = os.getloadavg()
+    say("building " + ", ".join(engines))
+    benchers = [make_bencher(n, bd, wd, ns) for n in engines]
+    cells = _measure(benchers, batches, frames, repeat, bd, wd, ns, seed, say)
+    results = [_result(e, b, cells[e.name, b]) for b in batches for e in benchers]
+    _ratios(results)
+    report = {
+        "machine": machine_info(benchers),
+        "load_average": {"before": load_before, "after": os.getloadavg()},
+        "settings": {
+            "batches": batches,
+            "frames": frames,
+            "engines": engines,
+            "repeat": repeat,
+            "ns": ns,
+            "world": world,
+            "body": body,
+            "seed": seed,
+            "genomes": "amplitudes uniform [-0.15, 0.15], phases uniform [0, 1)",
+            "frames_rule": f"numpy and numba time at most {BUDGET} stickle-frames "
+            f"per run (never under {MIN_FRAMES} frames); see frames_timed",
+        },
+        "results": results,
+    }
+    say("machine limit: recording hull statistics")
+    report["limit"] = machine_limit(benchers, results, bd, wd, ns, seed, peak)
+    if json_path:
+        Path(json_path).write_text(json.dumps(report, indent=1, default=jsonable))
+    if plot_path:
+        plot_throughput(report, plot_path)
+    return report
+
+
+def jsonable(x):
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON: {type(x)}")

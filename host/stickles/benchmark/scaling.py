@@ -1,0 +1,224 @@
+"""How cost grows: batch, frames, NS, contacts; and host overhead."""
+
+import importlib.util
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..body import Body, load_body, parse_body
+from ..engines.base import Job
+from ..world import load_world
+from .common import PAPER_AMPLITUDE, SAMPLE, Progress
+from .engines import Bencher, make_bencher, paper_genomes
+from .flops import flop_model, hull_statistics, hull_summary
+from .machine import machine_info
+from .runner import jsonable
+
+
+def _throughput(bencher: Bencher, job: Job, repeat: int) -> dict:
+    """Median wall and kernel seconds and M stickle-frames/s over `repeat`
+    runs after one untimed run."""
+    bencher.run(job)
+    runs = [bencher.run(job) for _ in range(repeat)]
+    wall = float(np.median([r[0] for r in runs]))
+    cpu = float(np.median([r[3] for r in runs]))
+    sf = job.batch * job.world.frames / 1e6
+    out = {"wall_seconds": wall, "msfps": sf / wall, "cpu_msfps": sf / cpu}
+    if runs[0][1] is not None:
+        kernel = float(np.median([r[1] for r in runs]))
+        out["kernel_seconds"] = kernel
+        out["kernel_msfps"] = sf / kernel
+    return out
+
+
+def scaling_batch(bencher, body, world, ns, batches, repeat, say) -> list[dict]:
+    """Throughput against batch size: where the device fills up."""
+    rows = []
+    for b in batches:
+        say(f"batch {b}")
+        job = Job(paper_genomes(b, body, ns, b), body, world)
+        rows.append({"batch": b} | _throughput(bencher, job, repeat))
+    return rows
+
+
+def scaling_frames(bencher, body, world, ns, batch, frames, repeat, say):
+    """Seconds against frames at one batch, with a least-squares line."""
+    g = paper_genomes(batch, body, ns, 0)
+    rows = []
+    for f in frames:
+        say(f"frames {f}")
+        job = Job(g, body, world.with_frames(f))
+        rows.append({"frames": f} | _throughput(bencher, job, repeat))
+    key = "kernel_seconds" if "kernel_seconds" in rows[0] else "wall_seconds"
+    slope, icpt = np.polyfit(frames, [r[key] for r in rows], 1)
+    return {"rows": rows, "seconds_per_frame": slope, "intercept_seconds": icpt}
+
+
+def scaling_ns(bencher, body, world, batch, values, repeat, say) -> list[dict]:
+    """Throughput and modelled flops against NS (sines per joint)."""
+    rows = []
+    for ns in values:
+        say(f"NS {ns}")
+        job = Job(paper_genomes(batch, body, ns, ns), body, world)
+        row = {"ns": ns} | _throughput(bencher, job, repeat)
+        rows.append(row | _limit_of(bencher, job, row))
+    return rows
+
+
+def _limit_of(bencher, job, row) -> dict:
+    """flops per stickle-frame (from a SAMPLE-stickle slice) and GFLOP/s."""
+    if bencher.kind != "opencl":
+        return {}
+    sample = min(job.batch, -(-SAMPLE // bencher.engine.vw) * bencher.engine.vw)
+    part = Job(job.genomes[:sample], job.body, job.world)
+    stats = hull_statistics(bencher.engine, part) if job.world.rotation else {}
+    rotation = job.world.rotation
+    flops = flop_model(
+        job.body, job.ns, bencher.precision, rotation, **hull_summary(stats)
+    )
+    gf = flops["total"] * row["kernel_msfps"] / 1e3
+    return {"flops": flops["total"], "gflops": gf, "hull": stats}
+
+
+def flat_body() -> Body:
+    """The stickle lying on its back: every direction and offset turned by
+    -90 degrees about y (z up becomes x forward), so that all 15 vertices lie
+    on the ground at the neutral pose."""
+    from .resources import resolve_named
+    from .tomlio import read_toml
+
+    path = resolve_named("bodies", "stickle")
+    table = read_toml(path)
+    for bone in table["bone"]:
+        for key in ("direction", "offset"):
+            if key in bone:
+                x, y, z = bone[key]
+                bone[key] = [z, y, -x]
+    table["name"] = "flat"
+    return parse_body(table, path)
+
+
+def contact_cases(body: Body, ns: int, batch: int) -> list[tuple[str, Job]]:
+    """Worlds and genomes from few to many contacts (docs/performance.md)."""
+    rotating = load_world("rotating")
+    locked = load_world("torso-locked")
+    paper = paper_genomes(batch, body, ns, 0)
+    zero = np.zeros_like(paper)
+    wild = paper.copy()
+    wild[..., 0] = np.random.default_rng(1).uniform(-1, 1, paper.shape[:3])
+    flat = flat_body()
+    return [
+        ("torso-locked, paper genomes (no toppling)", Job(paper, body, locked)),
+        ("rotating, zero genome (stands on 2 feet)", Job(zero, body, rotating)),
+        ("rotating, paper genomes", Job(paper, body, rotating)),
+        ("rotating, amplitudes in [-1, 1] (flailing)", Job(wild, body, rotating)),
+        (
+            "rotating, flat body (15 contacts, lies still)",
+            Job(np.zeros((batch, flat.n_dof, ns, 2)), flat, rotating),
+        ),
+    ]
+
+
+def scaling_contacts(bencher, body, ns, batch, repeat, say) -> list[dict]:
+    """Throughput against the number of contacts (see contact_cases)."""
+    rows = []
+    for label, job in contact_cases(body, ns, batch):
+        say(label)
+        row = {"case": label} | _throughput(bencher, job, repeat)
+        rows.append(row | _limit_of(bencher, job, row))
+    return rows
+
+
+def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
+    """Share of a generation's wall time outside the kernel.
+
+    A generation evaluates `batch` stickles (populations of 32, the paper's
+    2 x 4^2 children) and, where `stickles.ga` exists, selects, breeds and
+    mutates each population for the next; without it only the engine's share
+    (packing, transfers, launch) is measured.
+    """
+    ga = _ga_module()
+    rng = np.random.default_rng(0)
+    genomes = paper_genomes(batch, body, ns, 0)
+    walls, kernels, hosts = [], [], []
+    for g in range(generations + 1):
+        say(f"generation {g} of {batch}")
+        t0 = time.perf_counter()
+        fitness = bencher.engine.evaluate(Job(genomes, body, world)).fitness
+        t1 = time.perf_counter()
+        if ga is not None:
+            genomes = _next_generation(ga, genomes, fitness, body, rng)
+        t2 = time.perf_counter()
+        if g:
+            walls.append(t2 - t0)
+            kernels.append(bencher.engine.last_kernel_seconds)
+            hosts.append(t2 - t1)
+    wall, kernel, ga_s = (float(np.median(x)) for x in (walls, kernels, hosts))
+    return {
+        "batch": batch,
+        "generations": generations,
+        "ga": ga is not None,
+        "wall_seconds": wall,
+        "kernel_seconds": kernel,
+        "ga_seconds": ga_s,
+        "engine_host_seconds": wall - kernel - ga_s,
+        "outside_kernel": (wall - kernel) / wall,
+    }
+
+
+def _ga_module():
+    """stickles.ga when it exists with select, breed and mutate, else None."""
+    if importlib.util.find_spec("stickles.ga") is None:
+        return None
+    ga = importlib.import_module("stickles.ga")
+    if all(hasattr(ga, f) for f in ("select", "breed", "mutate")):
+        return ga
+    return None
+
+
+def _next_generation(ga, genomes, fitness, body, rng, population=32, top_k=4):
+    """The paper's step for every population of 32: the best 4 breed 32
+    children, every child mutated by 0.15."""
+    out = np.empty_like(genomes)
+    for p0 in range(0, genomes.shape[0], population):
+        pop = genomes[p0 : p0 + population]
+        parents = pop[ga.select(fitness[p0 : p0 + population], top_k)]
+        children = ga.mutate(ga.breed(parents, body), rng, PAPER_AMPLITUDE)
+        out[p0 : p0 + population] = children[: pop.shape[0]]
+    return out
+
+
+def run_scaling(
+    engine: str = "opencl-f32",
+    body: str = "stickle",
+    ns: int = 3,
+    repeat: int = 3,
+    json_path: str | Path | None = None,
+    progress: Progress = None,
+) -> dict:
+    """All scaling measurements and the host overhead for one engine."""
+    say = progress or (lambda msg: None)
+    bd, world = load_body(body), load_world("rotating")
+    bencher = make_bencher(engine, bd, world, ns)
+    batches = tuple(2**k for k in range(15))
+    report = {
+        "engine": engine,
+        "machine": machine_info([bencher]),
+        "load_average_before": os.getloadavg(),
+        "batch": scaling_batch(bencher, bd, world, ns, batches, repeat, say),
+        "frames": scaling_frames(
+            bencher, bd, world, ns, 1024, (60, 120, 300, 900, 1800, 3600), repeat, say
+        ),
+        "ns": scaling_ns(bencher, bd, world, 4096, (2, 3, 4, 15), repeat, say),
+        "contacts": scaling_contacts(bencher, bd, ns, 4096, repeat, say),
+        "host_overhead": [
+            host_overhead(bencher, bd, world, ns, b, 5, say) for b in (32, 4096)
+        ],
+        "load_average_after": os.getloadavg(),
+    }
+    if json_path:
+        Path(json_path).write_text(json.dumps(report, indent=1, default=jsonable))
+    return report
