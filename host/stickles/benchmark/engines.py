@@ -91,11 +91,11 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
     if fast and kind != "opencl":
         raise StickleError(f"{name!r}: only the opencl engines have a {FAST} build")
     if kind == "opencl":
-        from .engines.opencl import OpenCLEngine
+        from ..engines.opencl import OpenCLEngine
 
         engine = OpenCLEngine(precision, fast_math=fast, **options)
     elif kind == "numpy":
-        from .engines.reference import ReferenceEngine
+        from ..engines.reference import ReferenceEngine
 
         engine = ReferenceEngine(precision)
     else:

@@ -87,8 +87,8 @@ def flat_body() -> Body:
     """The stickle lying on its back: every direction and offset turned by
     -90 degrees about y (z up becomes x forward), so that all 15 vertices lie
     on the ground at the neutral pose."""
-    from .resources import resolve_named
-    from .tomlio import read_toml
+    from ..resources import resolve_named
+    from ..tomlio import read_toml
 
     path = resolve_named("bodies", "stickle")
     table = read_toml(path)
