@@ -10,6 +10,7 @@ import functools
 import hashlib
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -240,7 +241,11 @@ class OpenCLEngine:
             src = (kernels_dir() / KERNEL_FILE).read_text()
             t0 = time.perf_counter()
             try:
-                prg = cl.Program(self.ctx, src).build(options=opts)
+                with warnings.catch_warnings():
+                    # a successful build's log holds only the compiler's notes on
+                    # loops it chose not to unroll; failures still raise below
+                    warnings.simplefilter("ignore", cl.CompilerWarning)
+                    prg = cl.Program(self.ctx, src).build(options=opts)
             except cl.Error as e:
                 raise StickleError(
                     f"building {KERNEL_FILE} for {self.device_name} failed.\n"
