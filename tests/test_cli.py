@@ -143,8 +143,8 @@ def test_ctrl_c_then_resume_from_the_command_line(tmp_path, capsys, small,
     real = driver.get_engine
     calls = []
 
-    def interrupting(*args):
-        engine = real(*args)
+    def interrupting(*args, **options):
+        engine = real(*args, **options)
         evaluate = engine.evaluate
 
         def flaky(job):
@@ -180,7 +180,7 @@ def test_the_default_engine_is_the_packages_default(tmp_path, capsys, small,
                                                     monkeypatch):
     real, asked = driver.get_engine, []
 
-    def spy(name, precision=None):
+    def spy(name, precision=None, device=None):
         asked.append(name)
         return real("numpy", precision)
 

@@ -97,8 +97,8 @@ def test_ctrl_c_during_an_evaluation_keeps_the_finished_generations(
     class Flaky:
         calls = 0
 
-        def __init__(self, *args):
-            self.engine = real(*args)
+        def __init__(self, *args, **options):
+            self.engine = real(*args, **options)
             self.precision = self.engine.precision
 
         def evaluate(self, job):

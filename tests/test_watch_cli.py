@@ -32,8 +32,7 @@ def test_replay_page_holds_the_chosen_generations(runs, capsys):
     assert code in (None, 0), err
     assert "warning" not in out
     html = page.read_text()
-    assert "http://" not in html and "https://" not in html.replace(
-        "http://www.w3.org", "")
+    assert "http://" not in html and "https://" not in html  # nothing to fetch
     with open_store(runs["a"]) as store:
         info = store.run()
         gens = store.generations(info.run_id)

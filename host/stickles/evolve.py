@@ -127,16 +127,12 @@ class Run:
         return stats
 
 
-def _options(device: str | None) -> dict[str, str]:
-    return {} if device is None else {"device": device}
-
-
 def engine_for(setup: Setup, device: str | None = None) -> tuple[Setup, Any]:
     """The setup's engine, and the setup with that engine's precision filled
     in (an experiment's precision None means the engine's default). device:
     an OpenCL device ('P:D' or a name substring) for the opencl engine."""
     exp = setup.experiment
-    engine = get_engine(exp.engine, exp.precision, **_options(device))
+    engine = get_engine(exp.engine, exp.precision, device=device)
     exp = dataclasses.replace(exp, precision=engine.precision)
     return dataclasses.replace(setup, experiment=exp), engine
 
@@ -278,7 +274,7 @@ def resume(
     with open_store(path) as store:
         run = Run.open(store)
         exp = run.setup.experiment
-        engine = get_engine(exp.engine, exp.precision, **_options(device))
+        engine = get_engine(exp.engine, exp.precision, device=device)
         total = exp.generations
         if run.done:
             console.print(f"run {folder}: all {total} generations are done")

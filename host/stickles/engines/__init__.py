@@ -15,8 +15,10 @@ DEFAULT_ENGINE = "opencl"
 def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **options):
     """An engine instance by name; an unknown name fails listing the valid ones.
 
-    options: engine-specific settings (the OpenCL engine takes `device`).
+    options: engine-specific settings (the OpenCL engine takes `device`); an
+    option given as None is left to the engine's default.
     """
+    options = {k: v for k, v in options.items() if v is not None}
     if name == "numpy":
         from .reference import ReferenceEngine
 
@@ -65,5 +67,12 @@ def evaluate(
     return get_engine(engine, precision).evaluate(Job(g, body, world, tuple(record)))
 
 
-__all__ = ["ENGINES", "Evaluation", "Job", "State", "default_precision", "evaluate",
-           "get_engine"]
+__all__ = [
+    "ENGINES",
+    "Evaluation",
+    "Job",
+    "State",
+    "default_precision",
+    "evaluate",
+    "get_engine",
+]

@@ -40,39 +40,39 @@ def _cl():
     return cl
 
 
-def list_devices() -> list[tuple[str, str]]:
-    """(spec, description) of every OpenCL device, spec as 'platform:device'."""
+def _devices() -> list[tuple[str, object]]:
+    """('P:D', device) of every OpenCL device; empty without a platform."""
     cl = _cl()
     try:
         platforms = cl.get_platforms()
     except cl.Error:
         return []
-    out = []
-    for pi, p in enumerate(platforms):
-        for di, d in enumerate(p.get_devices()):
-            out.append((f"{pi}:{di}", f"{d.name.strip()} ({p.name.strip()})"))
-    return out
-
-
-def select_device(spec: str | None = None):
-    """An OpenCL device: `spec` ('P:D' indices or a name substring), else
-    PYOPENCL_CTX, else PoCL's CPU device, else the first device."""
-    cl = _cl()
-    try:
-        platforms = cl.get_platforms()
-    except cl.Error:
-        platforms = []
-    devices = [
-        (pi, di, d)
+    return [
+        (f"{pi}:{di}", d)
         for pi, p in enumerate(platforms)
         for di, d in enumerate(p.get_devices())
     ]
+
+
+def list_devices() -> list[tuple[str, str]]:
+    """(spec, description) of every OpenCL device, spec as 'platform:device'."""
+    return [
+        (spec, f"{d.name.strip()} ({d.platform.name.strip()})")
+        for spec, d in _devices()
+    ]
+
+
+def select_device(spec: str | None = None):
+    """An OpenCL device: `spec` ('P:D' indices, 'P' for a platform's first
+    device, or a name substring), else PYOPENCL_CTX, else PoCL's CPU device,
+    else the first device."""
+    devices = _devices()
     if not devices:
         raise StickleError(_NO_PLATFORM)
     spec = spec if spec is not None else os.environ.get("PYOPENCL_CTX")
     if spec:
-        for pi, di, d in devices:
-            if spec in (f"{pi}:{di}", str(pi) if len(devices) == 1 else None):
+        for index, d in devices:
+            if spec in (index, index.removesuffix(":0")):
                 return d
             if (
                 spec.lower() in d.name.lower()
@@ -81,10 +81,10 @@ def select_device(spec: str | None = None):
                 return d
         known = "; ".join(f"{s} = {n}" for s, n in list_devices())
         raise StickleError(f"no OpenCL device matches {spec!r} (devices: {known})")
-    for _, _, d in devices:
+    for _, d in devices:
         if "portable computing language" in d.platform.name.lower():
             return d
-    return devices[0][2]
+    return devices[0][1]
 
 
 def _default_vw(device, precision: str) -> int:
@@ -146,15 +146,20 @@ def build_options(
         opts.append("-DSPEC_ITAB=" + ",".join(str(x) for x in topology))
     if ns is not None:
         opts.append(f"-DSPEC_NS={ns}")
-    k = constants(precision)
-    for name, value in sorted(k.items()):
-        opts.append(f"-D{name}={hex_literal(value, precision)}")
+    opts += _constant_defines(precision)
     if fast_math:
         opts += ["-DFAST_MATH", "-cl-fast-relaxed-math", "-cl-mad-enable"]
     else:
         opts.append("-cl-fp32-correctly-rounded-divide-sqrt")
     opts.append(f"-I{kernels_dir()}")
     return opts
+
+
+@functools.cache
+def _constant_defines(precision: str) -> list[str]:
+    """-D NAME=hex-literal for every constant of the numerical recipe."""
+    k = constants(precision)
+    return [f"-D{name}={hex_literal(v, precision)}" for name, v in sorted(k.items())]
 
 
 @dataclass

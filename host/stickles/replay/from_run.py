@@ -59,8 +59,7 @@ def run_scenes(
         gens = parse_generations(generations, store.generations(info.run_id))
         populations = [store.population(info.run_id, g) for g in gens]
     exp = setup.experiment
-    options = {} if device is None else {"device": device}
-    engine = get_engine(exp.engine, exp.precision, **options)
+    engine = get_engine(exp.engine, exp.precision, device=device)
     scenes, warnings = [], []
     for gen, (genomes, fitness) in zip(gens, populations, strict=True):
         order = np.argsort(-fitness, kind="stable")
@@ -73,8 +72,9 @@ def run_scenes(
                 f"generation {gen}: re-simulated scores differ from the stored ones "
                 f"by up to {worst:.3g} m (another engine, precision or device?)"
             )
-        scenes.append(Scene(f"generation {gen}", ev.vertices, ev.fitness,
-                            ids=np.asarray(keep)))
+        scenes.append(
+            Scene(f"generation {gen}", ev.vertices, ev.fitness, ids=np.asarray(keep))
+        )
     return setup, scenes, warnings
 
 
@@ -100,13 +100,17 @@ def replay_run(
     written = []
     if gif is None or out is not None:
         page = Path(out) if out is not None else folder / "replay.html"
-        build_page(scenes, setup.world, setup.body, page,
-                   title=f"stickles replay: {folder.name}")
+        build_page(
+            scenes,
+            setup.world,
+            setup.body,
+            page,
+            title=f"stickles replay: {folder.name}",
+        )
         written.append(page)
     if gif is not None:
         best = scenes[0].best_index() if follow else None
-        written.append(render_gif(scenes[0], setup.world, setup.body, gif,
-                                  follow=best))
+        written.append(render_gif(scenes[0], setup.world, setup.body, gif, follow=best))
     for f in written:
         console.print(f"wrote {f} ({f.stat().st_size / 1e6:.2f} MB)", soft_wrap=True)
     return written

@@ -144,8 +144,7 @@ def run_shard(
     (total: the most generations of any run).
     """
     t0 = time.perf_counter()
-    options = {} if spec.device is None else {"device": spec.device}
-    engine = get_engine(spec.engine, spec.precision, **options)
+    engine = get_engine(spec.engine, spec.precision, device=spec.device)
     collector = _Collector(spec.populations)
     bodies: dict[str, object] = {}  # one Body object per body: packed once a launch
     runs = []
