@@ -9,9 +9,11 @@
  *   chunks  per work-item: CH_* fields below
  *   itab    per body: n_bones, n_v, then per bone B_* fields, then per DOF axis
  *   rtab    per body: per bone offset[3], ldir[3], weight; per DOF neutral,
- *           up, down. Per world: cushion, gravity, dt, then S[n][k], C[n][k]
+ *           up, down. Per world: cushion, gravity, dt, lim (the joint step,
+ *           inf when unlimited), then S[n][k], C[n][k]
  *   coef    per chunk: A[dof][k], B[dof][k] interleaved as [dof][k][2]
- *   state   per chunk: p[3], R[3][3], w[MAX_V][3], contact[MAX_V], com0
+ *   state   per chunk: p[3], R[3][3], w[MAX_V][3], contact[MAX_V], com0,
+ *           theta[MAX_DOF]
  */
 #include "stickle_types.h"
 #include "stickle_sincos.h"
@@ -42,7 +44,8 @@
 #define ST_W 12
 #define ST_C (ST_W + 3 * MAX_V)
 #define ST_COM0 (ST_C + MAX_V)
-#define ST_LEN (ST_COM0 + 1)
+#define ST_TH (ST_COM0 + 1)
+#define ST_LEN (ST_TH + MAX_DOF)
 
 /* SPEC_ITAB: a body topology known at build time (every chunk of the launch
  * shares it), so that loops unroll and private arrays stay in registers. */
@@ -63,11 +66,13 @@ typedef struct {
     int nb, nv;
 } body_t;
 
-/* Vertex offsets r (3 x MAX_V) for the joint angles at frame n, from R. */
+/* Joint angles th at frame n (each moves toward the controller's target by
+ * at most lim; at the first frame it is the target), then the vertex offsets r
+ * (3 x MAX_V) of that pose, from R. */
 INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
-                 __global const REAL *tab, int ns_stride, int n,
-                 const realv R[9], realv rx[MAX_V], realv ry[MAX_V],
-                 realv rz[MAX_V])
+                 __global const REAL *tab, int ns_stride, int n, int first,
+                 REAL lim, realv th[MAX_DOF], const realv R[9], realv rx[MAX_V],
+                 realv ry[MAX_V], realv rz[MAX_V])
 {
     realv fr[MAX_BONES][9]; /* bone frames, column-major: fr[b][3 * col + row] */
     __global const REAL *row = tab + 2 * ns_stride * n;
@@ -113,10 +118,16 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
                 const realv Fp = MAXV(F, ZERO);
                 const realv Fn = MAXV(-F, ZERO);
                 __global const REAL *D = b->dr + 3 * j;
-                const realv th = ((realv)(D[0]) + Fp * (realv)(D[1]))
-                                 - Fn * (realv)(D[2]);
+                const realv tgt = ((realv)(D[0]) + Fp * (realv)(D[1]))
+                                  - Fn * (realv)(D[2]);
+                /* the actuator: follow the target at most lim a frame */
+                const realv d = tgt - th[j];
+                const realv lv = (realv)(lim);
+                th[j] = first ? tgt
+                              : ((d > lv) ? th[j] + lv
+                                          : ((d < -lv) ? th[j] - lv : tgt));
                 realv sn, cs;
-                stickle_sincos(th, &sn, &cs);
+                stickle_sincos(th[j], &sn, &cs);
                 const int ax = b->axis[j];
                 const int i1 = ax == 0 ? 1 : (ax == 1 ? 2 : 0);
                 const int i2 = ax == 0 ? 2 : (ax == 1 ? 0 : 1);
@@ -340,8 +351,8 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     b.br = rtab + ch[CH_RBODY];
     b.dr = b.br + B_REALS * b.nb;
     __global const REAL *wt = rtab + ch[CH_WORLD];
-    const REAL cushion = wt[0], gravity = wt[1], dt = wt[2];
-    __global const REAL *tab = wt + 3;
+    const REAL cushion = wt[0], gravity = wt[1], dt = wt[2], lim = wt[3];
+    __global const REAL *tab = wt + 4;
 #if defined(SPEC_NS)
     const int ns = SPEC_NS, ns_stride = SPEC_NS;
 #else
@@ -354,7 +365,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     __global REAL *rc = rec + (size_t)(ch[CH_REC] < 0 ? 0 : ch[CH_REC]) * VW;
     const int nv = b.nv;
 
-    realv p[3], R[9], wx[MAX_V], wy[MAX_V], wz[MAX_V];
+    realv p[3], R[9], wx[MAX_V], wy[MAX_V], wz[MAX_V], th[MAX_DOF];
     realv rx[MAX_V], ry[MAX_V], rz[MAX_V];
     maskv C[MAX_V];
     realv com0;
@@ -364,7 +375,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             R[k] = (k % 4 == 0) ? ONE : ZERO;
         p[0] = ZERO;
         p[1] = ZERO;
-        pose(&b, g, ns, tab, ns_stride, 0, R, rx, ry, rz);
+        pose(&b, g, ns, tab, ns_stride, 0, 1, lim, th, R, rx, ry, rz);
         p[2] = snap(nv, rz);
         contacts(nv, p[2], rz, cushion, C);
         place(nv, p, rx, ry, rz, wx, wy, wz);
@@ -384,13 +395,16 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             C[v] = VLOAD(st, ST_C + v) > ZERO;
         }
         com0 = VLOAD(st, ST_COM0);
+        UNROLL
+        for (int j = 0; j < MAX_DOF; j++)
+            th[j] = VLOAD(st, ST_TH + j);
     }
     const int recording = ch[CH_REC] >= 0;
     if (recording && !load)
         record_frame(rc, nv, wx, wy, wz, C);
 
     for (int n = n0 + 1; n <= last; n++) {
-        pose(&b, g, ns, tab, ns_stride, n, R, rx, ry, rz);
+        pose(&b, g, ns, tab, ns_stride, n, 0, lim, th, R, rx, ry, rz);
         /* friction: mean slip of the previous contacts */
         realv cnt = ZERO, sx = ZERO, sy = ZERO;
         UNROLL
@@ -429,5 +443,8 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         VSTORE(MASK_TO_REAL(C[v]), st, ST_C + v);
     }
     VSTORE(com0, st, ST_COM0);
+    UNROLL
+    for (int j = 0; j < MAX_DOF; j++)
+        VSTORE(th[j], st, ST_TH + j);
     VSTORE(com_x(&b, wx) - com0, fitness, gid);
 }

@@ -15,6 +15,7 @@ import numpy as np
 from stickles.body import Body
 from stickles.engines.base import Job, State
 from stickles.numerics import dtype_of
+from stickles.tables import joint_targets
 from stickles.world import World
 
 # Tolerances per working precision, with the worst case measured on the numpy
@@ -97,6 +98,7 @@ def tilted_state(job: Job, precision: str, R: np.ndarray, pxy=(0.0, 0.0)) -> Sta
         w=np.zeros((b, nv, 3), dtype=dt),
         contact=np.zeros((b, nv), dtype=bool),
         com0=np.zeros(b, dtype=dt),
+        theta=joint_targets(job.genomes, job.body, job.world, precision)[:, 0],
     )
 
 

@@ -147,8 +147,26 @@ def test_a_file_that_is_not_toml_or_missing_is_refused(tmp_path):
 # The shipped bodies
 
 
-def test_the_four_paper_bodies_are_shipped():
-    assert SHIPPED == ["asym-leg", "long-limbs", "short-limbs", "stickle"]
+def test_the_paper_bodies_are_shipped():
+    assert SHIPPED == ["asym-leg", "long-legs", "long-limbs", "short-limbs", "stickle"]
+
+
+def test_long_legs_is_asym_leg_made_symmetric_with_its_long_leg():
+    """The paper compares asym-leg with "the symmetric version [with] limbs as
+    long as the longer limb": both legs of long-legs are asym-leg's left leg,
+    every other bone is the stickle's."""
+    stickle, asym, long_legs = (load_body(n) for n in ("stickle", "asym-leg",
+                                                       "long-legs"))
+    length = {b.name: {x.name: x.length for x in b.bones}
+              for b in (stickle, asym, long_legs)}
+    for part in ("upper_leg", "lower_leg"):
+        assert length["long-legs"][f"right_{part}"] == length["asym-leg"][
+            f"left_{part}"] == length["long-legs"][f"left_{part}"]
+        assert length["asym-leg"][f"left_{part}"] > length["stickle"][f"left_{part}"]
+    for name, value in length["long-legs"].items():
+        if "leg" not in name:
+            assert value == length["stickle"][name]
+    assert [x.mass for x in long_legs.bones] == [x.mass for x in stickle.bones]
 
 
 @pytest.mark.parametrize("name", SHIPPED)

@@ -20,11 +20,11 @@ from numba import njit, prange
 
 from stickles.engines.base import Evaluation, Job
 from stickles.numerics import constants, dtype_of
-from stickles.tables import body_tables, gene_coefficients, sine_table
+from stickles.tables import body_tables, gene_coefficients, joint_step, sine_table
 
 # Indices into the constants vector K (the working precision).
 ZERO, ONE, HALF, PIO4, PIO4_3, PIO2_HI, PIO2_LO = range(7)
-BALANCE_EPS, HULL_EPS, CUSHION, GRAVITY, DT, INF = range(7, 13)
+BALANCE_EPS, HULL_EPS, CUSHION, GRAVITY, DT, INF, LIM = range(7, 14)
 # Columns of the per-bone int table BI and real table BR.
 PARENT, START, END, BASE, HAS_OFFSET, DOF_FIRST, DOF_COUNT = range(7)
 WEIGHT = 6  # BR: offset[0:3], ldir[3:6], weight
@@ -59,8 +59,8 @@ def _sincos(x, K, SP, CP):
 
 
 @njit(fastmath=False)
-def _angle(s, j, n, A, B, S, Ctab, DR, K):
-    """Joint angle of DOF j of stickle s at frame n (physics.md §2)."""
+def _target(s, j, n, A, B, S, Ctab, DR, K):
+    """The controller's target for DOF j of stickle s at frame n (physics.md §2)."""
     zero, one = K[ZERO], K[ONE]
     F = zero
     for k in range(S.shape[1]):
@@ -74,9 +74,12 @@ def _angle(s, j, n, A, B, S, Ctab, DR, K):
 
 
 @njit(fastmath=False, inline="always")
-def _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, fr, rx, ry, rz):
-    """Offsets r (rx, ry, rz: (nv,)) at frame n from R (3, 3); fr (nb + 1, 3, 3)
-    holds the bone frames by column, fr[b, col, row], and fr[nb] is scratch."""
+def _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, rx, ry, rz):
+    """Joint angles th (n_dof,) at frame n, each following its target at most
+    K[LIM] a frame (the target itself at n = 0), then the offsets r (rx, ry, rz:
+    (nv,)) from R (3, 3); fr (nb + 1, 3, 3) holds the bone frames by column,
+    fr[b, col, row], and fr[nb] is scratch."""
+    lim = K[LIM]
     c = fr[BI.shape[0]]
     for bi in range(BI.shape[0]):
         st, en = BI[bi, START], BI[bi, END]
@@ -100,7 +103,17 @@ def _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, fr, rx, ry, rz):
                 rz[st] = rz[b0] + ((c[0, 2] * o0 + c[1, 2] * o1) + c[2, 2] * o2)
             j0 = BI[bi, DOF_FIRST]
             for j in range(j0, j0 + BI[bi, DOF_COUNT]):
-                sn, cs = _sincos(_angle(s, j, n, A, B, S, Ctab, DR, K), K, SP, CP)
+                tgt = _target(s, j, n, A, B, S, Ctab, DR, K)
+                d = tgt - th[j]
+                if n == 0:
+                    th[j] = tgt
+                elif d > lim:
+                    th[j] = th[j] + lim
+                elif d < -lim:
+                    th[j] = th[j] - lim
+                else:
+                    th[j] = tgt
+                sn, cs = _sincos(th[j], K, SP, CP)
                 ax = AX[j]
                 i1 = 1 if ax == 0 else (2 if ax == 1 else 0)
                 i2 = 2 if ax == 0 else (0 if ax == 1 else 1)
@@ -258,11 +271,12 @@ def _rollout(s, nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP):
     wx, wy, wz = np.empty(nv, dtype=dt), np.empty(nv, dtype=dt), np.empty(nv, dtype=dt)
     ux, uy = np.empty(nv, dtype=dt), np.empty(nv, dtype=dt)
     C = np.empty(nv, dtype=np.bool_)
+    th = np.empty(AX.shape[0], dtype=dt)
     for i in range(3):
         R[i, i] = K[ONE]
     com0 = K[ZERO]
     for n in range(frames + 1):
-        _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, fr, rx, ry, rz)
+        _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, rx, ry, rz)
         if n:
             _friction(p, rx, ry, wx, wy, C, K)
         p[2] = _snap(rz)
@@ -300,6 +314,7 @@ def kernel_inputs(job: Job, precision: str) -> tuple:
     K = np.array(
         [0.0, 1.0, k["HALF"], k["PIO4"], k["PIO4_3"], k["PIO2_HI"], k["PIO2_LO"]]
         + [k["BALANCE_EPS"], k["HULL_EPS"], w.cushion, w.gravity, w.dt, np.inf]
+        + [joint_step(w, precision)]
     ).astype(dt)
     m = sum(1 for name in k if name[0] == "S" and name[1:].isdigit())
     SP = np.array([k[f"S{i}"] for i in range(1, m + 1)]).astype(dt)

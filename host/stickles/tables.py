@@ -105,10 +105,25 @@ def gene_coefficients(
     return (a * np.cos(phi)).astype(dt), (a * np.sin(phi)).astype(dt)
 
 
-def joint_angles(
+def joint_step(world: World, precision: str):
+    """lim = max_joint_speed * dt in the working precision (inf: unlimited)."""
+    return dtype_of(precision)(world.joint_step)
+
+
+def follow(theta: np.ndarray, target: np.ndarray, lim) -> np.ndarray:
+    """The angles one frame on: each moves toward its target by at most lim.
+
+    physics.md §2, in the working precision: d = target - θ; θ + lim where
+    d > lim, θ - lim where d < -lim, else the target itself. Any shape.
+    """
+    d = target - theta
+    return np.where(d > lim, theta + lim, np.where(d < -lim, theta - lim, target))
+
+
+def joint_targets(
     genomes: np.ndarray, body: Body, world: World, precision: str
 ) -> np.ndarray:
-    """Joint angles (batch, frames + 1, n_dof) in radians, as the engines pose them.
+    """The controller's targets (batch, frames + 1, n_dof) in radians.
 
     docs/physics.md §2 in the working precision and in the spec's order, from the
     same host tables the engines use: F = 0; for k: F = F + A·S, F = F + B·C;
@@ -127,3 +142,18 @@ def joint_angles(
     up = select_max(F, dt(0)) * t.up
     down = select_max(-F, dt(0)) * t.down
     return (t.neutral + up) - down
+
+
+def joint_angles(
+    genomes: np.ndarray, body: Body, world: World, precision: str
+) -> np.ndarray:
+    """Joint angles (batch, frames + 1, n_dof) in radians, as the engines pose
+    them: the targets of `joint_targets`, followed at the world's joint speed
+    limit from the first frame's targets (physics.md §2)."""
+    targets = joint_targets(genomes, body, world, precision)
+    lim = joint_step(world, precision)
+    out = np.empty_like(targets)
+    out[:, 0] = targets[:, 0]
+    for n in range(1, targets.shape[1]):
+        out[:, n] = follow(out[:, n - 1], targets[:, n], lim)
+    return out

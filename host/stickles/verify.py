@@ -20,7 +20,7 @@ from .body import Body
 from .engines.base import Job, State
 from .world import World
 
-QUANTITIES = ("p", "R", "w", "contact")
+QUANTITIES = ("p", "R", "w", "contact", "theta")
 
 
 @dataclass
@@ -164,8 +164,13 @@ def verify(
     return reports
 
 
-SHIPPED_BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
-SHIPPED_WORLDS = ("rotating", "torso-locked")
+SHIPPED_BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs")
+SHIPPED_WORLDS = (
+    "rotating",
+    "torso-locked",
+    "rotating-unlimited",
+    "torso-locked-unlimited",
+)
 DEFAULT_NS = (2, 3, 15)
 BAR = 1.0  # the documented bar: every stickle bit-identical on the device
 

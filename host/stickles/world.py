@@ -1,4 +1,5 @@
-"""The world a stickle moves in: clock, cushion, gait period, gravity, rotation."""
+"""The world a stickle moves in: clock, cushion, gait period, gravity, joint
+speed limit, rotation."""
 
 import dataclasses
 from dataclasses import dataclass
@@ -18,6 +19,9 @@ class World:
     cushion: float = 0.02  # m, T: paper's "small but positive" contact tolerance
     period: float = 1.0  # s, P: gait period of the controller's first harmonic
     gravity: float = 9.81  # m/s^2, g0 of the toppling rate
+    # rad/s, the actuator's bound (physics.md §2); 0: unlimited, the paper's
+    # literal kinematic joints and every run stored before the limit existed
+    max_joint_speed: float = 0.0
     rotation: bool = True  # false: the paper's red, torso-locked world
 
     def check(self) -> list[tuple[str, str]]:
@@ -27,6 +31,14 @@ class World:
         for key in ("duration", "cushion", "period", "gravity"):
             if not getattr(self, key) > 0:
                 out.append((key, f"must be > 0, got {getattr(self, key)}"))
+        if not 0 <= self.max_joint_speed < float("inf"):
+            out.append(
+                (
+                    "max_joint_speed",
+                    f"must be a finite number >= 0 (0: unlimited), "
+                    f"got {self.max_joint_speed}",
+                )
+            )
         if self.duration > 0 and self.frames < 1:
             out.append(("duration", "must last at least one frame"))
         return out
@@ -40,13 +52,21 @@ class World:
     def dt(self) -> float:
         return 1.0 / self.fps
 
+    @property
+    def joint_step(self) -> float:
+        """The most a joint turns in one frame (rad, float64); inf: unlimited."""
+        if self.max_joint_speed == 0:
+            return float("inf")
+        return self.max_joint_speed * self.dt
+
     def with_frames(self, frames: int) -> "World":
         """The same world, run for `frames` frames (for short tests and benches)."""
         return dataclasses.replace(self, duration=frames / self.fps)
 
 
 def load_world(name_or_path: str | Path) -> World:
-    """A shipped world by name (`rotating`, `torso-locked`) or a TOML file."""
+    """A shipped world by name (`rotating`, `torso-locked`, `rotating-unlimited`,
+    `torso-locked-unlimited`) or a TOML file."""
     path = resolve_named("worlds", name_or_path)
     table = read_toml(path)
     table.setdefault("name", path.stem)

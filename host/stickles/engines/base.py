@@ -36,7 +36,8 @@ class State:
 
     p: (batch, 3) pelvis; R: (batch, 3, 3) torso orientation; w: (batch,
     n_vertices, 3) world vertices; contact: (batch, n_vertices) bool; com0:
-    (batch,) the centre of mass's x at t = 0. Arrays are in the working precision.
+    (batch,) the centre of mass's x at t = 0; theta: (batch, n_dof) joint angles
+    (radians, physics.md §2). Arrays are in the working precision.
     """
 
     frame: int
@@ -45,6 +46,7 @@ class State:
     w: np.ndarray
     contact: np.ndarray
     com0: np.ndarray
+    theta: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..numerics import dtype_of
-from ..tables import body_tables, gene_coefficients, sine_table
+from ..tables import body_tables, gene_coefficients, joint_step, sine_table
 from .base import Job, State
 
 CH_INTS = 9
@@ -18,9 +18,9 @@ B_INTS = 7
 B_REALS = 7
 
 
-def state_len(max_v: int) -> int:
-    """Vectors of state per chunk: p, R, w, contact, com0."""
-    return 3 + 9 + 3 * max_v + max_v + 1
+def state_len(max_v: int, max_dof: int) -> int:
+    """Vectors of state per chunk: p, R, w, contact, com0, theta."""
+    return 3 + 9 + 3 * max_v + max_v + 1 + max_dof
 
 
 @dataclass
@@ -41,6 +41,7 @@ class Packed:
     rec_vectors: int
     max_v: int
     max_bones: int
+    max_dof: int
     vw: int  # lanes per work-item of this layout
     topology: tuple[int, ...] | None  # the body ints, when every job shares them
     ns: int | None  # NS, when every job shares it
@@ -82,7 +83,9 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         if wkey not in worlds:
             S, C = sine_table(job.world, ns, precision)
             w = job.world
-            head = np.array([w.cushion, w.gravity, w.dt]).astype(dt)
+            head = np.array(
+                [w.cushion, w.gravity, w.dt, joint_step(w, precision)]
+            ).astype(dt)
             table = np.stack([S, C], axis=2).ravel()
             worlds[wkey] = (n_real, ns)
             rtab.append(np.concatenate([head, table]))
@@ -131,6 +134,7 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         rec_vectors=max(n_rec, 1),
         max_v=max(j.body.n_vertices for j in jobs),
         max_bones=max(len(j.body.bones) for j in jobs),
+        max_dof=max(j.body.n_dof for j in jobs),
         vw=vw,
         topology=topologies.pop() if len(topologies) == 1 else None,
         ns=jobs[0].ns if len({j.ns for j in jobs}) == 1 else None,
@@ -138,22 +142,24 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
 
 
 def state_to_lanes(
-    state: State, n_chunks: int, vw: int, max_v: int, dtype: type
+    state: State, n_chunks: int, vw: int, max_v: int, max_dof: int, dtype: type
 ) -> np.ndarray:
     """A batch-first State as the kernel's (n_chunks, state_len, vw) array."""
     batch, nv = state.w.shape[:2]
-    out = np.zeros((n_chunks * vw, state_len(max_v)), dtype=dtype)
+    nd = state.theta.shape[1]
+    out = np.zeros((n_chunks * vw, state_len(max_v, max_dof)), dtype=dtype)
     out[:batch, 0:3] = state.p
     out[:batch, 3:12] = state.R.reshape(batch, 9)
     out[:batch, 12 : 12 + 3 * nv] = state.w.reshape(batch, 3 * nv)
     c0 = 12 + 3 * max_v
     out[:batch, c0 : c0 + nv] = state.contact
     out[:batch, c0 + max_v] = state.com0
+    out[:batch, c0 + max_v + 1 : c0 + max_v + 1 + nd] = state.theta
     return out.reshape(n_chunks, vw, -1).transpose(0, 2, 1).copy()
 
 
 def lanes_to_state(
-    lanes: np.ndarray, frame: int, batch: int, nv: int, max_v: int
+    lanes: np.ndarray, frame: int, batch: int, nv: int, nd: int, max_v: int
 ) -> State:
     """The inverse of `state_to_lanes` for the first `batch` lanes."""
     flat = lanes.transpose(0, 2, 1).reshape(-1, lanes.shape[1])[:batch]
@@ -165,4 +171,5 @@ def lanes_to_state(
         w=flat[:, 12 : 12 + 3 * nv].reshape(batch, nv, 3).copy(),
         contact=flat[:, c0 : c0 + nv] > 0,
         com0=flat[:, c0 + max_v].copy(),
+        theta=flat[:, c0 + max_v + 1 : c0 + max_v + 1 + nd].copy(),
     )

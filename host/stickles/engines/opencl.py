@@ -119,6 +119,7 @@ def build_options(
     vw: int,
     max_v: int,
     max_bones: int,
+    max_dof: int,
     topology: tuple[int, ...] | None = None,
     fast_math: bool = False,
     ns: int | None = None,
@@ -138,6 +139,7 @@ def build_options(
         f"-DVW={vw}",
         f"-DMAX_V={max_v}",
         f"-DMAX_BONES={max_bones}",
+        f"-DMAX_DOF={max_dof}",
         f"-DSTICKLE_SOURCE={_source_hash()}",
     ]
     if precision == "float64":
@@ -237,6 +239,7 @@ class OpenCLEngine:
             packed.vw,
             packed.max_v,
             packed.max_bones,
+            packed.max_dof,
             topology,
             self.fast_math,
             packed.ns if self.specialise else None,
@@ -288,7 +291,7 @@ class OpenCLEngine:
         t0 = time.perf_counter()
         prog = self.program(packed)
         n_chunks = packed.chunks.shape[0]
-        slen = state_len(packed.max_v)
+        slen = state_len(packed.max_v, packed.max_dof)
         bufs = [
             self._buffer("chunks", packed.chunks),
             self._buffer("itab", packed.itab),
@@ -376,9 +379,14 @@ class OpenCLEngine:
         lanes_in = None
         if state is not None:
             lanes_in = state_to_lanes(
-                state, n_chunks, packed.vw, packed.max_v, self.dtype
+                state, n_chunks, packed.vw, packed.max_v, packed.max_dof, self.dtype
             )
         _, lanes, _ = self._launch(packed, n0, n0 + frames, lanes_in, True)
         return lanes_to_state(
-            lanes, n0 + frames, job.batch, job.body.n_vertices, packed.max_v
+            lanes,
+            n0 + frames,
+            job.batch,
+            job.body.n_vertices,
+            job.body.n_dof,
+            packed.max_v,
         )

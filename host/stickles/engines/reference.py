@@ -9,7 +9,14 @@ matmul, no np.sin in the physics, and every branch a masked select.
 import numpy as np
 
 from ..numerics import constants, dtype_of, select_max, select_min
-from ..tables import BodyTables, body_tables, gene_coefficients, sine_table
+from ..tables import (
+    BodyTables,
+    body_tables,
+    follow,
+    gene_coefficients,
+    joint_step,
+    sine_table,
+)
 from .base import Evaluation, Job, State
 
 
@@ -53,6 +60,7 @@ class _Rollout:
         self.B = np.moveaxis(B, 0, -1)
         self.batch = job.batch
         self.ns = job.ns
+        self.lim = joint_step(job.world, precision)
         self.pairs = np.array(
             [
                 (i, j)
@@ -61,8 +69,8 @@ class _Rollout:
             ]
         )
 
-    def angles(self, n: int) -> np.ndarray:
-        """Joint angles (n_dof, batch) at frame n."""
+    def targets(self, n: int) -> np.ndarray:
+        """The controller's joint targets (n_dof, batch) at frame n."""
         dt, b = self.dt, self.body
         F = np.zeros(self.A.shape[::2], dtype=dt)
         for k in range(self.ns):
@@ -73,10 +81,11 @@ class _Rollout:
         Fn = select_max(-F, dt(0))
         return (b.neutral[:, None] + Fp * b.up[:, None]) - Fn * b.down[:, None]
 
-    def pose(self, n: int, R: np.ndarray) -> np.ndarray:
-        """Vertex offsets from the pelvis r (3, nv, batch) at frame n."""
+    def pose(self, theta: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Vertex offsets from the pelvis r (3, nv, batch) for joint angles
+        theta (n_dof, batch) and torso orientation R."""
         b = self.body
-        sin, cos = sincos(self.angles(n), self.k, self.dt)
+        sin, cos = sincos(theta, self.k, self.dt)
         r = np.zeros((3, b.n_vertices, self.batch), dtype=self.dt)
         frames = []
         for bi in range(len(b.parent)):
@@ -127,11 +136,12 @@ class _Rollout:
         for i in range(3):
             R[i, i] = dt(1)
         p = np.zeros((3, self.batch), dtype=dt)
-        r = self.pose(0, R)
+        theta = self.targets(0)
+        r = self.pose(theta, R)
         p[2] = self.snap(r)
         C = self.contacts(p[2], r)
         w = p[:, None] + r
-        return self._pack(0, p, R, w, C, self.com_x(w[0]))
+        return self._pack(0, p, R, w, C, self.com_x(w[0]), theta)
 
     def topple(self, p, R, r, C):
         """Section 4: returns the new (p.xy, R, r) and the falling mask."""
@@ -197,8 +207,9 @@ class _Rollout:
 
     def step(self, state: State, n: int) -> State:
         dt = self.dt
-        p, R, w, C = self._unpack(state)
-        r = self.pose(n, R)
+        p, R, w, C, theta = self._unpack(state)
+        theta = follow(theta, self.targets(n), self.lim)
+        r = self.pose(theta, R)
         cnt = np.zeros(self.batch, dtype=dt)
         sx = np.zeros(self.batch, dtype=dt)
         sy = np.zeros(self.batch, dtype=dt)
@@ -217,7 +228,7 @@ class _Rollout:
             p[:2], R, r, _ = self.topple(p, R, r, C)
             p[2] = self.snap(r)
             C = self.contacts(p[2], r)
-        return self._pack(n, p, R, p[:, None] + r, C, state.com0)
+        return self._pack(n, p, R, p[:, None] + r, C, state.com0, theta)
 
     def com_x(self, wx: np.ndarray) -> np.ndarray:
         """World centre of mass x (batch,) from vertex x (nv, batch)."""
@@ -231,7 +242,7 @@ class _Rollout:
         X = self.com_x(np.moveaxis(state.w[:, :, 0], 0, -1))
         return (X - state.com0).astype(np.float64)
 
-    def _pack(self, n, p, R, w, C, com0) -> State:
+    def _pack(self, n, p, R, w, C, com0, theta) -> State:
         return State(
             n,
             p.T.copy(),
@@ -239,6 +250,7 @@ class _Rollout:
             w.transpose(2, 1, 0).copy(),
             C.T.copy(),
             com0.copy(),
+            theta.T.copy(),
         )
 
     def _unpack(self, s: State):
@@ -247,6 +259,7 @@ class _Rollout:
             np.moveaxis(s.R, 0, -1).copy(),
             s.w.transpose(2, 1, 0).copy(),
             s.contact.T.copy(),
+            s.theta.T.astype(self.dt),
         )
 
 
