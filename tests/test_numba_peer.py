@@ -28,7 +28,10 @@ def peer():
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
-@pytest.mark.parametrize("world", ["rotating", "torso-locked"])
+@pytest.mark.parametrize(
+    "world",
+    ["rotating", "torso-locked", "rotating-unlimited", "torso-locked-unlimited"],
+)
 @pytest.mark.parametrize("body", ["stickle", "asym-leg"])
 def test_bit_identical_to_reference(peer, precision, world, body):
     b = load_body(body)

@@ -1,5 +1,6 @@
 """The OpenCL kernel against the numpy reference: bit for bit (docs/physics.md §5)."""
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -18,7 +19,7 @@ from stickles.world import load_world
 cl = pytest.importorskip("pyopencl")
 from stickles.engines import opencl  # noqa: E402
 
-SHIPPED = ("stickle", "long-limbs", "short-limbs", "asym-leg")
+SHIPPED = ("stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs")
 FRAMES = 120
 
 # A body the code has never seen: another topology (a tail, no head, one arm),
@@ -124,7 +125,10 @@ def _assert_identical(ref, ker):
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
-@pytest.mark.parametrize("world", ["rotating", "torso-locked"])
+@pytest.mark.parametrize(
+    "world",
+    ["rotating", "torso-locked", "rotating-unlimited", "torso-locked-unlimited"],
+)
 @pytest.mark.parametrize("body", SHIPPED)
 def test_shipped_bodies_bit_identical(precision, world, body):
     job = _job(load_body(body), world, ns=3)
@@ -176,11 +180,33 @@ def test_one_step_from_a_loaded_state(precision):
     a = ref_eng.advance(job, state, 1)
     b = ker_eng.advance(job, state, 1)
     assert b.frame == a.frame == 38
-    for q in ("p", "R", "w", "contact", "com0"):
+    for q in ("p", "R", "w", "contact", "com0", "theta"):
         np.testing.assert_array_equal(getattr(b, q), getattr(a, q), err_msg=q)
     # and the kernel's own initial state equals the reference's
-    s0 = ker_eng.initial_state(job)
-    np.testing.assert_array_equal(s0.w, ref_eng.initial_state(job).w)
+    s0, r0 = ker_eng.initial_state(job), ref_eng.initial_state(job)
+    np.testing.assert_array_equal(s0.w, r0.w)
+    np.testing.assert_array_equal(s0.theta, r0.theta)
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_one_step_carries_the_loaded_joint_angles(precision):
+    """A loaded state's angles are where the limited joints start from: angles
+    moved away from the controller's path give the reference's next frame."""
+    body = load_body("stickle")
+    world = dataclasses.replace(load_world("rotating"), max_joint_speed=3.0)
+    job = Job(random_genomes(np.random.default_rng(8), 9, body, 3), body, world)
+    ref_eng = ReferenceEngine(precision)
+    state = ref_eng.advance(job, ref_eng.initial_state(job), 20)
+    neutral = np.radians([d.neutral for d in body.dofs])
+    state.theta = np.broadcast_to(neutral, state.theta.shape).astype(
+        state.theta.dtype
+    )
+    a = ref_eng.advance(job, state, 1)
+    b = opencl.OpenCLEngine(precision).advance(job, state, 1)
+    for q in ("p", "R", "w", "contact", "theta"):
+        np.testing.assert_array_equal(getattr(b, q), getattr(a, q), err_msg=q)
+    assert not np.array_equal(a.theta, ref_eng.advance(job, ref_eng.advance(
+        job, ref_eng.initial_state(job), 20), 1).theta)
 
 
 def test_recorded_kernel_trajectories_keep_invariants():

@@ -28,11 +28,11 @@ from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import sincos
 from stickles.numerics import constants, dtype_of
-from stickles.tables import joint_angles
+from stickles.tables import joint_angles, joint_targets
 from stickles.world import load_world
 
 BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
-WORLDS = ("rotating", "torso-locked")
+WORLDS = ("rotating", "torso-locked", "rotating-unlimited", "torso-locked-unlimited")
 
 # Each example simulates 60..120 frames of a batch of 1..3 stickles.
 INVARIANTS = settings(max_examples=8, deadline=None)
@@ -141,8 +141,8 @@ def test_joint_angles_stay_within_limits(precision, job):
 @pytest.mark.parametrize("precision", ["float64", "float32"])
 @settings(max_examples=25, deadline=None)
 @given(job=jobs())
-def test_joint_angles_follow_the_controller(precision, job):
-    """joint_angles equals the paper's formula evaluated directly in float64:
+def test_joint_targets_follow_the_controller(precision, job):
+    """joint_targets equals the paper's formula evaluated directly in float64:
     F = Σ_k a sin(2π(k t / P + φ)), clamped, then mapped onto [lo, hi].
 
     Tolerance TOL["controller"]: 1e-11 rad (float64), 2e-5 rad (float32);
@@ -159,7 +159,7 @@ def test_joint_angles_follow_the_controller(precision, job):
                        ("lo", "neutral", "hi"))
     want = neutral + np.maximum(F, 0) * (hi - neutral) - np.maximum(-F, 0) * (
         neutral - lo)
-    got = joint_angles(g, job.body, w, precision).astype(np.float64)
+    got = joint_targets(g, job.body, w, precision).astype(np.float64)
     assert np.abs(got - want).max() <= tol("controller", precision)
 
 

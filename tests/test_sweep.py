@@ -119,7 +119,8 @@ def test_the_shipped_sweeps_cover_the_paper(files):
     axes = dict(paper.spec.axes)
     assert axes["controller.ns"] == (2, 3, 4, 15)
     assert set(axes["world"]) == {"rotating", "torso-locked"}
-    assert set(axes["body"]) == {"stickle", "long-limbs", "short-limbs", "asym-leg"}
+    bodies = {"stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs"}
+    assert set(axes["body"]) == bodies
     exp = paper.runs[0].setup.experiment
     assert (exp.ga.mutation, exp.ga.diversity, exp.ga.initial_population) == (
         0.15,
@@ -127,7 +128,13 @@ def test_the_shipped_sweeps_cover_the_paper(files):
         64,
     )
     assert exp.precision == "float32" and paper.runs[0].setup.world.frames == 900
-    assert len(paper.runs) == 4 * 2 * 4 * len(paper.spec.seeds)
+    assert len(paper.runs) == 4 * 2 * 5 * len(paper.spec.seeds)
+    assert {r.setup.world.max_joint_speed for r in paper.runs} == {4.0}
+    literal = load_sweep("paper-unlimited")
+    assert {r.setup.world.max_joint_speed for r in literal.runs} == {0.0}
+    assert [r.cell["world"] for r in literal.runs] == [
+        r.cell["world"] for r in paper.runs
+    ]
     ids = [r.run_id for r in paper.runs]
     assert len(set(ids)) == len(ids)
     assert ids == [r.run_id for r in load_sweep("paper").runs]  # deterministic
@@ -548,3 +555,30 @@ def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
         "0:0",
     )
     assert code == 2 and "--device is for a local sweep" in err
+
+
+def test_a_world_axis_replaces_one_field_of_each_cells_world(tmp_path):
+    """`world.KEY` axes vary the physics without world files; the world a cell
+    names keeps its other fields, and a bad key or value is one line."""
+    path = tmp_path / "speeds.toml"
+    path.write_text(
+        'base = "paper"\nframes = 30\n[axes]\n'
+        '"world.max_joint_speed" = [0, 2.5]\nworld = ["rotating", "torso-locked"]\n'
+    )
+    sweep = load_sweep(path)
+    worlds = [(r.cell, r.setup.world) for r in sweep.runs]
+    assert [(w.name, w.max_joint_speed, w.rotation) for _, w in worlds] == [
+        ("rotating", 0.0, True),
+        ("torso-locked", 0.0, False),
+        ("rotating", 2.5, True),
+        ("torso-locked", 2.5, False),
+    ]
+    assert all(w.frames == 30 for _, w in worlds)
+    for axis, value, message in (
+        ("world.speed", "[1]", "unknown world key 'speed'"),
+        ("world.max_joint_speed", "[-1]", "max_joint_speed"),
+        ("world.fps", '["fast"]', "fps"),
+    ):
+        path.write_text(f'base = "paper"\n[axes]\n"{axis}" = {value}\n')
+        with pytest.raises(StickleError, match=message):
+            load_sweep(path)

@@ -10,6 +10,10 @@ cell and seed, every cell validated before any work starts.
     [axes]
     "controller.ns" = [2, 3, 4, 15] # any dotted experiment key
     world = ["rotating", "torso-locked"]
+    "world.max_joint_speed" = [2, 4] # or a field of the cell's world
+
+An axis `world.KEY` replaces one field of each cell's resolved world (after
+`world` names it), so one sweep can vary the physics without world files.
 
 The grid is every combination of the axes' values (the first axis varies
 slowest). A run's id is a hash of the sweep's id and the run's resolved
@@ -31,6 +35,7 @@ from ..engines import default_precision
 from ..errors import StickleError
 from ..resources import resolve_named
 from ..tomlio import build, read_toml, to_table
+from ..world import World
 
 TOP_KEYS = ("name", "base", "axes", "seeds", "generations", "frames", "populations")
 MAX_SEED = 2**63
@@ -115,6 +120,32 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
     return out
 
 
+WORLD_PREFIX = "world."
+
+
+def _split(cell: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A cell's experiment keys and its world fields (`world.KEY` axes)."""
+    exp = {k: v for k, v in cell.items() if not k.startswith(WORLD_PREFIX)}
+    world = {
+        k[len(WORLD_PREFIX) :]: v for k, v in cell.items() if k.startswith(WORLD_PREFIX)
+    }
+    return exp, world
+
+
+def _with_world(setup: Setup, fields: dict[str, Any], where: str) -> Setup:
+    """`setup` with `fields` of its world replaced, checked as a world file is."""
+    if not fields:
+        return setup
+    known = [f.name for f in dataclasses.fields(World) if f.name != "name"]
+    for key in fields:
+        if key not in known:
+            raise StickleError(
+                f"{where}: unknown world key {key!r} (known: {', '.join(known)})"
+            )
+    world = build(World, {**to_table(setup.world), **fields}, where)
+    return dataclasses.replace(setup, world=world)
+
+
 def _int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
@@ -182,7 +213,11 @@ def _axes(
                 raise StickleError(
                     f"{where}: axis {key!r}: value {value!r} is listed twice"
                 )
-            with_overrides(base, {key: value}, f"{where}: axis {key!r} value {value!r}")
+            at = f"{where}: axis {key!r} value {value!r}"
+            if key.startswith(WORLD_PREFIX):
+                _with_world(resolve(base, at), {key[len(WORLD_PREFIX) :]: value}, at)
+            else:
+                with_overrides(base, {key: value}, at)
         out.append((key, tuple(values)))
     return tuple(out)
 
@@ -231,10 +266,11 @@ def expand(spec: SweepSpec, where: str = "sweep") -> tuple[RunPlan, ...]:
     for cell in spec.cells():
         label = cell_label(cell)
         cell_where = f"{where}: cell {label}"
-        exp = with_overrides(base, cell, cell_where)
+        exp_keys, world_keys = _split(cell)
+        exp = with_overrides(base, exp_keys, cell_where)
         if exp.precision is None:
             exp = dataclasses.replace(exp, precision=default_precision(exp.engine))
-        setup = resolve(exp, cell_where)
+        setup = _with_world(resolve(exp, cell_where), world_keys, cell_where)
         if spec.frames is not None:
             setup = dataclasses.replace(
                 setup, world=setup.world.with_frames(spec.frames)
