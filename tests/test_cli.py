@@ -80,7 +80,7 @@ def test_evolve_show_record_end_to_end(tmp_path, capsys, small):
     code, text, _ = run_cli(capsys, "evolve", "--config", str(small), "--out",
                             str(out))
     assert code in (0, None)
-    assert "gen 2  best" in text and "eval (kernel)" in text
+    assert "gen 2  best" in text and "time over 3 generations: eval" in text
     assert (out / "best-by-generation.png").is_file()
 
     code, text, _ = run_cli(capsys, "show", str(out))

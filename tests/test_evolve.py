@@ -2,6 +2,7 @@
 
 import dataclasses
 import io
+import re
 
 import numpy as np
 import pytest
@@ -60,7 +61,9 @@ def test_a_run_folder_holds_the_db_and_the_plot(tmp_path):
     assert png.startswith(b"\x89PNG")
     text = console.file.getvalue()
     assert "gen 0  best" in text and "gen 4  best" in text
-    assert "eval (kernel)" in text and "host" in text
+    assert re.search(r"gen 1  best .* eval \d+\.\d ms", text)
+    assert "time over 5 generations: eval " in text and "host" in text
+    assert "kernel" not in text  # the numpy engine has no kernel
     status, config, stats, pops, next_gen, *_ = contents(folder)
     assert status == "done" and len(stats) == 5 and next_gen == 5
     assert '"precision": "float64"' in config  # resolved from the engine
@@ -126,10 +129,15 @@ def test_same_seed_same_run_different_seed_differs(tmp_path):
     assert a[2] != c[2] and a[3] != c[3]
 
 
+def test_evolve_from_python_prints_nothing_unless_given_a_console(tmp_path, capsys):
+    evolve(short_setup(generations=2), tmp_path / "run")
+    assert capsys.readouterr() == ("", "")
+
+
 def test_an_existing_run_folder_is_not_overwritten(tmp_path):
     folder = evolve(short_setup(generations=1), tmp_path / "run", quiet())
     before = (folder / "run.db").read_bytes()
-    with pytest.raises(StickleError, match="already exists.*--resume"):
+    with pytest.raises(StickleError, match="already exists and is not empty: resume"):
         evolve(short_setup(generations=1), folder, quiet())
     assert (folder / "run.db").read_bytes() == before
     (tmp_path / "empty").mkdir()

@@ -157,6 +157,28 @@ def test_one_file_holds_many_runs_of_many_sweeps(tmp_path):
             s.create_run("run5", "again", "{}", 0, "numpy", "float32")
 
 
+def test_a_run_id_prefix_names_a_run_when_it_is_unique(tmp_path):
+    with Store(tmp_path / "many.db") as s:
+        for rid in ("a1b2c3d4e5", "a1b2ffff00", "a1b2ff1234", "9999"):
+            s.create_run(rid, rid, "{}", 0, "numpy", "float32")
+        assert s.run("a1b2c").run_id == "a1b2c3d4e5"
+        assert s.run("9999").run_id == "9999"
+        assert s.run("a1b2ff1").run_id == "a1b2ff1234"
+        with pytest.raises(StickleError, match=r"prefix 'a1b2f' is ambiguous: 2 "
+                           r"runs start with it \(a1b2ff12, a1b2ffff\)"):
+            s.run("a1b2f")
+        with pytest.raises(StickleError, match="no run 'A1B2'"):
+            s.run("A1B2")
+        for rid in range(10):
+            s.create_run(f"ffff{rid:04d}aa", "n", "{}", 0, "numpy", "float32")
+        with pytest.raises(StickleError, match=r"\.\.\. \(6 more\)") as e:
+            s.run("ffff")
+        assert len(str(e.value)) < 200
+        with pytest.raises(StickleError, match="stickles show") as e:
+            s.run()
+        assert "a1b2" not in str(e.value)
+
+
 def test_statuses_and_foreign_keys(store):
     store.set_status("r1", "interrupted")
     assert store.run("r1").status == "interrupted"
@@ -174,6 +196,8 @@ def test_reading_what_is_not_there_fails_clearly(store, tmp_path):
         store.run("r9")
     with pytest.raises(StickleError, match="no such run folder"):
         open_store(tmp_path / "nothing")
+    with pytest.raises(StickleError, match=r"nothing\.db: no such file$"):
+        open_store(tmp_path / "nothing.db")
     with pytest.raises(StickleError, match="not a run folder"):
         open_store(tmp_path / "..")
     junk = tmp_path / "junk.db"

@@ -89,7 +89,13 @@ def evolve(
         else:
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
-            driver.evolve(setup, out, console, device=device)
+            try:
+                driver.evolve(setup, out, console, device=device)
+            except driver.RunFolderExists as e:
+                raise StickleError(
+                    f"{e.folder} already exists: continue it with `stickles evolve "
+                    f"--resume {e.folder}` or choose another --out"
+                ) from None
     except KeyboardInterrupt:
         console.print(
             f"interrupted: the finished generations are kept; continue "

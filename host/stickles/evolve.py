@@ -147,13 +147,41 @@ def default_name(setup: Setup) -> str:
     )
 
 
-def _summary(stats: GenerationStats, total: int) -> str:
+class RunFolderExists(StickleError):
+    """`evolve` refused a folder that already holds files."""
+
+    def __init__(self, folder: Path):
+        super().__init__(
+            f"{folder} already exists and is not empty: resume its run "
+            "(stickles.evolve.resume) or choose another folder"
+        )
+        self.folder = folder
+
+
+def _summary(stats: GenerationStats, total: int, build: float) -> str:
     width = len(str(total - 1))
+    built = f", kernel build {build:.2f} s apart" if build > 0 else ""
     return (
         f"gen {stats.gen:>{width}}  best {stats.best:7.3f}  "
         f"mean {stats.mean:7.3f}  median {stats.median:7.3f}  "
-        f"[dim]eval {stats.eval_seconds:.2f} s[/dim]"
+        f"[dim]eval {1e3 * stats.eval_seconds:.1f} ms{built}[/dim]"
     )
+
+
+def _timed_evaluate(engine: Any, job: Job) -> tuple[Any, float, float, float | None]:
+    """(evaluation, eval seconds, build seconds, kernel seconds or None).
+
+    A kernel built during the call (the first generation's) is timed apart
+    and not counted in the eval seconds; kernel seconds: the kernel's own
+    time, where the engine measures it.
+    """
+    if hasattr(engine, "last_build_seconds"):
+        engine.last_build_seconds = 0.0  # set again only by a new build
+    t0 = time.perf_counter()
+    ev = engine.evaluate(job)
+    seconds = time.perf_counter() - t0
+    build = getattr(engine, "last_build_seconds", 0.0)
+    return ev, seconds - build, build, getattr(engine, "last_kernel_seconds", None)
 
 
 def write_plot(store: Store, run_id: str, path: Path) -> Path | None:
@@ -183,6 +211,7 @@ def _drive(
     setup, store = run.setup, run.store
     exp = setup.experiment
     store.set_status(run.run_id, "running")
+    build, kernel, evaluated = 0.0, None, 0
     columns = (
         "[progress.description]{task.description}",
         BarColumn(),
@@ -196,10 +225,13 @@ def _drive(
             )
             while not run.done:
                 genomes = run.ask()
-                t0 = time.perf_counter()
-                ev = engine.evaluate(Job(genomes, setup.body, setup.world))
-                stats = run.tell(ev.fitness, time.perf_counter() - t0)
-                progress.console.print(_summary(stats, exp.generations), soft_wrap=True)
+                job = Job(genomes, setup.body, setup.world)
+                ev, seconds, built, in_kernel = _timed_evaluate(engine, job)
+                build, evaluated = build + built, evaluated + 1
+                kernel = None if in_kernel is None else (kernel or 0.0) + in_kernel
+                stats = run.tell(ev.fitness, seconds)
+                line = _summary(stats, exp.generations, built)
+                progress.console.print(line, soft_wrap=True)
                 progress.advance(task)
                 if callback is not None:
                     callback(stats)
@@ -215,10 +247,15 @@ def _drive(
     console.print(
         f"best {best:.4f} m (generation {gen}, stickle {index})", soft_wrap=True
     )
+    in_kernel = ""
+    if kernel is not None:
+        of = "of it" if evaluated == n else f"in the {evaluated} just run"
+        in_kernel = f" (kernel {kernel:.2f} s {of})"
+    built = f"; kernel build {build:.2f} s, not counted" if build > 0 else ""
     console.print(
-        f"time over {n} generation{'s' if n != 1 else ''}: eval (kernel) "
-        f"{info.kernel_seconds:.2f} s, host {info.host_seconds:.2f} s "
-        f"({exp.engine}, {exp.precision})",
+        f"time over {n} generation{'s' if n != 1 else ''}: eval "
+        f"{info.kernel_seconds:.2f} s{in_kernel}, host {info.host_seconds:.2f} s "
+        f"({exp.engine}, {exp.precision}){built}",
         soft_wrap=True,
     )
     console.print(f"wrote {plot} and {folder / DB_NAME}", soft_wrap=True)
@@ -234,17 +271,16 @@ def evolve(
 ) -> Path:
     """Run an experiment into a new folder (default runs/<default_name>).
 
-    An existing non-empty folder is refused (resume it instead). callback, if
-    given, is called with each committed generation's statistics. Returns the
+    An existing non-empty folder is refused (`RunFolderExists`; resume it
+    instead). console: where the progress bar and a line per generation go
+    (None: nowhere). callback, if given, is called with each committed
+    generation's statistics. Returns the
     run folder, holding run.db and best-by-generation.png.
     """
-    console = console or Console()
+    console = console or Console(quiet=True)
     folder = Path(out) if out is not None else RUNS_DIR / default_name(setup)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-        raise StickleError(
-            f"{folder} already exists: continue it with `stickles evolve --resume "
-            f"{folder}` or choose another --out"
-        )
+        raise RunFolderExists(folder)
     setup, engine = engine_for(setup, device)
     exp = setup.experiment
     folder.mkdir(parents=True, exist_ok=True)
@@ -267,8 +303,8 @@ def resume(
     device: str | None = None,
 ) -> Path:
     """Continue the run in `folder` from its last finished generation; the
-    result is the one an uninterrupted run gives."""
-    console = console or Console()
+    result is the one an uninterrupted run gives. console: as for `evolve`."""
+    console = console or Console(quiet=True)
     path = Path(folder)
     folder = path if path.is_dir() else path.parent
     with open_store(path) as store:

@@ -7,52 +7,70 @@ from rich.table import Table
 
 from .config import Setup
 from .store import RunInfo, Store, open_store
+from .terminal import Column, fitted_table, short_ids
 
 
-def _runs_table(store: Store, runs: list[RunInfo]) -> Table:
-    table = Table(title=f"{store.path}: {len(runs)} runs")
-    for col in ("run id", "sweep", "name", "status", "seed", "generations", "best"):
-        table.add_column(col, justify="right" if col in ("seed", "best") else "left")
+def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
+    short = short_ids([r.run_id for r in runs])
+    sweeps = short_ids({r.sweep_id for r in runs if r.sweep_id})
+    columns = (
+        Column("run id", "left", key=True),
+        Column("sweep", "left", drop=1),
+        Column("name", "left", key=True),
+        Column("status", "left", drop=2),
+        Column("seed", key=True),
+        Column("generations", short="gens"),
+        Column("best"),
+    )
+    rows = []
     for r in runs:
         gens = store.generations(r.run_id)
         best = max((g.best for g in gens), default=None)
-        table.add_row(
-            r.run_id,
-            r.sweep_id or "",
+        rows.append((
+            short[r.run_id],
+            sweeps.get(r.sweep_id, ""),
             r.name,
             r.status,
             str(r.seed),
             str(len(gens)),
-            "" if best is None else f"{best:.4f}",
-        )
-    return table
+            "" if best is None else f"{best:.3f}",
+        ))  # fmt: skip
+    return fitted_table(
+        columns,
+        rows,
+        width,
+        title=f"{store.path}: {len(runs)} runs",
+        caption="--run-id takes any unique prefix of a run id",
+    )
 
 
-def _generations_table(store: Store, info: RunInfo) -> Table:
-    table = Table(title="best by generation (m travelled in +x)")
-    for col in (
-        "gen",
-        "best",
-        "mean",
-        "median",
-        "worst",
-        "best index",
-        "eval s",
-        "host s",
-    ):
-        table.add_column(col, justify="right")
-    for g in store.generations(info.run_id):
-        table.add_row(
+def _generations_table(store: Store, info: RunInfo, width: int) -> Table:
+    columns = (
+        Column("gen", key=True),
+        Column("best"),
+        Column("mean"),
+        Column("median"),
+        Column("worst", drop=2),
+        Column("best index", short="index", drop=1),
+        Column("eval ms", drop=3),
+        Column("host ms", drop=4),
+    )
+    rows = [
+        (
             str(g.gen),
-            f"{g.best:.4f}",
-            f"{g.mean:.4f}",
-            f"{g.median:.4f}",
-            f"{g.worst:.4f}",
+            f"{g.best:.3f}",
+            f"{g.mean:.3f}",
+            f"{g.median:.3f}",
+            f"{g.worst:.3f}",
             str(g.best_index),
-            f"{g.eval_seconds:.2f}",
-            f"{g.host_seconds:.3f}",
+            f"{1e3 * g.eval_seconds:.1f}",
+            f"{1e3 * g.host_seconds:.1f}",
         )
-    return table
+        for g in store.generations(info.run_id)
+    ]
+    return fitted_table(
+        columns, rows, width, title="best by generation (m travelled in +x)"
+    )
 
 
 def show_run(
@@ -64,7 +82,7 @@ def show_run(
     with open_store(path) as store:
         runs = store.runs()
         if run_id is None and len(runs) != 1:
-            console.print(_runs_table(store, runs))
+            console.print(_runs_table(store, runs, console.width))
             return
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
@@ -93,7 +111,7 @@ def show_run(
             soft_wrap=True,
         )
         if n:
-            console.print(_generations_table(store, info))
+            console.print(_generations_table(store, info, console.width))
             gen, index, best, _ = store.best(info.run_id)
             console.print(
                 f"best {best:.4f} m: generation {gen}, stickle {index}", soft_wrap=True

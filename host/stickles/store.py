@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import StickleError
+from .terminal import few, short_ids
 
 SCHEMA_VERSION = 2
 DB_NAME = "run.db"  # the store inside a run folder
@@ -386,21 +387,38 @@ class Store:
         return [RunInfo(*row) for row in rows]
 
     def run(self, run_id: str | None = None) -> RunInfo:
-        """One run by id; without an id, the file's only run."""
+        """One run by id or by a unique prefix of its id; without an id, the
+        file's only run."""
         if run_id is None:
             runs = self.runs()
             if len(runs) != 1:
-                ids = ", ".join(r.run_id for r in runs) or "none"
                 raise StickleError(
-                    f"{self.path}: holds {len(runs)} runs, name one (run ids: {ids})"
+                    f"{self.path}: holds {len(runs)} runs, name one with --run-id "
+                    f"(a unique prefix is enough; `stickles show {self.path}` "
+                    "lists them)"
                 )
             return runs[0]
         row = self.db.execute(
             "SELECT * FROM runs WHERE run_id = ?", (run_id,)
         ).fetchone()
-        if row is None:
-            raise StickleError(f"{self.path}: no run {run_id!r}")
-        return RunInfo(*row)
+        if row is not None:
+            return RunInfo(*row)
+        rows = self.db.execute(
+            "SELECT * FROM runs WHERE substr(run_id, 1, ?) = ? ORDER BY run_id",
+            (len(run_id), run_id),
+        ).fetchall()
+        if len(rows) == 1:
+            return RunInfo(*rows[0])
+        if not rows:
+            raise StickleError(
+                f"{self.path}: no run {run_id!r} (`stickles show {self.path}` "
+                "lists the runs)"
+            )
+        ids = list(short_ids(r[0] for r in rows).values())
+        raise StickleError(
+            f"{self.path}: run id prefix {run_id!r} is ambiguous: {len(rows)} runs "
+            f"start with it ({few(ids)}); give more of it"
+        )
 
     def generations(self, run_id: str) -> list[GenerationStats]:
         """The finished generations of a run, in order."""
@@ -513,4 +531,6 @@ def open_store(path: str | Path) -> Store:
         return Store(path / DB_NAME, create=False)
     if path.is_file():
         return Store(path, create=False)
-    raise StickleError(f"{path}: no such run folder")
+    if path.suffix == ".db":
+        raise StickleError(f"{path}: no such file")
+    raise StickleError(f"{path}: no such run folder or results file")
