@@ -16,7 +16,14 @@ from stickles.body import load_body
 from stickles.engines import evaluate
 from stickles.errors import StickleError
 from stickles.replay import Scene, build_page, render_gif
-from stickles.replay.camera import Camera
+from stickles.replay.camera import (
+    LEAD,
+    MARGIN,
+    SMOOTH,
+    Camera,
+    lead_camera,
+    lead_track,
+)
 from stickles.replay.page import DATA_ID
 from stickles.verify import random_genomes
 from stickles.world import load_world
@@ -27,13 +34,14 @@ ROTATING_BG = (241, 214, 74)
 LOCKED_BG = (199, 52, 42)
 
 
-def simulate(world_name: str, seed: int, n: int, ns: int, label: str) -> Scene:
-    """n random stickles of the shipped body, all recorded (numpy engine)."""
+def simulate(world_name: str, seed: int, n: int, ns: int, gen: int) -> Scene:
+    """n random stickles of the shipped body, all recorded (numpy engine), as
+    generation `gen`."""
     body = load_body("stickle")
     world = load_world(world_name).with_frames(FRAMES)
     genomes = random_genomes(np.random.default_rng(seed), n, body, ns) * 0.6
     ev = evaluate(genomes, body, world, engine="numpy", record=tuple(range(n)))
-    return Scene(label, ev.vertices, ev.fitness)
+    return Scene(f"generation {gen}", ev.vertices, ev.fitness, generation=gen)
 
 
 @pytest.fixture(scope="module")
@@ -51,10 +59,10 @@ def scenes():
     """Two generations in the rotating world and one in the torso-locked one."""
     return {
         "rotating": [
-            simulate("rotating", 1, 5, 3, "generation 0"),
-            simulate("rotating", 2, 4, 2, "generation 1"),
+            simulate("rotating", 1, 5, 3, 0),
+            simulate("rotating", 2, 4, 2, 1),
         ],
-        "torso-locked": [simulate("torso-locked", 3, 4, 3, "generation 7")],
+        "torso-locked": [simulate("torso-locked", 3, 4, 3, 7).in_lanes()],
     }
 
 
@@ -109,8 +117,44 @@ def test_the_page_holds_the_engine_trajectories_within_the_step(
         assert got["step_mm"] == [1] * want.n_stickles
         assert got["scores"] == [float(x) for x in want.scores]
         assert got["best"] == int(np.argmax(want.scores))
+        assert got["generation"] == want.generation
         error = np.abs(decode(got, body.n_vertices) - want.vertices).max()
         assert error <= 0.0005 + 1e-9  # half of the 1 mm step
+        track, half = lead_track(want)
+        lead = np.array(got["lead_mm"]).reshape(-1, 2) / 1000
+        assert lead.shape == (FRAMES + 1, 2)
+        assert np.abs(lead - track).max() <= 0.0005 + 1e-9
+        assert got["lead_half"] == [round(h, 3) for h in half]
+
+
+def test_the_lead_track_follows_the_best_stickles(scenes):
+    scene = scenes["rotating"][0]
+    track, (hx, hy) = lead_track(scene)
+    group = np.argsort(-scene.scores)[:LEAD]
+    pelvis = scene.vertices[group, :, 0, :2]  # (3, T, 2)
+    # within the group's spread over the SMOOTH frames about each frame, and
+    # the framed box holds the group at every frame
+    half_window = SMOOTH // 2
+    for f in range(FRAMES + 1):
+        near = pelvis[:, max(0, f - half_window) : f + half_window + 1]
+        assert (near.min(axis=(0, 1)) - 1e-9 <= track[f]).all()
+        assert (track[f] <= near.max(axis=(0, 1)) + 1e-9).all()
+    assert (np.abs(pelvis[..., 0] - track[:, 0]) <= hx - MARGIN + 1e-9).all()
+    assert (np.abs(pelvis[..., 1] - track[:, 1]) <= hy - MARGIN + 1e-9).all()
+    cam = lead_camera(track, (hx, hy), FRAMES, (640, 360))
+    ahead = scene.vertices[group[0], FRAMES, 0] + np.array([1.0, 0, 0])
+    behind = scene.vertices[group[0], FRAMES, 0] - np.array([1.0, 0, 0])
+    sx = [cam.to_screen(cam.to_camera(p))[0] for p in (behind, ahead)]
+    assert sx[1] > sx[0]  # +x is to the right: the camera is at the side
+
+
+def test_lanes_spread_the_starts_in_a_row(scenes):
+    scene = scenes["rotating"][0]
+    lanes = scene.in_lanes(2.0)
+    starts = lanes.vertices[:, 0, 0, 1] - scene.vertices[:, 0, 0, 1]
+    assert np.allclose(starts, [-4, -2, 0, 2, 4])
+    assert np.array_equal(lanes.vertices[..., [0, 2]], scene.vertices[..., [0, 2]])
+    assert np.array_equal(lanes.scores, scene.scores)
 
 
 def test_a_long_journey_gets_a_coarser_step(scenes, worlds, body, tmp_path):
@@ -209,6 +253,9 @@ def test_the_torso_locked_world_is_red(browser, pages):
     assert "torso locked" in page.evaluate(
         "document.getElementById('world').textContent"
     )
+    blue = (np.abs(pixels - (23, 71, 209)).max(axis=2) < 40).sum()
+    white = (pixels.min(axis=2) > 235).sum()
+    assert blue > 50 and white < 20  # the best in blue, as in the yellow world
     assert_clean(page, path)
 
 
@@ -231,6 +278,7 @@ def test_the_url_fragment_picks_the_frame_and_the_generation(browser, pages):
             int(frag[-1]),
             False,
         )
+        assert page.evaluate("document.getElementById('notice').hidden")
         shots[frag] = canvas_pixels(page).astype(np.int64)
         assert_clean(page, path)
     clock = page.evaluate("document.getElementById('clock').textContent")
@@ -238,6 +286,54 @@ def test_the_url_fragment_picks_the_frame_and_the_generation(browser, pages):
     keys = list(shots)
     for a, b in zip(keys, keys[1:], strict=False):
         assert np.abs(shots[a] - shots[b]).mean() > 0.05, (a, b)
+
+
+def test_an_unknown_generation_in_the_fragment_is_named_not_clamped(
+    browser, pages
+):
+    path = pages["rotating"]
+    page = load(browser, path, "#gen=29&frame=10&follow=77")
+    assert page.evaluate("window.stickles.state().gen") == 0
+    assert not page.evaluate("document.getElementById('notice').hidden")
+    notice = page.evaluate("document.getElementById('notice').textContent")
+    assert notice == (
+        "no generation 29 in this replay (it holds 0, 1): showing generation 0\n"
+        "no stickle 77 in generation 0: not following"
+    )
+    assert page.evaluate("window.stickles.state().follow") == -1
+    assert_clean(page, path)
+
+
+def test_the_default_camera_rides_along_the_leading_group(browser, pages, scenes):
+    path = pages["rotating"]
+    scene = scenes["rotating"][0]
+    track, _ = lead_track(scene)
+    for frame in (0, 30, 60):
+        page = load(browser, path, f"#frame={frame}")
+        state = page.evaluate("window.stickles.state()")
+        assert state["lead"] and state["follow"] == -1
+        target = state["camera"]["target"]
+        assert np.allclose(target[:2], track[frame], atol=0.001)
+        assert state["camera"]["yaw"] == pytest.approx(-np.pi / 2 - 0.15)
+    pixels = canvas_pixels(page).astype(np.int64)
+    assert pixels.std() > 10
+    overlay = page.evaluate("document.getElementById('overlay').textContent")
+    best = scene.best_index()
+    assert overlay == f"generation 0 · best #{best} {scene.scores[best]:.2f} m"
+
+
+def test_the_followed_stickle_is_marked_and_named(browser, pages, scenes):
+    path = pages["rotating"]
+    scene = scenes["rotating"][0]
+    other = int(np.argsort(scene.scores)[0])  # the worst: not the blue one
+    plain = canvas_pixels(load(browser, path, "#frame=30")).astype(np.int64)
+    page = load(browser, path, f"#frame=30&follow={other}")
+    assert page.evaluate("window.stickles.state().follow") == other
+    overlay = page.evaluate("document.getElementById('overlay').textContent")
+    assert overlay.endswith(f"\nfollowing #{other}")
+    marked = canvas_pixels(page).astype(np.int64)
+    assert np.abs(marked - plain).mean() > 0.05
+    assert_clean(page, path)
 
 
 def test_the_scrubber_and_the_selector_change_the_picture(browser, pages):

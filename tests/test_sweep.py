@@ -3,6 +3,7 @@ after Ctrl-C, a Dask cluster on loopback (a worker killed mid-shard), reports.""
 
 import csv
 import io
+import json
 import os
 import signal
 import threading
@@ -396,20 +397,48 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
         str(npz),
     )
     assert code == 2 and "only the best genome" in err and len(err.splitlines()) == 1
-    code, _, err = run_cli(
-        capsys,
-        "replay",
-        str(local_db),
-        "--run-id",
-        run.run_id,
-        "--out",
-        str(tmp_path / "replay.html"),
-    )
-    assert code == 2 and "stored no populations" in err
+    code, out, _ = run_cli(
+        capsys, "record", str(local_db), "--run-id", run.run_id[:10],
+        "--generation", "1", "--index", "best", "--out", str(npz),
+    )  # fmt: skip
+    assert code in (0, None) and "16 frames" in out
+    with np.load(npz) as d:
+        assert d["fitness"] == g1.best
+        assert json.loads(str(d["run"]))["index"] == g1.best_index
+    page = tmp_path / "replay.html"
+    code, out, err = run_cli(
+        capsys, "replay", str(local_db), "--run-id", run.run_id[:10],
+        "--generation", "all", "--together", "--out", str(page),
+    )  # fmt: skip
+    assert code in (0, None) and "warning" not in out, err
+    data = replay_data(page)
+    (scene,) = data["scenes"]
+    assert (scene["n"], scene["ids"], scene["id_prefix"]) == (3, [0, 1, 2], "gen ")
+    with open_store(local_db) as s:
+        bests = [g.best for g in s.generations(run.run_id)]
+    assert scene["scores"] == bests
+    code, out, err = run_cli(
+        capsys, "replay", str(local_db), "--run-id", run.run_id[:10],
+        "--generation", "0,last", "--out", str(page),
+    )  # fmt: skip
+    assert code in (0, None), err
+    scenes = replay_data(page)["scenes"]
+    assert [(sc["generation"], sc["n"]) for sc in scenes] == [(0, 1), (2, 1)]
+    code, _, err = run_cli(capsys, "replay", str(local_db), "--out", str(page))
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "holds 8 runs" in err and f"stickles show {local_db}" in err
     code, out, _ = run_cli(
         capsys, "plot", str(local_db), "--out", str(tmp_path / "all.png")
     )
     assert code in (0, None) and "8 runs as 4 lines" in out
+
+
+def replay_data(page) -> dict:
+    """The JSON data of a replay page."""
+    text = page.read_text(encoding="utf-8")
+    start = text.index('<script type="application/json"')
+    start = text.index(">", start) + 1
+    return json.loads(text[start : text.index("</script>", start)])
 
 
 # -- a Dask cluster on loopback ---------------------------------------------------

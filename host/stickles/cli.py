@@ -108,12 +108,13 @@ def evolve(
 @app.command()
 def record(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    generation: Annotated[int, typer.Option(help="Generation number.")],
-    index: Annotated[int, typer.Option(help="Stickle index in the generation.")],
+    generation: Annotated[str, typer.Option(
+        help="Generation number, 'last' or 'best' (that of the best score).")],
+    index: Annotated[str, typer.Option(
+        help="Stickle index in the generation, or 'best'.")],
     out: Annotated[Path, typer.Option(help="Output .npz file.")],
-    run_id: Annotated[
-        str | None, typer.Option(help="Run id, for a file holding several runs.")
-    ] = None,
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id or a unique prefix, for a file holding several runs.")] = None,
 ) -> None:
     """Re-simulate one stickle of a run and write its trajectory (.npz)."""
     from .record import record_run
@@ -135,9 +136,8 @@ def record(
 @app.command()
 def show(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    run_id: Annotated[
-        str | None, typer.Option(help="Run id, for a file holding several runs.")
-    ] = None,
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id or a unique prefix, for a file holding several runs.")] = None,
 ) -> None:
     """Summarise a stored run: its configuration and every generation."""
     from .show import show_run
@@ -149,25 +149,35 @@ def show(
 def replay(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
     generation: Annotated[str, typer.Option(
-        help="'last', 'best' (the generation of the best score) or numbers such "
-             "as 0,1,2,35.")] = "last",
-    top: Annotated[int | None, typer.Option(
-        help="Only each generation's N best stickles.")] = None,
+        help="'last', 'best' (the generation of the best score), 'all', or "
+             "numbers and ranges such as 0,1,2,10-15.")] = "last",
+    top: Annotated[int, typer.Option(
+        help="Each generation's N best stickles (0: all of them).")] = 8,
+    together: Annotated[bool, typer.Option(
+        help="The chosen generations' best stickles side by side in one scene: "
+             "how the best crawl evolved.")] = False,
+    lanes: Annotated[bool, typer.Option(
+        help="Each stickle in its own lane, 1.2 m apart across the floor "
+             "(--no-lanes: all from the shared origin).")] = True,
     out: Annotated[Path | None, typer.Option(
         help="The HTML page (default: RUN/replay.html).")] = None,
     gif: Annotated[Path | None, typer.Option(
         help="Also (or only, without --out) an animation: .gif, or .mp4 with "
              "imageio-ffmpeg.")] = None,
     run_id: Annotated[str | None, typer.Option(
-        help="Run id, for a file holding several runs.")] = None,
+        help="Run id or a unique prefix, for a file holding several runs.")] = None,
     follow: Annotated[bool, typer.Option(
         help="The animation's camera follows the best stickle.")] = False,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
 ) -> None:
-    """Re-simulate generations of a run into a self-contained HTML page."""
+    """Re-simulate generations of a run into a self-contained HTML page.
+
+    A sweep's run keeps only each generation's best stickle: its replay shows
+    those (with --together, side by side)."""
     from .replay.from_run import replay_run
 
-    replay_run(run, generation, top, out, gif, run_id, device, _console(), follow)
+    replay_run(run, generation, top, out, gif, run_id, device, _console(), follow,
+               together, lanes)  # fmt: skip
 
 
 @app.command()

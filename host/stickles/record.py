@@ -72,27 +72,48 @@ def body_arrays(body: Body) -> dict[str, np.ndarray]:
     }
 
 
+def _index(text: int | str, best: int) -> int:
+    """A stickle index, or 'best' (the generation's best stickle, `best`)."""
+    if isinstance(text, int):
+        return text
+    if text.strip() == "best":
+        return best
+    if text.strip().isdigit():
+        return int(text)
+    raise StickleError(f"--index takes a stickle number or 'best', got {text!r}")
+
+
 def record_run(
     path: str | Path,
-    generation: int,
-    index: int,
+    generation: int | str,
+    index: int | str,
     out: str | Path,
     run_id: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Re-simulate stickle `index` of generation `generation` of a stored run
     with the run's engine and precision, and write it to `out` (.npz).
 
-    path: a run folder or a results file (name the run with run_id if the
-    file holds several). A run stored without populations (a sweep's, by
-    default) has only each generation's best stickle. Returns the arrays
-    written.
+    path: a run folder or a results file (name the run with run_id, or a
+    unique prefix of it, if the file holds several). generation: a number,
+    'last' or 'best' (the generation of the run's best score); index: a
+    number or 'best' (the generation's best stickle). A run stored without
+    populations (a sweep's, by default) has only each generation's best
+    stickle. Returns the arrays written.
     """
+    from .replay.from_run import parse_generations
+
     out = Path(out)
     if out.suffix != ".npz":
         raise StickleError(f"{out}: the output file must end in .npz")
     with open_store(path) as store:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
+        stats = store.generations(info.run_id)
+        gens = parse_generations(str(generation), stats)
+        if len(gens) != 1:
+            raise StickleError(f"--generation takes one generation, got {generation}")
+        generation = gens[0]
+        index = _index(index, {g.gen: g for g in stats}[generation].best_index)
         genome, stored_fitness = store.genome(info.run_id, generation, index)
     data = trajectory(genome, setup.body, setup.world, info.engine, info.precision)
     data.update(body_arrays(setup.body))

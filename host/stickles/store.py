@@ -498,6 +498,20 @@ class Store:
             )
         return from_blob(row[0], row[1]), stats.best
 
+    def best_genome(self, run_id: str, gen: int) -> tuple[np.ndarray, float, int]:
+        """Generation `gen`'s best stickle: genome (n_dof, ns, 2), its stored
+        fitness and its index (kept for every run, with or without
+        populations)."""
+        stats = self._stats(run_id, gen)
+        row = self.db.execute(
+            "SELECT shape, genome FROM best_genomes WHERE run_id = ? AND gen = ?",
+            (run_id, gen),
+        ).fetchone()
+        if row is None:
+            genome, fitness = self.genome(run_id, gen, stats.best_index)
+            return genome, fitness, stats.best_index
+        return from_blob(row[0], row[1]), stats.best, stats.best_index
+
     def best(self, run_id: str) -> tuple[int, int, float, np.ndarray]:
         """(gen, index, fitness, genome (n_dof, ns, 2)) of the best stickle of
         the whole run (the earliest generation wins a tie)."""

@@ -1,9 +1,11 @@
 """A scene as an animated GIF (Pillow) or MP4 (imageio-ffmpeg), for READMEs.
 
-The camera is the viewer's (camera.py), fixed or following one stickle. The
-frames are drawn at twice the size and scaled down, for smooth lines.
+The camera is the viewer's (camera.py): from the side on the leading group,
+or following one stickle. The frames are drawn at twice the size and scaled
+down, for smooth lines.
 """
 
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -13,12 +15,15 @@ from PIL import Image, ImageDraw, ImageFont
 from ..body import Body
 from ..errors import StickleError
 from ..world import World
-from .camera import Camera, arrow_length, clip_segments, crowd_box, framing
+from .camera import Camera, clip_segments, label_row, lead_camera, lead_track
 from .page import floor_bounds, head_segment
 from .scene import Scene
 
 SUPERSAMPLE = 2
+EVERY = 3  # simulation frames per image, by default
+BEST = (23, 71, 209)  # the best stickle, blue in every world
 FOLLOW_DIST = 6.0  # m from the followed stickle, as in the viewer
+NEAR_TEXT = 0.05  # m, text nearer the camera than this is not drawn
 STICK = 0.03  # m, drawn thickness of a bone, as in the viewer
 # The viewer's colours: the paper's yellow (rotating) and red (torso-locked) worlds.
 THEMES = {
@@ -28,7 +33,7 @@ THEMES = {
         "major": (70, 50, 0, 107),
         "shadow": (70, 50, 0, 41),
         "ink": (29, 29, 29),
-        "best": (23, 71, 209),
+        "best": BEST,
         "line": (70, 50, 0),  # the opaque colour the grid and shadows blend in
     },
     False: {
@@ -37,7 +42,7 @@ THEMES = {
         "major": (50, 0, 0, 115),
         "shadow": (50, 0, 0, 46),
         "ink": (29, 29, 29),
-        "best": (255, 255, 255),
+        "best": BEST,
         "line": (50, 0, 0),
     },
 }
@@ -58,20 +63,21 @@ def grid_step(extent: float) -> int:
 
 class _Painter:
     """Draws one scene's frames (sizes in supersampled pixels), with the
-    viewer's default camera or one following stickle `follow`."""
+    viewer's default camera (on the leading group) or one following stickle
+    `follow`."""
 
     def __init__(self, scene: Scene, world: World, body: Body, size, follow):
         self.scene, self.world, self.follow = scene, world, follow
         self.size = (size[0] * SUPERSAMPLE, size[1] * SUPERSAMPLE)
-        box = crowd_box(scene)
-        self.cam: Camera = framing(box, self.size)
-        self.bounds, self.arrow = floor_bounds([scene]), arrow_length(box)
+        self.track, self.half = lead_track(scene)
+        self.cam: Camera = lead_camera(self.track, self.half, 0, self.size)
+        self.f = 0  # the frame being drawn
+        self.bounds = floor_bounds([scene])
         self.theme = THEMES[world.rotation]
         self.seg = np.array(body.segments())  # (n_segments, 2) vertex pairs
         self.head = head_segment(body)
         self.font = ImageFont.load_default(size=13 * SUPERSAMPLE)
         self.bold = ImageFont.load_default(size=16 * SUPERSAMPLE)
-        self.floor = self._floor() if follow is None else None
 
     def _lines(self, draw, a, b, fill, width=None, scale=1.0):
         """Segments a-b (m, 3); width None: the bone thickness at its depth."""
@@ -94,14 +100,13 @@ class _Painter:
 
     def _text(self, draw, p, text, font):
         c = self.cam.to_camera(np.asarray(p, dtype=np.float64))
-        if c[2] > 0.05:
+        if c[2] > NEAR_TEXT:
             x, y = self.cam.to_screen(c)
             draw.text((x, y), text, fill=self.theme["ink"], font=font, anchor="mm")
 
     def _floor(self) -> Image.Image:
-        """The grid, the metre labels and the +X arrow, seen by self.cam."""
+        """The grid and the metre labels, seen by self.cam."""
         x0, x1, y0, y1 = self.bounds
-        arrow = self.arrow
         t = self.theme
         im = Image.new("RGB", self.size, t["bg"])
         draw = ImageDraw.Draw(im, "RGBA")
@@ -124,25 +129,21 @@ class _Painter:
                 t["major" if major else "grid"],
                 SUPERSAMPLE * (1 + (y == 0)),
             )
-        for x in np.arange(np.ceil(x0 / (5 * g)) * 5 * g, x1 + 1e-9, 5 * g):
-            self._text(draw, (x, y0 - 0.4 * g, 0), f"{x:g} m", self.font)
-        tip = np.array([[arrow, 0, 0]] * 3, dtype=np.float64)
-        barb = (0.85 * arrow, 0.125 * arrow)
-        tails = np.array([[0, 0, 0], [barb[0], barb[1], 0], [barb[0], -barb[1], 0]])
-        self._lines(draw, tails, tip, t["ink"], 3 * SUPERSAMPLE)
-        self._text(draw, (1.18 * arrow, 0, 0), "+X", self.bold)
-        self._text(draw, (x1, 0, 0), "+X", self.bold)
+        every, y = label_row(self.track, self.half, g, self.f)
+        for x in np.arange(np.ceil(x0 / every) * every, x1 + 1e-9, every):
+            self._text(draw, (x, y, 0), f"{x:g} m", self.font)
         return im
 
     def frame(self, f: int) -> Image.Image:
         """The picture at simulation frame f, at the requested size."""
         s, t = self.scene, self.theme
+        self.f = f
         if self.follow is None:
-            im = self.floor.copy()
+            self.cam = lead_camera(self.track, self.half, f, self.size)
         else:
             p = s.vertices[self.follow, f, 0]
             self.cam = replace(self.cam, target=(p[0], p[1], 0.4), dist=FOLLOW_DIST)
-            im = self._floor()
+        im = self._floor()
         draw = ImageDraw.Draw(im, "RGBA")
         v = np.asarray(s.vertices[:, f], dtype=np.float64)  # (n, nv, 3)
         a, b = v[:, self.seg[:, 0]], v[:, self.seg[:, 1]]  # (n, n_segments, 3)
@@ -166,9 +167,14 @@ class _Painter:
             self._strokes(draw, ends[mine], depth[mine], colour, None, scale)
             if self.head is not None:
                 self._head(draw, h0[k], h1[k], colour, scale)
+        if self.follow is not None:
+            self._marker(
+                draw, v[self.follow], f"{s.id_prefix}{s.stickle_ids()[self.follow]}"
+            )
         self._compass(draw)
         label = f"{s.label} · t = {f / self.world.fps:.2f} s"
-        top = f"best #{s.stickle_ids()[best]} {float(s.scores[best]):.2f} m"
+        name = f"{s.id_prefix}{s.stickle_ids()[best]}"
+        top = f"best {name} {float(s.scores[best]):.2f} m"
         draw.text(
             (10 * SUPERSAMPLE, 8 * SUPERSAMPLE),
             f"{label}\n{top}",
@@ -195,6 +201,20 @@ class _Painter:
             draw.line((*tip, *barb), fill=ink, width=3 * k)
         at = (cx + ux * (n + 13 * k), cy + uy * (n + 13 * k))
         draw.text(at, "+X", fill=ink, font=self.bold, anchor="mm")
+
+    def _marker(self, draw, vertices: np.ndarray, text: str) -> None:
+        """A downward triangle and the name above a stickle (n_vertices, 3)."""
+        top = vertices[np.argmax(vertices[:, 2])] + np.array([0.0, 0.0, 0.25])
+        c = self.cam.to_camera(top)
+        if c[2] <= NEAR_TEXT:
+            return
+        x, y = self.cam.to_screen(c)
+        k = SUPERSAMPLE
+        ink = self.theme["ink"]
+        draw.polygon(
+            [(x - 6 * k, y - 10 * k), (x + 6 * k, y - 10 * k), (x, y)], fill=ink
+        )
+        draw.text((x, y - 12 * k), text, fill=ink, font=self.bold, anchor="mb")
 
     def _head(self, draw, h0: np.ndarray, h1: np.ndarray, colour, scale: float):
         """A circle on the head bone h0-h1 (3,), ending at its end point."""
@@ -253,8 +273,9 @@ def render_gif(
     out_path: str | Path,
     fps: float | None = None,
     size: tuple[int, int] = (640, 360),
-    every: int = 3,
+    every: int = EVERY,
     follow: int | None = None,
+    advance: Callable[[], None] | None = None,
 ) -> Path:
     """Write `scene` as an animation: `.gif`, or `.mp4` where imageio-ffmpeg is
     installed; returns the path written.
@@ -262,8 +283,9 @@ def render_gif(
     Shows simulation frames 0, every, 2 * every, ... (`frames // every + 1`
     images of `size` (width, height) pixels) at `fps` images a second, by
     default `world.fps / every`: real time. A GIF stores delays in 10 ms steps.
-    The camera is the viewer's default view of the whole scene, or with
-    `follow` (an index into the scene's stickles) stays 6 m from that stickle.
+    The camera is the viewer's default, from the side on the leading group,
+    or with `follow` (an index into the scene's stickles) stays 6 m from that
+    stickle, marked. advance: called after each image is drawn.
     """
     path = Path(out_path)
     suffix = path.suffix.lower()
@@ -288,7 +310,11 @@ def render_gif(
     if not rate > 0:
         raise StickleError(f"fps must be > 0, got {fps}")
     painter = _Painter(scene, world, body, size, follow)
-    images = [painter.frame(f) for f in frame_indices(scene.frames, every)]
+    images = []
+    for f in frame_indices(scene.frames, every):
+        images.append(painter.frame(f))
+        if advance is not None:
+            advance()
     write = _write_mp4 if suffix == ".mp4" else _write_gif
     write(images, painter.theme, path, rate)
     return path

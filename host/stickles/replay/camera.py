@@ -8,11 +8,11 @@ import numpy as np
 
 from .scene import Scene
 
-YAW = -math.pi / 2 - 0.45  # looking along +x and across it, from the -y side
-PITCH = 0.55  # rad above the floor
-FOV = math.radians(50)  # vertical field of view
+YAW = -math.pi / 2 - 0.15  # from the -y side, +x to the right, a little ahead
+PITCH = 0.6  # rad above the floor
+FOV = math.radians(30)  # vertical field of view
 NEAR = 0.05  # m, the near clipping plane
-HEIGHT = 1.8  # m, a stickle's height, kept in the framed box
+HEIGHT = 1.0  # m above the floor kept in the framed box (crawlers are low)
 
 
 @dataclass(frozen=True)
@@ -55,28 +55,56 @@ class Camera:
         return np.stack([w / 2 + k * cam[..., 0], h / 2 - k * cam[..., 1]], axis=-1)
 
 
-def crowd_box(scene: Scene) -> tuple[float, float, float, float]:
-    """(x_min, x_max, y_min, y_max) the default view frames: the origin, the
-    best stickle's end point and the middle 80 % of the stickles' end points
-    (pelvis at the last frame), 1 m margin, at least 4 m square."""
-    ends = np.asarray(scene.vertices[:, -1, 0, :2], dtype=np.float64)  # (n, 2)
-    best = ends[scene.best_index()]
-    box = []
-    for c in (0, 1):
-        a = np.sort(ends[:, c])
-        q10, q90 = (a[math.floor(t * (len(a) - 1) + 0.5)] for t in (0.1, 0.9))
-        lo = min(0.0, best[c], q10) - 1
-        hi = max(0.0, best[c], q90) + 1
-        grow = max(0.0, 4 - (hi - lo)) / 2
-        box += [lo - grow, hi + grow]
-    return tuple(box)
+LEAD = 3  # the leading group: the scene's best scores
+SMOOTH = 61  # frames the lead track is averaged over (1 s at 60 fps)
+MARGIN = 1.5  # m around the leading group
 
 
-def arrow_length(box) -> float:
-    """The +X arrow's length: a round number of metres, about a quarter of the
-    box's x extent."""
-    fits = [m for m in (2, 5, 10, 20, 50) if m <= 0.25 * (box[1] - box[0])]
-    return float(fits[-1]) if fits else 1.0
+def _moving_average(a: np.ndarray, window: int) -> np.ndarray:
+    """(T, 2) -> (T, 2), averaged over `window` frames (edges repeated)."""
+    half = min(window // 2, len(a) - 1)
+    if half < 1:
+        return a
+    padded = np.concatenate([a[:1].repeat(half, 0), a, a[-1:].repeat(half, 0)])
+    kernel = np.ones(2 * half + 1) / (2 * half + 1)
+    return np.stack(
+        [np.convolve(padded[:, c], kernel, mode="valid") for c in range(2)], axis=1
+    )
+
+
+def lead_track(scene: Scene) -> tuple[np.ndarray, tuple[float, float]]:
+    """Where the default camera looks at each frame, and what it keeps framed.
+
+    The leading group is the LEAD best stickles of the scene; the track
+    (frames + 1, 2) follows the centre of their pelvises (averaged over SMOOTH
+    frames). The half extents (x, y) in metres: the group's largest spread
+    about the track plus MARGIN (at least 2 m along x and 1.5 m along y), so
+    that one camera distance frames the group all along.
+    """
+    v = np.asarray(scene.vertices[:, :, 0, :2], dtype=np.float64)  # (n, T, 2)
+    group = np.argsort(-np.asarray(scene.scores), kind="stable")[:LEAD]
+    p = v[group]  # (k, T, 2)
+    track = _moving_average((p.min(axis=0) + p.max(axis=0)) / 2, SMOOTH)
+    spread = np.abs(p - track[None]).max(axis=(0, 1))  # (2,)
+    return track, (max(2.0, spread[0] + MARGIN), max(1.5, spread[1] + MARGIN))
+
+
+def label_row(
+    track: np.ndarray, half, grid: float, f: int
+) -> tuple[float, float]:
+    """(metres between the floor's metre labels, their y at frame f): every
+    grid line when the framed box is narrow, else every fifth; along the
+    box's near edge."""
+    every = grid if half[0] < 6 else 5 * grid
+    return every, float(track[min(f, len(track) - 1), 1] - half[1] + 0.3)
+
+
+def lead_camera(track: np.ndarray, half, f: int, size: tuple[int, int]) -> Camera:
+    """The default camera at frame f: looking at track[f] from the distance
+    that frames a box of `half` extents about it."""
+    cam = framing((-half[0], half[0], -half[1], half[1]), size)
+    x, y = track[min(f, len(track) - 1)]
+    return replace(cam, target=(float(x), float(y), 0.0))
 
 
 def _fits(cam: Camera, box) -> bool:
@@ -95,8 +123,9 @@ def _fits(cam: Camera, box) -> bool:
 
 
 def framing(box, size: tuple[int, int]) -> Camera:
-    """The default camera: looking at the centre of `box` from the nearest
-    distance that keeps it (and a stickle's height above it) in the image."""
+    """The camera looking at the centre of `box` (x_min, x_max, y_min, y_max)
+    from the nearest distance that keeps it (and a stickle's height above it)
+    in the image."""
     cam = Camera(((box[0] + box[1]) / 2, (box[2] + box[3]) / 2, 0.0), 1.0, size)
     lo, hi = 0.5, 2000.0
     for _ in range(40):

@@ -26,6 +26,9 @@ import numpy as np
 from ..errors import StickleError
 
 _SPAN = 65000  # steps a stickle's range may use of int16's 65536 (rounding slack)
+# zlib's level: 6 makes a 32-stickle, 900-frame rotating generation 1.3 % bigger
+# than 9 does, in a fifteenth of the time (about 0.1 s against 1.5 s).
+LEVEL = 6
 
 
 @dataclass(frozen=True)
@@ -54,5 +57,5 @@ def encode_positions(vertices: np.ndarray) -> Encoded:
     series = q.astype(np.int16).transpose(0, 3, 2, 1)  # (n, 3, nv, frames + 1)
     deltas = np.diff(series, axis=-1, prepend=np.int16(0))
     planes = np.ascontiguousarray(deltas, dtype="<i2").view(np.uint8).reshape(-1, 2).T
-    packed = zlib.compress(np.ascontiguousarray(planes).tobytes(), 9)
+    packed = zlib.compress(np.ascontiguousarray(planes).tobytes(), LEVEL)
     return Encoded(step, offsets, base64.b64encode(packed).decode("ascii"))

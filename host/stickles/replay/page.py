@@ -4,6 +4,7 @@ import html
 import json
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import numpy as np
 from ..body import Body
 from ..errors import StickleError
 from ..world import World
+from .camera import lead_track
 from .codec import encode_positions
 from .scene import Scene
 
@@ -40,14 +42,26 @@ def floor_bounds(scenes: list[Scene], margin: float = 1.0) -> list[float]:
     ]
 
 
-def page_data(scenes: list[Scene], world: World, body: Body, title: str) -> dict:
-    """Everything the viewer reads, as JSON-ready values."""
+def page_data(
+    scenes: list[Scene],
+    world: World,
+    body: Body,
+    title: str,
+    advance: Callable[[], None] | None = None,
+) -> dict:
+    """Everything the viewer reads, as JSON-ready values; advance: called
+    after each scene is encoded."""
     out = []
     for s in scenes:
         enc = encode_positions(s.vertices)
+        track, half = lead_track(s)
+        if advance is not None:
+            advance()
         out.append(
             {
                 "label": s.label,
+                "generation": s.generation,
+                "id_prefix": s.id_prefix,
                 "n": s.n_stickles,
                 "frames": s.frames,
                 "best": s.best_index(),
@@ -56,6 +70,8 @@ def page_data(scenes: list[Scene], world: World, body: Body, title: str) -> dict
                 "step_mm": enc.step_mm.tolist(),
                 "offsets_mm": enc.offsets_mm.tolist(),
                 "positions": enc.data,
+                "lead_mm": np.round(1000 * track).astype(np.int64).ravel().tolist(),
+                "lead_half": [round(h, 3) for h in half],
             }
         )
     return {
@@ -78,14 +94,18 @@ def build_page(
     body: Body,
     out_path: str | Path,
     title: str = "stickles replay",
+    advance: Callable[[], None] | None = None,
 ) -> Path:
     """Write the replay of `scenes` (generations, in selector order) to one HTML
-    file with its script, style and data inline; returns the path written."""
+    file with its script, style and data inline; returns the path written.
+    advance: called after each scene is encoded."""
     if not scenes:
         raise StickleError("a replay page needs at least one scene")
     for s in scenes:
         s.check(body)
-    data = json.dumps(page_data(scenes, world, body, title), separators=(",", ":"))
+    data = json.dumps(
+        page_data(scenes, world, body, title, advance), separators=(",", ":")
+    )
     parts = {
         "TITLE": html.escape(title),
         "CSS": (_HERE / "viewer.css").read_text(encoding="utf-8"),

@@ -1,11 +1,13 @@
 """One generation to replay: the recorded trajectories of its stickles."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..body import Body
 from ..errors import StickleError
+
+LANE_SPACING = 1.2  # m between the lanes of `Scene.in_lanes`
 
 
 @dataclass(frozen=True)
@@ -20,6 +22,10 @@ class Scene:
         the highest score.
     ids: (n_stickles,) the stickles' numbers in their population, shown in the
         list (a scene may hold only the N best); None numbers them 0, 1, ...
+    generation: the generation number the URL's `gen=` picks the scene by
+        (None: a scene of several generations).
+    id_prefix: shown before an id: "#" for a stickle number, "gen " where the
+        ids are generation numbers (each generation's best side by side).
     """
 
     label: str
@@ -27,6 +33,8 @@ class Scene:
     scores: np.ndarray
     best: int | None = None
     ids: np.ndarray | None = None
+    generation: int | None = None
+    id_prefix: str = "#"
 
     @property
     def n_stickles(self) -> int:
@@ -47,6 +55,18 @@ class Scene:
         if self.ids is None:
             return np.arange(self.n_stickles)
         return np.asarray(self.ids, dtype=np.int64)
+
+    def in_lanes(self, spacing: float = LANE_SPACING) -> "Scene":
+        """The scene with its stickles in a row of lanes `spacing` metres apart
+        across y, centred on y = 0, the first stickle on the -y side nearest
+        the default camera: starts in a row instead of one clump. Fitness is
+        distance in +x, so the picture still shows the score."""
+        if spacing == 0 or self.n_stickles < 2:
+            return self
+        shift = (np.arange(self.n_stickles) - (self.n_stickles - 1) / 2) * spacing
+        v = np.array(self.vertices, dtype=np.float64, copy=True)
+        v[..., 1] += shift[:, None, None]
+        return replace(self, vertices=v)
 
     def check(self, body: Body) -> None:
         """Raise StickleError naming the scene when its arrays do not fit `body`."""

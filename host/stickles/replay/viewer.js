@@ -12,15 +12,17 @@
   const LOCKED = !DATA.world.rotation;
   const THEME = LOCKED
     ? { bg: "#c7342a", grid: "rgba(50,0,0,0.25)", major: "rgba(50,0,0,0.45)",
-        ink: "#1d1d1d", best: "#ffffff", shadow: "rgba(50,0,0,0.18)",
+        ink: "#1d1d1d", best: "#1747d1", shadow: "rgba(50,0,0,0.18)",
         hover: "rgba(255,255,255,0.7)" }
     : { bg: "#f1d64a", grid: "rgba(70,50,0,0.22)", major: "rgba(70,50,0,0.42)",
         ink: "#1d1d1d", best: "#1747d1", shadow: "rgba(70,50,0,0.16)",
         hover: "rgba(255,255,255,0.8)" };
   const NEAR = 0.05;
   const STICK_M = 0.03; // drawn thickness of a bone at 1 m depth scale
-  const HEIGHT_M = 1.8; // stickle height, for framing
+  const HEIGHT_M = 1.0; // m above the floor kept in the framed box (camera.py)
   const FOLLOW_DIST = 6; // m, the camera's distance when it starts following
+  const YAW = -Math.PI / 2 - 0.15; // from the -y side, +x to the right (camera.py)
+  const PITCH = 0.6;
 
   const $ = (id) => document.getElementById(id);
   const canvas = $("view");
@@ -28,15 +30,16 @@
   const ui = {
     play: $("play"), speed: $("speed"), scrub: $("scrub"), clock: $("clock"),
     gen: $("gen"), list: $("list"), overlay: $("overlay"), tip: $("tip"),
-    free: $("free"),
+    free: $("free"), notice: $("notice"),
   };
 
+  // lead: the camera rides along the leading group (the default view).
   const state = {
-    gen: 0, t: 0, playing: true, speed: 1, follow: -1, hover: -1, arrow: 1,
+    gen: 0, t: 0, playing: true, speed: 1, follow: -1, hover: -1, lead: true,
     width: 1, height: 1, dirty: true,
   };
-  const cam = { target: [0, 0, 0], yaw: -Math.PI / 2 - 0.45, pitch: 0.55,
-                dist: 20, fov: (50 * Math.PI) / 180 };
+  const cam = { target: [0, 0, 0], yaw: YAW, pitch: PITCH,
+                dist: 20, fov: (30 * Math.PI) / 180 };
   let view = null; // eye, basis and focal length of the last draw
   let hits = []; // per stickle: projected segments [x1, y1, x2, y2, ...]
   const decoded = [];
@@ -88,24 +91,15 @@
   }
   const vertex = (s, f, v) => vertexOf(state.gen, s, f, v);
 
-  // The floor area the default view frames: the origin, the best stickle's end
-  // and the middle 80 % of the stickles' end points, at least 4 m square
-  // (camera.py's crowd_box does the same).
-  function crowdBox(gen) {
+  // The default camera's target at frame f: the leading group's track that
+  // camera.py's lead_track computes, stored in millimetres.
+  function leadTarget(gen, f) {
     const sc = DATA.scenes[gen];
-    const ends = [...Array(sc.n).keys()].map((s) => vertexOf(gen, s, sc.frames, 0));
-    const best = ends[sc.best];
-    const box = [];
-    for (const c of [0, 1]) {
-      const a = ends.map((p) => p[c]).sort((u, v) => u - v);
-      const at = (t) => a[Math.round(t * (a.length - 1))];
-      let lo = Math.min(0, best[c], at(0.1)) - 1;
-      let hi = Math.max(0, best[c], at(0.9)) + 1;
-      const grow = Math.max(0, 4 - (hi - lo)) / 2;
-      box.push(lo - grow, hi + grow);
-    }
-    return box;
+    const k = 2 * Math.min(f, sc.lead_mm.length / 2 - 1);
+    return [sc.lead_mm[k] / 1000, sc.lead_mm[k + 1] / 1000, 0];
   }
+
+  const nameOf = (sc, s) => `${sc.id_prefix}${sc.ids[s]}`;
 
   // ---- camera ----
   function setupView() {
@@ -174,23 +168,21 @@
     return true;
   }
 
-  // The +X arrow's length: a round number of metres, about a quarter of the box.
-  function arrowLength(box) {
-    return [2, 5, 10, 20, 50].filter((m) => m <= 0.25 * (box[1] - box[0])).pop() || 1;
-  }
-
-  function frameScene() {
-    const box = crowdBox(state.gen);
-    state.arrow = arrowLength(box);
-    cam.target = [(box[0] + box[1]) / 2, (box[2] + box[3]) / 2, 0];
-    cam.yaw = -Math.PI / 2 - 0.45;
-    cam.pitch = 0.55;
+  // The default view: from the side, at the distance that frames the leading
+  // group's box (camera.py's lead_camera), riding along with it.
+  function leadView() {
+    const [hx, hy] = scene().lead_half;
+    const box = [-hx, hx, -hy, hy];
+    cam.yaw = YAW;
+    cam.pitch = PITCH;
+    cam.target = [0, 0, 0];
     let lo = 0.5, hi = 2000;
     for (let i = 0; i < 40; i++) {
       const mid = Math.sqrt(lo * hi);
       if (fits(box, mid)) hi = mid; else lo = mid;
     }
     cam.dist = hi;
+    state.lead = true;
   }
 
   // ---- drawing ----
@@ -213,17 +205,14 @@
     ctx.fillStyle = THEME.ink;
     ctx.font = "12px system-ui, sans-serif";
     ctx.textAlign = "center";
-    for (let x = Math.ceil(x0 / (5 * g)) * 5 * g; x <= x1; x += 5 * g) {
-      label([x, y0 - 0.4 * g, 0], `${x} m`);
+    // Metre labels along the near edge of the framed lanes (camera.py's
+    // label_row), every metre when the view is narrow, else every 5 grid steps.
+    const sc = scene();
+    const every = sc.lead_half[0] < 6 ? g : 5 * g;
+    const y = leadTarget(state.gen, frameOf())[1] - sc.lead_half[1] + 0.3;
+    for (let x = Math.ceil(x0 / every) * every; x <= x1; x += every) {
+      label([x, y, 0], `${x} m`);
     }
-    // The score direction: an arrow from the origin and a label at the far edge.
-    const L = state.arrow;
-    line([0, 0, 0], [L, 0, 0], THEME.ink, 3);
-    line([L, 0, 0], [0.85 * L, 0.125 * L, 0], THEME.ink, 3);
-    line([L, 0, 0], [0.85 * L, -0.125 * L, 0], THEME.ink, 3);
-    ctx.font = "bold 15px system-ui, sans-serif";
-    label([1.18 * L, 0, 0], "+X");
-    label([x1, 0, 0], "+X");
   }
 
   // A compass in the corner: which way +X (the score direction) points on screen.
@@ -298,6 +287,28 @@
     hits[s] = segs;
   }
 
+  // A downward triangle and the stickle's name above the followed stickle.
+  function drawMarker(s, f) {
+    let top = vertex(s, f, 0);
+    for (let v = 1; v < NV; v++) {
+      const p = vertex(s, f, v);
+      if (p[2] > top[2]) top = p;
+    }
+    const c = toCamera([top[0], top[1], top[2] + 0.25]);
+    if (c[2] < NEAR) return;
+    const [x, y] = toScreen(c);
+    ctx.fillStyle = THEME.ink;
+    ctx.beginPath();
+    ctx.moveTo(x - 6, y - 10);
+    ctx.lineTo(x + 6, y - 10);
+    ctx.lineTo(x, y);
+    ctx.closePath();
+    ctx.fill();
+    ctx.font = "bold 14px system-ui, sans-serif";
+    ctx.textAlign = "center";
+    ctx.fillText(nameOf(scene(), s), x, y - 14);
+  }
+
   function drawHead(pa, pb, style, scale) {
     const centre = pa.map((x, i) => x + 0.6 * (pb[i] - x));
     const radius = 0.4 * Math.hypot(pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]);
@@ -318,6 +329,8 @@
     if (state.follow >= 0) {
       const p = vertex(state.follow, f, 0);
       cam.target = [p[0], p[1], 0.4];
+    } else if (state.lead) {
+      cam.target = leadTarget(state.gen, f);
     }
     setupView();
     ctx.setTransform(devicePixelRatio, 0, 0, devicePixelRatio, 0, 0);
@@ -347,6 +360,7 @@
       drawStickle(state.follow, f, THEME.ink, 1.4);
     }
     drawStickle(sc.best, f, THEME.best, 1.5);
+    if (state.follow >= 0) drawMarker(state.follow, f);
     drawCompass();
     updateText(f);
   }
@@ -359,9 +373,9 @@
     ui.scrub.max = String(sc.frames);
     ui.scrub.value = String(f);
     const best = sc.best;
-    let text = `${sc.label} · best #${sc.ids[best]} ${sc.scores[best].toFixed(2)} m`;
+    let text = `${sc.label} · best ${nameOf(sc, best)} ${sc.scores[best].toFixed(2)} m`;
     if (state.follow >= 0) {
-      text += `\nfollowing #${sc.ids[state.follow]}`;
+      text += `\nfollowing ${nameOf(sc, state.follow)}`;
     }
     ui.overlay.textContent = text;
     ui.play.textContent = state.playing ? "Pause" : "Play";
@@ -383,7 +397,7 @@
       li.dataset.index = String(s);
       const name = document.createElement("span");
       const rank = ui.list.children.length + 1;
-      name.textContent = `${rank}. #${sc.ids[s]}${s === sc.best ? " ★" : ""}`;
+      name.textContent = `${rank}. ${nameOf(sc, s)}${s === sc.best ? " ★" : ""}`;
       const score = document.createElement("span");
       score.textContent = `${sc.scores[s].toFixed(2)} m`;
       li.append(name, score);
@@ -418,21 +432,24 @@
     state.follow = -1;
     state.hover = -1;
     buildList();
-    frameScene();
+    leadView();
     draw();
   }
 
   // Follow stickle s with the camera (-1: stop following, the camera stays).
   function follow(s) {
     state.follow = Number.isInteger(s) && s >= 0 && s < scene().n ? s : -1;
-    if (state.follow >= 0) cam.dist = Math.min(cam.dist, FOLLOW_DIST);
+    if (state.follow >= 0) {
+      state.lead = false;
+      cam.dist = Math.min(cam.dist, FOLLOW_DIST);
+    }
     markList();
     draw();
   }
 
   function resetView() {
     follow(-1);
-    frameScene();
+    leadView();
     draw();
   }
 
@@ -475,7 +492,7 @@
     if (s < 0) { ui.tip.hidden = true; return; }
     const sc = scene();
     ui.tip.textContent =
-      `#${sc.ids[s]} · ${sc.scores[s].toFixed(2)} m · rank ${rankOf(sc).rank[s]}`;
+      `${nameOf(sc, s)} · ${sc.scores[s].toFixed(2)} m · rank ${rankOf(sc).rank[s]}`;
     ui.tip.style.left = `${x + 14}px`;
     ui.tip.style.top = `${y + 10}px`;
     ui.tip.hidden = false;
@@ -487,6 +504,7 @@
   }
 
   function pan(dx, dy) {
+    state.lead = false;
     if (state.follow >= 0) {
       state.follow = -1;
       markList();
@@ -621,14 +639,36 @@
     requestAnimationFrame(tick);
   }
 
+  // The URL fragment (README): gen=G (a generation number), frame=F,
+  // play=1, follow=ID (a stickle's id as the list shows it). A value the
+  // replay does not hold is named in a notice, not silently replaced.
   function applyHash() {
     const h = new URLSearchParams(location.hash.slice(1));
-    if (h.has("gen")) setGeneration(Number(h.get("gen")) || 0);
+    const notes = [];
+    if (h.has("gen")) {
+      const want = h.get("gen");
+      const i = DATA.scenes.findIndex((sc) => String(sc.generation) === want);
+      if (i >= 0) setGeneration(i);
+      else {
+        const held = DATA.scenes.map((sc) => sc.generation)
+          .filter((g) => g !== null);
+        notes.push(`no generation ${want} in this replay` +
+          (held.length ? ` (it holds ${held.join(", ")})` : "") +
+          `: showing ${scene().label}`);
+      }
+    }
     if (h.has("frame")) {
       setPlaying(h.get("play") === "1");
       setFrame(Number(h.get("frame")) || 0);
     }
-    if (h.has("follow")) follow(Number(h.get("follow")));
+    if (h.has("follow")) {
+      const want = h.get("follow");
+      const s = scene().ids.findIndex((id) => String(id) === want);
+      if (s >= 0) follow(s);
+      else notes.push(`no stickle ${want} in ${scene().label}: not following`);
+    }
+    ui.notice.textContent = notes.join("\n");
+    ui.notice.hidden = notes.length === 0;
   }
 
   async function start() {
@@ -646,7 +686,7 @@
     resize();
     new ResizeObserver(resize).observe(canvas);
     buildList();
-    frameScene();
+    leadView();
     applyHash();
     window.addEventListener("hashchange", applyHash);
     draw();
@@ -664,7 +704,7 @@
     play: () => setPlaying(true),
     pause: () => setPlaying(false),
     state: () => ({ gen: state.gen, frame: frameOf(), playing: state.playing,
-                    follow: state.follow, hover: state.hover,
+                    follow: state.follow, hover: state.hover, lead: state.lead,
                     camera: { ...cam, target: [...cam.target] } }),
   };
 
