@@ -1,5 +1,6 @@
 """`stickles show`: a stored run (or the runs of a results file) in the terminal."""
 
+import re
 from pathlib import Path
 
 from rich.console import Console
@@ -10,16 +11,26 @@ from .store import RunInfo, Store, open_store
 from .terminal import Column, fitted_table, short_ids
 
 
+def short_name(info: RunInfo) -> str:
+    """A sweep run's name without the sweep's name and with its axis keys
+    shortened to their last part ("paper/controller.ns=3,world=rotating/s0"
+    -> "ns=3,world=rotating/s0"); another run's name as it is."""
+    if info.sweep_id is None or "/" not in info.name:
+        return info.name
+    cell = info.name.split("/", 1)[1]
+    return re.sub(r"[\w-]+\.(?=[\w-]+=)", "", cell)
+
+
 def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
     short = short_ids([r.run_id for r in runs])
     sweeps = short_ids({r.sweep_id for r in runs if r.sweep_id})
     columns = (
         Column("run id", "left", key=True),
-        Column("sweep", "left", drop=1),
+        Column("sweep", "left", drop=3),
         Column("name", "left", key=True),
-        Column("status", "left", drop=2),
-        Column("seed", key=True),
-        Column("generations", short="gens"),
+        Column("status", "left", drop=4),
+        Column("seed", drop=1),
+        Column("generations", short="gens", drop=2),
         Column("best"),
     )
     rows = []
@@ -29,7 +40,7 @@ def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
         rows.append((
             short[r.run_id],
             sweeps.get(r.sweep_id, ""),
-            r.name,
+            short_name(r),
             r.status,
             str(r.seed),
             str(len(gens)),

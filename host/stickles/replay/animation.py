@@ -129,7 +129,8 @@ class _Painter:
                 t["major" if major else "grid"],
                 SUPERSAMPLE * (1 + (y == 0)),
             )
-        every, y = label_row(self.track, self.half, g, self.f)
+        width = self.size[0] / SUPERSAMPLE
+        every, y = label_row(self.track, self.half, g, self.f, width)
         for x in np.arange(np.ceil(x0 / every) * every, x1 + 1e-9, every):
             self._text(draw, (x, y, 0), f"{x:g} m", self.font)
         return im

@@ -58,6 +58,7 @@ class Camera:
 LEAD = 3  # the leading group: the scene's best scores
 SMOOTH = 61  # frames the lead track is averaged over (1 s at 60 fps)
 MARGIN = 1.5  # m around the leading group
+LABEL_PX = 80  # pixels a metre label needs
 
 
 def _moving_average(a: np.ndarray, window: int) -> np.ndarray:
@@ -90,12 +91,12 @@ def lead_track(scene: Scene) -> tuple[np.ndarray, tuple[float, float]]:
 
 
 def label_row(
-    track: np.ndarray, half, grid: float, f: int
+    track: np.ndarray, half, grid: float, f: int, width: float
 ) -> tuple[float, float]:
-    """(metres between the floor's metre labels, their y at frame f): every
-    grid line when the framed box is narrow, else every fifth; along the
-    box's near edge."""
-    every = grid if half[0] < 6 else 5 * grid
+    """(metres between the floor's metre labels, their y at frame f) for an
+    image `width` pixels wide: every grid line when the framed box leaves
+    LABEL_PX pixels a line, else every fifth; along the box's near edge."""
+    every = grid if 2 * half[0] / grid * LABEL_PX <= width else 5 * grid
     return every, float(track[min(f, len(track) - 1), 1] - half[1] + 0.3)
 
 

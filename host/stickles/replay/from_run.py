@@ -202,7 +202,8 @@ def replay_run(
         written = []
         if page is not None:
             enc = progress.add_task("writing the page", total=len(scenes))
-            title = f"stickles replay: {folder.name}"
+            name = folder.name if Path(path).is_dir() else Path(path).stem
+            title = f"stickles replay: {name}"
             if several:
                 title += f", run {info.run_id[:8]}"
             build_page(

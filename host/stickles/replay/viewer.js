@@ -205,10 +205,10 @@
     ctx.fillStyle = THEME.ink;
     ctx.font = "12px system-ui, sans-serif";
     ctx.textAlign = "center";
-    // Metre labels along the near edge of the framed lanes (camera.py's
-    // label_row), every metre when the view is narrow, else every 5 grid steps.
+    // Metre labels along the near edge of the framed box (camera.py's
+    // label_row): every grid line when each gets 80 pixels, else every fifth.
     const sc = scene();
-    const every = sc.lead_half[0] < 6 ? g : 5 * g;
+    const every = (2 * sc.lead_half[0] / g) * 80 <= state.width ? g : 5 * g;
     const y = leadTarget(state.gen, frameOf())[1] - sc.lead_half[1] + 0.3;
     for (let x = Math.ceil(x0 / every) * every; x <= x1; x += every) {
       label([x, y, 0], `${x} m`);
