@@ -34,6 +34,43 @@ def test_tiny_bench_report_json_and_plot(tmp_path):
     assert benchmark.limit_lines(report) and benchmark.bench_table(report).row_count
 
 
+def test_bench_steps_count_rounds_from_one_and_reach_the_total():
+    seen = []
+    report = benchmark.run_bench(
+        batches=(8,), frames=4, engines=("numpy",), repeat=2,
+        progress=lambda msg, done, total: seen.append((msg, done, total)),
+    )  # fmt: skip
+    total = benchmark.runner.steps_of((8,), ("numpy",), 2)
+    assert [d for _, d, _ in seen] == list(range(total))
+    assert {t for _, _, t in seen} == {total}
+    assert [m for m, _, _ in seen[1:4]] == [
+        "first run: numpy batch 8",
+        "round 1/2: numpy batch 8",
+        "round 2/2: numpy batch 8",
+    ]
+    (row,) = report["results"]
+    assert row["load_before_max"] >= 0
+
+
+def test_a_loaded_machine_is_named_and_its_figures_marked():
+    report = {
+        "machine": {"cores": 2},
+        "results": [
+            {"engine": e, "batch": 32, "frames_timed": 900, "load_before_max": load,
+             "msfps": {"median": 5.0, "min": 4.0, "max": 6.0},
+             "cpu_msfps": {"median": 2.5}}
+            for e, load in (("opencl-f32", 2.4), ("opencl-f64", 0.3))
+        ],
+    }  # fmt: skip
+    warning = benchmark.output.load_warning(report)
+    assert warning.startswith("warning: the load average before a timed run "
+                              "exceeded half the 2 cores (up to 2.4) for 1 of 2")
+    table = benchmark.bench_table(report, 80)
+    assert list(table.columns[3].cells) == ["5*", "5"]
+    report["results"][0]["load_before_max"] = 1.0
+    assert benchmark.output.load_warning(report) is None
+
+
 def test_slow_engines_time_fewer_frames():
     assert benchmark.frames_timed("numpy", 16384, 900) == benchmark.MIN_FRAMES
     assert benchmark.frames_timed("numpy", 32, 900) == 900

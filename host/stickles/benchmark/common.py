@@ -27,3 +27,5 @@ FMA_NOTES = {
 }
 
 Progress = Callable[[str], None] | None
+# A bench's steps: (what runs now, steps done before it, steps in all).
+Steps = Callable[[str, int, int], None] | None

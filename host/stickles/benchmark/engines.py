@@ -36,7 +36,9 @@ FAST = "-fast"  # suffix of an opencl engine name: contraction, native sqrt
 def numba_peer():
     """The numba peer module (bench/peers/numba_peer.py of a source checkout)."""
     if importlib.util.find_spec("numba") is None:
-        raise StickleError("numba is not importable: pip install 'stickles[bench]'")
+        raise StickleError(
+            "numba is not importable: pip install '.[bench]' in a source checkout"
+        )
     where = Path("bench") / "peers" / "numba_peer.py"
     found = [
         p / where

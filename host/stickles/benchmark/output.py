@@ -8,28 +8,59 @@ from .runner import run_bench
 from .scaling import run_scaling
 
 
-def bench_table(report: dict):
-    """The rich table of a `run_bench` report."""
-    from rich.table import Table
+def bench_table(report: dict, width: int = 120):
+    """The rich table of a `run_bench` report, fitted to `width` columns:
+    the spread and the per-CPU-second figure go first."""
+    from ..terminal import Column, fitted_table
 
-    table = Table(title="M stickle-frames/s (median over repeats; spread min-max)")
-    cols = ("engine", "batch", "frames", "wall", "spread", "kernel", "per CPU-s")
-    for col in (*cols, "x numpy"):
-        table.add_column(col, justify="left" if col == "engine" else "right")
+    cores = report["machine"].get("cores") or 0
+    columns = (
+        Column("engine", "left", key=True),
+        Column("batch", key=True),
+        Column("frames", drop=1),
+        Column("wall"),
+        Column("spread", drop=3),
+        Column("kernel"),
+        Column("per CPU-s", short="CPU-s", drop=2),
+        Column("x numpy"),
+    )
+    rows = []
     for r in report["results"]:
         s = r["msfps"]
         kernel = r.get("kernel_msfps", {}).get("median")
-        table.add_row(
+        loaded = cores and r.get("load_before_max", 0) > cores / 2
+        rows.append((
             r["engine"],
             str(r["batch"]),
             str(r["frames_timed"]),
-            f"{s['median']:.3g}",
+            f"{s['median']:.3g}" + ("*" if loaded else ""),
             f"{s['min']:.3g}-{s['max']:.3g}",
             "" if kernel is None else f"{kernel:.3g}",
             f"{r['cpu_msfps']['median']:.3g}",
             f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
-        )
-    return table
+        ))  # fmt: skip
+    return fitted_table(
+        columns,
+        rows,
+        width,
+        title="M stickle-frames/s (median over repeats; spread min-max)",
+    )
+
+
+def load_warning(report: dict) -> str | None:
+    """A warning when the load average before some timed run exceeded half
+    the cores (other work shared the CPU: those figures read low)."""
+    cores = report["machine"].get("cores") or 0
+    loaded = [r for r in report["results"] if r.get("load_before_max", 0) > cores / 2]
+    if not cores or not loaded:
+        return None
+    worst = max(r["load_before_max"] for r in loaded)
+    return (
+        f"warning: the load average before a timed run exceeded half the {cores} "
+        f"cores (up to {worst:.1f}) for {len(loaded)} of "
+        f"{len(report['results'])} figures (marked *): other work shared the "
+        "CPU, so they may read low and spread wide"
+    )
 
 
 def limit_lines(report: dict) -> list[str]:
@@ -78,13 +109,33 @@ def main(
 
     peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}."""
     from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TimeElapsedColumn,
+    )
 
     console = Console()
-    progress = None if quiet else (lambda msg: console.log(msg))
-    report = run_bench(
-        batches, frames, engines, repeat, ns, world, body, json_path, plot_path,
-        progress, peak=peak,
-    )  # fmt: skip
+    bar = Progress(
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        "[progress.description]{task.description}",
+        console=console,
+        transient=True,
+        disable=quiet,
+    )
+    task = bar.add_task("bench", total=None)
+
+    def step(message: str, done: int, total: int) -> None:
+        bar.update(task, description=message, completed=done, total=total)
+
+    with bar:
+        report = run_bench(
+            batches, frames, engines, repeat, ns, world, body, json_path,
+            plot_path, step, peak=peak,
+        )  # fmt: skip
     m = report["machine"]
     console.print(
         f"{m['cpu']} ({m['cores']} cores); {m.get('device', 'no OpenCL device')} "
@@ -92,7 +143,10 @@ def main(
         f"{report['load_average']['before'][0]:.2f}, after "
         f"{report['load_average']['after'][0]:.2f}"
     )
-    console.print(bench_table(report))
+    console.print(bench_table(report, console.width))
+    warning = load_warning(report)
+    if warning:
+        console.print(f"[yellow]{warning}[/yellow]", soft_wrap=True)
     slow = sorted(
         {r["engine"] for r in report["results"] if r["frames_timed"] < frames}
     )

@@ -12,7 +12,7 @@ from ..body import load_body
 from ..engines.base import Job
 from ..errors import StickleError
 from ..world import load_world
-from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES, Progress
+from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES, Steps
 from .engines import Bencher, frames_timed, make_bencher, paper_genomes, summary
 from .flops import machine_limit
 from .machine import machine_info
@@ -29,26 +29,39 @@ class _Cell:
     kernel: list[float] = field(default_factory=list)
     host: list[float] = field(default_factory=list)
     cpu: list[float] = field(default_factory=list)
+    load: list[float] = field(default_factory=list)  # 1-min load before each
 
 
-def _measure(benchers, batches, frames, repeat, body, world, ns, seed, say):
-    """Interleaved timings: {(engine, batch): _Cell}; round 0 is the first run."""
+def steps_of(batches, engines, repeat) -> int:
+    """The steps `run_bench` reports: the builds, a first (untimed) run and
+    `repeat` timed rounds of every engine at every batch, the hull record."""
+    return 2 + (repeat + 1) * len(list(batches)) * len(list(engines))
+
+
+def _measure(benchers, batches, frames, repeat, body, world, ns, seed, step):
+    """Interleaved timings: {(engine, batch): _Cell}; a first, untimed run of
+    each, then timed rounds 1..repeat."""
     genomes = {b: paper_genomes(b, body, ns, seed + b) for b in batches}
     cells = {
         (e.name, b): _Cell(frames_timed(e.kind, b, frames))
         for e in benchers
         for b in batches
     }
+    done = 1
     for r in range(repeat + 1):
         for b in batches:
             for e in benchers:
                 cell = cells[e.name, b]
                 job = Job(genomes[b], body, world.with_frames(cell.frames))
-                say(f"round {r}/{repeat} batch {b} {e.name} ({cell.frames} frames)")
+                what = "first run" if r == 0 else f"round {r}/{repeat}"
+                step(f"{what}: {e.name} batch {b}", done)
+                done += 1
+                load = os.getloadavg()[0]
                 wall, kernel, host, cpu = e.run(job)
                 if r == 0:
                     cell.first = wall
                     continue
+                cell.load.append(load)
                 cell.wall.append(wall)
                 cell.cpu.append(cpu)
                 if kernel is not None:
@@ -69,6 +82,7 @@ def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
         "wall_seconds": summary(cell.wall),
         "msfps": summary(sf / w for w in cell.wall),
         "cpu_msfps": summary(sf / c for c in cell.cpu),
+        "load_before_max": max(cell.load),
     }
     if cell.kernel:
         out["kernel_seconds"] = summary(cell.kernel)
@@ -97,7 +111,7 @@ def run_bench(
     body: str = "stickle",
     json_path: str | Path | None = None,
     plot_path: str | Path | None = None,
-    progress: Progress = None,
+    progress: Steps = None,
     seed: int = 0,
     peak: dict | None = None,
 ) -> dict:
@@ -108,16 +122,24 @@ def run_bench(
     (median, min, max, quartiles over `repeat` runs), for OpenCL the kernel's
     own time from its profiling events, and the machine's limit. peak:
     overrides of `nominal_peak`'s factors (cores, simd_lanes, fma_units, ghz).
+    progress(message, steps done, steps in all) is called before each step.
+    Each result's load_before_max: the highest 1-minute load average read
+    before one of its timed runs.
     """
-    say = progress or (lambda msg: None)
     batches, engines = [int(b) for b in batches], list(engines)
+    total = steps_of(batches, engines, repeat)
+
+    def step(message: str, done: int) -> None:
+        if progress is not None:
+            progress(message, done, total)
+
     if repeat < 1 or frames < 1 or not batches or min(batches) < 1:
         raise StickleError("bench needs repeat >= 1, frames >= 1 and batches >= 1")
     bd, wd = load_body(body), load_world(world).with_frames(frames)
     load_before = os.getloadavg()
-    say("building " + ", ".join(engines))
+    step("building " + ", ".join(engines), 0)
     benchers = [make_bencher(n, bd, wd, ns) for n in engines]
-    cells = _measure(benchers, batches, frames, repeat, bd, wd, ns, seed, say)
+    cells = _measure(benchers, batches, frames, repeat, bd, wd, ns, seed, step)
     results = [_result(e, b, cells[e.name, b]) for b in batches for e in benchers]
     _ratios(results)
     report = {
@@ -138,7 +160,7 @@ def run_bench(
         },
         "results": results,
     }
-    say("machine limit: recording hull statistics")
+    step("machine limit: recording hull statistics", total - 1)
     report["limit"] = machine_limit(benchers, results, bd, wd, ns, seed, peak)
     if json_path:
         Path(json_path).write_text(json.dumps(report, indent=1, default=jsonable))
