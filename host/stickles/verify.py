@@ -164,6 +164,34 @@ def verify(
     return reports
 
 
+def verify_table(reports: list[CaseReport], width: int):
+    """The agreement table, fitted to `width` columns with every case whole."""
+    from .terminal import Column, fitted_table
+
+    columns = (
+        Column("body", "left", key=True),
+        Column("world", "left", key=True),
+        Column("NS", key=True),
+        Column("stickles", short="n"),
+        Column("bit-identical", short="identical", key=True),
+        Column("one-step", short="step", drop=1),
+        Column("max |fitness diff|", short="|Δ fitness|"),
+    )
+    rows = [
+        (
+            r.body,
+            r.world,
+            str(r.ns),
+            str(r.n),
+            f"{r.fraction:.1%}",
+            f"{r.step_identical}/{r.step_checks}",
+            f"{r.max_fitness_difference:.3g}",
+        )
+        for r in reports
+    ]
+    return fitted_table(columns, rows, width, title="kernel against reference")
+
+
 SHIPPED_BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
 SHIPPED_WORLDS = ("rotating", "torso-locked")
 DEFAULT_NS = (2, 3, 15)
@@ -188,7 +216,6 @@ def run_verify(
     (default 2, 3, 15); frames: shorten the worlds (default: their own length).
     """
     from rich.console import Console
-    from rich.table import Table
 
     from .body import load_body
     from .engines.opencl import OpenCLEngine
@@ -214,27 +241,7 @@ def run_verify(
             status.update(f"done {rep.body} / {rep.world} / NS={rep.ns}")
 
         reports = verify(cases, n, seed, ReferenceEngine(precision), kernel, tick)
-    table = Table(title="kernel against reference")
-    for col in (
-        "body",
-        "world",
-        "NS",
-        "stickles",
-        "bit-identical",
-        "one-step",
-        "max |fitness diff|",
-    ):
-        table.add_column(col, justify="right" if col != "body" else "left")
-    for r in reports:
-        table.add_row(
-            r.body,
-            r.world,
-            str(r.ns),
-            str(r.n),
-            f"{r.fraction:.1%}",
-            f"{r.step_identical}/{r.step_checks}",
-            f"{r.max_fitness_difference:.3g}",
-        )
+    table = verify_table(reports, console.width)
     console.print(table)
     for r in reports:
         for d in r.divergences[:3]:
