@@ -63,9 +63,13 @@ def test_plot_labels_runs_by_their_difference(runs, capsys, tmp_path):
     code, out, err = run_cli(capsys, "plot", str(runs["a"]), str(runs["b"]),
                              str(runs["c"]), "--out", str(png))
     assert code in (None, 0), err
-    assert "3 runs as 2 lines (NS=2, NS=4)" in out
+    assert "3 runs as 2 lines (NS=2; NS=4)" in out
     with Image.open(png) as im:
         assert im.size[0] > 100
+    code, out, err = run_cli(capsys, "plot", str(runs["a"]))
+    assert code in (None, 0), err
+    assert f"wrote {runs['a'] / 'figure7.png'}: 1 run as 1 line (NS=2, " in out
+    assert (runs["a"] / "figure7.png").read_bytes().startswith(b"\x89PNG")
 
 
 def test_labels_by_difference():

@@ -180,21 +180,37 @@ def replay(
                together, lanes)  # fmt: skip
 
 
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def _default_plot(first: Path) -> Path:
+    """Where `plot` writes without --out: into the first run folder, or
+    beside the first results file."""
+    if first.is_dir():
+        return first / "figure7.png"
+    return first.with_name(f"{first.stem}-figure7.png")
+
+
 @app.command()
 def plot(
     runs: Annotated[list[Path], typer.Argument(
         help="Run folders or results files.")],
-    out: Annotated[Path, typer.Option(
-        help="The PNG to write.")] = Path("best-by-generation.png"),
+    out: Annotated[Path | None, typer.Option(
+        help="The PNG to write (default: figure7.png in the first run folder, "
+             "or NAME-figure7.png beside the first results file).")] = None,
 ) -> None:
-    """Best score by generation of many runs (the paper's Figure 7), labelled
-    by what differs in their configurations."""
+    """Best score by generation of many runs: the paper's Figure 7.
+
+    Runs are labelled by what differs in their configurations; runs that
+    differ only by seed are drawn as their mean with the spread shaded."""
     from .compare import plot_runs
 
-    path, labels = plot_runs(list(runs), out)
+    path, labels = plot_runs(list(runs), out or _default_plot(runs[0]))
+    lines = list(dict.fromkeys(labels))
     console = _console()
-    console.print(f"wrote {path}: {len(labels)} runs as "
-                  f"{len(set(labels))} lines ({', '.join(dict.fromkeys(labels))})",
+    console.print(f"wrote {path}: {_plural(len(labels), 'run')} as "
+                  f"{_plural(len(lines), 'line')} ({'; '.join(lines)})",
                   soft_wrap=True)
 
 
