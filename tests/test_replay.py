@@ -505,3 +505,32 @@ def test_bad_animation_requests_are_refused(scenes, worlds, body, tmp_path):
         render_gif(scene, world, body, tmp_path / "a.gif", every=0)
     with pytest.raises(StickleError, match="follow"):
         render_gif(scene, world, body, tmp_path / "a.gif", follow=scene.n_stickles)
+
+
+def test_each_generations_best_side_by_side_is_named_by_generation(
+    browser, scenes, worlds, body, tmp_path
+):
+    base = scenes["rotating"][0]
+    gens = np.array([0, 3, 9, 12, 29])
+    together = Scene("generations 0..29: each one's best", base.vertices,
+                     base.scores, ids=gens, id_prefix="gen ").in_lanes()  # fmt: skip
+    path = build_page([together], worlds["rotating"], body, tmp_path / "t.html")
+    page = load(browser, path, "#frame=45&follow=29")
+    assert page.evaluate("window.stickles.state().follow") == 4
+    best = together.best_index()
+    items = page.evaluate(
+        "[...document.querySelectorAll('#list li span:first-child')]"
+        ".map((e) => e.textContent)"
+    )
+    assert items[0] == f"1. gen {gens[best]} ★"
+    assert sorted(items) == sorted(
+        f"{r}. gen {g}{' ★' if g == gens[best] else ''}"
+        for r, g in zip(range(1, 6), gens[np.argsort(-together.scores)], strict=True)
+    )
+    overlay = page.evaluate("document.getElementById('overlay').textContent")
+    assert overlay == (
+        f"generations 0..29: each one's best · best gen {gens[best]} "
+        f"{together.scores[best]:.2f} m\nfollowing gen 29"
+    )
+    assert canvas_pixels(page).astype(np.int64).std() > 10
+    assert_clean(page, path)
