@@ -126,7 +126,7 @@ def test_record_refuses_a_bad_index_or_generation(tmp_path, capsys, small):
     assert_one_error_line(code, err, "stickles 0..11")
     code, _, err = run_cli(capsys, "record", str(out), "--generation", "9",
                            "--index", "0", "--out", npz)
-    assert_one_error_line(code, err, "no generation 9")
+    assert_one_error_line(code, err, "--generation '9'", "0..2")
 
 
 def test_an_existing_run_folder_needs_resume(tmp_path, capsys, small):
