@@ -22,7 +22,7 @@ from .scene import Scene
 SUPERSAMPLE = 2
 EVERY = 3  # simulation frames per image, by default
 BEST = (23, 71, 209)  # the best stickle, blue in every world
-FOLLOW_DIST = 6.0  # m from the followed stickle, as in the viewer
+FOLLOW_DIST = 10.0  # m from the followed stickle, as in the viewer
 NEAR_TEXT = 0.05  # m, text nearer the camera than this is not drawn
 STICK = 0.03  # m, drawn thickness of a bone, as in the viewer
 # The viewer's colours: the paper's yellow (rotating) and red (torso-locked) worlds.
@@ -285,7 +285,7 @@ def render_gif(
     images of `size` (width, height) pixels) at `fps` images a second, by
     default `world.fps / every`: real time. A GIF stores delays in 10 ms steps.
     The camera is the viewer's default, from the side on the leading group,
-    or with `follow` (an index into the scene's stickles) stays 6 m from that
+    or with `follow` (an index into the scene's stickles) stays 10 m from that
     stickle, marked. advance: called after each image is drawn.
     """
     path = Path(out_path)

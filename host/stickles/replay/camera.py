@@ -12,7 +12,7 @@ YAW = -math.pi / 2 - 0.15  # from the -y side, +x to the right, a little ahead
 PITCH = 0.6  # rad above the floor
 FOV = math.radians(30)  # vertical field of view
 NEAR = 0.05  # m, the near clipping plane
-HEIGHT = 1.0  # m above the floor kept in the framed box (crawlers are low)
+HEIGHT = 1.8  # m, a standing stickle's height, kept in the framed box
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@
         hover: "rgba(255,255,255,0.8)" };
   const NEAR = 0.05;
   const STICK_M = 0.03; // drawn thickness of a bone at 1 m depth scale
-  const HEIGHT_M = 1.0; // m above the floor kept in the framed box (camera.py)
-  const FOLLOW_DIST = 6; // m, the camera's distance when it starts following
+  const HEIGHT_M = 1.8; // m, a standing stickle's height, kept in the framed box
+  const FOLLOW_DIST = 10; // m, the camera's distance when it starts following
   const YAW = -Math.PI / 2 - 0.15; // from the -y side, +x to the right (camera.py)
   const PITCH = 0.6;
 
