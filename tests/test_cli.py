@@ -80,7 +80,7 @@ def test_evolve_show_record_end_to_end(tmp_path, capsys, small):
     code, text, _ = run_cli(capsys, "evolve", "--config", str(small), "--out",
                             str(out))
     assert code in (0, None)
-    assert "gen 2  best" in text and "eval (kernel)" in text
+    assert "gen 2  best" in text and "time over 3 generations: eval" in text
     assert (out / "best-by-generation.png").is_file()
 
     code, text, _ = run_cli(capsys, "show", str(out))
@@ -126,7 +126,7 @@ def test_record_refuses_a_bad_index_or_generation(tmp_path, capsys, small):
     assert_one_error_line(code, err, "stickles 0..11")
     code, _, err = run_cli(capsys, "record", str(out), "--generation", "9",
                            "--index", "0", "--out", npz)
-    assert_one_error_line(code, err, "no generation 9")
+    assert_one_error_line(code, err, "--generation '9'", "0..2")
 
 
 def test_an_existing_run_folder_needs_resume(tmp_path, capsys, small):
