@@ -3,7 +3,10 @@
 import numpy as np
 from matplotlib.collections import PolyCollection
 
-from stickles.plot import best_by_generation_figure, plot_best_by_generation
+from stickles.figures.figure7 import (
+    best_by_generation_figure,
+    plot_best_by_generation,
+)
 
 
 def runs():

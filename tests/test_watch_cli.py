@@ -7,8 +7,8 @@ import pytest
 from PIL import Image
 from test_cli import assert_one_error_line, run_cli
 
-from stickles.compare import labels_by_difference
 from stickles.config import Setup
+from stickles.figures.runs import labels_by_difference
 from stickles.store import open_store
 
 

@@ -173,7 +173,7 @@ def plot(
 ) -> None:
     """Best score by generation of many runs (the paper's Figure 7), labelled
     by what differs in their configurations."""
-    from .compare import plot_runs
+    from .figures.runs import plot_runs
 
     path, labels = plot_runs(list(runs), out)
     console = _console()

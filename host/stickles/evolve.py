@@ -22,8 +22,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedCo
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
+from .figures.figure7 import plot_best_by_generation
 from .ga import GAState, PaperGA
-from .plot import plot_best_by_generation
 from .store import DB_NAME, Checkpoint, GenerationStats, Store, open_store
 from .tables import check_genomes
 

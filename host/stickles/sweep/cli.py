@@ -103,12 +103,25 @@ def report(
     sweep: Annotated[
         str | None, typer.Option(help="The sweep's name, for a file holding several.")
     ] = None,
+    claims: Annotated[
+        str | None,
+        typer.Option(
+            help="Claims file or shipped name (paper): print and write their "
+            "verdicts (docs/claims.md)."
+        ),
+    ] = None,
+    device: Annotated[
+        str | None,
+        typer.Option(help="OpenCL device for the gait re-simulations."),
+    ] = None,
 ) -> None:
-    """Per-cell table (mean final best, 95% t-interval over seeds), a plot
-    per axis, and cells/generations as CSV (and Parquet with pyarrow)."""
+    """Tables, faceted Figure 7, claims' verdicts and index.html of a sweep:
+    the last generation's best and the best so far, mean over seeds with 95%
+    t intervals, gait statistics of the final bests; CSV (and Parquet with
+    pyarrow)."""
     from .report import sweep_report
 
-    sweep_report(db, out, sweep, _console())
+    sweep_report(db, out, sweep, _console(), claims, device)
 
 
 def worker(

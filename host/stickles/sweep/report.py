@@ -1,31 +1,33 @@
 """Reading a sweep's results file: progress (`stickles sweep status`), and the
-per-cell table, per-axis plots and CSV/Parquet export (`stickles sweep report`).
+report (`stickles sweep report`): tables, figures, claims' verdicts, CSV and
+Parquet files, and an index.html that shows them together.
 
-A run's final best is the best score of its last generation. A cell's row
-gives its mean over the finished seeds with a 95% Student t interval (see
-stats.py), and the first generation at which the mean over seeds of the best
-score reached half its final value.
+Two measures of a run's final score are kept apart everywhere: the last
+generation's best (`last_best`) and the best of all generations
+(`best_so_far`); the GA keeps no elite, so the first can be below the second.
+A cell's value is the mean over its finished seeds with a 95% Student t
+interval. The per-run statistics are stickles.sweep.runstats'.
 """
 
-import csv
 import json
-import re
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 from rich.console import Console
-from rich.table import Table
 
+from ..figures.facets import facet_figure
+from ..figures.summary import summary_figure
 from ..store import Store, open_store
+from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
+from .claims import claim_rows, evaluate_claims, load_claims
+from .export import write_tables
+from .page import Section, write_page
+from .runstats import RunStats, run_stats
 from .spec import cell_label
-from .stats import half_generation, mean_interval
 from .store import SweepRecord, one_sweep, sweeps
+from .views import claims_grid, claims_text, grid_table
 
 STATS = ("best", "mean", "median", "worst")
 
@@ -117,184 +119,32 @@ def sweep_status(db: str | Path, console: Console) -> None:
             )
 
 
-@dataclass(frozen=True)
-class CellRow:
-    """A grid cell's summary over its finished seeds."""
-
-    cell: dict[str, Any]
-    seeds: int
-    planned: int
-    final_mean: float | None
-    low: float | None
-    high: float | None
-    half_gen: int | None
-
-
-def _mean_curve(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and standard deviation by generation of curves of any lengths
-    (a generation's statistics over the curves that reach it)."""
-    width = max(len(c) for c in curves)
-    grid = np.full((len(curves), width), np.nan)
-    for i, c in enumerate(curves):
-        grid[i, : len(c)] = c
-    counts = np.sum(~np.isnan(grid), axis=0)
-    mean = np.nansum(grid, axis=0) / counts
-    dev = np.where(counts > 1, np.nanstd(grid, axis=0, ddof=0), 0.0)
-    return mean, dev
-
-
-def cell_rows(record: SweepRecord, runs: list[DoneRun]) -> list[CellRow]:
-    """One row per grid cell, in grid order."""
-    by_cell: dict[str, list[DoneRun]] = {}
-    for r in runs:
-        by_cell.setdefault(json.dumps(r.cell), []).append(r)
-    rows = []
-    for cell in record.spec.cells():
-        mine = by_cell.get(json.dumps(cell), [])
-        if not mine:
-            rows.append(
-                CellRow(cell, 0, len(record.spec.seeds), None, None, None, None)
-            )
-            continue
-        mean, low, high = mean_interval([r.stats[-1, 0] for r in mine])
-        curve, _ = _mean_curve([r.stats[:, 0] for r in mine])
-        rows.append(
-            CellRow(
-                cell,
-                len(mine),
-                len(record.spec.seeds),
-                mean,
-                low,
-                high,
-                half_generation(curve),
-            )
-        )
-    return rows
-
-
-def _fmt(x: float | None, digits: int = 4) -> str:
-    return "" if x is None else f"{x:.{digits}f}"
-
-
-def _table(record: SweepRecord, rows: list[CellRow]) -> Table:
-    table = Table(
-        title=f"{record.name}: final best (m in +x), mean over seeds "
-        "with its 95% t-interval"
-    )
+def _tables(
+    record: SweepRecord,
+    runs: list[DoneRun],
+    stats: list[RunStats],
+    cells: list[CellSummary],
+) -> dict[str, list[dict[str, Any]]]:
     keys = [k for k, _ in record.spec.axes]
-    for k in keys:
-        table.add_column(k)
-    for col in ("seeds", "final best", "95% interval", "half at gen"):
-        table.add_column(col, justify="right")
-    for r in rows:
-        interval = "" if r.low is None else f"{r.low:.4f} .. {r.high:.4f}"
-        table.add_row(
-            *(str(r.cell[k]) for k in keys),
-            f"{r.seeds}/{r.planned}",
-            _fmt(r.final_mean),
-            interval,
-            "" if r.half_gen is None else str(r.half_gen),
-        )
-    return table
-
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
-
-
-def plot_axis(
-    runs: list[DoneRun], key: str | None, values: Sequence[Any], path: Path, title: str
-) -> Path:
-    """Best by generation, one line per value of axis `key` (all runs for
-    None): the mean over its runs, shaded one standard deviation each side."""
-    fig = Figure(figsize=(6.4, 4.0), dpi=100)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    for value in values:
-        mine = [r.stats[:, 0] for r in runs if key is None or r.cell[key] == value]
-        if not mine:
-            continue
-        mean, dev = _mean_curve(mine)
-        gens = np.arange(len(mean))
-        label = "all runs" if key is None else f"{key.split('.')[-1]} = {value}"
-        (line,) = ax.plot(
-            gens, mean, marker="o", markersize=3, label=f"{label} ({len(mine)} runs)"
-        )
-        ax.fill_between(
-            gens, mean - dev, mean + dev, color=line.get_color(), alpha=0.2, linewidth=0
-        )
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel("generation")
-    ax.set_ylabel("best distance in +x (m), mean ± sd")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
-
-
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else [])
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
-
-
-def _parquet():
-    try:
-        import pyarrow
-        import pyarrow.parquet
-    except ImportError:
-        return None
-    return pyarrow
-
-
-def sweep_report(
-    db: str | Path,
-    out: str | Path | None = None,
-    name: str | None = None,
-    console: Console | None = None,
-) -> list[Path]:
-    """The cell table (printed), a best-by-generation plot per axis, and
-    cells.csv and generations.csv (and .parquet, if pyarrow is importable)
-    in `out` (default: DB's folder / DB-NAME-report). Returns the files."""
-    console = console or Console()
-    db = Path(db)
-    with open_store(db) as store:
-        record = one_sweep(store, name)
-        runs = done_runs(store, record.sweep_id)
-    folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
-    folder.mkdir(parents=True, exist_ok=True)
-    keys = [k for k, _ in record.spec.axes]
-    rows = cell_rows(record, runs)
-    console.print(
-        f"{record.name} ({record.sweep_id}): {len(runs)} of "
-        f"{record.spec.n_runs} runs done",
-        soft_wrap=True,
-    )
-    console.print(_table(record, rows))
-    files = []
-    if runs:
-        axes = record.spec.axes or ((None, (None,)),)
-        for key, values in axes:
-            path = folder / f"best-by-{_slug(key) if key else 'generation'}.png"
-            title = f"{record.name}: best by generation" + (
-                f", by {key}" if key else ""
-            )
-            files.append(plot_axis(runs, key, values, path, title))
-    cells = [
+    cell_rows = []
+    for c in cells:
+        row: dict[str, Any] = {**c.cell} if keys else {"cell": cell_label({})}
+        row.update(seeds=c.seeds, planned_seeds=c.planned)
+        for name, s in c.stats.items():
+            row[f"{name}_mean"] = s.mean
+            row[f"{name}_ci95_low"] = np.nan if s.low is None else s.low
+            row[f"{name}_ci95_high"] = np.nan if s.high is None else s.high
+        row["pelvis_step_max_max"] = c.stats["pelvis_step_max"].top
+        cell_rows.append(row)
+    run_rows = [
         {
-            **r.cell,
-            "seeds": r.seeds,
-            "planned_seeds": r.planned,
-            "final_best_mean": r.final_mean,
-            "ci95_low": r.low,
-            "ci95_high": r.high,
-            "half_gen": r.half_gen,
+            "run_id": s.run_id,
+            **s.cell,
+            "seed": s.seed,
+            **s.values,
+            "resimulated_fitness": s.resim_fitness,
         }
-        for r in rows
+        for s in stats
     ]
     gens = [
         {
@@ -303,27 +153,138 @@ def sweep_report(
             "seed": r.seed,
             "gen": g,
             **dict(zip(STATS, (float(x) for x in r.stats[g]), strict=True)),
+            "best_so_far": float(r.stats[: g + 1, 0].max()),
         }
         for r in runs
         for g in range(len(r.stats))
     ]
-    if not keys:
-        cells = [{"cell": cell_label({}), **c} for c in cells]
-    tables = {"cells": cells, "generations": gens}
-    for stem, table in tables.items():
-        files.append(_write_csv(folder / f"{stem}.csv", table))
-    pyarrow = _parquet()
-    if pyarrow is None:
+    return {"cells": cell_rows, "runs": run_rows, "generations": gens}
+
+
+def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
+    spec, title = record.spec, f"{record.name}: "
+    curves = [(r.cell, r.stats[:, 0]) for r in runs]
+    out = []
+    for measure, stem, caption in (
+        (
+            "best",
+            "figure7-best",
+            "The paper's Figure 7 per cell: the best score "
+            "of each generation, mean over seeds with its 95% t band; its last "
+            "point is the last generation's best.",
+        ),
+        (
+            "best_so_far",
+            "figure7-best-so-far",
+            "The same for the best so far "
+            "(the best of all generations up to each one).",
+        ),
+    ):
+        path = folder / f"{stem}.png"
+        facet_figure(spec.axes, curves, measure, title).savefig(path)
+        out.append((path, caption))
+    path = folder / "summary.png"
+    summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(path)
+    out.append((path, "Final best per cell, both measures, with 95% t intervals."))
+    return out
+
+
+def sweep_report(
+    db: str | Path,
+    out: str | Path | None = None,
+    name: str | None = None,
+    console: Console | None = None,
+    claims: str | Path | None = None,
+    device: str | None = None,
+) -> list[Path]:
+    """Print the sweep's tables (and the claims' verdicts, given a claims
+    file), and write figures, cells/runs/generations(/claims).csv (and
+    .parquet with pyarrow) and index.html into `out` (default: DB's folder /
+    DB-NAME-report). Gait statistics are re-simulated where the file holds
+    none yet (see stickles.sweep.runstats). Returns the files written."""
+    console = console or Console()
+    db = Path(db)
+    claim_file = load_claims(claims) if claims is not None else None
+    with open_store(db) as store:
+        record = one_sweep(store, name)
+        runs = done_runs(store, record.sweep_id)
+
+        def note(n: int) -> None:
+            console.print(
+                f"re-simulating the final best of {n} runs for their gait statistics",
+                soft_wrap=True,
+            )
+
+        stats, resimulated, saved = run_stats(store, runs, device, note)
+    folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
+    folder.mkdir(parents=True, exist_ok=True)
+    spec = record.spec
+    cells = cell_summaries(spec, stats)
+    lead = (
+        f"{record.name} ({record.sweep_id}): {len(runs)} of {spec.n_runs} runs "
+        "done. last best: the last generation's best score; best so far: the "
+        "best of all generations (the GA keeps no elite); mean over seeds "
+        "with a 95% t interval; metres travelled in +x."
+    )
+    console.print(lead, soft_wrap=True)
+    if resimulated and not saved:
+        console.print(
+            f"{db}: read-only: the gait statistics were computed in "
+            "memory and not kept",
+            soft_wrap=True,
+        )
+    moved = [s for s in stats if s.resim_fitness != s.stored_best]
+    if moved:
+        console.print(
+            f"[yellow]warning: {len(moved)} runs' final best "
+            "re-simulates to another score than stored (the physics "
+            "changed since?); the gait statistics are of the "
+            "re-simulation[/yellow]",
+            soft_wrap=True,
+        )
+    grids = [cell_grid(spec, cells, "cells")]
+    pivots = {m: pivot_grids(spec, cells, m) for m in ("last_best", "best_so_far")}
+    gait = gait_grid(spec, cells, "gait of the final bests (mean over seeds)")
+    claim_results = (
+        evaluate_claims(claim_file, spec, stats) if claim_file is not None else None
+    )
+    for g in [*grids, *pivots["last_best"], gait]:
+        console.print(grid_table(g))
+    tables = _tables(record, runs, stats, cells)
+    sections = []
+    if claim_results is not None:
+        for line in claims_text(claim_results, claim_file.alpha, claim_file.path.name):
+            console.print(line)
+        tables["claims"] = claim_rows(claim_results)
+        sections.append(
+            Section(
+                f"Claims ({claim_file.path.name})",
+                grids=(claims_grid(claim_results, claim_file.alpha),),
+            )
+        )
+    figures = _figures(record, runs, stats, folder) if runs else []
+    files = [f for f, _ in figures]
+    data_files, parquet = write_tables(folder, tables)
+    if not parquet:
         console.print(
             "pyarrow is not installed: wrote CSV only (pip install "
             "pyarrow for Parquet)",
             soft_wrap=True,
         )
-    else:
-        for stem, table in tables.items():
-            path = folder / f"{stem}.parquet"
-            pyarrow.parquet.write_table(pyarrow.Table.from_pylist(table), path)
-            files.append(path)
+    sections += [
+        Section("Figure 7 by cell", figures=tuple(figures[:2])),
+        Section(
+            "Final best per cell",
+            figures=tuple(figures[2:]),
+            grids=tuple(pivots["last_best"] + pivots["best_so_far"]),
+        ),
+        Section("Cells", grids=tuple(grids)),
+        Section("Gait of each cell's final bests", gait.note, grids=(gait,)),
+    ]
+    page = write_page(
+        folder / "index.html", f"Sweep {record.name}", lead, sections, data_files
+    )
+    files += data_files + [page]
     for path in files:
         console.print(f"wrote {path}", soft_wrap=True)
     return files

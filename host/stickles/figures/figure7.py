@@ -1,4 +1,5 @@
-"""The paper's Figure 7: the best score of each generation (matplotlib, Agg).
+"""The paper's Figure 7: the best score of each generation, for one run or a
+few labelled runs (`stickles evolve` writes it as best-by-generation.png).
 
 One line per label. Runs that share a label (the same configuration with
 other seeds) are drawn as one line, their mean, with their min-max spread

@@ -2,19 +2,26 @@
 
 Each run is labelled by what differs in its configuration from the others
 (e.g. NS=3 against NS=15); runs that differ only by seed share a label and are
-drawn as their mean with the spread shaded.
+drawn as their mean with the spread shaded. A sweep's results file (given
+alone) is drawn faceted instead, as `stickles sweep report` draws it: one
+panel per cell of the axes other than NS, one line per NS.
 """
 
 import json
 from pathlib import Path
 
-from .errors import StickleError
-from .plot import plot_best_by_generation
-from .store import open_store
+from ..errors import StickleError
+from ..store import Store, open_store
+from .figure7 import plot_best_by_generation
 
-_SHORT = {"controller.ns": "NS", "ga.mutation": "mutation", "ga.diversity":
-          "diversity", "ga.initial_population": "population", "ga.top_k": "top",
-          "ga.elite": "elite"}
+_SHORT = {
+    "controller.ns": "NS",
+    "ga.mutation": "mutation",
+    "ga.diversity": "diversity",
+    "ga.initial_population": "population",
+    "ga.top_k": "top",
+    "ga.elite": "elite",
+}
 _IGNORED = {"seed", "generations"}
 
 
@@ -48,6 +55,11 @@ def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]
     files) into `out`; returns the path and the label of each run."""
     if not paths:
         raise StickleError("give at least one run folder or results file")
+    if len(paths) == 1:
+        with open_store(paths[0]) as store:
+            faceted = _plot_sweep(store, out)
+        if faceted is not None:
+            return faceted
     configs, series = [], []
     for path in paths:
         with open_store(path) as store:
@@ -62,3 +74,24 @@ def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]
     labels = labels_by_difference(configs)
     path = plot_best_by_generation(list(zip(labels, series, strict=True)), out)
     return path, labels
+
+
+def _plot_sweep(store: Store, out: str | Path) -> tuple[Path, list[str]] | None:
+    """The faceted Figure 7 of the file's only sweep (None where the file
+    holds no sweep, or several); labels: each run's grid cell."""
+    from ..sweep.report import done_runs
+    from ..sweep.spec import cell_label
+    from ..sweep.store import sweeps
+    from .facets import facet_figure
+
+    found = sweeps(store)
+    if len(found) != 1:
+        return None
+    record = found[0]
+    runs = done_runs(store, record.sweep_id)
+    if not runs:
+        raise StickleError(f"{store.path}: sweep {record.name!r} has no finished run")
+    curves = [(r.cell, r.stats[:, 0]) for r in runs]
+    fig = facet_figure(record.spec.axes, curves, "best", f"{record.name}: ")
+    fig.savefig(out)
+    return Path(out), [cell_label(r.cell) for r in runs]
