@@ -19,7 +19,7 @@ from stickles.store import open_store
 from stickles.sweep import driver
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.sweep.stats import half_generation, mean_interval, t_quantile
+from stickles.sweep.stats import half_generation, holm, mean_interval
 
 WORLD = """fps = 60
 duration = 0.25
@@ -180,14 +180,23 @@ def test_bad_sweep_files_stop_with_one_line_before_any_work(
     assert not db.exists()
 
 
-def test_student_t_interval_over_seeds():
-    for df, t in ((1, 12.7062), (2, 4.3027), (4, 2.7764), (9, 2.2622), (30, 2.0423)):
-        assert t_quantile(0.95, df) == pytest.approx(t, abs=5e-5)
+def test_student_t_interval_over_seeds_and_holm():
+    for n, t in ((2, 12.7062), (3, 4.3027), (5, 2.7764), (10, 2.2622)):
+        mean, lo, hi = mean_interval(np.arange(n, dtype=float))
+        sd = np.std(np.arange(n), ddof=1)
+        assert hi - mean == pytest.approx(t * sd / np.sqrt(n), abs=1e-4)
+    assert mean_interval([1.0, np.nan, 3.0]) == pytest.approx((2.0, 2.0 - 12.7062, 2.0
+                                                               + 12.7062), abs=1e-4)
     mean, lo, hi = mean_interval([1.0, 2.0, 3.0])
     assert mean == 2.0 and hi - mean == pytest.approx(4.3027 / np.sqrt(3), 1e-4)
     assert mean_interval([5.0]) == (5.0, None, None)
     assert half_generation([0.1, 0.4, 0.6, 1.0]) == 2
     assert half_generation([-1.0, -0.5]) is None
+    # Holm: sorted 0.01, 0.02, 0.04 of m=3 -> 0.03, 0.04, 0.04 (made monotone)
+    assert holm([0.04, 0.01, float("nan"), 0.02]) == pytest.approx(
+        [0.04, 0.03, float("nan"), 0.04], nan_ok=True
+    )
+    assert holm([0.5, 0.9]) == [1.0, 1.0]
 
 
 # -- lockstep, the store, resume ----------------------------------------------
@@ -333,7 +342,7 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
         capsys, "sweep", "report", str(local_db), "--out", str(report)
     )
     assert code in (0, None) and "8 of 8 runs done" in out and "95%" in out
-    for png in ("best-by-controller.ns.png", "best-by-world.png"):
+    for png in ("figure7-best.png", "figure7-best-so-far.png", "summary.png"):
         assert (report / png).read_bytes().startswith(b"\x89PNG")
     with open(report / "cells.csv") as f:
         cells = list(csv.DictReader(f))
@@ -341,10 +350,10 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
     assert {
         "controller.ns",
         "world",
-        "final_best_mean",
-        "ci95_low",
-        "ci95_high",
-        "half_gen",
+        "last_best_mean",
+        "last_best_ci95_low",
+        "best_so_far_ci95_high",
+        "half_gen_mean",
     } <= set(cells[0])
     with open(report / "generations.csv") as f:
         gens = list(csv.DictReader(f))

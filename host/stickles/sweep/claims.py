@@ -386,10 +386,11 @@ def _absent(claim: Claim, spec: SweepSpec) -> str | None:
     for label in ("where", "a", "b"):
         selector = {**claim.where, **getattr(claim, label)}
         if not any(_matches(selector, c, spec) for c in cells):
-            wanted = ",".join(
+            wanted = ", ".join(
                 f"{k}={'|'.join(map(str, v))}" for k, v in selector.items()
             )
-            return f"no cell has {wanted}"
+            group = "" if label == "where" else f" (group {label})"
+            return f"no cell has {wanted}{group}"
     return None
 
 
