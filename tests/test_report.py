@@ -1,0 +1,298 @@
+"""Gait statistics, per-run statistics and the sweep report: its files, the
+cached re-simulations, a read-only results file, the faceted figures, and
+index.html in a real browser."""
+
+import csv
+import io
+import json
+import shutil
+import sqlite3
+import tempfile
+
+import numpy as np
+import pytest
+from cdp import Browser, find_chromium
+from PIL import Image
+from rich.console import Console
+from scipy import stats
+from test_cli import run_cli
+
+from stickles.body import load_body, parse_body
+from stickles.figures.facets import band, facet_figure
+from stickles.store import Store, open_store
+from stickles.sweep import report as sweep_report_module
+from stickles.sweep.driver import run_sweep
+from stickles.sweep.gait import GAIT_STATS, gait_of, vertex_groups
+from stickles.sweep.runstats import progress_stats
+from stickles.sweep.spec import load_sweep
+
+WORLD = """fps = 60
+duration = 0.25
+cushion = 0.02
+period = 1.0
+gravity = 9.81
+rotation = {rotation}
+"""
+
+
+def test_vertex_groups_of_the_stickle():
+    body = load_body("stickle")
+    groups = dict(zip(body.vertex_names, vertex_groups(body), strict=True))
+    assert groups == {
+        "torso.start": "torso", "torso.end": "torso", "head.end": "head",
+        "left_upper_arm.start": "torso", "left_upper_arm.end": "elbows",
+        "left_lower_arm.end": "hands", "right_upper_arm.start": "torso",
+        "right_upper_arm.end": "elbows", "right_lower_arm.end": "hands",
+        "left_upper_leg.start": "torso", "left_upper_leg.end": "knees",
+        "left_lower_leg.end": "feet", "right_upper_leg.start": "torso",
+        "right_upper_leg.end": "knees", "right_lower_leg.end": "feet",
+    }
+
+
+def test_vertex_groups_follow_the_chains_of_any_body():
+    """A three-bone arm: both inner joints are elbows, the last end a hand;
+    a bone hanging off the forearm by an offset starts in the elbows group."""
+    dof = {"axis": "y", "lo": -10, "neutral": 0, "hi": 10}
+    table = {"bone": [
+        {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [0, 0, 1]},
+        {"name": "upper", "parent": "torso", "length": 0.3, "mass": 2.0,
+         "offset": [0, 0.2, 0], "direction": [0, 0, -1],
+         "dof": [{"name": "a", "group": "left_arm", **dof}]},
+        {"name": "fore", "parent": "upper", "length": 0.3, "mass": 2.0,
+         "direction": [0, 0, -1], "dof": [{"name": "b", "group": "left_arm", **dof}]},
+        {"name": "palm", "parent": "fore", "length": 0.1, "mass": 0.5,
+         "direction": [0, 0, -1], "dof": [{"name": "c", "group": "left_arm", **dof}]},
+        {"name": "leg", "parent": "torso", "attach": "start", "length": 0.9,
+         "mass": 9.0, "direction": [0, 0, -1],
+         "dof": [{"name": "d", "group": "left_leg", **dof}]},
+        {"name": "spur", "parent": "fore", "attach": "start", "offset": [0.05, 0, 0],
+         "length": 0.1, "mass": 0.1, "direction": [1, 0, 0],
+         "dof": [{"name": "e", "group": "left_arm", **dof}]},
+    ]}
+    from pathlib import Path
+
+    body = parse_body(table, Path("hand-made.toml"))
+    groups = dict(zip(body.vertex_names, vertex_groups(body), strict=True))
+    assert groups["upper.start"] == "torso"
+    assert groups["upper.end"] == "elbows" and groups["fore.end"] == "elbows"
+    assert groups["palm.end"] == "hands" and groups["spur.end"] == "hands"
+    assert groups["spur.start"] == "elbows"  # hangs off the forearm's start
+    assert groups["leg.end"] == "feet"  # a one-bone leg ends in a foot
+
+
+def test_gait_of_a_hand_made_trajectory():
+    body = load_body("stickle")
+    names = list(body.vertex_names)
+    frames = 10
+    contacts = np.zeros((frames + 1, body.n_vertices), dtype=bool)
+    contacts[0, names.index("head.end")] = True  # t = 0 is not counted
+    contacts[1:4, names.index("left_upper_leg.end")] = True  # knees 3 of 10
+    contacts[2:6, names.index("right_upper_leg.end")] = True  # knees 1..5: 5
+    contacts[1:, names.index("left_lower_leg.end")] = True  # feet every frame
+    contacts[7, names.index("right_lower_arm.end")] = True  # hands 1 frame
+    contacts[7:9, names.index("left_upper_arm.end")] = True  # elbows 2 frames
+    contacts[9, names.index("torso.start")] = True
+    vertices = np.zeros((frames + 1, body.n_vertices, 3))
+    steps = np.array([0.1] * 9 + [1.0])
+    vertices[1:, 0, 0] = np.cumsum(steps)
+    vertices[:, 0, 2] = 0.5  # height constant: only x moves
+    g = gait_of(vertices, contacts, fitness=2.0, body=body, fps=60).values
+    assert list(g) == list(GAIT_STATS)
+    assert g["contact.knees"] == pytest.approx(0.5)
+    assert g["contact.feet"] == 1.0 and g["contact.head"] == 0.0
+    assert g["contact.hands"] == pytest.approx(0.1)
+    assert g["contact.elbows"] == pytest.approx(0.2)
+    assert g["contact.arms"] == pytest.approx(0.2)  # frame 7 has both
+    assert g["contact.legs"] == 1.0 and g["contact.torso"] == pytest.approx(0.1)
+    assert g["pelvis_step_median"] == pytest.approx(0.1)
+    assert g["pelvis_step_p95"] == pytest.approx(0.1 + 0.55 * 0.9)  # linear
+    assert g["pelvis_step_max"] == pytest.approx(1.0)
+    assert g["mean_speed"] == pytest.approx(2.0 / (10 / 60))
+
+
+def test_progress_statistics_of_a_run():
+    s = progress_stats(np.array([1.0, 3.0, 2.0, 5.0, 4.0]))
+    assert s == {"gen0_best": 1.0, "last_best": 4.0, "best_so_far": 5.0,
+                 "half_gen": 1.0}  # best so far 1, 3, 3, 5, 5: 3 >= 2.5
+    assert np.isnan(progress_stats(np.array([-2.0, -1.0]))["half_gen"])
+
+
+def test_band_is_the_t_interval_of_each_generation():
+    curves = [np.array([1.0, 2.0, 4.0]), np.array([2.0, 3.0]), np.array([3.0, 7.0])]
+    mean, low, high = band(curves)
+    assert mean.tolist() == [2.0, 4.0, 4.0]
+    half = stats.t.ppf(0.975, 2) * 1.0 / np.sqrt(3)  # generation 0: sd 1, n 3
+    assert high[0] - mean[0] == pytest.approx(half)
+    assert low[2] == high[2] == 4.0  # one curve reaches generation 2
+
+
+def test_facets_one_panel_per_cell_one_line_per_ns():
+    axes = (("controller.ns", (2, 3, 15)), ("world", ("rotating", "locked")),
+            ("body", ("a", "b")))
+    rng = np.random.default_rng(0)
+    curves = [({"controller.ns": n, "world": w, "body": b}, rng.normal(0, 1, 5))
+              for n in (2, 3, 15) for w in ("rotating", "locked") for b in ("a", "b")
+              for _ in range(3)]
+    fig = facet_figure(axes, curves, "best")
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_title() for ax in panels] == [
+        "rotating, a", "rotating, b", "locked, a", "locked, b"]
+    assert all(len(ax.get_lines()) == 3 for ax in panels)
+    [legend] = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "NS = 2", "NS = 3", "NS = 15"]
+    mine = [c for cell, c in curves
+            if cell == {"controller.ns": 3, "world": "locked", "body": "b"}]
+    assert np.allclose(panels[3].get_lines()[1].get_ydata(), np.mean(mine, axis=0))
+
+
+# -- the report on a tiny sweep -------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def sweep_db(tmp_path_factory):
+    """NS 2 and 3 x two short worlds x 3 seeds (numpy engine, 15 frames)."""
+    folder = tmp_path_factory.mktemp("report")
+    worlds = []
+    for name, rotation in (("rot", "true"), ("locked", "false")):
+        path = folder / f"{name}.toml"
+        path.write_text(WORLD.format(rotation=rotation))
+        worlds.append(str(path))
+    exp = folder / "exp.toml"
+    exp.write_text(f"world = '{worlds[0]}'\nengine = 'numpy'\ngenerations = 3\n"
+                   "[ga]\ninitial_population = 8\ntop_k = 2\n")
+    sweep = folder / "tiny.toml"
+    sweep.write_text(f"base = '{exp}'\nseeds = 3\n[axes]\n"
+                     f"'controller.ns' = [2, 3]\nworld = {worlds!r}\n")
+    claims = folder / "claims.toml"
+    claims.write_text(
+        '[[claim]]\nname = "learning"\nstatistic = "best_so_far"\n'
+        'baseline = "gen0_best"\ntest = "paired-t"\ndirection = "greater"\n'
+        'each = ["controller.ns", "world"]\n'
+        '[[claim]]\nname = "feet"\nstatistic = "contact.feet"\ntest = "binomial"\n'
+        f'at_least = 0.5\nshare = 0.5\ndirection = "greater"\n'
+        f"where = {{ world = '{worlds[1]}' }}\n"
+        '[[claim]]\nname = "legs"\nstatistic = "last_best"\ntest = "tost"\n'
+        'margin = 1.0\na = { body = "asym-leg" }\nb = { body = "long-legs" }\n'
+    )
+    db = folder / "tiny.db"
+    run_sweep(load_sweep(sweep), db, console=Console(file=io.StringIO()))
+    return {"db": db, "claims": claims, "folder": folder}
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
+    db, out = sweep_db["db"], sweep_db["folder"] / "out"
+    code, text, err = run_cli(capsys, "sweep", "report", str(db), "--out", str(out),
+                              "--claims", str(sweep_db["claims"]))
+    assert code in (0, None), err
+    assert "re-simulating the final best of 12 runs" in text
+    assert "warning" not in text  # every re-simulation gives the stored score
+    assert "last generation's best" in text and "best so far" in text
+    for name in ("index.html", "figure7-best.png", "figure7-best-so-far.png",
+                 "summary.png", "cells.csv", "runs.csv", "generations.csv",
+                 "claims.csv"):
+        assert (out / name).is_file(), name
+    cells = read_csv(out / "cells.csv")
+    assert len(cells) == 4
+    assert {"contact.knees_mean", "contact.arms_mean", "pelvis_step_p95_mean",
+            "pelvis_step_max_max", "mean_speed_mean", "last_best_mean",
+            "best_so_far_mean"} <= set(cells[0])
+    runs = read_csv(out / "runs.csv")
+    assert len(runs) == 12
+    for r in runs:
+        assert float(r["resimulated_fitness"]) == float(r["last_best"])
+        assert float(r["best_so_far"]) >= float(r["last_best"])
+        assert 0 <= float(r["contact.feet"]) <= 1
+    with open_store(db) as s:
+        cached = dict(s.db.execute("SELECT run_id, stats FROM gait_stats"))
+        best = {r.run_id: s.generations(r.run_id)[-1].best for r in s.runs()}
+    assert set(cached) == set(best)
+    for r in runs:  # the table's values are the cache's
+        assert float(r["pelvis_step_max"]) == json.loads(
+            cached[r["run_id"]])["pelvis_step_max"]
+        assert float(r["last_best"]) == best[r["run_id"]]
+    claims = {r["claim"]: r for r in read_csv(out / "claims.csv")
+              if r["block"] == "all"}
+    assert claims["legs"]["verdict"] == "not in this sweep"
+    assert claims["feet"]["verdict"] in ("reproduced", "refuted", "inconclusive")
+    blocks = [r for r in read_csv(out / "claims.csv") if r["claim"] == "learning"]
+    assert len(blocks) == 1 + 4  # the claim and its four cells
+    html = (out / "index.html").read_text()
+    assert html.count("data:image/png;base64,") == 3
+    assert "http://" not in html and "https://" not in html
+    code, text, _ = run_cli(capsys, "sweep", "report", str(db), "--out", str(out))
+    assert code in (0, None) and "re-simulating" not in text  # cached
+
+
+def test_a_read_only_results_file_gets_its_gait_in_memory(sweep_db, tmp_path,
+                                                          monkeypatch):
+    db = tmp_path / "copy.db"
+    shutil.copy(sweep_db["db"], db)
+    with Store(db) as s:
+        s.db.execute("DROP TABLE IF EXISTS gait_stats")
+
+    def read_only(path):
+        store = open_store(path)
+        store.db.close()
+        store.db = sqlite3.connect(f"file:{store.path}?mode=ro", uri=True)
+        return store
+
+    monkeypatch.setattr(sweep_report_module, "open_store", read_only)
+    console = Console(file=io.StringIO(), width=100)
+    sweep_report_module.sweep_report(db, tmp_path / "out", console=console)
+    text = console.file.getvalue()
+    assert "read-only: the gait statistics were computed in memory" in text
+    assert read_csv(tmp_path / "out" / "cells.csv")[0]["contact.feet_mean"] != ""
+    with sqlite3.connect(db) as check:
+        assert check.execute(
+            "SELECT count(*) FROM sqlite_master WHERE name = 'gait_stats'"
+        ).fetchone() == (0,)
+
+
+def test_plot_of_a_sweep_is_faceted(sweep_db, capsys, tmp_path):
+    png = tmp_path / "facets.png"
+    code, out, err = run_cli(capsys, "plot", str(sweep_db["db"]), "--out", str(png))
+    assert code in (0, None), err
+    assert "12 runs as 4 lines" in out
+    with Image.open(png) as im:
+        assert im.size[0] > im.size[1]  # two panels side by side
+
+
+@pytest.fixture(scope="module")
+def browser():
+    exe = find_chromium()
+    if exe is None:
+        pytest.skip("chromium not installed: apt-get install chromium")
+    with tempfile.TemporaryDirectory() as profile:
+        b = Browser(exe, profile)
+        yield b
+        b.close()
+
+
+def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):
+    out = tmp_path / "page"
+    code, _, err = run_cli(capsys, "sweep", "report", str(sweep_db["db"]), "--out",
+                           str(out), "--claims", str(sweep_db["claims"]))
+    assert code in (0, None), err
+    page = browser.open((out / "index.html").resolve().as_uri(), (1280, 900))
+    assert page.errors == []
+    fetched = {u for u in page.requests if not u.startswith("data:image/png")}
+    assert fetched == {(out / "index.html").resolve().as_uri()}
+    sizes = page.evaluate(
+        "Array.from(document.images).map(i => [i.complete, i.naturalWidth])")
+    assert len(sizes) == 3 and all(done and width > 300 for done, width in sizes)
+    text = page.evaluate("document.body.innerText")
+    for needle in ("Sweep tiny", "Claims (claims.toml)", "not in this sweep",
+                   "last generation's best", "best so far", "Figure 7 by cell",
+                   "Gait of each cell's final bests"):
+        assert needle in text, needle
+    shot = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+    assert shot.std() > 10  # not blank
+    page.evaluate("document.images[0].scrollIntoView()")
+    figure = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+    assert (figure.min(axis=2) < 100).sum() > 1000  # a figure's ink on screen
