@@ -97,9 +97,9 @@ def cell_grid(spec: SweepSpec, cells: list[CellSummary], title: str) -> Grid:
     keys = [k for k, _ in spec.axes]
     columns = [short(k) for k in keys] + [
         "seeds",
-        "last best (m)",
-        "best so far (m)",
-        "half at gen",
+        "last best",
+        "best so far",
+        "half gen",
     ]
     rows = [
         [str(c.cell[k]) for k in keys]
@@ -115,41 +115,49 @@ def cell_grid(spec: SweepSpec, cells: list[CellSummary], title: str) -> Grid:
 
 
 GAIT_COLUMNS = (
-    ("contact.knees", "knees %"),
-    ("contact.feet", "feet %"),
-    ("contact.arms", "arms %"),
-    ("contact.torso", "torso %"),
+    ("contact.knees", "knees"),
+    ("contact.feet", "feet"),
+    ("contact.arms", "arms"),
+    ("contact.torso", "torso"),
+    ("contact.head", "head"),
 )
+NARROW = 4  # the console shows the first NARROW contact columns
 
 
 def _mean(s: Summary, scale: float = 1.0) -> str:
-    return "" if s.n == 0 else f"{s.mean * scale:.3g}"
+    return "" if s.n == 0 else f"{s.mean * scale:.2f}"
 
 
-def gait_grid(spec: SweepSpec, cells: list[CellSummary], title: str) -> Grid:
-    """Contact shares, pelvis steps and speed of the cells' final bests:
-    means over seeds, and the largest pelvis step of any seed."""
+def gait_grid(
+    spec: SweepSpec, cells: list[CellSummary], title: str, wide: bool = True
+) -> Grid:
+    """Contact shares (% of frames), pelvis steps and speed of the cells'
+    final bests: means over seeds, and the largest pelvis step of any seed.
+    wide=False: the columns that fit a terminal of 80 columns."""
     keys = [k for k, _ in spec.axes]
-    columns = [short(k) for k in keys] + [name for _, name in GAIT_COLUMNS]
-    columns += ["step p95", "step max", "m/s"]
+    contacts = GAIT_COLUMNS if wide else GAIT_COLUMNS[:NARROW]
+    steps = [("pelvis_step_median", "step median")] if wide else []
+    steps.append(("pelvis_step_p95", "step p95"))
+    columns = [short(k) for k in keys] + [name for _, name in contacts]
+    columns += [name for _, name in steps] + ["step max", "m/s"]
     rows = []
     for c in cells:
         s = c.stats
         top = s["pelvis_step_max"]
         rows.append(
             [str(c.cell[k]) for k in keys]
-            + [_mean(s[k], 100.0) for k, _ in GAIT_COLUMNS]
-            + [_mean(s["pelvis_step_p95"]), "" if top.n == 0 else f"{top.top:.3g}"]
-            + [_mean(s["mean_speed"])]
+            + [_mean(s[k], 100.0) for k, _ in contacts]
+            + [_mean(s[k]) for k, _ in steps]
+            + ["" if top.n == 0 else f"{top.top:.2f}", _mean(s["mean_speed"])]
         )
     return Grid(
         title,
         columns,
         rows,
         keys=len(keys),
-        note="%: share of frames in which the group touches the ground; step: "
-        "the pelvis's move in one frame (m; p95: 95th percentile, max: the "
-        "largest of any seed); m/s: score over duration",
+        note="knees ... head: % of frames in which the group touches the ground; "
+        "step: the pelvis's move in one frame (m; max: the largest of any "
+        "seed); m/s: score over duration",
     )
 
 

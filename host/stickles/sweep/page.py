@@ -28,7 +28,8 @@ caption { text-align: left; font-weight: 600; padding: 0.3em 0; }
 .v-reproduced { background: #d8f3dc; } .v-refuted { background: #ffd6d6; }
 .v-inconclusive { background: #fff3c4; } .v-not { background: #eee; color: #666; }
 td.key { text-align: left; }
-td.text { text-align: left; white-space: normal; min-width: 12em; max-width: 30em; }
+td.text { text-align: left; white-space: normal; min-width: 7em; max-width: 24em; }
+.grids > div { max-width: 100%; overflow-x: auto; }
 """
 
 

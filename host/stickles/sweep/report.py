@@ -242,13 +242,14 @@ def sweep_report(
             "re-simulation[/yellow]",
             soft_wrap=True,
         )
-    grids = [cell_grid(spec, cells, "cells")]
+    grids = [cell_grid(spec, cells, "cells: mean over seeds (m in +x)")]
     pivots = {m: pivot_grids(spec, cells, m) for m in ("last_best", "best_so_far")}
     gait = gait_grid(spec, cells, "gait of the final bests (mean over seeds)")
+    narrow = gait_grid(spec, cells, gait.title, wide=False)
     claim_results = (
         evaluate_claims(claim_file, spec, stats) if claim_file is not None else None
     )
-    for g in [*grids, *pivots["last_best"], gait]:
+    for g in [*grids, *pivots["last_best"], narrow]:
         console.print(grid_table(g))
     tables = _tables(record, runs, stats, cells)
     sections = []

@@ -112,7 +112,7 @@ def claims_grid(results: list[ClaimResult], alpha: float) -> Grid:
         columns,
         rows,
         note=verdict_rule(alpha),
-        wrap=("claim", "block", "note"),
+        wrap=("claim", "block", "a", "b", "note"),
     )
 
 
@@ -151,6 +151,7 @@ def grid_table(grid: Grid) -> Table:
         caption=grid.note or None,
         box=box.SIMPLE_HEAD,
         pad_edge=False,
+        collapse_padding=True,
     )
     for j, name in enumerate(grid.columns):
         if j < grid.keys:
