@@ -142,32 +142,20 @@ def show(
 @app.command()
 def replay(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    generation: Annotated[
-        str,
-        typer.Option(
-            help="'last', 'best' (the generation of the best score) or numbers such "
-            "as 0,1,2,35."
-        ),
-    ] = "last",
-    top: Annotated[
-        int | None, typer.Option(help="Only each generation's N best stickles.")
-    ] = None,
-    out: Annotated[
-        Path | None, typer.Option(help="The HTML page (default: RUN/replay.html).")
-    ] = None,
-    gif: Annotated[
-        Path | None,
-        typer.Option(
-            help="Also (or only, without --out) an animation: .gif, or .mp4 with "
-            "imageio-ffmpeg."
-        ),
-    ] = None,
-    run_id: Annotated[
-        str | None, typer.Option(help="Run id, for a file holding several runs.")
-    ] = None,
-    follow: Annotated[
-        bool, typer.Option(help="The animation's camera follows the best stickle.")
-    ] = False,
+    generation: Annotated[str, typer.Option(
+        help="'last', 'best' (the generation of the best score) or numbers such "
+             "as 0,1,2,35.")] = "last",
+    top: Annotated[int | None, typer.Option(
+        help="Only each generation's N best stickles.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="The HTML page (default: RUN/replay.html).")] = None,
+    gif: Annotated[Path | None, typer.Option(
+        help="Also (or only, without --out) an animation: .gif, or .mp4 with "
+             "imageio-ffmpeg.")] = None,
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id, for a file holding several runs.")] = None,
+    follow: Annotated[bool, typer.Option(
+        help="The animation's camera follows the best stickle.")] = False,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
 ) -> None:
     """Re-simulate generations of a run into a self-contained HTML page."""
@@ -178,31 +166,31 @@ def replay(
 
 @app.command()
 def plot(
-    runs: Annotated[list[Path], typer.Argument(help="Run folders or results files.")],
-    out: Annotated[Path, typer.Option(help="The PNG to write.")] = Path(
-        "best-by-generation.png"
-    ),
+    runs: Annotated[list[Path], typer.Argument(
+        help="Run folders or results files.")],
+    out: Annotated[Path, typer.Option(
+        help="The PNG to write.")] = Path("best-by-generation.png"),
 ) -> None:
     """Best score by generation of many runs (the paper's Figure 7), labelled
-    by what differs in their configurations."""
+    by what differs in their configurations; a sweep's file alone is faceted
+    as in `stickles sweep report`."""
     from .figures.runs import plot_runs
 
     path, labels = plot_runs(list(runs), out)
     console = _console()
-    console.print(
-        f"wrote {path}: {len(labels)} runs as "
-        f"{len(set(labels))} lines ({', '.join(dict.fromkeys(labels))})",
-        soft_wrap=True,
-    )
+    lines = list(dict.fromkeys(labels))
+    shown = ", ".join(lines[:8]) + (f", ... {len(lines) - 8} more" if len(lines) > 8
+                                    else "")
+    console.print(f"wrote {path}: {len(labels)} runs as {len(lines)} lines ({shown})",
+                  soft_wrap=True)
 
 
 def _int_list(text: str, option: str) -> list[int]:
     try:
         values = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise StickleError(
-            f"{option} takes integers separated by commas, got {text!r}"
-        ) from None
+        raise StickleError(f"{option} takes integers separated by commas, got "
+                           f"{text!r}") from None
     if not values or min(values) < 1:
         raise StickleError(f"{option} takes positive integers, got {text!r}")
     return values
@@ -210,33 +198,24 @@ def _int_list(text: str, option: str) -> list[int]:
 
 @app.command()
 def bench(
-    batch: Annotated[
-        str, typer.Option(help="Batch sizes, comma separated.")
-    ] = "32,256,1024,4096,16384",
+    batch: Annotated[str, typer.Option(
+        help="Batch sizes, comma separated.")] = "32,256,1024,4096,16384",
     frames: Annotated[int, typer.Option(help="Frames per evaluation.")] = 900,
-    engines: Annotated[
-        str,
-        typer.Option(
-            help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, numba, "
-            "numba-f32 (numba: pip install '.[bench]' in a checkout); add -fast "
-            "to an opencl name for its fast-math build."
-        ),
+    engines: Annotated[str, typer.Option(
+        help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, numba, "
+             "numba-f32 (numba: pip install '.[bench]' in a checkout); add -fast "
+             "to an opencl name for its fast-math build.")
     ] = "opencl-f32,opencl-f64,numpy,numba",
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,
     world: Annotated[str, typer.Option(help="World name or file.")] = "rotating",
     body: Annotated[str, typer.Option(help="Body name or file.")] = "stickle",
     json: Annotated[Path | None, typer.Option(help="Write the report here.")] = None,
-    plot: Annotated[
-        Path | None, typer.Option(help="Throughput against batch size (PNG).")
-    ] = None,
-    scaling: Annotated[
-        Path | None,
-        typer.Option(
-            help="Instead: cost against batch, frames, NS and contacts, and host "
-            "overhead, as JSON here."
-        ),
-    ] = None,
+    plot: Annotated[Path | None, typer.Option(
+        help="Throughput against batch size (PNG).")] = None,
+    scaling: Annotated[Path | None, typer.Option(
+        help="Instead: cost against batch, frames, NS and contacts, and host "
+             "overhead, as JSON here.")] = None,
 ) -> None:
     """Throughput of the engines side by side (stickle-frames per second)."""
     from . import benchmark
@@ -246,17 +225,8 @@ def bench(
     if scaling is not None:
         benchmark.scaling_main(engines.split(",")[0], body, ns, json_path=scaling)
         return
-    benchmark.main(
-        _int_list(batch, "--batch"),
-        frames,
-        engines.split(","),
-        repeat,
-        ns,
-        world,
-        body,
-        json,
-        plot,
-    )
+    benchmark.main(_int_list(batch, "--batch"), frames, engines.split(","), repeat,
+                   ns, world, body, json, plot)
 
 
 @app.command()
