@@ -19,7 +19,7 @@ from stickles.store import open_store
 from stickles.sweep import driver
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.sweep.stats import half_generation, holm, mean_interval
+from stickles.sweep.stats import holm, mean_interval
 
 WORLD = """fps = 60
 duration = 0.25
@@ -190,8 +190,6 @@ def test_student_t_interval_over_seeds_and_holm():
     mean, lo, hi = mean_interval([1.0, 2.0, 3.0])
     assert mean == 2.0 and hi - mean == pytest.approx(4.3027 / np.sqrt(3), 1e-4)
     assert mean_interval([5.0]) == (5.0, None, None)
-    assert half_generation([0.1, 0.4, 0.6, 1.0]) == 2
-    assert half_generation([-1.0, -0.5]) is None
     # Holm: sorted 0.01, 0.02, 0.04 of m=3 -> 0.03, 0.04, 0.04 (made monotone)
     assert holm([0.04, 0.01, float("nan"), 0.02]) == pytest.approx(
         [0.04, 0.03, float("nan"), 0.04], nan_ok=True

@@ -1,6 +1,5 @@
 """Summaries over a cell's seeds (scipy.stats): the mean with a Student t
-interval, when the mean best score first passed half its final value, and
-Holm's step-down adjustment of a family of p-values."""
+interval, and Holm's step-down adjustment of a family of p-values."""
 
 import math
 from collections.abc import Sequence
@@ -25,15 +24,6 @@ def mean_interval(
     t = float(stats.t.ppf(0.5 + level / 2, v.size - 1))
     half = t * float(v.std(ddof=1)) / math.sqrt(v.size)
     return mean, mean - half, mean + half
-
-
-def half_generation(mean_best: Sequence[float]) -> int | None:
-    """The first generation whose mean best reached half the last one's
-    (None when the last mean best is not positive)."""
-    m = np.asarray(mean_best, dtype=np.float64)
-    if m.size == 0 or not m[-1] > 0:
-        return None
-    return int(np.argmax(m >= 0.5 * m[-1]))
 
 
 def holm(p: Sequence[float]) -> list[float]:
