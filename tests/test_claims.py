@@ -9,9 +9,10 @@ import pytest
 from scipy import stats
 
 from stickles.errors import StickleError
-from stickles.sweep.claims import evaluate_claims, load_claims, parse_claims
+from stickles.sweep.claims import load_claims, parse_claims
 from stickles.sweep.runstats import RUN_STATS, RunStats
 from stickles.sweep.spec import SweepSpec
+from stickles.sweep.verdicts import evaluate_claims
 
 SPEC = SweepSpec(
     name="hand",

@@ -1,5 +1,5 @@
 """Claims as data: a file of findings, each a comparison over a sweep's grid
-cells, loaded, validated and evaluated on a sweep's per-run statistics.
+cells, loaded and validated (stickles.sweep.verdicts evaluates them).
 docs/claims.md describes the file and the verdicts.
 
     alpha = 0.05                          # family-wise, Holm over the claims
@@ -19,22 +19,17 @@ Every error is one line naming the file, the claim and the key.
 """
 
 import dataclasses
-import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from ..config import Experiment, with_overrides
 from ..errors import StickleError
 from ..resources import resolve_named
 from ..tomlio import read_toml
 from . import inference
-from .runstats import RUN_STATS, RunStats
-from .spec import SweepSpec, cell_label
-from .stats import holm, mean_interval
+from .runstats import RUN_STATS
 
 TOP_KEYS = ("alpha", "claim")
 CLAIM_KEYS = (
@@ -56,7 +51,6 @@ CLAIM_KEYS = (
 )
 _MISSING = object()
 NAME_KEYS = ("body", "world")  # values that name files: matched, not resolved
-VERDICTS = ("reproduced", "refuted", "inconclusive", "not in this sweep")
 
 Selector = dict[str, tuple[Any, ...]]
 
@@ -320,257 +314,3 @@ def load_claims(name_or_path: str | Path) -> ClaimsFile:
     """A claims file by path or shipped name (`paper`)."""
     path = resolve_named("claims", name_or_path)
     return parse_claims(read_toml(path), path)
-
-
-# -- evaluation ---------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Group:
-    """A group's runs summarised: n, mean and 95% interval (None below two
-    runs) of its values; for a binomial claim, the share of runs counted."""
-
-    label: str
-    n: int
-    mean: float
-    low: float | None
-    high: float | None
-
-
-@dataclass(frozen=True)
-class BlockResult:
-    """One test of a claim (one combination of its `each` axes)."""
-
-    block: dict[str, Any]
-    groups: tuple[Group, ...]
-    outcome: inference.Outcome | None
-    note: str = ""
-
-
-@dataclass(frozen=True)
-class ClaimResult:
-    """A claim's verdict. p_for / p_against combine the blocks (the largest
-    p_for: the claim holds in every block; the smallest p_against times the
-    number of blocks); the _holm values are adjusted over the file's claims.
-    decisive: the block whose p_for is the claim's (or None)."""
-
-    claim: Claim
-    blocks: tuple[BlockResult, ...]
-    p_for: float
-    p_against: float
-    p_holm: float
-    p_against_holm: float
-    verdict: str
-    note: str
-    decisive: int | None
-
-
-def _base_value(spec: SweepSpec, key: str) -> Any:
-    table: Any = spec.base
-    for part in key.split("."):
-        table = table.get(part) if isinstance(table, dict) else None
-    return table
-
-
-def _matches(selector: Selector, cell: dict[str, Any], spec: SweepSpec) -> bool:
-    for key, values in selector.items():
-        value = cell[key] if key in cell else _base_value(spec, key)
-        if value not in values:
-            return False
-    return True
-
-
-def _absent(claim: Claim, spec: SweepSpec) -> str | None:
-    """Why the claim's groups select no cell of the sweep's grid, or None."""
-    cells = spec.cells()
-    for label in ("where", "a", "b"):
-        selector = {**claim.where, **getattr(claim, label)}
-        if not any(_matches(selector, c, spec) for c in cells):
-            wanted = ", ".join(
-                f"{k}={'|'.join(map(str, v))}" for k, v in selector.items()
-            )
-            group = "" if label == "where" else f" (group {label})"
-            return f"no cell has {wanted}{group}"
-    return None
-
-
-def _blocks(claim: Claim, spec: SweepSpec) -> list[dict[str, Any]]:
-    axes = dict(spec.axes)
-    lists = [axes.get(k, (_base_value(spec, k),)) for k in claim.each]
-    return [
-        dict(zip(claim.each, combo, strict=True)) for combo in itertools.product(*lists)
-    ]
-
-
-def _values(runs: list[RunStats], stat: str) -> np.ndarray:
-    v = np.array([r.values[stat] for r in runs], dtype=np.float64)
-    return v[~np.isnan(v)]
-
-
-def _group(label: str, values: np.ndarray) -> Group:
-    mean, low, high = mean_interval(values)
-    return Group(label, len(values), mean, low, high)
-
-
-def _select(runs, claim, block, extra, spec) -> list[RunStats]:
-    sel = {**claim.where, **extra, **{k: (v,) for k, v in block.items()}}
-    return [r for r in runs if _matches(sel, r.cell, spec)]
-
-
-def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
-    if claim.test in inference.TWO_GROUP:
-        a = _values(_select(runs, claim, block, claim.a, spec), claim.statistic)
-        b = _values(_select(runs, claim, block, claim.b, spec), claim.statistic)
-        groups = (_group("a", a), _group("b", b))
-        if min(len(a), len(b)) < 2:
-            return BlockResult(block, groups, None, "fewer than 2 runs in a group")
-        if claim.test == "welch":
-            return BlockResult(block, groups, inference.welch(a, b, claim.direction))
-        if claim.test == "mann-whitney":
-            out = inference.mann_whitney(a, b, claim.direction)
-            return BlockResult(block, groups, out)
-        if claim.ratio_margin is not None and (a.min() <= 0 or b.min() <= 0):
-            return BlockResult(
-                block, groups, None, "a ratio margin needs positive values"
-            )
-        out = inference.tost(a, b, claim.margin, claim.ratio_margin)
-        return BlockResult(block, groups, out)
-    chosen = _select(runs, claim, block, {}, spec)
-    if claim.test in inference.PAIRED:
-        pairs = np.array(
-            [(r.values[claim.statistic], r.values[claim.baseline]) for r in chosen],
-            dtype=np.float64,
-        ).reshape(-1, 2)
-        pairs = pairs[~np.isnan(pairs).any(axis=1)]
-        groups = (
-            _group(claim.statistic, pairs[:, 0]),
-            _group(claim.baseline, pairs[:, 1]),
-        )
-        diff = pairs[:, 0] - pairs[:, 1]
-        if len(diff) < 2 or (claim.test == "wilcoxon" and not diff.any()):
-            return BlockResult(block, groups, None, "fewer than 2 paired runs")
-        test = inference.paired_t if claim.test == "paired-t" else inference.wilcoxon
-        return BlockResult(block, groups, test(diff, claim.direction))
-    values = _values(chosen, claim.statistic)
-    hits = int(
-        np.sum(values >= claim.at_least)
-        if claim.at_least is not None
-        else np.sum(values <= claim.at_most)
-    )
-    if len(values) == 0:
-        return BlockResult(
-            block, (Group("runs", 0, math.nan, None, None),), None, "no runs"
-        )
-    low, high = inference.share_interval(hits, len(values))
-    groups = (
-        Group("runs counted", len(values), hits / len(values), low, high),
-        Group("claimed share", 0, claim.share, None, None),
-    )
-    out = inference.binomial(hits, len(values), claim.share, claim.direction)
-    return BlockResult(block, groups, out)
-
-
-def evaluate_claims(
-    claims: ClaimsFile, spec: SweepSpec, runs: list[RunStats]
-) -> list[ClaimResult]:
-    """Every claim's verdict on a sweep's finished runs (see docs/claims.md)."""
-    partial = []
-    for claim in claims.claims:
-        absent = _absent(claim, spec)
-        if absent is not None:
-            partial.append((claim, (), math.nan, math.nan, absent, None))
-            continue
-        blocks = tuple(
-            _evaluate_block(claim, b, runs, spec) for b in _blocks(claim, spec)
-        )
-        missing = [b for b in blocks if b.outcome is None]
-        if missing:
-            label = cell_label(missing[0].block)
-            partial.append(
-                (claim, blocks, math.nan, math.nan, f"{label}: {missing[0].note}", None)
-            )
-            continue
-        p_for = [b.outcome.p_for for b in blocks]
-        decisive = int(np.argmax(p_for))
-        p_against = min(1.0, len(blocks) * min(b.outcome.p_against for b in blocks))
-        partial.append((claim, blocks, p_for[decisive], p_against, "", decisive))
-    p_holm = holm([p[2] for p in partial])
-    against_holm = holm([p[3] for p in partial])
-    out = []
-    for (claim, blocks, p_for, p_against, note, decisive), ph, pa in zip(
-        partial, p_holm, against_holm, strict=True
-    ):
-        if note and not blocks:
-            verdict = "not in this sweep"
-        elif ph < claims.alpha:
-            verdict = "reproduced"
-        elif pa < claims.alpha:
-            verdict = "refuted"
-        else:
-            verdict = "inconclusive"
-        out.append(
-            ClaimResult(
-                claim, blocks, p_for, p_against, ph, pa, verdict, note, decisive
-            )
-        )
-    return out
-
-
-def claim_rows(results: list[ClaimResult]) -> list[dict[str, Any]]:
-    """claims.csv: one row per claim (block "all") and one per block."""
-    rows = []
-    for r in results:
-        c = r.claim
-        base = {
-            "claim": c.name,
-            "text": c.text,
-            "statistic": c.statistic,
-            "test": c.test,
-            "direction": c.direction or "equivalent",
-        }
-        rows.append(
-            {
-                **base,
-                "block": "all",
-                "verdict": r.verdict,
-                "p_holm": r.p_holm,
-                "p_against_holm": r.p_against_holm,
-                "p": r.p_for,
-                "p_against": r.p_against,
-                "note": r.note,
-                **_group_columns(
-                    r.blocks[r.decisive] if r.decisive is not None else None
-                ),
-            }
-        )
-        for b in r.blocks:
-            rows.append(
-                {
-                    **base,
-                    "block": cell_label(b.block),
-                    "verdict": "",
-                    "p_holm": math.nan,
-                    "p_against_holm": math.nan,
-                    "p": b.outcome.p_for if b.outcome else math.nan,
-                    "p_against": b.outcome.p_against if b.outcome else math.nan,
-                    "note": b.note,
-                    **_group_columns(b),
-                }
-            )
-    return rows
-
-
-def _group_columns(block: BlockResult | None) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for i, key in enumerate(("a", "b")):
-        g = block.groups[i] if block is not None and i < len(block.groups) else None
-        out[f"{key}_label"] = g.label if g else ""
-        out[f"{key}_n"] = g.n if g else 0
-        out[f"{key}_mean"] = g.mean if g else math.nan
-        out[f"{key}_ci95_low"] = g.low if g and g.low is not None else math.nan
-        out[f"{key}_ci95_high"] = g.high if g and g.high is not None else math.nan
-    o = block.outcome if block is not None else None
-    out["effect_name"] = o.effect_name if o else ""
-    out["effect"] = o.effect if o else math.nan
-    out["decisive_block"] = cell_label(block.block) if block is not None else ""
-    return out

@@ -21,12 +21,13 @@ from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..store import Store, open_store
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
-from .claims import claim_rows, evaluate_claims, load_claims
+from .claims import load_claims
 from .export import write_tables
 from .page import Section, write_page
 from .runstats import RunStats, run_stats
 from .spec import cell_label
 from .store import SweepRecord, one_sweep, sweeps
+from .verdicts import claim_rows, evaluate_claims
 from .views import claims_grid, claims_text, grid_table
 
 STATS = ("best", "mean", "median", "worst")

@@ -10,7 +10,7 @@ from rich.text import Text
 
 from ..figures.facets import short
 from .cells import Grid, Summary, fmt_interval
-from .claims import BlockResult, ClaimResult, Group
+from .verdicts import BlockResult, ClaimResult, Group
 
 STYLE = {"reproduced": "green", "refuted": "red", "inconclusive": "yellow"}
 
