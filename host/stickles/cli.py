@@ -200,17 +200,19 @@ def plot(
         help="The PNG to write (default: figure7.png in the first run folder, "
              "or NAME-figure7.png beside the first results file).")] = None,
 ) -> None:
-    """Best score by generation of many runs: the paper's Figure 7.
-
-    Runs are labelled by what differs in their configurations; runs that
-    differ only by seed are drawn as their mean with the spread shaded."""
-    from .compare import plot_runs
+    """Best score by generation of many runs (the paper's Figure 7), labelled
+    by what differs in their configurations; runs that differ only by seed are
+    drawn as their mean with the spread shaded. A sweep's file alone is
+    faceted as in `stickles sweep report`."""
+    from .figures.runs import plot_runs
 
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]))
     lines = list(dict.fromkeys(labels))
     console = _console()
+    shown = "; ".join(lines[:8]) + (f"; ... {len(lines) - 8} more"
+                                     if len(lines) > 8 else "")
     console.print(f"wrote {path}: {_plural(len(labels), 'run')} as "
-                  f"{_plural(len(lines), 'line')} ({'; '.join(lines)})",
+                  f"{_plural(len(lines), 'line')} ({shown})",
                   soft_wrap=True)
 
 
