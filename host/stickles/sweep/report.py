@@ -251,7 +251,7 @@ def sweep_report(
         evaluate_claims(claim_file, spec, stats) if claim_file is not None else None
     )
     for g in [*grids, *pivots["last_best"], narrow]:
-        console.print(grid_table(g))
+        console.print(grid_table(g, console.width))
     tables = _tables(record, runs, stats, cells)
     sections = []
     if claim_results is not None:

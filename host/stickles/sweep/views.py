@@ -144,23 +144,46 @@ def claims_text(results: list[ClaimResult], alpha: float, source: str) -> list[T
     return out
 
 
-def grid_table(grid: Grid) -> Table:
-    """A Grid for the console (a marked cell gets a trailing *)."""
+def grid_table(grid: Grid, width: int | None = None) -> Table:
+    """A Grid for the console (a marked cell gets a trailing *). No cell of a
+    number column wraps: where the table is wider than `width`, value
+    columns that hold one value in every row go first (named in the caption)."""
+    keep = list(range(len(grid.columns)))
+    notes = [grid.note] if grid.note else []
+
+    def natural(j: int) -> int:
+        return max([len(grid.columns[j])] + [len(row[j]) + 1 for row in grid.rows])
+
+    def total() -> int:
+        return sum(natural(j) for j in keep) + 2 * len(keep)
+
+    for j in range(grid.keys, len(grid.columns)):
+        if width is None or total() <= width:
+            break
+        values = {row[j] for row in grid.rows}
+        if len(values) == 1 and grid.columns[j] not in grid.wrap:
+            keep.remove(j)
+            notes.append(f"{grid.columns[j]}: {values.pop()} in every row")
     table = Table(
         title=grid.title,
-        caption=grid.note or None,
+        caption="; ".join(notes) or None,
         box=box.SIMPLE_HEAD,
         pad_edge=False,
         collapse_padding=True,
     )
-    for j, name in enumerate(grid.columns):
-        if j < grid.keys:
-            widest = max([len(name)] + [len(row[j]) for row in grid.rows])
-            table.add_column(name, min_width=widest, no_wrap=True)
+    for j in keep:
+        name = grid.columns[j]
+        if name in grid.wrap:
+            table.add_column(name)
         else:
-            table.add_column(name, justify="right")
+            table.add_column(
+                name,
+                justify="left" if j < grid.keys else "right",
+                min_width=natural(j) - 1,
+                no_wrap=True,
+            )
     for i, row in enumerate(grid.rows):
         table.add_row(
-            *(f"{t}*" if (i, j) in grid.marked else t for j, t in enumerate(row))
+            *(f"{row[j]}*" if (i, j) in grid.marked else row[j] for j in keep)
         )
     return table
