@@ -296,3 +296,33 @@ def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):
     page.evaluate("document.images[0].scrollIntoView()")
     figure = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
     assert (figure.min(axis=2) < 100).sum() > 1000  # a figure's ink on screen
+
+
+def test_where_restricts_the_report_to_one_value_of_an_axis():
+    from stickles.errors import StickleError
+    from stickles.sweep.report import DoneRun, parse_where, restrict
+    from stickles.sweep.spec import SweepSpec
+    from stickles.sweep.store import SweepRecord
+
+    spec = SweepSpec(
+        name="s",
+        axes=(("world.max_joint_speed", (0, 4.0)), ("world", ("rotating", "red"))),
+    )
+    record = SweepRecord("s-1", "s", spec, "now")
+    runs = [
+        DoneRun(f"r{i}", {"world.max_joint_speed": sp, "world": w}, 0, None)
+        for i, (sp, w) in enumerate(
+            [(0, "rotating"), (0, "red"), (4.0, "rotating"), (4.0, "red")]
+        )
+    ]
+    where = parse_where(["world.max_joint_speed=4", "world = rotating"])
+    assert where == {"world.max_joint_speed": 4, "world": "rotating"}
+    sub, kept = restrict(record, runs, where)
+    assert [r.run_id for r in kept] == ["r2"]
+    assert dict(sub.spec.axes) == {"world.max_joint_speed": (4.0,),
+                                   "world": ("rotating",)}
+    for bad, message in ((["speed=4"], "not an axis of sweep 's'"),
+                         (["world=blue"], "the axis holds 'rotating', 'red'"),
+                         (["world"], "--where takes KEY=VALUE")):
+        with pytest.raises(StickleError, match=message):
+            restrict(record, runs, parse_where(bad))

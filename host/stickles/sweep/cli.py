@@ -114,14 +114,21 @@ def report(
         str | None,
         typer.Option(help="OpenCL device for the gait re-simulations."),
     ] = None,
+    where: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="KEY=VALUE: report the sub-grid where an axis holds one value "
+            "(repeatable), e.g. world.max_joint_speed=4."
+        ),
+    ] = None,
 ) -> None:
     """Tables, faceted Figure 7, claims' verdicts and index.html of a sweep:
     the last generation's best and the best so far, mean over seeds with 95%
     t intervals, gait statistics of the final bests; CSV (and Parquet with
     pyarrow)."""
-    from .report import sweep_report
+    from .report import parse_where, sweep_report
 
-    sweep_report(db, out, sweep, _console(), claims, device)
+    sweep_report(db, out, sweep, _console(), claims, device, parse_where(where or []))
 
 
 def worker(

@@ -9,7 +9,9 @@ A cell's value is the mean over its finished seeds with a 95% Student t
 interval. The per-run statistics are stickles.sweep.runstats'.
 """
 
+import dataclasses
 import json
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
+from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..store import Store, open_store
@@ -190,6 +193,46 @@ def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
     return out
 
 
+def parse_where(items: list[str]) -> dict[str, Any]:
+    """`KEY=VALUE` texts (a TOML value: 4, 2.5, "rotating" or rotating) as a
+    dict; a text without `=` is one error line."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise StickleError(f"--where takes KEY=VALUE, got {item!r}")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        out[key.strip()] = value
+    return out
+
+
+def restrict(
+    record: SweepRecord, runs: list[DoneRun], where: dict[str, Any]
+) -> tuple[SweepRecord, list[DoneRun]]:
+    """The sub-grid where each axis `key` of `where` holds its value: that
+    axis keeps only the value, and only its runs remain (e.g. one joint speed
+    of an ablation, so that claims compare cells of one physics)."""
+    axes = dict(record.spec.axes)
+    for key, value in where.items():
+        if key not in axes:
+            raise StickleError(
+                f"--where {key}: not an axis of sweep {record.name!r} "
+                f"(axes: {', '.join(axes) or 'none'})"
+            )
+        if value not in axes[key]:
+            raise StickleError(
+                f"--where {key}={value!r}: the axis holds "
+                f"{', '.join(map(repr, axes[key]))}"
+            )
+        axes[key] = (value,)
+        runs = [r for r in runs if r.cell.get(key) == value]
+    spec = dataclasses.replace(record.spec, axes=tuple(axes.items()))
+    return dataclasses.replace(record, spec=spec), runs
+
+
 def sweep_report(
     db: str | Path,
     out: str | Path | None = None,
@@ -197,18 +240,22 @@ def sweep_report(
     console: Console | None = None,
     claims: str | Path | None = None,
     device: str | None = None,
+    where: dict[str, Any] | None = None,
 ) -> list[Path]:
     """Print the sweep's tables (and the claims' verdicts, given a claims
     file), and write figures, cells/runs/generations(/claims).csv (and
     .parquet with pyarrow) and index.html into `out` (default: DB's folder /
     DB-NAME-report). Gait statistics are re-simulated where the file holds
-    none yet (see stickles.sweep.runstats). Returns the files written."""
+    none yet (see stickles.sweep.runstats). where: report only the sub-grid
+    of `restrict`. Returns the files written."""
     console = console or Console()
     db = Path(db)
     claim_file = load_claims(claims) if claims is not None else None
     with open_store(db) as store:
         record = one_sweep(store, name)
         runs = done_runs(store, record.sweep_id)
+        if where:
+            record, runs = restrict(record, runs, where)
 
         def note(n: int) -> None:
             console.print(
