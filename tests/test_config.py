@@ -89,7 +89,7 @@ def test_a_bad_body_file_named_by_path_fails_before_any_work(tmp_path):
     body.write_text("[[bone]]\nname = 'torso'\nlength = 0\nmass = 1\n"
                     "direction = [0, 0, 1]\n")
     fails(tmp_path, f"body = '{body}'\n", "key 'body'", "bone 'torso'",
-          "key 'length'", "> 0")
+          "key 'length'", ">= 0.001")
 
 
 def test_overrides_replace_dotted_keys():

@@ -194,11 +194,16 @@ def test_a_version_1_file_gets_the_new_tables_and_stays_readable(tmp_path):
         for table in ("sweep_runs", "sweeps", "best_genomes"):
             s.db.execute(f"DROP TABLE {table}")
         s.db.execute("PRAGMA user_version = 1")
-    with open_store(path) as s:
-        assert s.db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
-        assert s.run().name == "old"
+    before = path.read_bytes()
+    with open_store(path) as s:  # a reader: the file stays as it is
+        assert s.db.execute("PRAGMA user_version").fetchone()[0] == 1
+        assert s.run().name == "old" and s.runs(sweep_id="x") == []
         gen, index, _, genome = s.best("r1")
         assert (genome == genomes[index]).all()  # from the population
+    assert path.read_bytes() == before
+    with open_store(path, write=True) as s:  # a writer upgrades it
+        assert s.db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+        assert s.run().name == "old"
 
 
 def test_without_populations_only_the_best_genome_is_there(store):

@@ -1,7 +1,8 @@
 """The stickle's geometry, read from a body file (docs/physics.md §1).
 
 A body file lists bones; `load_body` validates it and derives the vertex table
-that both engines use. Every error names the file, the bone and the key.
+that both engines use. Every error names the file, the bone and the key; the
+ranges of lengths, masses, offsets and directions are in stickles.ranges.
 """
 
 import math
@@ -12,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .errors import StickleError
+from .ranges import BONE, MAX_BONES, MIN_DIRECTION_NORM, Range
 from .resources import resolve_named
 from .tomlio import read_toml
 
@@ -100,24 +102,31 @@ def _fail(path: Path, bone: str | None, key: str | None, problem: str) -> None:
     raise StickleError(f"{where}: {problem}")
 
 
-def _number(path, bone, key, value, positive=False) -> float:
+def _number(path, bone, key, value, allowed: Range | None = None) -> float:
+    """A finite number, within `allowed` (stickles.ranges) if given."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         _fail(path, bone, key, f"must be a number, got {value!r}")
-    if positive and not value > 0:
-        _fail(path, bone, key, f"must be > 0, got {value!r}")
-    if not math.isfinite(value):
-        _fail(path, bone, key, f"must be finite, got {value!r}")
+    if allowed is None:
+        allowed = Range(-math.inf, math.inf)
+    problem = allowed.problem(float(value) if isinstance(value, float) else value)
+    if problem is not None:
+        _fail(path, bone, key, problem)
     return float(value)
 
 
 def _vector(path, bone, key, value, unit=False) -> tuple[float, float, float]:
     if not isinstance(value, list) or len(value) != 3:
         _fail(path, bone, key, f"must be a list of 3 numbers, got {value!r}")
-    v = tuple(_number(path, bone, key, x) for x in value)
+    v = tuple(_number(path, bone, key, x, BONE[key]) for x in value)
     if unit:
         n = math.sqrt(sum(x * x for x in v))
-        if n == 0:
-            _fail(path, bone, key, "must not be the zero vector")
+        if n < MIN_DIRECTION_NORM:
+            _fail(
+                path,
+                bone,
+                key,
+                f"must have a length of at least {MIN_DIRECTION_NORM:g}, got {n:g}",
+            )
         v = tuple(x / n for x in v)
     return v
 
@@ -222,6 +231,8 @@ def parse_body(table: dict[str, Any], path: Path) -> Body:
     raw = table.get("bone")
     if not isinstance(raw, list) or not raw:
         _fail(path, None, "bone", "missing: a body needs [[bone]] tables")
+    if len(raw) > MAX_BONES:
+        _fail(path, None, "bone", f"at most {MAX_BONES} bones, got {len(raw)}")
     for i, b in enumerate(raw):
         if not isinstance(b, dict):
             _fail(path, None, "bone", f"entry {i} is not a table")
@@ -242,8 +253,8 @@ def parse_body(table: dict[str, Any], path: Path) -> Body:
             _check_keys(
                 path, name, b, _BONE_KEYS, {"parent", "length", "mass", "direction"}
             )
-        length = _number(path, name, "length", b["length"], positive=True)
-        mass = _number(path, name, "mass", b["mass"], positive=True)
+        length = _number(path, name, "length", b["length"], BONE["length"])
+        mass = _number(path, name, "mass", b["mass"], BONE["mass"])
         direction = _vector(path, name, "direction", b["direction"], unit=True)
         bi = len(bones)
         if root:

@@ -11,6 +11,11 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+
+try:  # typer >= 0.22 carries its own copy of click
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+except ImportError:
+    from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 from rich.text import Text
 
 from .config import load_experiment
@@ -54,7 +59,15 @@ def evolve(
         typer.Option(help="Run folder (default: runs/BODY-WORLD-nsN-sSEED-TIME)."),
     ] = None,
     resume: Annotated[
-        Path | None, typer.Option(help="Continue the run in this folder.")
+        Path | None,
+        typer.Option(help="Continue the run in this folder (or results file)."),
+    ] = None,
+    run_id: Annotated[
+        str | None,
+        typer.Option(
+            help="With --resume: the run (id or a unique prefix) in a file "
+            "holding several, such as a sweep's."
+        ),
     ] = None,
     device: Annotated[
         str | None,
@@ -85,15 +98,18 @@ def evolve(
                     "--resume continues a run with its stored configuration: "
                     "give no other option"
                 )
-            driver.resume(resume, console, device=device)
+            driver.resume(resume, console, device=device, run_id=run_id)
         else:
+            if run_id is not None:
+                raise StickleError("--run-id names the run that --resume continues")
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
             driver.evolve(setup, out, console, device=device)
     except KeyboardInterrupt:
+        again = f" --run-id {run_id}" if run_id is not None else ""
         console.print(
             f"interrupted: the finished generations are kept; continue "
-            f"with `stickles evolve --resume {resume or out}`",
+            f"with `stickles evolve --resume {resume or out}{again}`",
             soft_wrap=True,
         )
         raise typer.Exit(130) from None
@@ -108,11 +124,14 @@ def record(
     run_id: Annotated[
         str | None, typer.Option(help="Run id, for a file holding several runs.")
     ] = None,
+    force: Annotated[
+        bool, typer.Option(help="Replace an existing --out that is not a .npz.")
+    ] = False,
 ) -> None:
     """Re-simulate one stickle of a run and write its trajectory (.npz)."""
     from .record import record_run
 
-    data = record_run(run, generation, index, out, run_id)
+    data = record_run(run, generation, index, out, run_id, force)
     console = _console()
     frames = data["vertices"].shape[0]
     console.print(
@@ -157,11 +176,14 @@ def replay(
     follow: Annotated[bool, typer.Option(
         help="The animation's camera follows the best stickle.")] = False,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
+    force: Annotated[bool, typer.Option(
+        help="Replace an existing --out or --gif of another kind.")] = False,
 ) -> None:
     """Re-simulate generations of a run into a self-contained HTML page."""
     from .replay.from_run import replay_run
 
-    replay_run(run, generation, top, out, gif, run_id, device, _console(), follow)
+    replay_run(run, generation, top, out, gif, run_id, device, _console(), follow,
+               force)
 
 
 @app.command()
@@ -169,13 +191,16 @@ def plot(
     runs: Annotated[list[Path], typer.Argument(
         help="Run folders or results files.")],
     out: Annotated[Path, typer.Option(
-        help="The PNG to write.")] = Path("best-by-generation.png"),
+        help="The figure to write (.png, .pdf or .svg).")] = Path(
+            "best-by-generation.png"),
+    force: Annotated[bool, typer.Option(
+        help="Replace an existing --out that is not a figure.")] = False,
 ) -> None:
     """Best score by generation of many runs (the paper's Figure 7), labelled
     by what differs in their configurations."""
     from .compare import plot_runs
 
-    path, labels = plot_runs(list(runs), out)
+    path, labels = plot_runs(list(runs), out, force)
     console = _console()
     console.print(f"wrote {path}: {len(labels)} runs as "
                   f"{len(set(labels))} lines ({', '.join(dict.fromkeys(labels))})",
@@ -295,10 +320,24 @@ def error_line(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """The console script: run the app, turning a `StickleError` into one red
-    line on stderr and exit status 2."""
+    """The console script: run the app, turning a `StickleError` or a usage
+    error (an unknown option, a value of the wrong type) into one red line on
+    stderr and exit status 2."""
     try:
-        app(args=argv, prog_name="stickles")
+        code = app(args=argv, prog_name="stickles", standalone_mode=False)
     except StickleError as e:
         error_line(str(e))
         sys.exit(2)
+    except NoArgsIsHelpError as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except UsageError as e:
+        where = e.ctx.command_path if e.ctx is not None else "stickles"
+        error_line(f"{e.format_message()} (see `{where} --help`)")
+        sys.exit(2)
+    except ClickException as e:
+        error_line(e.format_message())
+        sys.exit(e.exit_code)
+    except typer.Abort:
+        sys.exit(130)
+    sys.exit(code or 0)

@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 
 from .errors import StickleError
+from .outputs import FIGURE, check_file, make_parents
 from .plot import plot_best_by_generation
 from .store import open_store
 
@@ -43,11 +44,15 @@ def labels_by_difference(configs: list[dict[str, object]]) -> list[str]:
     return [", ".join(part(c, k) for k in shown) for c in configs]
 
 
-def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]]:
+def plot_runs(
+    paths: list[str | Path], out: str | Path, force: bool = False
+) -> tuple[Path, list[str]]:
     """Plot best-by-generation of every run in `paths` (run folders or results
-    files) into `out`; returns the path and the label of each run."""
+    files) into `out` (a .png, .pdf or .svg; force: replace a file of another
+    kind); returns the path and the label of each run."""
     if not paths:
         raise StickleError("give at least one run folder or results file")
+    out = check_file(out, FIGURE, "--out", force)
     configs, series = [], []
     for path in paths:
         with open_store(path) as store:
@@ -60,5 +65,6 @@ def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]
     if not series:
         raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
     labels = labels_by_difference(configs)
+    make_parents(out)
     path = plot_best_by_generation(list(zip(labels, series, strict=True)), out)
     return path, labels

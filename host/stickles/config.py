@@ -14,9 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from . import ranges
 from .body import Body, parse_body
 from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
+from .ranges import problems
 from .resources import resolve_named
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world
@@ -31,9 +33,7 @@ class Controller:
     ns: int = 3  # paper: NS=3 runs ("NS means number of sines per joint")
 
     def check(self) -> list[tuple[str, str]]:
-        if self.ns < 1:
-            return [("ns", f"must be >= 1, got {self.ns}")]
-        return []
+        return problems(self, ranges.CONTROLLER)
 
 
 @dataclass(frozen=True)
@@ -47,14 +47,10 @@ class GA:
     elite: int = 0  # paper: none; the best `elite` parents survive unmutated
 
     def check(self) -> list[tuple[str, str]]:
-        out = []
-        if self.initial_population < 1:
-            out.append(
-                ("initial_population", f"must be >= 1, got {self.initial_population}")
-            )
-        if self.top_k < 1:
-            out.append(("top_k", f"must be >= 1, got {self.top_k}"))
-        elif self.top_k > self.initial_population:
+        out = problems(self, ranges.GA)
+        if out:
+            return out
+        if self.top_k > self.initial_population:
             out.append(
                 (
                     "top_k",
@@ -62,10 +58,6 @@ class GA:
                     f"({self.initial_population}), got {self.top_k}",
                 )
             )
-        for key in ("mutation", "diversity"):
-            value = getattr(self, key)
-            if not 0 <= value < float("inf"):
-                out.append((key, f"must be a finite number >= 0, got {value}"))
         if self.elite < 0:
             out.append(("elite", f"must be >= 0, got {self.elite}"))
         elif self.elite > self.top_k:
@@ -95,8 +87,7 @@ class Experiment:
         out = []
         if not 0 <= self.seed < 2**63:
             out.append(("seed", f"must be in 0 .. 2**63 - 1, got {self.seed}"))
-        if self.generations < 1:
-            out.append(("generations", f"must be >= 1, got {self.generations}"))
+        out.extend(problems(self, ranges.EXPERIMENT))
         if self.engine not in ENGINES:
             out.append(
                 ("engine", f"must be one of {', '.join(ENGINES)}, got {self.engine!r}")
@@ -149,18 +140,28 @@ def _load_body(name: str) -> tuple[Body, dict[str, Any]]:
 
 
 def resolve(
-    exp: Experiment, where: str = "experiment", world_where: str | None = None
+    exp: Experiment,
+    where: str = "experiment",
+    world_where: str | None = None,
+    loaded: dict | None = None,
 ) -> Setup:
     """Load the experiment's body and world; a bad name fails naming the key.
 
     where: the source named in errors (world_where, if given, for the world).
+    loaded: a cache of bodies and worlds by name, filled as they are read
+    (a sweep reads each file once, however many cells name it).
     """
+    loaded = {} if loaded is None else loaded
     try:
-        body, body_table = _load_body(exp.body)
+        if ("body", exp.body) not in loaded:
+            loaded["body", exp.body] = _load_body(exp.body)
+        body, body_table = loaded["body", exp.body]
     except StickleError as e:
         raise StickleError(f"{where}: key 'body': {e}") from None
     try:
-        world = load_world(exp.world)
+        if ("world", exp.world) not in loaded:
+            loaded["world", exp.world] = load_world(exp.world)
+        world = loaded["world", exp.world]
     except StickleError as e:
         raise StickleError(f"{world_where or where}: key 'world': {e}") from None
     return Setup(exp, body, world, body_table)
@@ -193,15 +194,19 @@ def _apply(exp: Experiment, overrides: dict[str, Any], where: str) -> Experiment
 
 
 def with_overrides(
-    exp: Experiment, overrides: dict[str, Any], where: str = "command line"
+    exp: Experiment,
+    overrides: dict[str, Any],
+    where: str = "command line",
+    loaded: dict | None = None,
 ) -> Experiment:
     """`exp` with dotted keys replaced, validated as a file is, names resolved.
 
     overrides: e.g. {"controller.ns": 4, "world": "torso-locked"}; an unknown
-    key, a wrong type or a value out of range fails naming the key.
+    key, a wrong type or a value out of range fails naming the key. loaded:
+    see `resolve`.
     """
     out = _apply(exp, overrides, where)
-    resolve(out, where)
+    resolve(out, where, loaded=loaded)
     return out
 
 

@@ -19,13 +19,24 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
+from .budget import check_setup
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
 from .ga import GAState, PaperGA
+from .outputs import FIGURE, check_file, check_folder, check_store
 from .plot import plot_best_by_generation
-from .store import DB_NAME, Checkpoint, GenerationStats, Store, open_store
+from .store import (
+    DB_NAME,
+    Checkpoint,
+    GenerationStats,
+    Store,
+    open_store,
+    store_path,
+)
+from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
 from .tables import check_genomes
+from .writelock import WriterLock, lock_path
 
 RUNS_DIR = Path("runs")
 PLOT_NAME = "best-by-generation.png"
@@ -41,6 +52,7 @@ class Run:
         exp = setup.experiment
         self.strategy = PaperGA(exp.ga, setup.body, exp.controller.ns)
         self.state = state
+        self.keep_populations = True  # False: each generation's best genome only
         self._pending: tuple[np.ndarray, float] | None = None
 
     @classmethod
@@ -117,7 +129,12 @@ class Run:
             host = ask_seconds + (time.perf_counter() - t0)
             stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
             self.store.commit_generation(
-                self.run_id, stats, genomes, fitness, checkpoint
+                self.run_id,
+                stats,
+                genomes,
+                fitness,
+                checkpoint,
+                population=self.keep_populations,
             )
         except BaseException:
             rng.state = before
@@ -174,12 +191,13 @@ def write_plot(store: Store, run_id: str, path: Path) -> Path | None:
 def _drive(
     run: Run,
     engine: Any,
-    folder: Path,
+    plot: Path | None,
     console: Console,
     callback: Callable[[GenerationStats], None] | None,
-) -> Path:
+) -> None:
     """Evaluate, tell, repeat until done; the run is 'interrupted' if anything
-    (Ctrl-C included) stops it early, with its finished generations kept."""
+    (Ctrl-C included) stops it early, with its finished generations kept.
+    plot: where the best-by-generation PNG goes (None: nowhere)."""
     setup, store = run.setup, run.store
     exp = setup.experiment
     store.set_status(run.run_id, "running")
@@ -205,10 +223,12 @@ def _drive(
                     callback(stats)
     except BaseException:
         store.set_status(run.run_id, "interrupted")
-        write_plot(store, run.run_id, folder / PLOT_NAME)
+        if plot is not None:
+            write_plot(store, run.run_id, plot)
         raise
     store.set_status(run.run_id, "done")
-    plot = write_plot(store, run.run_id, folder / PLOT_NAME)
+    if plot is not None:
+        write_plot(store, run.run_id, plot)
     info = store.run(run.run_id)
     n = len(store.generations(run.run_id))
     gen, index, best, _ = store.best(run.run_id)
@@ -221,8 +241,22 @@ def _drive(
         f"({exp.engine}, {exp.precision})",
         soft_wrap=True,
     )
-    console.print(f"wrote {plot} and {folder / DB_NAME}", soft_wrap=True)
-    return folder
+    wrote = f"{plot} and {store.path}" if plot is not None else f"{store.path}"
+    console.print(f"wrote {wrote}", soft_wrap=True)
+
+
+def _refuse_existing(folder: Path) -> None:
+    """A run folder must be new or empty (a stale lock file aside)."""
+    if not folder.exists():
+        return
+    if folder.is_dir() and all(
+        p.name == lock_path(folder / DB_NAME).name for p in folder.iterdir()
+    ):
+        return
+    raise StickleError(
+        f"{folder} already exists: continue it with `stickles evolve --resume "
+        f"{folder}` or choose another --out"
+    )
 
 
 def evolve(
@@ -234,30 +268,35 @@ def evolve(
 ) -> Path:
     """Run an experiment into a new folder (default runs/<default_name>).
 
-    An existing non-empty folder is refused (resume it instead). callback, if
-    given, is called with each committed generation's statistics. Returns the
-    run folder, holding run.db and best-by-generation.png.
+    An existing non-empty folder is refused (resume it instead), and so is a
+    folder another process is writing. callback, if given, is called with
+    each committed generation's statistics. Returns the run folder, holding
+    run.db and best-by-generation.png.
     """
     console = console or Console()
     folder = Path(out) if out is not None else RUNS_DIR / default_name(setup)
-    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-        raise StickleError(
-            f"{folder} already exists: continue it with `stickles evolve --resume "
-            f"{folder}` or choose another --out"
-        )
+    _refuse_existing(folder)
+    check_folder(folder, "--out")
+    check_setup(setup, f"run {folder}")
     setup, engine = engine_for(setup, device)
     exp = setup.experiment
-    folder.mkdir(parents=True, exist_ok=True)
-    with Store(folder / DB_NAME) as store:
-        run = Run.create(store, setup, folder.name)
-        console.print(
-            f"run {folder}: {setup.body.name} in {setup.world.name}, "
-            f"NS={exp.controller.ns}, seed {exp.seed}, "
-            f"{exp.generations} generations on {exp.engine} "
-            f"({exp.precision})",
-            soft_wrap=True,
-        )
-        return _drive(run, engine, folder, console, callback)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise StickleError(f"--out {folder}: cannot create it ({e.strerror})") from None
+    with WriterLock(folder / DB_NAME):
+        _refuse_existing(folder)
+        with Store(folder / DB_NAME) as store:
+            run = Run.create(store, setup, folder.name)
+            console.print(
+                f"run {folder}: {setup.body.name} in {setup.world.name}, "
+                f"NS={exp.controller.ns}, seed {exp.seed}, "
+                f"{exp.generations} generations on {exp.engine} "
+                f"({exp.precision})",
+                soft_wrap=True,
+            )
+            _drive(run, engine, folder / PLOT_NAME, console, callback)
+    return folder
 
 
 def resume(
@@ -265,21 +304,44 @@ def resume(
     console: Console | None = None,
     callback: Callable[[GenerationStats], None] | None = None,
     device: str | None = None,
+    run_id: str | None = None,
 ) -> Path:
-    """Continue the run in `folder` from its last finished generation; the
-    result is the one an uninterrupted run gives."""
+    """Continue a run from its last finished generation; the result is the one
+    an uninterrupted run gives.
+
+    folder: a run folder or a results file; run_id (or a unique prefix of it)
+    names the run in a file holding several, a sweep's runs included (a
+    sweep's run keeps no populations unless its sweep does, and gets its
+    sweep_runs row when it finishes). A run folder's plot is redrawn.
+    """
     console = console or Console()
-    path = Path(folder)
-    folder = path if path.is_dir() else path.parent
-    with open_store(path) as store:
-        run = Run.open(store)
+    db = store_path(folder)
+    plot = db.parent / PLOT_NAME if db.name == DB_NAME else None
+    check_store(db, "--resume")
+    if plot is not None:
+        check_file(plot, FIGURE, "--resume")
+    with WriterLock(db), open_store(db, write=True) as store:
+        run = Run.open(store, run_id)
         exp = run.setup.experiment
-        engine = get_engine(exp.engine, exp.precision, device=device)
         total = exp.generations
         if run.done:
-            console.print(f"run {folder}: all {total} generations are done")
-        else:
             console.print(
-                f"run {folder}: resuming at generation {run.generation} of {total}"
+                f"run {run.run_id} in {db}: all {total} generations are done",
+                soft_wrap=True,
             )
-        return _drive(run, engine, folder, console, callback)
+            return Path(folder)
+        check_setup(run.setup, f"run {run.run_id}")
+        engine = get_engine(exp.engine, exp.precision, device=device)
+        info = store.run(run.run_id)
+        if info.sweep_id is not None:
+            run.keep_populations = sweep_keeps_populations(store, info.sweep_id)
+        console.print(
+            f"run {run.run_id} in {db}: resuming at generation {run.generation} "
+            f"of {total}",
+            soft_wrap=True,
+        )
+        t0 = time.perf_counter()
+        _drive(run, engine, plot, console, callback)
+        if info.sweep_id is not None:
+            finish_sweep_run(store, run.run_id, exp.engine, time.perf_counter() - t0)
+    return Path(folder)

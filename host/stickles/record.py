@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from .body import Body
+from .budget import Work, check_work
 from .config import Setup
 from .engines import Job, get_engine
-from .errors import StickleError
+from .outputs import TRAJECTORY, check_file, make_parents
 from .store import open_store
 from .tables import joint_angles
 from .tomlio import to_table
@@ -78,22 +79,25 @@ def record_run(
     index: int,
     out: str | Path,
     run_id: str | None = None,
+    force: bool = False,
 ) -> dict[str, np.ndarray]:
     """Re-simulate stickle `index` of generation `generation` of a stored run
     with the run's engine and precision, and write it to `out` (.npz).
 
     path: a run folder or a results file (name the run with run_id if the
     file holds several). A run stored without populations (a sweep's, by
-    default) has only each generation's best stickle. Returns the arrays
-    written.
+    default) has only each generation's best stickle. out: checked before
+    any work (stickles.outputs; force replaces a file of another kind).
+    Returns the arrays written.
     """
-    out = Path(out)
-    if out.suffix != ".npz":
-        raise StickleError(f"{out}: the output file must end in .npz")
+    out = check_file(out, TRAJECTORY, "--out", force)
     with open_store(path) as store:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
         genome, stored_fitness = store.genome(info.run_id, generation, index)
+    body = setup.body
+    work = Work(1, setup.world.frames, genome.shape[1], body.n_dof, body.n_vertices, 1)
+    check_work(work, f"record of run {info.run_id}")
     data = trajectory(genome, setup.body, setup.world, info.engine, info.precision)
     data.update(body_arrays(setup.body))
     data.update(
@@ -117,6 +121,6 @@ def record_run(
             ),
         }
     )
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_parents(out)
     np.savez_compressed(out, **data)
     return data

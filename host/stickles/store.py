@@ -11,12 +11,21 @@ none of them. A sweep keeps each generation's statistics and best genome but,
 by default, no populations (see stickles.sweep.store).
 
 Schema version 2 added the tables `best_genomes`, `sweeps` and `sweep_runs`; a
-version 1 file gets them (empty) when it is opened.
+version 1 file gets them (empty) when it is opened for writing, and a
+read-only open sees them as empty temporary tables.
+
+Readers (show, record, replay, plot, sweep status and report) open a file
+read-only (`mode=ro`) and change nothing in it or beside it: a writer leaves
+the file in rollback-journal mode when it closes, so a reader needs no WAL
+side files, and a file left in WAL mode by a killed writer without its -wal
+file is opened `immutable`. Writers hold stickles.writelock's lock.
 """
 
 import json
+import os
 import socket
 import sqlite3
+import urllib.parse
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -109,6 +118,30 @@ CREATE TABLE sweep_runs (
 CREATE INDEX sweep_runs_by_sweep ON sweep_runs (sweep_id);
 """
 
+# version 2's tables, empty, for a read-only open of a version 1 file
+_SCHEMA_V2_TEMP = """
+CREATE TEMP TABLE best_genomes (run_id TEXT, gen INTEGER, shape TEXT, genome BLOB);
+CREATE TEMP TABLE sweeps (sweep_id TEXT, name TEXT, spec TEXT, created TEXT);
+CREATE TEMP TABLE sweep_runs (run_id TEXT, sweep_id TEXT, cell TEXT, worker TEXT,
+    device TEXT, shard_id TEXT, shard_runs INTEGER, wall_seconds REAL,
+    finished TEXT);
+"""
+
+
+def _connect_readonly(path: Path) -> sqlite3.Connection:
+    """A read-only connection that creates no file: `mode=ro`, and
+    `immutable` for a WAL-mode file without its -wal file (no writer is
+    active then, and a read-only folder could not take the -shm file)."""
+    if not os.access(path, os.R_OK):
+        raise StickleError(f"{path}: cannot read it (permission denied)")
+    with open(path, "rb") as f:
+        head = f.read(20)
+    uri = f"file:{urllib.parse.quote(str(path.absolute()))}?mode=ro"
+    wal = len(head) == 20 and head[18] == 2
+    if wal and not Path(f"{path}-wal").exists():
+        uri += "&immutable=1"
+    return sqlite3.connect(uri, uri=True, isolation_level=None)
+
 
 def _execute_script(db: sqlite3.Connection, script: str) -> None:
     """Each statement of `script` inside the caller's transaction."""
@@ -196,21 +229,52 @@ class Checkpoint:
 
 
 class Store:
-    """A results file; `Store(path)` opens it, creating the schema if new."""
+    """A results file; `Store(path)` opens it for writing, creating the schema
+    if new; `Store(path, readonly=True)` opens an existing one to read only."""
 
-    def __init__(self, path: str | Path, create: bool = True):
+    def __init__(self, path: str | Path, create: bool = True, readonly: bool = False):
         self.path = Path(path)
-        if not create and not self.path.is_file():
+        self.readonly = readonly
+        if (readonly or not create) and not self.path.is_file():
             raise StickleError(f"{self.path}: no such run database")
+        self.db = None
         try:
-            self.db = sqlite3.connect(self.path, isolation_level=None)
-            self.db.execute("PRAGMA foreign_keys = ON")
-            self._check_schema()
-            self.db.execute("PRAGMA journal_mode = WAL")
+            if readonly:
+                self.db = _connect_readonly(self.path)
+                self._check_schema_readonly()
+            else:
+                self.db = sqlite3.connect(self.path, isolation_level=None)
+                self.db.execute("PRAGMA foreign_keys = ON")
+                self._check_schema()
+                self.db.execute("PRAGMA journal_mode = WAL")
         except sqlite3.DatabaseError as e:
+            if self.db is not None:
+                self.db.close()
             raise StickleError(
                 f"{self.path}: not a stickles run database ({e})"
             ) from None
+        except BaseException:
+            if self.db is not None:
+                self.db.close()
+            raise
+
+    def _check_schema_readonly(self) -> None:
+        """Refuse an empty, foreign or newer file without writing to it."""
+        version = self.db.execute("PRAGMA user_version").fetchone()[0]
+        tables = self.db.execute(
+            "SELECT count(*) FROM sqlite_master WHERE type = 'table'"
+        ).fetchone()[0]
+        if version == 0 and not tables:
+            raise StickleError(
+                f"{self.path}: an empty file, not a stickles run database"
+            )
+        if version == 1:
+            _execute_script(self.db, _SCHEMA_V2_TEMP)
+        elif version != SCHEMA_VERSION:
+            raise StickleError(
+                f"{self.path}: not a stickles run database of schema version "
+                f"{SCHEMA_VERSION} (its user_version is {version})"
+            )
 
     def _check_schema(self) -> None:
         """Create the schema in a new file, add version 2's tables to a version
@@ -233,6 +297,13 @@ class Store:
                 )
 
     def close(self) -> None:
+        """Close; a writer first leaves the file in rollback-journal mode (no
+        WAL side files for readers), unless another connection is open."""
+        if not self.readonly:
+            try:
+                self.db.execute("PRAGMA journal_mode = DELETE")
+            except sqlite3.Error:
+                pass
         self.db.close()
 
     def __enter__(self) -> "Store":
@@ -303,10 +374,12 @@ class Store:
         genomes: np.ndarray,
         fitness: np.ndarray,
         checkpoint: Checkpoint,
+        population: bool = True,
     ) -> None:
         """Generation `stats.gen` of a run in ONE transaction: its statistics,
-        best genome, genomes (n, n_dof, ns, 2) and fitness (n,), the checkpoint,
-        the run's time totals. Writing the same generation again replaces it."""
+        best genome, genomes (n, n_dof, ns, 2) and fitness (n,) (unless not
+        `population`: a sweep's run), the checkpoint, the run's time totals.
+        Writing the same generation again replaces it."""
         shape, g_blob = to_blob(genomes)
         _, f_blob = to_blob(fitness)
         b_shape, b_blob = to_blob(genomes[stats.best_index])
@@ -335,13 +408,14 @@ class Store:
                     s.host_seconds,
                 ),
             )
-            db.execute(
-                "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
-                " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id, gen) DO UPDATE SET"
-                " shape = excluded.shape, genomes = excluded.genomes,"
-                " fitness = excluded.fitness",
-                (run_id, s.gen, shape, g_blob, f_blob),
-            )
+            if population:
+                db.execute(
+                    "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
+                    " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id, gen) DO UPDATE SET"
+                    " shape = excluded.shape, genomes = excluded.genomes,"
+                    " fitness = excluded.fitness",
+                    (run_id, s.gen, shape, g_blob, f_blob),
+                )
             db.execute(
                 "INSERT INTO best_genomes (run_id, gen, shape, genome)"
                 " VALUES (?, ?, ?, ?) ON CONFLICT (run_id, gen) DO UPDATE SET"
@@ -386,21 +460,37 @@ class Store:
         return [RunInfo(*row) for row in rows]
 
     def run(self, run_id: str | None = None) -> RunInfo:
-        """One run by id; without an id, the file's only run."""
+        """One run by id or by a prefix of one id; without an id, the file's
+        only run."""
         if run_id is None:
             runs = self.runs()
             if len(runs) != 1:
-                ids = ", ".join(r.run_id for r in runs) or "none"
+                ids = ", ".join(r.run_id for r in runs[:10]) or "none"
+                more = f" and {len(runs) - 10} more" if len(runs) > 10 else ""
                 raise StickleError(
-                    f"{self.path}: holds {len(runs)} runs, name one (run ids: {ids})"
+                    f"{self.path}: holds {len(runs)} runs, name one with --run-id "
+                    f"(run ids: {ids}{more})"
                 )
             return runs[0]
         row = self.db.execute(
             "SELECT * FROM runs WHERE run_id = ?", (run_id,)
         ).fetchone()
-        if row is None:
+        if row is not None:
+            return RunInfo(*row)
+        rows = self.db.execute(
+            "SELECT * FROM runs WHERE substr(run_id, 1, length(?1)) = ?1"
+            " ORDER BY run_id LIMIT 3",
+            (run_id,),
+        ).fetchall()
+        if len(rows) == 1:
+            return RunInfo(*rows[0])
+        if not rows:
             raise StickleError(f"{self.path}: no run {run_id!r}")
-        return RunInfo(*row)
+        ids = ", ".join(r[0] for r in rows[:2])
+        raise StickleError(
+            f"{self.path}: run id prefix {run_id!r} matches several runs ({ids}, ...):"
+            " give more of it"
+        )
 
     def generations(self, run_id: str) -> list[GenerationStats]:
         """The finished generations of a run, in order."""
@@ -504,13 +594,19 @@ class Store:
         return Checkpoint(row[0], from_blob(row[1], row[2]), json.loads(row[3]))
 
 
-def open_store(path: str | Path) -> Store:
-    """The store of a run folder (runs/NAME, holding run.db) or a .db file."""
+def store_path(path: str | Path) -> Path:
+    """The results file of a run folder (runs/NAME/run.db) or a .db file."""
     path = Path(path)
     if path.is_dir():
         if not (path / DB_NAME).is_file():
             raise StickleError(f"{path}: not a run folder (it has no {DB_NAME})")
-        return Store(path / DB_NAME, create=False)
+        return path / DB_NAME
     if path.is_file():
-        return Store(path, create=False)
+        return path
     raise StickleError(f"{path}: no such run folder")
+
+
+def open_store(path: str | Path, write: bool = False) -> Store:
+    """The store of a run folder (runs/NAME, holding run.db) or a .db file,
+    read-only unless `write` (a writer holds its stickles.writelock first)."""
+    return Store(store_path(path), create=False, readonly=not write)

@@ -12,16 +12,37 @@ from typing import Any
 
 from .errors import StickleError
 
+MAX_FILE_BYTES = 16 * 2**20  # configuration files are a few kB
+
 
 def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file, turning syntax errors into a clear message."""
+    """Parse a TOML file (UTF-8, at most MAX_FILE_BYTES), turning a missing or
+    unreadable file, bad bytes and syntax errors into one clear line."""
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
+            data = f.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise StickleError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise StickleError(f"{path}: is a folder, not a TOML file") from None
+    except OSError as e:
+        raise StickleError(f"{path}: cannot read it ({e.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise StickleError(
+            f"{path}: larger than {MAX_FILE_BYTES // 2**20} MiB, not a config file"
+        )
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise StickleError(
+            f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start})"
+        ) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise StickleError(f"{path}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise StickleError(f"{path}: not valid TOML: nested too deeply") from None
 
 
 def _type_ok(value: Any, hint: Any) -> bool:

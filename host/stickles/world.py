@@ -4,13 +4,15 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
+from .ranges import WORLD, problems
 from .resources import resolve_named
 from .tomlio import build, read_toml
 
 
 @dataclass(frozen=True)
 class World:
-    """Frozen parameters of Stickleworld (docs/physics.md §3)."""
+    """Frozen parameters of Stickleworld (docs/physics.md §3); the range of
+    each number is in stickles.ranges.WORLD."""
 
     name: str = "rotating"
     fps: int = 60  # paper: "15 seconds at 60 frames/second"
@@ -21,13 +23,8 @@ class World:
     rotation: bool = True  # false: the paper's red, torso-locked world
 
     def check(self) -> list[tuple[str, str]]:
-        out = []
-        if not 1 <= self.fps <= 10_000:
-            out.append(("fps", f"must be in 1..10000, got {self.fps}"))
-        for key in ("duration", "cushion", "period", "gravity"):
-            if not getattr(self, key) > 0:
-                out.append((key, f"must be > 0, got {getattr(self, key)}"))
-        if self.duration > 0 and self.frames < 1:
+        out = problems(self, WORLD)
+        if not out and self.frames < 1:
             out.append(("duration", "must last at least one frame"))
         return out
 

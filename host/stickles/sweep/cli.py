@@ -103,12 +103,16 @@ def report(
     sweep: Annotated[
         str | None, typer.Option(help="The sweep's name, for a file holding several.")
     ] = None,
+    force: Annotated[
+        bool,
+        typer.Option(help="Replace files in --out that are not of the report's kinds."),
+    ] = False,
 ) -> None:
     """Per-cell table (mean final best, 95% t-interval over seeds), a plot
     per axis, and cells/generations as CSV (and Parquet with pyarrow)."""
     from .report import sweep_report
 
-    sweep_report(db, out, sweep, _console())
+    sweep_report(db, out, sweep, _console(), force)
 
 
 def worker(

@@ -19,8 +19,11 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from ..budget import check_memory, setup_work
 from ..errors import StickleError
+from ..outputs import check_store, make_parents
 from ..store import Store
+from ..writelock import WriterLock
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import Sweep
 from .store import done_ids, mark_interrupted, mark_running, register, write_run
@@ -54,6 +57,16 @@ def _local(
         yield run_shard(shard, on_generation)
 
 
+def _check_shards(sweep: Sweep, shard_runs: int | None) -> None:
+    """Each shard's launch (all its runs' largest generations at once) within
+    the available memory, before anything is written."""
+    plans = {p.run_id: p for p in sweep.runs}
+    for shard in make_shards(list(sweep.runs), shard_runs):
+        need = sum(setup_work(plans[r].setup).bytes() for r in shard.run_ids)
+        runs = len(shard.run_ids)
+        check_memory(need, f"shard {shard.shard_id} ({runs} runs a launch)")
+
+
 def run_sweep(
     sweep: Sweep,
     db: str | Path,
@@ -67,7 +80,9 @@ def run_sweep(
     shard_runs: runs a shard (None: enough for one full launch, and on a
     cluster no more than spreads the runs over every worker). scheduler: a
     Dask scheduler's address (None: run here). device: the OpenCL device of
-    a local sweep (a cluster's workers each use their own).
+    a local sweep (a cluster's workers each use their own). One process
+    writes a results file at a time: a second is refused at once, naming the
+    first (stickles.writelock).
     """
     if shard_runs is not None and shard_runs < 1:
         raise StickleError(f"--shard-runs must be at least 1, got {shard_runs}")
@@ -78,10 +93,11 @@ def run_sweep(
         )
     console = console or Console()
     t0 = time.perf_counter()
-    db = Path(db)
-    db.parent.mkdir(parents=True, exist_ok=True)
+    db = check_store(db, "--db")
+    _check_shards(sweep, shard_runs)
+    make_parents(db, "--db")
     spec = sweep.spec
-    with Store(db) as store:
+    with WriterLock(db), Store(db) as store:
         register(store, sweep)
         done = done_ids(store, sweep.sweep_id)
         todo = [p for p in sweep.runs if p.run_id not in done]

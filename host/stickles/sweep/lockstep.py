@@ -115,6 +115,7 @@ class _Collector:
         genomes: np.ndarray,
         fitness: np.ndarray,
         checkpoint: Checkpoint,
+        population: bool = True,
     ) -> None:
         self.stats[run_id].append(stats)
         self.best[run_id].append(genomes[stats.best_index].copy())

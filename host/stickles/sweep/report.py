@@ -22,12 +22,14 @@ from matplotlib.ticker import MaxNLocator
 from rich.console import Console
 from rich.table import Table
 
+from ..outputs import check_folder, make_parents
 from ..store import Store, open_store
 from .spec import cell_label
 from .stats import half_generation, mean_interval
 from .store import SweepRecord, one_sweep, sweeps
 
 STATS = ("best", "mean", "median", "worst")
+REPLACED = ("*.png", "*.csv", "*.parquet")  # what a report writes in its folder
 
 
 @dataclass(frozen=True)
@@ -256,17 +258,21 @@ def sweep_report(
     out: str | Path | None = None,
     name: str | None = None,
     console: Console | None = None,
+    force: bool = False,
 ) -> list[Path]:
     """The cell table (printed), a best-by-generation plot per axis, and
     cells.csv and generations.csv (and .parquet, if pyarrow is importable)
-    in `out` (default: DB's folder / DB-NAME-report). Returns the files."""
+    in `out` (default: DB's folder / DB-NAME-report), checked before any
+    work (stickles.outputs: the files of those kinds in it are replaced, other
+    files only with `force`). Returns the files."""
     console = console or Console()
     db = Path(db)
+    folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
+    check_folder(folder, "--out", REPLACED, force)
     with open_store(db) as store:
         record = one_sweep(store, name)
         runs = done_runs(store, record.sweep_id)
-    folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
-    folder.mkdir(parents=True, exist_ok=True)
+    make_parents(folder / "cells.csv")
     keys = [k for k, _ in record.spec.axes]
     rows = cell_rows(record, runs)
     console.print(

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..budget import check_frames, check_runs
 from ..config import Experiment, Setup, resolve, with_overrides
 from ..engines import default_precision
 from ..errors import StickleError
@@ -161,9 +162,9 @@ def _positive(table: dict[str, Any], key: str, where: str) -> int | None:
     return value
 
 
-def _axes(
-    table: Any, base: Experiment, where: str
-) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+def _raw_axes(table: Any, where: str) -> list[tuple[str, list[Any]]]:
+    """The [axes] entries as (dotted key, values), their shape checked but
+    not yet their values."""
     if not isinstance(table, dict):
         raise StickleError(f"{where}: [axes] must be a table of lists, got {table!r}")
     out = []
@@ -177,14 +178,37 @@ def _axes(
                 f"{where}: axis {key!r} must be a non-empty list of "
                 f"values, got {values!r}"
             )
-        for i, value in enumerate(values):
-            if value in values[:i]:
+        out.append((key, values))
+    return out
+
+
+def _axes(
+    raw: list[tuple[str, list[Any]]], base: Experiment, where: str, loaded: dict
+) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    """Every value of every axis checked once against the base experiment."""
+    out = []
+    for key, values in raw:
+        seen = set()
+        for value in values:
+            text = json.dumps(value, sort_keys=True, default=str)
+            if text in seen:
                 raise StickleError(
                     f"{where}: axis {key!r}: value {value!r} is listed twice"
                 )
-            with_overrides(base, {key: value}, f"{where}: axis {key!r} value {value!r}")
+            seen.add(text)
+            with_overrides(
+                base, {key: value}, f"{where}: axis {key!r} value {value!r}", loaded
+            )
         out.append((key, tuple(values)))
     return tuple(out)
+
+
+def _seed_count(value: Any) -> int:
+    """How many seeds `seeds` asks for (1 where it is malformed: its check
+    comes later and says why)."""
+    if _int(value):
+        return max(value, 1)
+    return len(value) if isinstance(value, list) and value else 1
 
 
 def parse_sweep(table: dict[str, Any], where: str, name: str) -> Sweep:
@@ -210,35 +234,48 @@ def parse_sweep(table: dict[str, Any], where: str, name: str) -> Sweep:
             f"{where}: key 'populations' must be true or false, got {populations!r}"
         )
     base = dataclasses.replace(base, generations=generations)
+    raw = _raw_axes(table.get("axes", {}), where)
+    cells = math.prod(len(values) for _, values in raw)
+    check_runs(cells * _seed_count(table.get("seeds", 1)), where)
+    if frames is not None:
+        check_frames(frames, f"{where}: key 'frames'")
+    loaded: dict = {}
     spec = SweepSpec(
         name=name,
         base=to_table(base),
-        axes=_axes(table.get("axes", {}), base, where),
+        axes=_axes(raw, base, where, loaded),
         seeds=_seeds(table.get("seeds", 1), where),
         generations=generations,
         frames=frames,
         populations=populations,
     )
-    return Sweep(spec, expand(spec, where))
+    return Sweep(spec, expand(spec, where, loaded))
 
 
-def expand(spec: SweepSpec, where: str = "sweep") -> tuple[RunPlan, ...]:
+def expand(
+    spec: SweepSpec, where: str = "sweep", loaded: dict | None = None
+) -> tuple[RunPlan, ...]:
     """The runs of a sweep, each cell validated and resolved (bodies and worlds
-    loaded, the engine's default precision filled in)."""
+    loaded once per name, into `loaded` (see config.resolve), the engine's
+    default precision filled in); the number of runs and each cell's frames
+    are checked against stickles.budget's caps first."""
+    check_runs(spec.n_runs, where)
+    loaded = {} if loaded is None else loaded
     base = build(Experiment, spec.base, f"{where}: [base]")
     sweep_id = spec.sweep_id
     runs = []
     for cell in spec.cells():
         label = cell_label(cell)
         cell_where = f"{where}: cell {label}"
-        exp = with_overrides(base, cell, cell_where)
+        exp = with_overrides(base, cell, cell_where, loaded)
         if exp.precision is None:
             exp = dataclasses.replace(exp, precision=default_precision(exp.engine))
-        setup = resolve(exp, cell_where)
+        setup = resolve(exp, cell_where, loaded=loaded)
         if spec.frames is not None:
             setup = dataclasses.replace(
                 setup, world=setup.world.with_frames(spec.frames)
             )
+        check_frames(setup.world.frames, cell_where)
         for seed in spec.seeds:
             run = dataclasses.replace(
                 setup, experiment=dataclasses.replace(exp, seed=seed)

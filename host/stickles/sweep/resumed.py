@@ -1,0 +1,53 @@
+"""A sweep's run continued by `stickles evolve --resume DB --run-id ID`.
+
+The run keeps what its sweep keeps (no populations unless the sweep's spec
+says so) and, once done, gets the `sweep_runs` row a sweep writes for it (its
+grid cell, read from its configuration at the sweep's axes), so that `sweep
+status`, `sweep report` and a later `sweep run` treat it as the sweep's own.
+"""
+
+import json
+
+from ..store import Store, now
+from .spec import SweepSpec
+
+
+def _spec(store: Store, sweep_id: str) -> SweepSpec | None:
+    row = store.db.execute(
+        "SELECT spec FROM sweeps WHERE sweep_id = ?", (sweep_id,)
+    ).fetchone()
+    return None if row is None else SweepSpec.from_json(row[0])
+
+
+def sweep_keeps_populations(store: Store, sweep_id: str) -> bool:
+    """Whether the sweep keeps whole populations (True for an unknown sweep)."""
+    spec = _spec(store, sweep_id)
+    return True if spec is None else spec.populations
+
+
+def _lookup(table: dict, key: str):
+    for part in key.split("."):
+        table = table[part]
+    return table
+
+
+def finish_sweep_run(store: Store, run_id: str, device: str, seconds: float) -> None:
+    """The finished run's `sweep_runs` row, unless it has one (or its sweep
+    is not in the file)."""
+    info = store.run(run_id)
+    spec = _spec(store, info.sweep_id)
+    if spec is None or info.status != "done":
+        return
+    experiment = json.loads(info.config)["experiment"]
+    cell = {}
+    for key, values in spec.axes:  # the axis's own value (2, not 2.0)
+        value = _lookup(experiment, key)
+        cell[key] = next((v for v in values if v == value), value)
+    with store.transaction() as db:
+        db.execute(
+            "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
+            " shard_id, shard_runs, wall_seconds, finished)"
+            " VALUES (?, ?, ?, 'evolve --resume', ?, 'resume', 1, ?, ?)"
+            " ON CONFLICT (run_id) DO NOTHING",
+            (run_id, info.sweep_id, json.dumps(cell), device, seconds, now()),
+        )
