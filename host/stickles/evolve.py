@@ -249,7 +249,9 @@ def _refuse_existing(folder: Path) -> None:
     """A run folder must be new or empty (a stale lock file aside)."""
     if not folder.exists():
         return
-    if folder.is_dir() and all(
+    if not folder.is_dir():
+        raise StickleError(f"--out {folder}: is a file, not a folder")
+    if all(
         p.name == lock_path(folder / DB_NAME).name for p in folder.iterdir()
     ):
         return

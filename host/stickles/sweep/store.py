@@ -1,11 +1,13 @@
 """A sweep's runs in a results file (stickles.store's schema, version 2).
 
-The client is the only writer. It registers the sweep (`sweeps`: id, name,
-resolved spec), marks the runs it starts 'running', and writes each finished
-run (all its generations, their best genomes, its `sweep_runs` row: cell,
-where it ran, timings) in ONE transaction keyed by the run's id: a run already
-'done' is skipped inside that transaction, and the generations' primary key
-refuses a duplicate, so a run is never half written nor written twice.
+The client is the only writer (it holds stickles.writelock's lock). It
+registers the sweep (`sweeps`: id, name, resolved spec), marks the runs it
+starts 'running', and writes each finished run (all its generations, their
+best genomes, its `sweep_runs` row: cell, where it ran, timings) in ONE
+transaction keyed by the run's id: a run already 'done' is skipped inside
+that transaction, and the generations' primary key refuses a duplicate, so a
+run is never half written nor written twice. A run that `stickles evolve
+--resume` left unfinished is written whole again.
 """
 
 import json
@@ -99,6 +101,9 @@ def write_run(
         ).fetchone()
         if row is not None and row[0] == "done":
             return False
+        # generations that `evolve --resume` committed before it stopped
+        db.execute("DELETE FROM generations WHERE run_id = ?", (plan.run_id,))
+        db.execute("DELETE FROM checkpoints WHERE run_id = ?", (plan.run_id,))
         db.execute(
             "INSERT INTO runs (run_id, sweep_id, name, config, seed, status, created,"
             " updated, host, engine, precision, kernel_seconds, host_seconds)"
