@@ -251,9 +251,7 @@ def _refuse_existing(folder: Path) -> None:
         return
     if not folder.is_dir():
         raise StickleError(f"--out {folder}: is a file, not a folder")
-    if all(
-        p.name == lock_path(folder / DB_NAME).name for p in folder.iterdir()
-    ):
+    if all(p.name == lock_path(folder / DB_NAME).name for p in folder.iterdir()):
         return
     raise StickleError(
         f"{folder} already exists: continue it with `stickles evolve --resume "
@@ -322,28 +320,44 @@ def resume(
     check_store(db, "--resume")
     if plot is not None:
         check_file(plot, FIGURE, "--resume")
-    with WriterLock(db), open_store(db, write=True) as store:
-        run = Run.open(store, run_id)
-        exp = run.setup.experiment
-        total = exp.generations
-        if run.done:
+    with WriterLock(db):
+        with open_store(db) as reader:  # a finished run: the file stays as it is
+            done = Run.open(reader, run_id)
+        if done.done:
             console.print(
-                f"run {run.run_id} in {db}: all {total} generations are done",
+                f"run {done.run_id} in {db}: all "
+                f"{done.setup.experiment.generations} generations are done",
                 soft_wrap=True,
             )
             return Path(folder)
-        check_setup(run.setup, f"run {run.run_id}")
-        engine = get_engine(exp.engine, exp.precision, device=device)
-        info = store.run(run.run_id)
-        if info.sweep_id is not None:
-            run.keep_populations = sweep_keeps_populations(store, info.sweep_id)
-        console.print(
-            f"run {run.run_id} in {db}: resuming at generation {run.generation} "
-            f"of {total}",
-            soft_wrap=True,
-        )
-        t0 = time.perf_counter()
-        _drive(run, engine, plot, console, callback)
-        if info.sweep_id is not None:
-            finish_sweep_run(store, run.run_id, exp.engine, time.perf_counter() - t0)
+        with open_store(db, write=True) as store:
+            _resume(store, done.run_id, plot, console, callback, device)
     return Path(folder)
+
+
+def _resume(
+    store: Store,
+    run_id: str,
+    plot: Path | None,
+    console: Console,
+    callback: Callable[[GenerationStats], None] | None,
+    device: str | None,
+) -> None:
+    """The unfinished run `run_id` of `store` (open for writing) to its end."""
+    db = store.path
+    run = Run.open(store, run_id)
+    exp = run.setup.experiment
+    total = exp.generations
+    check_setup(run.setup, f"run {run.run_id}")
+    engine = get_engine(exp.engine, exp.precision, device=device)
+    info = store.run(run.run_id)
+    if info.sweep_id is not None:
+        run.keep_populations = sweep_keeps_populations(store, info.sweep_id)
+    console.print(
+        f"run {run.run_id} in {db}: resuming at generation {run.generation} of {total}",
+        soft_wrap=True,
+    )
+    t0 = time.perf_counter()
+    _drive(run, engine, plot, console, callback)
+    if info.sweep_id is not None:
+        finish_sweep_run(store, run.run_id, exp.engine, time.perf_counter() - t0)

@@ -112,7 +112,9 @@ def _check_existing(option: str, path: Path, suffix: str, force: bool) -> None:
 
 
 def check_file(
-    path: str | Path, suffixes: tuple[str, ...], option: str = "--out",
+    path: str | Path,
+    suffixes: tuple[str, ...],
+    option: str = "--out",
     force: bool = False,
 ) -> Path:
     """`path` as a file output ending in one of `suffixes` (e.g. FIGURE), or

@@ -509,6 +509,8 @@ class Store:
         )
 
     def _stats(self, run_id: str, gen: int) -> GenerationStats:
+        if not 0 <= gen < 2**63:  # beyond an SQLite integer
+            raise self._no_generation(run_id, gen)
         row = self.db.execute(
             "SELECT gen, best, mean, median, worst, best_index, eval_seconds,"
             " host_seconds FROM generations WHERE run_id = ? AND gen = ?",
@@ -530,6 +532,7 @@ class Store:
 
     def population(self, run_id: str, gen: int) -> tuple[np.ndarray, np.ndarray]:
         """Genomes (n, n_dof, ns, 2) and fitness (n,) of generation `gen`."""
+        self._stats(run_id, gen)
         row = self.db.execute(
             "SELECT shape, genomes, fitness FROM populations"
             " WHERE run_id = ? AND gen = ?",
