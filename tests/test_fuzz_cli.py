@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, Phase, event, given, settings
 from hypothesis import strategies as st
 
 from stickles.cli import main
@@ -289,7 +289,10 @@ def area(tmp_path_factory):
             "empty": keep / "empty.db", "tmp": tmp}
 
 
+# no shrinking: the examples share the user's files, so the first failure is
+# the one to see, as it was drawn
 @settings(max_examples=EXAMPLES, deadline=None, database=None,
+          phases=[Phase.explicit, Phase.generate],
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(data=st.data())
 def test_no_input_crashes_it_or_changes_what_exists(area, data):

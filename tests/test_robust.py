@@ -408,6 +408,16 @@ def test_resume_with_a_run_id_finishes_a_sweeps_runs(stores, tmp_path, capsys,
     assert "4 runs: 4 done" in out
 
 
+def test_resuming_a_sweeps_finished_run_changes_nothing(stores, capsys):
+    db = stores["db"]
+    before = tree(stores["folder"])
+    with open_store(db) as store:
+        run_id = store.runs()[0].run_id
+    code, out, _ = run_cli(capsys, "evolve", "--resume", db, "--run-id", run_id)
+    assert code == 0 and "generations are done" in out
+    assert tree(stores["folder"]) == before
+
+
 # -- read-only readers -----------------------------------------------------
 
 

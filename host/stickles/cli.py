@@ -18,8 +18,10 @@ except ImportError:
     from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 from rich.text import Text
 
+from .budget import check_frames
 from .config import load_experiment
 from .errors import StickleError
+from .outputs import FIGURE, REPORT, check_file
 from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(
@@ -244,6 +246,11 @@ def bench(
 
     if frames < 1 or repeat < 1 or ns < 1:
         raise StickleError("--frames, --repeat and --ns must be at least 1")
+    check_frames(frames, "--frames")
+    for option, path, kinds in (("--json", json, REPORT), ("--plot", plot, FIGURE),
+                                ("--scaling", scaling, REPORT)):
+        if path is not None:
+            check_file(path, kinds, option)
     if scaling is not None:
         benchmark.scaling_main(engines.split(",")[0], body, ns, json_path=scaling)
         return
@@ -282,6 +289,8 @@ def verify(
         raise StickleError(f"--n must be at least 1, got {n}")
     if frames is not None and frames < 1:
         raise StickleError(f"--frames must be at least 1, got {frames}")
+    if frames is not None:
+        check_frames(frames, "--frames")
     code = run_verify(
         n=n,
         seed=seed,

@@ -323,7 +323,8 @@ def resume(
     with WriterLock(db):
         with open_store(db) as reader:  # a finished run: the file stays as it is
             done = Run.open(reader, run_id)
-        if done.done:
+            status = reader.run(done.run_id).status
+        if done.done or status == "done":  # a sweep's done run has no checkpoint
             console.print(
                 f"run {done.run_id} in {db}: all "
                 f"{done.setup.experiment.generations} generations are done",

@@ -1,8 +1,8 @@
 """Every path a command writes, checked before any work starts.
 
 A file output must have the suffix of what is written (`.html`, `.gif` or
-`.mp4`, `.png`/`.pdf`/`.svg`, `.npz`, `.csv`, `.parquet`, `.db`), must not be
-a folder, and must lie in a folder that exists (or can be created: missing
+`.mp4`, `.png`/`.pdf`/`.svg`, `.npz`, `.csv`, `.parquet`, `.json`, `.db`),
+must not be a folder, and must lie in a folder that exists (or can be created: missing
 folders are made) and that this process can write in. An existing file is
 replaced only if it is the same kind of output (its first bytes say so) or
 with `--force`; a results file (SQLite) is never replaced, `--force` or not.
@@ -30,12 +30,14 @@ KINDS: dict[str, tuple[str, tuple[bytes, ...]]] = {
     ".npz": ("a trajectory (.npz)", (b"PK\x03\x04", b"PK\x05\x06")),
     ".csv": ("a CSV table", ()),  # text: no NUL byte, see _same_kind
     ".parquet": ("a Parquet table", (b"PAR1",)),
+    ".json": ("a JSON report", (b"{", b"[")),
     ".db": ("a results file", (SQLITE,)),
 }
 PAGE = (".html",)
 ANIMATION = (".gif", ".mp4")
 FIGURE = (".png", ".pdf", ".svg")
 TRAJECTORY = (".npz",)
+REPORT = (".json",)
 STORE = (".db",)
 
 
