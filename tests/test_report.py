@@ -4,9 +4,6 @@ index.html in a real browser."""
 
 import csv
 import io
-import json
-import shutil
-import sqlite3
 import tempfile
 
 import numpy as np
@@ -19,8 +16,7 @@ from test_cli import run_cli
 
 from stickles.body import load_body, parse_body
 from stickles.figures.facets import band, facet_figure
-from stickles.store import Store, open_store
-from stickles.sweep import report as sweep_report_module
+from stickles.store import open_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.gait import GAIT_STATS, gait_of, vertex_groups
 from stickles.sweep.runstats import progress_stats
@@ -209,12 +205,9 @@ def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
         assert float(r["best_so_far"]) >= float(r["last_best"])
         assert 0 <= float(r["contact.feet"]) <= 1
     with open_store(db) as s:
-        cached = dict(s.db.execute("SELECT run_id, stats FROM gait_stats"))
         best = {r.run_id: s.generations(r.run_id)[-1].best for r in s.runs()}
-    assert set(cached) == set(best)
-    for r in runs:  # the table's values are the cache's
-        assert float(r["pelvis_step_max"]) == json.loads(
-            cached[r["run_id"]])["pelvis_step_max"]
+    assert {r["run_id"] for r in runs} == set(best)
+    for r in runs:
         assert float(r["last_best"]) == best[r["run_id"]]
     claims = {r["claim"]: r for r in read_csv(out / "claims.csv")
               if r["block"] == "all"}
@@ -225,33 +218,9 @@ def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
     html = (out / "index.html").read_text()
     assert html.count("data:image/png;base64,") == 3
     assert "http://" not in html and "https://" not in html
+    before = db.read_bytes()
     code, text, _ = run_cli(capsys, "sweep", "report", str(db), "--out", str(out))
-    assert code in (0, None) and "re-simulating" not in text  # cached
-
-
-def test_a_read_only_results_file_gets_its_gait_in_memory(sweep_db, tmp_path,
-                                                          monkeypatch):
-    db = tmp_path / "copy.db"
-    shutil.copy(sweep_db["db"], db)
-    with Store(db) as s:
-        s.db.execute("DROP TABLE IF EXISTS gait_stats")
-
-    def read_only(path):
-        store = open_store(path)
-        store.db.close()
-        store.db = sqlite3.connect(f"file:{store.path}?mode=ro", uri=True)
-        return store
-
-    monkeypatch.setattr(sweep_report_module, "open_store", read_only)
-    console = Console(file=io.StringIO(), width=100)
-    sweep_report_module.sweep_report(db, tmp_path / "out", console=console)
-    text = console.file.getvalue()
-    assert "read-only: the gait statistics were computed in memory" in text
-    assert read_csv(tmp_path / "out" / "cells.csv")[0]["contact.feet_mean"] != ""
-    with sqlite3.connect(db) as check:
-        assert check.execute(
-            "SELECT count(*) FROM sqlite_master WHERE name = 'gait_stats'"
-        ).fetchone() == (0,)
+    assert code in (0, None) and db.read_bytes() == before  # read, never written
 
 
 def test_plot_of_a_sweep_is_faceted(sweep_db, capsys, tmp_path):

@@ -11,10 +11,17 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+
+try:  # typer >= 0.22 carries its own copy of click
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+except ImportError:
+    from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 from rich.text import Text
 
+from .budget import check_frames
 from .config import load_experiment
 from .errors import StickleError
+from .outputs import FIGURE, REPORT, check_file
 from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(
@@ -54,7 +61,15 @@ def evolve(
         typer.Option(help="Run folder (default: runs/BODY-WORLD-nsN-sSEED-TIME)."),
     ] = None,
     resume: Annotated[
-        Path | None, typer.Option(help="Continue the run in this folder.")
+        Path | None,
+        typer.Option(help="Continue the run in this folder (or results file)."),
+    ] = None,
+    run_id: Annotated[
+        str | None,
+        typer.Option(
+            help="With --resume: the run (id or a unique prefix) in a file "
+            "holding several, such as a sweep's."
+        ),
     ] = None,
     device: Annotated[
         str | None,
@@ -85,8 +100,10 @@ def evolve(
                     "--resume continues a run with its stored configuration: "
                     "give no other option"
                 )
-            driver.resume(resume, console, device=device)
+            driver.resume(resume, console, device=device, run_id=run_id)
         else:
+            if run_id is not None:
+                raise StickleError("--run-id names the run that --resume continues")
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
             try:
@@ -97,9 +114,10 @@ def evolve(
                     f"--resume {e.folder}` or choose another --out"
                 ) from None
     except KeyboardInterrupt:
+        again = f" --run-id {run_id}" if run_id is not None else ""
         console.print(
             f"interrupted: the finished generations are kept; continue "
-            f"with `stickles evolve --resume {resume or out}`",
+            f"with `stickles evolve --resume {resume or out}{again}`",
             soft_wrap=True,
         )
         raise typer.Exit(130) from None
@@ -115,11 +133,14 @@ def record(
     out: Annotated[Path, typer.Option(help="Output .npz file.")],
     run_id: Annotated[str | None, typer.Option(
         help="Run id or a unique prefix, for a file holding several runs.")] = None,
+    force: Annotated[
+        bool, typer.Option(help="Replace an existing --out that is not a .npz.")
+    ] = False,
 ) -> None:
     """Re-simulate one stickle of a run and write its trajectory (.npz)."""
     from .record import record_run
 
-    data = record_run(run, generation, index, out, run_id)
+    data = record_run(run, generation, index, out, run_id, force)
     console = _console()
     frames = data["vertices"].shape[0]
     console.print(
@@ -169,6 +190,8 @@ def replay(
     follow: Annotated[bool, typer.Option(
         help="The animation's camera follows the best stickle.")] = False,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
+    force: Annotated[bool, typer.Option(
+        help="Replace an existing --out or --gif of another kind.")] = False,
 ) -> None:
     """Re-simulate generations of a run into a self-contained HTML page.
 
@@ -177,7 +200,7 @@ def replay(
     from .replay.from_run import replay_run
 
     replay_run(run, generation, top, out, gif, run_id, device, _console(), follow,
-               together, lanes)  # fmt: skip
+               together, lanes, force)  # fmt: skip
 
 
 def _plural(n: int, word: str) -> str:
@@ -197,8 +220,11 @@ def plot(
     runs: Annotated[list[Path], typer.Argument(
         help="Run folders or results files.")],
     out: Annotated[Path | None, typer.Option(
-        help="The PNG to write (default: figure7.png in the first run folder, "
-             "or NAME-figure7.png beside the first results file).")] = None,
+        help="The figure to write, .png, .pdf or .svg (default: figure7.png in "
+             "the first run folder, or NAME-figure7.png beside the first "
+             "results file).")] = None,
+    force: Annotated[bool, typer.Option(
+        help="Replace an existing --out that is not a figure.")] = False,
 ) -> None:
     """Best score by generation of many runs (the paper's Figure 7), labelled
     by what differs in their configurations; runs that differ only by seed are
@@ -206,7 +232,7 @@ def plot(
     faceted as in `stickles sweep report`."""
     from .figures.runs import plot_runs
 
-    path, labels = plot_runs(list(runs), out or _default_plot(runs[0]))
+    path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force)
     lines = list(dict.fromkeys(labels))
     console = _console()
     shown = "; ".join(lines[:8]) + (f"; ... {len(lines) - 8} more"
@@ -253,6 +279,11 @@ def bench(
 
     if frames < 1 or repeat < 1 or ns < 1:
         raise StickleError("--frames, --repeat and --ns must be at least 1")
+    check_frames(frames, "--frames")
+    for option, path, kinds in (("--json", json, REPORT), ("--plot", plot, FIGURE),
+                                ("--scaling", scaling, REPORT)):
+        if path is not None:
+            check_file(path, kinds, option)
     if scaling is not None:
         benchmark.scaling_main(engines.split(",")[0], body, ns, json_path=scaling)
         return
@@ -291,6 +322,8 @@ def verify(
         raise StickleError(f"--n must be at least 1, got {n}")
     if frames is not None and frames < 1:
         raise StickleError(f"--frames must be at least 1, got {frames}")
+    if frames is not None:
+        check_frames(frames, "--frames")
     code = run_verify(
         n=n,
         seed=seed,
@@ -329,10 +362,24 @@ def error_line(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """The console script: run the app, turning a `StickleError` into one red
-    line on stderr and exit status 2."""
+    """The console script: run the app, turning a `StickleError` or a usage
+    error (an unknown option, a value of the wrong type) into one red line on
+    stderr and exit status 2."""
     try:
-        app(args=argv, prog_name="stickles")
+        code = app(args=argv, prog_name="stickles", standalone_mode=False)
     except StickleError as e:
         error_line(str(e))
         sys.exit(2)
+    except NoArgsIsHelpError as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except UsageError as e:
+        where = e.ctx.command_path if e.ctx is not None else "stickles"
+        error_line(f"{e.format_message()} (see `{where} --help`)")
+        sys.exit(2)
+    except ClickException as e:
+        error_line(e.format_message())
+        sys.exit(e.exit_code)
+    except typer.Abort:
+        sys.exit(130)
+    sys.exit(code or 0)

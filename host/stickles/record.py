@@ -9,9 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from .body import Body
+from .budget import Work, check_work
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
+from .outputs import TRAJECTORY, check_file, make_parents
 from .store import open_store
 from .tables import joint_angles
 from .tomlio import to_table
@@ -89,6 +91,7 @@ def record_run(
     index: int | str,
     out: str | Path,
     run_id: str | None = None,
+    force: bool = False,
 ) -> dict[str, np.ndarray]:
     """Re-simulate stickle `index` of generation `generation` of a stored run
     with the run's engine and precision, and write it to `out` (.npz).
@@ -98,13 +101,12 @@ def record_run(
     'last' or 'best' (the generation of the run's best score); index: a
     number or 'best' (the generation's best stickle). A run stored without
     populations (a sweep's, by default) has only each generation's best
-    stickle. Returns the arrays written.
+    stickle. out: checked before any work (stickles.outputs; force replaces
+    a file of another kind). Returns the arrays written.
     """
     from .replay.from_run import parse_generations
 
-    out = Path(out)
-    if out.suffix != ".npz":
-        raise StickleError(f"{out}: the output file must end in .npz")
+    out = check_file(out, TRAJECTORY, "--out", force)
     with open_store(path) as store:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
@@ -115,6 +117,9 @@ def record_run(
         generation = gens[0]
         index = _index(index, {g.gen: g for g in stats}[generation].best_index)
         genome, stored_fitness = store.genome(info.run_id, generation, index)
+    body = setup.body
+    work = Work(1, setup.world.frames, genome.shape[1], body.n_dof, body.n_vertices, 1)
+    check_work(work, f"record of run {info.run_id}")
     data = trajectory(genome, setup.body, setup.world, info.engine, info.precision)
     data.update(body_arrays(setup.body))
     data.update(
@@ -138,6 +143,6 @@ def record_run(
             ),
         }
     )
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_parents(out)
     np.savez_compressed(out, **data)
     return data

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from ..errors import StickleError
+from ..outputs import FIGURE, check_file, make_parents
 from ..store import Store, open_store
 from .figure7 import plot_best_by_generation
 
@@ -50,11 +51,15 @@ def labels_by_difference(configs: list[dict[str, object]]) -> list[str]:
     return [", ".join(part(c, k) for k in shown) for c in configs]
 
 
-def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]]:
+def plot_runs(
+    paths: list[str | Path], out: str | Path, force: bool = False
+) -> tuple[Path, list[str]]:
     """Plot best-by-generation of every run in `paths` (run folders or results
-    files) into `out`; returns the path and the label of each run."""
+    files) into `out` (a .png, .pdf or .svg; force: replace a file of another
+    kind); returns the path and the label of each run."""
     if not paths:
         raise StickleError("give at least one run folder or results file")
+    out = check_file(out, FIGURE, "--out", force)
     if len(paths) == 1:
         with open_store(paths[0]) as store:
             faceted = _plot_sweep(store, out)
@@ -72,6 +77,7 @@ def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]
     if not series:
         raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
     labels = labels_by_difference(configs)
+    make_parents(out)
     path = plot_best_by_generation(list(zip(labels, series, strict=True)), out)
     return path, labels
 
@@ -93,5 +99,6 @@ def _plot_sweep(store: Store, out: str | Path) -> tuple[Path, list[str]] | None:
         raise StickleError(f"{store.path}: sweep {record.name!r} has no finished run")
     curves = [(r.cell, r.stats[:, 0]) for r in runs]
     fig = facet_figure(record.spec.axes, curves, "best", f"{record.name}: ")
+    make_parents(out)
     fig.savefig(out)
     return Path(out), [cell_label(r.cell) for r in runs]

@@ -13,15 +13,18 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
+from ..budget import Work, check_work
 from ..config import Setup
 from ..engines import Job, get_engine
 from ..errors import StickleError
+from ..outputs import ANIMATION, PAGE, check_file, make_parents
 from ..store import Store, open_store
 from .animation import EVERY, frame_indices, render_gif
 from .page import build_page
 from .scene import Scene
 
 DEFAULT_TOP = 8  # stickles a generation shows unless told otherwise
+ANIMATION_SIZE = (640, 360)  # render_gif's default image size
 
 
 def _range(part: str, last: int) -> list[int] | None:
@@ -101,6 +104,7 @@ def run_scenes(
     together: bool = False,
     lanes: bool = True,
     advance: Callable[[], None] | None = None,
+    animation: bool = False,
 ) -> tuple[Setup, list[Scene], list[str]]:
     """Scenes of a stored run's generations, re-simulated on the run's engine.
 
@@ -108,7 +112,9 @@ def run_scenes(
     populations has only each generation's best. together: one scene of each
     chosen generation's best stickle, its id the generation number. lanes:
     each stickle of a scene in its own lane (`Scene.in_lanes`). advance:
-    called after each generation is simulated. Returns the setup, the scenes
+    called after each generation is simulated. animation: count an
+    animation's images (render_gif's default size and frame step) in the
+    memory check made before re-simulating. Returns the setup, the scenes
     and warnings (a re-simulated score that differs from the stored one).
     """
     if top is not None and top < 0:
@@ -119,6 +125,14 @@ def run_scenes(
         gens = parse_generations(generations, store.generations(info.run_id))
         chosen = _chosen(store, info.run_id, gens, 1 if together else top)
     exp = setup.experiment
+    shown = sum(len(ids) for _, _, ids in chosen)
+    body = setup.body
+    batch = len(gens) if together else max(len(ids) for _, _, ids in chosen)
+    work = Work(batch, setup.world.frames, exp.controller.ns, body.n_dof,
+                body.n_vertices, shown)  # fmt: skip
+    width, height = ANIMATION_SIZE
+    images = (setup.world.frames // EVERY + 1) * width * height * 4
+    check_work(work, f"replay of run {info.run_id}", images if animation else 0)
     engine = get_engine(exp.engine, exp.precision, device=device)
     if together:
         genomes = np.concatenate([c[0][:1] for c in chosen])
@@ -178,15 +192,21 @@ def replay_run(
     follow: bool = False,
     together: bool = False,
     lanes: bool = True,
+    force: bool = False,
 ) -> list[Path]:
     """`stickles replay`: write the HTML page (default RUN/replay.html) and,
     with `gif`, an animation of the first chosen scene (the camera on its best
-    stickle with `follow`, else on the leading group). Returns the files."""
+    stickle with `follow`, else on the leading group). Both paths are checked
+    before any work (stickles.outputs; force replaces files of another kind).
+    Returns the files."""
     console = console or Console(quiet=True)
     folder = Path(path) if Path(path).is_dir() else Path(path).parent
     page = None
     if gif is None or out is not None:
         page = Path(out) if out is not None else folder / "replay.html"
+        check_file(page, PAGE, "--out", force)
+    if gif is not None:
+        gif = check_file(gif, ANIMATION, "--gif", force)
     with _progress(console) as progress:
         with open_store(path) as store:
             info = store.run(run_id)
@@ -195,12 +215,13 @@ def replay_run(
         sim = progress.add_task("simulating generations", total=count)
         setup, scenes, warnings = run_scenes(
             path, generations, top, info.run_id, device, together, lanes,
-            lambda: progress.advance(sim),
+            lambda: progress.advance(sim), gif is not None,
         )  # fmt: skip
         for w in warnings:
             progress.console.print(f"[yellow]warning: {w}[/yellow]", soft_wrap=True)
         written = []
         if page is not None:
+            make_parents(page)
             enc = progress.add_task("writing the page", total=len(scenes))
             name = folder.name if Path(path).is_dir() else Path(path).stem
             title = f"stickles replay: {name}"
@@ -212,6 +233,7 @@ def replay_run(
             )  # fmt: skip
             written.append(page)
         if gif is not None:
+            make_parents(gif, "--gif")
             scene = scenes[0]
             frames = len(frame_indices(scene.frames, EVERY))
             task = progress.add_task(f"drawing {Path(gif).name}", total=frames)

@@ -121,6 +121,10 @@ def report(
             "(repeatable), e.g. world.max_joint_speed=4."
         ),
     ] = None,
+    force: Annotated[
+        bool,
+        typer.Option(help="Replace files in --out that are not of the report's kinds."),
+    ] = False,
 ) -> None:
     """Tables, faceted Figure 7, claims' verdicts and index.html of a sweep:
     the last generation's best and the best so far, mean over seeds with 95%
@@ -128,7 +132,9 @@ def report(
     pyarrow)."""
     from .report import parse_where, sweep_report
 
-    sweep_report(db, out, sweep, _console(), claims, device, parse_where(where or []))
+    sweep_report(
+        db, out, sweep, _console(), claims, device, parse_where(where or []), force
+    )
 
 
 def worker(

@@ -22,6 +22,7 @@ from rich.console import Console
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
+from ..outputs import check_folder, make_parents
 from ..store import Store, open_store
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .claims import load_claims
@@ -34,6 +35,8 @@ from .verdicts import claim_rows, evaluate_claims
 from .views import claims_grid, claims_text, grid_table
 
 STATS = ("best", "mean", "median", "worst")
+# what a report writes in its folder
+REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
 
 
 @dataclass(frozen=True)
@@ -241,16 +244,21 @@ def sweep_report(
     claims: str | Path | None = None,
     device: str | None = None,
     where: dict[str, Any] | None = None,
+    force: bool = False,
 ) -> list[Path]:
     """Print the sweep's tables (and the claims' verdicts, given a claims
     file), and write figures, cells/runs/generations(/claims).csv (and
     .parquet with pyarrow) and index.html into `out` (default: DB's folder /
     DB-NAME-report). Gait statistics are re-simulated where the file holds
     none yet (see stickles.sweep.runstats). where: report only the sub-grid
-    of `restrict`. Returns the files written."""
+    of `restrict`. The folder is checked before any work (stickles.outputs:
+    files of the report's kinds in it are replaced, others only with
+    `force`). Returns the files written."""
     console = console or Console()
     db = Path(db)
     claim_file = load_claims(claims) if claims is not None else None
+    folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
+    check_folder(folder, "--out", REPLACED, force)
     with open_store(db) as store:
         record = one_sweep(store, name)
         runs = done_runs(store, record.sweep_id)
@@ -263,9 +271,8 @@ def sweep_report(
                 soft_wrap=True,
             )
 
-        stats, resimulated, saved = run_stats(store, runs, device, note)
-    folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
-    folder.mkdir(parents=True, exist_ok=True)
+        stats = run_stats(store, runs, device, note)
+    make_parents(folder / "cells.csv")
     spec = record.spec
     cells = cell_summaries(spec, stats)
     lead = (
@@ -275,12 +282,6 @@ def sweep_report(
         "with a 95% t interval; metres travelled in +x."
     )
     console.print(lead, soft_wrap=True)
-    if resimulated and not saved:
-        console.print(
-            f"{db}: read-only: the gait statistics were computed in "
-            "memory and not kept",
-            soft_wrap=True,
-        )
     moved = [s for s in stats if s.resim_fitness != s.stored_best]
     if moved:
         console.print(

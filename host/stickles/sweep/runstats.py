@@ -14,13 +14,12 @@ From the final generation's best genome, re-simulated with recording on (the
 run's own engine, precision, body and world; one engine call per group of
 runs that share them and NS): the gait statistics of stickles.sweep.gait.
 
-The gait statistics are kept in the results file's table `gait_stats`
-(created on first use), so a second report re-simulates nothing; a file that
-cannot be written (read-only) gets them computed in memory instead.
+The gait statistics are computed in memory each time: a report reads its
+results file and never writes it (1.5 s for the paper grid's runs on a
+2-core CPU).
 """
 
 import json
-import sqlite3
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -29,23 +28,12 @@ import numpy as np
 
 from ..config import Setup
 from ..engines import Job, get_engine
-from ..errors import StickleError
 from ..store import Store
 from .gait import GAIT_STATS, gait_of
 
 PROGRESS_STATS = ("gen0_best", "last_best", "best_so_far", "half_gen")
 RUN_STATS = PROGRESS_STATS + GAIT_STATS
-GAIT_VERSION = 1  # bump when a gait statistic's definition changes
 CHUNK = 256  # genomes per engine call
-
-_CACHE = """CREATE TABLE IF NOT EXISTS gait_stats (
-    run_id TEXT PRIMARY KEY REFERENCES runs (run_id) ON DELETE CASCADE,
-    gen INTEGER NOT NULL,
-    version INTEGER NOT NULL,
-    fitness REAL NOT NULL,
-    stats TEXT NOT NULL
-)"""
-
 
 def progress_stats(best: np.ndarray) -> dict[str, float]:
     """PROGRESS_STATS of one run from its best score by generation (G,)."""
@@ -95,19 +83,6 @@ class _Todo:
         )
 
 
-def _cached(store: Store) -> dict[str, tuple[int, float, dict[str, float]]]:
-    exists = store.db.execute(
-        "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'gait_stats'"
-    ).fetchone()
-    if exists is None:
-        return {}
-    rows = store.db.execute(
-        "SELECT run_id, gen, fitness, stats FROM gait_stats WHERE version = ?",
-        (GAIT_VERSION,),
-    ).fetchall()
-    return {r: (g, f, json.loads(s)) for r, g, f, s in rows}
-
-
 def _todo(store: Store, run_id: str) -> _Todo:
     info = store.run(run_id)
     gen, index = store.db.execute(
@@ -150,60 +125,25 @@ def simulate_gaits(
     return out
 
 
-def _save(store: Store, todo: list[_Todo], found: dict) -> bool:
-    """Write the new gait statistics; False where the file refuses writes."""
-    try:
-        with store.transaction() as db:
-            db.execute(_CACHE)
-            db.executemany(
-                "INSERT OR REPLACE INTO gait_stats (run_id, gen, version, fitness,"
-                " stats) VALUES (?, ?, ?, ?, ?)",
-                [
-                    (
-                        t.run_id,
-                        t.gen,
-                        GAIT_VERSION,
-                        found[t.run_id][0],
-                        json.dumps(found[t.run_id][1]),
-                    )
-                    for t in todo
-                ],
-            )
-    except (StickleError, sqlite3.Error):
-        return False
-    return True
-
-
 def run_stats(
     store: Store,
     runs: list,
     device: str | None = None,
     progress: Callable[[int], None] | None = None,
-) -> tuple[list[RunStats], int, bool]:
-    """Statistics of finished runs (stickles.sweep.report.DoneRun).
-
-    Returns (stats in the order of `runs`, how many runs were re-simulated
-    now, whether those were written to the file's cache). progress: called
-    with the number of runs about to be re-simulated.
-    """
-    cached = _cached(store)
-    todo = []
-    for r in runs:
-        last = len(r.stats) - 1
-        if r.run_id not in cached or cached[r.run_id][0] != last:
-            todo.append(_todo(store, r.run_id))
+) -> list[RunStats]:
+    """Statistics of finished runs (stickles.sweep.report.DoneRun), in the
+    order of `runs`. progress: called with the number of runs about to be
+    re-simulated."""
+    todo = [_todo(store, r.run_id) for r in runs]
     if todo and progress is not None:
         progress(len(todo))
     found = simulate_gaits(todo, device) if todo else {}
-    saved = _save(store, todo, found) if todo else True
-    for t in todo:
-        cached[t.run_id] = (t.gen, *found[t.run_id])
     out = []
     for r in runs:
-        _, fitness, gait = cached[r.run_id]
+        fitness, gait = found[r.run_id]
         values = {**progress_stats(r.stats[:, 0]), **gait}
         values = {k: float(values.get(k, np.nan)) for k in RUN_STATS}
         out.append(
             RunStats(r.run_id, r.cell, r.seed, values, float(r.stats[-1, 0]), fitness)
         )
-    return out, len(todo), saved
+    return out
