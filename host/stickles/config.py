@@ -18,6 +18,8 @@ from .body import Body, parse_body
 from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
 from .resources import resolve_named
+from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
+from .strategies.options import CMAES, OpenAIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world
 
@@ -80,16 +82,20 @@ class GA:
 
 @dataclass(frozen=True)
 class Experiment:
-    """One GA run's configuration (the top level of an experiment file)."""
+    """One run's configuration (the top level of an experiment file)."""
 
     body: str = "stickle"  # a shipped body name or a .toml path
     world: str = "rotating"  # a shipped world name or a .toml path
     seed: int = 0
     generations: int = 30
+    evaluations: int | None = None  # a budget in stickles: replaces generations
+    strategy: str = "paper"  # paper, cma-es or openai-es (stickles.strategies)
     engine: str = DEFAULT_ENGINE
     precision: Precision | None = None  # None: the engine's default
     controller: Controller = field(default_factory=Controller)
     ga: GA = field(default_factory=GA)
+    cma_es: CMAES = field(default_factory=CMAES)
+    openai_es: OpenAIES = field(default_factory=OpenAIES)
 
     def check(self) -> list[tuple[str, str]]:
         out = []
@@ -97,11 +103,33 @@ class Experiment:
             out.append(("seed", f"must be in 0 .. 2**63 - 1, got {self.seed}"))
         if self.generations < 1:
             out.append(("generations", f"must be >= 1, got {self.generations}"))
+        if self.strategy not in STRATEGY_NAMES:
+            out.append(
+                (
+                    "strategy",
+                    f"must be one of {', '.join(STRATEGY_NAMES)}, "
+                    f"got {self.strategy!r}",
+                )
+            )
+        elif self.evaluations is not None and planned_generations(self) < 1:
+            out.append(
+                (
+                    "evaluations",
+                    f"must be >= the {first_population(self)} stickles of "
+                    f"generation 0, got {self.evaluations}",
+                )
+            )
         if self.engine not in ENGINES:
             out.append(
                 ("engine", f"must be one of {', '.join(ENGINES)}, got {self.engine!r}")
             )
         return out
+
+    @property
+    def total_generations(self) -> int:
+        """The generations this run makes: `generations`, or as many as the
+        `evaluations` budget allows (stickles.strategies.budget)."""
+        return planned_generations(self)
 
 
 @dataclass(frozen=True)

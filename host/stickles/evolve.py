@@ -1,9 +1,11 @@
-"""The driver: a run of the paper's GA, stored generation by generation.
+"""The driver: a run of a strategy (the paper's GA by default), stored
+generation by generation.
 
 `Run` is one run's generation step, separated from evaluation: `ask()` gives
 the genomes, the caller evaluates them (alone, or together with other runs'
-populations in one engine call), and `tell(fitness, eval_seconds)` breeds the
-next generation and commits this one to the store. `evolve` and `resume` loop
+populations in one engine call), and `tell(fitness, eval_seconds)` tells the
+run's strategy (stickles.strategies) the scores and commits this generation
+to the store. `evolve` and `resume` loop
 that with one engine, a progress bar and a line per generation.
 """
 
@@ -22,9 +24,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedCo
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
-from .ga import GAState, PaperGA
 from .plot import plot_best_by_generation
-from .store import DB_NAME, Checkpoint, GenerationStats, Store, open_store
+from .store import DB_NAME, GenerationStats, Store, open_store
+from .strategies.registry import make_strategy
 from .tables import check_genomes
 
 RUNS_DIR = Path("runs")
@@ -32,14 +34,14 @@ PLOT_NAME = "best-by-generation.png"
 
 
 class Run:
-    """One run in a store: its setup, its GA state and its generation step."""
+    """One run in a store: its setup, its strategy's state and its generation
+    step."""
 
-    def __init__(self, store: Store, run_id: str, setup: Setup, state: GAState):
+    def __init__(self, store: Store, run_id: str, setup: Setup, state: Any):
         self.store = store
         self.run_id = run_id
         self.setup = setup
-        exp = setup.experiment
-        self.strategy = PaperGA(exp.ga, setup.body, exp.controller.ns)
+        self.strategy = make_strategy(setup)
         self.state = state
         self._pending: tuple[np.ndarray, float] | None = None
 
@@ -62,8 +64,7 @@ class Run:
         store.create_run(
             run_id, name, setup.to_json(), exp.seed, exp.engine, exp.precision, sweep_id
         )
-        strategy = PaperGA(exp.ga, setup.body, exp.controller.ns)
-        return cls(store, run_id, setup, strategy.init(exp.seed))
+        return cls(store, run_id, setup, make_strategy(setup).init(exp.seed))
 
     @classmethod
     def open(cls, store: Store, run_id: str | None = None) -> "Run":
@@ -71,13 +72,14 @@ class Run:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
         cp = store.checkpoint(info.run_id)
+        strategy = make_strategy(setup)
         if cp is None:
-            exp = setup.experiment
-            state = PaperGA(exp.ga, setup.body, exp.controller.ns).init(exp.seed)
+            state = strategy.init(setup.experiment.seed)
         else:
-            state = GAState.from_state(
-                {"population": cp.population, "generation": cp.next_gen, "rng": cp.rng}
-            )
+            try:
+                state = strategy.restore(cp)
+            except StickleError as e:
+                raise StickleError(f"{store.path}: run {info.run_id}: {e}") from None
         return cls(store, info.run_id, setup, state)
 
     @property
@@ -87,7 +89,7 @@ class Run:
 
     @property
     def done(self) -> bool:
-        return self.generation >= self.setup.experiment.generations
+        return self.generation >= self.setup.experiment.total_generations
 
     def ask(self) -> np.ndarray:
         """The genomes of the current generation (population, n_dof, ns, 2)."""
@@ -99,8 +101,10 @@ class Run:
         return genomes
 
     def tell(self, fitness: np.ndarray, eval_seconds: float) -> GenerationStats:
-        """Score the asked genomes (fitness (population,)), breed the next
-        generation and commit this one with its checkpoint in one transaction.
+        """Score the asked genomes (fitness (population,)), let the strategy
+        make the next generation and commit this one with its checkpoint in
+        one transaction (the strategy leaves the state it is told unchanged,
+        so a failed commit can be told again).
 
         host_seconds of the generation: the time spent in `ask` and `tell`.
         """
@@ -109,19 +113,11 @@ class Run:
         t0 = time.perf_counter()
         genomes, ask_seconds = self._pending
         fitness = np.asarray(fitness, dtype=np.float64)
-        rng = self.state.rng.bit_generator
-        before = rng.state  # restored if breeding or the commit fails: retry-safe
-        try:
-            nxt = self.strategy.tell(self.state, fitness)
-            checkpoint = Checkpoint(nxt.generation, nxt.population, rng.state)
-            host = ask_seconds + (time.perf_counter() - t0)
-            stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
-            self.store.commit_generation(
-                self.run_id, stats, genomes, fitness, checkpoint
-            )
-        except BaseException:
-            rng.state = before
-            raise
+        nxt = self.strategy.tell(self.state, fitness)
+        checkpoint = self.strategy.checkpoint(nxt)
+        host = ask_seconds + (time.perf_counter() - t0)
+        stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
+        self.store.commit_generation(self.run_id, stats, genomes, fitness, checkpoint)
         self.state = nxt
         self._pending = None
         return stats
@@ -192,14 +188,16 @@ def _drive(
     try:
         with Progress(*columns, console=console, transient=True) as progress:
             task = progress.add_task(
-                "generations", total=exp.generations, completed=run.generation
+                "generations", total=exp.total_generations, completed=run.generation
             )
             while not run.done:
                 genomes = run.ask()
                 t0 = time.perf_counter()
                 ev = engine.evaluate(Job(genomes, setup.body, setup.world))
                 stats = run.tell(ev.fitness, time.perf_counter() - t0)
-                progress.console.print(_summary(stats, exp.generations), soft_wrap=True)
+                progress.console.print(
+                    _summary(stats, exp.total_generations), soft_wrap=True
+                )
                 progress.advance(task)
                 if callback is not None:
                     callback(stats)
@@ -252,8 +250,8 @@ def evolve(
         run = Run.create(store, setup, folder.name)
         console.print(
             f"run {folder}: {setup.body.name} in {setup.world.name}, "
-            f"NS={exp.controller.ns}, seed {exp.seed}, "
-            f"{exp.generations} generations on {exp.engine} "
+            f"NS={exp.controller.ns}, seed {exp.seed}, {exp.strategy} strategy, "
+            f"{exp.total_generations} generations on {exp.engine} "
             f"({exp.precision})",
             soft_wrap=True,
         )
@@ -275,7 +273,7 @@ def resume(
         run = Run.open(store)
         exp = run.setup.experiment
         engine = get_engine(exp.engine, exp.precision, device=device)
-        total = exp.generations
+        total = exp.total_generations
         if run.done:
             console.print(f"run {folder}: all {total} generations are done")
         else:

@@ -26,6 +26,7 @@ from ..config import Setup
 from ..engines import Evaluation, Job, get_engine
 from ..evolve import Run
 from ..store import Checkpoint, GenerationStats
+from ..strategies.budget import steady_population
 from .spec import RunPlan
 
 LAUNCH_STICKLES = 4096  # stickles a launch needs to fill a device (default shards)
@@ -153,7 +154,7 @@ def run_shard(
         key = json.dumps(setup.body_table, sort_keys=True)
         setup = dataclasses.replace(setup, body=bodies.setdefault(key, setup.body))
         runs.append(Run.create(collector, setup, run_id, run_id=run_id))
-    total = max(r.setup.experiment.generations for r in runs)
+    total = max(r.setup.experiment.total_generations for r in runs)
     kernel = build = transfer = 0.0
     launches = 0
     while active := [r for r in runs if not r.done]:
@@ -184,8 +185,10 @@ def run_shard(
 
 def fill_runs(plan: RunPlan) -> int:
     """Runs of this kind that fill a launch: LAUNCH_STICKLES stickles after
-    generation 0 (128 of the paper's runs of 32 children)."""
-    return max(1, math.ceil(LAUNCH_STICKLES / plan.setup.experiment.ga.children))
+    generation 0 (128 of the paper's runs of 32 children, or of any
+    strategy's runs of 32 a generation)."""
+    per_run = steady_population(plan.setup.experiment)
+    return max(1, math.ceil(LAUNCH_STICKLES / per_run))
 
 
 def make_shards(

@@ -1,0 +1,95 @@
+"""What every strategy offers, and what the evolution strategies share.
+
+    strategy = make_strategy(setup)          # stickles.strategies.registry
+    state = strategy.init(seed)              # generation 0, drawn from the seed
+    genomes = strategy.ask(state)            # (population, n_dof, ns, 2)
+    state = strategy.tell(state, fitness)    # fitness (population,): the next
+    checkpoint = strategy.checkpoint(state)  # a stickles.store.Checkpoint
+    state = strategy.restore(checkpoint)     # the same future, bit for bit
+
+A state holds `population` (the genomes `ask` gives, not yet evaluated) and
+`generation`. `tell` leaves the state it is given unchanged, so a failed
+commit can tell again. All randomness comes from one numpy Generator seeded
+with the run's seed. A checkpoint's JSON part (`Checkpoint.rng`) is, for the
+paper's GA, its generator's state (as ever), and for the other strategies a
+self-describing object {"strategy": NAME, "format": N, ...}.
+"""
+
+import base64
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..errors import StickleError
+from ..store import Checkpoint
+
+
+class Strategy(Protocol):
+    name: str
+
+    def init(self, seed: int) -> Any: ...
+
+    def ask(self, state: Any) -> np.ndarray: ...
+
+    def tell(self, state: Any, fitness: np.ndarray) -> Any: ...
+
+    def checkpoint(self, state: Any) -> Checkpoint: ...
+
+    def restore(self, checkpoint: Checkpoint) -> Any: ...
+
+
+def checked_fitness(fitness: np.ndarray, n: int) -> np.ndarray:
+    """fitness as float64 (n,), refusing another shape, NaN or infinity."""
+    f = np.asarray(fitness, dtype=np.float64)
+    if f.shape != (n,):
+        raise StickleError(
+            f"fitness must have shape ({n},) for this population, got {f.shape}"
+        )
+    if not np.isfinite(f).all():
+        raise StickleError("fitness contains NaN or infinity")
+    return f
+
+
+def to_genomes(x: np.ndarray, n_dof: int, ns: int) -> np.ndarray:
+    """Search points (population, n_dof * ns * 2) as genomes (population,
+    n_dof, ns, 2), phases wrapped into [0, 1) (the controller is periodic)."""
+    g = np.array(x, dtype=np.float64).reshape(-1, n_dof, ns, 2)
+    phase = np.mod(g[..., 1], 1.0)
+    g[..., 1] = np.where(phase < 1.0, phase, 0.0)  # mod may round up to 1
+    return g
+
+
+def array_json(a: np.ndarray) -> dict:
+    """A float64 array as JSON: its shape and its little-endian bytes (base64)."""
+    a = np.ascontiguousarray(a, dtype="<f8")
+    return {"shape": list(a.shape), "f8": base64.b64encode(a.tobytes()).decode()}
+
+
+def json_array(d: dict) -> np.ndarray:
+    """The inverse of `array_json` (a writable copy)."""
+    raw = np.frombuffer(base64.b64decode(d["f8"]), dtype="<f8")
+    return raw.reshape(d["shape"]).astype(np.float64)
+
+
+def generator_state(rng: np.random.Generator) -> dict:
+    """A generator's state as a JSON-able dict."""
+    return rng.bit_generator.state
+
+
+def generator(state: dict) -> np.random.Generator:
+    """A generator in the state `generator_state` gave."""
+    bit_generator = getattr(np.random, state["bit_generator"])()
+    bit_generator.state = state
+    return np.random.Generator(bit_generator)
+
+
+def state_of(checkpoint: Checkpoint, name: str, version: int) -> dict:
+    """A checkpoint's strategy object, checked to be `name`'s format `version`."""
+    d = checkpoint.rng
+    found = d.get("strategy", "paper")
+    if found != name or d.get("format") != version:
+        raise StickleError(
+            f"the run's checkpoint holds a {found!r} state of format "
+            f"{d.get('format')}, not {name!r} format {version}"
+        )
+    return d

@@ -1,0 +1,43 @@
+"""The paper's GA (stickles.ga.PaperGA) behind the strategy interface.
+
+Its checkpoint is what it always was: the population and the generator's
+state. `tell` breeds with a copy of the state's generator, which draws the
+same numbers, so the given state stays as it was and the run is unchanged.
+"""
+
+import copy
+
+import numpy as np
+
+from ..ga import GAState, PaperGA
+from ..store import Checkpoint
+from .base import generator_state, state_of
+
+
+class PaperStrategy:
+    name = "paper"
+
+    def __init__(self, setup):
+        exp = setup.experiment
+        self.ga = PaperGA(exp.ga, setup.body, exp.controller.ns)
+
+    def init(self, seed: int) -> GAState:
+        return self.ga.init(seed)
+
+    def ask(self, state: GAState) -> np.ndarray:
+        return self.ga.ask(state)
+
+    def tell(self, state: GAState, fitness: np.ndarray) -> GAState:
+        own = GAState(state.population, state.generation, copy.deepcopy(state.rng))
+        return self.ga.tell(own, fitness)
+
+    def checkpoint(self, state: GAState) -> Checkpoint:
+        return Checkpoint(state.generation, state.population, generator_state(state.rng))
+
+    def restore(self, checkpoint: Checkpoint) -> GAState:
+        cp = checkpoint
+        if "strategy" in cp.rng:  # another strategy's: refused, naming it
+            state_of(cp, self.name, None)
+        return GAState.from_state(
+            {"population": cp.population, "generation": cp.next_gen, "rng": cp.rng}
+        )
