@@ -42,6 +42,13 @@ def evolve(
     world: Annotated[str | None, typer.Option(help="World name or .toml file.")] = None,
     ns: Annotated[int | None, typer.Option(help="Sines per joint (NS).")] = None,
     generations: Annotated[int | None, typer.Option(help="Generations to run.")] = None,
+    evaluations: Annotated[
+        int | None,
+        typer.Option(help="A budget in stickle evaluations (instead of generations)."),
+    ] = None,
+    strategy: Annotated[
+        str | None, typer.Option(help="paper (the default), cma-es or openai-es.")
+    ] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the generator.")] = None,
     engine: Annotated[
         str | None, typer.Option(help="Evaluation engine: opencl or numpy.")
@@ -64,7 +71,8 @@ def evolve(
         ),
     ] = None,
 ) -> None:
-    """Run the paper's GA and store every generation in a run folder."""
+    """Run the paper's GA (or another strategy) and store every generation in a
+    run folder."""
     from . import evolve as driver
 
     overrides = {
@@ -72,6 +80,8 @@ def evolve(
         "world": world,
         "controller.ns": ns,
         "generations": generations,
+        "evaluations": evaluations,
+        "strategy": strategy,
         "seed": seed,
         "engine": engine,
         "precision": precision,
@@ -170,12 +180,15 @@ def plot(
         help="Run folders or results files.")],
     out: Annotated[Path, typer.Option(
         help="The PNG to write.")] = Path("best-by-generation.png"),
+    x: Annotated[str, typer.Option(
+        "--x", help="generation, or evaluations (stickles evaluated so far).")
+    ] = "generation",
 ) -> None:
     """Best score by generation of many runs (the paper's Figure 7), labelled
     by what differs in their configurations."""
     from .compare import plot_runs
 
-    path, labels = plot_runs(list(runs), out)
+    path, labels = plot_runs(list(runs), out, x)
     console = _console()
     console.print(f"wrote {path}: {len(labels)} runs as "
                   f"{len(set(labels))} lines ({', '.join(dict.fromkeys(labels))})",

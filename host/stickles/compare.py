@@ -11,11 +11,14 @@ from pathlib import Path
 from .errors import StickleError
 from .plot import plot_best_by_generation
 from .store import open_store
+from .strategies.figures import plot_best_by_evaluations, run_evaluations
+
+BY_EVALUATIONS = "Best movement (by stickle evaluations)"
 
 _SHORT = {"controller.ns": "NS", "ga.mutation": "mutation", "ga.diversity":
           "diversity", "ga.initial_population": "population", "ga.top_k": "top",
           "ga.elite": "elite"}
-_IGNORED = {"seed", "generations"}
+_IGNORED = {"seed", "generations", "evaluations"}
 
 
 def _flatten(table: dict, prefix: str = "") -> dict[str, object]:
@@ -43,12 +46,17 @@ def labels_by_difference(configs: list[dict[str, object]]) -> list[str]:
     return [", ".join(part(c, k) for k in shown) for c in configs]
 
 
-def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]]:
-    """Plot best-by-generation of every run in `paths` (run folders or results
-    files) into `out`; returns the path and the label of each run."""
+def plot_runs(
+    paths: list[str | Path], out: str | Path, x: str = "generation"
+) -> tuple[Path, list[str]]:
+    """Plot best-by-generation (x "evaluations": against stickle evaluations,
+    stickles.strategies.figures) of every run in `paths` (run folders or
+    results files) into `out`; returns the path and the label of each run."""
+    if x not in ("generation", "evaluations"):
+        raise StickleError(f"--x must be generation or evaluations, got {x!r}")
     if not paths:
         raise StickleError("give at least one run folder or results file")
-    configs, series = [], []
+    configs, series, evals = [], [], []
     for path in paths:
         with open_store(path) as store:
             for info in store.runs():
@@ -57,8 +65,12 @@ def plot_runs(paths: list[str | Path], out: str | Path) -> tuple[Path, list[str]
                     continue
                 configs.append(_flatten(json.loads(info.config)["experiment"]))
                 series.append([g.best for g in gens])
+                evals.append(run_evaluations(info.config, len(gens)))
     if not series:
         raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
     labels = labels_by_difference(configs)
+    if x == "evaluations":
+        runs = list(zip(labels, evals, series, strict=True))
+        return plot_best_by_evaluations(runs, out, BY_EVALUATIONS), labels
     path = plot_best_by_generation(list(zip(labels, series, strict=True)), out)
     return path, labels

@@ -55,6 +55,26 @@ def _generations_table(store: Store, info: RunInfo) -> Table:
     return table
 
 
+def _strategy(exp) -> str:
+    """The run's strategy and its numbers, and its budget if it has one."""
+    budget = "" if exp.evaluations is None else f", budget {exp.evaluations} stickles"
+    if exp.strategy == "cma-es":
+        o = exp.cma_es
+        return f"CMA-ES: population {o.population}, sigma0 {o.sigma0:g}{budget}"
+    if exp.strategy == "openai-es":
+        o = exp.openai_es
+        return (
+            f"OpenAI-ES: population {o.population}, sigma {o.sigma:g}, "
+            f"{o.optimizer} learning rate {o.learning_rate:g}{budget}"
+        )
+    ga = exp.ga
+    return (
+        f"population {ga.initial_population} then {ga.children}, top {ga.top_k}, "
+        f"mutation {ga.mutation:g}, diversity {ga.diversity:g}, elite {ga.elite}"
+        f"{budget}"
+    )
+
+
 def show_run(
     path: str | Path, run_id: str | None = None, console: Console | None = None
 ) -> None:
@@ -72,17 +92,14 @@ def show_run(
         n = len(store.generations(info.run_id))
         console.print(
             f"[bold]{info.name}[/bold]  run {info.run_id}  "
-            f"status {info.status}  ({n} of {exp.generations} "
+            f"status {info.status}  ({n} of {exp.total_generations} "
             f"generations)",
             soft_wrap=True,
         )
         console.print(
             f"body {setup.body.name}, world {setup.world.name} "
             f"({setup.world.frames} frames), NS={exp.controller.ns}, "
-            f"seed {exp.seed}, population {exp.ga.initial_population} "
-            f"then {exp.ga.children}, top {exp.ga.top_k}, mutation "
-            f"{exp.ga.mutation:g}, diversity {exp.ga.diversity:g}, "
-            f"elite {exp.ga.elite}",
+            f"seed {exp.seed}, {_strategy(exp)}",
             soft_wrap=True,
         )
         console.print(

@@ -32,7 +32,8 @@ class PaperStrategy:
         return self.ga.tell(own, fitness)
 
     def checkpoint(self, state: GAState) -> Checkpoint:
-        return Checkpoint(state.generation, state.population, generator_state(state.rng))
+        rng = generator_state(state.rng)
+        return Checkpoint(state.generation, state.population, rng)
 
     def restore(self, checkpoint: Checkpoint) -> GAState:
         cp = checkpoint

@@ -1,5 +1,6 @@
 """Reading a sweep's results file: progress (`stickles sweep status`), and the
-per-cell table, per-axis plots and CSV/Parquet export (`stickles sweep report`).
+per-cell table, per-axis plots (against evaluations too, for sweeps of
+strategies or budgets) and CSV/Parquet export (`stickles sweep report`).
 
 A run's final best is the best score of its last generation. A cell's row
 gives its mean over the finished seeds with a 95% Student t interval (see
@@ -23,6 +24,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..store import Store, open_store
+from ..strategies.figures import sweep_figures
 from .spec import cell_label
 from .stats import half_generation, mean_interval
 from .store import SweepRecord, one_sweep, sweeps
@@ -284,6 +286,8 @@ def sweep_report(
                 f", by {key}" if key else ""
             )
             files.append(plot_axis(runs, key, values, path, title))
+        with open_store(db) as store:
+            files.extend(sweep_figures(store, record, runs, folder, _slug))
     cells = [
         {
             **r.cell,
