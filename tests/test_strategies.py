@@ -1,0 +1,291 @@
+"""Strategies: the interface's shapes and determinism, a known objective,
+exact checkpoints, resume, budgets, mixed-strategy lockstep, bad options."""
+
+import base64
+import dataclasses
+import io
+import json
+import pickle
+
+import numpy as np
+import pytest
+from cma.utilities.utils import ElapsedWCTime
+from rich.console import Console
+
+from stickles.cli import main
+from stickles.config import load_experiment
+from stickles.errors import StickleError
+from stickles.evolve import evolve, resume
+from stickles.store import open_store
+from stickles.strategies.budget import STRATEGY_NAMES, evaluations
+from stickles.strategies.openai_es import centred_ranks
+from stickles.strategies.registry import STRATEGIES, make_strategy
+from stickles.sweep.lockstep import ShardSpec, fill_runs, run_shard
+from stickles.sweep.spec import parse_sweep
+
+SMALL = {  # 8 stickles a generation for every strategy (the paper's: 8, then 8)
+    "ga.initial_population": 8, "ga.top_k": 2,
+    "cma_es.population": 8, "openai_es.population": 8,
+}
+
+
+def setup_of(strategy: str, seed: int = 1, generations: int = 4, **more):
+    setup = load_experiment(None, {
+        "engine": "numpy", "strategy": strategy, "seed": seed,
+        "generations": generations, "controller.ns": 2, **SMALL, **more,
+    })
+    return dataclasses.replace(setup, world=setup.world.with_frames(12))
+
+
+def quiet() -> Console:
+    return Console(file=io.StringIO(), width=200)
+
+
+def scores(genomes: np.ndarray) -> np.ndarray:
+    """A known objective (population,): amplitudes near 0.4, and phases near
+    0.25 on the circle; the maximum, 0, at the target."""
+    amp = np.sum((genomes[..., 0] - 0.4) ** 2, axis=(1, 2))
+    phase = np.sum(1 - np.cos(2 * np.pi * (genomes[..., 1] - 0.25)), axis=(1, 2))
+    return -(amp + 0.1 * phase)
+
+
+def test_the_registry_names_every_strategy_once():
+    assert tuple(STRATEGIES) == STRATEGY_NAMES == ("paper", "cma-es", "openai-es")
+
+
+@pytest.mark.parametrize("name", STRATEGY_NAMES)
+def test_ask_and_tell_shapes_and_determinism(name):
+    setup = setup_of(name)
+    strategy = make_strategy(setup)
+    a, b = strategy.init(7), strategy.init(7)
+    other = strategy.init(8)
+    n_dof = setup.body.n_dof
+    for gen in range(3):
+        ga, gb = strategy.ask(a), strategy.ask(b)
+        assert ga.shape == (8, n_dof, 2, 2) and ga.tobytes() == gb.tobytes()
+        assert ((0 <= ga[..., 1]) & (ga[..., 1] < 1)).all()
+        assert a.generation == gen
+        assert ga.tobytes() != strategy.ask(other).tobytes()
+        before = strategy.checkpoint(a)
+        nxt = strategy.tell(a, scores(ga))
+        # tell leaves the state it is given as it was: told again, the same
+        assert strategy.ask(a).tobytes() == ga.tobytes()
+        again = strategy.tell(a, scores(ga))
+        assert strategy.ask(again).tobytes() == strategy.ask(nxt).tobytes()
+        assert json.dumps(strategy.checkpoint(a).rng) == json.dumps(before.rng)
+        a, b = nxt, strategy.tell(b, scores(gb))
+        other = strategy.tell(other, scores(strategy.ask(other)))
+    with pytest.raises(StickleError, match=r"fitness must have shape \(8,\)"):
+        strategy.tell(a, np.zeros(7))
+    with pytest.raises(StickleError, match="NaN"):
+        strategy.tell(a, np.full(8, np.nan))
+
+
+def test_the_paper_strategy_breeds_as_the_paper_ga():
+    from stickles.ga import PaperGA
+
+    setup = setup_of("paper", **{"ga.initial_population": 12})
+    exp = setup.experiment
+    ga, strategy = PaperGA(exp.ga, setup.body, 2), make_strategy(setup)
+    a, b = ga.init(3), strategy.init(3)
+    for _ in range(4):
+        f = scores(ga.ask(a))
+        assert ga.ask(a).tobytes() == strategy.ask(b).tobytes()
+        a, b = ga.tell(a, f), strategy.tell(b, f)
+    assert a.rng.bit_generator.state == b.rng.bit_generator.state
+
+
+@pytest.mark.parametrize("name", ["cma-es", "openai-es"])
+def test_evolution_strategies_climb_a_known_objective(name):
+    setup = setup_of(name, **{"cma_es.population": 16, "openai_es.population": 16})
+    strategy = make_strategy(setup)
+    state = strategy.init(0)
+    first = scores(strategy.ask(state))
+    for _ in range(60):
+        state = strategy.tell(state, scores(strategy.ask(state)))
+    last = scores(strategy.ask(state))
+    # from about -9 at the random start to better than a fifth of that (the
+    # samples keep their spread: OpenAI-ES's sigma is fixed)
+    assert np.median(last) > 0.2 * np.median(first)
+    assert last.max() > 0.2 * first.max()
+
+
+@pytest.mark.parametrize("name", STRATEGY_NAMES)
+def test_a_restored_checkpoint_has_the_same_future(name):
+    strategy = make_strategy(setup_of(name))
+    state = strategy.init(5)
+    for _ in range(2):
+        state = strategy.tell(state, scores(strategy.ask(state)))
+    cp = strategy.checkpoint(state)
+    cp = dataclasses.replace(cp, rng=json.loads(json.dumps(cp.rng)))  # as stored
+    restored = strategy.restore(cp)
+    for _ in range(3):
+        assert strategy.ask(restored).tobytes() == strategy.ask(state).tobytes()
+        f = scores(strategy.ask(state))
+        state, restored = strategy.tell(state, f), strategy.tell(restored, f)
+
+
+def test_a_checkpoint_of_another_strategy_is_refused():
+    cma = make_strategy(setup_of("cma-es"))
+    cp = cma.checkpoint(cma.init(0))
+    for name in ("paper", "openai-es"):
+        with pytest.raises(StickleError, match="holds a 'cma-es' state"):
+            make_strategy(setup_of(name)).restore(cp)
+    paper = make_strategy(setup_of("paper"))
+    with pytest.raises(StickleError, match="holds a 'paper' state"):
+        cma.restore(paper.checkpoint(paper.init(0)))
+
+
+def timeless(rng: dict) -> dict:
+    """A checkpoint's JSON part with the wall-clock timers of CMA-ES and its
+    logger (which `cma` keeps for its display and its `timeout` option, and
+    which the search never reads) taken out of the pickled object: all else
+    must match bit for bit."""
+    if rng.get("strategy") != "cma-es":
+        return rng
+    es, x = pickle.loads(base64.b64decode(rng["pickle"]))
+    for obj in (es, es.logger):
+        for key, value in list(vars(obj).items()):
+            if isinstance(value, ElapsedWCTime):
+                setattr(obj, key, None)
+    return {**rng, "pickle": base64.b64encode(pickle.dumps((es, x))).decode()}
+
+
+def contents(folder):
+    with open_store(folder) as store:
+        info = store.run()
+        gens = store.generations(info.run_id)
+        cp = store.checkpoint(info.run_id)
+        return (
+            info.status,
+            [(g.gen, g.best, g.mean, g.median, g.worst, g.best_index) for g in gens],
+            [store.population(info.run_id, g.gen)[0].tobytes() for g in gens],
+            cp.next_gen,
+            cp.population.tobytes(),
+            json.dumps(timeless(cp.rng), sort_keys=True),
+        )
+
+
+@pytest.mark.parametrize("name", STRATEGY_NAMES)
+def test_resume_after_ctrl_c_equals_the_uninterrupted_run(tmp_path, name):
+    whole = evolve(setup_of(name), tmp_path / "whole", quiet())
+
+    def stop(stats):
+        if stats.gen == 1:
+            raise KeyboardInterrupt
+
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        evolve(setup_of(name), cut, quiet(), callback=stop)
+    assert len(contents(cut)[1]) == 2
+    resume(cut, quiet())
+    assert contents(cut) == contents(whole)
+    assert contents(whole)[0] == "done" and len(contents(whole)[1]) == 4
+
+
+def test_a_budget_stops_before_the_generation_that_would_exceed_it(tmp_path):
+    # the paper's GA: 12, then 2 * 3^2 = 18 a generation: 12, 30, 48 <= 50 < 66
+    setup = setup_of("paper", evaluations=50, generations=1,
+                     **{"ga.initial_population": 12, "ga.top_k": 3})
+    exp = setup.experiment
+    assert exp.total_generations == 3
+    assert evaluations(exp, 3).tolist() == [12, 30, 48]
+    folder = evolve(setup, tmp_path / "paper", quiet())
+    with open_store(folder) as store:
+        info = store.run()
+        assert len(store.generations(info.run_id)) == 3
+        sizes = [len(store.population(info.run_id, g)[1]) for g in range(3)]
+    assert np.cumsum(sizes).tolist() == [12, 30, 48]
+    es = setup_of("openai-es", evaluations=48).experiment  # 8 a generation
+    assert (es.total_generations, evaluations(es, 6)[-1]) == (6, 48)
+    # the strategies sweep: the paper's 30 generations, 31 of either ES
+    for name, gens in (("paper", 30), ("cma-es", 31), ("openai-es", 31)):
+        exp = load_experiment("paper", {"strategy": name, "evaluations": 992})
+        assert exp.experiment.total_generations == gens
+        assert evaluations(exp.experiment, gens)[-1] == 992
+
+
+def test_a_mixed_strategy_shard_equals_each_run_alone(tmp_path):
+    setups = [setup_of(name, seed=s, generations=3)
+              for s, name in enumerate(STRATEGY_NAMES + ("cma-es",))]
+    setups = [dataclasses.replace(
+        s, experiment=dataclasses.replace(s.experiment, precision="float64"))
+        for s in setups]
+    ids = tuple(f"r{i}" for i in range(len(setups)))
+    spec = ShardSpec("mixed", ids, tuple(s.to_json() for s in setups),
+                     "numpy", "float64", populations=True)
+    shard = run_shard(spec)
+    assert shard.launches == 3
+    for setup, result in zip(setups, shard.runs, strict=True):
+        folder = evolve(setup, tmp_path / result.run_id, quiet())
+        with open_store(folder) as store:
+            info = store.run()
+            alone = store.generations(info.run_id)
+            pops = [store.population(info.run_id, g.gen) for g in alone]
+        assert [dataclasses.replace(g, eval_seconds=0, host_seconds=0)
+                for g in result.generations] == [
+            dataclasses.replace(g, eval_seconds=0, host_seconds=0) for g in alone]
+        for (g1, f1), (g2, f2) in zip(result.populations, pops, strict=True):
+            assert g1.tobytes() == g2.tobytes() and f1.tobytes() == f2.tobytes()
+
+
+def test_a_shard_fills_with_any_strategys_population():
+    table = {"base": {"strategy": "openai-es", "openai_es": {"population": 64}}}
+    sweep = parse_sweep(table, "test", "t")
+    assert fill_runs(sweep.runs[0]) == 4096 // 64
+
+
+def run_cli(capsys, *args):
+    with pytest.raises(SystemExit) as info:
+        main(list(args))
+    out, err = capsys.readouterr()
+    return info.value.code, out, err
+
+
+@pytest.mark.parametrize(
+    "args, needles",
+    [
+        (["--strategy", "cmaes"],
+         ["key 'strategy' must be one of paper, cma-es, openai-es, got 'cmaes'"]),
+        (["--strategy", "cma-es", "--evaluations", "8"],
+         ["key 'evaluations' must be >= the 32 stickles of generation 0"]),
+        (["--config", "{exp}"], ["[openai_es]: unknown key 'sigma0'", "known: learning_rate"]),
+        (["--config", "{exp2}"], ["[cma_es]: key 'sigma0' must be a finite number"]),
+        (["--config", "{exp3}"], ["[openai_es]: key 'optimizer' must be one of"]),
+        (["--config", "{exp4}"], ["[openai_es]: key 'population' must be even"]),
+    ],
+)
+def test_bad_strategy_names_and_options_are_one_line(tmp_path, capsys, args, needles):
+    files = {
+        "exp": "strategy = 'openai-es'\n[openai_es]\nsigma0 = 0.1\n",
+        "exp2": "[cma_es]\nsigma0 = -1\n",
+        "exp3": "[openai_es]\noptimizer = 'rmsprop'\n",
+        "exp4": "[openai_es]\npopulation = 31\n",
+    }
+    for key, text in files.items():
+        (tmp_path / f"{key}.toml").write_text(text)
+    args = [a.format(**{k: tmp_path / f"{k}.toml" for k in files}) for a in args]
+    out = tmp_path / "run"
+    code, _, err = run_cli(capsys, "evolve", "--engine", "numpy", "--out", str(out),
+                           *args)
+    assert code == 2 and "Traceback" not in err
+    [line] = err.strip().splitlines()
+    assert line.startswith("error: ")
+    for needle in needles:
+        assert needle in line
+    assert not out.exists()
+
+
+def test_a_bad_strategy_on_a_sweep_axis_is_one_line(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text("[axes]\nstrategy = ['paper', 'nes']\n")
+    code, _, err = run_cli(capsys, "sweep", "run", str(path), "--db",
+                           str(tmp_path / "bad.db"))
+    [line] = err.strip().splitlines()
+    assert code == 2 and "axis 'strategy' value 'nes'" in line
+    assert "must be one of paper, cma-es, openai-es" in line
+
+
+def test_centred_ranks():
+    r = centred_ranks(np.array([3.0, -1.0, 3.0, 10.0, 0.0]))
+    assert r.tolist() == [0.0, -0.5, 0.25, 0.5, -0.25]  # the tie: lower index lower
