@@ -22,6 +22,7 @@ from stickles.strategies.openai_es import centred_ranks
 from stickles.strategies.registry import STRATEGIES, make_strategy
 from stickles.sweep.lockstep import ShardSpec, fill_runs, run_shard
 from stickles.sweep.spec import parse_sweep
+from stickles.tomlio import to_table
 
 SMALL = {  # 8 stickles a generation for every strategy (the paper's: 8, then 8)
     "ga.initial_population": 8, "ga.top_k": 2,
@@ -289,3 +290,55 @@ def test_a_bad_strategy_on_a_sweep_axis_is_one_line(tmp_path, capsys):
 def test_centred_ranks():
     r = centred_ranks(np.array([3.0, -1.0, 3.0, 10.0, 0.0]))
     assert r.tolist() == [0.0, -0.5, 0.25, 0.5, -0.25]  # the tie: lower index lower
+
+
+def test_curves_against_evaluations_are_steps_over_the_union_of_counts():
+    from stickles.strategies.figures import at_evaluations, best_by_evaluations_figure
+
+    evals = np.array([64, 96, 128])
+    best = np.array([1.0, 2.0, 4.0])
+    got = at_evaluations(evals, best, np.array([10, 64, 95, 96, 200]))
+    assert np.array_equal(got, [np.nan, 1.0, 1.0, 2.0, 4.0], equal_nan=True)
+    series = [
+        ("paper", evals, best),
+        ("cma-es", np.array([32, 64, 96, 128]), np.array([0.5, 1.5, 2.5, 3.5])),
+        ("cma-es", np.array([32, 64, 96, 128]), np.array([1.5, 2.5, 3.5, 4.5])),
+    ]
+    ax = best_by_evaluations_figure(series, "t").axes[0]
+    lines = ax.get_lines()
+    assert [line.get_label() for line in lines] == [
+        "paper", "cma-es (mean of 2, min-max shaded)"]
+    assert lines[0].get_xdata().tolist() == [64, 96, 128]
+    assert lines[1].get_ydata().tolist() == [1.0, 2.0, 3.0, 4.0]
+    assert ax.get_xlabel() == "stickle evaluations"
+
+
+def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
+    folders = []
+    for name in ("paper", "openai-es"):
+        setup = setup_of(name, generations=2, **{"openai_es.population": 4})
+        folders.append(str(evolve(setup, tmp_path / name, quiet())))
+    out = tmp_path / "by-evaluations.png"
+    code, text, _ = run_cli(capsys, "plot", *folders, "--x", "evaluations",
+                            "--out", str(out))
+    assert code in (0, None) and out.read_bytes().startswith(b"\x89PNG")
+    assert "strategy=paper" in text and "strategy=openai-es" in text
+    code, _, err = run_cli(capsys, "plot", *folders, "--x", "seconds")
+    assert code == 2 and "--x must be generation or evaluations" in err
+
+    from stickles.sweep.driver import run_sweep
+    from stickles.sweep.report import sweep_report
+
+    table = {"base": to_table(setup_of("paper").experiment), "seeds": 2,
+             "frames": 12, "axes": {"strategy": ["paper", "cma-es"],
+                                    "evaluations": [24]}}
+    sweep = parse_sweep(table, "test", "mixed")
+    run_sweep(sweep, tmp_path / "mixed.db", console=quiet())
+    files = sweep_report(tmp_path / "mixed.db", tmp_path / "report", console=quiet())
+    names = {f.name for f in files}
+    assert {"best-by-strategy-evaluations.png",
+            "best-by-evaluations-evaluations.png"} <= names
+    plain = parse_sweep({**table, "axes": {"controller.ns": [2, 3]}}, "test", "ns")
+    run_sweep(plain, tmp_path / "ns.db", console=quiet())
+    files = sweep_report(tmp_path / "ns.db", tmp_path / "ns", console=quiet())
+    assert not [f for f in files if "evaluations" in f.name]
