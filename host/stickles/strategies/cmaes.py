@@ -11,6 +11,13 @@ The state holds the `CMAEvolutionStrategy` object (its generator inside) and
 the unwrapped samples of the population to evaluate; `tell` works on a copy.
 The checkpoint pickles both (base64 in the JSON part, with the `cma` version
 that wrote it); a run database is then as trusted as any pickle.
+
+`cma` decomposes its covariance matrix (n x n, n = n_dof * ns * 2) with
+numpy's LAPACK each generation; that runs on one BLAS thread here (a
+threaded BLAS beside the OpenCL device's threads made it a hundred times
+slower). The decomposition's last bits may depend on the BLAS build and the
+CPU's kernels, so a CMA-ES run repeats bit for bit on one machine and its
+installation; the other strategies' arithmetic is elementwise.
 """
 
 import base64
@@ -19,12 +26,21 @@ from dataclasses import dataclass
 
 import cma
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from ..ga import random_genomes
 from ..store import Checkpoint
 from .base import checked_fitness, state_of, to_genomes
 
 FORMAT = 1
+_THREADS: list[ThreadpoolController] = []  # one, made at the first use
+
+
+def one_blas_thread():
+    """A context in which BLAS and LAPACK calls run on one thread."""
+    if not _THREADS:
+        _THREADS.append(ThreadpoolController())
+    return _THREADS[0].limit(limits=1, user_api="blas")
 
 
 class NormalDraws:
@@ -72,8 +88,9 @@ class CMAStrategy:
             "verb_log": 0,
             "verb_disp": 0,
         }
-        es = cma.CMAEvolutionStrategy(x0, self.options.sigma0, opts)
-        return self._sample(es, 0)
+        with one_blas_thread():
+            es = cma.CMAEvolutionStrategy(x0, self.options.sigma0, opts)
+            return self._sample(es, 0)
 
     def ask(self, state: CMAState) -> np.ndarray:
         return state.population.copy()
@@ -81,8 +98,9 @@ class CMAStrategy:
     def tell(self, state: CMAState, fitness: np.ndarray) -> CMAState:
         f = checked_fitness(fitness, state.x.shape[0])
         es = pickle.loads(pickle.dumps(state.es))
-        es.tell(list(state.x), list(-f))
-        return self._sample(es, state.generation + 1)
+        with one_blas_thread():
+            es.tell(list(state.x), list(-f))
+            return self._sample(es, state.generation + 1)
 
     def checkpoint(self, state: CMAState) -> Checkpoint:
         blob = pickle.dumps((state.es, state.x))

@@ -82,7 +82,8 @@ class OpenAIESStrategy:
         s, o = state, self.options
         r = centred_ranks(checked_fitness(fitness, s.population.shape[0]))
         half = s.eps.shape[0]
-        g = (r[:half] - r[half:]) @ s.eps / r.size
+        w = (r[:half] - r[half:])[:, None]
+        g = np.sum(w * s.eps, axis=0) / r.size  # row by row: no BLAS, same bits
         step = s.step + 1
         if o.optimizer == "adam":
             m = BETA1 * s.m + (1 - BETA1) * g
