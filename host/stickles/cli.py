@@ -195,6 +195,28 @@ def plot(
                   soft_wrap=True)
 
 
+@app.command("compare-strategies")
+def compare_strategies(
+    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    axis: Annotated[str, typer.Option(help="The axis to compare.")] = "strategy",
+    sweep: Annotated[str | None, typer.Option(
+        help="The sweep's name, for a file holding several.")] = None,
+    replay: Annotated[Path | None, typer.Option(
+        help="Also run each value's best run alone into this folder and replay "
+             "its last best stickle.")] = None,
+) -> None:
+    """Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
+    between the axis's values, and the gait of each value's best run, as
+    Markdown."""
+    from .strategies.comparison import markdown, replay_best
+
+    console = _console()
+    console.print(markdown(db, axis, sweep), soft_wrap=True, markup=False)
+    if replay is not None:
+        for page in replay_best(db, replay, axis, Console(quiet=True)):
+            console.print(f"wrote {page}", soft_wrap=True)
+
+
 def _int_list(text: str, option: str) -> list[int]:
     try:
         values = [int(x) for x in text.split(",") if x.strip()]
