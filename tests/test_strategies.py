@@ -343,3 +343,15 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
     run_sweep(plain, tmp_path / "ns.db", console=quiet())
     files = sweep_report(tmp_path / "ns.db", tmp_path / "ns", console=quiet())
     assert not [f for f in files if "evaluations" in f.name]
+
+
+def test_holm_adjustment_and_intervals_of_the_comparison():
+    from stickles.strategies.comparison import holm, summary
+    from stickles.sweep.stats import mean_interval
+
+    assert np.allclose(holm([0.01, 0.04, 0.03]), [0.03, 0.06, 0.06])
+    assert np.allclose(holm([0.5, 0.9]), [1.0, 1.0])
+    finals = [3.0, 5.5, 4.25, 6.0, 2.5]
+    s = summary(finals)
+    assert np.allclose((s.mean, s.low, s.high), mean_interval(finals))
+    assert summary([2.0]).low is None
