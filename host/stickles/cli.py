@@ -49,6 +49,13 @@ def evolve(
     world: Annotated[str | None, typer.Option(help="World name or .toml file.")] = None,
     ns: Annotated[int | None, typer.Option(help="Sines per joint (NS).")] = None,
     generations: Annotated[int | None, typer.Option(help="Generations to run.")] = None,
+    evaluations: Annotated[
+        int | None,
+        typer.Option(help="A budget in stickle evaluations (instead of generations)."),
+    ] = None,
+    strategy: Annotated[
+        str | None, typer.Option(help="paper (the default), cma-es or openai-es.")
+    ] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the generator.")] = None,
     engine: Annotated[
         str | None, typer.Option(help="Evaluation engine: opencl or numpy.")
@@ -79,7 +86,8 @@ def evolve(
         ),
     ] = None,
 ) -> None:
-    """Run the paper's GA and store every generation in a run folder."""
+    """Run the paper's GA (or another strategy) and store every generation in a
+    run folder."""
     from . import evolve as driver
 
     overrides = {
@@ -87,6 +95,8 @@ def evolve(
         "world": world,
         "controller.ns": ns,
         "generations": generations,
+        "evaluations": evaluations,
+        "strategy": strategy,
         "seed": seed,
         "engine": engine,
         "precision": precision,
@@ -225,6 +235,9 @@ def plot(
              "results file).")] = None,
     force: Annotated[bool, typer.Option(
         help="Replace an existing --out that is not a figure.")] = False,
+    x: Annotated[str, typer.Option(
+        "--x", help="generation, or evaluations (stickles evaluated so far).")
+    ] = "generation",
 ) -> None:
     """Best score by generation of many runs (the paper's Figure 7), labelled
     by what differs in their configurations; runs that differ only by seed are
@@ -232,7 +245,7 @@ def plot(
     faceted as in `stickles sweep report`."""
     from .figures.runs import plot_runs
 
-    path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force)
+    path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
     lines = list(dict.fromkeys(labels))
     console = _console()
     shown = "; ".join(lines[:8]) + (f"; ... {len(lines) - 8} more"
@@ -240,6 +253,28 @@ def plot(
     console.print(f"wrote {path}: {_plural(len(labels), 'run')} as "
                   f"{_plural(len(lines), 'line')} ({shown})",
                   soft_wrap=True)
+
+
+@app.command("compare-strategies")
+def compare_strategies(
+    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    axis: Annotated[str, typer.Option(help="The axis to compare.")] = "strategy",
+    sweep: Annotated[str | None, typer.Option(
+        help="The sweep's name, for a file holding several.")] = None,
+    replay: Annotated[Path | None, typer.Option(
+        help="Also run each value's best run alone into this folder and replay "
+             "its last best stickle.")] = None,
+) -> None:
+    """Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
+    between the axis's values, and the gait of each value's best run, as
+    Markdown."""
+    from .strategies.comparison import markdown, replay_best
+
+    console = _console()
+    console.print(markdown(db, axis, sweep), soft_wrap=True, markup=False)
+    if replay is not None:
+        for page in replay_best(db, replay, axis, Console(quiet=True)):
+            console.print(f"wrote {page}", soft_wrap=True)
 
 
 def _int_list(text: str, option: str) -> list[int]:

@@ -13,7 +13,10 @@ from pathlib import Path
 from ..errors import StickleError
 from ..outputs import FIGURE, check_file, make_parents
 from ..store import Store, open_store
+from .evaluations import plot_best_by_evaluations, run_evaluations
 from .figure7 import plot_best_by_generation
+
+BY_EVALUATIONS = "Best movement (by stickle evaluations)"
 
 _SHORT = {
     "controller.ns": "NS",
@@ -23,7 +26,7 @@ _SHORT = {
     "ga.top_k": "top",
     "ga.elite": "elite",
 }
-_IGNORED = {"seed", "generations"}
+_IGNORED = {"seed", "generations", "evaluations"}
 
 
 def _flatten(table: dict, prefix: str = "") -> dict[str, object]:
@@ -52,20 +55,26 @@ def labels_by_difference(configs: list[dict[str, object]]) -> list[str]:
 
 
 def plot_runs(
-    paths: list[str | Path], out: str | Path, force: bool = False
+    paths: list[str | Path],
+    out: str | Path,
+    force: bool = False,
+    x: str = "generation",
 ) -> tuple[Path, list[str]]:
-    """Plot best-by-generation of every run in `paths` (run folders or results
-    files) into `out` (a .png, .pdf or .svg; force: replace a file of another
-    kind); returns the path and the label of each run."""
+    """Plot best-by-generation (x "evaluations": against stickle evaluations)
+    of every run in `paths` (run folders or results files) into `out` (a .png,
+    .pdf or .svg; force: replace a file of another kind); a sweep's file
+    alone is faceted. Returns the path and the label of each run."""
+    if x not in ("generation", "evaluations"):
+        raise StickleError(f"--x must be generation or evaluations, got {x!r}")
     if not paths:
         raise StickleError("give at least one run folder or results file")
     out = check_file(out, FIGURE, "--out", force)
-    if len(paths) == 1:
+    if len(paths) == 1 and x == "generation":
         with open_store(paths[0]) as store:
             faceted = _plot_sweep(store, out)
         if faceted is not None:
             return faceted
-    configs, series = [], []
+    configs, series, evals = [], [], []
     for path in paths:
         with open_store(path) as store:
             for info in store.runs():
@@ -74,10 +83,14 @@ def plot_runs(
                     continue
                 configs.append(_flatten(json.loads(info.config)["experiment"]))
                 series.append([g.best for g in gens])
+                evals.append(run_evaluations(info.config, len(gens)))
     if not series:
         raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
     labels = labels_by_difference(configs)
     make_parents(out)
+    if x == "evaluations":
+        runs = list(zip(labels, evals, series, strict=True))
+        return plot_best_by_evaluations(runs, out, BY_EVALUATIONS), labels
     path = plot_best_by_generation(list(zip(labels, series, strict=True)), out)
     return path, labels
 

@@ -11,6 +11,7 @@ interval. The per-run statistics are stickles.sweep.runstats'.
 
 import dataclasses
 import json
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +21,7 @@ import numpy as np
 from rich.console import Console
 
 from ..errors import StickleError
+from ..figures.evaluations import sweep_figures
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..outputs import check_folder, make_parents
@@ -168,6 +170,10 @@ def _tables(
     return {"cells": cell_rows, "runs": run_rows, "generations": gens}
 
 
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
+
+
 def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
     spec, title = record.spec, f"{record.name}: "
     curves = [(r.cell, r.stats[:, 0]) for r in runs]
@@ -259,6 +265,7 @@ def sweep_report(
     claim_file = load_claims(claims) if claims is not None else None
     folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
     check_folder(folder, "--out", REPLACED, force)
+    make_parents(folder / "cells.csv")
     with open_store(db) as store:
         record = one_sweep(store, name)
         runs = done_runs(store, record.sweep_id)
@@ -272,7 +279,7 @@ def sweep_report(
             )
 
         stats = run_stats(store, runs, device, note)
-    make_parents(folder / "cells.csv")
+        by_evaluations = sweep_figures(store, record, runs, folder, _slug)
     spec = record.spec
     cells = cell_summaries(spec, stats)
     lead = (
@@ -313,7 +320,7 @@ def sweep_report(
             )
         )
     figures = _figures(record, runs, stats, folder) if runs else []
-    files = [f for f, _ in figures]
+    files = [f for f, _ in figures] + by_evaluations
     data_files, parquet = write_tables(folder, tables)
     if not parquet:
         console.print(
@@ -327,6 +334,14 @@ def sweep_report(
             "Final best per cell",
             figures=tuple(figures[2:]),
             grids=tuple(pivots["last_best"] + pivots["best_so_far"]),
+        ),
+        Section(
+            "Best by stickle evaluations",
+            figures=tuple(
+                (f, "Best score against stickles evaluated, mean with one standard "
+                 "deviation, per value of an axis.")
+                for f in by_evaluations
+            ),
         ),
         Section("Cells", grids=tuple(grids)),
         Section("Gait of each cell's final bests", gait.note, grids=(gait,)),
