@@ -53,6 +53,11 @@ typedef CAT(MASKT, VW) maskv;
 #define ANY(m) (__builtin_ia32_movmskps256(as_float8(m)) != 0)
 #elif defined(__AVX__) && VW == 4 && defined(USE_FP64)
 #define ANY(m) (__builtin_ia32_movmskpd256(as_double4(m)) != 0)
+#elif defined(__AVX__) && VW == 16 && !defined(USE_FP64)
+/* 512-bit vectors (AVX-512): one or of the halves, then one vmovmskps */
+#define ANY(m) (__builtin_ia32_movmskps256(as_float8((m).lo | (m).hi)) != 0)
+#elif defined(__AVX__) && VW == 8 && defined(USE_FP64)
+#define ANY(m) (__builtin_ia32_movmskpd256(as_double4((m).lo | (m).hi)) != 0)
 #elif VW == 2
 #define ANY(m) (((m).s0 | (m).s1) < 0)
 #elif VW == 4

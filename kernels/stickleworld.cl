@@ -211,7 +211,9 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     }
     /* Each lane's contacts, compacted in vertex order into slots: the slot
      * pairs a <= b are that lane's contact pairs i <= j in the spec's scan
-     * order, so the result is the spec's with far fewer pairs per chunk. */
+     * order, so the result is the spec's with far fewer pairs per chunk. Slot,
+     * pair and balance counters are REAL vectors counted up, not converted
+     * from the loop index at every iteration. */
     realv sx[MAX_V], sy[MAX_V];
     realv cnt = ZERO;
     int filled = 0;
@@ -220,10 +222,12 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
             continue;
         sx[filled] = ZERO;
         sy[filled] = ZERO;
+        realv kv = ZERO;
         for (int k = 0; k <= filled; k++) {
-            const maskv put = C[v] & (cnt == (realv)((REAL)k));
+            const maskv put = C[v] & (cnt == kv);
             sx[k] = put ? ux[v] : sx[k];
             sy[k] = put ? uy[v] : sy[k];
+            kv = kv + ONE;
         }
         cnt = cnt + MASK_TO_REAL(C[v]);
         filled++;
@@ -231,9 +235,12 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     /* slots at or past a lane's count are masked; none is past every lane's */
     const int top = (int)hmax(cnt);
     realv best = (realv)(BIG), Qx = ZERO, Qy = ZERO;
+    realv av = ZERO;
     for (int a = 0; a < top; a++) {
+        realv bv = av;
         for (int b2 = a; b2 < top; b2++) {
-            const maskv valid = (realv)((REAL)b2) < cnt;
+            const maskv valid = bv < cnt;
+            bv = bv + ONE;
             const realv ex = sx[b2] - sx[a];
             const realv ey = sy[b2] - sy[a];
             const realv ee = ex * ex + ey * ey;
@@ -248,15 +255,18 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
             Qx = better ? qx : Qx;
             Qy = better ? qy : Qy;
         }
+        av = av + ONE;
     }
     const realv delta = SQRT(Qx * Qx + Qy * Qy);
     const realv ds = (delta > ZERO) ? delta : ONE;
     const realv hx = -Qx / ds;
     const realv hy = -Qy / ds;
     maskv inside = (maskv)(0);
+    realv kv = ZERO;
     for (int k = 0; k < top; k++) {
         const realv dot = (sx[k] - Qx) * hx + (sy[k] - Qy) * hy;
-        inside = inside | (((realv)((REAL)k) < cnt) & (dot > (realv)(HULL_EPS)));
+        inside = inside | ((kv < cnt) & (dot > (realv)(HULL_EPS)));
+        kv = kv + ONE;
     }
     const maskv falls = !((delta <= (realv)(BALANCE_EPS)) | inside);
     if (!ANY(falls))
