@@ -51,7 +51,7 @@ def test_engine_names():
 def test_flop_model_without_toppling_is_the_straight_line_count():
     body = load_body("stickle")  # 18 DOFs, 10 bones (4 offset), 15 vertices
     f = benchmark.flop_model(body, 3, "float32", rotation=False)
-    assert f["total"] == 18 * (16 + 28 + 18) + 18 * 14 + (7 * 15 + 4) + 15 + 45
+    assert f["total"] == 18 * (19 + 28 + 18) + 18 * 14 + (7 * 15 + 4) + 15 + 45
     g = benchmark.flop_model(body, 3, "float64", True, pairs=2, slots=2, falls=0.5)
     assert g["hull scan"] == 34 and g["fall"] == 0.5 * (97 + 28 + 225)
 
@@ -71,3 +71,26 @@ def test_flat_body_lies_on_the_ground():
     job = Job(np.zeros((1, flat.n_dof, 2, 2)), flat, load_world("rotating"))
     state = ReferenceEngine("float64").initial_state(job)
     assert state.contact.all() and np.abs(state.w[..., 2]).max() < 1e-12
+
+
+def test_ratios_to_numpy_and_the_fastest_peer():
+    from stickles.benchmark.runner import _ratios
+
+    def row(engine, batch, msfps):
+        return {"engine": engine, "batch": batch, "msfps": {"median": msfps}}
+
+    rows = [
+        row("opencl-f32", 32, 20.0),
+        row("numpy", 32, 0.1),
+        row("numba", 32, 1.0),
+        row("numba-vec", 32, 2.0),
+        row("jax-f32", 32, 4.0),
+        row("opencl-f32", 64, 30.0),
+        row("numba", 64, 3.0),
+    ]
+    _ratios(rows)
+    cl, vec, cl64 = rows[0], rows[3], rows[5]
+    assert cl["ratio_to_numpy"] == 200.0 and cl["ratio_to_fastest_peer"] == 5.0
+    assert cl["fastest_peer"] == "jax-f32" and vec["ratio_to_fastest_peer"] == 0.5
+    assert cl64["fastest_peer"] == "numba" and cl64["ratio_to_fastest_peer"] == 10.0
+    assert "ratio_to_numpy" not in rows[5]

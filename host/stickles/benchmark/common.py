@@ -6,7 +6,12 @@ BATCHES = (32, 256, 1024, 4096, 16384)
 ENGINES = ("opencl-f32", "opencl-f64", "numpy", "numba")
 # Slow engines run fewer frames (their cost is linear in frames): at most this
 # many stickle-frames per timed run, and never fewer than MIN_FRAMES frames.
-BUDGET = {"numpy": 250_000, "numba": 4_000_000}
+BUDGET = {
+    "numpy": 250_000,
+    "numba": 4_000_000,
+    "numba-vec": 4_000_000,
+    "jax": 4_000_000,
+}
 MIN_FRAMES = 30
 PAPER_AMPLITUDE = 0.15  # paper: "initial diversity .15"
 SAMPLE = 256  # stickles recorded for the hull statistics

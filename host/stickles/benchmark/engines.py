@@ -2,6 +2,7 @@
 
 import functools
 import importlib.util
+import sys
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -15,16 +16,21 @@ from ..errors import StickleError
 from ..world import World
 from .common import BUDGET, MIN_FRAMES, PAPER_AMPLITUDE
 
+KINDS = ("opencl", "numpy", "numba-vec", "numba", "jax")
+PEERS = ("numba", "numba-vec", "jax")  # the CPU peers in bench/peers/
+
 
 def parse_engine(name: str) -> tuple[str, str]:
-    """(kind, precision) of an engine name such as `opencl-f32` or `numba`."""
-    kind, _, suffix = name.partition("-")
+    """(kind, precision) of an engine name such as `opencl-f32`, `numba` or
+    `numba-vec-f32`."""
+    kind = next((k for k in KINDS if name == k or name.startswith(k + "-")), "")
+    suffix = name[len(kind) + 1 :] if kind else ""
     default = "float32" if kind == "opencl" else "float64"
     precision = {"": default, "f32": "float32", "f64": "float64"}.get(suffix)
-    if kind not in ("opencl", "numpy", "numba") or precision is None:
+    if not kind or precision is None:
         raise StickleError(
             f"unknown bench engine {name!r}: use opencl-f32, opencl-f64, numpy, "
-            "numpy-f32, numba or numba-f32"
+            "numpy-f32, numba, numba-f32, numba-vec, numba-vec-f32, jax or jax-f32"
         )
     return kind, precision
 
@@ -32,12 +38,21 @@ def parse_engine(name: str) -> tuple[str, str]:
 FAST = "-fast"  # suffix of an opencl engine name: contraction, native sqrt
 
 
+PEER_MODULES = {
+    "numba": ("numba", "numba_peer", "NumbaEngine"),
+    "numba-vec": ("numba", "numba_vec_peer", "NumbaVecEngine"),
+    "jax": ("jax", "jax_peer", "JaxEngine"),
+}
+
+
 @functools.cache
-def numba_peer():
-    """The numba peer module (bench/peers/numba_peer.py of a source checkout)."""
-    if importlib.util.find_spec("numba") is None:
-        raise StickleError("numba is not importable: pip install 'stickles[bench]'")
-    where = Path("bench") / "peers" / "numba_peer.py"
+def peer_module(kind: str):
+    """The module of a CPU peer (bench/peers/<module>.py of a source checkout);
+    bench/peers/ goes on sys.path so that the peers can share code."""
+    needs, module_name, _ = PEER_MODULES[kind]
+    if importlib.util.find_spec(needs) is None:
+        raise StickleError(f"{needs} is not importable: pip install 'stickles[bench]'")
+    where = Path("bench") / "peers" / f"{module_name}.py"
     found = [
         p / where
         for p in (Path(__file__).resolve().parents[3], Path.cwd())
@@ -45,14 +60,21 @@ def numba_peer():
     ]
     if not found:
         raise StickleError(
-            "the numba peer ships in bench/peers/ of a source checkout, "
+            f"the {kind} peer ships in bench/peers/ of a source checkout, "
             "not in the wheel: run the bench from a checkout"
         )
     path = found[0]
-    spec = importlib.util.spec_from_file_location("stickles_numba_peer", path)
+    if str(path.parent) not in sys.path:
+        sys.path.insert(0, str(path.parent))
+    spec = importlib.util.spec_from_file_location(f"stickles_{module_name}", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def numba_peer():
+    """The scalar numba peer module (bench/peers/numba_peer.py)."""
+    return peer_module("numba")
 
 
 @dataclass
@@ -99,7 +121,7 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
 
         engine = ReferenceEngine(precision)
     else:
-        engine = numba_peer().NumbaEngine(precision)
+        engine = getattr(peer_module(kind), PEER_MODULES[kind][2])(precision)
     bencher = Bencher(name, kind, precision, engine)
     tiny = Job(paper_genomes(2, body, ns, 0), body, world.with_frames(1))
     bencher.build_seconds = bencher.run(tiny)[0]

@@ -69,7 +69,8 @@ def flop_model(
     m = SINCOS_TERMS[precision]
     sincos = 12 + 4 * m  # quadrant 3, reduction 4, z 1, sin 2(m-1)+3, cos 2m+3
     out = {
-        "controller": nd * (4 * ns + 4),  # F: 2 mul 2 add per sine; theta 4
+        # F: 2 mul 2 add per sine; the target 4; the speed limit 3 (d, th +- lim)
+        "controller": nd * (4 * ns + 7),
         "joint sincos": nd * sincos,
         "joint rotations": nd * 18,  # 3 rows x (4 mul, 2 add)
         "bone points": 18 * (nb + int(t.has_offset.sum())),  # 3 x (3 mul 3 add)

@@ -14,7 +14,7 @@ def bench_table(report: dict):
 
     table = Table(title="M stickle-frames/s (median over repeats; spread min-max)")
     cols = ("engine", "batch", "frames", "wall", "spread", "kernel", "per CPU-s")
-    for col in (*cols, "x numpy"):
+    for col in (*cols, "x numpy", "x fastest peer"):
         table.add_column(col, justify="left" if col == "engine" else "right")
     for r in report["results"]:
         s = r["msfps"]
@@ -28,8 +28,17 @@ def bench_table(report: dict):
             "" if kernel is None else f"{kernel:.3g}",
             f"{r['cpu_msfps']['median']:.3g}",
             f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
+            _peer_ratio(r),
         )
     return table
+
+
+def _peer_ratio(r: dict) -> str:
+    """`x fastest peer` cell: the ratio and, for others, which peer it is."""
+    if "ratio_to_fastest_peer" not in r:
+        return ""
+    cell = f"{r['ratio_to_fastest_peer']:.1f}"
+    return cell if r["fastest_peer"] == r["engine"] else f"{cell} ({r['fastest_peer']})"
 
 
 def limit_lines(report: dict) -> list[str]:

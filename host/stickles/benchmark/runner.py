@@ -13,7 +13,7 @@ from ..engines.base import Job
 from ..errors import StickleError
 from ..world import load_world
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES, Progress
-from .engines import Bencher, frames_timed, make_bencher, paper_genomes, summary
+from .engines import FAST, Bencher, frames_timed, make_bencher, paper_genomes, summary
 from .flops import machine_limit
 from .machine import machine_info
 from .plotting import plot_throughput
@@ -78,13 +78,25 @@ def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
 
 
 def _ratios(results: list[dict]) -> None:
-    """Add each result's median-throughput ratio to numpy at the same batch."""
-    numpy = {
-        r["batch"]: r["msfps"]["median"] for r in results if r["engine"] == "numpy"
-    }
+    """Add each result's median-throughput ratio to numpy and to the fastest
+    CPU peer (numba, numba-vec, jax) at the same batch."""
+    from .engines import PEERS, parse_engine
+
+    numpy, fastest = {}, {}
+    for r in results:
+        kind = parse_engine(r["engine"].removesuffix(FAST))[0]
+        b, v = r["batch"], r["msfps"]["median"]
+        if r["engine"] == "numpy":
+            numpy[b] = v
+        if kind in PEERS and v > fastest.get(b, ("", 0.0))[1]:
+            fastest[b] = (r["engine"], v)
     for r in results:
         if r["batch"] in numpy:
             r["ratio_to_numpy"] = r["msfps"]["median"] / numpy[r["batch"]]
+        if r["batch"] in fastest:
+            name, v = fastest[r["batch"]]
+            r["fastest_peer"] = name
+            r["ratio_to_fastest_peer"] = r["msfps"]["median"] / v
 
 
 def run_bench(

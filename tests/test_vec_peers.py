@@ -1,0 +1,71 @@
+"""The batch-vectorised numba peer and the JAX peer (bench/peers/) against the
+numpy reference: the same operations in the same order, so the same fitness
+bits; and their names in the bench."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from stickles.benchmark.engines import parse_engine, peer_module
+from stickles.body import load_body
+from stickles.engines.base import Job
+from stickles.engines.reference import ReferenceEngine
+from stickles.errors import StickleError
+from stickles.verify import random_genomes
+from stickles.world import load_world
+
+WORLDS = ["rotating", "torso-locked", "rotating-unlimited"]
+
+
+def _job(body: str, world: str, batch: int, frames: int) -> Job:
+    b = load_body(body)
+    genomes = random_genomes(np.random.default_rng(5), batch, b, 3)
+    return Job(genomes, b, load_world(world).with_frames(frames))
+
+
+def _agree(engine, job: Job, precision: str) -> None:
+    ref = ReferenceEngine(precision).evaluate(job).fitness
+    got = engine.evaluate(job).fitness
+    assert got.dtype == np.float64 and got.shape == ref.shape and (ref != 0).all()
+    np.testing.assert_array_equal(got, ref)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="no numba")
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("world", WORLDS)
+def test_numba_vec_bit_identical(precision, world):
+    # 70 stickles: one full block of 64 lanes and a partial one of 6
+    peer = peer_module("numba-vec").NumbaVecEngine(precision)
+    _agree(peer, _job("stickle", world, 70, 120), precision)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="no numba")
+def test_numba_vec_other_body():
+    peer = peer_module("numba-vec").NumbaVecEngine("float64")
+    _agree(peer, _job("asym-leg", "rotating", 9, 90), "float64")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("jax") is None, reason="no jax")
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("world", WORLDS)
+def test_jax_bit_identical(precision, world):
+    peer = peer_module("jax").JaxEngine(precision)
+    _agree(peer, _job("stickle", world, 12, 120), precision)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("jax") is None, reason="no jax")
+def test_jax_other_body_and_recompiles_per_shape():
+    peer = peer_module("jax").JaxEngine("float64")
+    _agree(peer, _job("asym-leg", "rotating", 5, 90), "float64")
+    _agree(peer, _job("asym-leg", "rotating", 7, 60), "float64")
+    assert len(peer._compiled) == 2
+
+
+def test_peer_names_parse():
+    assert parse_engine("numba-vec") == ("numba-vec", "float64")
+    assert parse_engine("numba-vec-f32") == ("numba-vec", "float32")
+    assert parse_engine("jax-f32") == ("jax", "float32")
+    assert parse_engine("numba") == ("numba", "float64")
+    with pytest.raises(StickleError, match="unknown bench engine 'jax-f16'"):
+        parse_engine("jax-f16")
