@@ -68,14 +68,48 @@ typedef struct {
 
 /* Joint angles th at frame n (each moves toward the controller's target by
  * at most lim; at the first frame it is the target), then the vertex offsets r
- * (3 x MAX_V) of that pose, from R. */
+ * (3 x MAX_V) of that pose, from R. Every angle and its sine and cosine come
+ * first: they are independent of one another, so the core overlaps them, and
+ * the frames' chain from bone to bone follows with them at hand. */
 INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
                  __global const REAL *tab, int ns_stride, int n, int first,
                  REAL lim, realv th[MAX_DOF], const realv R[9], realv rx[MAX_V],
                  realv ry[MAX_V], realv rz[MAX_V])
 {
     realv fr[MAX_BONES][9]; /* bone frames, column-major: fr[b][3 * col + row] */
+    realv sn[MAX_DOF], cs[MAX_DOF];
     __global const REAL *row = tab + 2 * ns_stride * n;
+    const realv lv = (realv)(lim);
+    UNROLL
+    for (int bi = 0; bi < b->nb; bi++) {
+        itab_ptr I = b->bi + B_INTS * bi;
+        const int j0 = I[B_DOF_FIRST], j1 = j0 + I[B_DOF_COUNT];
+        if (I[B_PARENT] < 0)
+            continue;
+        UNROLL
+        for (int j = j0; j < j1; j++) {
+            /* controller: F = sum_k A S + B C, clamped, mapped to the range */
+            realv F = ZERO;
+            UNROLL
+            for (int k = 0; k < ns; k++) {
+                const int e = 2 * (j * ns + k);
+                F = F + VLOAD(coef, e) * (realv)(row[2 * k]);
+                F = F + VLOAD(coef, e + 1) * (realv)(row[2 * k + 1]);
+            }
+            F = MINV(MAXV(F, -ONE), ONE);
+            const realv Fp = MAXV(F, ZERO);
+            const realv Fn = MAXV(-F, ZERO);
+            __global const REAL *D = b->dr + 3 * j;
+            const realv tgt = ((realv)(D[0]) + Fp * (realv)(D[1]))
+                              - Fn * (realv)(D[2]);
+            /* the actuator: follow the target at most lim a frame */
+            const realv d = tgt - th[j];
+            th[j] = first ? tgt
+                          : ((d > lv) ? th[j] + lv
+                                      : ((d < -lv) ? th[j] - lv : tgt));
+            stickle_sincos(th[j], &sn[j], &cs[j]);
+        }
+    }
     UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
         itab_ptr I = b->bi + B_INTS * bi;
@@ -105,37 +139,14 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
             const int j0 = I[B_DOF_FIRST], j1 = j0 + I[B_DOF_COUNT];
             UNROLL
             for (int j = j0; j < j1; j++) {
-                /* controller: F = sum_k A S + B C, clamped, mapped to the range */
-                realv F = ZERO;
-                __global const REAL *g = coef + 0;
-                UNROLL
-                for (int k = 0; k < ns; k++) {
-                    const int e = 2 * (j * ns + k);
-                    F = F + VLOAD(g, e) * (realv)(row[2 * k]);
-                    F = F + VLOAD(g, e + 1) * (realv)(row[2 * k + 1]);
-                }
-                F = MINV(MAXV(F, -ONE), ONE);
-                const realv Fp = MAXV(F, ZERO);
-                const realv Fn = MAXV(-F, ZERO);
-                __global const REAL *D = b->dr + 3 * j;
-                const realv tgt = ((realv)(D[0]) + Fp * (realv)(D[1]))
-                                  - Fn * (realv)(D[2]);
-                /* the actuator: follow the target at most lim a frame */
-                const realv d = tgt - th[j];
-                const realv lv = (realv)(lim);
-                th[j] = first ? tgt
-                              : ((d > lv) ? th[j] + lv
-                                          : ((d < -lv) ? th[j] - lv : tgt));
-                realv sn, cs;
-                stickle_sincos(th[j], &sn, &cs);
                 const int ax = b->axis[j];
                 const int i1 = ax == 0 ? 1 : (ax == 1 ? 2 : 0);
                 const int i2 = ax == 0 ? 2 : (ax == 1 ? 0 : 1);
                 UNROLL
                 for (int k = 0; k < 3; k++) {
                     const realv ci = c[3 * i1 + k], cj = c[3 * i2 + k];
-                    c[3 * i1 + k] = cs * ci + sn * cj;
-                    c[3 * i2 + k] = cs * cj - sn * ci;
+                    c[3 * i1 + k] = cs[j] * ci + sn[j] * cj;
+                    c[3 * i2 + k] = cs[j] * cj - sn[j] * ci;
                 }
             }
         }
