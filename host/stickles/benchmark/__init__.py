@@ -11,8 +11,9 @@
   overhead of a generation.
 
 Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
-`numba` (float64), `numba-f32`. The numba peer lives in bench/peers/ of a source
-checkout (numba is a bench extra).
+`numba` (float64), `numba-f32`, `numba-vec`, `numba-vec-f32`, `jax`, `jax-f32`.
+The peers live in bench/peers/ of a source checkout (numba and jax are bench
+extras); each result carries its ratio to numpy and to the fastest peer.
 """
 
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES

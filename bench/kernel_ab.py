@@ -1,0 +1,62 @@
+"""Side-by-side CPU time of kernel source folders (an A/B of kernel changes).
+
+    python bench/kernel_ab.py PRECISION BATCH FRAMES ROUNDS DIR_A DIR_B ...
+
+Each folder holds a copy of kernels/. One process builds every folder's
+program and evaluates the same paper-like job with each in turn, ROUNDS times
+after a first untimed round; it prints per folder the fitness digest (equal
+digests: the same bits), the median kernel throughput and the median
+stickle-frames per CPU-second of the process, and the CPU-time ratio to the
+first folder. VW=n in the environment sets the vector width.
+"""
+
+import hashlib
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import stickles.engines.opencl as ocl
+from stickles.benchmark.engines import paper_genomes
+from stickles.body import load_body
+from stickles.engines.base import Job
+from stickles.world import load_world
+
+
+def main(argv: list[str]) -> None:
+    prec, batch, frames, rounds = argv[0], int(argv[1]), int(argv[2]), int(argv[3])
+    dirs = [Path(d).resolve() for d in argv[4:]]
+    body = load_body("stickle")
+    job = Job(
+        paper_genomes(batch, body, 3, 0),
+        body,
+        load_world("rotating").with_frames(frames),
+    )
+    engine = ocl.OpenCLEngine(prec, vw=int(os.environ.get("VW", "0")) or None)
+    kernel = {d: [] for d in dirs}
+    cpu = {d: [] for d in dirs}
+    digest = {}
+    for r in range(rounds + 1):
+        for d in dirs:
+            ocl.kernels_dir = lambda d=d: d
+            c0 = time.process_time()
+            fitness = engine.evaluate(job).fitness
+            c = time.process_time() - c0
+            digest[d] = hashlib.sha1(fitness.tobytes()).hexdigest()[:12]
+            if r:
+                kernel[d].append(engine.last_kernel_seconds)
+                cpu[d].append(c)
+    sf = batch * frames / 1e6
+    first = statistics.median(cpu[dirs[0]])
+    for d in dirs:
+        k, c = statistics.median(kernel[d]), statistics.median(cpu[d])
+        print(
+            f"{prec} VW {engine.vw} {d.name}: fitness {digest[d]}, kernel "
+            f"{sf / k:.2f} M sf/s, {sf / c:.2f} M sf per CPU-s, "
+            f"CPU-time ratio {first / c:.3f}"
+        )
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
