@@ -22,9 +22,10 @@ Shapes, per stickle: p (3,), R (3, 3), w (3, nv), C (nv,), theta (n_dof,).
 """
 
 import os
+import sys
 
 EXACT_FLAGS = {"xla_cpu_max_isa": "AVX", "xla_cpu_enable_fast_math": "false"}
-if "jax" not in os.sys.modules:  # the flags are read when XLA starts
+if "jax" not in sys.modules:  # the flags are read when XLA starts
     flags = os.environ.get("XLA_FLAGS", "")
     for name, value in EXACT_FLAGS.items():
         if name not in flags:
