@@ -68,14 +68,48 @@ typedef struct {
 
 /* Joint angles th at frame n (each moves toward the controller's target by
  * at most lim; at the first frame it is the target), then the vertex offsets r
- * (3 x MAX_V) of that pose, from R. */
+ * (3 x MAX_V) of that pose, from R. Every angle and its sine and cosine come
+ * first: they are independent of one another, so the core overlaps them, and
+ * the frames' chain from bone to bone follows with them at hand. */
 INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
                  __global const REAL *tab, int ns_stride, int n, int first,
                  REAL lim, realv th[MAX_DOF], const realv R[9], realv rx[MAX_V],
                  realv ry[MAX_V], realv rz[MAX_V])
 {
     realv fr[MAX_BONES][9]; /* bone frames, column-major: fr[b][3 * col + row] */
+    realv sn[MAX_DOF], cs[MAX_DOF];
     __global const REAL *row = tab + 2 * ns_stride * n;
+    const realv lv = (realv)(lim);
+    UNROLL
+    for (int bi = 0; bi < b->nb; bi++) {
+        itab_ptr I = b->bi + B_INTS * bi;
+        const int j0 = I[B_DOF_FIRST], j1 = j0 + I[B_DOF_COUNT];
+        if (I[B_PARENT] < 0)
+            continue;
+        UNROLL
+        for (int j = j0; j < j1; j++) {
+            /* controller: F = sum_k A S + B C, clamped, mapped to the range */
+            realv F = ZERO;
+            UNROLL
+            for (int k = 0; k < ns; k++) {
+                const int e = 2 * (j * ns + k);
+                F = F + VLOAD(coef, e) * (realv)(row[2 * k]);
+                F = F + VLOAD(coef, e + 1) * (realv)(row[2 * k + 1]);
+            }
+            F = MINV(MAXV(F, -ONE), ONE);
+            const realv Fp = MAXV(F, ZERO);
+            const realv Fn = MAXV(-F, ZERO);
+            __global const REAL *D = b->dr + 3 * j;
+            const realv tgt = ((realv)(D[0]) + Fp * (realv)(D[1]))
+                              - Fn * (realv)(D[2]);
+            /* the actuator: follow the target at most lim a frame */
+            const realv d = tgt - th[j];
+            th[j] = first ? tgt
+                          : ((d > lv) ? th[j] + lv
+                                      : ((d < -lv) ? th[j] - lv : tgt));
+            stickle_sincos(th[j], &sn[j], &cs[j]);
+        }
+    }
     UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
         itab_ptr I = b->bi + B_INTS * bi;
@@ -105,37 +139,14 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
             const int j0 = I[B_DOF_FIRST], j1 = j0 + I[B_DOF_COUNT];
             UNROLL
             for (int j = j0; j < j1; j++) {
-                /* controller: F = sum_k A S + B C, clamped, mapped to the range */
-                realv F = ZERO;
-                __global const REAL *g = coef + 0;
-                UNROLL
-                for (int k = 0; k < ns; k++) {
-                    const int e = 2 * (j * ns + k);
-                    F = F + VLOAD(g, e) * (realv)(row[2 * k]);
-                    F = F + VLOAD(g, e + 1) * (realv)(row[2 * k + 1]);
-                }
-                F = MINV(MAXV(F, -ONE), ONE);
-                const realv Fp = MAXV(F, ZERO);
-                const realv Fn = MAXV(-F, ZERO);
-                __global const REAL *D = b->dr + 3 * j;
-                const realv tgt = ((realv)(D[0]) + Fp * (realv)(D[1]))
-                                  - Fn * (realv)(D[2]);
-                /* the actuator: follow the target at most lim a frame */
-                const realv d = tgt - th[j];
-                const realv lv = (realv)(lim);
-                th[j] = first ? tgt
-                              : ((d > lv) ? th[j] + lv
-                                          : ((d < -lv) ? th[j] - lv : tgt));
-                realv sn, cs;
-                stickle_sincos(th[j], &sn, &cs);
                 const int ax = b->axis[j];
                 const int i1 = ax == 0 ? 1 : (ax == 1 ? 2 : 0);
                 const int i2 = ax == 0 ? 2 : (ax == 1 ? 0 : 1);
                 UNROLL
                 for (int k = 0; k < 3; k++) {
                     const realv ci = c[3 * i1 + k], cj = c[3 * i2 + k];
-                    c[3 * i1 + k] = cs * ci + sn * cj;
-                    c[3 * i2 + k] = cs * cj - sn * ci;
+                    c[3 * i1 + k] = cs[j] * ci + sn[j] * cj;
+                    c[3 * i2 + k] = cs[j] * cj - sn[j] * ci;
                 }
             }
         }
@@ -211,7 +222,9 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     }
     /* Each lane's contacts, compacted in vertex order into slots: the slot
      * pairs a <= b are that lane's contact pairs i <= j in the spec's scan
-     * order, so the result is the spec's with far fewer pairs per chunk. */
+     * order, so the result is the spec's with far fewer pairs per chunk. Slot,
+     * pair and balance counters are REAL vectors counted up, not converted
+     * from the loop index at every iteration. */
     realv sx[MAX_V], sy[MAX_V];
     realv cnt = ZERO;
     int filled = 0;
@@ -220,10 +233,12 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
             continue;
         sx[filled] = ZERO;
         sy[filled] = ZERO;
+        realv kv = ZERO;
         for (int k = 0; k <= filled; k++) {
-            const maskv put = C[v] & (cnt == (realv)((REAL)k));
+            const maskv put = C[v] & (cnt == kv);
             sx[k] = put ? ux[v] : sx[k];
             sy[k] = put ? uy[v] : sy[k];
+            kv = kv + ONE;
         }
         cnt = cnt + MASK_TO_REAL(C[v]);
         filled++;
@@ -231,9 +246,12 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
     /* slots at or past a lane's count are masked; none is past every lane's */
     const int top = (int)hmax(cnt);
     realv best = (realv)(BIG), Qx = ZERO, Qy = ZERO;
+    realv av = ZERO;
     for (int a = 0; a < top; a++) {
+        realv bv = av;
         for (int b2 = a; b2 < top; b2++) {
-            const maskv valid = (realv)((REAL)b2) < cnt;
+            const maskv valid = bv < cnt;
+            bv = bv + ONE;
             const realv ex = sx[b2] - sx[a];
             const realv ey = sy[b2] - sy[a];
             const realv ee = ex * ex + ey * ey;
@@ -248,15 +266,18 @@ INLINE void topple(const body_t *b, REAL gravity, REAL dt, realv p[3],
             Qx = better ? qx : Qx;
             Qy = better ? qy : Qy;
         }
+        av = av + ONE;
     }
     const realv delta = SQRT(Qx * Qx + Qy * Qy);
     const realv ds = (delta > ZERO) ? delta : ONE;
     const realv hx = -Qx / ds;
     const realv hy = -Qy / ds;
     maskv inside = (maskv)(0);
+    realv kv = ZERO;
     for (int k = 0; k < top; k++) {
         const realv dot = (sx[k] - Qx) * hx + (sy[k] - Qy) * hy;
-        inside = inside | (((realv)((REAL)k) < cnt) & (dot > (realv)(HULL_EPS)));
+        inside = inside | ((kv < cnt) & (dot > (realv)(HULL_EPS)));
+        kv = kv + ONE;
     }
     const maskv falls = !((delta <= (realv)(BALANCE_EPS)) | inside);
     if (!ANY(falls))

@@ -294,9 +294,10 @@ def bench(
         help="Batch sizes, comma separated.")] = "32,256,1024,4096,16384",
     frames: Annotated[int, typer.Option(help="Frames per evaluation.")] = 900,
     engines: Annotated[str, typer.Option(
-        help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, numba, "
-             "numba-f32 (numba: pip install '.[bench]' in a checkout); add -fast "
-             "to an opencl name for its fast-math build.")
+        help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, and the "
+             "CPU peers numba, numba-vec, jax, each also -f32 (pip install "
+             "'.[bench]' in a checkout); add -fast to an opencl name for its "
+             "fast-math build.")
     ] = "opencl-f32,opencl-f64,numpy,numba",
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,

@@ -19,10 +19,11 @@ def bench_table(report: dict, width: int = 120):
         Column("batch", key=True),
         Column("frames", drop=1),
         Column("wall"),
-        Column("spread", drop=3),
+        Column("spread", drop=4),
         Column("kernel"),
-        Column("per CPU-s", short="CPU-s", drop=2),
+        Column("per CPU-s", short="CPU-s", drop=3),
         Column("x numpy"),
+        Column("x fastest peer", short="x peer", drop=2),
     )
     rows = []
     for r in report["results"]:
@@ -38,6 +39,7 @@ def bench_table(report: dict, width: int = 120):
             "" if kernel is None else f"{kernel:.3g}",
             f"{r['cpu_msfps']['median']:.3g}",
             f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
+            _peer_ratio(r),
         ))  # fmt: skip
     return fitted_table(
         columns,
@@ -61,6 +63,14 @@ def load_warning(report: dict) -> str | None:
         f"{len(report['results'])} figures (marked *): other work shared the "
         "CPU, so they may read low and spread wide"
     )
+
+
+def _peer_ratio(r: dict) -> str:
+    """`x fastest peer` cell: the ratio and, for others, which peer it is."""
+    if "ratio_to_fastest_peer" not in r:
+        return ""
+    cell = f"{r['ratio_to_fastest_peer']:.1f}"
+    return cell if r["fastest_peer"] == r["engine"] else f"{cell} ({r['fastest_peer']})"
 
 
 def limit_lines(report: dict) -> list[str]:
