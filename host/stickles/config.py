@@ -131,13 +131,24 @@ class Setup:
         )
 
     @classmethod
-    def from_json(cls, text: str, where: str = "stored config") -> "Setup":
-        """The inverse of `to_json` (needs no body or world file)."""
+    def from_json(
+        cls, text: str, where: str = "stored config", cache: dict | None = None
+    ) -> "Setup":
+        """The inverse of `to_json` (needs no body or world file).
+
+        cache: a dict shared by many calls, so that equal bodies and worlds
+        are parsed once and are one object.
+        """
         data = json.loads(text)
         exp = build(Experiment, data["experiment"], where)
-        body = parse_body(data["body"], Path(f"{where}: body"))
-        world = build(World, data["world"], f"{where}: world")
-        return cls(exp, body, world, data["body"])
+        cache = {} if cache is None else cache
+        key = ("body", json.dumps(data["body"], sort_keys=True))
+        if key not in cache:
+            cache[key] = parse_body(data["body"], Path(f"{where}: body"))
+        wkey = ("world", json.dumps(data["world"], sort_keys=True))
+        if wkey not in cache:
+            cache[wkey] = build(World, data["world"], f"{where}: world")
+        return cls(exp, cache[key], cache[wkey], data["body"])
 
 
 def _load_body(name: str) -> tuple[Body, dict[str, Any]]:

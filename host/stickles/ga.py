@@ -13,6 +13,7 @@ then every child is mutated. All randomness comes from the state's
 """
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,23 +39,21 @@ def random_genomes(
 
 def select(fitness: np.ndarray, k: int) -> np.ndarray:
     """Indices (k,) of the k best, best first; ties go to the lower index."""
-    return np.argsort(-np.asarray(fitness), kind="stable")[:k]
+    return select_many(np.asarray(fitness)[None], k)[0]
 
 
-def crossover(a: np.ndarray, b: np.ndarray, from_a: np.ndarray) -> np.ndarray:
-    """Children (..., n_dof, ns, 2): the DOFs where `from_a` ((n_dof,), or one
-    row per child (..., n_dof)) is true from parents `a`, the others from `b`."""
-    return np.where(from_a[..., None, None], a, b)
+def select_many(fitness: np.ndarray, k: int) -> np.ndarray:
+    """`select` of every row: fitness (runs, n) -> indices (runs, k)."""
+    return np.argsort(-np.asarray(fitness), axis=1, kind="stable")[:, :k]
 
 
-def breed(parents: np.ndarray, body: Body) -> np.ndarray:
-    """Children (2 k^2, n_dof, ns, 2) of parents (k, n_dof, ns, 2) in rank order.
+def child_sources(k: int, body: Body) -> np.ndarray:
+    """The parent (a rank in 0..k-1) of every child's every DOF, (2 k^2, n_dof).
 
-    For A in parents, for B in parents (A = B included): the left-bred child
+    For A in ranks, for B in ranks (A = B included): the left-bred child
     (head, left arm, left leg from A; right arm, right leg from B), then the
     leg-bred child (head and both arms from A; both legs from B).
     """
-    k = parents.shape[0]
     pair = np.arange(2 * k * k) // 2  # children 2i, 2i+1 come from pair i
     a, b = pair // k, pair % k  # A and B of each ordered pair (A, B)
     from_a = np.where(
@@ -62,16 +61,65 @@ def breed(parents: np.ndarray, body: Body) -> np.ndarray:
         body.group_mask(LEFT_FROM_A),
         ~body.group_mask(LEGS_FROM_B),
     )
-    return crossover(parents[a], parents[b], from_a)
+    return np.where(from_a, a[:, None], b[:, None])
+
+
+def breed(parents: np.ndarray, body: Body) -> np.ndarray:
+    """Children (2 k^2, n_dof, ns, 2) of parents (k, n_dof, ns, 2) in rank
+    order (see `child_sources`)."""
+    src = child_sources(parents.shape[0], body)
+    return parents[src, np.arange(body.n_dof)]
+
+
+def breed_many(
+    populations: np.ndarray, ranked: np.ndarray, sources: np.ndarray
+) -> np.ndarray:
+    """`breed` of every run in one gather: populations (runs, n, n_dof, ns, 2),
+    ranked (runs, k) parent indices best first, sources (2 k^2, n_dof) from
+    `child_sources` -> children (runs, 2 k^2, n_dof, ns, 2), a new array."""
+    runs, n_dof = populations.shape[0], populations.shape[2]
+    return populations[
+        np.arange(runs)[:, None, None], ranked[:, sources], np.arange(n_dof)
+    ]
 
 
 def mutate(genomes: np.ndarray, rng: np.random.Generator, m: float) -> np.ndarray:
     """A copy (..., 2) with every amplitude and phase moved by uniform [-m, m]
     (one draw over the whole array); phases wrap into [0, 1)."""
-    out = genomes + rng.uniform(-m, m, size=genomes.shape)
-    phase = np.mod(out[..., 1], 1.0)
-    out[..., 1] = np.where(phase < 1.0, phase, 0.0)  # mod may round up to 1
-    return out
+    out = np.array(genomes, dtype=np.float64)[None]
+    mutate_many(out, (rng,), m)
+    return out[0]
+
+
+def mutate_many(
+    genomes: np.ndarray, rngs: Sequence[np.random.Generator], m: float
+) -> None:
+    """`mutate` of every run in place: genomes (runs, ..., 2) float64, C order;
+    run r draws from rngs[r].
+
+    Each run's draw is `rngs[r].uniform(-m, m, size=genomes[r].shape)`, bit
+    for bit: numpy computes that as low + (high - low) * u of the same
+    `random()` doubles u, here filled in place and scaled for all runs at
+    once. The phase wrap x - floor(x) equals np.mod(x, 1.0) for every finite x
+    (exact for x >= 0; for x < 0 both round x - trunc(x) + 1 once).
+    """
+    noise = np.empty_like(genomes)
+    for row, rng in zip(noise, rngs, strict=True):
+        rng.random(out=row)
+    low = -m
+    noise *= m - low
+    noise += low
+    genomes += noise
+    wrap_phases(genomes[..., 1])
+
+
+def wrap_phases(phase: np.ndarray) -> None:
+    """Phases (any shape, float64, finite) into [0, 1) in place, as
+    np.where(np.mod(x, 1) < 1, np.mod(x, 1), 0): x - floor(x) is np.mod(x, 1.0)
+    for every finite x (exact for x >= 0; for x < 0 both round the exact
+    x - trunc(x) + 1 once), and both may round up to 1, which becomes 0."""
+    phase -= np.floor(phase)
+    phase[phase >= 1.0] = 0.0
 
 
 @dataclass(frozen=True)
@@ -111,6 +159,7 @@ class PaperGA:
         self.params = params
         self.body = body
         self.ns = ns
+        self.sources = child_sources(params.top_k, body)  # (children, n_dof)
 
     def init(self, seed: int) -> GAState:
         """Generation 0 drawn from `np.random.default_rng(seed)`."""
@@ -138,10 +187,35 @@ class PaperGA:
             raise StickleError(
                 f"fitness must have shape ({n},) for this population, got {f.shape}"
             )
+        nxt = self.tell_many(state.population[None], f[None], (state.rng,))
+        return GAState(nxt[0], state.generation + 1, state.rng)
+
+    def tell_many(
+        self,
+        populations: np.ndarray,
+        fitness: np.ndarray,
+        rngs: Sequence[np.random.Generator],
+    ) -> np.ndarray:
+        """`tell` of many runs of this strategy at once, bit for bit the same.
+
+        populations (runs, n, n_dof, ns, 2) and their scores (runs, n); run r
+        breeds with rngs[r]. Returns the next populations (runs, children,
+        n_dof, ns, 2), a new array.
+        """
+        f = np.asarray(fitness, dtype=np.float64)
+        if f.shape != populations.shape[:2]:
+            raise StickleError(
+                f"fitness must have shape {populations.shape[:2]} for these "
+                f"populations, got {f.shape}"
+            )
         if not np.isfinite(f).all():
             raise StickleError("fitness contains NaN or infinity")
         p = self.params
-        parents = state.population[select(f, p.top_k)]
-        children = mutate(breed(parents, self.body), state.rng, p.mutation)
-        nxt = np.concatenate([children, parents[: p.elite]])
-        return GAState(nxt, state.generation + 1, state.rng)
+        ranked = select_many(f, p.top_k)
+        children = breed_many(populations, ranked, self.sources)
+        mutate_many(children, rngs, p.mutation)
+        if not p.elite:
+            return children
+        rows = np.arange(populations.shape[0])[:, None]
+        elite = populations[rows, ranked[:, : p.elite]]
+        return np.concatenate([children, elite], axis=1)

@@ -17,7 +17,7 @@ version 1 file gets them (empty) when it is opened.
 import json
 import socket
 import sqlite3
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -171,18 +171,36 @@ class GenerationStats:
     ) -> "GenerationStats":
         """Statistics of fitness (population,); best_index: first maximum."""
         f = np.asarray(fitness, dtype=np.float64)
-        s = np.sort(f)  # the median as np.median gives it, without its overhead
-        median = (s[(len(s) - 1) // 2] + s[len(s) // 2]) / 2.0
-        return cls(
-            gen,
-            float(f.max()),
-            float(f.mean()),
-            float(median),
-            float(f.min()),
-            int(np.argmax(f)),
-            float(eval_seconds),
-            float(host_seconds),
+        return cls.many(gen, f[None], [eval_seconds], [host_seconds])[0]
+
+    @classmethod
+    def many(
+        cls,
+        gen: int,
+        fitness: np.ndarray,
+        eval_seconds: Sequence[float],
+        host_seconds: Sequence[float],
+    ) -> list["GenerationStats"]:
+        """`of` of every row of fitness (runs, population), each reduced over
+        its own row as `of` reduces a lone population."""
+        f = np.asarray(fitness, dtype=np.float64)
+        s = np.sort(f, axis=1)  # the median as np.median gives it, without its
+        n = f.shape[1]  # overhead
+        median = (s[:, (n - 1) // 2] + s[:, n // 2]) / 2.0
+        columns = zip(
+            f.max(axis=1).tolist(),
+            f.mean(axis=1).tolist(),
+            median.tolist(),
+            f.min(axis=1).tolist(),
+            np.argmax(f, axis=1).tolist(),
+            eval_seconds,
+            host_seconds,
+            strict=True,
         )
+        return [
+            cls(gen, best, mean, med, worst, index, float(e), float(h))
+            for best, mean, med, worst, index, e, h in columns
+        ]
 
 
 @dataclass(frozen=True)

@@ -99,10 +99,21 @@ def gene_coefficients(
     genomes: np.ndarray, precision: str
 ) -> tuple[np.ndarray, np.ndarray]:
     """A = a*cos(2*pi*phi), B = a*sin(2*pi*phi), each (batch, n_dof, ns)."""
+    A, B = gene_terms(genomes)
+    dt = dtype_of(precision)
+    return A.astype(dt, copy=False), B.astype(dt, copy=False)
+
+
+def gene_terms(genomes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`gene_coefficients` before rounding: a*cos(2*pi*phi), a*sin(2*pi*phi)
+    in float64, each (..., n_dof, ns) of genomes (..., n_dof, ns, 2), new arrays."""
     a = genomes[..., 0]
     phi = 2.0 * np.pi * genomes[..., 1]
-    dt = dtype_of(precision)
-    return (a * np.cos(phi)).astype(dt), (a * np.sin(phi)).astype(dt)
+    A = np.cos(phi)
+    A *= a
+    np.sin(phi, out=phi)
+    phi *= a
+    return A, phi
 
 
 def joint_step(world: World, precision: str):

@@ -14,6 +14,7 @@ from ..tables import body_tables, gene_coefficients, joint_step, sine_table
 from .base import Job, State
 
 CH_INTS = 9
+CH_COEF = 4  # the chunk int holding its first coef vector (CH_COEF in the kernel)
 B_INTS = 7
 B_REALS = 7
 
@@ -140,6 +141,26 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         ns=jobs[0].ns if len({j.ns for j in jobs}) == 1 else None,
     )
 
+
+def coef_lanes(
+    packed: Packed, first: int, count: int, n_dof: int, ns: int
+) -> np.ndarray:
+    """The genes of jobs first .. first + count - 1 (one batch size, n_dof and
+    NS), which `pack` lays back to back, as one writable view into packed.coef
+    (count, n_chunks, n_dof, ns, 2, vw): [j, c, d, k, 0, l] is A and
+    [j, c, d, k, 1, l] is B of stickle c * vw + l of job first + j; lanes past
+    a job's batch are padding."""
+    spans = packed.spans[first : first + count]
+    n_chunks = spans[0][1]
+    size = n_chunks * n_dof * ns * 2  # vectors per job
+    starts = [int(packed.chunks[c0, CH_COEF]) for c0, _ in spans]
+    if any(n != n_chunks for _, n in spans) or starts != list(
+        range(starts[0], starts[0] + count * size, size)
+    ):
+        raise ValueError(f"jobs {first}..{first + count - 1} are not one block")
+    vw = packed.vw
+    block = packed.coef[starts[0] * vw : (starts[0] + count * size) * vw]
+    return block.reshape(count, n_chunks, n_dof, ns, 2, vw)
 
 def state_to_lanes(
     state: State, n_chunks: int, vw: int, max_v: int, max_dof: int, dtype: type

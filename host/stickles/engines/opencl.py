@@ -339,7 +339,14 @@ class OpenCLEngine:
         """Evaluate several jobs (bodies, worlds, NS may differ) in ONE launch."""
         t0 = time.perf_counter()
         packed = pack(jobs, self.precision, self.vw)
-        pack_seconds = time.perf_counter() - t0
+        return self.evaluate_packed(packed, jobs, time.perf_counter() - t0)
+
+    def evaluate_packed(
+        self, packed: Packed, jobs: list[Job], pack_seconds: float = 0.0
+    ) -> list[Evaluation]:
+        """`evaluate_many` of jobs already laid out by `pack(jobs, ...)` with
+        this engine's precision and vw; the genes in packed.coef are the ones
+        evaluated (a caller may rewrite them in place, `layout.coef_lanes`)."""
         n1 = max(j.world.frames for j in jobs)
         fitness, _, recs = self._launch(packed, 0, n1)
         t1 = time.perf_counter()

@@ -1,11 +1,14 @@
 """Lockstep: the runs of a shard advance together, one engine call a generation.
 
-Each generation every unfinished run of the shard is asked for its
-population, all of them are evaluated in ONE `evaluate_many` call (one kernel
-launch on the OpenCL engine), and each run is told its own scores and breeds
-with its own generator. That is `stickles.evolve.Run`'s step, the one a lone
-`stickles evolve` takes, and the engine scores every stickle independently of
-the batch it is in, so a run's scores do not depend on its shard, bit for bit.
+The shard's runs are grouped into flocks (runs that breed alike,
+`stickles.sweep.flock`). Each generation every unfinished flock's population
+is evaluated in ONE engine call (one kernel launch on the OpenCL engine, its
+layout reused from generation to generation, `stickles.sweep.packing`), and
+each flock breeds its runs' next generations as whole arrays, every run with
+its own generator: the children `stickles.evolve.Run`'s step breeds for a
+lone `stickles evolve`, bit for bit. The engine scores every stickle
+independently of the batch it is in, so a run's scores do not depend on its
+shard either.
 
 `run_shard(spec)` is a pure function of its spec (a cluster may run it again
 elsewhere); it writes nothing and returns every run's generations.
@@ -13,19 +16,16 @@ elsewhere); it writes nothing and returns every run's generations.
 
 import dataclasses
 import hashlib
-import json
 import math
 import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..config import Setup
-from ..engines import Evaluation, Job, get_engine
-from ..evolve import Run
-from ..store import Checkpoint, GenerationStats
+from ..engines import get_engine
+from .flock import Flock, RunResult, flock_key
+from .packing import ShardEngine
 from .spec import RunPlan
 
 LAUNCH_STICKLES = 4096  # stickles a launch needs to fill a device (default shards)
@@ -47,18 +47,6 @@ class ShardSpec:
     precision: str
     populations: bool = False  # keep every generation's whole population
     device: str | None = None
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """A finished run: its generations (G of them), the best genome of each,
-    (G, n_dof, ns, 2), and, if the shard kept them, every generation's
-    (genomes (n, n_dof, ns, 2), fitness (n,))."""
-
-    run_id: str
-    generations: tuple[GenerationStats, ...]
-    best_genomes: np.ndarray
-    populations: tuple[tuple[np.ndarray, np.ndarray], ...] | None
 
 
 @dataclass(frozen=True)
@@ -96,43 +84,17 @@ class ShardResult:
     launches: int  # engine calls, one a generation
 
 
-class _Collector:
-    """The store that a shard's `Run`s write to: memory (a shard writes no file)."""
-
-    def __init__(self, populations: bool):
-        self.populations = populations
-        self.stats: dict[str, list[GenerationStats]] = {}
-        self.best: dict[str, list[np.ndarray]] = {}
-        self.pops: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-
-    def create_run(self, run_id: str, *_) -> None:
-        self.stats[run_id], self.best[run_id], self.pops[run_id] = [], [], []
-
-    def commit_generation(
-        self,
-        run_id: str,
-        stats: GenerationStats,
-        genomes: np.ndarray,
-        fitness: np.ndarray,
-        checkpoint: Checkpoint,
-    ) -> None:
-        self.stats[run_id].append(stats)
-        self.best[run_id].append(genomes[stats.best_index].copy())
-        if self.populations:
-            self.pops[run_id].append((genomes, np.asarray(fitness, np.float64)))
-
-    def result(self, run_id: str) -> RunResult:
-        pops = tuple(self.pops[run_id]) if self.populations else None
-        return RunResult(
-            run_id, tuple(self.stats[run_id]), np.stack(self.best[run_id]), pops
-        )
-
-
-def _evaluate(engine, jobs: list[Job]) -> list[Evaluation]:
-    """One launch for every job where the engine takes a list (OpenCL); the
-    numpy engine evaluates them in turn."""
-    many = getattr(engine, "evaluate_many", None)
-    return many(jobs) if many is not None else [engine.evaluate(j) for j in jobs]
+def _flocks(spec: ShardSpec) -> list[Flock]:
+    """The shard's runs grouped into flocks, in order of their first run;
+    equal bodies and worlds are one object (the layout packs each once)."""
+    cache: dict = {}
+    groups: dict[tuple, tuple[list[str], list[Setup]]] = {}
+    for run_id, text in zip(spec.run_ids, spec.configs, strict=True):
+        setup = Setup.from_json(text, f"shard {spec.shard_id}: run {run_id}", cache)
+        ids, setups = groups.setdefault(flock_key(setup), ([], []))
+        ids.append(run_id)
+        setups.append(setup)
+    return [Flock(ids, setups, spec.populations) for ids, setups in groups.values()]
 
 
 def run_shard(
@@ -145,36 +107,30 @@ def run_shard(
     """
     t0 = time.perf_counter()
     engine = get_engine(spec.engine, spec.precision, device=spec.device)
-    collector = _Collector(spec.populations)
-    bodies: dict[str, object] = {}  # one Body object per body: packed once a launch
-    runs = []
-    for run_id, text in zip(spec.run_ids, spec.configs, strict=True):
-        setup = Setup.from_json(text, f"shard {spec.shard_id}: run {run_id}")
-        key = json.dumps(setup.body_table, sort_keys=True)
-        setup = dataclasses.replace(setup, body=bodies.setdefault(key, setup.body))
-        runs.append(Run.create(collector, setup, run_id, run_id=run_id))
-    total = max(r.setup.experiment.generations for r in runs)
-    kernel = build = transfer = 0.0
+    shard_engine = ShardEngine(engine)
+    flocks = _flocks(spec)
+    total = max(f.generations for f in flocks)
+    kernel = build = transfer = ga = 0.0
     launches = 0
-    while active := [r for r in runs if not r.done]:
-        jobs = [Job(r.ask(), r.setup.body, r.setup.world) for r in active]
+    while active := [f for f in flocks if not f.done]:
         if hasattr(engine, "last_build_seconds"):
             engine.last_build_seconds = 0.0  # set again only by a new build
         t1 = time.perf_counter()
-        evaluations = _evaluate(engine, jobs)
+        fitness = shard_engine.evaluate(active)
         seconds = time.perf_counter() - t1
         in_kernel = getattr(engine, "last_kernel_seconds", seconds)
         built = getattr(engine, "last_build_seconds", 0.0)
         kernel, build = kernel + in_kernel, build + built
         transfer += seconds - in_kernel - built
         launches += 1
-        stickles = sum(j.batch for j in jobs)
-        for run, job, ev in zip(active, jobs, evaluations, strict=True):
-            run.tell(ev.fitness, seconds * job.batch / stickles)
+        stickles = sum(f.size for f in active)
+        for f, fit in zip(active, fitness, strict=True):
+            share = seconds * f.population.shape[1] / stickles
+            ga += f.tell(fit, [share] * len(f.run_ids))
         if on_generation is not None:
             on_generation(launches, total)
-    results = tuple(collector.result(r) for r in spec.run_ids)
-    ga = sum(g.host_seconds for r in results for g in r.generations)
+    by_id = {r.run_id: r for f in flocks for r in f.results()}
+    results = tuple(by_id[r] for r in spec.run_ids)
     timings = Timings(time.perf_counter() - t0, kernel, build, transfer, ga)
     device = getattr(engine, "device_name", spec.engine)
     return ShardResult(

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 from ..errors import StickleError
 from ..store import Store, now, to_blob
-from .lockstep import RunResult, ShardResult
+from .flock import RunResult
+from .lockstep import ShardResult
 from .spec import RunPlan, Sweep, SweepSpec
 
 

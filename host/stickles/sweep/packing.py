@@ -1,0 +1,88 @@
+"""A shard's engine calls: every flock's population in one launch.
+
+On an engine that takes a layout (`evaluate_packed`, the OpenCL engine), the
+launch's layout is built once for each set of job shapes (generation 0, then
+the children's size) and reused by every later generation: only the genes
+change, and they are written in place, each flock's in a few whole-array
+operations (`write_genes`). Other engines get one Job per run.
+"""
+
+import numpy as np
+
+from ..engines import Job
+from ..engines.layout import Packed, coef_lanes, pack
+from ..tables import gene_terms
+from .flock import Flock
+
+
+def write_genes(block: np.ndarray, population: np.ndarray) -> None:
+    """The genes of population (runs, n, n_dof, ns, 2) into block (runs,
+    n_chunks, n_dof, ns, 2, vw) of `coef_lanes`, rounded to the block's
+    precision: the values `gene_coefficients` gives, in `pack`'s lanes."""
+    runs, n, n_dof, ns, _ = population.shape
+    vw = block.shape[-1]
+    full, rest = divmod(n, vw)
+    for part, terms in enumerate(gene_terms(population)):  # (runs, n, n_dof, ns)
+        if full:
+            lanes = terms[:, : full * vw].reshape(runs, full, vw, n_dof, ns)
+            block[:, :full, :, :, part, :] = lanes.transpose(0, 1, 3, 4, 2)
+        if rest:
+            block[:, full, :, :, part, :rest] = terms[:, full * vw :].transpose(
+                0, 2, 3, 1
+            )
+
+
+def _jobs(flock: Flock, genomes: np.ndarray | None = None) -> list[Job]:
+    """One Job per run of the flock: its population, or `genomes` for all."""
+    return [
+        Job(flock.population[r] if genomes is None else genomes, s.body, s.world)
+        for r, s in enumerate(flock.setups)
+    ]
+
+
+class ShardEngine:
+    """An engine evaluating the flocks of a shard, a launch a generation."""
+
+    def __init__(self, engine):
+        self.engine = engine
+        self.layouts = 0  # layouts built (the rest of the launches reused one)
+        self._key: tuple | None = None
+        self._packed: Packed | None = None
+        self._jobs: list[Job] = []
+
+    def evaluate(self, flocks: list[Flock]) -> list[np.ndarray]:
+        """Each flock's fitness (runs, n), float64."""
+        if not hasattr(self.engine, "evaluate_packed"):
+            jobs = [j for f in flocks for j in _jobs(f)]
+            many = getattr(self.engine, "evaluate_many", None)
+            evs = many(jobs) if many else [self.engine.evaluate(j) for j in jobs]
+        else:
+            self._layout(flocks)
+            first = 0
+            for f in flocks:
+                runs, _, n_dof, ns, _ = f.population.shape
+                block = coef_lanes(self._packed, first, runs, n_dof, ns)
+                write_genes(block, f.population)
+                first += runs
+            evs = self.engine.evaluate_packed(self._packed, self._jobs)
+        out, first = [], 0
+        for f in flocks:
+            runs = f.population.shape[0]
+            out.append(np.stack([e.fitness for e in evs[first : first + runs]]))
+            first += runs
+        return out
+
+    def _layout(self, flocks: list[Flock]) -> None:
+        """The layout of these flocks' jobs, built only when their shapes
+        change (its genes are zeros until `write_genes`)."""
+        key = tuple((id(f), f.population.shape) for f in flocks)
+        if key == self._key:
+            return
+        self._jobs = []
+        for f in flocks:
+            zeros = np.zeros(f.population.shape[1:])
+            self._jobs += _jobs(f, zeros)
+        eng = self.engine
+        self._packed = pack(self._jobs, eng.precision, eng.vw)
+        self._key = key
+        self.layouts += 1
