@@ -16,7 +16,7 @@ from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import write_plot
 from stickles.store import open_store
-from stickles.sweep import driver
+from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
 from stickles.sweep.stats import half_generation, mean_interval, t_quantile
@@ -270,31 +270,35 @@ def test_a_sweep_keeping_populations_stores_what_evolve_stores(files, capsys, tm
 def test_an_interrupted_sweep_finishes_to_the_same_store(
     files, local_db, capsys, tmp_path, monkeypatch
 ):
-    real, written = driver.write_run, []
+    """Ctrl-C while the second shard's runs are written: the shard's
+    transaction takes back the run it had written, so its runs are all
+    'interrupted' and the next call finishes them."""
+    real, written = sweep_store._write_run, []
 
     def interrupting(*args):
-        if len(written) == 4:
+        if len(written) == 4:  # the second of shard 2's 3 runs
             raise KeyboardInterrupt
         written.append(real(*args))
         return written[-1]
 
     db = str(tmp_path / "cut.db")
     sweep = str(files["sweep"])
-    monkeypatch.setattr(driver, "write_run", interrupting)
+    monkeypatch.setattr(sweep_store, "_write_run", interrupting)
     code, out, _ = run_cli(
         capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "3"
     )
     assert code == 130 and f"stickles sweep run {sweep} --db {db}" in out
     with open_store(db) as s:
         statuses = sorted(r.status for r in s.runs())
-    assert statuses == ["done"] * 4 + ["interrupted"] * 2  # shard 3 not started
+        assert len(s.generations(s.runs()[3].run_id)) == 0  # taken back
+    assert statuses == ["done"] * 3 + ["interrupted"] * 3  # shard 3 not started
     code, out, _ = run_cli(capsys, "sweep", "status", db)
-    assert "8 runs: 4 done, 0 running, 4 left (2 of them interrupted)" in out
-    monkeypatch.setattr(driver, "write_run", real)
+    assert "8 runs: 3 done, 0 running, 5 left (3 of them interrupted)" in out
+    monkeypatch.setattr(sweep_store, "_write_run", real)
     code, out, _ = run_cli(
         capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "3"
     )
-    assert code in (0, None) and "4 runs written" in out and "4 were done" in out
+    assert code in (0, None) and "5 runs written" in out and "3 were done" in out
     assert contents(db) == contents(local_db)
     code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db)
     assert "8 runs, 8 done, 0 to run" in out and "0 runs written" in out
@@ -304,13 +308,13 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
 def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):
     from stickles.store import Store
     from stickles.sweep.lockstep import make_shards, run_shard
-    from stickles.sweep.store import write_run
+    from stickles.sweep.store import write_runs
 
     sweep = load_sweep(files["sweep"])
     [shard] = make_shards(list(sweep.runs[:1]))
     result = run_shard(shard)
     with Store(local_db) as s:
-        assert not write_run(s, sweep.sweep_id, sweep.runs[0], result.runs[0], result)
+        assert write_runs(s, sweep.sweep_id, [sweep.runs[0]], result) == 0
     assert len(contents(local_db)) == 8
     changed = files["folder"] / "changed.toml"
     changed.write_text(

@@ -9,6 +9,7 @@ a bad name fails before any work starts.
 
 import copy
 import dataclasses
+import functools
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -121,6 +122,10 @@ class Setup:
     def to_json(self) -> str:
         """The resolved configuration as one JSON object: experiment, body
         (in the body file's format) and world."""
+        return self._json
+
+    @functools.cached_property
+    def _json(self) -> str:
         return json.dumps(
             {
                 "experiment": to_table(self.experiment),

@@ -21,6 +21,7 @@ import numpy as np
 from .body import Body
 from .config import GA
 from .errors import StickleError
+from .rows import over_rows
 
 LEFT_FROM_A = ("head", "left_arm", "left_leg")  # left-bred: the rest from B
 LEGS_FROM_B = ("left_leg", "right_leg")  # leg-bred: the rest from A
@@ -77,10 +78,13 @@ def breed_many(
     """`breed` of every run in one gather: populations (runs, n, n_dof, ns, 2),
     ranked (runs, k) parent indices best first, sources (2 k^2, n_dof) from
     `child_sources` -> children (runs, 2 k^2, n_dof, ns, 2), a new array."""
-    runs, n_dof = populations.shape[0], populations.shape[2]
-    return populations[
-        np.arange(runs)[:, None, None], ranked[:, sources], np.arange(n_dof)
-    ]
+    runs, n, n_dof = populations.shape[:3]
+    parent = ranked[:, sources] + (n * np.arange(runs))[:, None, None]
+    genes = populations.reshape(runs * n * n_dof, -1)  # one row a DOF
+    rows = parent * n_dof + np.arange(n_dof)  # (runs, children, n_dof)
+    return genes.take(rows.ravel(), axis=0).reshape(
+        (runs, sources.shape[0]) + populations.shape[2:]
+    )
 
 
 def mutate(genomes: np.ndarray, rng: np.random.Generator, m: float) -> np.ndarray:
@@ -99,18 +103,25 @@ def mutate_many(
 
     Each run's draw is `rngs[r].uniform(-m, m, size=genomes[r].shape)`, bit
     for bit: numpy computes that as low + (high - low) * u of the same
-    `random()` doubles u, here filled in place and scaled for all runs at
-    once. The phase wrap x - floor(x) equals np.mod(x, 1.0) for every finite x
-    (exact for x >= 0; for x < 0 both round x - trunc(x) + 1 once).
+    `random()` doubles u, here filled in place and scaled a block of runs at
+    a time (`stickles.rows`); phases wrap with `wrap_phases`.
     """
-    noise = np.empty_like(genomes)
-    for row, rng in zip(noise, rngs, strict=True):
-        rng.random(out=row)
+    if len(rngs) != genomes.shape[0]:
+        raise ValueError(f"{len(rngs)} generators for {genomes.shape[0]} runs")
     low = -m
-    noise *= m - low
-    noise += low
-    genomes += noise
-    wrap_phases(genomes[..., 1])
+    span = m - low
+
+    def block(lo: int, hi: int) -> None:
+        g = genomes[lo:hi]
+        noise = np.empty_like(g)
+        for row, rng in zip(noise, rngs[lo:hi], strict=True):
+            rng.random(out=row)
+        noise *= span
+        noise += low
+        g += noise
+        wrap_phases(g[..., 1])
+
+    over_rows(block, genomes.shape[0], genomes[0].nbytes)
 
 
 def wrap_phases(phase: np.ndarray) -> None:

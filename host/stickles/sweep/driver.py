@@ -23,7 +23,7 @@ from ..errors import StickleError
 from ..store import Store
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import Sweep
-from .store import done_ids, mark_interrupted, mark_running, register, write_run
+from .store import done_ids, mark_interrupted, mark_running, register, write_runs
 
 
 @dataclass(frozen=True)
@@ -134,12 +134,12 @@ def run_sweep(
                     n_shards += 1
                     timings += result.timings
                     t1 = time.perf_counter()
-                    for run in result.runs:
-                        written += write_run(
-                            store, sweep.sweep_id, plans[run.run_id], run, result
-                        )
-                        finished.add(run.run_id)
-                        progress.advance(runs_bar)
+                    ids = [run.run_id for run in result.runs]
+                    written += write_runs(
+                        store, sweep.sweep_id, [plans[i] for i in ids], result
+                    )
+                    finished.update(ids)
+                    progress.advance(runs_bar, len(ids))
                     store_seconds += time.perf_counter() - t1
                     progress.console.print(
                         f"shard {result.shard_id}: {len(result.runs)} runs, "

@@ -18,6 +18,7 @@ the runs it has finished.
 """
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -57,7 +58,7 @@ class SweepSpec:
         axes = tuple((key, tuple(values)) for key, values in d.pop("axes"))
         return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
 
-    @property
+    @functools.cached_property
     def sweep_id(self) -> str:
         digest = hashlib.sha256(self.to_json().encode()).hexdigest()
         return f"{self.name}-{digest[:10]}"

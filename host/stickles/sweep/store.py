@@ -1,15 +1,17 @@
 """A sweep's runs in a results file (stickles.store's schema, version 2).
 
 The client is the only writer. It registers the sweep (`sweeps`: id, name,
-resolved spec), marks the runs it starts 'running', and writes each finished
-run (all its generations, their best genomes, its `sweep_runs` row: cell,
-where it ran, timings) in ONE transaction keyed by the run's id: a run already
-'done' is skipped inside that transaction, and the generations' primary key
-refuses a duplicate, so a run is never half written nor written twice.
+resolved spec), marks the runs it starts 'running', and writes the finished
+runs of each shard (all their generations, their best genomes, their
+`sweep_runs` rows: cell, where each ran, timings) in ONE transaction: a run
+already 'done' is skipped inside that transaction, and the generations'
+primary key refuses a duplicate, so a run is never half written nor written
+twice.
 """
 
 import json
 import socket
+import sqlite3
 from dataclasses import dataclass
 
 from ..errors import StickleError
@@ -85,97 +87,113 @@ def mark_interrupted(store: Store, run_ids: list[str]) -> None:
         )
 
 
-def write_run(
-    store: Store, sweep_id: str, plan: RunPlan, run: RunResult, shard: ShardResult
+def write_runs(
+    store: Store, sweep_id: str, plans: list[RunPlan], shard: ShardResult
+) -> int:
+    """A shard's finished runs (plans: in the order of shard.runs) in ONE
+    transaction; a run the file already has done is skipped. Returns the
+    number written."""
+    with store.transaction() as db:
+        return sum(
+            _write_run(db, sweep_id, plan, run, shard)
+            for plan, run in zip(plans, shard.runs, strict=True)
+        )
+
+
+def _write_run(
+    db: sqlite3.Connection,
+    sweep_id: str,
+    plan: RunPlan,
+    run: RunResult,
+    shard: ShardResult,
 ) -> bool:
-    """A finished run in ONE transaction; False (and nothing written) if the
-    file already has it done."""
+    """One finished run inside the caller's transaction; False (and nothing
+    written) if the file already has it done."""
     exp = plan.setup.experiment
     kernel = sum(g.eval_seconds for g in run.generations)
     host = sum(g.host_seconds for g in run.generations)
     stamp = now()
-    with store.transaction() as db:
-        row = db.execute(
-            "SELECT status FROM runs WHERE run_id = ?", (plan.run_id,)
-        ).fetchone()
-        if row is not None and row[0] == "done":
-            return False
-        db.execute(
-            "INSERT INTO runs (run_id, sweep_id, name, config, seed, status, created,"
-            " updated, host, engine, precision, kernel_seconds, host_seconds)"
-            " VALUES (?, ?, ?, ?, ?, 'done', ?, ?, ?, ?, ?, ?, ?)"
-            " ON CONFLICT (run_id) DO UPDATE SET status = 'done',"
-            " updated = excluded.updated, host = excluded.host,"
-            " kernel_seconds = excluded.kernel_seconds,"
-            " host_seconds = excluded.host_seconds",
+    row = db.execute(
+        "SELECT status FROM runs WHERE run_id = ?", (plan.run_id,)
+    ).fetchone()
+    if row is not None and row[0] == "done":
+        return False
+    db.execute(
+        "INSERT INTO runs (run_id, sweep_id, name, config, seed, status, created,"
+        " updated, host, engine, precision, kernel_seconds, host_seconds)"
+        " VALUES (?, ?, ?, ?, ?, 'done', ?, ?, ?, ?, ?, ?, ?)"
+        " ON CONFLICT (run_id) DO UPDATE SET status = 'done',"
+        " updated = excluded.updated, host = excluded.host,"
+        " kernel_seconds = excluded.kernel_seconds,"
+        " host_seconds = excluded.host_seconds",
+        (
+            plan.run_id,
+            sweep_id,
+            plan.name,
+            plan.setup.to_json(),
+            plan.seed,
+            stamp,
+            stamp,
+            shard.host,
+            exp.engine,
+            exp.precision,
+            kernel,
+            host,
+        ),
+    )
+    db.executemany(
+        "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
+        " best_index, eval_seconds, host_seconds)"
+        " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        [
             (
                 plan.run_id,
-                sweep_id,
-                plan.name,
-                plan.setup.to_json(),
-                plan.seed,
-                stamp,
-                stamp,
-                shard.host,
-                exp.engine,
-                exp.precision,
-                kernel,
-                host,
-            ),
-        )
-        db.executemany(
-            "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
-            " best_index, eval_seconds, host_seconds)"
-            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            [
-                (
-                    plan.run_id,
-                    g.gen,
-                    g.best,
-                    g.mean,
-                    g.median,
-                    g.worst,
-                    g.best_index,
-                    g.eval_seconds,
-                    g.host_seconds,
-                )
-                for g in run.generations
-            ],
-        )
-        db.executemany(
-            "INSERT INTO best_genomes (run_id, gen, shape, genome) VALUES (?, ?, ?, ?)",
-            [
-                (plan.run_id, g.gen, *to_blob(genome))
-                for g, genome in zip(run.generations, run.best_genomes, strict=True)
-            ],
-        )
-        if run.populations is not None:
-            db.executemany(
-                "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
-                " VALUES (?, ?, ?, ?, ?)",
-                [
-                    (plan.run_id, g.gen, *to_blob(genomes), to_blob(fitness)[1])
-                    for g, (genomes, fitness) in zip(
-                        run.generations, run.populations, strict=True
-                    )
-                ],
+                g.gen,
+                g.best,
+                g.mean,
+                g.median,
+                g.worst,
+                g.best_index,
+                g.eval_seconds,
+                g.host_seconds,
             )
-        db.execute(
-            "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
-            " shard_id, shard_runs, wall_seconds, finished)"
-            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (
-                plan.run_id,
-                sweep_id,
-                json.dumps(plan.cell),
-                shard.worker,
-                shard.device,
-                shard.shard_id,
-                len(shard.runs),
-                shard.timings.wall / len(shard.runs),
-                stamp,
-            ),
+            for g in run.generations
+        ],
+    )
+    db.executemany(
+        "INSERT INTO best_genomes (run_id, gen, shape, genome) VALUES (?, ?, ?, ?)",
+        [
+            (plan.run_id, g.gen, *to_blob(genome))
+            for g, genome in zip(run.generations, run.best_genomes, strict=True)
+        ],
+    )
+    if run.populations is not None:
+        db.executemany(
+            "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
+            " VALUES (?, ?, ?, ?, ?)",
+            [
+                (plan.run_id, g.gen, *to_blob(genomes), to_blob(fitness)[1])
+                for g, (genomes, fitness) in zip(
+                    run.generations, run.populations, strict=True
+                )
+            ],
         )
+    db.execute(
+        "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
+        " shard_id, shard_runs, wall_seconds, finished)"
+        " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        (
+            plan.run_id,
+            sweep_id,
+            json.dumps(plan.cell),
+            shard.worker,
+            shard.device,
+            shard.shard_id,
+            len(shard.runs),
+            shard.timings.wall / len(shard.runs),
+            stamp,
+        ),
+    )
     return True
 
 
