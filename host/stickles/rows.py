@@ -5,6 +5,7 @@ also uses. Each row is one run's and is computed alone, so the result is the
 same whatever the blocks and their order."""
 
 import functools
+import itertools
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -22,21 +23,30 @@ def _pool(workers: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(workers, thread_name_prefix="stickles-rows")
 
 
-def blocks(n_rows: int, row_bytes: int) -> list[tuple[int, int]]:
-    """(lo, hi) row ranges covering 0..n_rows, each about BLOCK_BYTES (at
-    least one row)."""
+def blocks(lo: int, hi: int, row_bytes: int) -> list[tuple[int, int]]:
+    """(a, b) row ranges covering lo..hi, each about BLOCK_BYTES (at least
+    one row)."""
     step = max(1, BLOCK_BYTES // max(1, row_bytes))
-    return [(lo, min(lo + step, n_rows)) for lo in range(0, n_rows, step)]
+    return [(a, min(a + step, hi)) for a in range(lo, hi, step)]
 
 
 def over_rows(fn: Callable[[int, int], None], n_rows: int, row_bytes: int) -> None:
-    """fn(lo, hi) for every block of `blocks(n_rows, row_bytes)`: in turn
-    when there is one block or one core, else on a pool of every core."""
-    parts = blocks(n_rows, row_bytes)
-    workers = min(cores(), len(parts))
-    if workers <= 1:
-        for lo, hi in parts:
-            fn(lo, hi)
+    """fn(a, b) for row blocks covering 0..n_rows: the rows split evenly over
+    the cores (all in this thread on one core, or when they fit one block),
+    each core's share in blocks of about BLOCK_BYTES, one after another."""
+
+    def share(lo: int, hi: int) -> None:
+        for a, b in blocks(lo, hi, row_bytes):
+            fn(a, b)
+
+    workers = min(cores(), n_rows)
+    if workers <= 1 or n_rows * row_bytes <= BLOCK_BYTES:
+        share(0, n_rows)
         return
-    for future in [_pool(workers).submit(fn, lo, hi) for lo, hi in parts]:
+    edges = [n_rows * w // workers for w in range(workers + 1)]
+    *others, mine = itertools.pairwise(edges)
+    pool = _pool(workers - 1)  # this thread takes the last share
+    futures = [pool.submit(share, a, b) for a, b in others]
+    share(*mine)
+    for future in futures:
         future.result()
