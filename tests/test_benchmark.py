@@ -71,3 +71,36 @@ def test_flat_body_lies_on_the_ground():
     job = Job(np.zeros((1, flat.n_dof, 2, 2)), flat, load_world("rotating"))
     state = ReferenceEngine("float64").initial_state(job)
     assert state.contact.all() and np.abs(state.w[..., 2]).max() < 1e-12
+
+
+def test_sweep_bench_splits_each_run_of_a_sweep_into_kernel_and_host(tmp_path):
+    from stickles.sweep.spec import load_sweep
+
+    report = benchmark.run_sweep_bench(("smoke",), 2, tmp_path / "sweep.json")
+    assert json.loads((tmp_path / "sweep.json").read_text())["settings"] == {
+        "sweeps": ["smoke"],
+        "repeat": 2,
+    }
+    [r] = report["results"]
+    assert (r["sweep"], r["runs"], r["generations"], len(r["samples"])) == (
+        "smoke",
+        8,
+        3,
+        2,
+    )
+    # 8 runs: 12 stickles, then 2 * 3**2 children twice, 30 frames each
+    assert r["stickle_frames"] == 8 * (12 + 2 * 18) * 30
+    for s in (*r["samples"], r["first"]):
+        parts = sum(s[p] for p in benchmark.sweeps.PARTS)
+        assert s["kernel"] > 0 and parts == pytest.approx(s["wall"] - s["kernel"])
+    wall = r["wall_seconds"]["median"]
+    assert r["runs_per_hour"] == pytest.approx(3600 * 8 / wall)
+    share = np.median([1 - s["kernel"] / s["wall"] for s in r["samples"]])
+    assert r["host_share"]["median"] == pytest.approx(share)
+    assert benchmark.sweep_table(report).row_count == 1
+    assert len(load_sweep("smoke").runs) == 8
+
+
+def test_sweep_bench_refuses_no_sweep():
+    with pytest.raises(StickleError, match="needs a sweep name"):
+        benchmark.run_sweep_bench((), 1)

@@ -213,12 +213,22 @@ def bench(
     scaling: Annotated[Path | None, typer.Option(
         help="Instead: cost against batch, frames, NS and contacts, and host "
              "overhead, as JSON here.")] = None,
+    sweep: Annotated[str | None, typer.Option(
+        help="Instead: sweeps start to end (names or files, comma separated, "
+             "e.g. paper,scaled): wall time, runs per hour, kernel and host "
+             "shares.")] = None,
 ) -> None:
     """Throughput of the engines side by side (stickle-frames per second)."""
     from . import benchmark
 
     if frames < 1 or repeat < 1 or ns < 1:
         raise StickleError("--frames, --repeat and --ns must be at least 1")
+    if sweep is not None:
+        names = [n.strip() for n in sweep.split(",") if n.strip()]
+        if not names:
+            raise StickleError(f"--sweep takes sweep names or files, got {sweep!r}")
+        benchmark.sweep_main(names, repeat, json)
+        return
     if scaling is not None:
         benchmark.scaling_main(engines.split(",")[0], body, ns, json_path=scaling)
         return

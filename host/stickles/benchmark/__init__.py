@@ -9,6 +9,8 @@
   nominal peak.
 * `run_scaling`: cost against batch size, frames, NS and contacts, and the host
   overhead of a generation.
+* `run_sweep_bench`: whole sweeps (the paper's grid) start to end: wall time,
+  runs per hour, kernel and host shares.
 
 Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
 `numba` (float64), `numba-f32`. The numba peer lives in bench/peers/ of a source
@@ -23,6 +25,7 @@ from .output import bench_table, limit_lines, main, scaling_main, scaling_tables
 from .plotting import plot_throughput
 from .runner import run_bench
 from .scaling import contact_cases, flat_body, host_overhead, run_scaling
+from .sweeps import run_sweep_bench, sweep_main, sweep_table
 
 __all__ = [
     "BATCHES",
@@ -46,6 +49,9 @@ __all__ = [
     "plot_throughput",
     "run_bench",
     "run_scaling",
+    "run_sweep_bench",
     "scaling_main",
     "scaling_tables",
+    "sweep_main",
+    "sweep_table",
 ]
