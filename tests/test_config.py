@@ -135,3 +135,18 @@ def test_setup_round_trips_through_json_without_the_files():
     assert again.body == setup.body
     assert again.world == setup.world
     assert json.loads(again.to_json()) == json.loads(setup.to_json())
+
+
+def test_a_toml_file_is_read_anew_when_it_changes_and_each_read_is_a_copy(tmp_path):
+    from stickles.tomlio import read_toml
+
+    path = tmp_path / "t.toml"
+    path.write_text("a = 1\n[b]\nc = [1, 2]\n")
+    first = read_toml(path)
+    first["b"]["c"].append(3)
+    assert read_toml(path) == {"a": 1, "b": {"c": [1, 2]}}
+    path.write_text("a = 22\n")
+    assert read_toml(path) == {"a": 22}
+    path.write_text("a = [\n")
+    with pytest.raises(StickleError, match="not valid TOML"):
+        read_toml(path)

@@ -4,6 +4,9 @@ Each error names the file and the key, in one line, as a `StickleError`.
 """
 
 import dataclasses
+import functools
+import os
+import pickle
 import tomllib
 import types
 import typing
@@ -14,14 +17,25 @@ from .errors import StickleError
 
 
 def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file, turning syntax errors into a clear message."""
+    """Parse a TOML file, turning syntax errors into a clear message.
+
+    Each call returns a new table; a file read before and unchanged since
+    (same size and modification time) is not parsed again.
+    """
     try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
+        st = os.stat(path)
+        return pickle.loads(_parsed(os.path.abspath(path), st.st_mtime_ns, st.st_size))
     except FileNotFoundError:
         raise StickleError(f"{path}: no such file") from None
     except tomllib.TOMLDecodeError as e:
         raise StickleError(f"{path}: not valid TOML: {e}") from None
+
+
+@functools.lru_cache(maxsize=256)
+def _parsed(path: str, mtime_ns: int, size: int) -> bytes:
+    """The parsed table of a file version, pickled (a copy is one loads)."""
+    with open(path, "rb") as f:
+        return pickle.dumps(tomllib.load(f))
 
 
 def _type_ok(value: Any, hint: Any) -> bool:
@@ -53,6 +67,13 @@ def _describe(hint: Any) -> str:
     }.get(hint, str(hint))
 
 
+@functools.cache
+def _fields(cls: type) -> tuple[dict[str, Any], frozenset[str]]:
+    """The type hints and the init field names of a dataclass."""
+    names = frozenset(f.name for f in dataclasses.fields(cls) if f.init)
+    return typing.get_type_hints(cls), names
+
+
 def build(cls: type, table: dict[str, Any], where: str) -> Any:
     """Build the frozen dataclass `cls` from `table`; `where` prefixes errors.
 
@@ -61,8 +82,7 @@ def build(cls: type, table: dict[str, Any], where: str) -> Any:
     """
     if not isinstance(table, dict):
         raise StickleError(f"{where}: expected a table, got {table!r}")
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    hints, names = _fields(cls)
     unknown = sorted(set(table) - names)
     if unknown:
         raise StickleError(
