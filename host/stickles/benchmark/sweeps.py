@@ -5,8 +5,9 @@ read and expanded, every shard in lockstep on the sweep's engine, every run
 written to a new results file. The first run of each sweep (kernel builds or
 cache loads) is reported apart; `repeat` timed runs follow, sweep after
 sweep, interleaved. The wall time splits into the kernel (its profiled
-time) and the host: the GA, packing and transfers, kernel builds, the
-results file, and the rest (the sweep file, setting up shards, progress).
+time) and the host: the GA, the gene coefficients, the rest of the engine
+calls (transfers, first-launch compiles), kernel builds, the results file,
+and the rest (the sweep file, setting up shards, progress).
 """
 
 import io
@@ -21,10 +22,11 @@ from ..errors import StickleError
 from .common import Progress
 from .engines import summary
 
-PARTS = ("ga", "transfer", "build", "store", "other")
+PARTS = ("ga", "genes", "launch", "build", "store", "other")
 PART_NAMES = {  # table headers: the host's parts
     "ga": "GA",
-    "transfer": "pack",
+    "genes": "genes",
+    "launch": "launch",
     "build": "build",
     "store": "store",
     "other": "other",
@@ -58,7 +60,8 @@ def time_sweep(name: str, folder: Path) -> dict:
     t = out.timings
     parts = {
         "ga": t.ga,
-        "transfer": t.transfer,
+        "genes": t.genes,
+        "launch": t.transfer - t.genes,
         "build": t.build,
         "store": out.store_seconds,
     }
@@ -210,8 +213,9 @@ def sweep_main(
         )
     console.print(
         "host: all but the kernel's profiled time; GA: selection, crossover, "
-        "mutation, statistics; pack: gene coefficients, packing, transfers, "
-        "first-launch compiles; build: kernel builds; store: the results file; "
-        "other: the sweep file, shard setup, progress"
+        "mutation, statistics; genes: gene coefficients into the launch's "
+        "layout; launch: the rest of the engine calls (transfers, first-launch "
+        "compiles); build: kernel builds; store: the results file; other: the "
+        "sweep file, shard setup, progress"
     )
     return report

@@ -75,7 +75,8 @@ def run(
         console.print(
             f"shard time {t.wall:.1f} s: kernel {t.kernel:.1f} s "
             f"({_share(t.kernel, t.wall)}), host {host:.1f} s: GA {t.ga:.1f} s, "
-            f"packing, transfers and first-launch compiles {t.transfer:.1f} s, "
+            f"gene coefficients {t.genes:.1f} s, transfers and first-launch "
+            f"compiles {t.transfer - t.genes:.1f} s, "
             f"kernel builds {t.build:.1f} s; writing the store "
             f"{out.store_seconds:.2f} s",
             soft_wrap=True,

@@ -58,7 +58,8 @@ class Timings:
     build: float = 0.0  # building kernel programs not built before
     transfer: float = 0.0  # the rest of the engine calls: packing, copies, and
     # the driver's compile of a new program at its first launch (PoCL's)
-    ga: float = 0.0  # ask and tell: selection, crossover, mutation, statistics
+    ga: float = 0.0  # breeding: selection, crossover, mutation, statistics
+    genes: float = 0.0  # of transfer: gene coefficients and launch layouts
 
     def __add__(self, other: "Timings") -> "Timings":
         return Timings(
@@ -131,7 +132,8 @@ def run_shard(
             on_generation(launches, total)
     by_id = {r.run_id: r for f in flocks for r in f.results()}
     results = tuple(by_id[r] for r in spec.run_ids)
-    timings = Timings(time.perf_counter() - t0, kernel, build, transfer, ga)
+    genes = shard_engine.genes_seconds
+    timings = Timings(time.perf_counter() - t0, kernel, build, transfer, ga, genes)
     device = getattr(engine, "device_name", spec.engine)
     return ShardResult(
         spec.shard_id, results, socket.gethostname(), device, "local", timings, launches

@@ -7,6 +7,8 @@ change, and they are written in place, each flock's in a few whole-array
 operations (`write_genes`). Other engines get one Job per run.
 """
 
+import time
+
 import numpy as np
 
 from ..engines import Job
@@ -52,6 +54,7 @@ class ShardEngine:
     def __init__(self, engine):
         self.engine = engine
         self.layouts = 0  # layouts built (the rest of the launches reused one)
+        self.genes_seconds = 0.0  # writing genes and building layouts, in all
         self._key: tuple | None = None
         self._packed: Packed | None = None
         self._jobs: list[Job] = []
@@ -63,6 +66,7 @@ class ShardEngine:
             many = getattr(self.engine, "evaluate_many", None)
             evs = many(jobs) if many else [self.engine.evaluate(j) for j in jobs]
         else:
+            t0 = time.perf_counter()
             self._layout(flocks)
             first = 0
             for f in flocks:
@@ -70,6 +74,7 @@ class ShardEngine:
                 block = coef_lanes(self._packed, first, runs, n_dof, ns)
                 write_genes(block, f.population)
                 first += runs
+            self.genes_seconds += time.perf_counter() - t0
             evs = self.engine.evaluate_packed(self._packed, self._jobs)
         out, first = [], 0
         for f in flocks:
