@@ -119,7 +119,7 @@ def main() -> None:
     t = out.timings
     parts = {
         "kernel (profiled)": t.kernel,
-        "packing + transfers": t.transfer,
+        "gene coefficients, packing + transfers": t.transfer,
         "GA: ask/tell (selection, crossover, mutation)": t.ga,
         "kernel build/cache load": t.build,
         "store writes": out.store_seconds,
