@@ -10,6 +10,11 @@ Generation 0 is random; every later generation is bred from the `top_k` best of
 the previous one (every ordered pair gives a left-bred and a leg-bred child),
 then every child is mutated. All randomness comes from the state's
 `numpy.random.Generator`, so a state saved with `state_dict()` resumes exactly.
+
+`tell_many` is `tell` of many runs at once, their populations stacked
+(runs, population, n_dof, ns, 2): selection, both crossovers and mutation as
+whole-array operations, each run drawing from its own generator exactly the
+numbers a lone `tell` draws, so the children are the same, bit for bit.
 """
 
 import json

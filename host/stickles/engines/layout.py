@@ -162,6 +162,7 @@ def coef_lanes(
     block = packed.coef[starts[0] * vw : (starts[0] + count * size) * vw]
     return block.reshape(count, n_chunks, n_dof, ns, 2, vw)
 
+
 def state_to_lanes(
     state: State, n_chunks: int, vw: int, max_v: int, max_dof: int, dtype: type
 ) -> np.ndarray:
