@@ -18,7 +18,7 @@ from stickles import config, tomlio
 from stickles.cli import main
 from stickles.outputs import check_file
 from stickles.store import open_store
-from stickles.sweep import driver
+from stickles.sweep import store as sweep_store
 from stickles.writelock import WriterLock, lock_path
 
 WORLD = "fps = 60\nduration = {duration}\nrotation = true\n"
@@ -370,30 +370,30 @@ def test_resume_with_a_run_id_finishes_a_sweeps_runs(stores, tmp_path, capsys,
                                                       monkeypatch):
     sweep = sweep_file(tmp_path)
     db = tmp_path / "cut.db"
-    real = driver.write_run
+    real = sweep_store._write_run
 
-    def interrupting(store, sweep_id, plan, *rest):
-        if len(interrupting.done) == 1:
+    def interrupting(db, sweep_id, plan, *rest):
+        if len(interrupting.done) == 2:  # the second shard's first run
             raise KeyboardInterrupt
         interrupting.done.append(plan.run_id)
-        return real(store, sweep_id, plan, *rest)
+        return real(db, sweep_id, plan, *rest)
 
     interrupting.done = []
-    monkeypatch.setattr(driver, "write_run", interrupting)
+    monkeypatch.setattr(sweep_store, "_write_run", interrupting)
     code, _, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db,
                          "--shard-runs", "2")
     assert code == 130
     with open_store(db) as s:
-        left = [r.run_id for r in s.runs() if r.status != "done"]
-    assert len(left) == 1  # the first shard's second run
+        left = sorted(r.run_id for r in s.runs() if r.status != "done")
+    assert len(left) == 2  # the second shard's runs: its write rolled back
     code, _, err = run_cli(capsys, "evolve", "--resume", db)
-    one_error(code, err, "holds 2 runs", "--run-id")
+    one_error(code, err, "holds 4 runs", "--run-id")
     code, out, _ = run_cli(capsys, "evolve", "--resume", db, "--run-id",
                            left[0][:8])
     assert code == 0 and f"run {left[0]}" in out
-    monkeypatch.setattr(driver, "write_run", real)
+    monkeypatch.setattr(sweep_store, "_write_run", real)
     code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db)
-    assert code == 0 and "2 done, 2 to run" in out
+    assert code == 0 and "3 done, 1 to run" in out
     code, _, _ = run_cli(capsys, "sweep", "run", sweep, "--db", tmp_path / "all.db")
     with open_store(db) as cut, open_store(tmp_path / "all.db") as whole:
         assert not cut.has_populations(left[0])  # as its sweep keeps them

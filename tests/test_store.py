@@ -173,7 +173,7 @@ def test_a_run_id_prefix_names_a_run_when_it_is_unique(tmp_path):
             s.create_run(f"ffff{rid:04d}aa", "n", "{}", 0, "numpy", "float32")
         with pytest.raises(StickleError, match=r"\.\.\. \(6 more\)") as e:
             s.run("ffff")
-        assert len(str(e.value)) < 200
+        assert len(str(e.value).replace(str(s.path), "")) < 150  # a few ids only
         with pytest.raises(StickleError, match="stickles show") as e:
             s.run()
         assert "a1b2" not in str(e.value)

@@ -309,6 +309,10 @@ def bench(
     scaling: Annotated[Path | None, typer.Option(
         help="Instead: cost against batch, frames, NS and contacts, and host "
              "overhead, as JSON here.")] = None,
+    sweep: Annotated[str | None, typer.Option(
+        help="Instead: sweeps start to end (names or files, comma separated, "
+             "e.g. paper,scaled): wall time, runs per hour, kernel and host "
+             "shares.")] = None,
 ) -> None:
     """Throughput of the engines side by side (stickle-frames per second)."""
     from . import benchmark
@@ -320,6 +324,12 @@ def bench(
                                 ("--scaling", scaling, REPORT)):
         if path is not None:
             check_file(path, kinds, option)
+    if sweep is not None:
+        names = [n.strip() for n in sweep.split(",") if n.strip()]
+        if not names:
+            raise StickleError(f"--sweep takes sweep names or files, got {sweep!r}")
+        benchmark.sweep_main(names, repeat, json)
+        return
     if scaling is not None:
         benchmark.scaling_main(engines.split(",")[0], body, ns, json_path=scaling)
         return

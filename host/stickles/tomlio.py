@@ -4,6 +4,7 @@ Each error names the file and the key, in one line, as a `StickleError`.
 """
 
 import dataclasses
+import functools
 import tomllib
 import types
 import typing
@@ -74,6 +75,13 @@ def _describe(hint: Any) -> str:
     }.get(hint, str(hint))
 
 
+@functools.cache
+def _fields(cls: type) -> tuple[dict[str, Any], frozenset[str]]:
+    """The type hints and the init field names of a dataclass."""
+    names = frozenset(f.name for f in dataclasses.fields(cls) if f.init)
+    return typing.get_type_hints(cls), names
+
+
 def build(cls: type, table: dict[str, Any], where: str) -> Any:
     """Build the frozen dataclass `cls` from `table`; `where` prefixes errors.
 
@@ -82,8 +90,7 @@ def build(cls: type, table: dict[str, Any], where: str) -> Any:
     """
     if not isinstance(table, dict):
         raise StickleError(f"{where}: expected a table, got {table!r}")
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    hints, names = _fields(cls)
     unknown = sorted(set(table) - names)
     if unknown:
         raise StickleError(
