@@ -153,22 +153,22 @@ def _machine() -> dict:
     return out
 
 
-def sweep_table(report: dict):
-    """The rich table of a `run_sweep_bench` report (medians over repeats)."""
-    from rich import box
-    from rich.table import Table
+def sweep_table(report: dict, width: int = 80):
+    """The rich table of a `run_sweep_bench` report (medians over repeats),
+    fitted to `width` columns: the host's parts go first, then the headers
+    shorten (stickles.terminal)."""
+    from ..terminal import Column, fitted_table
 
-    table = Table(
-        title="sweeps start to end, seconds (median over repeats)",
-        box=box.SIMPLE_HEAD,
-        pad_edge=False,
-        padding=(0, 1),
-        collapse_padding=True,
-    )
-    cols = ["sweep", "runs", "wall", "runs/h", "kernel", "host"]
-    cols += [PART_NAMES[p] for p in PARTS]
-    for col in cols:
-        table.add_column(col, justify="left" if col == "sweep" else "right")
+    columns = [
+        Column("sweep", "left", key=True),
+        Column("runs", key=True),
+        Column("wall s"),
+        Column("runs/h"),
+        Column("kernel"),
+        Column("host"),
+    ]
+    columns += [Column(PART_NAMES[p], drop=i + 1) for i, p in enumerate(PARTS)]
+    rows = []
     for r in report["results"]:
         cells = [
             r["sweep"],
@@ -179,8 +179,13 @@ def sweep_table(report: dict):
             f"{100 * r['host_share']['median']:.1f}%",
         ]
         cells += [f"{r['host_parts'][p]['median']:.2f}" for p in PARTS]
-        table.add_row(*cells)
-    return table
+        rows.append(cells)
+    return fitted_table(
+        columns,
+        rows,
+        width,
+        title="sweeps start to end (median over repeats; host parts in s)",
+    )
 
 
 def sweep_main(
@@ -193,7 +198,7 @@ def sweep_main(
     from rich.console import Console
 
     console = Console()
-    progress = None if quiet else (lambda msg: console.log(msg))
+    progress = None if quiet else (lambda msg: console.print(msg, soft_wrap=True))
     report = run_sweep_bench(sweeps, repeat, json_path, progress)
     m = report["machine"]
     console.print(
@@ -201,7 +206,7 @@ def sweep_main(
         f"load average before {report['load_average']['before'][0]:.2f}, after "
         f"{report['load_average']['after'][0]:.2f}"
     )
-    console.print(sweep_table(report))
+    console.print(sweep_table(report, console.width))
     for r in report["results"]:
         f = r["first"]
         w = r["wall_seconds"]
