@@ -122,3 +122,15 @@ def to_table(obj: Any) -> dict[str, Any]:
         value = getattr(obj, f.name)
         out[f.name] = to_table(value) if dataclasses.is_dataclass(value) else value
     return out
+
+
+def dotted_items(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """A table's entries as (dotted key, value): `controller.ns = [...]`
+    written without quotes is a sub-table in TOML."""
+    out = []
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.extend(dotted_items(value, f"{prefix}{key}."))
+        else:
+            out.append((prefix + key, value))
+    return out

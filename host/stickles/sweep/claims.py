@@ -27,7 +27,7 @@ from typing import Any
 from ..config import Experiment, with_overrides
 from ..errors import StickleError
 from ..resources import resolve_named
-from ..tomlio import read_toml
+from ..tomlio import dotted_items, read_toml
 from . import inference
 from .runstats import RUN_STATS
 
@@ -122,7 +122,7 @@ def _selector(value: Any, where: str) -> Selector:
             f"{where}: must be a table of axis = value(s), got {value!r}"
         )
     out = {}
-    for key, values in _flatten(value):
+    for key, values in dotted_items(value):
         _check_key(key, where)
         values = values if isinstance(values, list) else [values]
         if not values:
@@ -130,17 +130,6 @@ def _selector(value: Any, where: str) -> Selector:
         for v in values:
             _check_value(key, v, f"{where}: {key!r}")
         out[key] = tuple(values)
-    return out
-
-
-def _flatten(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    """Dotted keys written without quotes are sub-tables in TOML."""
-    out = []
-    for key, value in table.items():
-        if isinstance(value, dict):
-            out.extend(_flatten(value, f"{prefix}{key}."))
-        else:
-            out.append((prefix + key, value))
     return out
 
 

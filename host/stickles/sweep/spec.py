@@ -36,7 +36,7 @@ from ..config import Experiment, Setup, resolve, with_overrides
 from ..engines import default_precision
 from ..errors import StickleError
 from ..resources import resolve_named
-from ..tomlio import build, read_toml, to_table
+from ..tomlio import build, dotted_items, read_toml, to_table
 from ..world import World
 
 TOP_KEYS = ("name", "base", "axes", "seeds", "generations", "frames", "populations")
@@ -108,18 +108,6 @@ class Sweep:
 def cell_label(cell: dict[str, Any]) -> str:
     """`controller.ns=2,world=rotating` (`base` for the empty grid)."""
     return ",".join(f"{k}={v}" for k, v in cell.items()) or "base"
-
-
-def _flatten(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    """[axes] entries as (dotted key, value): `controller.ns = [...]` written
-    without quotes is a sub-table in TOML."""
-    out = []
-    for key, value in table.items():
-        if isinstance(value, dict):
-            out.extend(_flatten(value, f"{prefix}{key}."))
-        else:
-            out.append((prefix + key, value))
-    return out
 
 
 WORLD_PREFIX = "world."
@@ -200,7 +188,7 @@ def _raw_axes(table: Any, where: str) -> list[tuple[str, list[Any]]]:
     if not isinstance(table, dict):
         raise StickleError(f"{where}: [axes] must be a table of lists, got {table!r}")
     out = []
-    for key, values in _flatten(table):
+    for key, values in dotted_items(table):
         if key == "seed":
             raise StickleError(
                 f"{where}: axis 'seed': give the seeds with the top-level key 'seeds'"
