@@ -17,7 +17,7 @@ import pytest
 from stickles import config, tomlio
 from stickles.cli import main
 from stickles.outputs import check_file
-from stickles.store import open_store
+from stickles.store import Store, open_store
 from stickles.sweep import store as sweep_store
 from stickles.writelock import WriterLock, lock_path
 
@@ -491,3 +491,27 @@ def test_usage_errors_are_one_line(capsys):
                          (["record", "x"], "Missing option")):
         code, _, err = run_cli(capsys, *args)
         one_error(code, err, needle, "--help")
+
+
+def test_a_resumed_run_of_a_world_axis_sweep_gets_its_cell(tmp_path):
+    """A sweep's run finished by `evolve --resume` gets its sweep_runs row with
+    its grid cell, a `world.KEY` axis read from the run's resolved world."""
+    from stickles.sweep.resumed import finish_sweep_run
+
+    sweep = tmp_path / "speeds.toml"
+    sweep.write_text(
+        f"base = '{experiment(tmp_path)}'\nseeds = 1\ngenerations = 2\n"
+        "[axes]\n'world.max_joint_speed' = [0, 2.5]\n"
+    )
+    db = tmp_path / "speeds.db"
+    with pytest.raises(SystemExit):
+        main(["sweep", "run", str(sweep), "--db", str(db)])
+    with Store(db) as store:
+        cells = dict(store.db.execute("SELECT run_id, cell FROM sweep_runs"))
+        store.db.execute("DELETE FROM sweep_runs")
+        for run_id in cells:
+            finish_sweep_run(store, run_id, "numpy", 1.0)
+        again = dict(store.db.execute("SELECT run_id, cell FROM sweep_runs"))
+    assert again == cells
+    assert sorted(json.loads(c)["world.max_joint_speed"] for c in again.values()) == [
+        0, 2.5]

@@ -250,6 +250,9 @@ def run_cli(capsys, *args):
          ["key 'strategy' must be one of paper, cma-es, openai-es, got 'cmaes'"]),
         (["--strategy", "cma-es", "--evaluations", "8"],
          ["key 'evaluations' must be >= the 32 stickles of generation 0"]),
+        (["--strategy", "cma-es", "--evaluations", str(10**15)],
+         ["key 'evaluations' allows 31250000000000 generations; generations must "
+          "be >= 1 and <= 1e+06"]),
         (["--config", "{exp}"],
          ["[openai_es]: unknown key 'sigma0'", "known: learning_rate"]),
         (["--config", "{exp2}"], ["[cma_es]: key 'sigma0' must be a finite number"]),
@@ -276,6 +279,17 @@ def test_bad_strategy_names_and_options_are_one_line(tmp_path, capsys, args, nee
     for needle in needles:
         assert needle in line
     assert not out.exists()
+
+
+def test_the_memory_check_counts_the_strategys_own_population():
+    from stickles.budget import setup_work
+
+    for strategy, key in (("cma-es", "cma_es"), ("openai-es", "openai_es")):
+        setup = load_experiment(
+            None, {"strategy": strategy, f"{key}.population": 200, "engine": "numpy"}
+        )
+        assert setup_work(setup).stickles == 200
+    assert setup_work(load_experiment(None, {"engine": "numpy"})).stickles == 64
 
 
 def test_a_bad_strategy_on_a_sweep_axis_is_one_line(tmp_path, capsys):

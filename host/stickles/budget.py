@@ -128,10 +128,12 @@ def check_work(work: Work, what: str, extra: int = 0) -> None:
 def setup_work(setup) -> Work:
     """The largest evaluation a run of `setup` (a stickles.config.Setup)
     makes: its largest generation, none recorded."""
-    ga = setup.experiment.ga
+    from .strategies.budget import first_population, steady_population
+
+    exp = setup.experiment
     body = setup.body
     return Work(
-        max(ga.initial_population, ga.children),
+        max(first_population(exp), steady_population(exp)),
         setup.world.frames,
         setup.experiment.controller.ns,
         body.n_dof,

@@ -111,6 +111,13 @@ class Experiment:
                     f"generation 0, got {self.evaluations}",
                 )
             )
+        elif self.evaluations is not None:
+            n = planned_generations(self)  # within the range of `generations`
+            too_many = ranges.EXPERIMENT["generations"].problem(n)
+            if too_many is not None:
+                out.append(
+                    ("evaluations", f"allows {n} generations; generations {too_many}")
+                )
         if self.engine not in ENGINES:
             out.append(
                 ("engine", f"must be one of {', '.join(ENGINES)}, got {self.engine!r}")

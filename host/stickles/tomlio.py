@@ -134,3 +134,11 @@ def dotted_items(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any
         else:
             out.append((prefix + key, value))
     return out
+
+
+def dotted_get(table: Any, key: str) -> Any:
+    """The value at a dotted key (`controller.ns`) of nested tables, None
+    where a part is missing or not a table."""
+    for part in key.split("."):
+        table = table.get(part) if isinstance(table, dict) else None
+    return table

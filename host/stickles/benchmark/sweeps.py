@@ -34,13 +34,15 @@ PART_NAMES = {  # table headers: the host's parts
 
 
 def sweep_stickle_frames(sweep) -> int:
-    """Stickle-frames the sweep's runs evaluate: generation 0's population,
-    then the children, every generation, each for its world's frames."""
+    """Stickle-frames the sweep's runs evaluate: every generation's stickles
+    (stickles.strategies.budget), each for its world's frames."""
+    from ..strategies.budget import evaluations
+
     total = 0
     for plan in sweep.runs:
-        exp, frames = plan.setup.experiment, plan.setup.world.frames
-        later = (exp.generations - 1) * exp.ga.children
-        total += (exp.ga.initial_population + later) * frames
+        exp = plan.setup.experiment
+        spent = evaluations(exp, exp.total_generations)
+        total += int(spent[-1]) * plan.setup.world.frames if len(spent) else 0
     return total
 
 
@@ -82,7 +84,7 @@ def _result(name: str, first: dict, samples: list[dict]) -> dict:
         "sweep": sweep.spec.name,
         "sweep_id": sweep.sweep_id,
         "runs": runs,
-        "generations": max(p.setup.experiment.generations for p in sweep.runs),
+        "generations": max(p.setup.experiment.total_generations for p in sweep.runs),
         "stickle_frames": sf,
         "shards": samples[0]["shards"],
         "first": first,

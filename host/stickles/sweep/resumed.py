@@ -9,7 +9,8 @@ status`, `sweep report` and a later `sweep run` treat it as the sweep's own.
 import json
 
 from ..store import Store, now
-from .spec import SweepSpec
+from ..tomlio import dotted_get
+from .spec import WORLD_PREFIX, SweepSpec
 
 
 def _spec(store: Store, sweep_id: str) -> SweepSpec | None:
@@ -25,12 +26,6 @@ def sweep_keeps_populations(store: Store, sweep_id: str) -> bool:
     return True if spec is None else spec.populations
 
 
-def _lookup(table: dict, key: str):
-    for part in key.split("."):
-        table = table[part]
-    return table
-
-
 def finish_sweep_run(store: Store, run_id: str, device: str, seconds: float) -> None:
     """The finished run's `sweep_runs` row, unless it has one (or its sweep
     is not in the file)."""
@@ -38,10 +33,13 @@ def finish_sweep_run(store: Store, run_id: str, device: str, seconds: float) -> 
     spec = _spec(store, info.sweep_id)
     if spec is None or info.status != "done":
         return
-    experiment = json.loads(info.config)["experiment"]
+    config = json.loads(info.config)
     cell = {}
     for key, values in spec.axes:  # the axis's own value (2, not 2.0)
-        value = _lookup(experiment, key)
+        # a `world.KEY` axis is a field of the resolved world, the rest the
+        # experiment's keys
+        source = config if key.startswith(WORLD_PREFIX) else config["experiment"]
+        value = dotted_get(source, key)
         cell[key] = next((v for v in values if v == value), value)
     with store.transaction() as db:
         db.execute(

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..tomlio import dotted_get
 from . import inference
 from .claims import Claim, ClaimsFile, Selector
 from .runstats import RunStats
@@ -58,10 +59,7 @@ class ClaimResult:
 
 
 def _base_value(spec: SweepSpec, key: str) -> Any:
-    table: Any = spec.base
-    for part in key.split("."):
-        table = table.get(part) if isinstance(table, dict) else None
-    return table
+    return dotted_get(spec.base, key)
 
 
 def _matches(selector: Selector, cell: dict[str, Any], spec: SweepSpec) -> bool:
