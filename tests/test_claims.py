@@ -25,7 +25,7 @@ def run(ns: int, world: str, seed: int, **values: float) -> RunStats:
     full = {k: math.nan for k in RUN_STATS}
     full.update(values)
     return RunStats(f"{ns}-{world}-{seed}", {"controller.ns": ns, "world": world},
-                    seed, full, 0.0, 0.0)
+                    seed, full, 0.0)
 
 
 def claims(text: str, path: Path | None = None):

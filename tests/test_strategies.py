@@ -359,13 +359,38 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
     assert not [f for f in files if "evaluations" in f.name]
 
 
-def test_holm_adjustment_and_intervals_of_the_comparison():
-    from stickles.strategies.comparison import holm, summary
-    from stickles.sweep.stats import mean_interval
+def test_the_comparison_of_a_sweeps_strategies(tmp_path):
+    """compare-strategies' tables: each cell's intervals over its seeds and
+    Welch tests Holm-adjusted over the family (stickles.sweep.stats), and
+    each strategy's best run with its gait."""
+    from scipy import stats
 
-    assert np.allclose(holm([0.01, 0.04, 0.03]), [0.03, 0.06, 0.06])
-    assert np.allclose(holm([0.5, 0.9]), [1.0, 1.0])
-    finals = [3.0, 5.5, 4.25, 6.0, 2.5]
-    s = summary(finals)
-    assert np.allclose((s.mean, s.low, s.high), mean_interval(finals))
-    assert summary([2.0]).low is None
+    from stickles.strategies.comparison import best_runs, compare, markdown
+    from stickles.sweep.driver import run_sweep
+    from stickles.sweep.stats import holm, mean_interval
+
+    table = {"base": to_table(setup_of("paper").experiment), "seeds": 3,
+             "frames": 12, "axes": {"strategy": ["paper", "cma-es"],
+                                    "controller.ns": [2, 3]}}
+    db = tmp_path / "compare.db"
+    run_sweep(parse_sweep(table, "test", "cmp"), db, console=quiet())
+    c = compare(db)
+    assert set(c.cells) == {"controller.ns=2", "controller.ns=3"}
+    finals = {(r.cell["controller.ns"], r.cell["strategy"]): [] for r in c.runs}
+    for r in c.runs:
+        finals[r.cell["controller.ns"], r.cell["strategy"]].append(r.stats[-1, 0])
+    for (ns, strategy), f in finals.items():
+        got = c.cells[f"controller.ns={ns}"][strategy]
+        assert (got.mean, got.low, got.high) == mean_interval(f)
+    p = [stats.ttest_ind(finals[ns, "paper"], finals[ns, "cma-es"],
+                         equal_var=False).pvalue for ns in (2, 3)]
+    assert [t.p for t in c.tests] == p
+    assert [t.p_holm for t in c.tests] == holm(p)
+    best = best_runs(db, c)
+    assert set(best) == {"paper", "cma-es"}
+    for b in best.values():
+        g = b["gait"]
+        assert g["fitness"] == b["final"]
+        assert 0 <= g["hands"] + g["knees"] + g["feet"] <= 1
+    text = markdown(c, best)
+    assert "| controller.ns=2 | paper - cma-es |" in text

@@ -15,7 +15,7 @@ FMA (there is no flag against it), which changes bits. So unless XLA_FLAGS
 already names an ISA, the peer caps the ISA at AVX (`--xla_cpu_max_isa=AVX`,
 no FMA, 256-bit vectors) and sets `--xla_cpu_enable_fast_math=false` before
 XLA starts: then its fitness has the reference's bits in both precisions
-(tests/test_jax_peer.py). With `XLA_FLAGS=--xla_cpu_max_isa=AVX512` it uses
+(tests/test_vec_peers.py). With `XLA_FLAGS=--xla_cpu_max_isa=AVX512` it uses
 the whole CPU, FMAs included, and agrees only to rounding.
 
 Shapes, per stickle: p (3,), R (3, 3), w (3, nv), C (nv,), theta (n_dof,).

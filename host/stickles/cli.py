@@ -268,12 +268,14 @@ def compare_strategies(
     """Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
     between the axis's values, and the gait of each value's best run, as
     Markdown."""
-    from .strategies.comparison import markdown, replay_best
+    from .strategies.comparison import best_runs, compare, markdown, replay_best
 
     console = _console()
-    console.print(markdown(db, axis, sweep), soft_wrap=True, markup=False)
+    comparison = compare(db, axis, sweep)
+    best = best_runs(db, comparison)
+    console.print(markdown(comparison, best), soft_wrap=True, markup=False)
     if replay is not None:
-        for page in replay_best(db, replay, axis, Console(quiet=True)):
+        for page in replay_best(best, replay, Console(quiet=True)):
             console.print(f"wrote {page}", soft_wrap=True)
 
 

@@ -189,8 +189,6 @@ def _timed_evaluate(engine: Any, job: Job) -> tuple[Any, float, float, float | N
     and not counted in the eval seconds; kernel seconds: the kernel's own
     time, where the engine measures it.
     """
-    if hasattr(engine, "last_build_seconds"):
-        engine.last_build_seconds = 0.0  # set again only by a new build
     t0 = time.perf_counter()
     ev = engine.evaluate(job)
     seconds = time.perf_counter() - t0

@@ -129,6 +129,25 @@ def mutate_many(
     over_rows(block, genomes.shape[0], genomes[0].nbytes)
 
 
+def checked_fitness(fitness: np.ndarray, n: int) -> np.ndarray:
+    """fitness as float64 (n,), refusing another shape, NaN or infinity."""
+    f = np.asarray(fitness, dtype=np.float64)
+    if f.shape != (n,):
+        raise StickleError(
+            f"fitness must have shape ({n},) for this population, got {f.shape}"
+        )
+    if not np.isfinite(f).all():
+        raise StickleError("fitness contains NaN or infinity")
+    return f
+
+
+def generator(state: dict) -> np.random.Generator:
+    """A generator in a state that `rng.bit_generator.state` gave."""
+    bit_generator = getattr(np.random, state["bit_generator"])()
+    bit_generator.state = state
+    return np.random.Generator(bit_generator)
+
+
 def wrap_phases(phase: np.ndarray) -> None:
     """Phases (any shape, float64, finite) into [0, 1) in place, as
     np.where(np.mod(x, 1) < 1, np.mod(x, 1), 0): x - floor(x) is np.mod(x, 1.0)
@@ -158,13 +177,10 @@ class GAState:
     @classmethod
     def from_state(cls, d: dict) -> "GAState":
         """The inverse of `state_dict`: the same future, bit for bit."""
-        rng_state = d["rng"]
-        bit_generator = getattr(np.random, rng_state["bit_generator"])()
-        bit_generator.state = rng_state
         return cls(
             np.array(d["population"], dtype=np.float64),
             int(d["generation"]),
-            np.random.Generator(bit_generator),
+            generator(d["rng"]),
         )
 
 
@@ -197,12 +213,7 @@ class PaperGA:
         unmutated. The given state is not changed except for its generator,
         which the new state shares.
         """
-        f = np.asarray(fitness, dtype=np.float64)
-        n = state.population.shape[0]
-        if f.shape != (n,):
-            raise StickleError(
-                f"fitness must have shape ({n},) for this population, got {f.shape}"
-            )
+        f = checked_fitness(fitness, state.population.shape[0])
         nxt = self.tell_many(state.population[None], f[None], (state.rng,))
         return GAState(nxt[0], state.generation + 1, state.rng)
 

@@ -13,14 +13,16 @@ from concurrent.futures import ThreadPoolExecutor
 BLOCK_BYTES = 1 << 18  # float64 data a block works on, in a core's L2
 
 
+@functools.cache
 def cores() -> int:
     """The cores this process may run on."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
 
 
 @functools.cache
-def _pool(workers: int) -> ThreadPoolExecutor:
-    return ThreadPoolExecutor(workers, thread_name_prefix="stickles-rows")
+def _pool() -> ThreadPoolExecutor:
+    """One pool for the process: a thread for every core but the caller's."""
+    return ThreadPoolExecutor(max(1, cores() - 1), thread_name_prefix="stickles-rows")
 
 
 def blocks(lo: int, hi: int, row_bytes: int) -> list[tuple[int, int]]:
@@ -45,7 +47,7 @@ def over_rows(fn: Callable[[int, int], None], n_rows: int, row_bytes: int) -> No
         return
     edges = [n_rows * w // workers for w in range(workers + 1)]
     *others, mine = itertools.pairwise(edges)
-    pool = _pool(workers - 1)  # this thread takes the last share
+    pool = _pool()  # this thread takes the last share
     futures = [pool.submit(share, a, b) for a, b in others]
     share(*mine)
     for future in futures:

@@ -399,8 +399,6 @@ class Store:
         best genome, genomes (n, n_dof, ns, 2) and fitness (n,) (unless not
         `population`: a sweep's run), the checkpoint, the run's time totals.
         Writing the same generation again replaces it."""
-        shape, g_blob = to_blob(genomes)
-        _, f_blob = to_blob(fitness)
         b_shape, b_blob = to_blob(genomes[stats.best_index])
         c_shape, c_blob = to_blob(checkpoint.population)
         rng = json.dumps(checkpoint.rng)
@@ -428,12 +426,13 @@ class Store:
                 ),
             )
             if population:
+                shape, g_blob = to_blob(genomes)
                 db.execute(
                     "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
                     " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id, gen) DO UPDATE SET"
                     " shape = excluded.shape, genomes = excluded.genomes,"
                     " fitness = excluded.fitness",
-                    (run_id, s.gen, shape, g_blob, f_blob),
+                    (run_id, s.gen, shape, g_blob, to_blob(fitness)[1]),
                 )
             db.execute(
                 "INSERT INTO best_genomes (run_id, gen, shape, genome)"
@@ -617,7 +616,7 @@ class Store:
         ).fetchone()
         if row is None:
             raise StickleError(f"{self.path}: run {run_id!r} has no generations")
-        genome, _ = self.genome(run_id, row[0], row[1])
+        genome, _, _ = self.best_genome(run_id, row[0])
         return row[0], row[1], row[2], genome
 
     def checkpoint(self, run_id: str) -> Checkpoint | None:

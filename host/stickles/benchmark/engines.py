@@ -17,7 +17,12 @@ from ..world import World
 from .common import BUDGET, MIN_FRAMES, PAPER_AMPLITUDE
 
 KINDS = ("opencl", "numpy", "numba-vec", "numba", "jax")
-PEERS = ("numba", "numba-vec", "jax")  # the CPU peers in bench/peers/
+PEER_MODULES = {  # the CPU peers in bench/peers/: (needs, module, engine class)
+    "numba": ("numba", "numba_peer", "NumbaEngine"),
+    "numba-vec": ("numba", "numba_vec_peer", "NumbaVecEngine"),
+    "jax": ("jax", "jax_peer", "JaxEngine"),
+}
+PEERS = tuple(PEER_MODULES)
 
 
 def parse_engine(name: str) -> tuple[str, str]:
@@ -38,17 +43,11 @@ def parse_engine(name: str) -> tuple[str, str]:
 FAST = "-fast"  # suffix of an opencl engine name: contraction, native sqrt
 
 
-PEER_MODULES = {
-    "numba": ("numba", "numba_peer", "NumbaEngine"),
-    "numba-vec": ("numba", "numba_vec_peer", "NumbaVecEngine"),
-    "jax": ("jax", "jax_peer", "JaxEngine"),
-}
-
-
 @functools.cache
 def peer_module(kind: str):
-    """The module of a CPU peer (bench/peers/<module>.py of a source checkout);
-    bench/peers/ goes on sys.path so that the peers can share code."""
+    """The module of a CPU peer (bench/peers/<module>.py of a source checkout),
+    imported by its own name from bench/peers/ on sys.path, so that a peer
+    importing another (numba_vec_peer uses numba_peer) shares that module."""
     needs, module_name, _ = PEER_MODULES[kind]
     if importlib.util.find_spec(needs) is None:
         raise StickleError(
@@ -68,15 +67,7 @@ def peer_module(kind: str):
     path = found[0]
     if str(path.parent) not in sys.path:
         sys.path.insert(0, str(path.parent))
-    spec = importlib.util.spec_from_file_location(f"stickles_{module_name}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def numba_peer():
-    """The scalar numba peer module (bench/peers/numba_peer.py)."""
-    return peer_module("numba")
+    return importlib.import_module(module_name)
 
 
 @dataclass

@@ -13,7 +13,16 @@ from ..engines.base import Job
 from ..errors import StickleError
 from ..world import load_world
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES, Steps
-from .engines import FAST, Bencher, frames_timed, make_bencher, paper_genomes, summary
+from .engines import (
+    FAST,
+    PEERS,
+    Bencher,
+    frames_timed,
+    make_bencher,
+    paper_genomes,
+    parse_engine,
+    summary,
+)
 from .flops import machine_limit
 from .machine import machine_info
 from .plotting import plot_throughput
@@ -94,7 +103,6 @@ def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
 def _ratios(results: list[dict]) -> None:
     """Add each result's median-throughput ratio to numpy and to the fastest
     CPU peer (numba, numba-vec, jax) at the same batch."""
-    from .engines import PEERS, parse_engine
 
     numpy, fastest = {}, {}
     for r in results:

@@ -141,9 +141,9 @@ def run_sweep_bench(
 
 
 def _machine() -> dict:
-    from .machine import cpu_info
+    from .machine import _cores, cpu_info
 
-    out = {"cpu": cpu_info()["model"], "cores": len(os.sched_getaffinity(0))}
+    out = {"cpu": cpu_info()["model"], "cores": _cores()[0]}
     try:
         from ..engines.opencl import select_device
 

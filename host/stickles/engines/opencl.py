@@ -231,8 +231,10 @@ class OpenCLEngine:
         return self.device.name.strip()
 
     def program(self, packed: Packed) -> _Program:
-        """The built kernel for this layout's bodies (built once per process)."""
+        """The built kernel for this layout's bodies (built once per process);
+        last_build_seconds: the time this call spent building (0 when cached)."""
         cl = _cl()
+        self.last_build_seconds = 0.0
         topology = packed.topology if self.specialise else None
         opts = build_options(
             self.precision,

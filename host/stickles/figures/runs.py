@@ -13,6 +13,7 @@ from pathlib import Path
 from ..errors import StickleError
 from ..outputs import FIGURE, check_file, make_parents
 from ..store import Store, open_store
+from ..tomlio import dotted_items
 from .evaluations import plot_best_by_evaluations, run_evaluations
 from .figure7 import plot_best_by_generation
 
@@ -29,15 +30,8 @@ _SHORT = {
 _IGNORED = {"seed", "generations", "evaluations"}
 
 
-def _flatten(table: dict, prefix: str = "") -> dict[str, object]:
-    out = {}
-    for key, value in table.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(_flatten(value, f"{name}."))
-        elif name not in _IGNORED:
-            out[name] = value
-    return out
+def _flatten(table: dict) -> dict[str, object]:
+    return {k: v for k, v in dotted_items(table) if k not in _IGNORED}
 
 
 def labels_by_difference(configs: list[dict[str, object]]) -> list[str]:

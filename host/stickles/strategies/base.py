@@ -21,6 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import StickleError
+from ..ga import wrap_phases
 from ..store import Checkpoint
 
 
@@ -38,24 +39,11 @@ class Strategy(Protocol):
     def restore(self, checkpoint: Checkpoint) -> Any: ...
 
 
-def checked_fitness(fitness: np.ndarray, n: int) -> np.ndarray:
-    """fitness as float64 (n,), refusing another shape, NaN or infinity."""
-    f = np.asarray(fitness, dtype=np.float64)
-    if f.shape != (n,):
-        raise StickleError(
-            f"fitness must have shape ({n},) for this population, got {f.shape}"
-        )
-    if not np.isfinite(f).all():
-        raise StickleError("fitness contains NaN or infinity")
-    return f
-
-
 def to_genomes(x: np.ndarray, n_dof: int, ns: int) -> np.ndarray:
     """Search points (population, n_dof * ns * 2) as genomes (population,
     n_dof, ns, 2), phases wrapped into [0, 1) (the controller is periodic)."""
     g = np.array(x, dtype=np.float64).reshape(-1, n_dof, ns, 2)
-    phase = np.mod(g[..., 1], 1.0)
-    g[..., 1] = np.where(phase < 1.0, phase, 0.0)  # mod may round up to 1
+    wrap_phases(g[..., 1])
     return g
 
 
@@ -72,15 +60,9 @@ def json_array(d: dict) -> np.ndarray:
 
 
 def generator_state(rng: np.random.Generator) -> dict:
-    """A generator's state as a JSON-able dict."""
+    """A generator's state as a JSON-able dict (stickles.ga.generator's
+    inverse)."""
     return rng.bit_generator.state
-
-
-def generator(state: dict) -> np.random.Generator:
-    """A generator in the state `generator_state` gave."""
-    bit_generator = getattr(np.random, state["bit_generator"])()
-    bit_generator.state = state
-    return np.random.Generator(bit_generator)
 
 
 def state_of(checkpoint: Checkpoint, name: str, version: int) -> dict:

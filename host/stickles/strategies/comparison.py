@@ -6,17 +6,16 @@ final best (the best score of a run's last generation, as the sweep report
 has it) as the mean over seeds with a 95% Student t interval
 (scipy.stats.t), and for every pair of values Welch's t-test
 (scipy.stats.ttest_ind, unequal variances), its p-values Holm-adjusted over
-all the sweep's pairs and cells together.
+all the sweep's pairs and cells together (stickles.sweep.stats).
 
 Gait of a value's best run (the highest final best over all its runs): its
 last generation's best stickle re-simulated with recording on, the share of
-ground contacts (vertex-frames in contact) made by the hands (the lower arms'
-ends), the knees (the upper legs' ends), the feet (the lower legs' ends) and
-the rest, and the pelvis's movement each frame (median and maximum, mm).
+ground contacts (vertex-frames in contact) made by the hands, the knees and
+the feet (the vertex groups of stickles.sweep.gait) and the rest, and the
+pelvis's movement each frame (median and maximum, mm).
 """
 
 import itertools
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,15 +27,13 @@ from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
 from ..store import open_store
+from ..sweep.gait import group_masks
 from ..sweep.report import done_runs
 from ..sweep.spec import cell_label
+from ..sweep.stats import holm, mean_interval
 from ..sweep.store import one_sweep
 
-GROUPS = {  # vertex names by body part
-    "hands": ("left_lower_arm.end", "right_lower_arm.end"),
-    "knees": ("left_upper_leg.end", "right_upper_leg.end"),
-    "feet": ("left_lower_leg.end", "right_lower_leg.end"),
-}
+GROUPS = ("hands", "knees", "feet")  # body parts of stickles.sweep.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
 
 
@@ -62,30 +59,29 @@ class Test:
     p_holm: float
 
 
-def summary(finals: Sequence[float], level: float = 0.95) -> Summary:
-    """Mean and Student t interval (none for one value) of final bests."""
-    v = np.asarray(finals, dtype=np.float64)
-    mean = float(v.mean())
-    if v.size < 2:
-        return Summary(tuple(v), mean, None, None)
-    low, high = stats.t.interval(level, v.size - 1, loc=mean, scale=stats.sem(v))
-    return Summary(tuple(float(x) for x in v), mean, float(low), float(high))
+@dataclass(frozen=True)
+class Comparison:
+    """A sweep's values of one axis compared: `cells` maps a cell label to
+    {value: Summary}; `tests` every Welch test; `runs` the finished runs."""
+
+    record: Any
+    axis: str
+    values: tuple
+    cells: dict[str, dict[Any, Summary]]
+    tests: list[Test]
+    runs: list
 
 
-def holm(p: Sequence[float]) -> np.ndarray:
-    """Holm's step-down adjustment of p-values (m,), in their order."""
-    p = np.asarray(p, dtype=np.float64)
-    order = np.argsort(p, kind="stable")
-    scaled = (p.size - np.arange(p.size)) * p[order]
-    out = np.empty(p.size)
-    out[order] = np.minimum(1.0, np.maximum.accumulate(scaled))
-    return out
+def _summary(finals: list[float]) -> Summary:
+    mean, low, high = mean_interval(finals)
+    return Summary(tuple(finals), mean, low, high)
 
 
-def compare(db: str | Path, axis: str = "strategy", name: str | None = None):
-    """(record, values, {cell label: {value: Summary}}, tests, runs) of the
-    sweep in `db`; every pair of the axis's values is tested in every cell
-    where both have two or more runs."""
+def compare(
+    db: str | Path, axis: str = "strategy", name: str | None = None
+) -> Comparison:
+    """The comparison of the sweep in `db`: every pair of the axis's values
+    is tested in every cell where both have two or more runs."""
     with open_store(db) as store:
         record = one_sweep(store, name)
         runs = done_runs(store, record.sweep_id)
@@ -102,7 +98,7 @@ def compare(db: str | Path, axis: str = "strategy", name: str | None = None):
         table.setdefault(cell_label(rest), {}).setdefault(r.cell[axis], []).append(
             float(r.stats[-1, 0])
         )
-    cells = {c: {v: summary(f) for v, f in by.items()} for c, by in table.items()}
+    cells = {c: {v: _summary(f) for v, f in by.items()} for c, by in table.items()}
     raw = []
     for cell, by in table.items():
         for a, b in itertools.combinations(values, 2):
@@ -112,7 +108,7 @@ def compare(db: str | Path, axis: str = "strategy", name: str | None = None):
                 raw.append((cell, a, b, diff, float(p)))
     adjusted = holm([t[4] for t in raw]) if raw else []
     tests = [Test(*t, float(q)) for t, q in zip(raw, adjusted, strict=True)]
-    return record, values, cells, tests, runs
+    return Comparison(record, axis, values, cells, tests, runs)
 
 
 def gait(setup: Setup, genome: np.ndarray) -> dict[str, float]:
@@ -122,12 +118,12 @@ def gait(setup: Setup, genome: np.ndarray) -> dict[str, float]:
     ev = evaluate(genome[None], setup.body, setup.world, exp.engine, exp.precision,
                   record=(0,))
     contacts, vertices = ev.contacts[0], ev.vertices[0]
-    names = setup.body.vertex_names
+    masks = group_masks(setup.body)
     total = max(int(contacts.sum()), 1)
     out = {"fitness": float(ev.fitness[0])}
     grouped = 0
-    for group, members in GROUPS.items():
-        n = int(contacts[:, [names.index(m) for m in members]].sum())
+    for group in GROUPS:
+        n = int(contacts[:, masks[group]].sum())
         out[group] = n / total
         grouped += n
     out["other"] = (int(contacts.sum()) - grouped) / total
@@ -137,13 +133,13 @@ def gait(setup: Setup, genome: np.ndarray) -> dict[str, float]:
     return out
 
 
-def best_runs(db: str | Path, runs, axis: str, values) -> dict[Any, dict]:
+def best_runs(db: str | Path, c: Comparison) -> dict[Any, dict]:
     """Per value: its best run's id, cell, seed, final best, config and the
     gait of its last generation's best stickle."""
     out = {}
     with open_store(db) as store:
-        for value in values:
-            mine = [r for r in runs if r.cell[axis] == value]
+        for value in c.values:
+            mine = [r for r in c.runs if r.cell[c.axis] == value]
             if not mine:
                 continue
             best = max(mine, key=lambda r: r.stats[-1, 0])
@@ -171,9 +167,12 @@ def _ci(s: Summary | None) -> str:
     return f"{s.mean:.3f} [{s.low:.3f}, {s.high:.3f}]"
 
 
-def markdown(db: str | Path, axis: str = "strategy", name: str | None = None) -> str:
-    """The comparison as Markdown tables: final bests, tests, gaits."""
-    record, values, cells, tests, runs = compare(db, axis, name)
+def markdown(c: Comparison, best: dict[Any, dict]) -> str:
+    """The comparison and the best runs (`best_runs`) as Markdown tables:
+    final bests, tests, gaits."""
+    record, axis, values, cells, tests, runs = (
+        c.record, c.axis, c.values, c.cells, c.tests, c.runs
+    )
     lines = [
         f"Final best (m in +x), mean over seeds [95% t-interval], "
         f"{len(runs)} runs of sweep `{record.name}`:",
@@ -205,7 +204,7 @@ def markdown(db: str | Path, axis: str = "strategy", name: str | None = None) ->
         "pelvis median (mm) | pelvis max (mm) |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for value, b in best_runs(db, runs, axis, values).items():
+    for value, b in best.items():
         g = b["gait"]
         rest = cell_label({k: v for k, v in b["cell"].items() if k != axis})
         lines.append(
@@ -220,18 +219,18 @@ def markdown(db: str | Path, axis: str = "strategy", name: str | None = None) ->
 
 
 def replay_best(
-    db: str | Path, folder: str | Path, axis: str = "strategy", console=None
+    best: dict[Any, dict], folder: str | Path, console=None
 ) -> list[Path]:
     """Run each value's best run alone from its stored configuration into
     FOLDER/best-VALUE (a sweep keeps no populations; a lone run gives the
     sweep's bits), check that its last best equals the sweep's, and replay
-    that generation's best stickle into FOLDER/best-VALUE/replay.html."""
+    that generation's best stickle into FOLDER/best-VALUE/replay.html.
+    best: `best_runs`."""
     from ..evolve import evolve
     from ..replay.from_run import replay_run
 
-    _, values, _, _, runs = compare(db, axis)
     pages = []
-    for value, b in best_runs(db, runs, axis, values).items():
+    for value, b in best.items():
         run = Path(folder) / f"best-{value}"
         evolve(b["setup"], run, console)
         with open_store(run) as store:

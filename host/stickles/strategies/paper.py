@@ -37,8 +37,7 @@ class PaperStrategy:
 
     def restore(self, checkpoint: Checkpoint) -> GAState:
         cp = checkpoint
-        if "strategy" in cp.rng:  # another strategy's: refused, naming it
-            state_of(cp, self.name, None)
+        state_of(cp, self.name, None)  # another strategy's: refused, naming it
         return GAState.from_state(
             {"population": cp.population, "generation": cp.next_gen, "rng": cp.rng}
         )

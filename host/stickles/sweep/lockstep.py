@@ -124,8 +124,6 @@ def run_shard(
     kernel = build = transfer = ga = 0.0
     launches = 0
     while active := [f for f in flocks if not f.done]:
-        if hasattr(engine, "last_build_seconds"):
-            engine.last_build_seconds = 0.0  # set again only by a new build
         t1 = time.perf_counter()
         fitness = shard_engine.evaluate(active)
         seconds = time.perf_counter() - t1

@@ -155,18 +155,20 @@ def _tables(
         }
         for s in stats
     ]
-    gens = [
-        {
-            "run_id": r.run_id,
-            **r.cell,
-            "seed": r.seed,
-            "gen": g,
-            **dict(zip(STATS, (float(x) for x in r.stats[g]), strict=True)),
-            "best_so_far": float(r.stats[: g + 1, 0].max()),
-        }
-        for r in runs
-        for g in range(len(r.stats))
-    ]
+    gens = []
+    for r in runs:
+        so_far = np.maximum.accumulate(r.stats[:, 0])
+        gens += [
+            {
+                "run_id": r.run_id,
+                **r.cell,
+                "seed": r.seed,
+                "gen": g,
+                **dict(zip(STATS, (float(x) for x in r.stats[g]), strict=True)),
+                "best_so_far": float(so_far[g]),
+            }
+            for g in range(len(r.stats))
+        ]
     return {"cells": cell_rows, "runs": run_rows, "generations": gens}
 
 
@@ -289,7 +291,7 @@ def sweep_report(
         "with a 95% t interval; metres travelled in +x."
     )
     console.print(lead, soft_wrap=True)
-    moved = [s for s in stats if s.resim_fitness != s.stored_best]
+    moved = [s for s in stats if s.resim_fitness != s.values["last_best"]]
     if moved:
         console.print(
             f"[yellow]warning: {len(moved)} runs' final best "

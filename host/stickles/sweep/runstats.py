@@ -53,13 +53,13 @@ def progress_stats(best: np.ndarray) -> dict[str, float]:
 class RunStats:
     """One finished run: its grid cell, seed, and every statistic of RUN_STATS
     (NaN where unknown); resim_fitness is the re-simulated final best's score
-    (equal to the stored one unless the physics changed since the run)."""
+    (equal to the stored one, values["last_best"], unless the physics changed
+    since the run)."""
 
     run_id: str
     cell: dict[str, Any]
     seed: int
     values: dict[str, float]
-    stored_best: float
     resim_fitness: float
 
 
@@ -83,15 +83,12 @@ class _Todo:
         )
 
 
-def _todo(store: Store, run_id: str) -> _Todo:
+def _todo(store: Store, run_id: str, gen: int, cache: dict) -> _Todo:
+    """Generation `gen`'s best of a run, with the run's setup (equal bodies
+    and worlds parsed once through `cache`)."""
     info = store.run(run_id)
-    gen, index = store.db.execute(
-        "SELECT gen, best_index FROM generations WHERE run_id = ?"
-        " ORDER BY gen DESC LIMIT 1",
-        (run_id,),
-    ).fetchone()
-    genome, _ = store.genome(run_id, gen, index)
-    setup = Setup.from_json(info.config, f"{store.path}: run {run_id}")
+    genome, _, _ = store.best_genome(run_id, gen)
+    setup = Setup.from_json(info.config, f"{store.path}: run {run_id}", cache)
     return _Todo(run_id, gen, genome, setup, info.engine, info.precision)
 
 
@@ -134,7 +131,8 @@ def run_stats(
     """Statistics of finished runs (stickles.sweep.report.DoneRun), in the
     order of `runs`. progress: called with the number of runs about to be
     re-simulated."""
-    todo = [_todo(store, r.run_id) for r in runs]
+    cache: dict = {}
+    todo = [_todo(store, r.run_id, len(r.stats) - 1, cache) for r in runs]
     if todo and progress is not None:
         progress(len(todo))
     found = simulate_gaits(todo, device) if todo else {}
@@ -143,7 +141,5 @@ def run_stats(
         fitness, gait = found[r.run_id]
         values = {**progress_stats(r.stats[:, 0]), **gait}
         values = {k: float(values.get(k, np.nan)) for k in RUN_STATS}
-        out.append(
-            RunStats(r.run_id, r.cell, r.seed, values, float(r.stats[-1, 0]), fitness)
-        )
+        out.append(RunStats(r.run_id, r.cell, r.seed, values, fitness))
     return out
