@@ -7,10 +7,12 @@ State` (stickles.engines.base). To test another engine, append a
 engine cannot run here (no OpenCL device, say).
 """
 
+import tempfile
 from collections.abc import Callable
 from typing import Any
 
 import pytest
+from cdp import Browser, find_chromium
 
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
@@ -62,3 +64,16 @@ def small(tmp_path):
     exp.write_text(f"world = '{world}'\nengine = 'numpy'\ngenerations = 3\n"
                    "seed = 2\n[ga]\ninitial_population = 12\ntop_k = 3\n")
     return exp
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Chromium over the DevTools pipe (tests/cdp.py); the test
+    skips without it."""
+    exe = find_chromium()
+    if exe is None:
+        pytest.skip("chromium not installed: apt-get install chromium")
+    with tempfile.TemporaryDirectory() as profile:
+        b = Browser(exe, profile)
+        yield b
+        b.close()

@@ -5,14 +5,18 @@ Everything here is a straightforward float64 recomputation from docs/physics.md
 independently of the engines so that the tests compare two implementations.
 """
 
+import io
 import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
+from rich.console import Console
 
 from stickles.body import Body
+from stickles.cli import main
 from stickles.engines.base import Job, State
 from stickles.numerics import dtype_of
 from stickles.tables import joint_targets
@@ -294,3 +298,32 @@ def fixed_dof(name: str, axis: str = "y", angle: float = 0.0, group="left_leg"):
     """A DOF table held at `angle` degrees (lo = neutral = hi)."""
     return {"name": name, "axis": axis, "lo": angle, "neutral": angle, "hi": angle,
             "group": group}
+
+
+# --------------------------------------------------------------------------
+# The command line
+
+
+def run_cli(capsys, *args) -> tuple[int, str, str]:
+    """(exit status, stdout, stderr) of `stickles ARGS` run in this process."""
+    with pytest.raises(SystemExit) as info:
+        main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return info.value.code, out, err
+
+
+def one_error(code: int, err: str, *needles: str) -> str:
+    """Assert exit status 2 and one `error:` line holding every needle (no
+    traceback); returns the line."""
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+def quiet() -> Console:
+    """A console that prints nowhere (for evolve, sweeps and reports)."""
+    return Console(file=io.StringIO(), width=200)

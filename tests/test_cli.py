@@ -7,31 +7,14 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import one_error, run_cli
 
 from stickles import evolve as driver
 from stickles.body import load_body
-from stickles.cli import main
 from stickles.config import load_experiment
 from stickles.engines import DEFAULT_ENGINE, evaluate
 from stickles.evolve import Run, engine_for
 from stickles.store import Store, open_store
-
-
-def run_cli(capsys, *args: str) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as info:
-        main(list(args))
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
-
-
-def assert_one_error_line(code: int, err: str, *needles: str) -> None:
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("error: ")
-    assert "Traceback" not in err
-    for needle in needles:
-        assert needle in lines[0]
 
 
 @pytest.mark.parametrize("text, args, needles", [
@@ -51,7 +34,7 @@ def test_bad_configs_stop_with_one_red_line_and_status_2(
     path.write_text(text)
     code, _, err = run_cli(capsys, "evolve", "--config", str(path),
                            "--out", str(tmp_path / "run"), *args)
-    assert_one_error_line(code, err, *needles)
+    one_error(code, err, *needles)
     assert not (tmp_path / "run").exists()  # stopped before any work
 
 
@@ -62,7 +45,7 @@ def test_the_installed_command_prints_no_traceback(tmp_path):
         [sys.executable, "-m", "stickles", "evolve", "--config", str(path)],
         capture_output=True, text=True, cwd=tmp_path, timeout=60,
     )
-    assert_one_error_line(proc.returncode, proc.stderr, "key 'top_k'")
+    one_error(proc.returncode, proc.stderr, "key 'top_k'")
     assert proc.stdout == ""
 
 
@@ -72,7 +55,7 @@ def test_missing_run_folders_are_one_line_errors(tmp_path, capsys):
                  ["record", missing, "--generation", "0", "--index", "0",
                   "--out", str(tmp_path / "x.npz")]):
         code, _, err = run_cli(capsys, *args)
-        assert_one_error_line(code, err, "no such run folder")
+        one_error(code, err, "no such run folder")
 
 
 def test_evolve_show_record_end_to_end(tmp_path, capsys, small):
@@ -123,19 +106,19 @@ def test_record_refuses_a_bad_index_or_generation(tmp_path, capsys, small):
     npz = str(tmp_path / "t.npz")
     code, _, err = run_cli(capsys, "record", str(out), "--generation", "0",
                            "--index", "12", "--out", npz)
-    assert_one_error_line(code, err, "stickles 0..11")
+    one_error(code, err, "stickles 0..11")
     code, _, err = run_cli(capsys, "record", str(out), "--generation", "9",
                            "--index", "0", "--out", npz)
-    assert_one_error_line(code, err, "--generation '9'", "0..2")
+    one_error(code, err, "--generation '9'", "0..2")
 
 
 def test_an_existing_run_folder_needs_resume(tmp_path, capsys, small):
     out = str(tmp_path / "run")
     run_cli(capsys, "evolve", "--config", str(small), "--out", out)
     code, _, err = run_cli(capsys, "evolve", "--config", str(small), "--out", out)
-    assert_one_error_line(code, err, "already exists", "--resume")
+    one_error(code, err, "already exists", "--resume")
     code, _, err = run_cli(capsys, "evolve", "--resume", out, "--seed", "3")
-    assert_one_error_line(code, err, "give no other option")
+    one_error(code, err, "give no other option")
 
 
 def test_ctrl_c_then_resume_from_the_command_line(tmp_path, capsys, small,
@@ -212,7 +195,7 @@ def test_show_and_record_read_a_file_holding_many_runs(tmp_path, capsys):
     npz = tmp_path / "r2.npz"
     code, _, err = run_cli(capsys, "record", str(db), "--generation", "1",
                            "--index", "0", "--out", str(npz))
-    assert_one_error_line(code, err, "holds 2 runs")
+    one_error(code, err, "holds 2 runs")
     run_cli(capsys, "record", str(db), "--generation", "1", "--index", "0",
             "--out", str(npz), "--run-id", "r2")
     with np.load(npz) as d:
@@ -225,18 +208,18 @@ def test_verify_command_passes_and_refuses_bad_arguments(capsys):
                            "2", "--body", "stickle", "--world", "torso-locked")
     assert code == 0 and "PASS: 4/4 stickles bit-identical" in out
     code, _, err = run_cli(capsys, "verify", "--n", "0")
-    assert_one_error_line(code, err, "--n must be at least 1")
+    one_error(code, err, "--n must be at least 1")
     code, _, err = run_cli(capsys, "verify", "--precision", "float16", "--n", "2")
-    assert_one_error_line(code, err, "unknown precision 'float16'")
+    one_error(code, err, "unknown precision 'float16'")
     code, _, err = run_cli(capsys, "verify", "--n", "2", "--body", "no-such-body")
-    assert_one_error_line(code, err, "unknown body 'no-such-body'")
+    one_error(code, err, "unknown body 'no-such-body'")
 
 
 def test_device_option_errors_are_one_line(capsys, tmp_path):
     code, _, err = run_cli(capsys, "evolve", "--device", "no-such-device",
                            "--out", str(tmp_path / "r"))
-    assert_one_error_line(code, err, "no OpenCL device matches 'no-such-device'")
+    one_error(code, err, "no OpenCL device matches 'no-such-device'")
     assert not (tmp_path / "r").exists()
     code, _, err = run_cli(capsys, "evolve", "--engine", "numpy", "--device", "0:0",
                            "--out", str(tmp_path / "r"))
-    assert_one_error_line(code, err, "engine 'numpy' takes no device option")
+    one_error(code, err, "engine 'numpy' takes no device option")

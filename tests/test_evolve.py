@@ -1,12 +1,11 @@
 """The driver: runs in a folder, interruption, exact resume."""
 
 import dataclasses
-import io
 import re
 
 import numpy as np
 import pytest
-from rich.console import Console
+from helpers import quiet
 
 from stickles import evolve as driver
 from stickles.config import load_experiment
@@ -21,10 +20,6 @@ def short_setup(seed: int = 1, generations: int = 5):
         "ga.initial_population": 12, "ga.top_k": 3,
     })
     return dataclasses.replace(setup, world=setup.world.with_frames(15))
-
-
-def quiet() -> Console:
-    return Console(file=io.StringIO(), width=200)
 
 
 def contents(folder):

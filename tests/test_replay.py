@@ -4,12 +4,10 @@ import base64
 import io
 import json
 import re
-import tempfile
 import zlib
 
 import numpy as np
 import pytest
-from cdp import Browser, find_chromium
 from PIL import Image
 
 from stickles.body import load_body
@@ -194,17 +192,6 @@ def test_scenes_that_do_not_fit_the_body_are_refused(scenes, worlds, body, tmp_p
 
 
 # ---- the page in a real browser ----
-
-
-@pytest.fixture(scope="module")
-def browser():
-    exe = find_chromium()
-    if exe is None:
-        pytest.skip("chromium not installed: apt-get install chromium")
-    with tempfile.TemporaryDirectory() as profile:
-        b = Browser(exe, profile)
-        yield b
-        b.close()
 
 
 def load(browser, path, fragment=""):

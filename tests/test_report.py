@@ -4,15 +4,13 @@ index.html in a real browser."""
 
 import csv
 import io
-import tempfile
 
 import numpy as np
 import pytest
-from cdp import Browser, find_chromium
+from helpers import run_cli
 from PIL import Image
 from rich.console import Console
 from scipy import stats
-from test_cli import run_cli
 
 from stickles.body import load_body, parse_body
 from stickles.figures.facets import band, facet_figure
@@ -230,17 +228,6 @@ def test_plot_of_a_sweep_is_faceted(sweep_db, capsys, tmp_path):
     assert "12 runs as 4 lines" in out
     with Image.open(png) as im:
         assert im.size[0] > im.size[1]  # two panels side by side
-
-
-@pytest.fixture(scope="module")
-def browser():
-    exe = find_chromium()
-    if exe is None:
-        pytest.skip("chromium not installed: apt-get install chromium")
-    with tempfile.TemporaryDirectory() as profile:
-        b = Browser(exe, profile)
-        yield b
-        b.close()
 
 
 def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):

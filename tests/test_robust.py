@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import one_error, run_cli
 
 from stickles import config, tomlio
 from stickles.cli import main
@@ -23,22 +24,6 @@ from stickles.writelock import WriterLock, lock_path
 
 WORLD = "fps = 60\nduration = {duration}\nrotation = true\n"
 PYTHON = [sys.executable, "-m", "stickles"]
-
-
-def run_cli(capsys, *args: str) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as info:
-        main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
-
-
-def one_error(code: int, err: str, *needles: str) -> str:
-    assert code == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
 
 
 def tree(folder: Path) -> dict[str, str]:

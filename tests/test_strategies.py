@@ -3,16 +3,14 @@ exact checkpoints, resume, budgets, mixed-strategy lockstep, bad options."""
 
 import base64
 import dataclasses
-import io
 import json
 import pickle
 
 import numpy as np
 import pytest
 from cma.utilities.utils import ElapsedWCTime
-from rich.console import Console
+from helpers import quiet, run_cli
 
-from stickles.cli import main
 from stickles.config import load_experiment
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
@@ -36,10 +34,6 @@ def setup_of(strategy: str, seed: int = 1, generations: int = 4, **more):
         "generations": generations, "controller.ns": 2, **SMALL, **more,
     })
     return dataclasses.replace(setup, world=setup.world.with_frames(12))
-
-
-def quiet() -> Console:
-    return Console(file=io.StringIO(), width=200)
 
 
 def scores(genomes: np.ndarray) -> np.ndarray:
@@ -234,13 +228,6 @@ def test_a_shard_fills_with_any_strategys_population():
     table = {"base": {"strategy": "openai-es", "openai_es": {"population": 64}}}
     sweep = parse_sweep(table, "test", "t")
     assert fill_runs(sweep.runs[0]) == 4096 // 64
-
-
-def run_cli(capsys, *args):
-    with pytest.raises(SystemExit) as info:
-        main(list(args))
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
 
 
 @pytest.mark.parametrize(

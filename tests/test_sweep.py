@@ -2,7 +2,6 @@
 after Ctrl-C, a Dask cluster on loopback (a worker killed mid-shard), reports."""
 
 import csv
-import io
 import json
 import os
 import signal
@@ -11,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from rich.console import Console
+from helpers import quiet
 
 from stickles.cli import main
 from stickles.errors import StickleError
@@ -29,10 +28,6 @@ period = 1.0
 gravity = 9.81
 rotation = {rotation}
 """
-
-
-def quiet() -> Console:
-    return Console(file=io.StringIO(), width=200)
 
 
 def run_cli(capsys, *args: str) -> tuple[int, str, str]:

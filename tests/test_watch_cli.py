@@ -4,8 +4,8 @@ import re
 
 import numpy as np
 import pytest
+from helpers import one_error, run_cli
 from PIL import Image
-from test_cli import assert_one_error_line, run_cli
 
 from stickles.config import Setup
 from stickles.figures.runs import labels_by_difference
@@ -53,7 +53,7 @@ def test_replay_gif_and_errors(runs, capsys, tmp_path):
     assert frames == world.frames // 3 + 1
     assert not (runs["b"] / "replay.html").exists()
     code, _, err = run_cli(capsys, "replay", str(runs["b"]), "--generation", "99")
-    assert_one_error_line(code, err, "--generation '99'", "0..2")
+    one_error(code, err, "--generation '99'", "0..2")
     code, _, err = run_cli(capsys, "replay", str(tmp_path / "nowhere"))
     assert code == 2 and "Traceback" not in err
 

@@ -1,5 +1,6 @@
 """The viewer's perspective camera in numpy (viewer.js draws with the same one)."""
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -103,7 +104,7 @@ def label_row(
 def lead_camera(track: np.ndarray, half, f: int, size: tuple[int, int]) -> Camera:
     """The default camera at frame f: looking at track[f] from the distance
     that frames a box of `half` extents about it."""
-    cam = framing((-half[0], half[0], -half[1], half[1]), size)
+    cam = framing((-half[0], half[0], -half[1], half[1]), tuple(size))
     x, y = track[min(f, len(track) - 1)]
     return replace(cam, target=(float(x), float(y), 0.0))
 
@@ -123,10 +124,11 @@ def _fits(cam: Camera, box) -> bool:
     )
 
 
-def framing(box, size: tuple[int, int]) -> Camera:
+@functools.lru_cache(maxsize=16)
+def framing(box: tuple, size: tuple[int, int]) -> Camera:
     """The camera looking at the centre of `box` (x_min, x_max, y_min, y_max)
     from the nearest distance that keeps it (and a stickle's height above it)
-    in the image."""
+    in the image (cached: an animation frames one box at every image)."""
     cam = Camera(((box[0] + box[1]) / 2, (box[2] + box[3]) / 2, 0.0), 1.0, size)
     lo, hi = 0.5, 2000.0
     for _ in range(40):
