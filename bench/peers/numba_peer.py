@@ -58,7 +58,7 @@ def _sincos(x, K, SP, CP):
     return -s, -c
 
 
-@njit(fastmath=False)
+@njit(fastmath=False, inline="always")
 def _target(s, j, n, A, B, S, Ctab, DR, K):
     """The controller's target for DOF j of stickle s at frame n (physics.md §2)."""
     zero, one = K[ZERO], K[ONE]
@@ -190,7 +190,7 @@ def _rotate(M, x, y, z):
     )
 
 
-@njit(fastmath=False)
+@njit(fastmath=False, inline="always")
 def _fall_matrix(hx, hy, delta, H, K, SP, CP):
     """The rotation M of one frame's fall (physics.md §4), row-major (9,)."""
     zero, one = K[ZERO], K[ONE]

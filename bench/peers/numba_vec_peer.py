@@ -22,9 +22,7 @@ from numba_peer import (  # bench/peers/ is on sys.path when this is loaded
     CUSHION,
     DOF_COUNT,
     DOF_FIRST,
-    DT,
     END,
-    GRAVITY,
     HALF,
     HAS_OFFSET,
     HULL_EPS,
@@ -39,6 +37,10 @@ from numba_peer import (  # bench/peers/ is on sys.path when this is loaded
     START,
     WEIGHT,
     ZERO,
+    NumbaEngine,
+    _com_x,
+    _fall_matrix,
+    _target,
     kernel_inputs,
 )
 
@@ -75,18 +77,10 @@ def _sincos(x, K, SP, CP):
 def _pose(s0, L, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, r, sn, cs):
     """Angles th at frame n (the targets at n = 0), their sines and cosines,
     then the offsets r from R, for lanes 0..L-1 (stickles s0..s0+L-1)."""
-    zero, one, lim = K[ZERO], K[ONE], K[LIM]
+    zero, lim = K[ZERO], K[LIM]
     for j in range(AX.shape[0]):
         for la in range(L):
-            F = zero
-            for k in range(S.shape[1]):
-                F = F + A[s0 + la, j, k] * S[n, k]
-                F = F + B[s0 + la, j, k] * Ctab[n, k]
-            F = F if F > -one else -one
-            F = F if F < one else one
-            Fp = F if F > zero else zero
-            Fn = -F if -F > zero else zero
-            tgt = (DR[j, 0] + Fp * DR[j, 1]) - Fn * DR[j, 2]
+            tgt = _target(s0 + la, j, n, A, B, S, Ctab, DR, K)
             d = tgt - th[j, la]
             lv = th[j, la] + lim if d > lim else (th[j, la] - lim if d < -lim else tgt)
             th[j, la] = tgt if n == 0 else lv
@@ -210,22 +204,8 @@ def _topple(L, p, R, r, C, BI, BR, K, SP, CP, u, q, tmp):
     if not anyfall:
         return
     for la in range(L):
-        hx, hy, delta = tmp[3, la], tmp[4, la], q[2, la]
         H = p[2, la] + tmp[2, la]
-        Ls = np.sqrt(delta * delta + H * H)
-        Ls = Ls if Ls > zero else one
-        phi = (np.sqrt(K[GRAVITY] / Ls) * (delta / Ls)) * K[DT]
-        cap = H / Ls
-        phi = phi if phi < cap else cap
-        s, c = _sincos(phi, K, SP, CP)
-        ax, ay = -hy, hx
-        kk = one - c
-        M01 = (ax * ay) * kk
-        M = (
-            c + (ax * ax) * kk, M01, ay * s,
-            M01, c + (ay * ay) * kk, -(ax * s),
-            -(ay * s), ax * s, c,
-        )  # fmt: skip
+        M = _fall_matrix(tmp[3, la], tmp[4, la], q[2, la], H, K, SP, CP)
         f = q[3, la] > zero
         for col in range(3):
             x, y, z = R[0, col, la], R[1, col, la], R[2, col, la]
@@ -261,7 +241,7 @@ def _block(s0, L, nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP
     C = np.zeros((nv, W), dtype=np.bool_)
     th = np.zeros((nd, W), dtype=dt)
     sn, cs = np.empty((nd, W), dtype=dt), np.empty((nd, W), dtype=dt)
-    u, q, tmp = np.empty((2, nv, W), dt), np.empty((4, W), dt), np.empty((12, W), dt)
+    u, q, tmp = np.empty((2, nv, W), dt), np.empty((4, W), dt), np.empty((5, W), dt)
     com0, out = np.zeros(W, dtype=dt), np.empty(W, dtype=dt)
     for i in range(3):
         R[i, i, :] = one
@@ -289,10 +269,7 @@ def _block(s0, L, nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP
                     w[k, v, la] = p[k, la] + r[k, v, la]
         if n == 0 or n == frames:
             for la in range(L):
-                X = zero
-                for bi in range(BI.shape[0]):
-                    st, en = BI[bi, START], BI[bi, END]
-                    X = X + BR[bi, WEIGHT] * (w[0, st, la] + w[0, en, la])
+                X = _com_x(w[0, :, la], BI, BR, K)
                 if n == 0:
                     com0[la] = X
                 out[la] = X - com0[la]
@@ -315,17 +292,10 @@ def rollouts(nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP):
     return out
 
 
-class NumbaVecEngine:
+class NumbaVecEngine(NumbaEngine):
     """The batch-vectorised numba peer behind `evaluate(job)` (fitness only)."""
 
     name = "numba-vec"
-    default_precision = "float64"
-
-    def __init__(self, precision: str | None = None):
-        from stickles.numerics import dtype_of
-
-        self.precision = precision or self.default_precision
-        dtype_of(self.precision)
 
     def evaluate(self, job: Job) -> Evaluation:
         out = rollouts(*kernel_inputs(job, self.precision))

@@ -47,11 +47,13 @@ class Run:
     """One run in a store: its setup, its strategy's state and its generation
     step."""
 
-    def __init__(self, store: Store, run_id: str, setup: Setup, state: Any):
+    def __init__(
+        self, store: Store, run_id: str, setup: Setup, strategy: Any, state: Any
+    ):
         self.store = store
         self.run_id = run_id
         self.setup = setup
-        self.strategy = make_strategy(setup)
+        self.strategy = strategy  # make_strategy(setup)
         self.state = state
         self.keep_populations = True  # False: each generation's best genome only
         self._pending: tuple[np.ndarray, float] | None = None
@@ -75,7 +77,8 @@ class Run:
         store.create_run(
             run_id, name, setup.to_json(), exp.seed, exp.engine, exp.precision, sweep_id
         )
-        return cls(store, run_id, setup, make_strategy(setup).init(exp.seed))
+        strategy = make_strategy(setup)
+        return cls(store, run_id, setup, strategy, strategy.init(exp.seed))
 
     @classmethod
     def open(cls, store: Store, run_id: str | None = None) -> "Run":
@@ -91,7 +94,7 @@ class Run:
                 state = strategy.restore(cp)
             except StickleError as e:
                 raise StickleError(f"{store.path}: run {info.run_id}: {e}") from None
-        return cls(store, info.run_id, setup, state)
+        return cls(store, info.run_id, setup, strategy, state)
 
     @property
     def generation(self) -> int:
