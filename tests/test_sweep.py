@@ -318,13 +318,14 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
 def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):
     from stickles.store import Store
     from stickles.sweep.lockstep import make_shards, run_shard
-    from stickles.sweep.store import write_runs
+    from stickles.sweep.store import write_slice
 
     sweep = load_sweep(files["sweep"])
     [shard] = make_shards(list(sweep.runs[:1]))
     result = run_shard(shard)
+    plans = {sweep.runs[0].run_id: sweep.runs[0]}
     with Store(local_db) as s:
-        assert write_runs(s, sweep.sweep_id, [sweep.runs[0]], result) == 0
+        assert write_slice(s, sweep.sweep_id, plans, result, {}) == []
     assert len(contents(local_db)) == 8
     changed = files["folder"] / "changed.toml"
     changed.write_text(

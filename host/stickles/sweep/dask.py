@@ -1,11 +1,15 @@
 """Shards on a Dask cluster (the `distributed` package, the `sweep` extra).
 
-The client submits every shard as a task; each worker evaluates its shards on
-its own OpenCL device, one at a time, and the results come back to the client
-as they complete, to be written there (workers write nothing). A task is a
-pure function of its shard's spec: a worker lost mid-shard costs that shard's
-time, and the scheduler runs it again on another worker (`RETRIES` more
-covers a task that raises).
+The client submits every shard's first slice as a task (the shard's runs for
+about `ShardSpec.seconds`); each worker evaluates its slices on its own OpenCL
+device, one at a time, and each slice comes back to the client with every
+run's generations and checkpoint, to be written there (workers write
+nothing) before the client submits the shard's next slice from those
+checkpoints. A task's generations are a pure function of its spec: a worker
+lost mid-slice costs that slice's time, and the scheduler runs it again on
+another worker (`RETRIES` more covers a task that raises); a client lost
+costs the slices in flight, as the next `sweep run` continues every run from
+its last written checkpoint.
 
 Workers: `stickles worker --scheduler tcp://HOST:8786 [--device D]`, or
 `dask worker tcp://HOST:8786 --nthreads 1 --preload stickles.sweep.preload`;
@@ -66,36 +70,44 @@ class DaskCluster:
         """Workers connected now."""
         return len(self.client.scheduler_info()["workers"])
 
+    def _submit(self, shard: ShardSpec, part: int):
+        future = self.client.submit(
+            shard_task,
+            shard,
+            retries=RETRIES,
+            key=f"stickles-shard-{shard.shard_id}-{part}",
+        )
+        self.futures[future] = (shard, part)
+        return future
+
     def results(
         self, shards: list[ShardSpec], starting: Callable[[ShardSpec], None]
     ) -> Iterator[ShardResult]:
-        """Submit every shard (`starting(shard)` just before), then yield the
-        results in the order they complete, each let go once the caller has
-        it written. A shard that still fails after its retries ends the sweep
-        with one line."""
+        """Submit every shard's first slice (`starting(shard)` just before),
+        then yield the slices in the order they complete, each let go once
+        the caller has it written, and the shard's next slice submitted. A
+        slice that still fails after its retries ends the sweep with one
+        line."""
         distributed = _distributed()
+        pending = distributed.as_completed(loop=self.client.loop)
         for shard in shards:
             starting(shard)
-            future = self.client.submit(
-                shard_task,
-                shard,
-                retries=RETRIES,
-                key=f"stickles-shard-{shard.shard_id}",
-            )
-            self.futures[future] = shard
-        for future in distributed.as_completed(
-            list(self.futures), loop=self.client.loop
-        ):
+            pending.add(self._submit(shard, 0))
+        for future in pending:
+            shard, part = self.futures[future]
             try:
                 result = future.result()
             except Exception as e:
                 raise StickleError(
-                    f"shard {self.futures[future].shard_id} failed on the cluster: "
+                    f"shard {shard.shard_id} failed on the cluster: "
                     f"{type(e).__name__}: {e}"
                 ) from None
             yield result
             del self.futures[future]  # written: the scheduler may let it go
             future.release()
+            rest = shard.then(result)
+            if rest is not None:
+                pending.add(self._submit(rest, part + 1))
 
     def close(self) -> None:
         """Cancel the shards not yet back (after Ctrl-C or a failure), then

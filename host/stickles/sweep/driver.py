@@ -1,12 +1,23 @@
 """A sweep from start to finish: skip what the results file has done, run the
 rest in shards (here, one after another, or on a Dask cluster), and write
-each run as its shard comes back. Ctrl-C or a failure leaves the finished runs
-written and the started ones 'interrupted'; running the sweep again finishes
-the rest, to the same results."""
+every run's progress as it comes: here at most every `flush_seconds`, on a
+cluster every slice of `slice_seconds` of a shard, each write one
+transaction holding every generation since the last and the checkpoint that
+continues each run. Ctrl-C, a failure or a kill leaves the runs at their
+last written generation ('interrupted'; `sweep status` tells a dead writer's
+'running' ones from live ones); running the sweep again continues each from
+there, to the same results as a sweep never stopped.
+
+Work lost to a kill: here, at most the generations of the one running shard
+told in the last `flush_seconds` (plus the generation then running); on a
+cluster, a lost worker costs its slice (at most `slice_seconds` plus one
+generation of one shard, which the scheduler runs again elsewhere), a lost
+client every slice in flight (as much, for each busy worker).
+"""
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,11 +33,23 @@ from rich.progress import (
 from ..budget import check_memory, setup_work
 from ..errors import StickleError
 from ..outputs import check_store, make_parents
-from ..store import Store
+from ..store import GenerationStats, Store
 from ..writelock import WriterLock
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
-from .spec import Sweep
-from .store import done_ids, mark_interrupted, mark_running, register, write_runs
+from .spec import RunPlan, Sweep
+from .store import (
+    done_ids,
+    mark_interrupted,
+    mark_running,
+    register,
+    resume_points,
+    write_slice,
+)
+
+FLUSH_SECONDS = 1.0  # a local sweep writes its progress at most this often
+SLICE_SECONDS = 10.0  # a cluster's task: this much of a shard, then it returns
+
+OnGeneration = Callable[[str, int, GenerationStats], None]
 
 
 @dataclass(frozen=True)
@@ -36,25 +59,71 @@ class SweepOutcome:
     total: int  # runs in the sweep
     skipped: int  # done before this call
     written: int  # finished and written by this call
-    shards: int  # shards run by this call
+    shards: int  # shards finished by this call
     timings: Timings  # summed over those shards (their wall times too)
-    store_seconds: float  # writing the results file
+    store_seconds: float  # writing the results file (within the shards' wall
+    # time for a local sweep, which writes between generations)
     wall_seconds: float  # this call, start to end
+    resumed: int = 0  # runs continued from a checkpoint
 
 
-def _local(
-    shards: list[ShardSpec], starting: Callable[[ShardSpec], None], progress: Progress
-) -> Iterator[ShardResult]:
-    """The shards one after another in this process, a bar for generations."""
-    bar = progress.add_task("generations", total=None, visible=False)
+class _Writer:
+    """Writes each result that comes back and keeps the tally of the call."""
 
-    def on_generation(finished: int, total: int) -> None:
-        progress.update(bar, completed=finished, total=total, visible=True)
+    def __init__(
+        self,
+        store: Store,
+        sweep: Sweep,
+        plans: dict[str, RunPlan],
+        progress: Progress,
+        on_generation: OnGeneration | None,
+        finished: set[str],
+    ):
+        self.store, self.sweep, self.plans = store, sweep, plans
+        self.progress, self.on_generation = progress, on_generation
+        self.timings, self.store_seconds = Timings(), 0.0
+        self.finished = finished  # the runs this call finished
+        self.walls: dict[str, float] = {}
+        self.shards: dict[str, list] = {}  # id -> [runs left, launches, wall]
+        self.shards_done = 0
+        total = sum(p.setup.experiment.total_generations for p in plans.values())
+        self.gens = progress.add_task("generations", total=total)
+        self.runs_bar = progress.add_task("runs", total=len(plans))
 
-    for shard in shards:
-        starting(shard)
-        progress.update(bar, completed=0, total=None, visible=False)
-        yield run_shard(shard, on_generation)
+    def started(self, shard: ShardSpec, starts: dict) -> None:
+        self.shards[shard.shard_id] = [len(shard.run_ids), 0, 0.0]
+        done = sum(starts[r].next_gen for r in shard.run_ids if r in starts)
+        self.progress.advance(self.gens, done)
+
+    def take(self, result: ShardResult) -> None:
+        t1 = time.perf_counter()
+        share = result.timings.wall / max(1, len(result.runs))
+        for run in result.runs:
+            self.walls[run.run_id] = self.walls.get(run.run_id, 0.0) + share
+        ids = write_slice(
+            self.store, self.sweep.sweep_id, self.plans, result, self.walls
+        )
+        self.store_seconds += time.perf_counter() - t1
+        self.timings += result.timings
+        self.finished.update(ids)
+        self.progress.advance(self.gens, sum(len(r.generations) for r in result.runs))
+        self.progress.advance(self.runs_bar, len(ids))
+        tally = self.shards[result.shard_id]
+        tally[0] -= len(ids)
+        tally[1] += result.launches
+        tally[2] += result.timings.wall
+        if self.on_generation is not None:
+            for run in result.runs:
+                for g in run.generations:
+                    self.on_generation(run.run_id, g.gen, g)
+        if tally[0] == 0:
+            self.shards_done += 1
+            self.progress.console.print(
+                f"shard {result.shard_id}: {tally[1]} launches on "
+                f"{result.device} ({result.worker}, {result.host}) in "
+                f"{tally[2]:.1f} s",
+                soft_wrap=True,
+            )
 
 
 def _check_shards(sweep: Sweep, shard_runs: int | None) -> None:
@@ -74,15 +143,23 @@ def run_sweep(
     scheduler: str | None = None,
     device: str | None = None,
     console: Console | None = None,
+    on_generation: OnGeneration | None = None,
+    flush_seconds: float = FLUSH_SECONDS,
+    slice_seconds: float = SLICE_SECONDS,
 ) -> SweepOutcome:
-    """Run the sweep's unfinished runs into the results file `db`.
+    """Run the sweep's unfinished runs into the results file `db`, each
+    interrupted one from its last written generation.
 
     shard_runs: runs a shard (None: enough for one full launch, and on a
     cluster no more than spreads the runs over every worker). scheduler: a
     Dask scheduler's address (None: run here). device: the OpenCL device of
     a local sweep (a cluster's workers each use their own). One process
     writes a results file at a time: a second is refused at once, naming the
-    first (stickles.writelock).
+    first (stickles.writelock). on_generation(run_id, generation, stats), if
+    given, is called for each generation of each run once it is written
+    (a logger's hook: TensorBoard, W&B, MLflow). flush_seconds: a local
+    sweep's longest wait between writes; slice_seconds: a cluster task's
+    share of a shard (the bounds on the work a kill loses, see the module).
     """
     if shard_runs is not None and shard_runs < 1:
         raise StickleError(f"--shard-runs must be at least 1, got {shard_runs}")
@@ -102,9 +179,11 @@ def run_sweep(
         done = done_ids(store, sweep.sweep_id)
         todo = [p for p in sweep.runs if p.run_id not in done]
         skipped = len(sweep.runs) - len(todo)
+        starts = resume_points(store, [p.run_id for p in todo])
+        resumed = f", {len(starts)} of them resumed" if starts else ""
         console.print(
             f"sweep {spec.name} ({sweep.sweep_id}): {len(sweep.runs)} "
-            f"runs, {skipped} done, {len(todo)} to run into {db}",
+            f"runs, {skipped} done, {len(todo)} to run{resumed} into {db}",
             soft_wrap=True,
         )
         if not todo:
@@ -114,12 +193,6 @@ def run_sweep(
         plans = {p.run_id: p for p in todo}
         started: set[str] = set()
         finished: set[str] = set()
-
-        def starting(shard: ShardSpec) -> None:
-            mark_running(store, sweep.sweep_id, [plans[r] for r in shard.run_ids])
-            started.update(shard.run_ids)
-
-        timings, store_seconds, written, n_shards = Timings(), 0.0, 0, 0
         columns = (
             "[progress.description]{task.description}",
             BarColumn(),
@@ -130,12 +203,23 @@ def run_sweep(
         cluster = None
         try:
             with Progress(*columns, console=console, transient=True) as progress:
-                runs_bar = progress.add_task(
-                    "runs", total=len(sweep.runs), completed=skipped
+                writer = _Writer(
+                    store, sweep, plans, progress, on_generation, finished
                 )
+
+                def starting(shard: ShardSpec) -> None:
+                    runs = [plans[r] for r in shard.run_ids]
+                    mark_running(store, sweep.sweep_id, runs, starts)
+                    started.update(shard.run_ids)
+                    writer.started(shard, starts)
+
                 if scheduler is None:
-                    shards = make_shards(todo, shard_runs, spec.populations, device)
-                    results = _local(shards, starting, progress)
+                    shards = make_shards(
+                        todo, shard_runs, spec.populations, device, starts
+                    )
+                    for shard in shards:
+                        starting(shard)
+                        writer.take(run_shard(shard, writer.take, flush_seconds))
                 else:
                     from .dask import DaskCluster
 
@@ -144,26 +228,11 @@ def run_sweep(
                     if size is None:
                         spread = math.ceil(len(todo) / max(1, cluster.workers()))
                         size = min(fill_runs(todo[0]), spread)
-                    shards = make_shards(todo, size, spec.populations)
-                    results = cluster.results(shards, starting)
-                for result in results:
-                    n_shards += 1
-                    timings += result.timings
-                    t1 = time.perf_counter()
-                    ids = [run.run_id for run in result.runs]
-                    written += write_runs(
-                        store, sweep.sweep_id, [plans[i] for i in ids], result
+                    shards = make_shards(
+                        todo, size, spec.populations, None, starts, slice_seconds
                     )
-                    finished.update(ids)
-                    progress.advance(runs_bar, len(ids))
-                    store_seconds += time.perf_counter() - t1
-                    progress.console.print(
-                        f"shard {result.shard_id}: {len(result.runs)} runs, "
-                        f"{result.launches} launches on {result.device} "
-                        f"({result.worker}, {result.host}) in "
-                        f"{result.timings.wall:.1f} s",
-                        soft_wrap=True,
-                    )
+                    for result in cluster.results(shards, starting):
+                        writer.take(result)
         except BaseException:
             mark_interrupted(store, sorted(started - finished))
             raise
@@ -173,9 +242,10 @@ def run_sweep(
     return SweepOutcome(
         len(sweep.runs),
         skipped,
-        written,
-        n_shards,
-        timings,
-        store_seconds,
+        len(finished),
+        writer.shards_done,
+        writer.timings,
+        writer.store_seconds,
         time.perf_counter() - t0,
+        len(starts),
     )

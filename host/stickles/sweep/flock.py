@@ -8,6 +8,12 @@ numpy calls (`PaperGA.tell_many`), while each run keeps its own generator and
 breeds, bit for bit, the children a lone `stickles evolve` breeds. A run of
 another strategy (CMA-ES, OpenAI-ES) is a `SoloFlock`: the same interface,
 stepped by its strategy's own ask/tell, as `stickles.evolve.Run` steps it.
+
+A flock starts at generation 0 of its runs' seeds or from their checkpoints
+(all at one generation: the checkpoint `stickles.evolve.Run` commits, so a
+sweep resumes what `evolve --resume` left and the other way round), and
+`drain()` hands over the generations told since the last drain, each run's
+with the checkpoint that continues it.
 """
 
 import time
@@ -16,22 +22,26 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Setup
-from ..ga import PaperGA
-from ..store import GenerationStats
+from ..ga import PaperGA, generator
+from ..store import Checkpoint, GenerationStats
+from ..strategies.base import generator_state
 from ..strategies.registry import make_strategy
 from ..tables import check_genomes
 
 
 @dataclass(frozen=True)
 class RunResult:
-    """A finished run: its generations (G of them), the best genome of each,
-    (G, n_dof, ns, 2), and, if the shard kept them, every generation's
-    (genomes (n, n_dof, ns, 2), fitness (n,))."""
+    """Generations of a run told since the last drain (G of them, G >= 0),
+    the best genome of each, (G, n_dof, ns, 2), if the shard kept them every
+    generation's (genomes (n, n_dof, ns, 2), fitness (n,)), and the
+    checkpoint that continues the run after them; done: no generation left."""
 
     run_id: str
     generations: tuple[GenerationStats, ...]
     best_genomes: np.ndarray
     populations: tuple[tuple[np.ndarray, np.ndarray], ...] | None
+    checkpoint: Checkpoint
+    done: bool
 
 
 def flock_key(setup: Setup) -> tuple:
@@ -43,20 +53,32 @@ def flock_key(setup: Setup) -> tuple:
 
 
 class Flock:
-    """Runs of one `flock_key`, at generation 0 of their seeds.
+    """Runs of one `flock_key`, at generation 0 of their seeds, or at their
+    checkpoints (one per run, all of one `next_gen`).
 
     population: (runs, n, n_dof, ns, 2), the generation to evaluate next.
     """
 
-    def __init__(self, run_ids: list[str], setups: list[Setup], keep: bool = False):
+    def __init__(
+        self,
+        run_ids: list[str],
+        setups: list[Setup],
+        keep: bool = False,
+        checkpoints: list[Checkpoint] | None = None,
+    ):
         exp = setups[0].experiment
         self.run_ids = run_ids
         self.setups = setups
         self.strategy = PaperGA(exp.ga, setups[0].body, exp.controller.ns)
-        states = [self.strategy.init(s.experiment.seed) for s in setups]
-        self.population = np.stack([s.population for s in states])
-        self.rngs = [s.rng for s in states]
-        self.generation = 0
+        if checkpoints is None:
+            states = [self.strategy.init(s.experiment.seed) for s in setups]
+            self.population = np.stack([s.population for s in states])
+            self.rngs = [s.rng for s in states]
+            self.generation = 0
+        else:
+            self.population = np.stack([c.population for c in checkpoints])
+            self.rngs = [generator(c.rng) for c in checkpoints]
+            self.generation = checkpoints[0].next_gen
         self.generations = exp.total_generations
         self.keep = keep
         self._stats: list[list[GenerationStats]] = []
@@ -95,22 +117,28 @@ class Flock:
         self.generation += 1
         return host
 
-    def results(self) -> list[RunResult]:
-        """Every run's finished generations, in run order."""
-        best = np.stack(self._best, axis=1)  # (runs, generations, ...)
+    def checkpoints(self) -> list[Checkpoint]:
+        """Each run's checkpoint now, as `stickles.evolve.Run` commits it."""
+        return [
+            Checkpoint(self.generation, self.population[r], generator_state(rng))
+            for r, rng in enumerate(self.rngs)
+        ]
+
+    def drain(self) -> list[RunResult]:
+        """Every run's generations told since the last drain, in run order
+        (forgotten here once handed over)."""
+        runs = len(self.run_ids)
+        best = np.stack(self._best, axis=1) if self._best else [[]] * runs
         out = []
-        for r, run_id in enumerate(self.run_ids):
+        for r, (run_id, cp) in enumerate(
+            zip(self.run_ids, self.checkpoints(), strict=True)
+        ):
             pops = None
             if self.keep:
                 pops = tuple((g[r], f[r]) for g, f in self._kept)
-            out.append(
-                RunResult(
-                    run_id,
-                    tuple(gen[r] for gen in self._stats),
-                    best[r],
-                    pops,
-                )
-            )
+            stats = tuple(gen[r] for gen in self._stats)
+            out.append(RunResult(run_id, stats, best[r], pops, cp, self.done))
+        self._stats, self._best, self._kept = [], [], []
         return out
 
 
@@ -121,19 +149,32 @@ class SoloFlock(Flock):
     population: (1, n, n_dof, ns, 2), the generation to evaluate next.
     """
 
-    def __init__(self, run_id: str, setup: Setup, keep: bool = False):
+    def __init__(
+        self,
+        run_id: str,
+        setup: Setup,
+        keep: bool = False,
+        checkpoint: Checkpoint | None = None,
+    ):
         exp = setup.experiment
         self.run_ids = [run_id]
         self.setups = [setup]
         self.strategy = make_strategy(setup)
-        self.state = self.strategy.init(exp.seed)
-        self.generation = 0
+        if checkpoint is None:
+            self.state = self.strategy.init(exp.seed)
+        else:
+            self.state = self.strategy.restore(checkpoint)
+        self.generation = self.state.generation
         self.generations = exp.total_generations
         self.keep = keep
         self._stats = []
         self._best = []
         self._kept = []
-        self.population = self._ask()
+        if not self.done:
+            self.population = self._ask()
+
+    def checkpoints(self) -> list[Checkpoint]:
+        return [self.strategy.checkpoint(self.state)]
 
     def _ask(self) -> np.ndarray:
         return check_genomes(self.strategy.ask(self.state), self.setups[0].body)[None]

@@ -12,8 +12,14 @@ lone `stickles evolve`, bit for bit. The engine scores every stickle
 independently of the batch it is in, so a run's scores do not depend on its
 shard either.
 
-`run_shard(spec)` is a pure function of its spec (a cluster may run it again
-elsewhere); it writes nothing and returns every run's generations.
+A shard's runs start at generation 0 or at the checkpoints its spec carries
+(a resumed sweep's, or the previous slice's on a cluster), and it may stop
+after `seconds` (a slice: every run's checkpoint comes back with its
+generations, and the next slice continues from there). `run_shard(spec)`
+writes nothing; every generation it returns is a pure function of the spec
+(a cluster may run it again elsewhere), and a `progress` callback receives
+the generations told so far every `every` seconds, each run's with its
+checkpoint, so that its caller can write them as they come.
 """
 
 import dataclasses
@@ -26,6 +32,7 @@ from dataclasses import dataclass
 
 from ..config import Setup
 from ..engines import get_engine
+from ..store import Checkpoint
 from ..strategies.budget import steady_population
 from .flock import Flock, RunResult, SoloFlock, flock_key
 from .packing import ShardEngine
@@ -40,7 +47,10 @@ class ShardSpec:
 
     configs: each run's resolved configuration (`Setup.to_json`), in run_ids
     order. device: the OpenCL device ('P:D' or a name substring; None: the
-    PYOPENCL_CTX variable, else the default device).
+    PYOPENCL_CTX variable, else the default device). checkpoints: where each
+    run starts (None: generation 0; empty: all at generation 0). seconds:
+    stop at the first generation that ends this long after the start (a
+    slice; None: run to the end).
     """
 
     shard_id: str
@@ -50,6 +60,26 @@ class ShardSpec:
     precision: str
     populations: bool = False  # keep every generation's whole population
     device: str | None = None
+    checkpoints: tuple[Checkpoint | None, ...] = ()
+    seconds: float | None = None
+
+    def starts(self) -> tuple[Checkpoint | None, ...]:
+        """Each run's checkpoint, None where it starts at generation 0."""
+        return self.checkpoints or (None,) * len(self.run_ids)
+
+    def then(self, result: "ShardResult") -> "ShardSpec | None":
+        """The slice after `result` (this spec's): its unfinished runs from
+        their checkpoints; None when every run is done."""
+        left = [r for r in result.runs if not r.done]
+        if not left:
+            return None
+        configs = dict(zip(self.run_ids, self.configs, strict=True))
+        return dataclasses.replace(
+            self,
+            run_ids=tuple(r.run_id for r in left),
+            configs=tuple(configs[r.run_id] for r in left),
+            checkpoints=tuple(r.checkpoint for r in left),
+        )
 
 
 @dataclass(frozen=True)
@@ -77,7 +107,8 @@ class Timings:
 
 @dataclass(frozen=True)
 class ShardResult:
-    """What a shard sends back: its runs, where it ran and how long it took."""
+    """What a shard (or a slice of it) sends back: its runs' generations not
+    yet handed to `progress`, where it ran and how long it took."""
 
     shard_id: str
     runs: tuple[RunResult, ...]
@@ -90,62 +121,113 @@ class ShardResult:
 
 def _flocks(spec: ShardSpec) -> list[Flock]:
     """The shard's runs grouped into flocks, in order of their first run (the
-    paper GA's runs by `flock_key`, any other strategy's run alone); equal
-    bodies and worlds are one object (the layout packs each once)."""
+    paper GA's runs by `flock_key` and starting generation, any other
+    strategy's run alone); equal bodies and worlds are one object (the
+    layout packs each once)."""
     cache: dict = {}
-    groups: dict[tuple, tuple[list[str], list[Setup]]] = {}
-    for run_id, text in zip(spec.run_ids, spec.configs, strict=True):
+    groups: dict[tuple, tuple[list[str], list[Setup], list]] = {}
+    for run_id, text, cp in zip(
+        spec.run_ids, spec.configs, spec.starts(), strict=True
+    ):
         setup = Setup.from_json(text, f"shard {spec.shard_id}: run {run_id}", cache)
-        key = flock_key(setup) if setup.experiment.strategy == "paper" else run_id
-        ids, setups = groups.setdefault(key, ([], []))
+        start = 0 if cp is None else cp.next_gen
+        paper = setup.experiment.strategy == "paper"
+        key = (flock_key(setup), start) if paper else run_id
+        ids, setups, cps = groups.setdefault(key, ([], [], []))
         ids.append(run_id)
         setups.append(setup)
+        cps.append(cp)
     return [
-        Flock(ids, setups, spec.populations)
+        Flock(ids, setups, spec.populations, None if cps[0] is None else cps)
         if setups[0].experiment.strategy == "paper"
-        else SoloFlock(ids[0], setups[0], spec.populations)
-        for ids, setups in groups.values()
+        else SoloFlock(ids[0], setups[0], spec.populations, cps[0])
+        for ids, setups, cps in groups.values()
     ]
 
 
-def run_shard(
-    spec: ShardSpec, on_generation: Callable[[int, int], None] | None = None
-) -> ShardResult:
-    """Run a shard's runs in lockstep to their last generation.
+class _Tally:
+    """A shard's time and launches since the last result handed over."""
 
-    on_generation(finished, total), if given, is called after each generation
-    (total: the most generations of any run).
+    def __init__(self, spec: ShardSpec, engine, shard_engine: ShardEngine, t0: float):
+        self.spec, self.engine, self.shard_engine = spec, engine, shard_engine
+        self.device = getattr(engine, "device_name", spec.engine)
+        self.host = socket.gethostname()
+        self.start = t0  # the engine's start counts in the first result
+        self._reset(t0)
+
+    def _reset(self, now: float) -> None:
+        self.mark, self.genes = now, self.shard_engine.genes_seconds
+        self.kernel = self.build = self.transfer = self.ga = 0.0
+        self.launches = 0
+
+    def launch(self, seconds: float, ga: float) -> None:
+        """One engine call of `seconds`, then `ga` seconds of breeding."""
+        in_kernel = getattr(self.engine, "last_kernel_seconds", seconds)
+        built = getattr(self.engine, "last_build_seconds", 0.0)
+        self.kernel, self.build = self.kernel + in_kernel, self.build + built
+        self.transfer += seconds - in_kernel - built
+        self.ga += ga
+        self.launches += 1
+
+    def result(self, flocks: list[Flock]) -> ShardResult:
+        """Every run's generations since the last result (in the spec's
+        order), with the time and launches they took."""
+        by_id = {r.run_id: r for f in flocks for r in f.drain()}
+        now = time.perf_counter()
+        genes = self.shard_engine.genes_seconds - self.genes
+        wall = now - self.mark
+        timings = Timings(wall, self.kernel, self.build, self.transfer, self.ga, genes)
+        runs = tuple(by_id[r] for r in self.spec.run_ids)
+        out = ShardResult(
+            self.spec.shard_id,
+            runs,
+            self.host,
+            self.device,
+            "local",
+            timings,
+            self.launches,
+        )
+        self._reset(now)
+        return out
+
+
+def run_shard(
+    spec: ShardSpec,
+    progress: Callable[[ShardResult], None] | None = None,
+    every: float = 0.0,
+) -> ShardResult:
+    """Run a shard's runs in lockstep to their last generation (or to the end
+    of the slice `spec.seconds`).
+
+    progress(result), if
+    given, receives every run's generations told so far (`Flock.drain`, each
+    run's with its checkpoint) at the first generation that ends `every`
+    seconds after the last call; the returned result holds the rest. Each
+    result's timings and launches are its own (they add up to the shard's).
     """
     t0 = time.perf_counter()
     engine = get_engine(spec.engine, spec.precision, device=spec.device)
     shard_engine = ShardEngine(engine)
+    tally = _Tally(spec, engine, shard_engine, t0)
     flocks = _flocks(spec)
-    total = max(f.generations for f in flocks)
-    kernel = build = transfer = ga = 0.0
     launches = 0
     while active := [f for f in flocks if not f.done]:
+        elapsed = time.perf_counter() - tally.start
+        if spec.seconds is not None and launches and elapsed >= spec.seconds:
+            break
         t1 = time.perf_counter()
         fitness = shard_engine.evaluate(active)
         seconds = time.perf_counter() - t1
-        in_kernel = getattr(engine, "last_kernel_seconds", seconds)
-        built = getattr(engine, "last_build_seconds", 0.0)
-        kernel, build = kernel + in_kernel, build + built
-        transfer += seconds - in_kernel - built
-        launches += 1
         stickles = sum(f.size for f in active)
+        ga = 0.0
         for f, fit in zip(active, fitness, strict=True):
             share = seconds * f.population.shape[1] / stickles
             ga += f.tell(fit, [share] * len(f.run_ids))
-        if on_generation is not None:
-            on_generation(launches, total)
-    by_id = {r.run_id: r for f in flocks for r in f.results()}
-    results = tuple(by_id[r] for r in spec.run_ids)
-    genes = shard_engine.genes_seconds
-    timings = Timings(time.perf_counter() - t0, kernel, build, transfer, ga, genes)
-    device = getattr(engine, "device_name", spec.engine)
-    return ShardResult(
-        spec.shard_id, results, socket.gethostname(), device, "local", timings, launches
-    )
+        tally.launch(seconds, ga)
+        launches += 1
+        if progress is not None and time.perf_counter() - tally.mark >= every:
+            progress(tally.result(flocks))
+    return tally.result(flocks)
 
 
 def fill_runs(plan: RunPlan) -> int:
@@ -161,9 +243,13 @@ def make_shards(
     shard_runs: int | None = None,
     populations: bool = False,
     device: str | None = None,
+    checkpoints: dict[str, Checkpoint] | None = None,
+    seconds: float | None = None,
 ) -> list[ShardSpec]:
     """Shards of at most `shard_runs` runs (None: `fill_runs`), each of one
-    engine and precision, in plan order."""
+    engine and precision, in plan order; a run in `checkpoints` starts at
+    its checkpoint; seconds: each shard's first slice (None: all of it)."""
+    checkpoints = checkpoints or {}
     groups: dict[tuple[str, str], list[RunPlan]] = {}
     for p in plans:
         exp = p.setup.experiment
@@ -184,6 +270,8 @@ def make_shards(
                     precision,
                     populations,
                     device,
+                    tuple(checkpoints.get(i) for i in ids),
+                    seconds,
                 )
             )
     return shards

@@ -2,12 +2,15 @@
 
 The client is the only writer (it holds stickles.writelock's lock). It
 registers the sweep (`sweeps`: id, name, resolved spec), marks the runs it
-starts 'running', and writes the finished runs of each shard (all their
-generations, their best genomes, their `sweep_runs` rows: cell, where each
-ran, timings) in ONE transaction: a run already 'done' is skipped inside that
-transaction, and the generations' primary key refuses a duplicate, so a run
-is never half written nor written twice. A run that `stickles evolve
---resume` left unfinished is written whole again.
+starts 'running', and writes each slice of a shard's progress (every run's
+generations since the last slice, their best genomes, and the checkpoint
+that continues the run; for a run that finished, its `sweep_runs` row: cell,
+where it ran, timings) in ONE transaction: a run already 'done' is skipped
+inside that transaction, and the generations' primary key refuses a
+duplicate, so a run is never written twice and always stands at one of its
+generations with the checkpoint after it. The checkpoint is the one
+`stickles evolve --resume` commits, so a sweep continues a run that
+`evolve --resume` left, and the other way round.
 """
 
 import json
@@ -16,7 +19,7 @@ import sqlite3
 from dataclasses import dataclass
 
 from ..errors import StickleError
-from ..store import Store, now, to_blob
+from ..store import Checkpoint, Store, now, to_blob
 from .flock import RunResult
 from .lockstep import ShardResult
 from .spec import RunPlan, Sweep, SweepSpec
@@ -51,9 +54,27 @@ def done_ids(store: Store, sweep_id: str) -> set[str]:
     return {r[0] for r in rows}
 
 
-def mark_running(store: Store, sweep_id: str, plans: list[RunPlan]) -> None:
-    """The runs as 'running' (created if new), in one transaction."""
+def resume_points(store: Store, run_ids: list[str]) -> dict[str, Checkpoint]:
+    """The checkpoints of those runs that have one (where each continues)."""
+    out = {}
+    for run_id in run_ids:
+        cp = store.checkpoint(run_id)
+        if cp is not None:
+            out[run_id] = cp
+    return out
+
+
+def mark_running(
+    store: Store,
+    sweep_id: str,
+    plans: list[RunPlan],
+    starts: dict[str, Checkpoint] | None = None,
+) -> None:
+    """The runs as 'running' (created if new), in one transaction; a run
+    not in `starts` (its checkpoint) starts afresh, so whatever generations
+    it has go, and a resumed run keeps only those before its checkpoint."""
     stamp, host = now(), socket.gethostname()
+    starts = starts or {}
     with store.transaction() as db:
         for p in plans:
             exp = p.setup.experiment
@@ -76,6 +97,13 @@ def mark_running(store: Store, sweep_id: str, plans: list[RunPlan]) -> None:
                     exp.precision,
                 ),
             )
+            cp = starts.get(p.run_id)
+            db.execute(
+                "DELETE FROM generations WHERE run_id = ? AND gen >= ?",
+                (p.run_id, 0 if cp is None else cp.next_gen),
+            )
+            if cp is None:
+                db.execute("DELETE FROM checkpoints WHERE run_id = ?", (p.run_id,))
 
 
 def mark_interrupted(store: Store, run_ids: list[str]) -> None:
@@ -88,17 +116,26 @@ def mark_interrupted(store: Store, run_ids: list[str]) -> None:
         )
 
 
-def write_runs(
-    store: Store, sweep_id: str, plans: list[RunPlan], shard: ShardResult
-) -> int:
-    """A shard's finished runs (plans: in the order of shard.runs) in ONE
-    transaction; a run the file already has done is skipped. Returns the
-    number written."""
+def write_slice(
+    store: Store,
+    sweep_id: str,
+    plans: dict[str, RunPlan],
+    shard: ShardResult,
+    walls: dict[str, float],
+) -> list[str]:
+    """A shard's generations since its last result, every run's with its
+    checkpoint, in ONE transaction (so a run's file state is always one of
+    its generations and the checkpoint after it); a run that the result
+    finishes becomes 'done' with its `sweep_runs` row, and a run the file
+    already has done is left as it is. walls: each run's wall seconds so
+    far. Returns the ids of the runs finished."""
+    finished = []
     with store.transaction() as db:
-        return sum(
-            _write_run(db, sweep_id, plan, run, shard)
-            for plan, run in zip(plans, shard.runs, strict=True)
-        )
+        for run in shard.runs:
+            plan = plans[run.run_id]
+            if _write_run(db, sweep_id, plan, run, shard, walls.get(run.run_id, 0.0)):
+                finished.append(run.run_id)
+    return finished
 
 
 def _write_run(
@@ -107,44 +144,16 @@ def _write_run(
     plan: RunPlan,
     run: RunResult,
     shard: ShardResult,
+    wall: float,
 ) -> bool:
-    """One finished run inside the caller's transaction; False (and nothing
-    written) if the file already has it done."""
-    exp = plan.setup.experiment
-    kernel = sum(g.eval_seconds for g in run.generations)
-    host = sum(g.host_seconds for g in run.generations)
-    stamp = now()
+    """One run's new generations inside the caller's transaction; True if
+    this finished it (False, and nothing written, if the file has it done)."""
     row = db.execute(
         "SELECT status FROM runs WHERE run_id = ?", (plan.run_id,)
     ).fetchone()
     if row is not None and row[0] == "done":
         return False
-    # generations that `evolve --resume` committed before it stopped
-    db.execute("DELETE FROM generations WHERE run_id = ?", (plan.run_id,))
-    db.execute("DELETE FROM checkpoints WHERE run_id = ?", (plan.run_id,))
-    db.execute(
-        "INSERT INTO runs (run_id, sweep_id, name, config, seed, status, created,"
-        " updated, host, engine, precision, kernel_seconds, host_seconds)"
-        " VALUES (?, ?, ?, ?, ?, 'done', ?, ?, ?, ?, ?, ?, ?)"
-        " ON CONFLICT (run_id) DO UPDATE SET status = 'done',"
-        " updated = excluded.updated, host = excluded.host,"
-        " kernel_seconds = excluded.kernel_seconds,"
-        " host_seconds = excluded.host_seconds",
-        (
-            plan.run_id,
-            sweep_id,
-            plan.name,
-            plan.setup.to_json(),
-            plan.seed,
-            stamp,
-            stamp,
-            shard.host,
-            exp.engine,
-            exp.precision,
-            kernel,
-            host,
-        ),
-    )
+    stamp = now()
     db.executemany(
         "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
         " best_index, eval_seconds, host_seconds)"
@@ -182,6 +191,26 @@ def _write_run(
                 )
             ],
         )
+    status = "done" if run.done else "running"
+    db.execute(
+        "UPDATE runs SET status = ?, updated = ?, host = ?,"
+        " kernel_seconds = (SELECT total(eval_seconds) FROM generations"
+        "  WHERE run_id = ?),"
+        " host_seconds = (SELECT total(host_seconds) FROM generations"
+        "  WHERE run_id = ?) WHERE run_id = ?",
+        (status, stamp, shard.host, plan.run_id, plan.run_id, plan.run_id),
+    )
+    if not run.done:
+        cp = run.checkpoint
+        db.execute(
+            "INSERT INTO checkpoints (run_id, next_gen, shape, population, rng)"
+            " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id) DO UPDATE SET"
+            " next_gen = excluded.next_gen, shape = excluded.shape,"
+            " population = excluded.population, rng = excluded.rng",
+            (plan.run_id, cp.next_gen, *to_blob(cp.population), json.dumps(cp.rng)),
+        )
+        return False
+    db.execute("DELETE FROM checkpoints WHERE run_id = ?", (plan.run_id,))
     db.execute(
         "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
         " shard_id, shard_runs, wall_seconds, finished)"
@@ -194,7 +223,7 @@ def _write_run(
             shard.device,
             shard.shard_id,
             len(shard.runs),
-            shard.timings.wall / len(shard.runs),
+            wall,
             stamp,
         ),
     )
