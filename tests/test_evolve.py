@@ -41,11 +41,11 @@ class Stop(Exception):
 
 
 def interrupt_after(gen: int, exc: type[BaseException] = KeyboardInterrupt):
-    def callback(stats):
-        if stats.gen == gen:
+    def on_generation(run_id, g, stats):
+        if g == gen:
             raise exc
 
-    return callback
+    return on_generation
 
 
 def test_a_run_folder_holds_the_db_and_the_plot(tmp_path):
@@ -69,7 +69,7 @@ def test_resume_after_ctrl_c_equals_the_uninterrupted_run(tmp_path, k):
     whole = evolve(short_setup(), tmp_path / "whole", quiet())
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
-        evolve(short_setup(), cut, quiet(), callback=interrupt_after(k))
+        evolve(short_setup(), cut, quiet(), on_generation=interrupt_after(k))
     status, _, stats, *_ = contents(cut)
     assert status == "interrupted" and len(stats) == k + 1
     assert (cut / "best-by-generation.png").is_file()
@@ -81,9 +81,11 @@ def test_resume_survives_two_interruptions_and_any_failure(tmp_path):
     whole = evolve(short_setup(seed=4), tmp_path / "whole", quiet())
     cut = tmp_path / "cut"
     with pytest.raises(Stop):
-        evolve(short_setup(seed=4), cut, quiet(), callback=interrupt_after(0, Stop))
+        evolve(
+            short_setup(seed=4), cut, quiet(), on_generation=interrupt_after(0, Stop)
+        )
     with pytest.raises(KeyboardInterrupt):
-        resume(cut, quiet(), callback=interrupt_after(3))
+        resume(cut, quiet(), on_generation=interrupt_after(3))
     resume(cut, quiet())
     assert contents(cut) == contents(whole)
 

@@ -165,13 +165,13 @@ def contents(folder):
 def test_resume_after_ctrl_c_equals_the_uninterrupted_run(tmp_path, name):
     whole = evolve(setup_of(name), tmp_path / "whole", quiet())
 
-    def stop(stats):
-        if stats.gen == 1:
+    def stop(run_id, gen, stats):
+        if gen == 1:
             raise KeyboardInterrupt
 
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
-        evolve(setup_of(name), cut, quiet(), callback=stop)
+        evolve(setup_of(name), cut, quiet(), on_generation=stop)
     assert len(contents(cut)[1]) == 2
     resume(cut, quiet())
     assert contents(cut) == contents(whole)

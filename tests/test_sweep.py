@@ -5,6 +5,8 @@ import csv
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -14,7 +16,7 @@ from helpers import quiet
 
 from stickles.cli import main
 from stickles.errors import StickleError
-from stickles.evolve import write_plot
+from stickles.evolve import resume, write_plot
 from stickles.store import open_store
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
@@ -315,6 +317,76 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
     assert contents(db) == contents(local_db)
 
 
+KILLER = """
+import os, signal, sys
+from stickles.sweep.driver import run_sweep
+from stickles.sweep.spec import load_sweep
+
+def kill(run_id, gen, stats):
+    if gen == {gen}:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+run_sweep(load_sweep(sys.argv[1]), sys.argv[2], console=None, on_generation=kill,
+          flush_seconds=0.0, **{options})
+"""
+
+
+def kill_mid_sweep(sweep, db, gen: int, **options) -> None:
+    """`run_sweep` in another process, SIGKILLed by itself as soon as a run's
+    generation `gen` is written."""
+    script = KILLER.format(gen=gen, options=options)
+    proc = subprocess.run(
+        [sys.executable, "-c", script, str(sweep), str(db)], capture_output=True
+    )
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.decode()[-2000:]
+
+
+def test_a_killed_sweep_resumes_each_run_from_its_checkpoint(
+    files, local_db, tmp_path
+):
+    """SIGKILL after generation 1 of the first run is written: its shard's
+    runs stay at generation 1 with their checkpoints ('running' in the file),
+    and the next call continues them from there, to the same bits."""
+    db = tmp_path / "killed.db"
+    kill_mid_sweep(files["sweep"], db, 1)
+    with open_store(db) as s:
+        runs = s.runs()
+        assert {r.status for r in runs} == {"running"}
+        assert {len(s.generations(r.run_id)) for r in runs} == {2}
+        assert {s.checkpoint(r.run_id).next_gen for r in runs} == {2}
+    resumed = []
+    out = run_sweep(
+        load_sweep(files["sweep"]),
+        db,
+        console=quiet(),
+        on_generation=lambda run_id, gen, stats: resumed.append(gen),
+    )
+    assert (out.written, out.resumed) == (8, 8)
+    assert resumed == [2] * 8  # no generation computed twice but the one killed
+    assert contents(db) == contents(local_db)
+    with open_store(db) as s:
+        assert s.db.execute("SELECT count(*) FROM checkpoints").fetchone() == (0,)
+
+
+def test_a_sweep_continues_a_run_that_evolve_resume_left(files, local_db, tmp_path):
+    """A sweep's run stopped (by a kill) and continued one generation by
+    `evolve --resume`, then the sweep finishes it: the same bits."""
+    db = tmp_path / "mixed.db"
+    kill_mid_sweep(files["sweep"], db, 0, shard_runs=3)
+    with open_store(db) as s:
+        first = s.runs()[0].run_id
+
+    def stop(run_id, gen, stats):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        resume(db, quiet(), on_generation=stop, run_id=first)
+    with open_store(db) as s:
+        assert len(s.generations(first)) == 2
+    run_sweep(load_sweep(files["sweep"]), db, console=quiet())
+    assert contents(db) == contents(local_db)
+
+
 def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):
     from stickles.store import Store
     from stickles.sweep.lockstep import make_shards, run_shard
@@ -473,15 +545,22 @@ def cluster():
 
 
 def test_a_cluster_sweep_equals_the_local_one(files, local_db, cluster, tmp_path):
+    """Slices of one generation: each shard continues from the checkpoints
+    its last slice sent back, written as each comes."""
     db = tmp_path / "cluster.db"
+    written = []
     out = run_sweep(
         load_sweep(files["sweep"]),
         db,
         shard_runs=2,
         scheduler=cluster.scheduler_address,
         console=quiet(),
+        on_generation=lambda run_id, gen, stats: written.append((run_id, gen)),
+        slice_seconds=0.0,
     )
     assert (out.written, out.shards) == (8, 4)
+    assert sorted(written) == sorted({(r, g) for r, g in written})  # each once
+    assert len(written) == 8 * 3
     assert contents(db) == contents(local_db)
     with open_store(db) as s:
         workers = {w for (w,) in s.db.execute("SELECT worker FROM sweep_runs")}
@@ -536,6 +615,33 @@ def test_a_worker_killed_mid_shard_costs_no_run(
     )
     thread.join(timeout=5)
     assert killed and out.written == 8 and out.shards == 3
+    assert contents(db) == contents(local_db)
+
+
+def test_a_killed_client_loses_only_the_slices_in_flight(
+    files, local_db, cluster, tmp_path
+):
+    db = tmp_path / "client.db"
+    kill_mid_sweep(
+        files["sweep"],
+        db,
+        1,
+        shard_runs=2,
+        scheduler=cluster.scheduler_address,
+        slice_seconds=0.0,
+    )
+    with open_store(db) as s:
+        gens = [len(s.generations(r.run_id)) for r in s.runs()]
+    assert 2 in gens and max(gens) <= 3
+    redone = []
+    run_sweep(
+        load_sweep(files["sweep"]),
+        db,
+        scheduler=cluster.scheduler_address,
+        console=quiet(),
+        on_generation=lambda run_id, gen, stats: redone.append(gen),
+    )
+    assert len(redone) == 8 * 3 - sum(gens)
     assert contents(db) == contents(local_db)
 
 

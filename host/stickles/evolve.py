@@ -12,7 +12,6 @@ that with one engine, a progress bar and a line per generation.
 import dataclasses
 import time
 import uuid
-from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -30,6 +29,7 @@ from .outputs import FIGURE, check_file, check_folder, check_store
 from .store import (
     DB_NAME,
     GenerationStats,
+    OnGeneration,
     Store,
     open_store,
     store_path,
@@ -219,7 +219,7 @@ def _drive(
     engine: Any,
     plot: Path | None,
     console: Console,
-    callback: Callable[[GenerationStats], None] | None,
+    on_generation: OnGeneration | None,
 ) -> None:
     """Evaluate, tell, repeat until done; the run is 'interrupted' if anything
     (Ctrl-C included) stops it early, with its finished generations kept.
@@ -249,8 +249,8 @@ def _drive(
                 line = _summary(stats, exp.total_generations, built)
                 progress.console.print(line, soft_wrap=True)
                 progress.advance(task)
-                if callback is not None:
-                    callback(stats)
+                if on_generation is not None:
+                    on_generation(run.run_id, stats.gen, stats)
     except BaseException:
         store.set_status(run.run_id, "interrupted")
         if plot is not None:
@@ -295,15 +295,17 @@ def evolve(
     setup: Setup,
     out: str | Path | None = None,
     console: Console | None = None,
-    callback: Callable[[GenerationStats], None] | None = None,
+    on_generation: OnGeneration | None = None,
     device: str | None = None,
 ) -> Path:
     """Run an experiment into a new folder (default runs/<default_name>).
 
     An existing non-empty folder is refused (`RunFolderExists`; resume it
     instead), and so is a folder another process is writing. console: where
-    the progress bar and a line per generation go (None: nowhere). callback,
-    if given, is called with each committed generation's statistics. Returns
+    the progress bar and a line per generation go (None: nowhere).
+    on_generation(run_id, generation, stats), if given, is called once each
+    generation is committed (a logger's hook: TensorBoard, W&B, MLflow;
+    docs/results.md has an example; what it raises stops the run, resumable). Returns
     the run folder, holding run.db and best-by-generation.png.
     """
     console = console or Console(quiet=True)
@@ -328,14 +330,14 @@ def evolve(
                 f"({exp.precision})",
                 soft_wrap=True,
             )
-            _drive(run, engine, folder / PLOT_NAME, console, callback)
+            _drive(run, engine, folder / PLOT_NAME, console, on_generation)
     return folder
 
 
 def resume(
     folder: str | Path,
     console: Console | None = None,
-    callback: Callable[[GenerationStats], None] | None = None,
+    on_generation: OnGeneration | None = None,
     device: str | None = None,
     run_id: str | None = None,
 ) -> Path:
@@ -346,7 +348,7 @@ def resume(
     names the run in a file holding several, a sweep's runs included (a
     sweep's run keeps no populations unless its sweep does, and gets its
     sweep_runs row when it finishes). A run folder's plot is redrawn.
-    console: as for `evolve`.
+    console, on_generation: as for `evolve`.
     """
     console = console or Console(quiet=True)
     db = store_path(folder)
@@ -366,7 +368,7 @@ def resume(
             )
             return Path(folder)
         with open_store(db, write=True) as store:
-            _resume(store, done.run_id, plot, console, callback, device)
+            _resume(store, done.run_id, plot, console, on_generation, device)
     return Path(folder)
 
 
@@ -375,7 +377,7 @@ def _resume(
     run_id: str,
     plot: Path | None,
     console: Console,
-    callback: Callable[[GenerationStats], None] | None,
+    on_generation: OnGeneration | None,
     device: str | None,
 ) -> None:
     """The unfinished run `run_id` of `store` (open for writing) to its end."""
@@ -393,6 +395,6 @@ def _resume(
         soft_wrap=True,
     )
     t0 = time.perf_counter()
-    _drive(run, engine, plot, console, callback)
+    _drive(run, engine, plot, console, on_generation)
     if info.sweep_id is not None:
         finish_sweep_run(store, run.run_id, exp.engine, time.perf_counter() - t0)

@@ -26,7 +26,7 @@ import os
 import socket
 import sqlite3
 import urllib.parse
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -235,6 +235,11 @@ class GenerationStats:
             cls(gen, best, mean, med, worst, index, float(e), float(h))
             for best, mean, med, worst, index, e, h in columns
         ]
+
+
+# a logger's hook, called with (run id, generation, its statistics) once a
+# generation is in the store (stickles.evolve, stickles.sweep.driver)
+OnGeneration = Callable[[str, int, GenerationStats], None]
 
 
 @dataclass(frozen=True)

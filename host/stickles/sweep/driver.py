@@ -17,7 +17,6 @@ client every slice in flight (as much, for each busy worker).
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +32,7 @@ from rich.progress import (
 from ..budget import check_memory, setup_work
 from ..errors import StickleError
 from ..outputs import check_store, make_parents
-from ..store import GenerationStats, Store
+from ..store import OnGeneration, Store
 from ..writelock import WriterLock
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import RunPlan, Sweep
@@ -48,8 +47,6 @@ from .store import (
 
 FLUSH_SECONDS = 1.0  # a local sweep writes its progress at most this often
 SLICE_SECONDS = 10.0  # a cluster's task: this much of a shard, then it returns
-
-OnGeneration = Callable[[str, int, GenerationStats], None]
 
 
 @dataclass(frozen=True)
