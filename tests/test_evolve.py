@@ -2,6 +2,7 @@
 
 import dataclasses
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -174,3 +175,23 @@ def test_runs_step_in_lockstep_with_one_engine_call(tmp_path):
         with open_store(alone) as st:
             solo = st.generations(st.run().run_id)
         assert [g.best for g in gens] == [g.best for g in solo]
+
+
+def test_the_readme_logger_example_runs_and_sees_every_stored_generation(
+    tmp_path, monkeypatch, capsys
+):
+    """The README's on_generation example, as written, in a scratch folder:
+    one line per generation, with the best the store holds."""
+    text = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    blocks = [b.split("```")[0] for b in text.split("```python\n")[1:]]
+    [example] = [b for b in blocks if "on_generation=log" in b]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(example, "README.md", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    with open_store(tmp_path / "runs" / "logged") as store:
+        run = store.run()
+        want = [
+            f"{run.run_id[:8]} generation {g.gen}: best {g.best:.3f} m"
+            for g in store.generations(run.run_id)
+        ]
+    assert lines == want and len(want) == 2
