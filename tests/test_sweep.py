@@ -22,6 +22,7 @@ from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
 from stickles.sweep.stats import holm, mean_interval
+from stickles.writelock import WriterLock, live_holder
 
 WORLD = """fps = 60
 duration = 0.25
@@ -342,7 +343,7 @@ def kill_mid_sweep(sweep, db, gen: int, **options) -> None:
 
 
 def test_a_killed_sweep_resumes_each_run_from_its_checkpoint(
-    files, local_db, tmp_path
+    files, local_db, tmp_path, capsys
 ):
     """SIGKILL after generation 1 of the first run is written: its shard's
     runs stay at generation 1 with their checkpoints ('running' in the file),
@@ -354,6 +355,24 @@ def test_a_killed_sweep_resumes_each_run_from_its_checkpoint(
         assert {r.status for r in runs} == {"running"}
         assert {len(s.generations(r.run_id)) for r in runs} == {2}
         assert {s.checkpoint(r.run_id).next_gen for r in runs} == {2}
+    # the writer is dead: its 'running' runs are interrupted, and say how
+    # to resume them
+    code, out, _ = run_cli(capsys, "sweep", "status", str(db), "--json")
+    [sweep] = json.loads(out)["sweeps"]
+    assert sweep["runs"] == {
+        "total": 8, "done": 0, "running": 0, "interrupted": 8, "left": 8
+    }
+    assert sweep["interrupted"] == sorted(r.run_id for r in runs)
+    assert sweep["resume"] == f"stickles sweep run tiny --db {db}"
+    assert sweep["generations"] == {"done": 16, "total": 24}
+    assert sweep["eta_seconds"] is None and sweep["rate"]["generations_per_s"] > 0
+    code, out, _ = run_cli(capsys, "sweep", "status", str(db))
+    assert "8 runs: 0 done, 0 running, 8 left (8 of them interrupted)" in out
+    assert f"resume them: stickles sweep run tiny --db {db}" in out
+    with WriterLock(db):  # a live writer (this process): they are running
+        code, out, _ = run_cli(capsys, "sweep", "status", str(db), "--json")
+        [sweep] = json.loads(out)["sweeps"]
+        assert sweep["runs"]["running"] == 8 and sweep["eta_seconds"] > 0
     resumed = []
     out = run_sweep(
         load_sweep(files["sweep"]),
@@ -385,6 +404,43 @@ def test_a_sweep_continues_a_run_that_evolve_resume_left(files, local_db, tmp_pa
         assert len(s.generations(first)) == 2
     run_sweep(load_sweep(files["sweep"]), db, console=quiet())
     assert contents(db) == contents(local_db)
+
+
+SLOW = """
+import sys, time
+from stickles.sweep.driver import run_sweep
+from stickles.sweep.spec import load_sweep
+
+run_sweep(load_sweep(sys.argv[1]), sys.argv[2], console=None, shard_runs=4,
+          on_generation=lambda *_: time.sleep(0.1), flush_seconds=0.0)
+"""
+
+
+def test_status_watch_follows_a_sweep_running_in_another_process(
+    files, tmp_path, capsys
+):
+    db = tmp_path / "watched.db"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SLOW, str(files["sweep"]), str(db)],
+        stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while live_holder(db) is None and proc.poll() is None:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        code, out, _ = run_cli(
+            capsys, "sweep", "status", str(db), "--json", "--watch", "--every", "0.1"
+        )
+    finally:
+        assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()[-2000:]
+    looks = [json.loads(line) for line in out.splitlines()]
+    done = [look["sweeps"][0]["generations"]["done"] if look["sweeps"] else 0
+            for look in looks]
+    assert done == sorted(done) and done[-1] == 24 and len(set(done)) > 2
+    assert looks[-1]["sweeps"][0]["runs"]["done"] == 8
+    live = [s for look in looks for s in look["sweeps"] if look["writer"]["alive"]]
+    assert any(s["runs"]["running"] == 4 and s["eta_seconds"] for s in live)
 
 
 def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):

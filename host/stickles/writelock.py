@@ -7,7 +7,9 @@ file. The kernel drops a dead process's lock with its file descriptors, so a
 killed writer never blocks the next one; the lock file is removed on release
 (a holder checks, after locking, that the path still names the file it
 locked, so removal cannot let two writers in). Readers take no lock: SQLite's
-own locking keeps what they read consistent.
+own locking keeps what they read consistent. `live_holder(store)` tells a
+reader, without touching the lock, whether a live process holds it (a
+killed writer's lock file stays, naming a process that is gone).
 """
 
 import fcntl
@@ -38,6 +40,30 @@ def _holder(path: Path) -> str:
             return text
         time.sleep(0.01)
     return "another process"
+
+
+def live_holder(store: str | Path) -> str | None:
+    """Who holds the store's write lock ('pid 12 on host h since t'), or None
+    when nobody does: no lock file, or one naming a process of this host
+    that is gone. A holder on another host is taken to be alive. Reads the
+    lock file only."""
+    path = lock_path(Path(store))
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace").strip()
+    except OSError:
+        return None
+    words = text.split()
+    if len(words) < 5 or words[0] != "pid" or not words[1].isdigit():
+        return text or None  # being written by a holder that just locked
+    if words[4] != socket.gethostname():
+        return text
+    try:
+        os.kill(int(words[1]), 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:  # alive, another user's
+        return text
+    return text
 
 
 class WriterLock:

@@ -1,6 +1,8 @@
 """The command line of sweeps: `stickles sweep run|status|report` and
 `stickles worker` (registered by stickles.cli)."""
 
+import json
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -85,11 +87,49 @@ def run(
 
 
 @sweep_app.command("status")
-def status(db: Annotated[Path, typer.Argument(help="A sweep's results file.")]) -> None:
-    """Progress of the sweeps in a results file: done, running, left, ETA."""
-    from .report import sweep_status
+def status(
+    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    json_out: Annotated[
+        bool,
+        typer.Option(
+            "--json", help="One JSON object (format 1, see stickles.sweep.status)."
+        ),
+    ] = False,
+    watch: Annotated[
+        bool,
+        typer.Option(
+            help="Again every --every seconds until every sweep is done "
+            "(Ctrl-C ends it sooner); with --json, one object a line."
+        ),
+    ] = False,
+    every: Annotated[
+        float, typer.Option(help="Seconds between two looks with --watch.")
+    ] = 2.0,
+) -> None:
+    """Progress of the sweeps in a results file: runs done, running,
+    interrupted and left, generations, the rate and the ETA."""
+    from ..errors import StickleError
+    from .status import status_lines, status_of
 
-    sweep_status(db, _console())
+    if not every > 0:
+        raise StickleError(f"--every must be above 0 s, got {every}")
+    console = _console()
+    cache: dict = {}
+    try:
+        while True:
+            now = status_of(db, cache)
+            if json_out:
+                print(json.dumps(now), flush=True)
+            else:
+                for line in status_lines(now):
+                    console.print(line, soft_wrap=True)
+            sweeps = now["sweeps"]
+            done = all(s["runs"]["done"] == s["runs"]["total"] for s in sweeps)
+            if not watch or (sweeps or not now["writer"]["alive"]) and done:
+                return
+            time.sleep(every)
+    except KeyboardInterrupt:
+        return
 
 
 @sweep_app.command("report")

@@ -113,7 +113,7 @@ class _Writer:
             for run in result.runs:
                 for g in run.generations:
                     self.on_generation(run.run_id, g.gen, g)
-        if tally[0] == 0:
+        if ids and tally[0] == 0:
             self.shards_done += 1
             self.progress.console.print(
                 f"shard {result.shard_id}: {tally[1]} launches on "

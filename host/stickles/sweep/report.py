@@ -32,7 +32,7 @@ from .export import write_tables
 from .page import Section, write_page
 from .runstats import RunStats, run_stats
 from .spec import cell_label
-from .store import SweepRecord, one_sweep, sweeps
+from .store import SweepRecord, one_sweep
 from .verdicts import claim_rows, evaluate_claims
 from .views import claims_grid, claims_text, grid_table
 
@@ -73,59 +73,6 @@ def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
         DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
         for r, c, s in rows
     ]
-
-
-def _duration(seconds: float) -> str:
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.1f} min"
-    return f"{seconds / 3600:.1f} h"
-
-
-def sweep_status(db: str | Path, console: Console) -> None:
-    """Runs done, running, left and the time left, for every sweep in `db`.
-
-    The pace is a shard's wall time over its runs, averaged over the finished
-    runs; the ETA divides the runs left by it and by the number of workers
-    that finished runs."""
-    with open_store(db) as store:
-        found = sweeps(store)
-        if not found:
-            console.print(f"{store.path}: holds no sweep", soft_wrap=True)
-        for sw in found:
-            counts = dict(
-                store.db.execute(
-                    "SELECT status, count(*) FROM runs WHERE sweep_id = ?"
-                    " GROUP BY status",
-                    (sw.sweep_id,),
-                ).fetchall()
-            )
-            done, running = counts.get("done", 0), counts.get("running", 0)
-            left = sw.spec.n_runs - done - running
-            console.print(
-                f"[bold]{sw.name}[/bold] ({sw.sweep_id}): {sw.spec.n_runs} runs: "
-                f"{done} done, {running} running, {left} left "
-                f"({counts.get('interrupted', 0)} of them interrupted)",
-                soft_wrap=True,
-            )
-            pace, workers, kernel, host, last = store.db.execute(
-                "SELECT avg(s.wall_seconds), count(DISTINCT s.worker),"
-                " total(r.kernel_seconds), total(r.host_seconds), max(s.finished)"
-                " FROM sweep_runs s JOIN runs r ON r.run_id = s.run_id"
-                " WHERE s.sweep_id = ?",
-                (sw.sweep_id,),
-            ).fetchone()
-            if not done:
-                continue
-            todo = left + running
-            eta = "done" if not todo else f"ETA {_duration(todo * pace / workers)}"
-            console.print(
-                f"  {pace:.2f} s a run on each of {workers} worker"
-                f"{'s' if workers != 1 else ''}: {eta}; finished runs' time: "
-                f"eval {kernel:.1f} s, host {host:.1f} s; last finished {last}",
-                soft_wrap=True,
-            )
 
 
 def _tables(
