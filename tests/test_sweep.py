@@ -674,6 +674,64 @@ def test_a_worker_killed_mid_shard_costs_no_run(
     assert contents(db) == contents(local_db)
 
 
+def test_on_a_cluster_only_the_shards_a_worker_runs_are_running(
+    files, local_db, cluster, tmp_path, monkeypatch
+):
+    """Four shards on two one-thread workers: while the first two wait, the
+    file has their 4 runs running and the other 4 left."""
+    from stickles.sweep import dask as sweep_dask
+    from stickles.sweep.status import status_of
+
+    gate = tmp_path / "gate"
+    gate.mkdir()
+
+    def gated(spec):
+        import time
+
+        from distributed import get_worker
+
+        from stickles.sweep.dask import STARTED, shard_task
+
+        get_worker().log_event(STARTED, spec.shard_id)
+        (gate / spec.shard_id).touch()
+        while not (gate / "go").exists():
+            time.sleep(0.02)
+        return shard_task(spec)
+
+    seen = []
+
+    def look():
+        deadline = time.monotonic() + 60
+        while len(list(gate.iterdir())) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        while time.monotonic() < deadline:
+            try:
+                [sweep] = status_of(db)["sweeps"]
+            except (StickleError, ValueError):
+                continue
+            if sweep["runs"]["running"] == 4:
+                seen.append(sweep["runs"])
+                break
+            time.sleep(0.05)
+        (gate / "go").touch()
+
+    monkeypatch.setattr(sweep_dask, "shard_task", gated)
+    db = tmp_path / "honest.db"
+    thread = threading.Thread(target=look, daemon=True)
+    thread.start()
+    run_sweep(
+        load_sweep(files["sweep"]),
+        db,
+        shard_runs=2,
+        scheduler=cluster.scheduler_address,
+        console=quiet(),
+    )
+    thread.join(timeout=5)
+    assert seen == [{"total": 8, "done": 0, "running": 4, "interrupted": 0,
+                     "left": 4}]
+    assert contents(db) == contents(local_db)
+
+
 def test_a_killed_client_loses_only_the_slices_in_flight(
     files, local_db, cluster, tmp_path
 ):

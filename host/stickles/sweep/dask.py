@@ -19,6 +19,8 @@ either builds the kernel before taking a task.
 import asyncio
 import dataclasses
 import os
+import queue
+import time
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -30,6 +32,8 @@ from .lockstep import ShardResult, ShardSpec, run_shard
 
 RETRIES = 2  # reruns of a shard whose task raised (a lost worker is not one)
 CONNECT_TIMEOUT = 30  # s to reach the scheduler, for a client or a worker
+STARTED = "stickles-slice-started"  # the workers' event topic: a shard's id
+POLL = 0.05  # s between the client's looks at its events and results
 
 
 def _distributed():
@@ -44,11 +48,14 @@ def _distributed():
 
 
 def shard_task(spec: ShardSpec) -> ShardResult:
-    """A shard on a Dask worker: `run_shard`, marked with the worker's address."""
+    """A slice of a shard on a Dask worker: `run_shard`, marked with the
+    worker's address; the client hears (`STARTED`) when it starts."""
     from distributed import get_worker
 
+    worker = get_worker()
+    worker.log_event(STARTED, spec.shard_id)
     result = run_shard(spec)
-    return dataclasses.replace(result, worker=get_worker().address)
+    return dataclasses.replace(result, worker=worker.address)
 
 
 class DaskCluster:
@@ -83,31 +90,47 @@ class DaskCluster:
     def results(
         self, shards: list[ShardSpec], starting: Callable[[ShardSpec], None]
     ) -> Iterator[ShardResult]:
-        """Submit every shard's first slice (`starting(shard)` just before),
-        then yield the slices in the order they complete, each let go once
-        the caller has it written, and the shard's next slice submitted. A
-        slice that still fails after its retries ends the sweep with one
-        line."""
+        """Submit every shard's first slice, call `starting(shard)` once a
+        worker starts it (or its first slice is back), and yield the slices
+        in the order they complete, each let go once the caller has it
+        written and the shard's next slice submitted. A slice that still
+        fails after its retries ends the sweep with one line."""
         distributed = _distributed()
+        events: queue.SimpleQueue = queue.SimpleQueue()
+        self.client.subscribe_topic(STARTED, lambda event: events.put(event[1]))
+        by_id = {s.shard_id: s for s in shards}
+        begun: set[str] = set()
+
+        def begin(shard_id: str) -> None:
+            if shard_id in by_id and shard_id not in begun:
+                begun.add(shard_id)
+                starting(by_id[shard_id])
+
         pending = distributed.as_completed(loop=self.client.loop)
         for shard in shards:
-            starting(shard)
             pending.add(self._submit(shard, 0))
-        for future in pending:
-            shard, part = self.futures[future]
-            try:
-                result = future.result()
-            except Exception as e:
-                raise StickleError(
-                    f"shard {shard.shard_id} failed on the cluster: "
-                    f"{type(e).__name__}: {e}"
-                ) from None
-            yield result
-            del self.futures[future]  # written: the scheduler may let it go
-            future.release()
-            rest = shard.then(result)
-            if rest is not None:
-                pending.add(self._submit(rest, part + 1))
+        while not pending.is_empty():
+            while not events.empty():
+                begin(events.get())
+            if not pending.has_ready():
+                time.sleep(POLL)
+                continue
+            for future in pending.next_batch(block=False):
+                shard, part = self.futures[future]
+                begin(shard.shard_id)
+                try:
+                    result = future.result()
+                except Exception as e:
+                    raise StickleError(
+                        f"shard {shard.shard_id} failed on the cluster: "
+                        f"{type(e).__name__}: {e}"
+                    ) from None
+                yield result
+                del self.futures[future]  # written: the scheduler may let it go
+                future.release()
+                rest = shard.then(result)
+                if rest is not None:
+                    pending.add(self._submit(rest, part + 1))
 
     def close(self) -> None:
         """Cancel the shards not yet back (after Ctrl-C or a failure), then
