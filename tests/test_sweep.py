@@ -18,6 +18,7 @@ from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import resume, write_plot
 from stickles.store import open_store
+from stickles.sweep import driver as sweep_driver
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
@@ -283,20 +284,27 @@ def test_a_sweep_keeping_populations_stores_what_evolve_stores(files, capsys, tm
 def test_an_interrupted_sweep_finishes_to_the_same_store(
     files, local_db, capsys, tmp_path, monkeypatch
 ):
-    """Ctrl-C while the second shard's runs are written: the shard's
-    transaction takes back the run it had written, so its runs are all
-    'interrupted' and the next call finishes them."""
-    real, written = sweep_store._write_run, []
+    """Ctrl-C while the second shard's runs are written: the transaction
+    takes back the generations it had written, so its runs are all
+    'interrupted' with nothing, and the next call finishes them."""
+    real_blob, real_write = sweep_store.to_blob, sweep_driver.write_slice
+    shards, blobs = [], []
 
-    def interrupting(*args):
-        if len(written) == 4:  # the second of shard 2's 3 runs
+    def writing(*args):
+        shards.append(args[3].shard_id)
+        blobs.clear()
+        return real_write(*args)
+
+    def interrupting(a):  # the second genome of shard 2's first write
+        blobs.append(a)
+        if len(set(shards)) == 2 and len(blobs) == 2:
             raise KeyboardInterrupt
-        written.append(real(*args))
-        return written[-1]
+        return real_blob(a)
 
+    monkeypatch.setattr(sweep_driver, "write_slice", writing)
+    monkeypatch.setattr(sweep_store, "to_blob", interrupting)
     db = str(tmp_path / "cut.db")
     sweep = str(files["sweep"])
-    monkeypatch.setattr(sweep_store, "_write_run", interrupting)
     code, out, _ = run_cli(
         capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "3"
     )
@@ -307,7 +315,7 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
     assert statuses == ["done"] * 3 + ["interrupted"] * 3  # shard 3 not started
     code, out, _ = run_cli(capsys, "sweep", "status", db)
     assert "8 runs: 3 done, 0 running, 5 left (3 of them interrupted)" in out
-    monkeypatch.setattr(sweep_store, "_write_run", real)
+    monkeypatch.setattr(sweep_store, "to_blob", real_blob)
     code, out, _ = run_cli(
         capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "3"
     )

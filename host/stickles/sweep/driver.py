@@ -172,6 +172,9 @@ def run_sweep(
     make_parents(db, "--db")
     spec = sweep.spec
     with WriterLock(db), Store(db) as store:
+        # WAL without a sync a commit: a killed process loses nothing
+        # committed (the OS has it), a power cut at most the last commits
+        store.db.execute("PRAGMA synchronous = NORMAL")
         register(store, sweep)
         done = done_ids(store, sweep.sweep_id)
         todo = [p for p in sweep.runs if p.run_id not in done]

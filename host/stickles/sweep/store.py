@@ -15,12 +15,10 @@ generations with the checkpoint after it. The checkpoint is the one
 
 import json
 import socket
-import sqlite3
 from dataclasses import dataclass
 
 from ..errors import StickleError
 from ..store import Checkpoint, Store, now, to_blob
-from .flock import RunResult
 from .lockstep import ShardResult
 from .spec import RunPlan, Sweep, SweepSpec
 
@@ -104,6 +102,14 @@ def mark_running(
             )
             if cp is None:
                 db.execute("DELETE FROM checkpoints WHERE run_id = ?", (p.run_id,))
+            db.execute(  # the time totals of the generations kept
+                "UPDATE runs SET"
+                " kernel_seconds = (SELECT total(eval_seconds) FROM generations"
+                "  WHERE run_id = ?1),"
+                " host_seconds = (SELECT total(host_seconds) FROM generations"
+                "  WHERE run_id = ?1) WHERE run_id = ?1",
+                (p.run_id,),
+            )
 
 
 def mark_interrupted(store: Store, run_ids: list[str]) -> None:
@@ -129,105 +135,104 @@ def write_slice(
     finishes becomes 'done' with its `sweep_runs` row, and a run the file
     already has done is left as it is. walls: each run's wall seconds so
     far. Returns the ids of the runs finished."""
-    finished = []
-    with store.transaction() as db:
-        for run in shard.runs:
-            plan = plans[run.run_id]
-            if _write_run(db, sweep_id, plan, run, shard, walls.get(run.run_id, 0.0)):
-                finished.append(run.run_id)
-    return finished
-
-
-def _write_run(
-    db: sqlite3.Connection,
-    sweep_id: str,
-    plan: RunPlan,
-    run: RunResult,
-    shard: ShardResult,
-    wall: float,
-) -> bool:
-    """One run's new generations inside the caller's transaction; True if
-    this finished it (False, and nothing written, if the file has it done)."""
-    row = db.execute(
-        "SELECT status FROM runs WHERE run_id = ?", (plan.run_id,)
-    ).fetchone()
-    if row is not None and row[0] == "done":
-        return False
     stamp = now()
-    db.executemany(
-        "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
-        " best_index, eval_seconds, host_seconds)"
-        " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-        [
-            (
-                plan.run_id,
-                g.gen,
-                g.best,
-                g.mean,
-                g.median,
-                g.worst,
-                g.best_index,
-                g.eval_seconds,
-                g.host_seconds,
+    with store.transaction() as db:
+        done = {
+            r
+            for (r,) in db.execute(
+                "SELECT run_id FROM runs WHERE sweep_id = ? AND status = 'done'",
+                (sweep_id,),
             )
-            for g in run.generations
-        ],
-    )
-    db.executemany(
-        "INSERT INTO best_genomes (run_id, gen, shape, genome) VALUES (?, ?, ?, ?)",
-        [
-            (plan.run_id, g.gen, *to_blob(genome))
-            for g, genome in zip(run.generations, run.best_genomes, strict=True)
-        ],
-    )
-    if run.populations is not None:
+        }
+        runs = [r for r in shard.runs if r.run_id not in done]
+        gens = [(r.run_id, g) for r in runs for g in r.generations]
+        db.executemany(
+            "INSERT INTO generations (run_id, gen, best, mean, median, worst,"
+            " best_index, eval_seconds, host_seconds)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            [
+                (i, g.gen, g.best, g.mean, g.median, g.worst, g.best_index)
+                + (g.eval_seconds, g.host_seconds)
+                for i, g in gens
+            ],
+        )
+        db.executemany(
+            "INSERT INTO best_genomes (run_id, gen, shape, genome)"
+            " VALUES (?, ?, ?, ?)",
+            [
+                (r.run_id, g.gen, *to_blob(genome))
+                for r in runs
+                for g, genome in zip(r.generations, r.best_genomes, strict=True)
+            ],
+        )
         db.executemany(
             "INSERT INTO populations (run_id, gen, shape, genomes, fitness)"
             " VALUES (?, ?, ?, ?, ?)",
             [
-                (plan.run_id, g.gen, *to_blob(genomes), to_blob(fitness)[1])
+                (r.run_id, g.gen, *to_blob(genomes), to_blob(fitness)[1])
+                for r in runs
+                if r.populations is not None
                 for g, (genomes, fitness) in zip(
-                    run.generations, run.populations, strict=True
+                    r.generations, r.populations, strict=True
                 )
             ],
         )
-    status = "done" if run.done else "running"
-    db.execute(
-        "UPDATE runs SET status = ?, updated = ?, host = ?,"
-        " kernel_seconds = (SELECT total(eval_seconds) FROM generations"
-        "  WHERE run_id = ?),"
-        " host_seconds = (SELECT total(host_seconds) FROM generations"
-        "  WHERE run_id = ?) WHERE run_id = ?",
-        (status, stamp, shard.host, plan.run_id, plan.run_id, plan.run_id),
-    )
-    if not run.done:
-        cp = run.checkpoint
-        db.execute(
+        db.executemany(
+            "UPDATE runs SET status = ?, updated = ?, host = ?,"
+            " kernel_seconds = kernel_seconds + ?, host_seconds = host_seconds + ?"
+            " WHERE run_id = ?",
+            [
+                (
+                    "done" if r.done else "running",
+                    stamp,
+                    shard.host,
+                    sum(g.eval_seconds for g in r.generations),
+                    sum(g.host_seconds for g in r.generations),
+                    r.run_id,
+                )
+                for r in runs
+            ],
+        )
+        db.executemany(
             "INSERT INTO checkpoints (run_id, next_gen, shape, population, rng)"
             " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id) DO UPDATE SET"
             " next_gen = excluded.next_gen, shape = excluded.shape,"
             " population = excluded.population, rng = excluded.rng",
-            (plan.run_id, cp.next_gen, *to_blob(cp.population), json.dumps(cp.rng)),
+            [
+                (
+                    r.run_id,
+                    r.checkpoint.next_gen,
+                    *to_blob(r.checkpoint.population),
+                    json.dumps(r.checkpoint.rng),
+                )
+                for r in runs
+                if not r.done
+            ],
         )
-        return False
-    db.execute("DELETE FROM checkpoints WHERE run_id = ?", (plan.run_id,))
-    db.execute(
-        "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
-        " shard_id, shard_runs, wall_seconds, finished)"
-        " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-        (
-            plan.run_id,
-            sweep_id,
-            json.dumps(plan.cell),
-            shard.worker,
-            shard.device,
-            shard.shard_id,
-            len(shard.runs),
-            wall,
-            stamp,
-        ),
-    )
-    return True
+        finished = [r.run_id for r in runs if r.done]
+        db.executemany(
+            "DELETE FROM checkpoints WHERE run_id = ?", [(i,) for i in finished]
+        )
+        db.executemany(
+            "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
+            " shard_id, shard_runs, wall_seconds, finished)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            [
+                (
+                    i,
+                    sweep_id,
+                    json.dumps(plans[i].cell),
+                    shard.worker,
+                    shard.device,
+                    shard.shard_id,
+                    len(shard.runs),
+                    walls.get(i, 0.0),
+                    stamp,
+                )
+                for i in finished
+            ],
+        )
+    return finished
 
 
 @dataclass(frozen=True)
