@@ -583,6 +583,63 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
     assert code in (0, None) and "8 runs as 4 lines" in out
 
 
+def test_export_and_dataframes_read_every_table_as_stored(
+    files, local_db, capsys, tmp_path
+):
+    pandas = pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    from stickles import evolve as driver
+    from stickles.sweep import results
+
+    for table in ("runs", "generations", "cells"):
+        for suffix in ("csv", "parquet"):
+            out = tmp_path / f"{table}.{suffix}"
+            code, said, _ = run_cli(
+                capsys, "export", str(local_db), "--table", table, "--out", str(out)
+            )
+            assert code in (0, None) and f"wrote {out}" in said
+        frame = getattr(results, table)(local_db)
+        from_csv = pandas.read_csv(tmp_path / f"{table}.csv")
+        from_parquet = pandas.read_parquet(tmp_path / f"{table}.parquet")
+        assert list(from_csv.columns) == list(frame.columns)
+        pandas.testing.assert_frame_equal(from_parquet, frame)
+    runs, gens = results.runs(local_db), results.generations(local_db)
+    assert len(runs) == 8 and set(runs["status"]) == {"done"}
+    assert {"controller.ns", "world", "seed", "last_best"} <= set(runs.columns)
+    with open_store(local_db) as s:
+        for r in s.runs():
+            mine = gens[gens["run_id"] == r.run_id]
+            stored = s.generations(r.run_id)
+            assert list(mine["best"]) == [g.best for g in stored]
+            assert list(mine["best_index"]) == [g.best_index for g in stored]
+            row = runs[runs["run_id"] == r.run_id].iloc[0]
+            assert row["best_so_far"] == max(g.best for g in stored)
+            cell = json.loads(s.db.execute(
+                "SELECT cell FROM sweep_runs WHERE run_id = ?", (r.run_id,)
+            ).fetchone()[0])
+            assert row["controller.ns"] == cell["controller.ns"]
+    cells = results.cells(local_db)
+    assert len(cells) == 4 and set(cells["seeds"]) == {2}
+    # a single run's folder: runs and generations, no cells
+    folder = tmp_path / "alone"
+    driver.evolve(load_sweep(files["sweep"]).runs[0].setup, folder, quiet())
+    assert len(results.generations(folder / "run.db")) == 3
+    out = str(tmp_path / "a.csv")
+    code, _, err = run_cli(
+        capsys, "export", str(folder), "--table", "runs", "--out", out
+    )
+    assert code in (0, None) and len(pandas.read_csv(tmp_path / "a.csv")) == 1
+    for args, needle in (
+        (["--table", "cells", "--out", "c.csv"], "holds no sweep, so no cells"),
+        (["--table", "gens", "--out", "c.csv"],
+         "unknown table 'gens': use one of runs, generations, cells"),
+        (["--table", "runs", "--out", "c.txt"],
+         "give a name ending in .csv or .parquet"),
+    ):
+        code, _, err = run_cli(capsys, "export", str(folder), *args)
+        assert code == 2 and len(err.strip().splitlines()) == 1 and needle in err
+
+
 def replay_data(page) -> dict:
     """The JSON data of a replay page."""
     text = page.read_text(encoding="utf-8")

@@ -255,6 +255,28 @@ def plot(
                   soft_wrap=True)
 
 
+@app.command()
+def export(
+    db: Annotated[Path, typer.Argument(
+        help="A results file: a sweep's, or a run's run.db (or its folder).")],
+    table: Annotated[str, typer.Option(
+        help="runs, generations or cells (a sweep's).")],
+    out: Annotated[Path, typer.Option(help="The file to write, .csv or .parquet.")],
+    sweep: Annotated[str | None, typer.Option(
+        help="The sweep's name, for a file holding several.")] = None,
+    force: Annotated[bool, typer.Option(
+        help="Replace an existing --out that is not a table.")] = False,
+) -> None:
+    """One table of a results file, as it is now (a running sweep's too),
+    without re-simulating anything."""
+    from .store import store_path
+    from .sweep.export import export_table
+
+    path, rows = export_table(store_path(db), table, out, sweep, force)
+    _console().print(f"wrote {path}: {_plural(rows, 'row')} of {table}",
+                     soft_wrap=True)
+
+
 @app.command("compare-strategies")
 def compare_strategies(
     db: Annotated[Path, typer.Argument(help="A sweep's results file.")],

@@ -1,10 +1,17 @@
 """The report's machine-readable files: CSV always, Parquet where pyarrow is
-importable (`pip install pyarrow`)."""
+importable (`pip install 'stickles[analysis]'`); and `stickles export`, one
+table of any results file (stickles.sweep.results) into one file."""
 
 import csv
 import math
 from pathlib import Path
 from typing import Any
+
+from ..errors import StickleError
+from ..outputs import check_file, make_parents
+from .results import table_rows
+
+TABLE_FILES = (".csv", ".parquet")
 
 
 def write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
@@ -46,3 +53,30 @@ def write_tables(
         pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), path)
         files.append(path)
     return files, True
+
+
+def export_table(
+    db: str | Path,
+    table: str,
+    out: str | Path,
+    sweep: str | None = None,
+    force: bool = False,
+) -> tuple[Path, int]:
+    """One table of a results file into `out` (.csv, or .parquet with
+    pyarrow), checked before anything is read; returns the file and its
+    number of rows."""
+    out = check_file(out, TABLE_FILES, "--out", force)
+    parquet = out.suffix.lower() == ".parquet"
+    pyarrow = pyarrow_module() if parquet else None
+    if parquet and pyarrow is None:
+        raise StickleError(
+            f"--out {out}: writing Parquet needs pyarrow: pip install "
+            "'stickles[analysis]' (or give a .csv name)"
+        )
+    rows = table_rows(db, table, sweep)
+    make_parents(out)
+    if parquet:
+        pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), out)
+    else:
+        write_csv(out, rows)
+    return out, len(rows)

@@ -30,13 +30,12 @@ from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grid
 from .claims import load_claims
 from .export import write_tables
 from .page import Section, write_page
+from .results import cell_rows, generation_rows
 from .runstats import RunStats, run_stats
-from .spec import cell_label
 from .store import SweepRecord, one_sweep
 from .verdicts import claim_rows, evaluate_claims
 from .views import claims_grid, claims_text, grid_table
 
-STATS = ("best", "mean", "median", "worst")
 # what a report writes in its folder
 REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
 
@@ -81,17 +80,6 @@ def _tables(
     stats: list[RunStats],
     cells: list[CellSummary],
 ) -> dict[str, list[dict[str, Any]]]:
-    keys = [k for k, _ in record.spec.axes]
-    cell_rows = []
-    for c in cells:
-        row: dict[str, Any] = {**c.cell} if keys else {"cell": cell_label({})}
-        row.update(seeds=c.seeds, planned_seeds=c.planned)
-        for name, s in c.stats.items():
-            row[f"{name}_mean"] = s.mean
-            row[f"{name}_ci95_low"] = np.nan if s.low is None else s.low
-            row[f"{name}_ci95_high"] = np.nan if s.high is None else s.high
-        row["pelvis_step_max_max"] = c.stats["pelvis_step_max"].top
-        cell_rows.append(row)
     run_rows = [
         {
             "run_id": s.run_id,
@@ -102,21 +90,11 @@ def _tables(
         }
         for s in stats
     ]
-    gens = []
-    for r in runs:
-        so_far = np.maximum.accumulate(r.stats[:, 0])
-        gens += [
-            {
-                "run_id": r.run_id,
-                **r.cell,
-                "seed": r.seed,
-                "gen": g,
-                **dict(zip(STATS, (float(x) for x in r.stats[g]), strict=True)),
-                "best_so_far": float(so_far[g]),
-            }
-            for g in range(len(r.stats))
-        ]
-    return {"cells": cell_rows, "runs": run_rows, "generations": gens}
+    return {
+        "cells": cell_rows(record.spec, cells),
+        "runs": run_rows,
+        "generations": generation_rows(runs),
+    }
 
 
 def _slug(text: str) -> str:

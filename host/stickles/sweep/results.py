@@ -1,0 +1,219 @@
+"""A results file's tables, read without re-simulating anything: as rows (the
+report's CSV and Parquet files, `stickles export`) and as pandas DataFrames
+(`runs`, `generations`, `cells`; pandas is the `analysis` extra).
+
+Any results file: a sweep's (its axes become columns, one per axis, and
+`sweep` names a sweep in a file holding several) or a single run's
+`run.db` (no axes; `cells` needs a sweep). Columns:
+
+    runs         run_id, name, status, AXES..., seed, engine, precision,
+                 host, generations (written so far), gen0_best, last_best,
+                 best_so_far, half_gen (stickles.sweep.runstats), and
+                 kernel_seconds, host_seconds, created, updated
+    generations  run_id, AXES..., seed, gen, best, mean, median, worst,
+                 best_so_far, best_index, eval_seconds, host_seconds
+    cells        AXES..., seeds (finished), planned_seeds, and for each of
+                 gen0_best, last_best, best_so_far, half_gen: _mean,
+                 _ci95_low, _ci95_high (Student t over the finished seeds)
+
+A run still running or interrupted is in `runs` and `generations` with the
+generations it has written; `cells` summarises the finished runs only.
+"""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import StickleError
+from ..store import RunInfo, Store, open_store
+from .cells import CellSummary, cell_summaries
+from .runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
+from .spec import SweepSpec, cell_label, expand
+from .store import SweepRecord, one_sweep, sweeps
+
+TABLES = ("runs", "generations", "cells")
+STATS = ("best", "mean", "median", "worst")
+
+
+@dataclass(frozen=True)
+class StoredRun:
+    """A run as the file holds it: its row, cell ({} outside a sweep), seed
+    and (G, 4) statistics (best, mean, median, worst of each generation
+    written), with the generations' other columns (G, 3): best_index,
+    eval_seconds, host_seconds."""
+
+    info: RunInfo
+    cell: dict[str, Any]
+    stats: np.ndarray
+    extra: np.ndarray
+
+    @property
+    def run_id(self) -> str:
+        return self.info.run_id
+
+    @property
+    def seed(self) -> int:
+        return self.info.seed
+
+
+def _sweep(store: Store, name: str | None) -> SweepRecord | None:
+    """The sweep asked for, the file's only one, or None for a file of runs
+    outside any sweep."""
+    if name is None and not sweeps(store):
+        return None
+    return one_sweep(store, name)
+
+
+def _cells(store: Store, record: SweepRecord) -> dict[str, dict[str, Any]]:
+    """Every run's cell: the written one of a finished run, else its plan's."""
+    cells = {
+        r: json.loads(c)
+        for r, c in store.db.execute(
+            "SELECT run_id, cell FROM sweep_runs WHERE sweep_id = ?",
+            (record.sweep_id,),
+        )
+    }
+    if len(cells) < record.spec.n_runs:
+        for plan in expand(record.spec, f"sweep {record.name}"):
+            cells.setdefault(plan.run_id, plan.cell)
+    return cells
+
+
+def stored_runs(store: Store, record: SweepRecord | None) -> list[StoredRun]:
+    """The runs of a sweep (None: every run of the file), oldest first."""
+    infos = store.runs(None if record is None else record.sweep_id)
+    cells = _cells(store, record) if record is not None else {}
+    gens: dict[str, list[tuple]] = {i.run_id: [] for i in infos}
+    for run_id, *values in store.db.execute(
+        "SELECT run_id, best, mean, median, worst, best_index, eval_seconds,"
+        " host_seconds FROM generations ORDER BY run_id, gen"
+    ):
+        if run_id in gens:
+            gens[run_id].append(values)
+    out = []
+    for info in infos:
+        rows = np.array(gens[info.run_id], dtype=np.float64).reshape(-1, 7)
+        cell = cells.get(info.run_id, {})
+        out.append(StoredRun(info, cell, rows[:, :4], rows[:, 4:]))
+    return out
+
+
+def generation_rows(runs: list) -> list[dict[str, Any]]:
+    """One row per generation of runs with run_id, cell, seed and (G, 4)
+    stats (a StoredRun's extra columns too, where given)."""
+    out = []
+    for r in runs:
+        so_far = np.maximum.accumulate(r.stats[:, 0])
+        extra = getattr(r, "extra", None)
+        for g in range(len(r.stats)):
+            row = {"run_id": r.run_id, **r.cell, "seed": r.seed, "gen": g}
+            row.update(zip(STATS, (float(x) for x in r.stats[g]), strict=True))
+            row["best_so_far"] = float(so_far[g])
+            if extra is not None:
+                row["best_index"] = int(extra[g, 0])
+                row["eval_seconds"] = float(extra[g, 1])
+                row["host_seconds"] = float(extra[g, 2])
+            out.append(row)
+    return out
+
+
+def cell_rows(
+    spec: SweepSpec, cells: list[CellSummary], names: tuple[str, ...] = RUN_STATS
+) -> list[dict[str, Any]]:
+    """One row per cell: its axes, seeds, and each statistic's mean and 95%
+    interval (NaN where none), for the statistics `names`."""
+    keys = [k for k, _ in spec.axes]
+    out = []
+    for c in cells:
+        row: dict[str, Any] = {**c.cell} if keys else {"cell": cell_label({})}
+        row.update(seeds=c.seeds, planned_seeds=c.planned)
+        for name in names:
+            s = c.stats[name]
+            row[f"{name}_mean"] = s.mean
+            row[f"{name}_ci95_low"] = np.nan if s.low is None else s.low
+            row[f"{name}_ci95_high"] = np.nan if s.high is None else s.high
+        if "pelvis_step_max" in names:
+            row["pelvis_step_max_max"] = c.stats["pelvis_step_max"].top
+        out.append(row)
+    return out
+
+
+def _progress(r: StoredRun) -> dict[str, float]:
+    if not len(r.stats):
+        return dict.fromkeys(PROGRESS_STATS, np.nan)
+    return progress_stats(r.stats[:, 0])
+
+
+def run_rows(runs: list[StoredRun]) -> list[dict[str, Any]]:
+    """One row per run (the `runs` table)."""
+    out = []
+    for r in runs:
+        i = r.info
+        row = {"run_id": i.run_id, "name": i.name, "status": i.status, **r.cell}
+        row.update(seed=i.seed, engine=i.engine, precision=i.precision, host=i.host)
+        row["generations"] = len(r.stats)
+        row.update(_progress(r))
+        row.update(
+            kernel_seconds=i.kernel_seconds,
+            host_seconds=i.host_seconds,
+            created=i.created,
+            updated=i.updated,
+        )
+        out.append(row)
+    return out
+
+
+def table_rows(
+    db: str | Path, table: str, sweep: str | None = None
+) -> list[dict[str, Any]]:
+    """The rows of one of TABLES of a results file (see the module's doc)."""
+    if table not in TABLES:
+        raise StickleError(
+            f"unknown table {table!r}: use one of {', '.join(TABLES)}"
+        )
+    with open_store(db) as store:
+        record = _sweep(store, sweep)
+        if table == "cells" and record is None:
+            raise StickleError(
+                f"{store.path}: holds no sweep, so no cells (its runs and "
+                "generations are exported as for any file)"
+            )
+        runs = stored_runs(store, record)
+    if table == "runs":
+        return run_rows(runs)
+    if table == "generations":
+        return generation_rows(runs)
+    done = []
+    for r in runs:
+        if r.info.status == "done":
+            values = {k: float(np.nan) for k in RUN_STATS} | _progress(r)
+            done.append(RunStats(r.run_id, r.cell, r.seed, values, np.nan))
+    return cell_rows(record.spec, cell_summaries(record.spec, done), PROGRESS_STATS)
+
+
+def _pandas():
+    try:
+        import pandas
+    except ImportError:
+        raise StickleError(
+            "DataFrames need pandas: pip install 'stickles[analysis]'"
+        ) from None
+    return pandas
+
+
+def runs(db: str | Path, sweep: str | None = None):
+    """The `runs` table of a results file as a pandas DataFrame."""
+    return _pandas().DataFrame(table_rows(db, "runs", sweep))
+
+
+def generations(db: str | Path, sweep: str | None = None):
+    """The `generations` table of a results file as a pandas DataFrame."""
+    return _pandas().DataFrame(table_rows(db, "generations", sweep))
+
+
+def cells(db: str | Path, sweep: str | None = None):
+    """The `cells` table of a sweep's results file as a pandas DataFrame."""
+    return _pandas().DataFrame(table_rows(db, "cells", sweep))
