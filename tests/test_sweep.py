@@ -419,24 +419,32 @@ import sys, time
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
 
+pause = float(sys.argv[3])
 run_sweep(load_sweep(sys.argv[1]), sys.argv[2], console=None, shard_runs=4,
-          on_generation=lambda *_: time.sleep(0.1), flush_seconds=0.0)
+          on_generation=lambda *_: time.sleep(pause), flush_seconds=0.0)
 """
+
+
+def slow_sweep(sweep, db, pause: float) -> subprocess.Popen:
+    """The sweep in another process, pausing `pause` s after each run's
+    generation; returns once that process is writing the file."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SLOW, str(sweep), str(db), str(pause)],
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 120
+    while live_holder(db) is None and proc.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    return proc
 
 
 def test_status_watch_follows_a_sweep_running_in_another_process(
     files, tmp_path, capsys
 ):
     db = tmp_path / "watched.db"
-    proc = subprocess.Popen(
-        [sys.executable, "-c", SLOW, str(files["sweep"]), str(db)],
-        stderr=subprocess.PIPE,
-    )
+    proc = slow_sweep(files["sweep"], db, 0.1)
     try:
-        deadline = time.monotonic() + 120
-        while live_holder(db) is None and proc.poll() is None:
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
         code, out, _ = run_cli(
             capsys, "sweep", "status", str(db), "--json", "--watch", "--every", "0.1"
         )
@@ -449,6 +457,111 @@ def test_status_watch_follows_a_sweep_running_in_another_process(
     assert looks[-1]["sweeps"][0]["runs"]["done"] == 8
     live = [s for look in looks for s in look["sweeps"] if look["writer"]["alive"]]
     assert any(s["runs"]["running"] == 4 and s["eta_seconds"] for s in live)
+
+
+def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
+    files, tmp_path, browser
+):
+    from stickles.sweep.serve import make_server
+    from stickles.sweep.status import status_of
+
+    db = tmp_path / "live.db"
+    proc = slow_sweep(files["sweep"], db, 0.3)
+    try:
+        deadline = time.monotonic() + 60
+        while not status_of(db)["sweeps"]:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        server = make_server(db, port=0)
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        base = f"http://127.0.0.1:{server.server_address[1]}/"
+        page = browser.open(base, (1000, 800))
+        page.evaluate("window.unreloaded = true")
+        done = "Number(document.getElementById('progress').textContent"
+        done += ".match(/generations (\\d+) of 24/)?.[1] ?? -1)"
+        first = page.wait_for(f"{done} > 0 && {done} < 24 && {done}", 60)
+        later = page.wait_for(f"{done} > {first} && {done}", 60)
+        running = page.evaluate("document.getElementById('writer').textContent")
+        assert later > first and running.startswith("being written by pid")
+        page.wait_for("document.getElementById('progress').textContent"
+                      ".includes('(100.0%): done')", 120)
+        page.wait_for("!document.getElementById('figure7').hidden"
+                      " && document.getElementById('figure7').complete"
+                      " && document.getElementById('figure7').naturalWidth > 0", 60)
+        assert page.evaluate("window.unreloaded") is True
+        links = page.evaluate(
+            "[...document.querySelectorAll('#cells a')].map(a => a.href)"
+        )
+        assert len(links) == 4 and all(u.startswith(base + "replay/") for u in links)
+        assert page.errors == []
+        assert all(u.startswith(base) for u in page.requests), page.requests
+        replay = browser.open(links[0], (1000, 640))
+        replay.wait_for("document.querySelector('canvas') !== null")
+        assert replay.errors == []
+        server.shutdown()
+        server.server_close()
+    finally:
+        assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()[-2000:]
+
+
+def test_the_dashboard_serves_its_own_routes_only_and_follows_its_file(
+    files, local_db, tmp_path, capsys
+):
+    import http.client
+    import shutil
+
+    from stickles.sweep.serve import make_server
+
+    shown = tmp_path / "shown.db"
+    shutil.copyfile(local_db, shown)
+    other_file = tmp_path / "other.toml"
+    other_file.write_text(
+        f"base = '{files['exp']}'\nseeds = [5]\n[axes]\n'ga.mutation' = [0.15]\n"
+    )
+    other = tmp_path / "other.db"
+    run_sweep(load_sweep(other_file), other, console=quiet())
+    server = make_server(shown, port=0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    port = server.server_address[1]
+
+    def ask(method, path):
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+        conn.request(method, path)
+        reply = conn.getresponse()
+        return reply.status, reply.read()
+
+    def data():
+        status, body = ask("GET", "/data.json")
+        assert status == 200
+        return json.loads(body)
+
+    try:
+        assert ask("GET", "/")[0] == 200
+        assert data()["status"]["sweeps"][0]["runs"]["done"] == 8
+        assert ask("GET", "/figure7.png")[1].startswith(b"\x89PNG")
+        for path in ("/../shown.db", "/shown.db", "/replay/zz/0", "/replay/ab/0",
+                     "/%2e%2e/shown.db", "/data.json/../../x", "/figure7.png/x"):
+            assert ask("GET", path)[0] == 404, path
+        for method in ("POST", "PUT", "DELETE"):
+            assert ask(method, "/data.json")[0] == 501
+        before = shown.read_bytes()
+        assert shown.read_bytes() == before  # read-only
+        (tmp_path / "swap").write_text("not a results file")
+        os.replace(tmp_path / "swap", shown)
+        assert "not a stickles run database" in data()["error"]
+        shutil.copyfile(other, tmp_path / "swap")
+        os.replace(tmp_path / "swap", shown)
+        swapped = data()
+        assert swapped["sweep"] == "other" and len(swapped["cells"]) == 1
+        assert ask("GET", "/figure7.png")[1].startswith(b"\x89PNG")
+    finally:
+        server.shutdown()
+        server.server_close()
+    text = tmp_path / "text.db"
+    text.write_text("hello")
+    code, _, err = run_cli(capsys, "sweep", "serve", str(text), "--port", "0")
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "not a stickles run database" in err
 
 
 def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):

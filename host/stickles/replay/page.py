@@ -88,17 +88,16 @@ def page_data(
     }
 
 
-def build_page(
+def page_html(
     scenes: list[Scene],
     world: World,
     body: Body,
-    out_path: str | Path,
     title: str = "stickles replay",
     advance: Callable[[], None] | None = None,
-) -> Path:
-    """Write the replay of `scenes` (generations, in selector order) to one HTML
-    file with its script, style and data inline; returns the path written.
-    advance: called after each scene is encoded."""
+) -> str:
+    """The replay page of `scenes` (generations, in selector order): one HTML
+    text with its script, style and data inline. advance: called after each
+    scene is encoded."""
     if not scenes:
         raise StickleError("a replay page needs at least one scene")
     for s in scenes:
@@ -114,7 +113,18 @@ def build_page(
         "JS": (_HERE / "viewer.js").read_text(encoding="utf-8"),
     }
     template = (_HERE / "viewer.html").read_text(encoding="utf-8")
-    page = re.sub(r"\{\{(\w+)\}\}", lambda m: parts[m.group(1)], template)
+    return re.sub(r"\{\{(\w+)\}\}", lambda m: parts[m.group(1)], template)
+
+
+def build_page(
+    scenes: list[Scene],
+    world: World,
+    body: Body,
+    out_path: str | Path,
+    title: str = "stickles replay",
+    advance: Callable[[], None] | None = None,
+) -> Path:
+    """Write `page_html` to one HTML file; returns the path written."""
     out = Path(out_path)
-    out.write_text(page, encoding="utf-8")
+    out.write_text(page_html(scenes, world, body, title, advance), encoding="utf-8")
     return out

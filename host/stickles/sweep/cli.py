@@ -132,6 +132,35 @@ def status(
         return
 
 
+@sweep_app.command("serve")
+def serve(
+    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    port: Annotated[int, typer.Option(help="The port (0: any free one).")] = 8765,
+    host: Annotated[
+        str, typer.Option(help="The address to listen on (this machine only).")
+    ] = "127.0.0.1",
+    sweep: Annotated[
+        str | None, typer.Option(help="The sweep's name, for a file holding several.")
+    ] = None,
+) -> None:
+    """A live page of the sweep (progress, ETA, cells' best so far with their
+    replays, Figure 7, summary), read-only, updating itself; Ctrl-C stops it."""
+    from .serve import make_server
+
+    server = make_server(db, host, port, sweep)
+    address, bound = server.server_address[:2]
+    _console().print(
+        f"serving {db} on http://{address}:{bound}/ (read-only; Ctrl-C stops)",
+        soft_wrap=True,
+    )
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()
+
+
 @sweep_app.command("report")
 def report(
     db: Annotated[Path, typer.Argument(help="A sweep's results file.")],

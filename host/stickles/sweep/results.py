@@ -141,7 +141,8 @@ def cell_rows(
     return out
 
 
-def _progress(r: StoredRun) -> dict[str, float]:
+def progress_of(r: StoredRun) -> dict[str, float]:
+    """PROGRESS_STATS of a run from its generations written (NaN: none)."""
     if not len(r.stats):
         return dict.fromkeys(PROGRESS_STATS, np.nan)
     return progress_stats(r.stats[:, 0])
@@ -155,7 +156,7 @@ def run_rows(runs: list[StoredRun]) -> list[dict[str, Any]]:
         row = {"run_id": i.run_id, "name": i.name, "status": i.status, **r.cell}
         row.update(seed=i.seed, engine=i.engine, precision=i.precision, host=i.host)
         row["generations"] = len(r.stats)
-        row.update(_progress(r))
+        row.update(progress_of(r))
         row.update(
             kernel_seconds=i.kernel_seconds,
             host_seconds=i.host_seconds,
@@ -189,7 +190,7 @@ def table_rows(
     done = []
     for r in runs:
         if r.info.status == "done":
-            values = {k: float(np.nan) for k in RUN_STATS} | _progress(r)
+            values = {k: float(np.nan) for k in RUN_STATS} | progress_of(r)
             done.append(RunStats(r.run_id, r.cell, r.seed, values, np.nan))
     return cell_rows(record.spec, cell_summaries(record.spec, done), PROGRESS_STATS)
 
