@@ -328,8 +328,11 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
 
 KILLER = """
 import os, signal, sys
+from stickles.sweep import lockstep
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
+
+lockstep.WRITE_SHARE = float("inf")  # every generation written
 
 def kill(run_id, gen, stats):
     if gen == {gen}:
@@ -416,8 +419,11 @@ def test_a_sweep_continues_a_run_that_evolve_resume_left(files, local_db, tmp_pa
 
 SLOW = """
 import sys, time
+from stickles.sweep import lockstep
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
+
+lockstep.WRITE_SHARE = float("inf")  # every generation written
 
 pause = float(sys.argv[3])
 run_sweep(load_sweep(sys.argv[1]), sys.argv[2], console=None, shard_runs=4,

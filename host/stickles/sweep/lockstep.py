@@ -39,6 +39,7 @@ from .packing import ShardEngine
 from .spec import RunPlan
 
 LAUNCH_STICKLES = 4096  # stickles a launch needs to fill a device (default shards)
+WRITE_SHARE = 0.05  # `progress` waits until its last call is this share of the time
 
 
 @dataclass(frozen=True)
@@ -202,7 +203,9 @@ def run_shard(
     progress(result), if
     given, receives every run's generations told so far (`Flock.drain`, each
     run's with its checkpoint) at the first generation that ends `every`
-    seconds after the last call; the returned result holds the rest. Each
+    seconds after the last call, or later, so that the calls take at most
+    WRITE_SHARE of the time (the wait after a call of d seconds is at least
+    d / WRITE_SHARE); the returned result holds the rest. Each
     result's timings and launches are its own (they add up to the shard's).
     """
     t0 = time.perf_counter()
@@ -210,7 +213,7 @@ def run_shard(
     shard_engine = ShardEngine(engine)
     tally = _Tally(spec, engine, shard_engine, t0)
     flocks = _flocks(spec)
-    launches = 0
+    launches, wait = 0, every
     while active := [f for f in flocks if not f.done]:
         elapsed = time.perf_counter() - tally.start
         if spec.seconds is not None and launches and elapsed >= spec.seconds:
@@ -225,8 +228,10 @@ def run_shard(
             ga += f.tell(fit, [share] * len(f.run_ids))
         tally.launch(seconds, ga)
         launches += 1
-        if progress is not None and time.perf_counter() - tally.mark >= every:
+        if progress is not None and time.perf_counter() - tally.mark >= wait:
+            t2 = time.perf_counter()
             progress(tally.result(flocks))
+            wait = max(every, (time.perf_counter() - t2) / WRITE_SHARE)
     return tally.result(flocks)
 
 
