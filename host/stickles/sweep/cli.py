@@ -60,7 +60,8 @@ def run(
         out = run_sweep(sweep, db, shard_runs, scheduler, device, console)
     except KeyboardInterrupt:
         console.print(
-            f"interrupted: the finished runs are kept; finish the rest "
+            f"interrupted: every run is kept at its last written generation; "
+            f"finish them "
             f"with `stickles sweep run {file} --db {db}`",
             soft_wrap=True,
         )
@@ -69,7 +70,8 @@ def run(
     host = t.wall - t.kernel
     console.print(
         f"{out.written} runs written in {out.wall_seconds:.1f} s "
-        f"({out.skipped} were done, {out.total} in all), {out.shards} "
+        f"({out.skipped} were done, {out.resumed} continued from their last "
+        f"written generation, {out.total} in all), {out.shards} "
         f"shard{'s' if out.shards != 1 else ''}",
         soft_wrap=True,
     )
