@@ -525,6 +525,21 @@ class Store:
         ).fetchall()
         return [GenerationStats(*row) for row in rows]
 
+    def generation_rows(self) -> Iterator[tuple]:
+        """Every generation of the file, by run id then generation: (run_id,
+        best, mean, median, worst, best_index, eval_seconds, host_seconds)."""
+        return self.db.execute(
+            "SELECT run_id, best, mean, median, worst, best_index, eval_seconds,"
+            " host_seconds FROM generations ORDER BY run_id, gen"
+        )
+
+    def has_run(self, run_id: str) -> bool:
+        """Whether the file holds a run of exactly this id."""
+        row = self.db.execute(
+            "SELECT 1 FROM runs WHERE run_id = ?", (run_id,)
+        ).fetchone()
+        return row is not None
+
     def _no_generation(self, run_id: str, gen: int) -> StickleError:
         done = len(self.generations(run_id))
         return StickleError(

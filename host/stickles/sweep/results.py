@@ -20,7 +20,6 @@ A run still running or interrupted is in `runs` and `generations` with the
 generations it has written; `cells` summarises the finished runs only.
 """
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +31,7 @@ from ..store import RunInfo, Store, open_store
 from .cells import CellSummary, cell_summaries
 from .runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
 from .spec import SweepSpec, cell_label, expand
-from .store import SweepRecord, one_sweep, sweeps
+from .store import SweepRecord, one_sweep, sweeps, written_cells
 
 TABLES = ("runs", "generations", "cells")
 STATS = ("best", "mean", "median", "worst")
@@ -69,13 +68,7 @@ def _sweep(store: Store, name: str | None) -> SweepRecord | None:
 
 def _cells(store: Store, record: SweepRecord) -> dict[str, dict[str, Any]]:
     """Every run's cell: the written one of a finished run, else its plan's."""
-    cells = {
-        r: json.loads(c)
-        for r, c in store.db.execute(
-            "SELECT run_id, cell FROM sweep_runs WHERE sweep_id = ?",
-            (record.sweep_id,),
-        )
-    }
+    cells = written_cells(store, record.sweep_id)
     if len(cells) < record.spec.n_runs:
         for plan in expand(record.spec, f"sweep {record.name}"):
             cells.setdefault(plan.run_id, plan.cell)
@@ -87,10 +80,7 @@ def stored_runs(store: Store, record: SweepRecord | None) -> list[StoredRun]:
     infos = store.runs(None if record is None else record.sweep_id)
     cells = _cells(store, record) if record is not None else {}
     gens: dict[str, list[tuple]] = {i.run_id: [] for i in infos}
-    for run_id, *values in store.db.execute(
-        "SELECT run_id, best, mean, median, worst, best_index, eval_seconds,"
-        " host_seconds FROM generations ORDER BY run_id, gen"
-    ):
+    for run_id, *values in store.generation_rows():
         if run_id in gens:
             gens[run_id].append(values)
     out = []

@@ -133,19 +133,11 @@ class Dashboard:
 
     def replay(self, run_id: str, gen: int) -> str:
         with open_store(self.db) as store:
-            info = store.run(run_id) if self._has(store, run_id) else None
-        if info is None:
-            raise StickleError(f"{self.db}: no run {run_id!r}")
+            if not store.has_run(run_id):
+                raise StickleError(f"{self.db}: no run {run_id!r}")
         setup, scenes, _ = run_scenes(self.db, str(gen), 1, run_id)
         title = f"stickles replay: run {run_id[:8]}, generation {gen}"
         return page_html(scenes, setup.world, setup.body, title)
-
-    @staticmethod
-    def _has(store: Store, run_id: str) -> bool:
-        row = store.db.execute(
-            "SELECT 1 FROM runs WHERE run_id = ?", (run_id,)
-        ).fetchone()
-        return row is not None
 
 
 CSP = (

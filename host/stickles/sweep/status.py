@@ -39,7 +39,13 @@ from ..store import Store, open_store
 from ..strategies.budget import evaluations
 from ..writelock import live_holder
 from .spec import RunPlan, expand
-from .store import SweepRecord, sweeps
+from .store import (
+    SweepRecord,
+    generations_written,
+    run_statuses,
+    run_work,
+    sweeps,
+)
 
 FORMAT = 1
 
@@ -54,13 +60,7 @@ def _plans(record: SweepRecord, cache: dict) -> dict[str, RunPlan]:
 
 def _rates(store: Store, sweep_id: str, plans: dict[str, RunPlan]) -> list[dict]:
     """Generations, their runs' time and stickle-frames, per host and engine."""
-    rows = store.db.execute(
-        "SELECT r.run_id, r.host, r.engine, r.precision, count(g.gen),"
-        " total(g.eval_seconds + g.host_seconds) FROM runs r"
-        " JOIN generations g ON g.run_id = r.run_id WHERE r.sweep_id = ?"
-        " GROUP BY r.run_id",
-        (sweep_id,),
-    ).fetchall()
+    rows = run_work(store, sweep_id)
     hosts: dict[tuple, dict[str, Any]] = {}
     for run_id, host, engine, precision, gens, seconds in rows:
         plan = plans.get(run_id)
@@ -96,11 +96,7 @@ def _sweep(
     store: Store, db: Path, record: SweepRecord, alive: bool, cache: dict
 ) -> dict[str, Any]:
     plans = _plans(record, cache)
-    status = dict(
-        store.db.execute(
-            "SELECT run_id, status FROM runs WHERE sweep_id = ?", (record.sweep_id,)
-        ).fetchall()
-    )
+    status = run_statuses(store, record.sweep_id)
     done = sum(s == "done" for s in status.values())
     running = sum(s == "running" for s in status.values()) if alive else 0
     stopped = sorted(
@@ -110,11 +106,7 @@ def _sweep(
     )
     total = len(plans)
     gens_total = sum(p.setup.experiment.total_generations for p in plans.values())
-    gens_done = store.db.execute(
-        "SELECT count(*) FROM generations g JOIN runs r ON r.run_id = g.run_id"
-        " WHERE r.sweep_id = ?",
-        (record.sweep_id,),
-    ).fetchone()[0]
+    gens_done = generations_written(store, record.sweep_id)
     hosts = _rates(store, record.sweep_id, plans)
     gps = [h["generations_per_s"] for h in hosts if h["generations_per_s"]]
     sfs = [h["stickle_frames_per_s"] for h in hosts if h["stickle_frames_per_s"]]

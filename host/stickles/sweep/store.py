@@ -16,6 +16,7 @@ generations with the checkpoint after it. The checkpoint is the one
 import json
 import socket
 from dataclasses import dataclass
+from typing import Any
 
 from ..errors import StickleError
 from ..store import Checkpoint, Store, now, to_blob
@@ -233,6 +234,46 @@ def write_slice(
             ],
         )
     return finished
+
+
+def run_statuses(store: Store, sweep_id: str) -> dict[str, str]:
+    """Every run of the sweep in the file, by id: its status."""
+    return dict(
+        store.db.execute(
+            "SELECT run_id, status FROM runs WHERE sweep_id = ?", (sweep_id,)
+        ).fetchall()
+    )
+
+
+def generations_written(store: Store, sweep_id: str) -> int:
+    """The generations the file holds of the sweep's runs."""
+    return store.db.execute(
+        "SELECT count(*) FROM generations g JOIN runs r ON r.run_id = g.run_id"
+        " WHERE r.sweep_id = ?",
+        (sweep_id,),
+    ).fetchone()[0]
+
+
+def run_work(store: Store, sweep_id: str) -> list[tuple]:
+    """Per run with generations: (run id, host, engine, precision,
+    generations written, the seconds they took: evaluation and host)."""
+    return store.db.execute(
+        "SELECT r.run_id, r.host, r.engine, r.precision, count(g.gen),"
+        " total(g.eval_seconds + g.host_seconds) FROM runs r"
+        " JOIN generations g ON g.run_id = r.run_id WHERE r.sweep_id = ?"
+        " GROUP BY r.run_id",
+        (sweep_id,),
+    ).fetchall()
+
+
+def written_cells(store: Store, sweep_id: str) -> dict[str, dict[str, Any]]:
+    """The cells of the sweep's finished runs, by run id."""
+    return {
+        r: json.loads(c)
+        for r, c in store.db.execute(
+            "SELECT run_id, cell FROM sweep_runs WHERE sweep_id = ?", (sweep_id,)
+        )
+    }
 
 
 @dataclass(frozen=True)
