@@ -45,7 +45,7 @@ def test_a_new_file_gets_the_schema_wal_and_foreign_keys(store):
     tables = {r[0] for r in db.execute(
         "SELECT name FROM sqlite_master WHERE type = 'table'")}
     assert tables == {"runs", "generations", "populations", "checkpoints",
-                      "best_genomes", "sweeps", "sweep_runs"}
+                      "best_genomes", "sweeps", "sweep_runs", "provenance"}
     assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
     assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     assert db.execute("PRAGMA foreign_keys").fetchone()[0] == 1
@@ -215,19 +215,22 @@ def test_a_version_1_file_gets_the_new_tables_and_stays_readable(tmp_path):
     with Store(path) as s:
         s.create_run("r1", "old", "{}", 1, "numpy", "float64")
         genomes, _ = commit(s, "r1", 0)
-        for table in ("sweep_runs", "sweeps", "best_genomes"):
+        for table in ("sweep_runs", "sweeps", "best_genomes", "provenance"):
             s.db.execute(f"DROP TABLE {table}")
         s.db.execute("PRAGMA user_version = 1")
     before = path.read_bytes()
     with open_store(path) as s:  # a reader: the file stays as it is
         assert s.db.execute("PRAGMA user_version").fetchone()[0] == 1
         assert s.run().name == "old" and s.runs(sweep_id="x") == []
+        assert s.provenance("r1") == []
         gen, index, _, genome = s.best("r1")
         assert (genome == genomes[index]).all()  # from the population
     assert path.read_bytes() == before
     with open_store(path, write=True) as s:  # a writer upgrades it
         assert s.db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
         assert s.run().name == "old"
+        s.record_provenance("r1", 0, {"stickles": "x"})
+        assert s.provenance("r1") == [(0, {"stickles": "x"})]
 
 
 def test_without_populations_only_the_best_genome_is_there(store):

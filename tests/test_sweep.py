@@ -347,6 +347,12 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
         capsys, "sweep", "report", str(local_db), "--out", str(report)
     )
     assert code in (0, None) and "8 of 8 runs done" in out and "95%" in out
+    with open_store(local_db) as s:  # each run records what ran it
+        [prov] = {json.dumps(s.provenance(r.run_id)) for r in s.runs()}
+    [(start, info)] = json.loads(prov)
+    assert start == 0 and info["engine"] == "opencl" and info["build_options"]
+    assert f"provenance of 8 runs:\n  software: stickles {info['stickles']}" in out
+    assert f"  device: {info['device']} (" in out
     for png in ("figure7-best.png", "figure7-best-so-far.png", "summary.png"):
         assert (report / png).read_bytes().startswith(b"\x89PNG")
     with open(report / "cells.csv") as f:

@@ -27,6 +27,7 @@ from .engines import Job, get_engine
 from .errors import StickleError
 from .figures.figure7 import plot_best_by_generation
 from .outputs import FIGURE, check_file, check_folder, check_store
+from .provenance import collect
 from .store import (
     DB_NAME,
     GenerationStats,
@@ -223,8 +224,10 @@ def _drive(
 ) -> None:
     """Evaluate, tell, repeat until done; the run is 'interrupted' if anything
     (Ctrl-C included) stops it early, with its finished generations kept.
-    plot: where the best-by-generation PNG goes (None: nowhere)."""
+    plot: where the best-by-generation PNG goes (None: nowhere). The first
+    generation evaluated records what produced this session's generations."""
     setup, store = run.setup, run.store
+    start = run.generation
     exp = setup.experiment
     store.set_status(run.run_id, "running")
     build, kernel, evaluated = 0.0, None, 0
@@ -246,6 +249,8 @@ def _drive(
                 build, evaluated = build + built, evaluated + 1
                 kernel = None if in_kernel is None else (kernel or 0.0) + in_kernel
                 stats = run.tell(ev.fitness, seconds)
+                if stats.gen == start:
+                    store.record_provenance(run.run_id, start, collect(engine))
                 line = _summary(stats, exp.total_generations, built)
                 progress.console.print(line, soft_wrap=True)
                 progress.advance(task)

@@ -7,6 +7,7 @@ from rich.console import Console
 from rich.table import Table
 
 from .config import Setup
+from .provenance import lines as provenance_lines
 from .store import RunInfo, Store, open_store
 from .terminal import Column, fitted_table, short_ids
 
@@ -104,6 +105,21 @@ def _strategy(exp) -> str:
     )
 
 
+def _provenance(store: Store, info: RunInfo, n: int) -> list[str]:
+    """What produced the run, session by session (generations FROM-TO: ...
+    where it was resumed), or that its file predates provenance."""
+    sessions = store.provenance(info.run_id)
+    if not sessions:
+        return ["provenance: not recorded (stored by a stickles that did not record it)"]
+    out = []
+    for i, (start, prov) in enumerate(sessions):
+        if len(sessions) > 1:
+            end = sessions[i + 1][0] - 1 if i + 1 < len(sessions) else n - 1
+            out.append(f"generations {start}-{end}:")
+        out += provenance_lines(prov)
+    return out
+
+
 def show_run(
     path: str | Path, run_id: str | None = None, console: Console | None = None
 ) -> None:
@@ -138,6 +154,8 @@ def show_run(
             f"updated {info.updated}",
             soft_wrap=True,
         )
+        for line in _provenance(store, info, n):
+            console.print(line, soft_wrap=True, markup=False)
         if n:
             console.print(_generations_table(store, info, console.width))
             gen, index, best, _ = store.best(info.run_id)

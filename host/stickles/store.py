@@ -10,8 +10,10 @@ best genome, its population and scores, and the checkpoint to resume from, or
 none of them. A sweep keeps each generation's statistics and best genome but,
 by default, no populations (see stickles.sweep.store).
 
-Schema version 2 added the tables `best_genomes`, `sweeps` and `sweep_runs`; a
-version 1 file gets them (empty) when it is opened for writing, and a
+Schema version 2 added the tables `best_genomes`, `sweeps` and `sweep_runs`,
+version 3 the table `provenance` (what produced each run: stickles.provenance,
+one row per session of a run, from the generation it started at). An older
+file gets the newer tables (empty) when it is opened for writing, and a
 read-only open sees them as empty temporary tables.
 
 Readers (show, record, replay, plot, sweep status and report) open a file
@@ -37,7 +39,7 @@ import numpy as np
 from .errors import StickleError
 from .terminal import few, short_ids
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 DB_NAME = "run.db"  # the store inside a run folder
 STATUSES = ("running", "done", "interrupted")
 
@@ -119,7 +121,19 @@ CREATE TABLE sweep_runs (
 CREATE INDEX sweep_runs_by_sweep ON sweep_runs (sweep_id);
 """
 
-# version 2's tables, empty, for a read-only open of a version 1 file
+_SCHEMA_V3 = """
+CREATE TABLE provenance (
+    run_id TEXT NOT NULL REFERENCES runs (run_id) ON DELETE CASCADE,
+    from_gen INTEGER NOT NULL,
+    info TEXT NOT NULL,
+    PRIMARY KEY (run_id, from_gen)
+);
+"""
+
+# the newer versions' tables, empty, for a read-only open of an older file
+_SCHEMA_V3_TEMP = """
+CREATE TEMP TABLE provenance (run_id TEXT, from_gen INTEGER, info TEXT);
+"""
 _SCHEMA_V2_TEMP = """
 CREATE TEMP TABLE best_genomes (run_id TEXT, gen INTEGER, shape TEXT, genome BLOB);
 CREATE TEMP TABLE sweeps (sweep_id TEXT, name TEXT, spec TEXT, created TEXT);
@@ -127,6 +141,11 @@ CREATE TEMP TABLE sweep_runs (run_id TEXT, sweep_id TEXT, cell TEXT, worker TEXT
     device TEXT, shard_id TEXT, shard_runs INTEGER, wall_seconds REAL,
     finished TEXT);
 """
+
+
+# what brings a file of version N to SCHEMA_VERSION (for writing; read-only)
+_UPGRADES = {1: _SCHEMA_V2 + _SCHEMA_V3, 2: _SCHEMA_V3}
+_UPGRADES_TEMP = {1: _SCHEMA_V2_TEMP + _SCHEMA_V3_TEMP, 2: _SCHEMA_V3_TEMP}
 
 
 def _connect_readonly(path: Path) -> sqlite3.Connection:
@@ -287,8 +306,8 @@ class Store:
             raise StickleError(
                 f"{self.path}: an empty file, not a stickles run database"
             )
-        if version == 1:
-            _execute_script(self.db, _SCHEMA_V2_TEMP)
+        if version in (1, 2):
+            _execute_script(self.db, _UPGRADES_TEMP[version])
         elif version != SCHEMA_VERSION:
             raise StickleError(
                 f"{self.path}: not a stickles run database of schema version "
@@ -296,18 +315,18 @@ class Store:
             )
 
     def _check_schema(self) -> None:
-        """Create the schema in a new file, add version 2's tables to a version
-        1 file; refuse a foreign or newer one."""
+        """Create the schema in a new file, add the newer versions' tables to
+        an older one; refuse a foreign or newer one."""
         with self.transaction() as db:
             version = db.execute("PRAGMA user_version").fetchone()[0]
             tables = db.execute(
                 "SELECT count(*) FROM sqlite_master WHERE type = 'table'"
             ).fetchone()[0]
             if version == 0 and not tables:
-                _execute_script(db, _SCHEMA + _SCHEMA_V2)
+                _execute_script(db, _SCHEMA + _UPGRADES[1])
                 db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
-            elif version == 1:
-                _execute_script(db, _SCHEMA_V2)
+            elif version in (1, 2):
+                _execute_script(db, _UPGRADES[version])
                 db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
             elif version != SCHEMA_VERSION:
                 raise StickleError(
@@ -456,6 +475,17 @@ class Store:
                 (now(), run_id, run_id, run_id),
             )
 
+    def record_provenance(self, run_id: str, from_gen: int, info: dict) -> None:
+        """What produced a run's generations from `from_gen` on (a dict from
+        stickles.provenance.collect); the same session recorded again is
+        replaced."""
+        with self.transaction() as db:
+            db.execute(
+                "INSERT INTO provenance (run_id, from_gen, info) VALUES (?, ?, ?)"
+                " ON CONFLICT (run_id, from_gen) DO UPDATE SET info = excluded.info",
+                (run_id, from_gen, json.dumps(info, sort_keys=True)),
+            )
+
     def set_status(self, run_id: str, status: str) -> None:
         """Mark a run 'running', 'done' or 'interrupted'."""
         if status not in STATUSES:
@@ -519,6 +549,27 @@ class Store:
             (run_id,),
         ).fetchall()
         return [GenerationStats(*row) for row in rows]
+
+    def provenance(self, run_id: str) -> list[tuple[int, dict]]:
+        """(first generation, provenance dict) of each session of a run, in
+        order; empty for a run stored before provenance was recorded."""
+        rows = self.db.execute(
+            "SELECT from_gen, info FROM provenance WHERE run_id = ? ORDER BY from_gen",
+            (run_id,),
+        ).fetchall()
+        out = []
+        for from_gen, text in rows:
+            try:
+                info = json.loads(text)
+            except (TypeError, ValueError):
+                info = None
+            if not isinstance(info, dict):
+                raise StickleError(
+                    f"{self.path}: run {run_id!r}: its provenance from generation "
+                    f"{from_gen} is not a JSON object"
+                )
+            out.append((from_gen, info))
+        return out
 
     def _no_generation(self, run_id: str, gen: int) -> StickleError:
         done = len(self.generations(run_id))

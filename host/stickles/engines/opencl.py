@@ -222,6 +222,7 @@ class OpenCLEngine:
             self._contexts[key] = (ctx, queue)
         self.ctx, self.queue = self._contexts[key]
         self._buffers: dict[str, tuple[int, object]] = {}
+        self._used_options: list[tuple[str, ...]] = []  # for `provenance`
         self.last_build_seconds = 0.0
         self.last_kernel_seconds = 0.0
         self.last_host_seconds = 0.0
@@ -229,6 +230,23 @@ class OpenCLEngine:
     @property
     def device_name(self) -> str:
         return self.device.name.strip()
+
+    def provenance(self) -> dict:
+        """The platform, device and driver, and the options of every kernel
+        build this engine has launched (stickles.provenance)."""
+        d = self.device
+        return {
+            "engine": self.name,
+            "precision": self.precision,
+            "platform": d.platform.name.strip(),
+            "platform_version": d.platform.version.strip(),
+            "device": self.device_name,
+            "driver_version": d.driver_version.strip(),
+            "vw": self.vw,
+            "local_size": self.local_size,
+            "fast_math": self.fast_math,
+            "build_options": [" ".join(o) for o in self._used_options],
+        }
 
     def program(self, packed: Packed) -> _Program:
         """The built kernel for this layout's bodies (built once per process);
@@ -247,6 +265,8 @@ class OpenCLEngine:
             packed.ns if self.specialise else None,
         )
         key = (self.device.int_ptr, tuple(opts))
+        if key[1] not in self._used_options:
+            self._used_options.append(key[1])
         if key not in self._programs:
             src = (kernels_dir() / KERNEL_FILE).read_text()
             t0 = time.perf_counter()

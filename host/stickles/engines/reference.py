@@ -273,6 +273,10 @@ class ReferenceEngine:
         self.precision = precision or self.default_precision
         dtype_of(self.precision)
 
+    def provenance(self) -> dict:
+        """What stickles.provenance records of this engine."""
+        return {"engine": self.name, "precision": self.precision, "device": "numpy"}
+
     def initial_state(self, job: Job) -> State:
         return _Rollout(job, self.precision).init()
 

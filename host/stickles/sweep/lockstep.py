@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 from ..config import Setup
 from ..engines import get_engine
+from ..provenance import collect
 from ..strategies.budget import steady_population
 from .flock import Flock, RunResult, SoloFlock, flock_key
 from .packing import ShardEngine
@@ -86,6 +87,7 @@ class ShardResult:
     worker: str  # the Dask worker's address, or "local"
     timings: Timings
     launches: int  # engine calls, one a generation
+    provenance: dict  # what ran it (stickles.provenance.collect)
 
 
 def _flocks(spec: ShardSpec) -> list[Flock]:
@@ -144,7 +146,14 @@ def run_shard(
     timings = Timings(time.perf_counter() - t0, kernel, build, transfer, ga, genes)
     device = getattr(engine, "device_name", spec.engine)
     return ShardResult(
-        spec.shard_id, results, socket.gethostname(), device, "local", timings, launches
+        spec.shard_id,
+        results,
+        socket.gethostname(),
+        device,
+        "local",
+        timings,
+        launches,
+        collect(engine),
     )
 
 

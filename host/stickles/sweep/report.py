@@ -25,6 +25,7 @@ from ..figures.evaluations import sweep_figures
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..outputs import check_folder, make_parents
+from ..provenance import summary as provenance_summary
 from ..store import Store, open_store
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .claims import load_claims
@@ -244,6 +245,12 @@ def restrict(
     return dataclasses.replace(record, spec=spec), runs
 
 
+def _first(store: Store, run_id: str) -> dict[str, Any] | None:
+    """What produced a sweep's run (its first session), None if unrecorded."""
+    sessions = store.provenance(run_id)
+    return sessions[0][1] if sessions else None
+
+
 def sweep_report(
     db: str | Path,
     out: str | Path | None = None,
@@ -281,6 +288,7 @@ def sweep_report(
             )
 
         stats = run_stats(store, runs, device, note)
+        provenance = provenance_summary([_first(store, r.run_id) for r in runs])
         by_evaluations = sweep_figures(store, record, runs, folder, _slug)
     spec = record.spec
     cells = cell_summaries(spec, stats)
@@ -291,6 +299,8 @@ def sweep_report(
         "with a 95% t interval; metres travelled in +x."
     )
     console.print(lead, soft_wrap=True)
+    for line in provenance:
+        console.print(line, soft_wrap=True, markup=False)
     moved = [s for s in stats if s.resim_fitness != s.values["last_best"]]
     if moved:
         console.print(
@@ -347,6 +357,7 @@ def sweep_report(
         ),
         Section("Cells", grids=tuple(grids)),
         Section("Gait of each cell's final bests", gait.note, grids=(gait,)),
+        Section("Provenance", "\n".join(provenance)),
     ]
     page = write_page(
         folder / "index.html", f"Sweep {record.name}", lead, sections, data_files

@@ -122,6 +122,7 @@ def _write_run(
     # generations that `evolve --resume` committed before it stopped
     db.execute("DELETE FROM generations WHERE run_id = ?", (plan.run_id,))
     db.execute("DELETE FROM checkpoints WHERE run_id = ?", (plan.run_id,))
+    db.execute("DELETE FROM provenance WHERE run_id = ?", (plan.run_id,))
     db.execute(
         "INSERT INTO runs (run_id, sweep_id, name, config, seed, status, created,"
         " updated, host, engine, precision, kernel_seconds, host_seconds)"
@@ -182,6 +183,10 @@ def _write_run(
                 )
             ],
         )
+    db.execute(
+        "INSERT INTO provenance (run_id, from_gen, info) VALUES (?, 0, ?)",
+        (plan.run_id, json.dumps(shard.provenance, sort_keys=True)),
+    )
     db.execute(
         "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
         " shard_id, shard_runs, wall_seconds, finished)"
