@@ -9,19 +9,26 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 
 try:  # typer >= 0.22 carries its own copy of click
     from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 except ImportError:
-    from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+    from click.exceptions import (  # type: ignore[assignment]
+        ClickException,
+        NoArgsIsHelpError,
+        UsageError,
+    )
 from rich.text import Text
 
+from ._version import __version__
 from .budget import check_frames
 from .config import load_experiment
 from .errors import StickleError
 from .outputs import FIGURE, REPORT, check_file
+from .provenance import package_version
 from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(
@@ -29,6 +36,49 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Evolve crawling stick figures in Stickleworld.",
 )
+
+
+def version_text() -> str:
+    """What `stickles --version` prints: the package's version, numpy's and
+    pyopencl's, and each OpenCL platform's (or why there is none)."""
+    from .engines.opencl import list_platforms
+
+    pyopencl = package_version("pyopencl")
+    lines = [
+        f"stickles {__version__}",
+        f"numpy {np.__version__}",
+        f"pyopencl {pyopencl or 'not installed'}",
+    ]
+    try:
+        platforms = list_platforms()
+    except StickleError as e:  # pyopencl installed but not importable
+        platforms, why = [], str(e)
+    else:
+        why = "none found (the numpy engine needs none: --engine numpy)"
+    lines += [f"OpenCL platform: {p}" for p in platforms] or [f"OpenCL platform: {why}"]
+    return "\n".join(lines)
+
+
+def _version(value: bool) -> None:
+    if value:
+        _console().print(version_text(), soft_wrap=True, markup=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_version,
+            is_eager=True,
+            help="Print the version, numpy's, pyopencl's and the OpenCL "
+            "platforms', and exit.",
+        ),
+    ] = False,
+) -> None:
+    """Evolve crawling stick figures in Stickleworld."""
 app.add_typer(sweep_app, name="sweep")
 app.command()(worker)
 
@@ -389,14 +439,11 @@ def verify(
 @app.command()
 def devices() -> None:
     """List the OpenCL devices (give one to --device as 'P:D')."""
-    from .engines.opencl import list_devices
+    from .engines.opencl import NO_PLATFORM, list_devices
 
     found = list_devices()
     if not found:
-        raise StickleError(
-            "no OpenCL platform found: pip install "
-            "pocl-binary-distribution, or use --engine numpy"
-        )
+        raise StickleError(NO_PLATFORM)
     console = _console()
     for spec, name in found:
         console.print(f"{spec}  {name}", soft_wrap=True)

@@ -270,15 +270,15 @@ def _drive(
     console.print(
         f"best {best:.4f} m (generation {gen}, stickle {index})", soft_wrap=True
     )
-    in_kernel = ""
+    kernel_note = ""
     if kernel is not None:
         of = "of it" if evaluated == n else f"in the {evaluated} just run"
-        in_kernel = f" (kernel {kernel:.2f} s {of})"
-    built = f"; kernel build {build:.2f} s, not counted" if build > 0 else ""
+        kernel_note = f" (kernel {kernel:.2f} s {of})"
+    build_note = f"; kernel build {build:.2f} s, not counted" if build > 0 else ""
     console.print(
         f"time over {n} generation{'s' if n != 1 else ''}: eval "
-        f"{info.kernel_seconds:.2f} s{in_kernel}, host {info.host_seconds:.2f} s "
-        f"({exp.engine}, {exp.precision}){built}",
+        f"{info.kernel_seconds:.2f} s{kernel_note}, host {info.host_seconds:.2f} s "
+        f"({exp.engine}, {exp.precision}){build_note}",
         soft_wrap=True,
     )
     wrote = f"{plot} and {store.path}" if plot is not None else f"{store.path}"

@@ -110,7 +110,7 @@ def _provenance(store: Store, info: RunInfo, n: int) -> list[str]:
     where it was resumed), or that its file predates provenance."""
     sessions = store.provenance(info.run_id)
     if not sessions:
-        return ["provenance: not recorded (stored by a stickles that did not record it)"]
+        return ["provenance: not recorded (stored by a stickles that did not)"]
     out = []
     for i, (start, prov) in enumerate(sessions):
         if len(sessions) > 1:

@@ -275,25 +275,25 @@ class Store:
         self.readonly = readonly
         if (readonly or not create) and not self.path.is_file():
             raise StickleError(f"{self.path}: no such run database")
-        self.db = None
+        db: sqlite3.Connection | None = None
         try:
             if readonly:
-                self.db = _connect_readonly(self.path)
+                self.db = db = _connect_readonly(self.path)
                 self._check_schema_readonly()
             else:
-                self.db = sqlite3.connect(self.path, isolation_level=None)
-                self.db.execute("PRAGMA foreign_keys = ON")
+                self.db = db = sqlite3.connect(self.path, isolation_level=None)
+                db.execute("PRAGMA foreign_keys = ON")
                 self._check_schema()
-                self.db.execute("PRAGMA journal_mode = WAL")
+                db.execute("PRAGMA journal_mode = WAL")
         except sqlite3.DatabaseError as e:
-            if self.db is not None:
-                self.db.close()
+            if db is not None:
+                db.close()
             raise StickleError(
                 f"{self.path}: not a stickles run database ({e})"
             ) from None
         except BaseException:
-            if self.db is not None:
-                self.db.close()
+            if db is not None:
+                db.close()
             raise
 
     def _check_schema_readonly(self) -> None:

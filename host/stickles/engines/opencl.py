@@ -23,10 +23,10 @@ from .base import Evaluation, Job, State
 from .layout import Packed, lanes_to_state, pack, state_len, state_to_lanes
 
 KERNEL_FILE = "stickleworld.cl"
-_NO_PLATFORM = (
-    "no OpenCL platform found: install PoCL's CPU device "
-    "(pip install pocl-binary-distribution) or a vendor driver, "
-    "or use --engine numpy"
+NO_PLATFORM = (
+    "no OpenCL platform found: run on the numpy engine with --engine numpy, or "
+    "install an OpenCL driver (PoCL's CPU device on x86-64 Linux: pip install "
+    "pocl-binary-distribution)"
 )
 
 
@@ -54,6 +54,16 @@ def _devices() -> list[tuple[str, object]]:
     ]
 
 
+def list_platforms() -> list[str]:
+    """'name (version)' of every OpenCL platform; empty without one."""
+    cl = _cl()
+    try:
+        found = cl.get_platforms()
+    except cl.Error:
+        return []
+    return [f"{p.name.strip()} ({p.version.strip()})" for p in found]
+
+
 def list_devices() -> list[tuple[str, str]]:
     """(spec, description) of every OpenCL device, spec as 'platform:device'."""
     return [
@@ -68,7 +78,7 @@ def select_device(spec: str | None = None):
     else the first device."""
     devices = _devices()
     if not devices:
-        raise StickleError(_NO_PLATFORM)
+        raise StickleError(NO_PLATFORM)
     spec = spec if spec is not None else os.environ.get("PYOPENCL_CTX")
     if spec:
         for index, d in devices:
