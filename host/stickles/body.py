@@ -8,7 +8,7 @@ ranges of lengths, masses, offsets and directions are in stickles.ranges.
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -93,7 +93,7 @@ class Body:
         return np.array([d.group in groups for d in self.dofs], dtype=bool)
 
 
-def _fail(path: Path, bone: str | None, key: str | None, problem: str) -> None:
+def _fail(path: Path, bone: str | None, key: str | None, problem: str) -> NoReturn:
     where = str(path)
     if bone is not None:
         where += f": bone {bone!r}"
@@ -128,7 +128,7 @@ def _vector(path, bone, key, value, unit=False) -> tuple[float, float, float]:
                 f"must have a length of at least {MIN_DIRECTION_NORM:g}, got {n:g}",
             )
         v = tuple(x / n for x in v)
-    return v
+    return v  # type: ignore[return-value]  # three, checked above
 
 
 def _check_keys(path, bone, table, allowed, required, what="") -> None:
@@ -203,7 +203,8 @@ def _parent_first(path: Path, raw: list[dict[str, Any]]) -> list[dict[str, Any]]
     for b in raw:
         if "parent" in b and b["parent"] not in names:
             _fail(path, b["name"], "parent", f"unknown bone {b['parent']!r}")
-    order, placed = [], set()
+    order: list[dict[str, Any]] = []
+    placed = set()
     while len(order) < len(raw):
         ready = [
             b

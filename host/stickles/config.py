@@ -221,7 +221,7 @@ def resolve(
 def _known_keys(cls: type, prefix: str = "") -> list[str]:
     keys = []
     for f in dataclasses.fields(cls):
-        if dataclasses.is_dataclass(f.type):
+        if isinstance(f.type, type) and dataclasses.is_dataclass(f.type):
             keys.extend(_known_keys(f.type, f"{prefix}{f.name}."))
         else:
             keys.append(prefix + f.name)

@@ -6,10 +6,14 @@ the OpenCL engine passes the very same values to the kernel as hex literals.
 
 import math
 from decimal import Decimal
+from typing import Any
 
 import numpy as np
 
-PRECISIONS = {"float32": np.float32, "float64": np.float64}
+PRECISIONS: dict[str, type[np.floating[Any]]] = {
+    "float32": np.float32,
+    "float64": np.float64,
+}
 
 # Taylor terms of the sincos polynomials: sin uses S1..S_m, cos C2..C_{m+1}.
 SINCOS_TERMS = {"float32": 4, "float64": 7}
@@ -21,7 +25,7 @@ HULL_EPS = 1e-5  # m: a contact this far beyond q means q is inside the hull
 _PIO2 = Decimal("1.570796326794896619231321691639751442099")
 
 
-def dtype_of(precision: str) -> type:
+def dtype_of(precision: str) -> type[np.floating[Any]]:
     """The numpy scalar type of a precision name, or a clear error."""
     from .errors import StickleError
 

@@ -5,6 +5,7 @@ The format is documented in docs/record-format.md.
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -120,7 +121,9 @@ def record_run(
     body = setup.body
     work = Work(1, setup.world.frames, genome.shape[1], body.n_dof, body.n_vertices, 1)
     check_work(work, f"record of run {info.run_id}")
-    data = trajectory(genome, setup.body, setup.world, info.engine, info.precision)
+    data: dict[str, Any] = trajectory(
+        genome, setup.body, setup.world, info.engine, info.precision
+    )
     data.update(body_arrays(setup.body))
     data.update(
         {

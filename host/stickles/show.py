@@ -40,7 +40,7 @@ def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
         best = max((g.best for g in gens), default=None)
         rows.append((
             short[r.run_id],
-            sweeps.get(r.sweep_id, ""),
+            sweeps.get(r.sweep_id or "", ""),
             short_name(r),
             r.status,
             str(r.seed),

@@ -12,6 +12,7 @@ import math
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 from rich.table import Table
 
@@ -29,7 +30,7 @@ class Column:
     """
 
     name: str
-    justify: str = "right"
+    justify: Literal["left", "right"] = "right"
     key: bool = False
     drop: int = 0
     short: str | None = None

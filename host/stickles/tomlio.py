@@ -99,7 +99,7 @@ def build(cls: type, table: dict[str, Any], where: str) -> Any:
     kwargs = {}
     for key, value in table.items():
         hint = hints[key]
-        if dataclasses.is_dataclass(hint):
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
             kwargs[key] = build(hint, value, f"{where}: [{key}]")
             continue
         if not _type_ok(value, hint):

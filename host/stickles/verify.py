@@ -71,8 +71,8 @@ def _first_divergence(i: int, ref, ker, body: Body) -> Divergence:
         return Divergence(
             i, frame, f"{body.vertex_names[v]}.{'xyz'[c]}", float(dv[frame, v, c])
         )
-    v = int(np.argmax(dc[frame]))
-    return Divergence(i, frame, f"contact of {body.vertex_names[v]}", 1.0)
+    vertex = int(np.argmax(dc[frame]))
+    return Divergence(i, frame, f"contact of {body.vertex_names[vertex]}", 1.0)
 
 
 def _pick_state(traj_job: Job, ref_engine, frames: list[int]) -> list[State]:

@@ -6,6 +6,7 @@ lanes carry a zero genome and are dropped on the way out.
 """
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -64,7 +65,8 @@ def _body_arrays(job_body, precision):
 def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
     """Lay out `jobs` for one launch with `vw` lanes per work-item."""
     dt = dtype_of(precision)
-    itab, rtab, coef, chunks, spans, rec_slots = [], [], [], [], [], []
+    itab, rtab, coef, spans, rec_slots = [], [], [], [], []
+    chunks: list[list[int]] = []
     n_int = n_real = n_coef = n_rec = 0
     bodies: dict[int, tuple[int, int]] = {}
     topologies = set()
@@ -164,7 +166,12 @@ def coef_lanes(
 
 
 def state_to_lanes(
-    state: State, n_chunks: int, vw: int, max_v: int, max_dof: int, dtype: type
+    state: State,
+    n_chunks: int,
+    vw: int,
+    max_v: int,
+    max_dof: int,
+    dtype: type[np.floating[Any]],
 ) -> np.ndarray:
     """A batch-first State as the kernel's (n_chunks, state_len, vw) array."""
     batch, nv = state.w.shape[:2]

@@ -13,6 +13,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,7 +41,7 @@ def _cl():
     return cl
 
 
-def _devices() -> list[tuple[str, object]]:
+def _devices() -> list[tuple[str, Any]]:
     """('P:D', device) of every OpenCL device; empty without a platform."""
     cl = _cl()
     try:
@@ -176,7 +177,7 @@ def _constant_defines(precision: str) -> list[str]:
 
 @dataclass
 class _Program:
-    kernel: object
+    kernel: Any
     options: list[str]
     build_seconds: float
 

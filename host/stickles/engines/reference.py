@@ -87,7 +87,7 @@ class _Rollout:
         b = self.body
         sin, cos = sincos(theta, self.k, self.dt)
         r = np.zeros((3, b.n_vertices, self.batch), dtype=self.dt)
-        frames = []
+        frames: list[list[np.ndarray]] = []
         for bi in range(len(b.parent)):
             if b.parent[bi] < 0:
                 cols = [R[:, 0], R[:, 1], R[:, 2]]
