@@ -79,6 +79,8 @@ def _options(
     ] = False,
 ) -> None:
     """Evolve crawling stick figures in Stickleworld."""
+
+
 app.add_typer(sweep_app, name="sweep")
 app.command()(worker)
 
