@@ -87,7 +87,7 @@ class _Rollout:
         b = self.body
         sin, cos = sincos(theta, self.k, self.dt)
         r = np.zeros((3, b.n_vertices, self.batch), dtype=self.dt)
-        frames = []
+        frames: list[list[np.ndarray]] = []
         for bi in range(len(b.parent)):
             if b.parent[bi] < 0:
                 cols = [R[:, 0], R[:, 1], R[:, 2]]
@@ -272,6 +272,10 @@ class ReferenceEngine:
     def __init__(self, precision: str | None = None):
         self.precision = precision or self.default_precision
         dtype_of(self.precision)
+
+    def provenance(self) -> dict:
+        """What stickles.provenance records of this engine."""
+        return {"engine": self.name, "precision": self.precision, "device": "numpy"}
 
     def initial_state(self, job: Job) -> State:
         return _Rollout(job, self.precision).init()

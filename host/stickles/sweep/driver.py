@@ -81,6 +81,7 @@ class _Writer:
         self.timings, self.store_seconds = Timings(), 0.0
         self.finished = finished  # the runs this call finished
         self.walls: dict[str, float] = {}
+        self.sessions: dict[str, str] = {}  # run id -> provenance recorded
         self.shards: dict[str, list] = {}  # id -> [runs left, launches, wall]
         self.shards_done = 0
         total = sum(p.setup.experiment.total_generations for p in plans.values())
@@ -98,7 +99,12 @@ class _Writer:
         for run in result.runs:
             self.walls[run.run_id] = self.walls.get(run.run_id, 0.0) + share
         ids = write_slice(
-            self.store, self.sweep.sweep_id, self.plans, result, self.walls
+            self.store,
+            self.sweep.sweep_id,
+            self.plans,
+            result,
+            self.walls,
+            self.sessions,
         )
         self.store_seconds += time.perf_counter() - t1
         self.timings += result.timings

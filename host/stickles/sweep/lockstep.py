@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 from ..config import Setup
 from ..engines import get_engine
+from ..provenance import collect
 from ..store import Checkpoint
 from ..strategies.budget import steady_population
 from .flock import Flock, RunResult, SoloFlock, flock_key
@@ -118,6 +119,7 @@ class ShardResult:
     worker: str  # the Dask worker's address, or "local"
     timings: Timings
     launches: int  # engine calls, one a generation
+    provenance: dict  # what ran it (stickles.provenance.collect)
 
 
 def _flocks(spec: ShardSpec) -> list[Flock]:
@@ -187,6 +189,7 @@ class _Tally:
             "local",
             timings,
             self.launches,
+            collect(self.engine),
         )
         self._reset(now)
         return out

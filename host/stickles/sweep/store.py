@@ -101,6 +101,10 @@ def mark_running(
                 "DELETE FROM generations WHERE run_id = ? AND gen >= ?",
                 (p.run_id, 0 if cp is None else cp.next_gen),
             )
+            db.execute(
+                "DELETE FROM provenance WHERE run_id = ? AND from_gen >= ?",
+                (p.run_id, 0 if cp is None else cp.next_gen),
+            )
             if cp is None:
                 db.execute("DELETE FROM checkpoints WHERE run_id = ?", (p.run_id,))
             db.execute(  # the time totals of the generations kept
@@ -129,14 +133,18 @@ def write_slice(
     plans: dict[str, RunPlan],
     shard: ShardResult,
     walls: dict[str, float],
+    sessions: dict[str, str],
 ) -> list[str]:
     """A shard's generations since its last result, every run's with its
     checkpoint, in ONE transaction (so a run's file state is always one of
     its generations and the checkpoint after it); a run that the result
     finishes becomes 'done' with its `sweep_runs` row, and a run the file
     already has done is left as it is. walls: each run's wall seconds so
-    far. Returns the ids of the runs finished."""
+    far. sessions: the provenance (JSON) this call last recorded of each
+    run; a run's generations from another (a resumed run, another worker)
+    start a provenance row. Returns the ids of the runs finished."""
     stamp = now()
+    info = json.dumps(shard.provenance, sort_keys=True)
     with store.transaction() as db:
         done = {
             r
@@ -210,6 +218,17 @@ def write_slice(
                 if not r.done
             ],
         )
+        starts = [
+            (r.run_id, r.generations[0].gen, info)
+            for r in runs
+            if r.generations and sessions.get(r.run_id) != info
+        ]
+        db.executemany(
+            "INSERT INTO provenance (run_id, from_gen, info) VALUES (?, ?, ?)"
+            " ON CONFLICT (run_id, from_gen) DO UPDATE SET info = excluded.info",
+            starts,
+        )
+        sessions.update((r, i) for r, _, i in starts)
         finished = [r.run_id for r in runs if r.done]
         db.executemany(
             "DELETE FROM checkpoints WHERE run_id = ?", [(i,) for i in finished]
