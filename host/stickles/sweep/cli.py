@@ -150,9 +150,9 @@ def serve(
     from .serve import make_server
 
     server = make_server(db, host, port, sweep)
-    address, bound = server.server_address[:2]
+    bound = server.server_address[1]
     _console().print(
-        f"serving {db} on http://{address}:{bound}/ (read-only; Ctrl-C stops)",
+        f"serving {db} on http://{host}:{bound}/ (read-only; Ctrl-C stops)",
         soft_wrap=True,
     )
     try:

@@ -75,7 +75,7 @@ def export_table(
         )
     rows = table_rows(db, table, sweep)
     make_parents(out)
-    if parquet:
+    if pyarrow is not None:
         pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), out)
     else:
         write_csv(out, rows)

@@ -79,7 +79,7 @@ def stored_runs(store: Store, record: SweepRecord | None) -> list[StoredRun]:
     """The runs of a sweep (None: every run of the file), oldest first."""
     infos = store.runs(None if record is None else record.sweep_id)
     cells = _cells(store, record) if record is not None else {}
-    gens: dict[str, list[tuple]] = {i.run_id: [] for i in infos}
+    gens: dict[str, list[list]] = {i.run_id: [] for i in infos}
     for run_id, *values in store.generation_rows():
         if run_id in gens:
             gens[run_id].append(values)
@@ -167,16 +167,16 @@ def table_rows(
         )
     with open_store(db) as store:
         record = _sweep(store, sweep)
-        if table == "cells" and record is None:
-            raise StickleError(
-                f"{store.path}: holds no sweep, so no cells (its runs and "
-                "generations are exported as for any file)"
-            )
         runs = stored_runs(store, record)
     if table == "runs":
         return run_rows(runs)
     if table == "generations":
         return generation_rows(runs)
+    if record is None:
+        raise StickleError(
+            f"{db}: holds no sweep, so no cells (its runs and generations are "
+            "exported as for any file)"
+        )
     done = []
     for r in runs:
         if r.info.status == "done":
