@@ -9,10 +9,10 @@ import pytest
 from scipy import stats
 
 from stickles.errors import StickleError
-from stickles.sweep.claims import load_claims, parse_claims
-from stickles.sweep.runstats import RUN_STATS, RunStats
+from stickles.report.claims.parse import load_claims, parse_claims
+from stickles.report.claims.verdicts import evaluate_claims
+from stickles.report.runstats import RUN_STATS, RunStats
 from stickles.sweep.spec import SweepSpec
-from stickles.sweep.verdicts import evaluate_claims
 
 SPEC = SweepSpec(
     name="hand",

@@ -14,10 +14,10 @@ from scipy import stats
 
 from stickles.body import load_body, parse_body
 from stickles.figures.facets import band, facet_figure
+from stickles.report.gait import GAIT_STATS, gait_of, vertex_groups
+from stickles.report.runstats import progress_stats
 from stickles.store import open_store
 from stickles.sweep.driver import run_sweep
-from stickles.sweep.gait import GAIT_STATS, gait_of, vertex_groups
-from stickles.sweep.runstats import progress_stats
 from stickles.sweep.spec import load_sweep
 
 WORLD = """fps = 60
@@ -256,7 +256,7 @@ def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):
 
 def test_where_restricts_the_report_to_one_value_of_an_axis():
     from stickles.errors import StickleError
-    from stickles.sweep.report import DoneRun, parse_where, restrict
+    from stickles.report.sweep import DoneRun, parse_where, restrict
     from stickles.sweep.spec import SweepSpec
     from stickles.sweep.store import SweepRecord
 

@@ -328,8 +328,8 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
     code, _, err = run_cli(capsys, "plot", *folders, "--x", "seconds")
     assert code == 2 and "--x must be generation or evaluations" in err
 
+    from stickles.report.sweep import sweep_report
     from stickles.sweep.driver import run_sweep
-    from stickles.sweep.report import sweep_report
 
     table = {"base": to_table(setup_of("paper").experiment), "seeds": 2,
              "frames": 12, "axes": {"strategy": ["paper", "cma-es"],
@@ -352,7 +352,7 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     each strategy's best run with its gait."""
     from scipy import stats
 
-    from stickles.strategies.comparison import best_runs, compare, markdown
+    from stickles.report.compare import best_runs, compare, markdown
     from stickles.sweep.driver import run_sweep
     from stickles.sweep.stats import holm, mean_interval
 

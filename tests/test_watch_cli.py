@@ -8,7 +8,7 @@ from helpers import one_error, run_cli
 from PIL import Image
 
 from stickles.config import Setup
-from stickles.figures.runs import labels_by_difference
+from stickles.report.plot import labels_by_difference
 from stickles.store import open_store
 
 

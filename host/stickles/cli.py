@@ -243,7 +243,7 @@ def plot(
     by what differs in their configurations; runs that differ only by seed are
     drawn as their mean with the spread shaded. A sweep's file alone is
     faceted as in `stickles sweep report`."""
-    from .figures.runs import plot_runs
+    from .report.plot import plot_runs
 
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
     lines = list(dict.fromkeys(labels))
@@ -268,7 +268,7 @@ def compare_strategies(
     """Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
     between the axis's values, and the gait of each value's best run, as
     Markdown."""
-    from .strategies.comparison import best_runs, compare, markdown, replay_best
+    from .report.compare import best_runs, compare, markdown, replay_best
 
     console = _console()
     comparison = compare(db, axis, sweep)

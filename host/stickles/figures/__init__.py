@@ -2,8 +2,6 @@
 
     figure7   the paper's Figure 7: best score by generation, one line per
               label (`stickles evolve`'s best-by-generation.png)
-    runs      `stickles plot`: Figure 7 of many stored runs, labelled by what
-              differs in their configurations; a sweep's file is faceted
     facets    a sweep's faceted Figure 7: one panel per cell of the axes other
               than NS, one line per NS (mean over seeds, 95% band)
     summary   a sweep's final best per cell with 95% intervals, both measures

@@ -98,7 +98,7 @@ def sweep_figures(store, record, runs, folder: Path, slug) -> list[Path]:
     (best-by-KEY-evaluations.png), when the sweep sets a budget or its runs
     evaluate different numbers of stickles a generation; else none.
 
-    runs: the report's finished runs (stickles.sweep.report.DoneRun)."""
+    runs: the report's finished runs (stickles.report.sweep.DoneRun)."""
     configs = dict(
         store.db.execute(
             "SELECT run_id, config FROM runs WHERE sweep_id = ?", (record.sweep_id,)

@@ -1,7 +1,16 @@
-"""Parameter sweeps: many runs of the paper's GA, in lockstep, into one store.
+"""Running parameter sweeps: many runs in lockstep, into one store.
 
-spec: the sweep file and its grid; lockstep: a shard's runs, one launch a
-generation; store: the sweep's rows in a results file; driver: a sweep run
-locally or on a Dask cluster (dask), resumable; report: progress, tables,
-plots and exports; stats: the interval over seeds.
+    spec      the sweep file and its grid of runs
+    driver    a sweep run locally or on a Dask cluster, resumable
+    lockstep  a shard's runs, one launch a generation
+    flock     runs bred together as whole arrays
+    packing   a flock's genomes packed into one launch
+    dask      the Dask worker side
+    preload   warms a Dask worker's imports
+    store     the sweep's rows in a results file
+    resumed   a sweep's run finished by `stickles evolve --resume`
+    stats     the interval over seeds
+    cli       `stickles sweep`
+
+Reading a sweep's results (status, report, claims) is stickles.report's.
 """

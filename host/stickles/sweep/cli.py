@@ -87,7 +87,7 @@ def run(
 @sweep_app.command("status")
 def status(db: Annotated[Path, typer.Argument(help="A sweep's results file.")]) -> None:
     """Progress of the sweeps in a results file: done, running, left, ETA."""
-    from .report import sweep_status
+    from ..report.sweep import sweep_status
 
     sweep_status(db, _console())
 
@@ -131,7 +131,7 @@ def report(
     the last generation's best and the best so far, mean over seeds with 95%
     t intervals, gait statistics of the final bests; CSV (and Parquet with
     pyarrow)."""
-    from .report import parse_where, sweep_report
+    from ..report.sweep import parse_where, sweep_report
 
     sweep_report(
         db, out, sweep, _console(), claims, device, parse_where(where or []), force

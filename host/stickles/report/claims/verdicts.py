@@ -10,12 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from ..tomlio import dotted_get
+from ...sweep.spec import SweepSpec, cell_label
+from ...sweep.stats import holm, mean_interval
+from ...tomlio import dotted_get
+from ..runstats import RunStats
 from . import inference
-from .claims import Claim, ClaimsFile, Selector
-from .runstats import RunStats
-from .spec import SweepSpec, cell_label
-from .stats import holm, mean_interval
+from .parse import Claim, ClaimsFile, Selector
 
 
 @dataclass(frozen=True)

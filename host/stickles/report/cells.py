@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from ..figures.facets import facet_cells, line_axis, short
+from ..sweep.spec import SweepSpec
+from ..sweep.stats import mean_interval
 from .runstats import RUN_STATS, RunStats
-from .spec import SweepSpec
-from .stats import mean_interval
 
 MEASURES = {
     "last_best": "last generation's best",

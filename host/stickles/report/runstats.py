@@ -12,7 +12,7 @@ From the stored best score of every generation:
 
 From the final generation's best genome, re-simulated with recording on (the
 run's own engine, precision, body and world; one engine call per group of
-runs that share them and NS): the gait statistics of stickles.sweep.gait.
+runs that share them and NS): the gait statistics of stickles.report.gait.
 
 The gait statistics are computed in memory each time: a report reads its
 results file and never writes it (1.5 s for the paper grid's runs on a
@@ -128,7 +128,7 @@ def run_stats(
     device: str | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[RunStats]:
-    """Statistics of finished runs (stickles.sweep.report.DoneRun), in the
+    """Statistics of finished runs (stickles.report.sweep.DoneRun), in the
     order of `runs`. progress: called with the number of runs about to be
     re-simulated."""
     cache: dict = {}

@@ -1,5 +1,5 @@
 """Claims as data: a file of findings, each a comparison over a sweep's grid
-cells, loaded and validated (stickles.sweep.verdicts evaluates them).
+cells, loaded and validated (stickles.report.claims.verdicts evaluates them).
 docs/claims.md describes the file and the verdicts.
 
     alpha = 0.05                          # family-wise, Holm over the claims
@@ -7,7 +7,7 @@ docs/claims.md describes the file and the verdicts.
     name = "ns2-ends-better"
     text = "NS 2 ends better than NS 15"  # shown in the report
     statistic = "last_best"               # a per-run statistic (RUN_STATS)
-    test = "welch"                        # see stickles.sweep.inference
+    test = "welch"                        # see stickles.report.claims.inference
     direction = "greater"                 # a > b
     a = { "controller.ns" = 2 }           # a group: axis = value or [values]
     b = { "controller.ns" = 15 }
@@ -24,12 +24,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..config import Experiment, with_overrides
-from ..errors import StickleError
-from ..resources import resolve_named
-from ..tomlio import dotted_items, read_toml
+from ...config import Experiment, with_overrides
+from ...errors import StickleError
+from ...resources import resolve_named
+from ...tomlio import dotted_items, read_toml
+from ..runstats import RUN_STATS
 from . import inference
-from .runstats import RUN_STATS
 
 TOP_KEYS = ("alpha", "claim")
 CLAIM_KEYS = (

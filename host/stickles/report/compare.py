@@ -11,7 +11,7 @@ all the sweep's pairs and cells together (stickles.sweep.stats).
 Gait of a value's best run (the highest final best over all its runs): its
 last generation's best stickle re-simulated with recording on, the share of
 ground contacts (vertex-frames in contact) made by the hands, the knees and
-the feet (the vertex groups of stickles.sweep.gait) and the rest, and the
+the feet (the vertex groups of stickles.report.gait) and the rest, and the
 pelvis's movement each frame (median and maximum, mm).
 """
 
@@ -27,13 +27,13 @@ from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
 from ..store import open_store
-from ..sweep.gait import group_masks
-from ..sweep.report import done_runs
 from ..sweep.spec import cell_label
 from ..sweep.stats import holm, mean_interval
 from ..sweep.store import one_sweep
+from .gait import group_masks
+from .sweep import done_runs
 
-GROUPS = ("hands", "knees", "feet")  # body parts of stickles.sweep.gait
+GROUPS = ("hands", "knees", "feet")  # body parts of stickles.report.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
 
 

@@ -6,7 +6,7 @@ Two measures of a run's final score are kept apart everywhere: the last
 generation's best (`last_best`) and the best of all generations
 (`best_so_far`); the GA keeps no elite, so the first can be below the second.
 A cell's value is the mean over its finished seeds with a 95% Student t
-interval. The per-run statistics are stickles.sweep.runstats'.
+interval. The per-run statistics are stickles.report.runstats'.
 """
 
 import dataclasses
@@ -26,14 +26,14 @@ from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..outputs import check_folder, make_parents
 from ..store import Store, open_store
+from ..sweep.spec import cell_label
+from ..sweep.store import SweepRecord, one_sweep, sweeps
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
-from .claims import load_claims
+from .claims.parse import load_claims
+from .claims.verdicts import claim_rows, evaluate_claims
 from .export import write_tables
 from .page import Section, write_page
 from .runstats import RunStats, run_stats
-from .spec import cell_label
-from .store import SweepRecord, one_sweep, sweeps
-from .verdicts import claim_rows, evaluate_claims
 from .views import claims_grid, claims_text, grid_table
 
 STATS = ("best", "mean", "median", "worst")
@@ -258,7 +258,7 @@ def sweep_report(
     file), and write figures, cells/runs/generations(/claims).csv (and
     .parquet with pyarrow) and index.html into `out` (default: DB's folder /
     DB-NAME-report). Gait statistics are re-simulated where the file holds
-    none yet (see stickles.sweep.runstats). where: report only the sub-grid
+    none yet (see stickles.report.runstats). where: report only the sub-grid
     of `restrict`. The folder is checked before any work (stickles.outputs:
     files of the report's kinds in it are replaced, others only with
     `force`). Returns the files written."""

@@ -10,7 +10,7 @@ from rich.text import Text
 
 from ..figures.facets import short
 from .cells import Grid, Summary, fmt_interval
-from .verdicts import BlockResult, ClaimResult, Group
+from .claims.verdicts import BlockResult, ClaimResult, Group
 
 STYLE = {"reproduced": "green", "refuted": "red", "inconclusive": "yellow"}
 
