@@ -348,13 +348,13 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
 
 def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     """compare-strategies' tables: each cell's intervals over its seeds and
-    Welch tests Holm-adjusted over the family (stickles.sweep.stats), and
+    Welch tests Holm-adjusted over the family (stickles.stats), and
     each strategy's best run with its gait."""
     from scipy import stats
 
     from stickles.report.compare import best_runs, compare, markdown
     from stickles.sweep.driver import run_sweep
-    from stickles.sweep.stats import holm, mean_interval
+    from stickles.stats import holm, mean_interval
 
     table = {"base": to_table(setup_of("paper").experiment), "seeds": 3,
              "frames": 12, "axes": {"strategy": ["paper", "cma-es"],

@@ -19,7 +19,7 @@ from stickles.store import open_store
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.sweep.stats import holm, mean_interval
+from stickles.stats import holm, mean_interval
 
 WORLD = """fps = 60
 duration = 0.25

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..sweep.stats import mean_interval
+from ..stats import mean_interval
 from .colours import colour
 from .facets import Axes, facet_cells, line_axis, short
 

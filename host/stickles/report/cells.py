@@ -18,7 +18,7 @@ import numpy as np
 
 from ..figures.facets import facet_cells, line_axis, short
 from ..sweep.spec import SweepSpec
-from ..sweep.stats import mean_interval
+from ..stats import mean_interval
 from .runstats import RUN_STATS, RunStats
 
 MEASURES = {

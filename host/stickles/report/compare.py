@@ -6,7 +6,7 @@ final best (the best score of a run's last generation, as the sweep report
 has it) as the mean over seeds with a 95% Student t interval
 (scipy.stats.t), and for every pair of values Welch's t-test
 (scipy.stats.ttest_ind, unequal variances), its p-values Holm-adjusted over
-all the sweep's pairs and cells together (stickles.sweep.stats).
+all the sweep's pairs and cells together (stickles.stats).
 
 Gait of a value's best run (the highest final best over all its runs): its
 last generation's best stickle re-simulated with recording on, the share of
@@ -28,7 +28,7 @@ from ..engines import evaluate
 from ..errors import StickleError
 from ..store import open_store
 from ..sweep.spec import cell_label
-from ..sweep.stats import holm, mean_interval
+from ..stats import holm, mean_interval
 from ..sweep.store import one_sweep
 from .gait import group_masks
 from .sweep import done_runs

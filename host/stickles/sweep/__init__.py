@@ -9,7 +9,6 @@
     preload   warms a Dask worker's imports
     store     the sweep's rows in a results file
     resumed   a sweep's run finished by `stickles evolve --resume`
-    stats     the interval over seeds
     cli       `stickles sweep`
 
 Reading a sweep's results (status, report, claims) is stickles.report's.

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ...sweep.spec import SweepSpec, cell_label
-from ...sweep.stats import holm, mean_interval
+from ...stats import holm, mean_interval
 from ...tomlio import dotted_get
 from ..runstats import RunStats
 from . import inference
