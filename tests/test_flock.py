@@ -14,9 +14,15 @@ from stickles.config import GA, load_experiment
 from stickles.engines import Job, get_engine
 from stickles.engines.layout import coef_lanes, pack
 from stickles.errors import StickleError
-from stickles.ga import LEFT_FROM_A, LEGS_FROM_B, GAState, PaperGA, wrap_phases
 from stickles.rows import over_rows
 from stickles.store import GenerationStats
+from stickles.strategies.ga import (
+    LEFT_FROM_A,
+    LEGS_FROM_B,
+    GAState,
+    PaperGA,
+    wrap_phases,
+)
 from stickles.sweep.flock import Flock, flock_key
 from stickles.sweep.packing import ShardEngine, write_genes
 from stickles.world import load_world

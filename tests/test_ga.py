@@ -9,7 +9,7 @@ from stickles.body import load_body
 from stickles.config import GA
 from stickles.engines import evaluate
 from stickles.errors import StickleError
-from stickles.ga import (
+from stickles.strategies.ga import (
     GAState,
     PaperGA,
     breed,

@@ -77,7 +77,7 @@ def test_ask_and_tell_shapes_and_determinism(name):
 
 
 def test_the_paper_strategy_breeds_as_the_paper_ga():
-    from stickles.ga import PaperGA
+    from stickles.strategies.ga import PaperGA
 
     setup = setup_of("paper", **{"ga.initial_population": 12})
     exp = setup.experiment
@@ -353,8 +353,8 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     from scipy import stats
 
     from stickles.report.compare import best_runs, compare, markdown
-    from stickles.sweep.driver import run_sweep
     from stickles.stats import holm, mean_interval
+    from stickles.sweep.driver import run_sweep
 
     table = {"base": to_table(setup_of("paper").experiment), "seeds": 3,
              "frames": 12, "axes": {"strategy": ["paper", "cma-es"],

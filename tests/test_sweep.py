@@ -15,11 +15,11 @@ from helpers import quiet
 from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import write_plot
+from stickles.stats import holm, mean_interval
 from stickles.store import open_store
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.stats import holm, mean_interval
 
 WORLD = """fps = 60
 duration = 0.25

@@ -1,7 +1,8 @@
 """stickles: evolve crawling stick figures in Stickleworld.
 
 The small public API: `load_body`, `load_world`, `evaluate` (any engine),
-`get_engine`; the GA is `stickles.ga.PaperGA`, runs are in `stickles.store`.
+`get_engine`; the GA is `stickles.strategies.ga.PaperGA`, runs are in
+`stickles.store`.
 """
 
 from importlib.metadata import PackageNotFoundError, version

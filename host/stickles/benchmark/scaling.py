@@ -136,8 +136,8 @@ def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
     """Share of a generation's wall time outside the kernel.
 
     A generation evaluates `batch` stickles (populations of 32, the paper's
-    2 x 4^2 children) and, where `stickles.ga` exists, selects, breeds and
-    mutates each population for the next; without it only the engine's share
+    2 x 4^2 children) and, where `stickles.strategies.ga` exists, selects, breeds
+    and mutates each population for the next; without it only the engine's share
     (packing, transfers, launch) is measured.
     """
     ga = _ga_module()
@@ -170,10 +170,10 @@ def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
 
 
 def _ga_module():
-    """stickles.ga when it exists with select, breed and mutate, else None."""
-    if importlib.util.find_spec("stickles.ga") is None:
+    """stickles.strategies.ga when it exists (select, breed, mutate), else None."""
+    if importlib.util.find_spec("stickles.strategies.ga") is None:
         return None
-    ga = importlib.import_module("stickles.ga")
+    ga = importlib.import_module("stickles.strategies.ga")
     if all(hasattr(ga, f) for f in ("select", "breed", "mutate")):
         return ga
     return None

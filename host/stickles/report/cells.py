@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from ..figures.facets import facet_cells, line_axis, short
-from ..sweep.spec import SweepSpec
 from ..stats import mean_interval
+from ..sweep.spec import SweepSpec
 from .runstats import RUN_STATS, RunStats
 
 MEASURES = {

@@ -26,9 +26,9 @@ from scipy import stats
 from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
+from ..stats import holm, mean_interval
 from ..store import open_store
 from ..sweep.spec import cell_label
-from ..stats import holm, mean_interval
 from ..sweep.store import one_sweep
 from .gait import group_masks
 from .sweep import done_runs

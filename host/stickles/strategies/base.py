@@ -21,8 +21,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import StickleError
-from ..ga import wrap_phases
 from ..store import Checkpoint
+from .ga import wrap_phases
 
 
 class Strategy(Protocol):
@@ -60,7 +60,7 @@ def json_array(d: dict) -> np.ndarray:
 
 
 def generator_state(rng: np.random.Generator) -> dict:
-    """A generator's state as a JSON-able dict (stickles.ga.generator's
+    """A generator's state as a JSON-able dict (stickles.strategies.ga.generator's
     inverse)."""
     return rng.bit_generator.state
 

@@ -28,9 +28,9 @@ import cma
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from ..ga import checked_fitness, random_genomes
 from ..store import Checkpoint
 from .base import state_of, to_genomes
+from .ga import checked_fitness, random_genomes
 
 FORMAT = 1
 _THREADS: list[ThreadpoolController] = []  # one, made at the first use

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..ga import checked_fitness, generator, random_genomes
 from ..store import Checkpoint
 from .base import array_json, generator_state, json_array, state_of, to_genomes
+from .ga import checked_fitness, generator, random_genomes
 
 FORMAT = 1
 BETA1, BETA2, EPSILON = 0.9, 0.999, 1e-8  # Adam: Kingma and Ba 2015

@@ -1,4 +1,4 @@
-"""The paper's GA (stickles.ga.PaperGA) behind the strategy interface.
+"""The paper's GA (stickles.strategies.ga.PaperGA) behind the strategy interface.
 
 Its checkpoint is what it always was: the population and the generator's
 state. `tell` breeds with a copy of the state's generator, which draws the
@@ -9,9 +9,9 @@ import copy
 
 import numpy as np
 
-from ..ga import GAState, PaperGA
 from ..store import Checkpoint
 from .base import generator_state, state_of
+from .ga import GAState, PaperGA
 
 
 class PaperStrategy:

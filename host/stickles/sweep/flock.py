@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Setup
-from ..ga import PaperGA
 from ..store import GenerationStats
+from ..strategies.ga import PaperGA
 from ..strategies.registry import make_strategy
 from ..tables import check_genomes
 

@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from ...sweep.spec import SweepSpec, cell_label
 from ...stats import holm, mean_interval
+from ...sweep.spec import SweepSpec, cell_label
 from ...tomlio import dotted_get
 from ..runstats import RunStats
 from . import inference
