@@ -269,7 +269,7 @@ def test_bad_strategy_names_and_options_are_one_line(tmp_path, capsys, args, nee
 
 
 def test_the_memory_check_counts_the_strategys_own_population():
-    from stickles.budget import setup_work
+    from stickles.limits import setup_work
 
     for strategy, key in (("cma-es", "cma_es"), ("openai-es", "openai_es")):
         setup = load_experiment(

@@ -18,9 +18,9 @@ except ImportError:
     from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 from rich.text import Text
 
-from .budget import check_frames
 from .config import load_experiment
 from .errors import StickleError
+from .limits import check_frames
 from .outputs import FIGURE, REPORT, check_file
 from .sweep.cli import sweep_app, worker
 

@@ -21,11 +21,11 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
-from .budget import check_setup
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
 from .figures.figure7 import plot_best_by_generation
+from .limits import check_setup
 from .outputs import FIGURE, check_file, check_folder, check_store
 from .store import (
     DB_NAME,

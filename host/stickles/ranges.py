@@ -17,7 +17,7 @@ overflow in float32, and are generous for anything physically sensible:
     experiment generations 1 .. 1e6            seed     0 .. 2**63 - 1
 
 The memory and time an evaluation needs (frames x stickles x vertices) are
-checked separately, before it starts (stickles.budget).
+checked separately, before it starts (stickles.limits).
 """
 
 import math

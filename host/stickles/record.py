@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from .body import Body
-from .budget import Work, check_work
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
+from .limits import Work, check_work
 from .outputs import TRAJECTORY, check_file, make_parents
 from .store import open_store
 from .tables import joint_angles

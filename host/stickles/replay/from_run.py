@@ -13,10 +13,10 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
-from ..budget import Work, check_work
 from ..config import Setup
 from ..engines import Job, get_engine
 from ..errors import StickleError
+from ..limits import Work, check_work
 from ..outputs import ANIMATION, PAGE, check_file, make_parents
 from ..store import Store, open_store
 from .animation import EVERY, frame_indices, render_gif

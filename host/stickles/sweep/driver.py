@@ -19,8 +19,8 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from ..budget import check_memory, setup_work
 from ..errors import StickleError
+from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
 from ..store import Store
 from ..writelock import WriterLock

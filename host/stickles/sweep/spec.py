@@ -31,10 +31,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..budget import check_frames, check_runs
 from ..config import Experiment, Setup, resolve, with_overrides
 from ..engines import default_precision
 from ..errors import StickleError
+from ..limits import check_frames, check_runs
 from ..resources import resolve_named
 from ..tomlio import build, dotted_items, read_toml, to_table
 from ..world import World
@@ -281,7 +281,7 @@ def expand(
     """The runs of a sweep, each cell validated and resolved (bodies and worlds
     loaded once per name, into `loaded` (see config.resolve), the engine's
     default precision filled in); the number of runs and each cell's frames
-    are checked against stickles.budget's caps first."""
+    are checked against stickles.limits's caps first."""
     check_runs(spec.n_runs, where)
     loaded = {} if loaded is None else loaded
     base = build(Experiment, spec.base, f"{where}: [base]")
