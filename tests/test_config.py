@@ -6,7 +6,6 @@ import json
 import pytest
 
 from stickles.config import (
-    GA,
     Controller,
     Experiment,
     Setup,
@@ -16,6 +15,7 @@ from stickles.config import (
 from stickles.engines import DEFAULT_ENGINE
 from stickles.errors import StickleError
 from stickles.resources import configs_dir
+from stickles.strategies.options import GA
 
 
 def write(tmp_path, text: str):

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stickles.body import load_body
-from stickles.config import GA, load_experiment
+from stickles.config import load_experiment
 from stickles.engines import Job, get_engine
 from stickles.engines.layout import coef_lanes, pack
 from stickles.errors import StickleError
@@ -23,6 +23,7 @@ from stickles.strategies.ga import (
     PaperGA,
     wrap_phases,
 )
+from stickles.strategies.options import GA
 from stickles.sweep.flock import Flock, flock_key
 from stickles.sweep.packing import ShardEngine, write_genes
 from stickles.world import load_world

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from stickles.body import load_body
-from stickles.config import GA
 from stickles.engines import evaluate
 from stickles.errors import StickleError
 from stickles.strategies.ga import (
@@ -17,6 +16,7 @@ from stickles.strategies.ga import (
     random_genomes,
     select,
 )
+from stickles.strategies.options import GA
 from stickles.world import load_world
 
 BODY = load_body("stickle")

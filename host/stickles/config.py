@@ -22,7 +22,7 @@ from .errors import StickleError
 from .ranges import problems
 from .resources import resolve_named
 from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
-from .strategies.options import CMAES, OpenAIES
+from .strategies.options import CMAES, GA, OpenAIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world
 
@@ -37,40 +37,6 @@ class Controller:
 
     def check(self) -> list[tuple[str, str]]:
         return problems(self, ranges.CONTROLLER)
-
-
-@dataclass(frozen=True)
-class GA:
-    """The paper's genetic algorithm: breed the best, mutate every child."""
-
-    initial_population: int = 64  # paper: "64 initial beings"
-    top_k: int = 4  # paper: "The top four scorers are selected"
-    mutation: float = 0.15  # paper: "mutation rate .15"
-    diversity: float = 0.15  # paper: "initial diversity .15"
-    elite: int = 0  # paper: none; the best `elite` parents survive unmutated
-
-    def check(self) -> list[tuple[str, str]]:
-        out = problems(self, ranges.GA)
-        if out:
-            return out
-        if self.top_k > self.initial_population:
-            out.append(
-                (
-                    "top_k",
-                    f"must be <= initial_population "
-                    f"({self.initial_population}), got {self.top_k}",
-                )
-            )
-        if self.elite < 0:
-            out.append(("elite", f"must be >= 0, got {self.elite}"))
-        elif self.elite > self.top_k:
-            out.append(("elite", f"must be <= top_k ({self.top_k}), got {self.elite}"))
-        return out
-
-    @property
-    def children(self) -> int:
-        """Population size after generation 0: 2 * top_k**2 children + elite."""
-        return 2 * self.top_k * self.top_k + self.elite
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import os
 from dataclasses import dataclass
 
 from .errors import StickleError
+from .strategies.budget import first_population, steady_population
 
 MAX_FRAMES = 100_000
 MAX_RUNS = 100_000
@@ -128,8 +129,6 @@ def check_work(work: Work, what: str, extra: int = 0) -> None:
 def setup_work(setup) -> Work:
     """The largest evaluation a run of `setup` (a stickles.config.Setup)
     makes: its largest generation, none recorded."""
-    from .strategies.budget import first_population, steady_population
-
     exp = setup.experiment
     body = setup.body
     return Work(

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body import Body
-from ..config import GA
 from ..errors import StickleError
 from ..rows import over_rows
+from .options import GA
 
 LEFT_FROM_A = ("head", "left_arm", "left_leg")  # left-bred: the rest from B
 LEGS_FROM_B = ("left_leg", "right_leg")  # leg-bred: the rest from A

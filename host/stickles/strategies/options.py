@@ -1,5 +1,5 @@
-"""The options of the strategies other than the paper's GA, as frozen
-dataclasses that an experiment file's `[cma_es]` and `[openai_es]` tables build
+"""The options of every strategy, as frozen dataclasses that an experiment
+file's `[ga]`, `[cma_es]` and `[openai_es]` tables build
 (unknown keys and values out of range fail naming the key).
 
 Genome units: an amplitude is the sine's amplitude, a phase a fraction of the
@@ -13,6 +13,9 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from .. import ranges
+from ..ranges import problems
+
 PAPER_MUTATION_SD = 0.15 / math.sqrt(3.0)  # sd of the paper's uniform [-.15, .15]
 PAPER_CHILDREN = 32  # the paper's 2 * 4^2 children a generation
 
@@ -24,6 +27,40 @@ def _positive(obj, keys: tuple[str, ...]) -> list[tuple[str, str]]:
         if not 0 < value < float("inf"):
             out.append((key, f"must be a finite number > 0, got {value}"))
     return out
+
+
+@dataclass(frozen=True)
+class GA:
+    """The paper's genetic algorithm: breed the best, mutate every child."""
+
+    initial_population: int = 64  # paper: "64 initial beings"
+    top_k: int = 4  # paper: "The top four scorers are selected"
+    mutation: float = 0.15  # paper: "mutation rate .15"
+    diversity: float = 0.15  # paper: "initial diversity .15"
+    elite: int = 0  # paper: none; the best `elite` parents survive unmutated
+
+    def check(self) -> list[tuple[str, str]]:
+        out = problems(self, ranges.GA)
+        if out:
+            return out
+        if self.top_k > self.initial_population:
+            out.append(
+                (
+                    "top_k",
+                    f"must be <= initial_population "
+                    f"({self.initial_population}), got {self.top_k}",
+                )
+            )
+        if self.elite < 0:
+            out.append(("elite", f"must be >= 0, got {self.elite}"))
+        elif self.elite > self.top_k:
+            out.append(("elite", f"must be <= top_k ({self.top_k}), got {self.elite}"))
+        return out
+
+    @property
+    def children(self) -> int:
+        """Population size after generation 0: 2 * top_k**2 children + elite."""
+        return 2 * self.top_k * self.top_k + self.elite
 
 
 @dataclass(frozen=True)
