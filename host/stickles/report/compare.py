@@ -26,12 +26,13 @@ from scipy import stats
 from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
+from ..evolve import evolve
+from ..replay.from_run import replay_run
 from ..stats import holm, mean_interval
 from ..store import open_store
 from ..sweep.spec import cell_label
-from ..sweep.store import one_sweep
+from ..sweep.store import done_runs, one_sweep
 from .gait import group_masks
-from .sweep import done_runs
 
 GROUPS = ("hands", "knees", "feet")  # body parts of stickles.report.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
@@ -226,9 +227,6 @@ def replay_best(
     sweep's bits), check that its last best equals the sweep's, and replay
     that generation's best stickle into FOLDER/best-VALUE/replay.html.
     best: `best_runs`."""
-    from ..evolve import evolve
-    from ..replay.from_run import replay_run
-
     pages = []
     for value, b in best.items():
         run = Path(folder) / f"best-{value}"

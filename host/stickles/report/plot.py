@@ -11,11 +11,15 @@ import json
 from pathlib import Path
 
 from ..errors import StickleError
-from ..figures.evaluations import plot_best_by_evaluations, run_evaluations
+from ..figures.evaluations import plot_best_by_evaluations
+from ..figures.facets import facet_figure
 from ..figures.figure7 import plot_best_by_generation
 from ..outputs import FIGURE, check_file, make_parents
 from ..store import Store, open_store
+from ..sweep.spec import cell_label
+from ..sweep.store import done_runs, sweeps
 from ..tomlio import dotted_items
+from .budgets import run_evaluations
 
 BY_EVALUATIONS = "Best movement (by stickle evaluations)"
 
@@ -92,11 +96,6 @@ def plot_runs(
 def _plot_sweep(store: Store, out: str | Path) -> tuple[Path, list[str]] | None:
     """The faceted Figure 7 of the file's only sweep (None where the file
     holds no sweep, or several); labels: each run's grid cell."""
-    from ..figures.facets import facet_figure
-    from ..sweep.spec import cell_label
-    from ..sweep.store import sweeps
-    from .sweep import done_runs
-
     found = sweeps(store)
     if len(found) != 1:
         return None

@@ -10,10 +10,8 @@ interval. The per-run statistics are stickles.report.runstats'.
 """
 
 import dataclasses
-import json
 import re
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,13 +19,21 @@ import numpy as np
 from rich.console import Console
 
 from ..errors import StickleError
-from ..figures.evaluations import sweep_figures
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..outputs import check_folder, make_parents
-from ..store import Store, open_store
+from ..store import open_store
 from ..sweep.spec import cell_label
-from ..sweep.store import SweepRecord, one_sweep, sweeps
+from ..sweep.store import (
+    DoneRun,
+    SweepRecord,
+    done_runs,
+    one_sweep,
+    pace_totals,
+    status_counts,
+    sweeps,
+)
+from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .claims.parse import load_claims
 from .claims.verdicts import claim_rows, evaluate_claims
@@ -39,40 +45,6 @@ from .views import claims_grid, claims_text, grid_table
 STATS = ("best", "mean", "median", "worst")
 # what a report writes in its folder
 REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
-
-
-@dataclass(frozen=True)
-class DoneRun:
-    """A finished run of a sweep: its cell, seed and (G, 4) statistics
-    (best, mean, median, worst of each generation)."""
-
-    run_id: str
-    cell: dict[str, Any]
-    seed: int
-    stats: np.ndarray
-
-
-def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
-    """The sweep's finished runs, in the order they were written."""
-    rows = store.db.execute(
-        "SELECT r.run_id, s.cell, r.seed FROM runs r JOIN sweep_runs s"
-        " ON r.run_id = s.run_id WHERE s.sweep_id = ? AND r.status = 'done'"
-        " ORDER BY s.rowid",
-        (sweep_id,),
-    ).fetchall()
-    gens: dict[str, list[tuple[float, ...]]] = {r[0]: [] for r in rows}
-    for run_id, *values in store.db.execute(
-        "SELECT g.run_id, g.best, g.mean, g.median, g.worst FROM generations g"
-        " JOIN sweep_runs s ON g.run_id = s.run_id WHERE s.sweep_id = ?"
-        " ORDER BY g.run_id, g.gen",
-        (sweep_id,),
-    ):
-        if run_id in gens:
-            gens[run_id].append(tuple(values))
-    return [
-        DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
-        for r, c, s in rows
-    ]
 
 
 def _duration(seconds: float) -> str:
@@ -94,13 +66,7 @@ def sweep_status(db: str | Path, console: Console) -> None:
         if not found:
             console.print(f"{store.path}: holds no sweep", soft_wrap=True)
         for sw in found:
-            counts = dict(
-                store.db.execute(
-                    "SELECT status, count(*) FROM runs WHERE sweep_id = ?"
-                    " GROUP BY status",
-                    (sw.sweep_id,),
-                ).fetchall()
-            )
+            counts = status_counts(store, sw.sweep_id)
             done, running = counts.get("done", 0), counts.get("running", 0)
             left = sw.spec.n_runs - done - running
             console.print(
@@ -109,13 +75,7 @@ def sweep_status(db: str | Path, console: Console) -> None:
                 f"({counts.get('interrupted', 0)} of them interrupted)",
                 soft_wrap=True,
             )
-            pace, workers, kernel, host, last = store.db.execute(
-                "SELECT avg(s.wall_seconds), count(DISTINCT s.worker),"
-                " total(r.kernel_seconds), total(r.host_seconds), max(s.finished)"
-                " FROM sweep_runs s JOIN runs r ON r.run_id = s.run_id"
-                " WHERE s.sweep_id = ?",
-                (sw.sweep_id,),
-            ).fetchone()
+            pace, workers, kernel, host, last = pace_totals(store, sw.sweep_id)
             if not done:
                 continue
             todo = left + running

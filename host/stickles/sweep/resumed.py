@@ -8,21 +8,15 @@ status`, `sweep report` and a later `sweep run` treat it as the sweep's own.
 
 import json
 
-from ..store import Store, now
+from ..store import Store
 from ..tomlio import dotted_get
-from .spec import WORLD_PREFIX, SweepSpec
-
-
-def _spec(store: Store, sweep_id: str) -> SweepSpec | None:
-    row = store.db.execute(
-        "SELECT spec FROM sweeps WHERE sweep_id = ?", (sweep_id,)
-    ).fetchone()
-    return None if row is None else SweepSpec.from_json(row[0])
+from .spec import WORLD_PREFIX
+from .store import add_resumed_run, sweep_spec
 
 
 def sweep_keeps_populations(store: Store, sweep_id: str) -> bool:
     """Whether the sweep keeps whole populations (True for an unknown sweep)."""
-    spec = _spec(store, sweep_id)
+    spec = sweep_spec(store, sweep_id)
     return True if spec is None else spec.populations
 
 
@@ -30,7 +24,7 @@ def finish_sweep_run(store: Store, run_id: str, device: str, seconds: float) -> 
     """The finished run's `sweep_runs` row, unless it has one (or its sweep
     is not in the file)."""
     info = store.run(run_id)
-    spec = _spec(store, info.sweep_id)
+    spec = sweep_spec(store, info.sweep_id)
     if spec is None or info.status != "done":
         return
     config = json.loads(info.config)
@@ -41,11 +35,4 @@ def finish_sweep_run(store: Store, run_id: str, device: str, seconds: float) -> 
         source = config if key.startswith(WORLD_PREFIX) else config["experiment"]
         value = dotted_get(source, key)
         cell[key] = next((v for v in values if v == value), value)
-    with store.transaction() as db:
-        db.execute(
-            "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
-            " shard_id, shard_runs, wall_seconds, finished)"
-            " VALUES (?, ?, ?, 'evolve --resume', ?, 'resume', 1, ?, ?)"
-            " ON CONFLICT (run_id) DO NOTHING",
-            (run_id, info.sweep_id, json.dumps(cell), device, seconds, now()),
-        )
+    add_resumed_run(store, run_id, info.sweep_id, cell, device, seconds)

@@ -14,6 +14,9 @@ import json
 import socket
 import sqlite3
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from ..errors import StickleError
 from ..store import Store, now, to_blob
@@ -232,3 +235,91 @@ def one_sweep(store: Store, name: str | None = None) -> SweepRecord:
             f"{store.path}: holds {what} (sweeps: {names}); name one with --sweep"
         )
     return chosen[0]
+
+
+def sweep_spec(store: Store, sweep_id: str) -> SweepSpec | None:
+    """The spec of sweep `sweep_id`, or None when the file does not hold it."""
+    row = store.db.execute(
+        "SELECT spec FROM sweeps WHERE sweep_id = ?", (sweep_id,)
+    ).fetchone()
+    return None if row is None else SweepSpec.from_json(row[0])
+
+
+def add_resumed_run(
+    store: Store, run_id: str, sweep_id: str, cell: dict, device: str, seconds: float
+) -> None:
+    """The `sweep_runs` row of a run finished by `evolve --resume`, unless it
+    has one."""
+    with store.transaction() as db:
+        db.execute(
+            "INSERT INTO sweep_runs (run_id, sweep_id, cell, worker, device,"
+            " shard_id, shard_runs, wall_seconds, finished)"
+            " VALUES (?, ?, ?, 'evolve --resume', ?, 'resume', 1, ?, ?)"
+            " ON CONFLICT (run_id) DO NOTHING",
+            (run_id, sweep_id, json.dumps(cell), device, seconds, now()),
+        )
+
+
+@dataclass(frozen=True)
+class DoneRun:
+    """A finished run of a sweep: its cell, seed and (G, 4) statistics
+    (best, mean, median, worst of each generation)."""
+
+    run_id: str
+    cell: dict[str, Any]
+    seed: int
+    stats: np.ndarray
+
+
+def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
+    """The sweep's finished runs, in the order they were written."""
+    rows = store.db.execute(
+        "SELECT r.run_id, s.cell, r.seed FROM runs r JOIN sweep_runs s"
+        " ON r.run_id = s.run_id WHERE s.sweep_id = ? AND r.status = 'done'"
+        " ORDER BY s.rowid",
+        (sweep_id,),
+    ).fetchall()
+    gens: dict[str, list[tuple[float, ...]]] = {r[0]: [] for r in rows}
+    for run_id, *values in store.db.execute(
+        "SELECT g.run_id, g.best, g.mean, g.median, g.worst FROM generations g"
+        " JOIN sweep_runs s ON g.run_id = s.run_id WHERE s.sweep_id = ?"
+        " ORDER BY g.run_id, g.gen",
+        (sweep_id,),
+    ):
+        if run_id in gens:
+            gens[run_id].append(tuple(values))
+    return [
+        DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
+        for r, c, s in rows
+    ]
+
+
+def status_counts(store: Store, sweep_id: str) -> dict[str, int]:
+    """status -> number of the sweep's runs in it."""
+    return dict(
+        store.db.execute(
+            "SELECT status, count(*) FROM runs WHERE sweep_id = ? GROUP BY status",
+            (sweep_id,),
+        ).fetchall()
+    )
+
+
+def pace_totals(store: Store, sweep_id: str) -> tuple:
+    """(mean wall seconds a run, workers, total kernel seconds, total host
+    seconds, last finished) over the sweep's finished runs."""
+    return store.db.execute(
+        "SELECT avg(s.wall_seconds), count(DISTINCT s.worker),"
+        " total(r.kernel_seconds), total(r.host_seconds), max(s.finished)"
+        " FROM sweep_runs s JOIN runs r ON r.run_id = s.run_id"
+        " WHERE s.sweep_id = ?",
+        (sweep_id,),
+    ).fetchone()
+
+
+def run_configs(store: Store, sweep_id: str) -> dict[str, str]:
+    """run_id -> stored config JSON of every run of the sweep."""
+    return dict(
+        store.db.execute(
+            "SELECT run_id, config FROM runs WHERE sweep_id = ?", (sweep_id,)
+        ).fetchall()
+    )
