@@ -22,6 +22,8 @@ from .config import load_experiment
 from .errors import StickleError
 from .limits import check_frames
 from .outputs import FIGURE, REPORT, check_file
+from .report.cli import report as sweep_report_command
+from .report.cli import status as sweep_status_command
 from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(
@@ -29,6 +31,8 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Evolve crawling stick figures in Stickleworld.",
 )
+sweep_app.command("status")(sweep_status_command)
+sweep_app.command("report")(sweep_report_command)
 app.add_typer(sweep_app, name="sweep")
 app.command()(worker)
 

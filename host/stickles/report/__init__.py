@@ -1,7 +1,9 @@
 """Reading results: everything that looks at stored runs and sweeps, never runs one.
 
-    sweep     `stickles sweep status` / `report`: progress, tables, figures,
-              claims' verdicts and the index page of a sweep
+    cli       `stickles sweep status` and `stickles sweep report`
+    sweep     progress, tables, figures, claims' verdicts and the index page
+              of a sweep
+    budgets   runs read against their budget in stickle evaluations
     cells     per-cell summaries over seeds (mean, 95% interval) and the grids
     views     the terminal and Markdown tables of grids and verdicts
     page      the report's self-contained index.html

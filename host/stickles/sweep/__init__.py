@@ -9,7 +9,7 @@
     preload   warms a Dask worker's imports
     store     the sweep's rows in a results file
     resumed   a sweep's run finished by `stickles evolve --resume`
-    cli       `stickles sweep`
+    cli       `stickles sweep run` and `stickles worker`
 
 Reading a sweep's results (status, report, claims) is stickles.report's.
 """
