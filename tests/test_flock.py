@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from stickles.body import load_body
 from stickles.config import load_experiment
 from stickles.engines import Job, get_engine
-from stickles.engines.layout import coef_lanes, pack
+from stickles.engines.layout import coef_lanes, pack, write_genes
 from stickles.errors import StickleError
 from stickles.rows import over_rows
 from stickles.store import GenerationStats
@@ -25,7 +25,7 @@ from stickles.strategies.ga import (
 )
 from stickles.strategies.options import GA
 from stickles.sweep.flock import Flock, flock_key
-from stickles.sweep.packing import ShardEngine, write_genes
+from stickles.sweep.packing import ShardEngine
 from stickles.world import load_world
 
 BODY = load_body("stickle")

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..numerics import dtype_of
-from ..tables import body_tables, gene_coefficients, joint_step, sine_table
+from ..rows import over_rows
+from ..tables import body_tables, gene_terms, joint_step, sine_table
 from .base import Job, State
 
 CH_INTS = 9
@@ -91,14 +92,11 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
             worlds[wkey] = (n_real, ns)
             rtab.append(np.concatenate([head, table]))
             n_real += head.size + table.size
-        A, B = gene_coefficients(job.genomes, precision)
         n_chunks = -(-job.batch // vw)
-        lanes = n_chunks * vw
-        g = np.zeros((lanes, job.body.n_dof, ns, 2), dtype=dt)
-        g[: job.batch, ..., 0] = A
-        g[: job.batch, ..., 1] = B
         # (chunk, dof, k, 2, lane): lanes innermost, one vector per gene term
-        g = g.reshape(n_chunks, vw, -1).transpose(0, 2, 1)
+        g = np.zeros((n_chunks, job.body.n_dof, ns, 2, vw), dtype=dt)
+        write_genes(g[None], job.genomes[None])
+        per_chunk = job.body.n_dof * ns * 2  # coef vectors of a chunk
         spans.append((len(chunks), n_chunks))
         recorded = sorted({i // vw for i in job.record})
         frames = job.world.frames
@@ -115,7 +113,7 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
                     bodies[key][1],
                     worlds[wkey][0],
                     ns,
-                    n_coef + c * g.shape[1],
+                    n_coef + c * per_chunk,
                     rec,
                     worlds[wkey][1],
                     int(job.world.rotation),
@@ -124,7 +122,7 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
             )
         rec_slots.append([(slot_of[i // vw], i % vw) for i in job.record])
         coef.append(g.ravel())
-        n_coef += g.shape[0] * g.shape[1]
+        n_coef += n_chunks * per_chunk
     return Packed(
         chunks=np.array(chunks, dtype=np.int32),
         itab=np.concatenate(itab).astype(np.int32),
@@ -140,6 +138,28 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         topology=topologies.pop() if len(topologies) == 1 else None,
         ns=jobs[0].ns if len({j.ns for j in jobs}) == 1 else None,
     )
+
+
+def write_genes(block: np.ndarray, population: np.ndarray) -> None:
+    """The genes of population (runs, n, n_dof, ns, 2) into block (runs,
+    n_chunks, n_dof, ns, 2, vw) of `coef_lanes`, rounded to the block's
+    precision: the values `gene_coefficients` gives, in `pack`'s lanes, a
+    block of runs at a time (`stickles.rows`)."""
+    runs, n, n_dof, ns, _ = population.shape
+    vw = block.shape[-1]
+    full, rest = divmod(n, vw)
+
+    def rows(lo: int, hi: int) -> None:
+        out = block[lo:hi]
+        for part, terms in enumerate(gene_terms(population[lo:hi])):
+            if full:
+                lanes = terms[:, : full * vw].reshape(hi - lo, full, vw, n_dof, ns)
+                out[:, :full, :, :, part, :] = lanes.transpose(0, 1, 3, 4, 2)
+            if rest:
+                tail = terms[:, full * vw :].transpose(0, 2, 3, 1)
+                out[:, full, :, :, part, :rest] = tail
+
+    over_rows(rows, runs, population[0].nbytes)
 
 
 def coef_lanes(

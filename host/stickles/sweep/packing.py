@@ -4,7 +4,7 @@ On an engine that takes a layout (`evaluate_packed`, the OpenCL engine), the
 launch's layout is built once for each set of job shapes (generation 0, then
 the children's size) and reused by every later generation: only the genes
 change, and they are written in place, each flock's in a few whole-array
-operations (`write_genes`). Other engines get one Job per run.
+operations (stickles.engines.layout.write_genes). Other engines get one Job per run.
 """
 
 import time
@@ -12,32 +12,8 @@ import time
 import numpy as np
 
 from ..engines import Job
-from ..engines.layout import Packed, coef_lanes, pack
-from ..rows import over_rows
-from ..tables import gene_terms
+from ..engines.layout import Packed, coef_lanes, pack, write_genes
 from .flock import Flock
-
-
-def write_genes(block: np.ndarray, population: np.ndarray) -> None:
-    """The genes of population (runs, n, n_dof, ns, 2) into block (runs,
-    n_chunks, n_dof, ns, 2, vw) of `coef_lanes`, rounded to the block's
-    precision: the values `gene_coefficients` gives, in `pack`'s lanes, a
-    block of runs at a time (`stickles.rows`)."""
-    runs, n, n_dof, ns, _ = population.shape
-    vw = block.shape[-1]
-    full, rest = divmod(n, vw)
-
-    def rows(lo: int, hi: int) -> None:
-        out = block[lo:hi]
-        for part, terms in enumerate(gene_terms(population[lo:hi])):
-            if full:
-                lanes = terms[:, : full * vw].reshape(hi - lo, full, vw, n_dof, ns)
-                out[:, :full, :, :, part, :] = lanes.transpose(0, 1, 3, 4, 2)
-            if rest:
-                tail = terms[:, full * vw :].transpose(0, 2, 3, 1)
-                out[:, full, :, :, part, :rest] = tail
-
-    over_rows(rows, runs, population[0].nbytes)
 
 
 def _jobs(flock: Flock, genomes: np.ndarray | None = None) -> list[Job]:
