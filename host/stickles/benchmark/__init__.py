@@ -16,6 +16,11 @@ Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
 `numba` (float64), `numba-f32`, `numba-vec`, `numba-vec-f32`, `jax`, `jax-f32`.
 The peers live in bench/peers/ of a source checkout (numba and jax are bench
 extras); each result carries its ratio to numpy and to the fastest peer.
+
+Modules: common (shared settings), engines (an engine or peer by bench name),
+runner (`run_bench`), flops and machine (the arithmetic model and the CPU's
+peak), scaling (`run_scaling`), sweeps (`run_sweep_bench`), output (tables and
+the entry points), plotting (the throughput plot).
 """
 
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES

@@ -1,6 +1,5 @@
 """How cost grows: batch, frames, NS, contacts; and host overhead."""
 
-import importlib.util
 import json
 import os
 import time
@@ -10,6 +9,7 @@ import numpy as np
 
 from ..body import Body, load_body, parse_body
 from ..engines.base import Job
+from ..strategies import ga
 from ..world import load_world
 from .common import PAPER_AMPLITUDE, SAMPLE, Progress
 from .engines import Bencher, make_bencher, paper_genomes
@@ -136,11 +136,9 @@ def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
     """Share of a generation's wall time outside the kernel.
 
     A generation evaluates `batch` stickles (populations of 32, the paper's
-    2 x 4^2 children) and, where `stickles.strategies.ga` exists, selects, breeds
-    and mutates each population for the next; without it only the engine's share
-    (packing, transfers, launch) is measured.
+    2 x 4^2 children) and selects, breeds and mutates each population for the
+    next with the paper's GA (stickles.strategies.ga).
     """
-    ga = _ga_module()
     rng = np.random.default_rng(0)
     genomes = paper_genomes(batch, body, ns, 0)
     walls, kernels, hosts = [], [], []
@@ -149,8 +147,7 @@ def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
         t0 = time.perf_counter()
         fitness = bencher.engine.evaluate(Job(genomes, body, world)).fitness
         t1 = time.perf_counter()
-        if ga is not None:
-            genomes = _next_generation(ga, genomes, fitness, body, rng)
+        genomes = _next_generation(genomes, fitness, body, rng)
         t2 = time.perf_counter()
         if g:
             walls.append(t2 - t0)
@@ -160,7 +157,7 @@ def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
     return {
         "batch": batch,
         "generations": generations,
-        "ga": ga is not None,
+        "ga": True,
         "wall_seconds": wall,
         "kernel_seconds": kernel,
         "ga_seconds": ga_s,
@@ -169,17 +166,7 @@ def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
     }
 
 
-def _ga_module():
-    """stickles.strategies.ga when it exists (select, breed, mutate), else None."""
-    if importlib.util.find_spec("stickles.strategies.ga") is None:
-        return None
-    ga = importlib.import_module("stickles.strategies.ga")
-    if all(hasattr(ga, f) for f in ("select", "breed", "mutate")):
-        return ga
-    return None
-
-
-def _next_generation(ga, genomes, fitness, body, rng, population=32, top_k=4):
+def _next_generation(genomes, fitness, body, rng, population=32, top_k=4):
     """The paper's step for every population of 32: the best 4 breed 32
     children, every child mutated by 0.15."""
     out = np.empty_like(genomes)

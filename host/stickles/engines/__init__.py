@@ -1,4 +1,11 @@
-"""One interface, several backends: `evaluate(genomes, body, world, engine=...)`."""
+"""Evaluating genomes: one interface, several backends,
+`evaluate(genomes, body, world, engine=...)`.
+
+    base       what every engine takes and returns (Job, Evaluation, State)
+    reference  the numpy reference engine (docs/physics.md, clear)
+    opencl     the OpenCL engine (kernels/stickleworld.cl)
+    layout     jobs packed into the kernel's buffers, the gene lanes
+"""
 
 import numpy as np
 

@@ -1,4 +1,12 @@
-"""Search strategies on the same evaluator: the paper's GA, CMA-ES (the `cma`
-package) and OpenAI-ES, behind one ask/tell interface (see base.py), chosen by
-an experiment's `strategy` key (registry.py); budgets in stickle evaluations
-(budget.py); figures against them are stickles.figures.evaluations."""
+"""Search algorithms with their params, all behind one ask/tell interface.
+
+    base       the Strategy interface (ask, tell, checkpoint, restore)
+    ga         the paper's genetic algorithm: select, breed, mutate (PaperGA)
+    paper      the paper's GA behind the strategy interface
+    cmaes      CMA-ES (the `cma` package) on the flattened genome
+    openai_es  OpenAI-ES: antithetic perturbations, rank shaping, Adam
+    options    every strategy's params (GA, CMAES, OpenAIES), as frozen
+               dataclasses an experiment file's tables build
+    budget     populations and generations within a budget in evaluations
+    registry   the strategies by name (`experiment.strategy`)
+"""
