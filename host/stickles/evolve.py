@@ -23,6 +23,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedCo
 
 from .config import Setup
 from .engines import Job, get_engine
+from .engines.base import TimedEngine
 from .errors import StickleError
 from .figures.figure7 import plot_best_by_generation
 from .limits import check_setup
@@ -195,8 +196,10 @@ def _timed_evaluate(engine: Any, job: Job) -> tuple[Any, float, float, float | N
     t0 = time.perf_counter()
     ev = engine.evaluate(job)
     seconds = time.perf_counter() - t0
-    build = getattr(engine, "last_build_seconds", 0.0)
-    return ev, seconds - build, build, getattr(engine, "last_kernel_seconds", None)
+    if not isinstance(engine, TimedEngine):
+        return ev, seconds, 0.0, None
+    build = engine.last_build_seconds
+    return ev, seconds - build, build, engine.last_kernel_seconds
 
 
 def write_plot(store: Store, run_id: str, path: Path) -> Path | None:

@@ -2,10 +2,15 @@
 `evaluate(genomes, body, world, engine=...)`.
 
     base       what every engine takes and returns (Job, Evaluation, State)
+               and must provide (the Engine protocol and its capabilities)
     reference  the numpy reference engine (docs/physics.md, clear)
     opencl     the OpenCL engine (kernels/stickleworld.cl)
     layout     jobs packed into the kernel's buffers, the gene lanes
+
+ENGINES: the engine classes by name, loaded when first asked for.
 """
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -13,10 +18,32 @@ from ..body import Body
 from ..errors import StickleError
 from ..tables import check_genomes
 from ..world import World
-from .base import Evaluation, Job, State
+from .base import Engine, Evaluation, Job, State
 
-ENGINES = ("opencl", "numpy")
+
+def _opencl() -> type[Engine]:
+    # pyopencl loads only when an OpenCL engine is asked for
+    from .opencl import OpenCLEngine
+
+    return OpenCLEngine
+
+
+def _numpy() -> type[Engine]:
+    from .reference import ReferenceEngine
+
+    return ReferenceEngine
+
+
+ENGINES: dict[str, Callable[[], type[Engine]]] = {"opencl": _opencl, "numpy": _numpy}
 DEFAULT_ENGINE = "opencl"
+
+
+def engine_class(name: str) -> type[Engine]:
+    """The engine class called `name`; an unknown name fails listing the valid
+    ones."""
+    if name not in ENGINES:
+        raise StickleError(f"unknown engine {name!r}: use one of {', '.join(ENGINES)}")
+    return ENGINES[name]()
 
 
 def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **options):
@@ -25,34 +52,19 @@ def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **optio
     options: engine-specific settings (the OpenCL engine takes `device`); an
     option given as None is left to the engine's default.
     """
+    cls = engine_class(name)
     options = {k: v for k, v in options.items() if v is not None}
-    if name == "numpy":
-        from .reference import ReferenceEngine
-
-        if options:
-            raise StickleError(
-                f"engine 'numpy' takes no {', '.join(sorted(options))} option: "
-                "it is the opencl engine's"
-            )
-        return ReferenceEngine(precision)
-    if name == "opencl":
-        from .opencl import OpenCLEngine
-
-        return OpenCLEngine(precision, **options)
-    raise StickleError(f"unknown engine {name!r}: use one of {', '.join(ENGINES)}")
+    if name == "numpy" and options:
+        raise StickleError(
+            f"engine 'numpy' takes no {', '.join(sorted(options))} option: "
+            "it is the opencl engine's"
+        )
+    return cls(precision, **options)
 
 
 def default_precision(name: str) -> str:
     """The precision engine `name` uses when none is given (builds nothing)."""
-    if name == "numpy":
-        from .reference import ReferenceEngine
-
-        return ReferenceEngine.default_precision
-    if name == "opencl":
-        from .opencl import OpenCLEngine
-
-        return OpenCLEngine.default_precision
-    raise StickleError(f"unknown engine {name!r}: use one of {', '.join(ENGINES)}")
+    return engine_class(name).default_precision
 
 
 def evaluate(
@@ -76,10 +88,12 @@ def evaluate(
 
 __all__ = [
     "ENGINES",
+    "Engine",
     "Evaluation",
     "Job",
     "State",
     "default_precision",
+    "engine_class",
     "evaluate",
     "get_engine",
 ]

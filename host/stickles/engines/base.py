@@ -1,6 +1,7 @@
-"""What every engine takes and returns."""
+"""What every engine takes and returns, and what it must provide (`Engine`)."""
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -61,3 +62,41 @@ class Evaluation:
     fitness: np.ndarray
     vertices: np.ndarray | None = None
     contacts: np.ndarray | None = None
+
+
+@runtime_checkable
+class Engine(Protocol):
+    """What every engine provides: its working precision ("float32" or
+    "float64"), the one it takes when given none, and `evaluate`, a job's
+    fitness (and recorded trajectories)."""
+
+    precision: str
+    default_precision: str
+
+    def evaluate(self, job: Job) -> Evaluation: ...
+
+
+@runtime_checkable
+class ManyEngine(Engine, Protocol):
+    """An engine that evaluates several jobs in one call (one launch)."""
+
+    def evaluate_many(self, jobs: list[Job]) -> list[Evaluation]: ...
+
+
+@runtime_checkable
+class PackedEngine(ManyEngine, Protocol):
+    """An engine that takes a prebuilt launch layout (stickles.engines.layout's
+    Packed for `vw` lanes a work-item), reused while only the genes change."""
+
+    vw: int
+
+    def evaluate_packed(self, packed, jobs: list[Job]) -> list[Evaluation]: ...
+
+
+@runtime_checkable
+class TimedEngine(Engine, Protocol):
+    """An engine that times its last call: seconds in the kernel and spent
+    building it (0 when the build was cached)."""
+
+    last_kernel_seconds: float
+    last_build_seconds: float

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 from ..config import Setup
 from ..engines import get_engine
+from ..engines.base import TimedEngine
 from ..strategies.budget import steady_population
 from .flock import Flock, RunResult, SoloFlock, flock_key
 from .packing import ShardEngine
@@ -127,8 +128,9 @@ def run_shard(
         t1 = time.perf_counter()
         fitness = shard_engine.evaluate(active)
         seconds = time.perf_counter() - t1
-        in_kernel = getattr(engine, "last_kernel_seconds", seconds)
-        built = getattr(engine, "last_build_seconds", 0.0)
+        in_kernel, built = seconds, 0.0
+        if isinstance(engine, TimedEngine):
+            in_kernel, built = engine.last_kernel_seconds, engine.last_build_seconds
         kernel, build = kernel + in_kernel, build + built
         transfer += seconds - in_kernel - built
         launches += 1

@@ -1,6 +1,6 @@
 """A shard's engine calls: every flock's population in one launch.
 
-On an engine that takes a layout (`evaluate_packed`, the OpenCL engine), the
+On an engine that takes a layout (a PackedEngine: the OpenCL engine), the
 launch's layout is built once for each set of job shapes (generation 0, then
 the children's size) and reused by every later generation: only the genes
 change, and they are written in place, each flock's in a few whole-array
@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from ..engines import Job
+from ..engines.base import Job, ManyEngine, PackedEngine
 from ..engines.layout import Packed, coef_lanes, pack, write_genes
 from .flock import Flock
 
@@ -37,10 +37,12 @@ class ShardEngine:
 
     def evaluate(self, flocks: list[Flock]) -> list[np.ndarray]:
         """Each flock's fitness (runs, n), float64."""
-        if not hasattr(self.engine, "evaluate_packed"):
+        if not isinstance(self.engine, PackedEngine):
             jobs = [j for f in flocks for j in _jobs(f)]
-            many = getattr(self.engine, "evaluate_many", None)
-            evs = many(jobs) if many else [self.engine.evaluate(j) for j in jobs]
+            if isinstance(self.engine, ManyEngine):
+                evs = self.engine.evaluate_many(jobs)
+            else:
+                evs = [self.engine.evaluate(j) for j in jobs]
         else:
             t0 = time.perf_counter()
             self._layout(flocks)

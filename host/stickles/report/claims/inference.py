@@ -118,6 +118,11 @@ def binomial(hits: int, n: int, share: float, direction: str) -> Outcome:
     return Outcome(p(direction), p(OPPOSITE[direction]), hits / n, "share")
 
 
+# the tests by name that take (a, b, direction) and (differences, direction)
+TWO_GROUP_TESTS = {"welch": welch, "mann-whitney": mann_whitney}
+PAIRED_TESTS = {"paired-t": paired_t, "wilcoxon": wilcoxon}
+
+
 def share_interval(hits: int, n: int) -> tuple[float, float]:
     """The exact (Clopper-Pearson) 95% interval of a share of runs."""
     ci = stats.binomtest(hits, n).proportion_ci(0.95)

@@ -114,11 +114,9 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         groups = (_group("a", a), _group("b", b))
         if min(len(a), len(b)) < 2:
             return BlockResult(block, groups, None, "fewer than 2 runs in a group")
-        if claim.test == "welch":
-            return BlockResult(block, groups, inference.welch(a, b, claim.direction))
-        if claim.test == "mann-whitney":
-            out = inference.mann_whitney(a, b, claim.direction)
-            return BlockResult(block, groups, out)
+        if claim.test in inference.TWO_GROUP_TESTS:
+            test = inference.TWO_GROUP_TESTS[claim.test]
+            return BlockResult(block, groups, test(a, b, claim.direction))
         if claim.ratio_margin is not None and (a.min() <= 0 or b.min() <= 0):
             return BlockResult(
                 block, groups, None, "a ratio margin needs positive values"
@@ -139,8 +137,8 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         diff = pairs[:, 0] - pairs[:, 1]
         if len(diff) < 2 or (claim.test == "wilcoxon" and not diff.any()):
             return BlockResult(block, groups, None, "fewer than 2 paired runs")
-        test = inference.paired_t if claim.test == "paired-t" else inference.wilcoxon
-        return BlockResult(block, groups, test(diff, claim.direction))
+        paired = inference.PAIRED_TESTS[claim.test]
+        return BlockResult(block, groups, paired(diff, claim.direction))
     values = _values(chosen, claim.statistic)
     hits = int(
         np.sum(values >= claim.at_least)
