@@ -79,6 +79,10 @@ def test_labels_by_difference():
     assert labels_by_difference([a, b, c]) == [
         "NS=3, mutation=0.15", "NS=15, mutation=0.15", "NS=3, mutation=0.3"]
     assert labels_by_difference([a, a]) == ["NS=3, rotating"] * 2
+    # an axis key reads as in the sweep report's tables: its last part
+    d = dict(a, **{"ga.top_k": 4})
+    e = dict(a, **{"ga.top_k": 2})
+    assert labels_by_difference([d, e]) == ["top_k=4", "top_k=2"]
 
 
 def test_replayed_positions_match_the_run(runs, capsys):

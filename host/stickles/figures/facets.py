@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
+from ..labels import cell_title, short
 from .colours import colour
 
 Axes = Sequence[tuple[str, Sequence[Any]]]  # (dotted key, values) of a sweep
@@ -27,14 +28,6 @@ MEASURES = {
     "best": "best of each generation",
     "best_so_far": "best so far",
 }
-SHORT = {"controller.ns": "NS"}
-
-
-def short(key: str) -> str:
-    """`NS` for controller.ns, else the last part of the dotted key."""
-    return SHORT.get(key, key.split(".")[-1])
-
-
 def line_axis(axes: Axes) -> str | None:
     """The axis drawn as lines: controller.ns if swept, else the first axis."""
     keys = [k for k, _ in axes]
@@ -80,16 +73,6 @@ def _grid(facet_keys: list[str], axes: Axes, count: int) -> tuple[int, int]:
     return -(-count // cols), cols
 
 
-def _title(cell: dict[str, Any]) -> str:
-    return (
-        ", ".join(
-            str(v) if k in ("world", "body") else f"{short(k)} = {v}"
-            for k, v in cell.items()
-        )
-        or "all runs"
-    )
-
-
 def facet_figure(
     axes: Axes, curves: Curves, measure: str = "best", title: str = ""
 ) -> Figure:
@@ -121,7 +104,7 @@ def facet_figure(
             ax.fill_between(gens, low, high, color=colour(j), alpha=0.18, linewidth=0)
             label = "all runs" if line is None else f"{short(line)} = {value}"
             handles.setdefault(label, h)
-        ax.set_title(_title(cell), fontsize="medium")
+        ax.set_title(cell_title(cell, sep=" = "), fontsize="medium")
         ax.grid(True, alpha=0.3)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         if i // cols == rows - 1 or i + cols >= len(cells):

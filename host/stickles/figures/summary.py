@@ -12,21 +12,12 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..labels import cell_title, short
 from ..stats import mean_interval
 from .colours import colour
-from .facets import Axes, facet_cells, line_axis, short
+from .facets import Axes, facet_cells, line_axis
 
 PANELS = (("last_best", "last generation's best"), ("best_so_far", "best so far"))
-
-
-def _label(cell: dict[str, Any]) -> str:
-    return (
-        "\n".join(
-            str(v) if k in ("world", "body") else f"{short(k)}={v}"
-            for k, v in cell.items()
-        )
-        or "all runs"
-    )
 
 
 def summary_figure(
@@ -77,7 +68,7 @@ def summary_figure(
         for i in range(1, len(cells)):
             ax.axvline(i - 0.5, color="0.85", linewidth=0.8)
     panels[1].set_xticks(
-        range(len(cells)), [_label(c) for c in cells], fontsize="small"
+        range(len(cells)), [cell_title(c, join="\n") for c in cells], fontsize="small"
     )
     panels[1].set_xlim(-0.5, len(cells) - 0.5)
     fig.suptitle(f"{title}final best per cell: mean over seeds, 95% t interval")

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ..figures.facets import facet_cells, line_axis, short
+from ..figures.facets import facet_cells, line_axis
+from ..labels import short
 from ..stats import mean_interval
 from ..sweep.spec import SweepSpec
 from .runstats import RUN_STATS, RunStats

@@ -27,10 +27,10 @@ from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
 from ..evolve import evolve
+from ..labels import cell_label
 from ..replay.from_run import replay_run
 from ..stats import holm, mean_interval
 from ..store import open_store
-from ..sweep.spec import cell_label
 from ..sweep.store import done_runs, one_sweep
 from .gait import group_masks
 

@@ -14,23 +14,15 @@ from ..errors import StickleError
 from ..figures.evaluations import plot_best_by_evaluations
 from ..figures.facets import facet_figure
 from ..figures.figure7 import plot_best_by_generation
+from ..labels import cell_label, part
 from ..outputs import FIGURE, check_file, make_parents
 from ..store import Store, open_store
-from ..sweep.spec import cell_label
 from ..sweep.store import done_runs, sweeps
 from ..tomlio import dotted_items
 from .budgets import run_evaluations
 
 BY_EVALUATIONS = "Best movement (by stickle evaluations)"
 
-_SHORT = {
-    "controller.ns": "NS",
-    "ga.mutation": "mutation",
-    "ga.diversity": "diversity",
-    "ga.initial_population": "population",
-    "ga.top_k": "top",
-    "ga.elite": "elite",
-}
 _IGNORED = {"seed", "generations", "evaluations"}
 
 
@@ -45,11 +37,7 @@ def labels_by_difference(configs: list[dict[str, object]]) -> list[str]:
     differing = [k for k in keys if len({repr(c.get(k)) for c in configs}) > 1]
     shown = differing or [k for k in ("controller.ns", "world", "body") if k in keys]
 
-    def part(c, k):
-        value = c.get(k)
-        return str(value) if k in ("world", "body") else f"{_SHORT.get(k, k)}={value}"
-
-    return [", ".join(part(c, k) for k in shown) for c in configs]
+    return [", ".join(part(k, c.get(k)) for k in shown) for c in configs]
 
 
 def plot_runs(

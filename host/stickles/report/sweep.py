@@ -21,9 +21,9 @@ from rich.console import Console
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
+from ..labels import cell_label
 from ..outputs import check_folder, make_parents
 from ..store import open_store
-from ..sweep.spec import cell_label
 from ..sweep.store import (
     DoneRun,
     SweepRecord,

@@ -8,7 +8,7 @@ from rich import box
 from rich.table import Table
 from rich.text import Text
 
-from ..figures.facets import short
+from ..labels import block_label
 from .cells import Grid, Summary, fmt_interval
 from .claims.verdicts import BlockResult, ClaimResult, Group
 
@@ -20,11 +20,6 @@ def fmt_p(p: float) -> str:
     if math.isnan(p):
         return ""
     return "< 0.0001" if p < 1e-4 else f"{p:.2g}" if p < 0.01 else f"{p:.3f}"
-
-
-def block_label(block: dict) -> str:
-    """`NS=2, world=rotating` ('all' for the whole selection)."""
-    return ", ".join(f"{short(k)}={v}" for k, v in block.items()) or "all"
 
 
 def group_text(g: Group, binomial: bool) -> str:

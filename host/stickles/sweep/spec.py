@@ -34,6 +34,7 @@ from typing import Any
 from ..config import Experiment, Setup, resolve, with_overrides
 from ..engines import default_precision
 from ..errors import StickleError
+from ..labels import cell_label
 from ..limits import check_frames, check_runs
 from ..resources import resolve_named
 from ..tomlio import build, dotted_items, read_toml, to_table
@@ -103,11 +104,6 @@ class Sweep:
     @property
     def sweep_id(self) -> str:
         return self.spec.sweep_id
-
-
-def cell_label(cell: dict[str, Any]) -> str:
-    """`controller.ns=2,world=rotating` (`base` for the empty grid)."""
-    return ",".join(f"{k}={v}" for k, v in cell.items()) or "base"
 
 
 WORLD_PREFIX = "world."

@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
+from ...labels import cell_label
 from ...stats import holm, mean_interval
-from ...sweep.spec import SweepSpec, cell_label
+from ...sweep.spec import SweepSpec
 from ...tomlio import dotted_get
 from ..runstats import RunStats
 from . import inference
