@@ -1,8 +1,11 @@
 """Summaries over a cell's seeds (scipy.stats): the mean with a Student t
-interval, and Holm's step-down adjustment of a family of p-values."""
+interval (`Interval`, which the report's cell summaries, the claims' groups and
+the strategy comparison extend), and Holm's step-down adjustment of a family
+of p-values."""
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
@@ -24,6 +27,24 @@ def mean_interval(
     t = float(stats.t.ppf(0.5 + level / 2, v.size - 1))
     half = t * float(v.std(ddof=1)) / math.sqrt(v.size)
     return mean, mean - half, mean + half
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A mean over n values and its 95% t interval (low, high: None below two
+    values; mean NaN for none)."""
+
+    n: int
+    mean: float
+    low: float | None
+    high: float | None
+
+
+def interval(values: Sequence[float], level: float = 0.95) -> Interval:
+    """`mean_interval` of the values that are not NaN, with their number."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[~np.isnan(v)]
+    return Interval(int(v.size), *mean_interval(v, level))
 
 
 def holm(p: Sequence[float]) -> list[float]:

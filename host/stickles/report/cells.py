@@ -18,7 +18,7 @@ import numpy as np
 
 from ..figures.facets import facet_cells, line_axis
 from ..labels import short
-from ..stats import mean_interval
+from ..stats import Interval, interval
 from ..sweep.spec import SweepSpec
 from .runstats import RUN_STATS, RunStats
 
@@ -29,14 +29,10 @@ MEASURES = {
 
 
 @dataclass(frozen=True)
-class Summary:
-    """A statistic over a cell's runs: mean and 95% t interval (None below two
-    runs), the largest value, and how many runs have it."""
+class Summary(Interval):
+    """A statistic over a cell's runs: how many runs have it, their mean and
+    95% t interval (None below two runs), and the largest value."""
 
-    n: int
-    mean: float
-    low: float | None
-    high: float | None
     top: float
 
 
@@ -65,8 +61,8 @@ class Grid:
 def summarise(values: list[float]) -> Summary:
     v = np.asarray(values, dtype=np.float64)
     v = v[~np.isnan(v)]
-    mean, low, high = mean_interval(v)
-    return Summary(len(v), mean, low, high, float(v.max()) if len(v) else math.nan)
+    i = interval(v)
+    return Summary(i.n, i.mean, i.low, i.high, float(v.max()) if len(v) else math.nan)
 
 
 def cell_summaries(spec: SweepSpec, runs: list[RunStats]) -> list[CellSummary]:
@@ -79,7 +75,7 @@ def cell_summaries(spec: SweepSpec, runs: list[RunStats]) -> list[CellSummary]:
     return out
 
 
-def fmt_interval(s: Summary, scale: float = 1.0) -> str:
+def fmt_interval(s: Interval, scale: float = 1.0) -> str:
     """`74.6 ± 13.7`: the mean rounded to the interval's precision; the mean
     alone (3 significant digits) without an interval; empty without runs."""
     if s.n == 0 or math.isnan(s.mean):

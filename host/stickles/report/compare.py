@@ -29,7 +29,7 @@ from ..errors import StickleError
 from ..evolve import evolve
 from ..labels import cell_label
 from ..replay.from_run import replay_run
-from ..stats import holm, mean_interval
+from ..stats import Interval, holm, interval
 from ..store import open_store
 from ..sweep.store import done_runs, one_sweep
 from .gait import group_masks
@@ -39,13 +39,10 @@ PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
 
 
 @dataclass(frozen=True)
-class Summary:
+class Summary(Interval):
     """One value of the compared axis in one cell: n seeds' final bests."""
 
     finals: tuple[float, ...]
-    mean: float
-    low: float | None
-    high: float | None
 
 
 @dataclass(frozen=True)
@@ -74,8 +71,8 @@ class Comparison:
 
 
 def _summary(finals: list[float]) -> Summary:
-    mean, low, high = mean_interval(finals)
-    return Summary(tuple(finals), mean, low, high)
+    i = interval(finals)
+    return Summary(i.n, i.mean, i.low, i.high, tuple(finals))
 
 
 def compare(

@@ -9,7 +9,7 @@ from rich.table import Table
 from rich.text import Text
 
 from ..labels import block_label
-from .cells import Grid, Summary, fmt_interval
+from .cells import Grid, fmt_interval
 from .claims.verdicts import BlockResult, ClaimResult, Group
 
 STYLE = {"reproduced": "green", "refuted": "red", "inconclusive": "yellow"}
@@ -30,7 +30,7 @@ def group_text(g: Group, binomial: bool) -> str:
         return f"{g.mean:.2f} [{g.low:.2f}, {g.high:.2f}] of {g.n}"
     if g.n == 0:
         return "no runs"
-    return f"{fmt_interval(Summary(g.n, g.mean, g.low, g.high, g.mean))} (n={g.n})"
+    return f"{fmt_interval(g)} (n={g.n})"
 
 
 def _decisive(r: ClaimResult) -> BlockResult | None:

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ...labels import cell_label
-from ...stats import holm, mean_interval
+from ...stats import Interval, holm, interval
 from ...sweep.spec import SweepSpec
 from ...tomlio import dotted_get
 from ..runstats import RunStats
@@ -20,15 +20,11 @@ from .parse import Claim, ClaimsFile, Selector
 
 
 @dataclass(frozen=True)
-class Group:
+class Group(Interval):
     """A group's runs summarised: n, mean and 95% interval (None below two
     runs) of its values; for a binomial claim, the share of runs counted."""
 
     label: str
-    n: int
-    mean: float
-    low: float | None
-    high: float | None
 
 
 @dataclass(frozen=True)
@@ -99,8 +95,8 @@ def _values(runs: list[RunStats], stat: str) -> np.ndarray:
 
 
 def _group(label: str, values: np.ndarray) -> Group:
-    mean, low, high = mean_interval(values)
-    return Group(label, len(values), mean, low, high)
+    i = interval(values)
+    return Group(i.n, i.mean, i.low, i.high, label)
 
 
 def _select(runs, claim, block, extra, spec) -> list[RunStats]:
@@ -148,12 +144,12 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
     )
     if len(values) == 0:
         return BlockResult(
-            block, (Group("runs", 0, math.nan, None, None),), None, "no runs"
+            block, (Group(0, math.nan, None, None, "runs"),), None, "no runs"
         )
     low, high = inference.share_interval(hits, len(values))
     groups = (
-        Group("runs counted", len(values), hits / len(values), low, high),
-        Group("claimed share", 0, claim.share, None, None),
+        Group(len(values), hits / len(values), low, high, "runs counted"),
+        Group(0, claim.share, None, None, "claimed share"),
     )
     out = inference.binomial(hits, len(values), claim.share, claim.direction)
     return BlockResult(block, groups, out)
