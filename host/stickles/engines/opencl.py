@@ -13,6 +13,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,10 +24,10 @@ from .base import Evaluation, Job, State
 from .layout import Packed, lanes_to_state, pack, state_len, state_to_lanes
 
 KERNEL_FILE = "stickleworld.cl"
-_NO_PLATFORM = (
-    "no OpenCL platform found: install PoCL's CPU device "
-    "(pip install pocl-binary-distribution) or a vendor driver, "
-    "or use --engine numpy"
+NO_PLATFORM = (
+    "no OpenCL platform found: run on the numpy engine with --engine numpy, or "
+    "install an OpenCL driver (PoCL's CPU device on x86-64 Linux: pip install "
+    "pocl-binary-distribution)"
 )
 
 
@@ -40,7 +41,7 @@ def _cl():
     return cl
 
 
-def _devices() -> list[tuple[str, object]]:
+def _devices() -> list[tuple[str, Any]]:
     """('P:D', device) of every OpenCL device; empty without a platform."""
     cl = _cl()
     try:
@@ -52,6 +53,16 @@ def _devices() -> list[tuple[str, object]]:
         for pi, p in enumerate(platforms)
         for di, d in enumerate(p.get_devices())
     ]
+
+
+def list_platforms() -> list[str]:
+    """'name (version)' of every OpenCL platform; empty without one."""
+    cl = _cl()
+    try:
+        found = cl.get_platforms()
+    except cl.Error:
+        return []
+    return [f"{p.name.strip()} ({p.version.strip()})" for p in found]
 
 
 def list_devices() -> list[tuple[str, str]]:
@@ -68,7 +79,7 @@ def select_device(spec: str | None = None):
     else the first device."""
     devices = _devices()
     if not devices:
-        raise StickleError(_NO_PLATFORM)
+        raise StickleError(NO_PLATFORM)
     spec = spec if spec is not None else os.environ.get("PYOPENCL_CTX")
     if spec:
         for index, d in devices:
@@ -166,7 +177,7 @@ def _constant_defines(precision: str) -> list[str]:
 
 @dataclass
 class _Program:
-    kernel: object
+    kernel: Any
     options: list[str]
     build_seconds: float
 
@@ -222,6 +233,7 @@ class OpenCLEngine:
             self._contexts[key] = (ctx, queue)
         self.ctx, self.queue = self._contexts[key]
         self._buffers: dict[str, tuple[int, object]] = {}
+        self._used_options: list[tuple[str, ...]] = []  # for `provenance`
         self.last_build_seconds = 0.0
         self.last_kernel_seconds = 0.0
         self.last_host_seconds = 0.0
@@ -229,6 +241,23 @@ class OpenCLEngine:
     @property
     def device_name(self) -> str:
         return self.device.name.strip()
+
+    def provenance(self) -> dict:
+        """The platform, device and driver, and the options of every kernel
+        build this engine has launched (stickles.provenance)."""
+        d = self.device
+        return {
+            "engine": self.name,
+            "precision": self.precision,
+            "platform": d.platform.name.strip(),
+            "platform_version": d.platform.version.strip(),
+            "device": self.device_name,
+            "driver_version": d.driver_version.strip(),
+            "vw": self.vw,
+            "local_size": self.local_size,
+            "fast_math": self.fast_math,
+            "build_options": [" ".join(o) for o in self._used_options],
+        }
 
     def program(self, packed: Packed) -> _Program:
         """The built kernel for this layout's bodies (built once per process);
@@ -247,6 +276,8 @@ class OpenCLEngine:
             packed.ns if self.specialise else None,
         )
         key = (self.device.int_ptr, tuple(opts))
+        if key[1] not in self._used_options:
+            self._used_options.append(key[1])
         if key not in self._programs:
             src = (kernels_dir() / KERNEL_FILE).read_text()
             t0 = time.perf_counter()

@@ -23,7 +23,8 @@ from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..labels import cell_label
 from ..outputs import check_folder, make_parents
-from ..store import open_store
+from ..provenance import summary as provenance_summary
+from ..store import Store, open_store
 from ..sweep.store import (
     DoneRun,
     SweepRecord,
@@ -204,6 +205,12 @@ def restrict(
     return dataclasses.replace(record, spec=spec), runs
 
 
+def _first(store: Store, run_id: str) -> dict[str, Any] | None:
+    """What produced a sweep's run (its first session), None if unrecorded."""
+    sessions = store.provenance(run_id)
+    return sessions[0][1] if sessions else None
+
+
 def sweep_report(
     db: str | Path,
     out: str | Path | None = None,
@@ -241,6 +248,7 @@ def sweep_report(
             )
 
         stats = run_stats(store, runs, device, note)
+        provenance = provenance_summary([_first(store, r.run_id) for r in runs])
         by_evaluations = sweep_figures(store, record, runs, folder, _slug)
     spec = record.spec
     cells = cell_summaries(spec, stats)
@@ -251,6 +259,8 @@ def sweep_report(
         "with a 95% t interval; metres travelled in +x."
     )
     console.print(lead, soft_wrap=True)
+    for line in provenance:
+        console.print(line, soft_wrap=True, markup=False)
     moved = [s for s in stats if s.resim_fitness != s.values["last_best"]]
     if moved:
         console.print(
@@ -307,6 +317,7 @@ def sweep_report(
         ),
         Section("Cells", grids=tuple(grids)),
         Section("Gait of each cell's final bests", gait.note, grids=(gait,)),
+        Section("Provenance", "\n".join(provenance)),
     ]
     page = write_page(
         folder / "index.html", f"Sweep {record.name}", lead, sections, data_files
