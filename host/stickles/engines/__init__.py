@@ -52,14 +52,14 @@ def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **optio
     options: engine-specific settings (the OpenCL engine takes `device`); an
     option given as None is left to the engine's default.
     """
-    cls = engine_class(name)
+    make: Callable[..., Engine] = engine_class(name)  # (precision, **options)
     options = {k: v for k, v in options.items() if v is not None}
     if name == "numpy" and options:
         raise StickleError(
             f"engine 'numpy' takes no {', '.join(sorted(options))} option: "
             "it is the opencl engine's"
         )
-    return cls(precision, **options)
+    return make(precision, **options)
 
 
 def default_precision(name: str) -> str:
