@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 from stickles.body import load_body
-from stickles.config import GA
 from stickles.engines import evaluate
 from stickles.errors import StickleError
-from stickles.ga import (
+from stickles.strategies.ga import (
     GAState,
     PaperGA,
     breed,
@@ -17,6 +16,7 @@ from stickles.ga import (
     random_genomes,
     select,
 )
+from stickles.strategies.options import GA
 from stickles.world import load_world
 
 BODY = load_body("stickle")

@@ -17,12 +17,12 @@ from helpers import quiet
 from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import resume, write_plot
+from stickles.stats import holm, mean_interval
 from stickles.store import open_store
 from stickles.sweep import driver as sweep_driver
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.sweep.stats import holm, mean_interval
 from stickles.writelock import WriterLock, live_holder
 
 WORLD = """fps = 60
@@ -468,8 +468,8 @@ def test_status_watch_follows_a_sweep_running_in_another_process(
 def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
     files, tmp_path, browser
 ):
-    from stickles.sweep.serve import make_server
-    from stickles.sweep.status import status_of
+    from stickles.report.serve import make_server
+    from stickles.report.status import status_of
 
     db = tmp_path / "live.db"
     proc = slow_sweep(files["sweep"], db, 0.3)
@@ -516,7 +516,7 @@ def test_the_dashboard_serves_its_own_routes_only_and_follows_its_file(
     import http.client
     import shutil
 
-    from stickles.sweep.serve import make_server
+    from stickles.report.serve import make_server
 
     shown = tmp_path / "shown.db"
     shutil.copyfile(local_db, shown)
@@ -714,7 +714,7 @@ def test_export_and_dataframes_read_every_table_as_stored(
     pandas = pytest.importorskip("pandas")
     pytest.importorskip("pyarrow")
     from stickles import evolve as driver
-    from stickles.sweep import results
+    from stickles.report import results
 
     for table in ("runs", "generations", "cells"):
         for suffix in ("csv", "parquet"):
@@ -869,8 +869,8 @@ def test_on_a_cluster_only_the_shards_a_worker_runs_are_running(
 ):
     """Four shards on two one-thread workers: while the first two wait, the
     file has their 4 runs running and the other 4 left."""
+    from stickles.report.status import status_of
     from stickles.sweep import dask as sweep_dask
-    from stickles.sweep.status import status_of
 
     gate = tmp_path / "gate"
     gate.mkdir()

@@ -1,8 +1,9 @@
 """stickles: evolve crawling stick figures in Stickleworld.
 
 The small public API: `load_body`, `load_world`, `evaluate` (any engine),
-`get_engine`; the GA is `stickles.ga.PaperGA`, runs are in `stickles.store`,
-what produced each is `stickles.provenance`'s; the version is `__version__`.
+`get_engine`; the GA is `stickles.strategies.ga.PaperGA`, runs are in
+`stickles.store`, what produced each is `stickles.provenance`'s; the version
+is `__version__`.
 """
 
 from ._version import __version__

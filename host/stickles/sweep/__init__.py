@@ -1,10 +1,18 @@
-"""Parameter sweeps: many runs of the paper's GA, in lockstep, into one store.
+"""Running parameter sweeps: many runs in lockstep, into one store.
 
-spec: the sweep file and its grid; lockstep: a shard's runs, one launch a
-generation, in slices; store: the sweep's rows in a results file, written
-as the runs go; driver: a sweep run locally or on a Dask cluster (dask),
-resumable from every run's last written generation; status: progress,
-rate and ETA; serve: the live page; results and export: the tables as
-rows, DataFrames and files; report: tables, plots and claims; stats: the
-interval over seeds.
+    spec      the sweep file and its grid of runs
+    driver    a sweep run locally or on a Dask cluster, its progress written
+              as it goes, resumable from every run's last written generation
+    lockstep  a shard's runs, one launch a generation, in slices
+    flock     runs bred together as whole arrays, from generation 0 or
+              their checkpoints
+    packing   a flock's genomes packed into one launch
+    dask      the Dask worker side: a shard's slices
+    preload   warms a Dask worker's imports
+    store     the sweep's rows in a results file
+    resumed   a sweep's run finished by `stickles evolve --resume`
+    cli       `stickles sweep run` and `stickles worker`
+
+Reading a sweep's results (status, the live page, exports, report, claims)
+is stickles.report's.
 """

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Setup
-from ..ga import PaperGA, generator
 from ..store import Checkpoint, GenerationStats
 from ..strategies.base import generator_state
+from ..strategies.ga import PaperGA, generator
 from ..strategies.registry import make_strategy
 from ..tables import check_genomes
 

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 from ..config import Setup
 from ..engines import get_engine
+from ..engines.base import TimedEngine
 from ..provenance import collect
 from ..store import Checkpoint
 from ..strategies.budget import steady_population
@@ -165,8 +166,10 @@ class _Tally:
 
     def launch(self, seconds: float, ga: float) -> None:
         """One engine call of `seconds`, then `ga` seconds of breeding."""
-        in_kernel = getattr(self.engine, "last_kernel_seconds", seconds)
-        built = getattr(self.engine, "last_build_seconds", 0.0)
+        in_kernel, built = seconds, 0.0
+        if isinstance(self.engine, TimedEngine):
+            in_kernel = self.engine.last_kernel_seconds
+            built = self.engine.last_build_seconds
         self.kernel, self.build = self.kernel + in_kernel, self.build + built
         self.transfer += seconds - in_kernel - built
         self.ga += ga

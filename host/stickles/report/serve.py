@@ -30,13 +30,13 @@ from typing import Any
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
+from ..labels import cell_label
 from ..replay.from_run import run_scenes
 from ..replay.page import page_html
 from ..store import Store, open_store
+from ..sweep.store import SweepRecord, one_sweep
 from .results import progress_of, stored_runs
-from .spec import cell_label
 from .status import status_of
-from .store import SweepRecord, one_sweep
 
 PAGE = Path(__file__).with_name("dashboard.html")
 REPLAY = re.compile(r"/replay/([0-9a-f]{1,64})/([0-9]{1,9})")

@@ -27,11 +27,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import StickleError
+from ..labels import cell_label
 from ..store import RunInfo, Store, open_store
+from ..sweep.spec import SweepSpec, expand
+from ..sweep.store import SweepRecord, one_sweep, sweeps, written_cells
 from .cells import CellSummary, cell_summaries
 from .runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
-from .spec import SweepSpec, cell_label, expand
-from .store import SweepRecord, one_sweep, sweeps, written_cells
 
 TABLES = ("runs", "generations", "cells")
 STATS = ("best", "mean", "median", "worst")

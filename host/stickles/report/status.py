@@ -37,15 +37,15 @@ from typing import Any
 
 from ..store import Store, open_store
 from ..strategies.budget import evaluations
-from ..writelock import live_holder
-from .spec import RunPlan, expand
-from .store import (
+from ..sweep.spec import RunPlan, expand
+from ..sweep.store import (
     SweepRecord,
     generations_written,
     run_statuses,
     run_work,
     sweeps,
 )
+from ..writelock import live_holder
 
 FORMAT = 1
 

@@ -1,6 +1,6 @@
 """The report's machine-readable files: CSV always, Parquet where pyarrow is
 importable (`pip install 'stickles[analysis]'`); and `stickles export`, one
-table of any results file (stickles.sweep.results) into one file."""
+table of any results file (stickles.report.results) into one file."""
 
 import csv
 import math
