@@ -89,13 +89,13 @@ def test_an_opencl_run_records_its_device_and_kernel_build(small, tmp_path, caps
 def test_a_resumed_run_records_each_session(small, tmp_path, capsys):
     setup = load_experiment(small, {})
 
-    def stop_after_gen_1(stats):
-        if stats.gen == 1:
+    def stop_after_gen_1(run_id, gen, stats):
+        if gen == 1:
             raise KeyboardInterrupt
 
     folder = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
-        evolve(setup, folder, quiet(), callback=stop_after_gen_1)
+        evolve(setup, folder, quiet(), on_generation=stop_after_gen_1)
     assert [start for start, _ in sessions(folder)] == [0]
     resume(folder, quiet())
     assert [start for start, _ in sessions(folder)] == [0, 2]

@@ -19,7 +19,7 @@ from stickles import config, tomlio
 from stickles.cli import main
 from stickles.outputs import check_file
 from stickles.store import Store, open_store
-from stickles.sweep import store as sweep_store
+from stickles.sweep import driver as sweep_driver
 from stickles.writelock import WriterLock, lock_path
 
 WORLD = "fps = 60\nduration = {duration}\nrotation = true\n"
@@ -355,16 +355,16 @@ def test_resume_with_a_run_id_finishes_a_sweeps_runs(stores, tmp_path, capsys,
                                                       monkeypatch):
     sweep = sweep_file(tmp_path)
     db = tmp_path / "cut.db"
-    real = sweep_store._write_run
+    real = sweep_driver.write_slice
 
-    def interrupting(db, sweep_id, plan, *rest):
-        if len(interrupting.done) == 2:  # the second shard's first run
+    def interrupting(store, sweep_id, plans, shard, *rest):
+        interrupting.shards.add(shard.shard_id)
+        if len(interrupting.shards) == 2:  # the second shard's first write
             raise KeyboardInterrupt
-        interrupting.done.append(plan.run_id)
-        return real(db, sweep_id, plan, *rest)
+        return real(store, sweep_id, plans, shard, *rest)
 
-    interrupting.done = []
-    monkeypatch.setattr(sweep_store, "_write_run", interrupting)
+    interrupting.shards = set()
+    monkeypatch.setattr(sweep_driver, "write_slice", interrupting)
     code, _, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db,
                          "--shard-runs", "2")
     assert code == 130
@@ -376,7 +376,7 @@ def test_resume_with_a_run_id_finishes_a_sweeps_runs(stores, tmp_path, capsys,
     code, out, _ = run_cli(capsys, "evolve", "--resume", db, "--run-id",
                            left[0][:8])
     assert code == 0 and f"run {left[0]}" in out
-    monkeypatch.setattr(sweep_store, "_write_run", real)
+    monkeypatch.setattr(sweep_driver, "write_slice", real)
     code, out, _ = run_cli(capsys, "sweep", "run", sweep, "--db", db)
     assert code == 0 and "3 done, 1 to run" in out
     code, _, _ = run_cli(capsys, "sweep", "run", sweep, "--db", tmp_path / "all.db")

@@ -765,6 +765,20 @@ def test_export_and_dataframes_read_every_table_as_stored(
         assert code == 2 and len(err.strip().splitlines()) == 1 and needle in err
 
 
+def test_the_readme_dataframe_example_runs_on_a_sweeps_file(local_db):
+    pytest.importorskip("pandas")
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    blocks = [b.split("```")[0] for b in text.split("```python\n")[1:]]
+    [example] = [b for b in blocks if "results.runs(" in b]
+    names: dict = {}
+    exec(compile(example.replace("runs/paper.db", str(local_db)), "README", "exec"),
+         names)
+    assert len(names["runs"]) == 8 and len(names["gens"]) == 24
+    assert len(names["cells"]) == 4
+
+
 def replay_data(page) -> dict:
     """The JSON data of a replay page."""
     text = page.read_text(encoding="utf-8")
