@@ -12,7 +12,7 @@ from helpers import one_error, run_cli
 from stickles import evolve as driver
 from stickles.body import load_body
 from stickles.config import load_experiment
-from stickles.engines import DEFAULT_ENGINE, evaluate
+from stickles.engines import evaluate
 from stickles.evolve import Run, engine_for
 from stickles.store import Store, open_store
 
@@ -159,7 +159,7 @@ def test_ctrl_c_then_resume_from_the_command_line(tmp_path, capsys, small,
                                                                   strict=True))
 
 
-def test_the_default_engine_is_the_packages_default(tmp_path, capsys, small,
+def test_the_default_engine_is_opencl_as_the_readme_says(tmp_path, capsys, small,
                                                     monkeypatch):
     real, asked = driver.get_engine, []
 
@@ -171,7 +171,7 @@ def test_the_default_engine_is_the_packages_default(tmp_path, capsys, small,
     small.write_text(small.read_text().replace("engine = 'numpy'\n", ""))
     run_cli(capsys, "evolve", "--config", str(small), "--out",
             str(tmp_path / "run"), "--generations", "1")
-    assert asked == [DEFAULT_ENGINE]
+    assert asked == ["opencl"]  # README: `--engine opencl` (the default)
 
 
 def test_show_and_record_read_a_file_holding_many_runs(tmp_path, capsys):

@@ -13,7 +13,6 @@ from stickles.config import (
     load_experiment,
     with_overrides,
 )
-from stickles.engines import DEFAULT_ENGINE
 from stickles.errors import StickleError
 from stickles.resources import configs_dir
 
@@ -39,7 +38,7 @@ def fails(tmp_path, text: str, *needles: str) -> str:
 def test_defaults_are_the_papers_numbers():
     exp = Experiment()
     assert (exp.body, exp.world, exp.generations) == ("stickle", "rotating", 30)
-    assert exp.engine == DEFAULT_ENGINE and exp.precision is None
+    assert exp.engine == "opencl" and exp.precision is None
     assert exp.controller == Controller(ns=3)
     assert exp.ga == GA(initial_population=64, top_k=4, mutation=0.15,
                         diversity=0.15, elite=0)

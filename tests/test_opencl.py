@@ -231,9 +231,11 @@ def test_zero_genome_stands_still():
 
 
 def test_cold_cache_build_then_cached(tmp_path):
-    """A build with an empty PoCL cache works; a second process needs no compile."""
+    """A build with an empty PoCL cache writes its binary; a second process
+    loads it and compiles nothing (its binaries are left as they were). The
+    time this saves is measured by bench/cache_bench.py, not here."""
     script = textwrap.dedent("""
-        import time, numpy as np
+        import numpy as np
         from stickles.body import load_body
         from stickles.world import load_world
         from stickles.engines.base import Job
@@ -241,9 +243,10 @@ def test_cold_cache_build_then_cached(tmp_path):
         e = OpenCLEngine("float32")
         job = Job(np.zeros((2, 18, 2, 2)), load_body("stickle"),
                   load_world("rotating").with_frames(3))
-        t = time.perf_counter(); e.evaluate(job); print(time.perf_counter() - t)
+        print(e.evaluate(job).fitness.tolist())
     """)
-    env = dict(os.environ, POCL_CACHE_DIR=str(tmp_path / "pocl"))
+    cache = tmp_path / "pocl"
+    env = dict(os.environ, POCL_CACHE_DIR=str(cache))
     if "PoCL" not in opencl.select_device(None).platform.version:
         pytest.skip("the default device is not PoCL")
 
@@ -255,12 +258,17 @@ def test_cold_cache_build_then_cached(tmp_path):
             capture_output=True,
             text=True,
         )
-        return float(out.stdout.strip().splitlines()[-1])
+        return out.stdout.strip().splitlines()[-1]
 
-    cold = run()
-    assert any((tmp_path / "pocl").rglob("*.so")), "PoCL cached no binary"
-    warm = run()
-    assert warm < cold / 3, (cold, warm)
+    def files():  # the program and kernel binaries (not PoCL's access stamps)
+        return {p: (p.stat().st_size, p.stat().st_mtime_ns)
+                for p in cache.rglob("*") if p.suffix in (".bc", ".so")}
+
+    assert run() == "[0.0, 0.0]"
+    built = files()
+    assert any(p.suffix == ".so" for p in built), "PoCL cached no binary"
+    assert run() == "[0.0, 0.0]"
+    assert files() == built  # nothing compiled or rewritten
 
 
 def test_build_failure_names_log_and_options(tmp_path, monkeypatch):
