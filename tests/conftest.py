@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 from cdp import Browser, find_chromium
+from helpers import cannot_run_here
 
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
@@ -69,10 +70,10 @@ def small(tmp_path):
 @pytest.fixture(scope="module")
 def browser():
     """Headless Chromium over the DevTools pipe (tests/cdp.py); the test
-    skips without it."""
+    skips without it (fails under CI)."""
     exe = find_chromium()
     if exe is None:
-        pytest.skip("chromium not installed: apt-get install chromium")
+        cannot_run_here("chromium not installed: apt-get install chromium")
     with tempfile.TemporaryDirectory() as profile:
         b = Browser(exe, profile)
         yield b

@@ -8,6 +8,7 @@ independently of the engines so that the tests compare two implementations.
 import io
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -327,3 +328,11 @@ def one_error(code: int, err: str, *needles: str) -> str:
 def quiet() -> Console:
     """A console that prints nowhere (for evolve, sweeps and reports)."""
     return Console(file=io.StringIO(), width=200)
+
+
+def cannot_run_here(reason: str) -> None:
+    """Skip a test that this machine cannot run; under CI (`CI` set), where
+    every test must run, fail instead, so that a gap cannot pass green."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{reason} (CI runs every test)", pytrace=False)
+    pytest.skip(reason)

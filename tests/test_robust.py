@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from helpers import one_error, run_cli
+from helpers import cannot_run_here, one_error, run_cli
 
 from stickles import config, tomlio
 from stickles.cli import main
@@ -151,13 +151,18 @@ def test_output_messages_name_the_path_and_the_reason(tmp_path):
         check_file(tmp_path / "x.db", (".png", ".pdf", ".svg"))
 
 
+UNPRIVILEGED = ("this user (root) writes in a mode 555 folder: run the "
+                "unprivileged tests as another user (.ci/run does)")
+
+
+@pytest.mark.unprivileged
 def test_a_read_only_folder_is_a_permission_error(stores, tmp_path, capsys):
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o555)
     try:
         if os.access(locked, os.W_OK):
-            pytest.skip("this user (root) writes in a mode 555 folder")
+            cannot_run_here(UNPRIVILEGED)
         code, _, err = run_cli(capsys, "plot", stores["run"], "--out",
                                locked / "x.png")
         one_error(code, err, "permission denied")
@@ -444,6 +449,7 @@ def test_a_wal_file_without_its_journal_is_read_without_writing(stores, tmp_path
     assert tree(copy) == before and sorted(os.listdir(copy)) == ["run.db"]
 
 
+@pytest.mark.unprivileged
 def test_a_read_only_store_is_read(stores, tmp_path, capsys):
     copy = tmp_path / "ro"
     copy.mkdir()
@@ -452,8 +458,7 @@ def test_a_read_only_store_is_read(stores, tmp_path, capsys):
     copy.chmod(0o555)
     try:
         if os.access(copy, os.W_OK):
-            pytest.skip("this user (root) writes in a mode 555 folder: the "
-                        "read-only open is covered by the tests above")
+            cannot_run_here(UNPRIVILEGED)
         for args in (["show", copy],
                      ["record", copy, "--generation", "0", "--index", "0",
                       "--out", tmp_path / "t.npz"],
