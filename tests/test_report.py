@@ -191,11 +191,6 @@ def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
                  "summary.png", "cells.csv", "runs.csv", "generations.csv",
                  "claims.csv"):
         assert (out / name).is_file(), name
-    cells = read_csv(out / "cells.csv")
-    assert len(cells) == 4
-    assert {"contact.knees_mean", "contact.arms_mean", "pelvis_step_p95_mean",
-            "pelvis_step_max_max", "mean_speed_mean", "last_best_mean",
-            "best_so_far_mean"} <= set(cells[0])
     runs = read_csv(out / "runs.csv")
     assert len(runs) == 12
     for r in runs:
@@ -203,14 +198,62 @@ def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
         assert float(r["best_so_far"]) >= float(r["last_best"])
         assert 0 <= float(r["contact.feet"]) <= 1
     with open_store(db) as s:
-        best = {r.run_id: s.generations(r.run_id)[-1].best for r in s.runs()}
-    assert {r["run_id"] for r in runs} == set(best)
+        gens = {r.run_id: s.generations(r.run_id) for r in s.runs()}
+    assert {r["run_id"] for r in runs} == set(gens)
     for r in runs:
-        assert float(r["last_best"]) == best[r["run_id"]]
+        assert float(r["last_best"]) == gens[r["run_id"]][-1].best
+        assert float(r["gen0_best"]) == gens[r["run_id"]][0].best
+    generations = read_csv(out / "generations.csv")
+    assert len(generations) == 12 * 3
+    for g in generations:  # every generation's scores as stored
+        stored = gens[g["run_id"]][int(g["gen"])]
+        assert [float(g[k]) for k in ("best", "mean", "median", "worst")] == [
+            stored.best, stored.mean, stored.median, stored.worst]
+        assert float(g["best_so_far"]) == max(
+            x.best for x in gens[g["run_id"]][: int(g["gen"]) + 1])
+    cells = read_csv(out / "cells.csv")
+    assert len(cells) == 4
+    for c in cells:  # each cell's means over its runs' rows
+        mine = [r for r in runs if (r["controller.ns"], r["world"])
+                == (c["controller.ns"], c["world"])]
+        assert int(c["seeds"]) == len(mine) == 3
+        for stat in ("last_best", "best_so_far", "contact.knees", "contact.arms",
+                     "pelvis_step_p95", "mean_speed"):
+            values = [float(r[stat]) for r in mine]
+            assert float(c[f"{stat}_mean"]) == pytest.approx(np.mean(values))
+        assert float(c["pelvis_step_max_max"]) == max(
+            float(r["pelvis_step_max"]) for r in mine)
     claims = {r["claim"]: r for r in read_csv(out / "claims.csv")
               if r["block"] == "all"}
     assert claims["legs"]["verdict"] == "not in this sweep"
-    assert claims["feet"]["verdict"] in ("reproduced", "refuted", "inconclusive")
+    # the two testable claims rebuilt from runs.csv with scipy.stats
+    diffs = {}
+    for r in runs:
+        cell = (r["controller.ns"], r["world"])
+        diffs.setdefault(cell, []).append(float(r["best_so_far"])
+                                          - float(r["gen0_best"]))
+    learning = [stats.ttest_1samp(d, 0, alternative=alt).pvalue
+                for alt in ("greater", "less") for d in diffs.values()]
+    feet = [float(r["contact.feet"]) for r in runs
+            if r["world"] == str(sweep_db["folder"] / "locked.toml")]
+    hits = sum(f >= 0.5 for f in feet)
+    p_feet = [stats.binomtest(hits, len(feet), 0.5, alternative=alt).pvalue
+              for alt in ("greater", "less")]
+    p_learning = [max(learning[:4]), min(1.0, 4 * min(learning[4:]))]
+    for name, (p_for, p_against) in (("learning", p_learning), ("feet", p_feet)):
+        assert float(claims[name]["p"]) == pytest.approx(p_for, rel=1e-9)
+        assert float(claims[name]["p_against"]) == pytest.approx(p_against,
+                                                                 rel=1e-9)
+    for kind in ("p", "p_against"):  # Holm over a family of two
+        low, high = sorted((float(claims[n][kind]), n) for n in ("learning", "feet"))
+        assert float(claims[low[1]][f"{kind}_holm"]) == pytest.approx(
+            min(1.0, 2 * low[0]))
+        assert float(claims[high[1]][f"{kind}_holm"]) == pytest.approx(
+            min(1.0, max(2 * low[0], high[0])))
+    for c in (claims["learning"], claims["feet"]):
+        expected = ("reproduced" if float(c["p_holm"]) < 0.05 else "refuted"
+                    if float(c["p_against_holm"]) < 0.05 else "inconclusive")
+        assert c["verdict"] == expected
     blocks = [r for r in read_csv(out / "claims.csv") if r["claim"] == "learning"]
     assert len(blocks) == 1 + 4  # the claim and its four cells
     html = (out / "index.html").read_text()
