@@ -12,6 +12,9 @@ from cma.utilities.utils import ElapsedWCTime
 from helpers import quiet, run_cli
 
 from stickles.config import load_experiment
+from stickles.engines import default_precision
+from stickles.engines.base import Job
+from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
 from stickles.store import open_store
@@ -375,9 +378,29 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     assert [t.p_holm for t in c.tests] == holm(p)
     best = best_runs(db, c)
     assert set(best) == {"paper", "cma-es"}
+    # the stickle's hands, knees and feet by name (docs/claims.md: the hand
+    # ends the forearm, the knee the thigh, the foot the shin)
+    ends = {"hands": "lower_arm", "knees": "upper_leg", "feet": "lower_leg"}
     for b in best.values():
-        g = b["gait"]
-        assert g["fitness"] == b["final"]
-        assert 0 <= g["hands"] + g["knees"] + g["feet"] <= 1
+        g, setup = b["gait"], b["setup"]
+        with open_store(db) as store:
+            last = store.generations(b["run_id"])[-1]
+            genome, _ = store.genome(b["run_id"], last.gen, last.best_index)
+        job = Job(genome[None], setup.body, setup.world, record=(0,))
+        exp = setup.experiment  # the reference, bit-identical to the run's engine
+        ev = ReferenceEngine(exp.precision or default_precision(exp.engine)).evaluate(
+            job)
+        assert g["fitness"] == b["final"] == ev.fitness[0]
+        contacts, names = ev.contacts[0], setup.body.vertex_names
+        total = contacts.sum()
+        assert total > 0
+        for group, bone in ends.items():
+            cols = [names.index(f"{side}_{bone}.end") for side in ("left", "right")]
+            assert g[group] == contacts[:, cols].sum() / total, group
+        assert g["other"] == pytest.approx(1 - g["hands"] - g["knees"] - g["feet"])
+        pelvis = ev.vertices[0][:, names.index("torso.start")]
+        step = np.linalg.norm(np.diff(pelvis, axis=0), axis=1) * 1000.0
+        assert g["pelvis_median_mm"] == np.median(step)
+        assert g["pelvis_max_mm"] == step.max()
     text = markdown(c, best)
     assert "| controller.ns=2 | paper - cma-es |" in text
