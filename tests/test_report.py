@@ -4,6 +4,7 @@ index.html in a real browser."""
 
 import csv
 import io
+import json
 
 import numpy as np
 import pytest
@@ -325,3 +326,39 @@ def test_where_restricts_the_report_to_one_value_of_an_axis():
                          (["world"], "--where takes KEY=VALUE")):
         with pytest.raises(StickleError, match=message):
             restrict(record, runs, parse_where(bad))
+
+
+def test_the_command_line_reports_one_axis_value_on_the_shipped_claims(
+        sweep_db, capsys, tmp_path):
+    """`sweep report --where controller.ns=3 --claims paper`: only NS 3's runs
+    and cells, and every claim of configs/claims/paper.toml, those naming a
+    body or world this sweep lacks not in it."""
+    import tomllib
+
+    from stickles.resources import configs_dir
+
+    out = tmp_path / "ns3"
+    code, text, err = run_cli(capsys, "sweep", "report", str(sweep_db["db"]),
+                              "--out", str(out), "--claims", "paper",
+                              "--where", "controller.ns=3")
+    assert code in (0, None), err
+    assert "re-simulating the final best of 6 runs" in text
+    runs = read_csv(out / "runs.csv")
+    assert len(runs) == 6 and {r["controller.ns"] for r in runs} == {"3"}
+    cells = read_csv(out / "cells.csv")
+    assert sorted(c["world"] for c in cells) == sorted(
+        str(sweep_db["folder"] / f"{w}.toml") for w in ("rot", "locked"))
+    with open_store(sweep_db["db"]) as s:
+        ns3 = {r.run_id for r in s.runs()
+               if json.loads(r.config)["experiment"]["controller"]["ns"] == 3}
+    assert {r["run_id"] for r in runs} == ns3
+    paper = tomllib.loads((configs_dir() / "claims" / "paper.toml").read_text())
+    rows = {r["claim"]: r for r in read_csv(out / "claims.csv") if r["block"] == "all"}
+    assert list(rows) == [c["name"] for c in paper["claim"]]
+    for c in paper["claim"]:  # the sweep has NS 3 only, the stickle, no world name
+        groups = [c.get("where", {}), c.get("a", {}), c.get("b", {})]
+        if any(k in ("body", "world") or v in (2, 15)
+               for g in groups for k, v in g.items()):
+            assert rows[c["name"]]["verdict"] == "not in this sweep", c["name"]
+    assert rows["learning"]["verdict"] != "not in this sweep"
+    assert int(rows["learning"]["a_n"]) == 3  # one block: NS 3, one world
