@@ -4,8 +4,10 @@ import base64
 import io
 import json
 import re
+import sys
 import zlib
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
 from PIL import Image
@@ -467,21 +469,31 @@ def test_a_following_gif_in_the_red_world(scenes, worlds, body, tmp_path):
         assert np.abs(np.asarray(im.convert("RGB"))[2, -2] - LOCKED_BG).max() <= 8
 
 
-def test_an_mp4_needs_imageio_ffmpeg(scenes, worlds, body, tmp_path):
-    scene = scenes["rotating"][0]
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError:
-        with pytest.raises(StickleError, match="imageio-ffmpeg"):
-            render_gif(scene, worlds["rotating"], body, tmp_path / "a.mp4")
-        return
-    out = render_gif(
-        scene, worlds["rotating"], body, tmp_path / "a.mp4", size=(320, 180), every=2
-    )
+def test_an_mp4_has_the_frames_size_and_pixels_of_the_gif(scenes, worlds, body,
+                                                          tmp_path):
+    scene, world = scenes["rotating"][0], worlds["rotating"]
+    out = render_gif(scene, world, body, tmp_path / "a.mp4", size=(320, 180), every=2)
     frames = imageio_ffmpeg.read_frames(str(out))
     meta = next(frames)
     assert (tuple(meta["size"]), meta["fps"]) == ((320, 180), 30)
-    assert sum(1 for _ in frames) == FRAMES // 2 + 1
+    video = [np.frombuffer(f, np.uint8).reshape(180, 320, 3) for f in frames]
+    assert len(video) == FRAMES // 2 + 1
+    gif = render_gif(scene, world, body, tmp_path / "a.gif", size=(320, 180),
+                     every=2)
+    with Image.open(gif) as im:  # the same drawing, lossily compressed
+        for i in (0, len(video) - 1):
+            im.seek(i)
+            drawn = np.asarray(im.convert("RGB"), dtype=np.float64)
+            assert np.abs(video[i] - drawn).mean() < 6, i
+
+
+def test_an_mp4_without_imageio_ffmpeg_is_one_clear_error(scenes, worlds, body,
+                                                          tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails
+    with pytest.raises(StickleError, match="needs imageio-ffmpeg"):
+        render_gif(scenes["rotating"][0], worlds["rotating"], body,
+                   tmp_path / "a.mp4")
+    assert not (tmp_path / "a.mp4").exists()
 
 
 def test_bad_animation_requests_are_refused(scenes, worlds, body, tmp_path):

@@ -9,6 +9,7 @@ import threading
 import time
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from helpers import quiet
 
@@ -363,12 +364,18 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
     with open(report / "generations.csv") as f:
         gens = list(csv.DictReader(f))
     assert len(gens) == 8 * 3 and {g["gen"] for g in gens} == {"0", "1", "2"}
-    try:
-        import pyarrow  # noqa: F401
-
-        assert (report / "cells.parquet").is_file()
-    except ImportError:
-        assert "pyarrow is not installed: wrote CSV only" in out
+    for stem in ("cells", "runs", "generations"):  # the Parquet twin of each CSV
+        table = pq.read_table(report / f"{stem}.parquet").to_pylist()
+        with open(report / f"{stem}.csv") as f:
+            rows = list(csv.DictReader(f))
+        assert len(table) == len(rows) > 0 and list(table[0]) == list(rows[0])
+        for got, row in zip(table, rows, strict=True):
+            for key, value in got.items():
+                if isinstance(value, float):
+                    assert float(row[key]) == value or (
+                        np.isnan(value) and np.isnan(float(row[key]))), (stem, key)
+                else:
+                    assert str(value) == row[key], (stem, key)
 
     with open_store(local_db) as s:
         run = s.runs()[0]
