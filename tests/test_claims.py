@@ -212,6 +212,38 @@ def test_holm_over_the_file_and_groups_absent_from_the_sweep():
     assert few.verdict == "inconclusive" and "fewer than 2" in few.note
 
 
+def test_wilcoxon_refutes_a_claim_that_fails_in_one_block():
+    """One cell gets worse in every pair: exact p against of 1 / 2**8 in that
+    block, times its 4 blocks (Bonferroni)."""
+    r = one(PAIRED.format(test="wilcoxon"), learning_runs(-5.0))
+    assert r.p_against == pytest.approx(4 / 2**8)
+    assert r.verdict == "refuted" and r.decisive == 3
+
+
+def knee_runs() -> list[RunStats]:
+    """11 torso-locked runs, 9 with knees down in >= 5% of frames (P(X >= 9)
+    = 67/2048 = 0.033 for X ~ B(11, 0.5)), and 10 rotating runs, 4 of them."""
+    runs = [run(ns, "torso-locked", s, **{"contact.knees": 0.2 if s > 0 else 0.0})
+            for ns, seeds in ((2, 6), (15, 5)) for s in range(seeds)]
+    return runs + [run(ns, "rotating", s, **{"contact.knees": 0.2 * (s % 2)})
+                   for ns in (2, 15) for s in range(5)]
+
+
+def test_alpha_and_holm_decide_a_verdict_near_the_bar():
+    alone = one(BINOMIAL, knee_runs())
+    assert alone.p_holm == pytest.approx(67 / 2048) and alone.verdict == "reproduced"
+    strict = one("alpha = 0.01\n" + BINOMIAL, knee_runs())
+    assert strict.p_holm == alone.p_holm and strict.verdict == "inconclusive"
+    rotating = BINOMIAL.replace('"knees"', '"rotating-knees"', 1).replace(
+        'world = "torso-locked"', 'world = "rotating"')
+    knees, other = evaluate_claims(claims(BINOMIAL + rotating), SPEC, knee_runs())
+    assert other.p_for == pytest.approx(stats.binomtest(4, 10, 0.5,
+                                                        alternative="greater").pvalue)
+    # a family of two: the smaller p-value doubled, past alpha
+    assert knees.p_for == alone.p_for and knees.p_holm == pytest.approx(2 * 67 / 2048)
+    assert knees.verdict == "inconclusive"
+
+
 def test_the_paper_claims_file_loads():
     paper = load_claims("paper")
     names = [c.name for c in paper.claims]
