@@ -13,6 +13,7 @@ from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
+from stickles.resources import configs_dir
 from stickles.verify import random_genomes
 from stickles.world import load_world
 
@@ -20,6 +21,7 @@ cl = pytest.importorskip("pyopencl")
 from stickles.engines import opencl  # noqa: E402
 
 SHIPPED = ("stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs")
+SHIPPED_WORLDS = sorted(p.stem for p in (configs_dir() / "worlds").glob("*.toml"))
 FRAMES = 120
 
 # A body the code has never seen: another topology (a tail, no head, one arm),
@@ -136,6 +138,26 @@ def test_shipped_bodies_bit_identical(precision, world, body):
     ker = opencl.OpenCLEngine(precision).evaluate(job)
     assert ker.contacts.any() and (ref.fitness != 0).all()
     _assert_identical(ref, ker)
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("world", SHIPPED_WORLDS)
+def test_ns15_whole_trajectory_state_bit_identical(precision, world):
+    """NS 15, each engine stepping its own state from frame 0 in chunks: the
+    pelvis, torso rotation, vertices, contacts, joint angles and centre of
+    mass start agree to the bit at every chunk's end, and so does fitness."""
+    job = _job(load_body("stickle"), world, ns=15, n=8, frames=120)
+    ref, ker = ReferenceEngine(precision), opencl.OpenCLEngine(precision)
+    a, b = ref.initial_state(job), ker.initial_state(job)
+    moved = False
+    while a.frame < job.world.frames:
+        a, b = ref.advance(job, a, 30), ker.advance(job, b, 30)
+        assert a.frame == b.frame
+        for q in ("p", "R", "w", "contact", "theta", "com0"):
+            np.testing.assert_array_equal(getattr(b, q), getattr(a, q), err_msg=q)
+        moved |= bool(a.contact.any()) and bool((a.theta != 0).any())
+    assert moved
+    _assert_identical(ref.evaluate(job), ker.evaluate(job))
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
