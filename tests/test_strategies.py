@@ -404,3 +404,32 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
         assert g["pelvis_max_mm"] == step.max()
     text = markdown(c, best)
     assert "| controller.ns=2 | paper - cma-es |" in text
+
+
+def test_openai_es_with_sgd_takes_momentum_steps_up_the_gradient():
+    """Two SGD steps recomputed by hand (Salimans et al.): centred ranks of
+    the antithetic pairs' scores, g = sum (r+ - r-) eps / n, m = 0.9 m + 0.1 g,
+    mean += learning rate * m; Adam's second moment stays unused."""
+    from scipy.stats import rankdata
+
+    setup = setup_of("openai-es", **{"openai_es.optimizer": "sgd"})
+    es, o = make_strategy(setup), setup.experiment.openai_es
+    assert o.optimizer == "sgd"
+    state, m = es.init(3), 0.0
+    for _ in range(2):
+        pop = es.ask(state)
+        half = state.eps.shape[0]
+        x = np.concatenate([state.mean + o.sigma * state.eps,
+                            state.mean - o.sigma * state.eps])
+        x = x.reshape(pop.shape)  # phases wrapped into [0, 1)
+        assert (pop[..., 0] == x[..., 0]).all()
+        np.testing.assert_allclose(pop[..., 1], np.mod(x[..., 1], 1.0), atol=1e-15)
+        f = scores(pop)
+        r = (rankdata(f, method="ordinal") - 1) / (f.size - 1) - 0.5
+        g = ((r[:half] - r[half:])[:, None] * state.eps).sum(axis=0) / f.size
+        m = 0.9 * m + 0.1 * g
+        expected = state.mean + o.learning_rate * m
+        state = es.tell(state, f)
+        np.testing.assert_allclose(state.mean, expected, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(state.m, m, rtol=1e-12, atol=1e-15)
+        assert not state.v.any()
