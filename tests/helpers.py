@@ -5,10 +5,13 @@ Everything here is a straightforward float64 recomputation from docs/physics.md
 independently of the engines so that the tests compare two implementations.
 """
 
+import base64
 import io
 import json
 import math
 import os
+import re
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +23,7 @@ from stickles.body import Body
 from stickles.cli import main
 from stickles.engines.base import Job, State
 from stickles.numerics import dtype_of
+from stickles.replay.page import DATA_ID
 from stickles.tables import joint_targets
 from stickles.world import World
 
@@ -336,3 +340,32 @@ def cannot_run_here(reason: str) -> None:
     if os.environ.get("CI"):
         pytest.fail(f"{reason} (CI runs every test)", pytrace=False)
     pytest.skip(reason)
+
+
+# --------------------------------------------------------------------------
+# Replay pages
+
+
+def page_data(path) -> dict:
+    """The JSON data embedded in a replay page."""
+    text = path.read_text(encoding="utf-8")
+    m = re.search(
+        rf'<script type="application/json" id="{DATA_ID}">(.*?)</script>',
+        text,
+        re.DOTALL,
+    )
+    return json.loads(m.group(1))
+
+
+def decode(scene: dict, n_vertices: int) -> np.ndarray:
+    """The page's positions (n, frames + 1, n_vertices, 3) in metres, decoded
+    as codec.py describes (independently of the viewer's decoder)."""
+    raw = np.frombuffer(zlib.decompress(base64.b64decode(scene["positions"])), "u1")
+    low, high = raw.reshape(2, -1).astype(np.uint16)
+    deltas = (low | high << 8).view(np.int16)
+    n, t = scene["n"], scene["frames"] + 1
+    q = np.cumsum(deltas.reshape(n, 3, n_vertices, t), axis=-1, dtype=np.int16)
+    offsets = np.array(scene["offsets_mm"], dtype=np.float64)[:, :, None, None]
+    steps = np.array(scene["step_mm"], dtype=np.float64)[:, None, None, None]
+    mm = q * steps + offsets
+    return mm.transpose(0, 3, 2, 1) / 1000.0

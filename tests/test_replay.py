@@ -1,15 +1,14 @@
 """The replay page (in headless Chromium), its data encoding, and the GIF."""
 
-import base64
 import io
 import json
 import re
 import sys
-import zlib
 
 import imageio_ffmpeg
 import numpy as np
 import pytest
+from helpers import decode, page_data
 from PIL import Image
 
 from stickles.body import load_body
@@ -24,7 +23,6 @@ from stickles.replay.camera import (
     lead_camera,
     lead_track,
 )
-from stickles.replay.page import DATA_ID
 from stickles.verify import random_genomes
 from stickles.world import load_world
 
@@ -73,30 +71,6 @@ def pages(tmp_path_factory, scenes, worlds, body):
         name: build_page(scenes[name], worlds[name], body, folder / f"{name}.html")
         for name in scenes
     }
-
-
-def page_data(path) -> dict:
-    text = path.read_text(encoding="utf-8")
-    m = re.search(
-        rf'<script type="application/json" id="{DATA_ID}">(.*?)</script>',
-        text,
-        re.DOTALL,
-    )
-    return json.loads(m.group(1))
-
-
-def decode(scene: dict, n_vertices: int) -> np.ndarray:
-    """The page's positions (n, frames + 1, n_vertices, 3) in metres, decoded
-    as codec.py describes (independently of the viewer's decoder)."""
-    raw = np.frombuffer(zlib.decompress(base64.b64decode(scene["positions"])), "u1")
-    low, high = raw.reshape(2, -1).astype(np.uint16)
-    deltas = (low | high << 8).view(np.int16)
-    n, t = scene["n"], scene["frames"] + 1
-    q = np.cumsum(deltas.reshape(n, 3, n_vertices, t), axis=-1, dtype=np.int16)
-    offsets = np.array(scene["offsets_mm"], dtype=np.float64)[:, :, None, None]
-    steps = np.array(scene["step_mm"], dtype=np.float64)[:, None, None, None]
-    mm = q * steps + offsets
-    return mm.transpose(0, 3, 2, 1) / 1000.0
 
 
 @pytest.mark.parametrize("name", ["rotating", "torso-locked"])

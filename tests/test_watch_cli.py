@@ -4,10 +4,13 @@ import re
 
 import numpy as np
 import pytest
-from helpers import one_error, run_cli
+from helpers import decode, one_error, page_data, run_cli
 from PIL import Image
 
 from stickles.config import Setup
+from stickles.engines import default_precision
+from stickles.engines.base import Job
+from stickles.engines.reference import ReferenceEngine
 from stickles.figures.runs import labels_by_difference
 from stickles.store import open_store
 
@@ -81,14 +84,26 @@ def test_labels_by_difference():
     assert labels_by_difference([a, a]) == ["NS=3, rotating"] * 2
 
 
-def test_replayed_positions_match_the_run(runs, capsys):
-    """The page's embedded trajectory is the engine's, to the quantisation step."""
-    from stickles.replay.from_run import run_scenes
-
-    setup, scenes, warnings = run_scenes(runs["a"], "last", top=3)
-    assert warnings == []
+def test_replayed_positions_match_the_run(runs, capsys, tmp_path):
+    """`replay --no-lanes`: the page's embedded trajectories are a reference
+    re-simulation of the stored last generation's best genomes, from the
+    shared origin, to within half the quantisation step."""
+    page = tmp_path / "page.html"
+    code, out, err = run_cli(capsys, "replay", runs["a"], "--generation", "last",
+                             "--top", "3", "--no-lanes", "--out", page)
+    assert code in (None, 0) and "warning" not in out, err
     with open_store(runs["a"]) as store:
         info = store.run()
+        setup = Setup.from_json(info.config)
         last = store.generations(info.run_id)[-1].gen
-        _, fitness = store.population(info.run_id, last)
-    assert np.array_equal(np.sort(scenes[0].scores)[::-1], np.sort(fitness)[::-1][:3])
+        genomes, fitness = store.population(info.run_id, last)
+    (scene,) = page_data(page)["scenes"]
+    ids = scene["ids"]
+    assert sorted(fitness[ids]) == sorted(fitness)[-3:]  # the 3 best
+    assert scene["scores"] == [float(fitness[i]) for i in ids]
+    engine = ReferenceEngine(setup.experiment.precision
+                             or default_precision(setup.experiment.engine))
+    ev = engine.evaluate(Job(genomes[ids], setup.body, setup.world, (0, 1, 2)))
+    assert (ev.fitness == fitness[ids]).all()
+    error = np.abs(decode(scene, setup.body.n_vertices) - ev.vertices).max()
+    assert error <= max(scene["step_mm"]) / 2000 + 1e-9
