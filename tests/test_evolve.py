@@ -14,10 +14,11 @@ from stickles.evolve import Run, engine_for, evolve, resume
 from stickles.store import Store, open_store
 
 
-def short_setup(seed: int = 1, generations: int = 5):
+def short_setup(seed: int = 1, generations: int = 5, strategy: str = "paper"):
     setup = load_experiment(None, {
         "engine": "numpy", "generations": generations, "seed": seed,
-        "ga.initial_population": 12, "ga.top_k": 3,
+        "ga.initial_population": 12, "ga.top_k": 3, "strategy": strategy,
+        "openai_es.population": 12,
     })
     return dataclasses.replace(setup, world=setup.world.with_frames(15))
 
@@ -88,8 +89,13 @@ def test_resume_survives_two_interruptions_and_any_failure(tmp_path):
     assert contents(cut) == contents(whole)
 
 
+@pytest.mark.parametrize("strategy", ["paper", "openai-es"])
 def test_ctrl_c_during_an_evaluation_keeps_the_finished_generations(
-        tmp_path, monkeypatch):
+        tmp_path, monkeypatch, strategy):
+    """Ctrl-C inside the third engine call (generation 2's evaluation): the
+    two finished generations are kept, and the resumed run equals the whole
+    one, its strategy's state (the GA's generator, OpenAI-ES's mean and
+    moments) restored from the checkpoint."""
     real = driver.get_engine
 
     class Flaky:
@@ -108,12 +114,13 @@ def test_ctrl_c_during_an_evaluation_keeps_the_finished_generations(
     monkeypatch.setattr(driver, "get_engine", Flaky)
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
-        evolve(short_setup(), cut, quiet())
+        evolve(short_setup(strategy=strategy), cut, quiet())
     status, _, stats, *_ = contents(cut)
     assert status == "interrupted" and [s[0] for s in stats] == [0, 1]
     monkeypatch.setattr(driver, "get_engine", real)
     resume(cut, quiet())
-    assert contents(cut) == contents(evolve(short_setup(), tmp_path / "w", quiet()))
+    whole = evolve(short_setup(strategy=strategy), tmp_path / "w", quiet())
+    assert contents(cut) == contents(whole)
 
 
 def test_same_seed_same_run_different_seed_differs(tmp_path):
