@@ -6,7 +6,6 @@ import json
 import pytest
 
 from stickles.config import (
-    GA,
     Controller,
     Experiment,
     Setup,
@@ -15,6 +14,7 @@ from stickles.config import (
 )
 from stickles.errors import StickleError
 from stickles.resources import configs_dir
+from stickles.strategies.options import GA
 
 
 def write(tmp_path, text: str):

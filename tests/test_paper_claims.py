@@ -23,11 +23,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from stickles.report.claims.parse import load_claims
+from stickles.report.claims.verdicts import evaluate_claims
+from stickles.report.runstats import RUN_STATS, RunStats
 from stickles.resources import configs_dir
-from stickles.sweep.claims import load_claims
-from stickles.sweep.runstats import RUN_STATS, RunStats
 from stickles.sweep.spec import SweepSpec
-from stickles.sweep.verdicts import evaluate_claims
 
 DATA = Path(__file__).parent / "data" / "paper-claims-runs.csv"
 AXES = {

@@ -10,24 +10,21 @@ from typing import Any
 
 import numpy as np
 
-from ..tomlio import dotted_get
+from ...labels import cell_label
+from ...stats import Interval, holm, interval
+from ...sweep.spec import SweepSpec
+from ...tomlio import dotted_get
+from ..runstats import RunStats
 from . import inference
-from .claims import Claim, ClaimsFile, Selector
-from .runstats import RunStats
-from .spec import SweepSpec, cell_label
-from .stats import holm, mean_interval
+from .parse import Claim, ClaimsFile, Selector
 
 
 @dataclass(frozen=True)
-class Group:
+class Group(Interval):
     """A group's runs summarised: n, mean and 95% interval (None below two
     runs) of its values; for a binomial claim, the share of runs counted."""
 
     label: str
-    n: int
-    mean: float
-    low: float | None
-    high: float | None
 
 
 @dataclass(frozen=True)
@@ -98,8 +95,8 @@ def _values(runs: list[RunStats], stat: str) -> np.ndarray:
 
 
 def _group(label: str, values: np.ndarray) -> Group:
-    mean, low, high = mean_interval(values)
-    return Group(label, len(values), mean, low, high)
+    i = interval(values)
+    return Group(i.n, i.mean, i.low, i.high, label)
 
 
 def _select(runs, claim, block, extra, spec) -> list[RunStats]:
@@ -114,11 +111,9 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         groups = (_group("a", a), _group("b", b))
         if min(len(a), len(b)) < 2:
             return BlockResult(block, groups, None, "fewer than 2 runs in a group")
-        if claim.test == "welch":
-            return BlockResult(block, groups, inference.welch(a, b, claim.direction))
-        if claim.test == "mann-whitney":
-            out = inference.mann_whitney(a, b, claim.direction)
-            return BlockResult(block, groups, out)
+        if claim.test in inference.TWO_GROUP_TESTS:
+            test = inference.TWO_GROUP_TESTS[claim.test]
+            return BlockResult(block, groups, test(a, b, claim.direction))
         if claim.ratio_margin is not None and (a.min() <= 0 or b.min() <= 0):
             return BlockResult(
                 block, groups, None, "a ratio margin needs positive values"
@@ -139,8 +134,8 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         diff = pairs[:, 0] - pairs[:, 1]
         if len(diff) < 2 or (claim.test == "wilcoxon" and not diff.any()):
             return BlockResult(block, groups, None, "fewer than 2 paired runs")
-        test = inference.paired_t if claim.test == "paired-t" else inference.wilcoxon
-        return BlockResult(block, groups, test(diff, claim.direction))
+        paired = inference.PAIRED_TESTS[claim.test]
+        return BlockResult(block, groups, paired(diff, claim.direction))
     values = _values(chosen, claim.statistic)
     hits = int(
         np.sum(values >= claim.at_least)
@@ -149,12 +144,12 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
     )
     if len(values) == 0:
         return BlockResult(
-            block, (Group("runs", 0, math.nan, None, None),), None, "no runs"
+            block, (Group(0, math.nan, None, None, "runs"),), None, "no runs"
         )
     low, high = inference.share_interval(hits, len(values))
     groups = (
-        Group("runs counted", len(values), hits / len(values), low, high),
-        Group("claimed share", 0, claim.share, None, None),
+        Group(len(values), hits / len(values), low, high, "runs counted"),
+        Group(0, claim.share, None, None, "claimed share"),
     )
     out = inference.binomial(hits, len(values), claim.share, claim.direction)
     return BlockResult(block, groups, out)
