@@ -1,14 +1,11 @@
 """Strategies: the interface's shapes and determinism, a known objective,
 exact checkpoints, resume, budgets, mixed-strategy lockstep, bad options."""
 
-import base64
 import dataclasses
 import json
-import pickle
 
 import numpy as np
 import pytest
-from cma.utilities.utils import ElapsedWCTime
 from helpers import quiet, run_cli
 
 from stickles.config import load_experiment
@@ -131,21 +128,6 @@ def test_a_checkpoint_of_another_strategy_is_refused():
         cma.restore(paper.checkpoint(paper.init(0)))
 
 
-def timeless(rng: dict) -> dict:
-    """A checkpoint's JSON part with the wall-clock timers of CMA-ES and its
-    logger (which `cma` keeps for its display and its `timeout` option, and
-    which the search never reads) taken out of the pickled object: all else
-    must match bit for bit."""
-    if rng.get("strategy") != "cma-es":
-        return rng
-    es, x = pickle.loads(base64.b64decode(rng["pickle"]))
-    for obj in (es, es.logger):
-        for key, value in list(vars(obj).items()):
-            if isinstance(value, ElapsedWCTime):
-                setattr(obj, key, None)
-    return {**rng, "pickle": base64.b64encode(pickle.dumps((es, x))).decode()}
-
-
 def contents(folder):
     with open_store(folder) as store:
         info = store.run()
@@ -157,7 +139,7 @@ def contents(folder):
             [store.population(info.run_id, g.gen)[0].tobytes() for g in gens],
             cp.next_gen,
             cp.population.tobytes(),
-            json.dumps(timeless(cp.rng), sort_keys=True),
+            json.dumps(cp.rng, sort_keys=True),
         )
 
 

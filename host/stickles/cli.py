@@ -85,6 +85,13 @@ def evolve(
             "default: PYOPENCL_CTX, else PoCL's CPU device)."
         ),
     ] = None,
+    rebuild_state: Annotated[
+        bool,
+        typer.Option(
+            help="With --resume: rebuild an older CMA-ES checkpoint (a pickle, "
+            "never loaded) from the run's stored scores."
+        ),
+    ] = False,
 ) -> None:
     """Run the paper's GA (or another strategy) and store every generation in a
     run folder."""
@@ -110,10 +117,14 @@ def evolve(
                     "--resume continues a run with its stored configuration: "
                     "give no other option"
                 )
-            driver.resume(resume, console, device=device, run_id=run_id)
+            driver.resume(
+                resume, console, device=device, run_id=run_id, rebuild=rebuild_state
+            )
         else:
-            if run_id is not None:
-                raise StickleError("--run-id names the run that --resume continues")
+            if run_id is not None or rebuild_state:
+                raise StickleError(
+                    "--run-id and --rebuild-state go with --resume only"
+                )
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
             try:

@@ -21,6 +21,7 @@ from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
 from .ranges import problems
 from .resources import resolve_named
+from .store import json_object
 from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
 from .strategies.options import CMAES, OpenAIES
 from .tomlio import build, read_toml, to_table
@@ -170,7 +171,7 @@ class Setup:
         cache: a dict shared by many calls, so that equal bodies and worlds
         are parsed once and are one object.
         """
-        data = json.loads(text)
+        data = loads_config(text, where)
         exp = build(Experiment, data["experiment"], where)
         cache = {} if cache is None else cache
         key = ("body", json.dumps(data["body"], sort_keys=True))
@@ -180,6 +181,21 @@ class Setup:
         if wkey not in cache:
             cache[wkey] = build(World, data["world"], f"{where}: world")
         return cls(exp, cache[key], cache[wkey], data["body"])
+
+
+def loads_config(text: str, where: str = "stored config") -> dict[str, Any]:
+    """A stored configuration's JSON text (`Setup.to_json`) as a dict with
+    its "experiment", "body" and "world" objects; damaged text is one
+    StickleError naming `where`."""
+    data = json_object(text, f"{where}: its configuration")
+    if not all(
+        isinstance(data.get(k), dict) for k in ("experiment", "body", "world")
+    ):
+        raise StickleError(
+            f"{where}: its configuration is not an object holding 'experiment', "
+            "'body' and 'world' objects"
+        )
+    return data
 
 
 def _load_body(name: str) -> tuple[Body, dict[str, Any]]:

@@ -34,6 +34,7 @@ from .store import (
     open_store,
     store_path,
 )
+from .strategies.cmaes import pickled_checkpoint
 from .strategies.registry import make_strategy
 from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
 from .tables import check_genomes
@@ -81,19 +82,33 @@ class Run:
         return cls(store, run_id, setup, strategy, strategy.init(exp.seed))
 
     @classmethod
-    def open(cls, store: Store, run_id: str | None = None) -> "Run":
-        """A stored run, at its checkpoint (the next unfinished generation)."""
+    def open(
+        cls, store: Store, run_id: str | None = None, rebuild: bool = False
+    ) -> "Run":
+        """A stored run, at its checkpoint (the next unfinished generation).
+        rebuild: an older stickles' pickled CMA-ES checkpoint is rebuilt from
+        the run's stored scores (without it, it is refused)."""
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
-        cp = store.checkpoint(info.run_id)
         strategy = make_strategy(setup)
-        if cp is None:
-            state = strategy.init(setup.experiment.seed)
-        else:
-            try:
+        try:
+            cp = store.checkpoint(info.run_id)
+            if cp is None:
+                state = strategy.init(setup.experiment.seed)
+            elif pickled_checkpoint(cp):
+                if not rebuild:
+                    raise StickleError(
+                        "its CMA-ES checkpoint is a Python pickle (from an older "
+                        "stickles) and a pickle can run any code, so it is not "
+                        "loaded; continue with `stickles evolve --resume "
+                        f"{store.path} --run-id {info.run_id} --rebuild-state` "
+                        "(the state rebuilt from the run's stored scores)"
+                    )
+                state = _rebuilt(store, info.run_id, strategy, cp, info.seed)
+            else:
                 state = strategy.restore(cp)
-            except StickleError as e:
-                raise StickleError(f"{store.path}: run {info.run_id}: {e}") from None
+        except StickleError as e:
+            raise StickleError(f"{store.path}: run {info.run_id}: {e}") from None
         return cls(store, info.run_id, setup, strategy, state)
 
     @property
@@ -142,6 +157,18 @@ class Run:
         self.state = nxt
         self._pending = None
         return stats
+
+
+def _rebuilt(store: Store, run_id: str, strategy: Any, cp: Any, seed: int) -> Any:
+    """A CMA-ES state replayed from the scores of every stored generation."""
+    if not store.has_populations(run_id):
+        raise StickleError(
+            "its CMA-ES checkpoint is a pickle, which is never loaded, and the "
+            "run stored no populations to rebuild its state from: run it again "
+            "from its seed (the same seed gives the same run)"
+        )
+    told = np.stack([store.population(run_id, g)[1] for g in range(cp.next_gen)])
+    return strategy.replay(seed, told, cp.population)
 
 
 def engine_for(setup: Setup, device: str | None = None) -> tuple[Setup, Any]:
@@ -338,9 +365,10 @@ def resume(
     callback: Callable[[GenerationStats], None] | None = None,
     device: str | None = None,
     run_id: str | None = None,
+    rebuild: bool = False,
 ) -> Path:
     """Continue a run from its last finished generation; the result is the one
-    an uninterrupted run gives.
+    an uninterrupted run gives. rebuild: as for `Run.open`.
 
     folder: a run folder or a results file; run_id (or a unique prefix of it)
     names the run in a file holding several, a sweep's runs included (a
@@ -356,7 +384,7 @@ def resume(
         check_file(plot, FIGURE, "--resume")
     with WriterLock(db):
         with open_store(db) as reader:  # a finished run: the file stays as it is
-            done = Run.open(reader, run_id)
+            done = Run.open(reader, run_id, rebuild)
             status = reader.run(done.run_id).status
         if done.done or status == "done":  # a sweep's done run has no checkpoint
             console.print(
@@ -366,7 +394,7 @@ def resume(
             )
             return Path(folder)
         with open_store(db, write=True) as store:
-            _resume(store, done.run_id, plot, console, callback, device)
+            _resume(store, done.run_id, plot, console, callback, device, rebuild)
     return Path(folder)
 
 
@@ -377,10 +405,11 @@ def _resume(
     console: Console,
     callback: Callable[[GenerationStats], None] | None,
     device: str | None,
+    rebuild: bool,
 ) -> None:
     """The unfinished run `run_id` of `store` (open for writing) to its end."""
     db = store.path
-    run = Run.open(store, run_id)
+    run = Run.open(store, run_id, rebuild)
     exp = run.setup.experiment
     total = exp.total_generations
     check_setup(run.setup, f"run {run.run_id}")

@@ -141,10 +141,27 @@ def checked_fitness(fitness: np.ndarray, n: int) -> np.ndarray:
     return f
 
 
+BIT_GENERATORS = {
+    cls.__name__: cls
+    for cls in (np.random.PCG64, np.random.PCG64DXSM, np.random.MT19937,
+                np.random.Philox, np.random.SFC64)
+}
+
+
 def generator(state: dict) -> np.random.Generator:
-    """A generator in a state that `rng.bit_generator.state` gave."""
-    bit_generator = getattr(np.random, state["bit_generator"])()
-    bit_generator.state = state
+    """A generator in a state that `rng.bit_generator.state` gave (read from
+    a file: a known bit generator only, a damaged state a StickleError)."""
+    name = state.get("bit_generator") if isinstance(state, dict) else None
+    if name not in BIT_GENERATORS:
+        raise StickleError(
+            f"the generator state names bit generator {name!r}, not one of "
+            f"{', '.join(BIT_GENERATORS)}"
+        )
+    bit_generator = BIT_GENERATORS[name]()
+    try:
+        bit_generator.state = state
+    except (TypeError, ValueError, KeyError, OverflowError) as e:
+        raise StickleError(f"the generator state is damaged ({e})") from None
     return np.random.Generator(bit_generator)
 
 

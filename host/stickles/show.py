@@ -7,6 +7,7 @@ from rich.console import Console
 from rich.table import Table
 
 from .config import Setup
+from .errors import StickleError
 from .store import RunInfo, Store, open_store
 from .terminal import Column, fitted_table, short_ids
 
@@ -21,7 +22,11 @@ def short_name(info: RunInfo) -> str:
     return re.sub(r"[\w-]+\.(?=[\w-]+=)", "", cell)
 
 
-def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
+def _runs_table(
+    store: Store, runs: list[RunInfo], width: int, damaged: list[str]
+) -> Table:
+    """The runs as a table; a damaged run's row says so, and its error goes
+    to `damaged`."""
     short = short_ids([r.run_id for r in runs])
     sweeps = short_ids({r.sweep_id for r in runs if r.sweep_id})
     columns = (
@@ -35,13 +40,18 @@ def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
     )
     rows = []
     for r in runs:
-        gens = store.generations(r.run_id)
+        try:
+            gens = store.generations(r.run_id)
+            status = r.status
+        except StickleError as e:
+            damaged.append(str(e))
+            gens, status = [], "damaged"
         best = max((g.best for g in gens), default=None)
         rows.append((
             short[r.run_id],
             sweeps.get(r.sweep_id, ""),
             short_name(r),
-            r.status,
+            status,
             str(r.seed),
             str(len(gens)),
             "" if best is None else f"{best:.3f}",
@@ -113,7 +123,11 @@ def show_run(
     with open_store(path) as store:
         runs = store.runs()
         if run_id is None and len(runs) != 1:
-            console.print(_runs_table(store, runs, console.width))
+            damaged: list[str] = []
+            console.print(_runs_table(store, runs, console.width, damaged))
+            if damaged:
+                more = f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else ""
+                raise StickleError(damaged[0] + more)
             return
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")

@@ -161,10 +161,70 @@ def to_blob(a: np.ndarray) -> tuple[str, bytes]:
     return json.dumps(list(a.shape)), a.tobytes()
 
 
-def from_blob(shape: str | list[int], blob: bytes) -> np.ndarray:
-    """The float64 array stored by `to_blob` (a writable copy)."""
-    dims = json.loads(shape) if isinstance(shape, str) else shape
-    return np.frombuffer(blob, dtype="<f8").reshape(dims).astype(np.float64)
+def from_blob(
+    shape: str | list[int], blob: bytes, what: str = "a stored array"
+) -> np.ndarray:
+    """The float64 array stored by `to_blob` (a writable copy), checked: a
+    shape of at most 8 sizes, bytes that fill it, finite numbers; else one
+    StickleError naming `what`."""
+    try:
+        dims = json.loads(shape) if isinstance(shape, str) else shape
+    except ValueError:
+        dims = None
+    if (
+        not isinstance(dims, list)
+        or len(dims) > 8
+        or not all(isinstance(d, int) and not isinstance(d, bool) and d >= 0
+                   for d in dims)
+    ):
+        raise StickleError(f"{what} has a damaged shape {shape!r}")
+    if not isinstance(blob, bytes) or len(blob) != 8 * int(np.prod(dims)):
+        size = len(blob) if isinstance(blob, bytes) else None
+        raise StickleError(
+            f"{what} holds {size} bytes, not the {8 * int(np.prod(dims))} of its "
+            f"shape {dims}"
+        )
+    a = np.frombuffer(blob, dtype="<f8").reshape(dims).astype(np.float64)
+    if not np.isfinite(a).all():
+        raise StickleError(f"{what} holds NaN or infinity")
+    return a
+
+
+def genome_blob(shape: str, blob: bytes, what: str, batch: bool) -> np.ndarray:
+    """`from_blob` of stored genomes: (n, n_dof, ns, 2) if `batch`, else one
+    (n_dof, ns, 2); another number of axes is one StickleError."""
+    g = from_blob(shape, blob, what)
+    if g.ndim != 3 + batch or g.shape[-1] != 2 or 0 in g.shape:
+        want = "(stickles, n_dof, ns, 2)" if batch else "(n_dof, ns, 2)"
+        raise StickleError(f"{what} has shape {list(g.shape)}, not {want}")
+    return g
+
+
+def json_object(text: str, what: str) -> dict:
+    """Stored JSON text that must be an object; else one StickleError naming
+    `what` (the file, the run and the field)."""
+    try:
+        data = json.loads(text)
+    except (TypeError, ValueError, RecursionError) as e:
+        raise StickleError(f"{what} is not valid JSON ({e})") from None
+    if not isinstance(data, dict):
+        raise StickleError(f"{what} is not a JSON object")
+    return data
+
+
+def finite_rows(rows: Sequence[Sequence], what: str) -> np.ndarray:
+    """Stored numbers (rows, columns) as float64, each a finite number (not a
+    text or a blob); else one StickleError naming `what` and the row."""
+    for i, row in enumerate(rows):
+        for v in row:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (
+                np.isfinite(v)
+            ):
+                raise StickleError(
+                    f"{what}: generation {i} holds {v!r} where a finite number "
+                    "belongs"
+                )
+    return np.array(rows, dtype=np.float64).reshape(len(rows), -1)
 
 
 @dataclass(frozen=True)
@@ -518,7 +578,29 @@ class Store:
             " host_seconds FROM generations WHERE run_id = ? ORDER BY gen",
             (run_id,),
         ).fetchall()
-        return [GenerationStats(*row) for row in rows]
+        return [self._checked_stats(run_id, row) for row in rows]
+
+    def _checked_stats(self, run_id: str, row: tuple) -> GenerationStats:
+        """A `generations` row, checked: integers where they belong, finite
+        numbers for the scores and times."""
+        gen, index = row[0], row[5]
+        for name, v in zip(GenerationStats.__dataclass_fields__, row, strict=True):
+            whole = name in ("gen", "best_index")
+            kind = int if whole else int | float
+            if isinstance(v, bool) or not isinstance(v, kind) or (
+                not whole and not np.isfinite(v)
+            ):
+                raise StickleError(
+                    f"{self.path}: run {run_id!r}, generation {gen!r}: its "
+                    f"{name} is {v!r}, not a {'whole' if whole else 'finite'} "
+                    "number (the file is damaged)"
+                )
+        if index < 0:
+            raise StickleError(
+                f"{self.path}: run {run_id!r}, generation {gen}: its best_index "
+                f"is {index} (the file is damaged)"
+            )
+        return GenerationStats(*row)
 
     def _no_generation(self, run_id: str, gen: int) -> StickleError:
         done = len(self.generations(run_id))
@@ -537,7 +619,7 @@ class Store:
         ).fetchone()
         if row is None:
             raise self._no_generation(run_id, gen)
-        return GenerationStats(*row)
+        return self._checked_stats(run_id, row)
 
     def has_populations(self, run_id: str) -> bool:
         """Whether the run's full populations are stored (a sweep's, by
@@ -564,8 +646,10 @@ class Store:
                 f"genome of each generation (generation {gen}: stickle "
                 f"{stats.best_index})"
             )
-        shape = json.loads(row[0])
-        return from_blob(shape, row[1]), from_blob(shape[:1], row[2])
+        what = f"{self.path}: run {run_id!r}, generation {gen}: its population"
+        genomes = genome_blob(row[0], row[1], what, batch=True)
+        fitness = from_blob([genomes.shape[0]], row[2], what + "'s fitness")
+        return genomes, fitness
 
     def genome(self, run_id: str, gen: int, index: int) -> tuple[np.ndarray, float]:
         """Genome (n_dof, ns, 2) and stored fitness of stickle `index` of
@@ -590,7 +674,11 @@ class Store:
                 f"genome of each generation (generation {gen}: stickle "
                 f"{stats.best_index}), not stickle {index}"
             )
-        return from_blob(row[0], row[1]), stats.best
+        genome = genome_blob(row[0], row[1], self._best_what(run_id, gen), False)
+        return genome, stats.best
+
+    def _best_what(self, run_id: str, gen: int) -> str:
+        return f"{self.path}: run {run_id!r}, generation {gen}: its best genome"
 
     def best_genome(self, run_id: str, gen: int) -> tuple[np.ndarray, float, int]:
         """Generation `gen`'s best stickle: genome (n_dof, ns, 2), its stored
@@ -604,7 +692,8 @@ class Store:
         if row is None:
             genome, fitness = self.genome(run_id, gen, stats.best_index)
             return genome, fitness, stats.best_index
-        return from_blob(row[0], row[1]), stats.best, stats.best_index
+        genome = genome_blob(row[0], row[1], self._best_what(run_id, gen), False)
+        return genome, stats.best, stats.best_index
 
     def best(self, run_id: str) -> tuple[int, int, float, np.ndarray]:
         """(gen, index, fitness, genome (n_dof, ns, 2)) of the best stickle of
@@ -627,7 +716,11 @@ class Store:
         ).fetchone()
         if row is None:
             return None
-        return Checkpoint(row[0], from_blob(row[1], row[2]), json.loads(row[3]))
+        what = f"{self.path}: run {run_id!r}: its checkpoint"
+        if isinstance(row[0], bool) or not isinstance(row[0], int) or row[0] < 0:
+            raise StickleError(f"{what} resumes at generation {row[0]!r}")
+        population = genome_blob(row[1], row[2], what, batch=True)
+        return Checkpoint(row[0], population, json_object(row[3], what))
 
 
 def store_path(path: str | Path) -> Path:

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..config import Experiment
+from ..config import Experiment, loads_config
 from ..strategies.budget import evaluations
 from ..tomlio import build
 
@@ -87,9 +87,11 @@ def plot_best_by_evaluations(
     return Path(path)
 
 
-def run_evaluations(config: str, generations: int) -> np.ndarray:
+def run_evaluations(
+    config: str, generations: int, where: str = "stored config"
+) -> np.ndarray:
     """Cumulative evaluations (generations,) of a stored run's config JSON."""
-    exp = build(Experiment, json.loads(config)["experiment"], "stored config")
+    exp = build(Experiment, loads_config(config, where)["experiment"], where)
     return evaluations(exp, generations)
 
 
@@ -105,8 +107,9 @@ def sweep_figures(store, record, runs, folder: Path, slug) -> list[Path]:
         ).fetchall()
     )
     evals = {r.run_id: run_evaluations(configs[r.run_id], len(r.stats)) for r in runs}
-    budgets = {json.loads(configs[r.run_id])["experiment"].get("evaluations")
-               for r in runs}
+    budgets = {
+        loads_config(configs[r.run_id])["experiment"].get("evaluations") for r in runs
+    }
     shapes = {tuple(e[:2]) for e in evals.values()}
     if not runs or (budgets == {None} and len(shapes) <= 1):
         return []

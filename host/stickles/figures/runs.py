@@ -10,6 +10,7 @@ panel per cell of the axes other than NS, one line per NS.
 import json
 from pathlib import Path
 
+from ..config import loads_config
 from ..errors import StickleError
 from ..outputs import FIGURE, check_file, make_parents
 from ..store import Store, open_store
@@ -75,9 +76,10 @@ def plot_runs(
                 gens = store.generations(info.run_id)
                 if not gens:
                     continue
-                configs.append(_flatten(json.loads(info.config)["experiment"]))
+                where = f"{path}: run {info.run_id}"
+                configs.append(_flatten(loads_config(info.config, where)["experiment"]))
                 series.append([g.best for g in gens])
-                evals.append(run_evaluations(info.config, len(gens)))
+                evals.append(run_evaluations(info.config, len(gens), where))
     if not series:
         raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
     labels = labels_by_difference(configs)

@@ -53,10 +53,37 @@ def array_json(a: np.ndarray) -> dict:
     return {"shape": list(a.shape), "f8": base64.b64encode(a.tobytes()).decode()}
 
 
-def json_array(d: dict) -> np.ndarray:
-    """The inverse of `array_json` (a writable copy)."""
-    raw = np.frombuffer(base64.b64decode(d["f8"]), dtype="<f8")
-    return raw.reshape(d["shape"]).astype(np.float64)
+def json_array(d: dict, key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """`d[key]` as `array_json` wrote it, checked to have `shape` and finite
+    numbers (a writable float64 copy); anything else is a StickleError."""
+    a = d.get(key)
+    where = f"its checkpoint's {key!r}"
+    if not isinstance(a, dict) or not isinstance(a.get("f8"), str):
+        raise StickleError(f"{where} is not an array")
+    try:
+        raw = base64.b64decode(a["f8"], validate=True)
+    except ValueError:
+        raise StickleError(f"{where} is not base64") from None
+    if a.get("shape") != list(shape) or len(raw) != 8 * int(np.prod(shape)):
+        raise StickleError(
+            f"{where} has shape {a.get('shape')} and {len(raw)} bytes, not "
+            f"shape {list(shape)} ({8 * int(np.prod(shape))} bytes)"
+        )
+    out = np.frombuffer(raw, dtype="<f8").reshape(shape).astype(np.float64)
+    if not np.isfinite(out).all():
+        raise StickleError(f"{where} holds NaN or infinity")
+    return out
+
+
+def checked_int(d: dict, key: str, low: int, high: int) -> int:
+    """`d[key]`, an integer in [low, high] (not a bool), or a StickleError."""
+    v = d.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
+        raise StickleError(
+            f"its checkpoint's {key!r} must be an integer in [{low}, {high}], "
+            f"got {v!r}"
+        )
+    return v
 
 
 def generator_state(rng: np.random.Generator) -> dict:
@@ -68,6 +95,8 @@ def generator_state(rng: np.random.Generator) -> dict:
 def state_of(checkpoint: Checkpoint, name: str, version: int) -> dict:
     """A checkpoint's strategy object, checked to be `name`'s format `version`."""
     d = checkpoint.rng
+    if not isinstance(d, dict):
+        raise StickleError("the run's checkpoint state is not a JSON object")
     found = d.get("strategy", "paper")
     if found != name or d.get("format") != version:
         raise StickleError(

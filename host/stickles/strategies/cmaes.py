@@ -7,10 +7,15 @@ normal samples with the `randn` option, here the run's numpy Generator, so
 the run is a function of its seed only (cma's own `seed`, which would seed
 numpy's global generator, is off). `cma` minimises: it is told -fitness.
 
-The state holds the `CMAEvolutionStrategy` object (its generator inside) and
-the unwrapped samples of the population to evaluate; `tell` works on a copy.
-The checkpoint pickles both (base64 in the JSON part, with the `cma` version
-that wrote it); a run database is then as trusted as any pickle.
+The state holds the `CMAEvolutionStrategy` object (its generator inside), the
+unwrapped samples of the population to evaluate, the run's seed and every
+fitness it has been told; `tell` works on a copy. The checkpoint is plain
+data: the seed and that fitness history (format 2, with the `cma` version
+that wrote it), and `restore` rebuilds the object by replaying the history
+through ask/tell from the seed, then checks that the replay gives the
+stored population bit for bit. Nothing is unpickled: a format 1 checkpoint
+(a pickle, from an older stickles) is refused with the way to rebuild it
+from the run's stored scores (`legacy_fitness_rows`).
 
 `cma` decomposes its covariance matrix (n x n, n = n_dof * ns * 2) with
 numpy's LAPACK each generation; that runs on one BLAS thread here (a
@@ -20,19 +25,20 @@ CPU's kernels, so a CMA-ES run repeats bit for bit on one machine and its
 installation; the other strategies' arithmetic is elementwise.
 """
 
-import base64
-import pickle
+import copy
 from dataclasses import dataclass
 
 import cma
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from ..errors import StickleError
 from ..ga import checked_fitness, random_genomes
 from ..store import Checkpoint
-from .base import state_of, to_genomes
+from .base import array_json, checked_int, json_array, state_of, to_genomes
 
-FORMAT = 1
+FORMAT = 2
+PICKLED = 1  # the format that held a pickle: never loaded
 _THREADS: list[ThreadpoolController] = []  # one, made at the first use
 
 
@@ -56,12 +62,21 @@ class NormalDraws:
 @dataclass(frozen=True)
 class CMAState:
     """population (lambda, n_dof, ns, 2): the genomes to evaluate; x (lambda,
-    n_dof * ns * 2): the same samples unwrapped, as `cma` gave them."""
+    n_dof * ns * 2): the same samples unwrapped, as `cma` gave them; told
+    (generation, lambda): the fitness of every generation before, as told."""
 
     population: np.ndarray
     generation: int
     es: cma.CMAEvolutionStrategy
     x: np.ndarray
+    seed: int
+    told: np.ndarray
+
+
+def pickled_checkpoint(checkpoint: Checkpoint) -> bool:
+    """Whether a checkpoint is an older stickles' pickled CMA-ES state."""
+    d = checkpoint.rng
+    return d.get("strategy") == CMAStrategy.name and d.get("format") == PICKLED
 
 
 class CMAStrategy:
@@ -73,9 +88,12 @@ class CMAStrategy:
         self.diversity = exp.ga.diversity
         self.n_dof, self.ns = setup.body.n_dof, exp.controller.ns
 
-    def _sample(self, es: cma.CMAEvolutionStrategy, generation: int) -> CMAState:
+    def _sample(
+        self, es: cma.CMAEvolutionStrategy, seed: int, told: np.ndarray
+    ) -> CMAState:
         x = np.array(es.ask(), dtype=np.float64)
-        return CMAState(to_genomes(x, self.n_dof, self.ns), generation, es, x)
+        pop = to_genomes(x, self.n_dof, self.ns)
+        return CMAState(pop, told.shape[0], es, x, seed, told)
 
     def init(self, seed: int) -> CMAState:
         rng = np.random.default_rng(seed)
@@ -90,20 +108,20 @@ class CMAStrategy:
         }
         with one_blas_thread():
             es = cma.CMAEvolutionStrategy(x0, self.options.sigma0, opts)
-            return self._sample(es, 0)
+            return self._sample(es, seed, np.zeros((0, self.options.population)))
 
     def ask(self, state: CMAState) -> np.ndarray:
         return state.population.copy()
 
     def tell(self, state: CMAState, fitness: np.ndarray) -> CMAState:
         f = checked_fitness(fitness, state.x.shape[0])
-        es = pickle.loads(pickle.dumps(state.es))
+        es = copy.deepcopy(state.es)
+        told = np.concatenate([state.told, f[None]])
         with one_blas_thread():
             es.tell(list(state.x), list(-f))
-            return self._sample(es, state.generation + 1)
+            return self._sample(es, state.seed, told)
 
     def checkpoint(self, state: CMAState) -> Checkpoint:
-        blob = pickle.dumps((state.es, state.x))
         return Checkpoint(
             state.generation,
             state.population,
@@ -111,11 +129,42 @@ class CMAStrategy:
                 "strategy": self.name,
                 "format": FORMAT,
                 "cma": cma.__version__,
-                "pickle": base64.b64encode(blob).decode(),
+                "seed": state.seed,
+                "told": array_json(state.told),
             },
         )
 
     def restore(self, checkpoint: Checkpoint) -> CMAState:
+        if pickled_checkpoint(checkpoint):
+            raise StickleError(
+                "its CMA-ES checkpoint is a Python pickle (written by an older "
+                "stickles), and loading a pickle can run any code, so it is not "
+                "loaded (`replay` rebuilds the state from the run's scores)"
+            )
         d = state_of(checkpoint, self.name, FORMAT)
-        es, x = pickle.loads(base64.b64decode(d["pickle"]))
-        return CMAState(checkpoint.population, checkpoint.next_gen, es, x)
+        seed = checked_int(d, "seed", 0, 2**64 - 1)
+        lam = self.options.population
+        told = json_array(d, "told", (checkpoint.next_gen, lam))
+        return self.replay(seed, told, checkpoint.population, d.get("cma"))
+
+    def replay(
+        self, seed: int, told: np.ndarray, population: np.ndarray, version=None
+    ) -> CMAState:
+        """The state after telling `told` (generations, lambda) from `seed`,
+        checked to give `population` (lambda, n_dof, ns, 2) as the run did."""
+        if not np.isfinite(told).all():
+            raise StickleError("its CMA-ES checkpoint holds a non-finite fitness")
+        state = self.init(seed)
+        for f in told:
+            state = self.tell(state, f)
+        got, want = (np.ascontiguousarray(a, "<f8") for a in (state.population,
+                                                               population))
+        if got.shape != want.shape or got.tobytes() != want.tobytes():
+            made = f"cma {version}" if version else "another installation"
+            raise StickleError(
+                f"replaying its {told.shape[0]} generations of CMA-ES does not "
+                f"give the stored population (written with {made}, this is "
+                f"cma {cma.__version__}): the checkpoint is damaged or from "
+                "another installation"
+            )
+        return state

@@ -15,7 +15,14 @@ import numpy as np
 
 from ..ga import checked_fitness, generator, random_genomes
 from ..store import Checkpoint
-from .base import array_json, generator_state, json_array, state_of, to_genomes
+from .base import (
+    array_json,
+    checked_int,
+    generator_state,
+    json_array,
+    state_of,
+    to_genomes,
+)
 
 FORMAT = 1
 BETA1, BETA2, EPSILON = 0.9, 0.999, 1e-8  # Adam: Kingma and Ba 2015
@@ -104,11 +111,14 @@ class OpenAIESStrategy:
 
     def restore(self, checkpoint: Checkpoint) -> ESState:
         d = state_of(checkpoint, self.name, FORMAT)
-        arrays = {k: json_array(d[k]) for k in ("mean", "m", "v", "eps")}
+        size = self.n_dof * self.ns * 2
+        shapes = {"mean": (size,), "m": (size,), "v": (size,),
+                  "eps": (self.options.population // 2, size)}
+        arrays = {k: json_array(d, k, shape) for k, shape in shapes.items()}
         return ESState(
             checkpoint.population,
             checkpoint.next_gen,
-            step=int(d["step"]),
-            rng=generator(d["rng"]),
+            step=checked_int(d, "step", 0, 2**62),
+            rng=generator(d.get("rng")),
             **arrays,
         )

@@ -25,7 +25,7 @@ from ..figures.evaluations import sweep_figures
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..outputs import check_folder, make_parents
-from ..store import Store, open_store
+from ..store import Store, finite_rows, json_object, open_store
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .claims import load_claims
 from .export import write_tables
@@ -70,7 +70,12 @@ def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
         if run_id in gens:
             gens[run_id].append(tuple(values))
     return [
-        DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
+        DoneRun(
+            r,
+            json_object(c, f"{store.path}: run {r}: its sweep cell"),
+            s,
+            finite_rows(gens[r], f"{store.path}: run {r}"),
+        )
         for r, c, s in rows
     ]
 

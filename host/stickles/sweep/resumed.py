@@ -8,6 +8,7 @@ status`, `sweep report` and a later `sweep run` treat it as the sweep's own.
 
 import json
 
+from ..config import loads_config
 from ..store import Store, now
 from ..tomlio import dotted_get
 from .spec import WORLD_PREFIX, SweepSpec
@@ -33,7 +34,7 @@ def finish_sweep_run(store: Store, run_id: str, device: str, seconds: float) -> 
     spec = _spec(store, info.sweep_id)
     if spec is None or info.status != "done":
         return
-    config = json.loads(info.config)
+    config = loads_config(info.config, f"{store.path}: run {run_id}")
     cell = {}
     for key, values in spec.axes:  # the axis's own value (2, not 2.0)
         # a `world.KEY` axis is a field of the resolved world, the rest the

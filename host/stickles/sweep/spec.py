@@ -60,9 +60,13 @@ class SweepSpec:
 
     @classmethod
     def from_json(cls, text: str) -> "SweepSpec":
-        d = json.loads(text)
-        axes = tuple((key, tuple(values)) for key, values in d.pop("axes"))
-        return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
+        """The inverse of `to_json`; damaged text is one StickleError."""
+        try:
+            d = json.loads(text)
+            axes = tuple((str(key), tuple(values)) for key, values in d.pop("axes"))
+            return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
+        except (ValueError, KeyError, TypeError, AttributeError, RecursionError):
+            raise StickleError("its stored sweep specification is damaged") from None
 
     @functools.cached_property
     def sweep_id(self) -> str:
