@@ -8,7 +8,6 @@ value there, shaded min to max (`stickles plot`) or one standard deviation
 each side (`stickles sweep report`).
 """
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 

@@ -7,7 +7,6 @@ alone) is drawn faceted instead, as `stickles sweep report` draws it: one
 panel per cell of the axes other than NS, one line per NS.
 """
 
-import json
 from pathlib import Path
 
 from ..config import loads_config

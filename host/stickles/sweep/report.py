@@ -10,7 +10,6 @@ interval. The per-run statistics are stickles.sweep.runstats'.
 """
 
 import dataclasses
-import json
 import re
 import tomllib
 from dataclasses import dataclass
