@@ -295,6 +295,14 @@ def parse_body(table: dict[str, Any], path: Path) -> Body:
             )
         )
         index[name] = bi
+    if not dofs:
+        _fail(
+            path,
+            None,
+            "bone",
+            f"a body of {len(bones)} bone has nothing to move: it needs a second "
+            "bone, jointed to the root by at least one dof",
+        )
     dof_names = [d.name for d in dofs]
     for d in dofs:
         if dof_names.count(d.name) > 1:
