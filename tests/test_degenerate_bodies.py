@@ -63,7 +63,7 @@ def both_engines(body, precision: str, n: int = 6, frames: int = 60, seed=0):
     world = load_world("rotating").with_frames(frames)
     job = Job(random_genomes(rng, n, body, 2), body, world, record=tuple(range(n)))
     ref = ReferenceEngine(precision).evaluate(job)
-    ker = opencl.OpenCLEngine(precision).evaluate(job)
+    ker = opencl.OpenCLEngine(precision, specialise=False).evaluate(job)
     for q in ("fitness", "vertices", "contacts"):
         np.testing.assert_array_equal(getattr(ker, q), getattr(ref, q), err_msg=q)
     assert np.isfinite(ref.fitness).all() and np.isfinite(ref.vertices).all()
