@@ -19,8 +19,10 @@ import pytest
 from helpers import one_error, quiet, run_cli
 
 from stickles.config import load_experiment
+from stickles.errors import StickleError
 from stickles.evolve import evolve
 from stickles.store import open_store
+from stickles.sweep.claims import load_claims
 
 HOST = Path(__file__).resolve().parent.parent / "host"
 SMALL = {"ga.initial_population": 8, "ga.top_k": 2, "cma_es.population": 8,
@@ -323,3 +325,50 @@ def test_without_fcntl_the_lock_refuses_a_second_writer_and_dies_with_its_holder
     assert third[0] == "took it"
     assert third[1].startswith("again: ") and "is being written by pid" in third[1]
     assert not (tmp_path / "run.db.lock").exists()
+
+
+# -- claims and sweep files --------------------------------------------------
+
+CLAIM = ('alpha = 0.05\n[[claim]]\nname = "c"\nstatistic = "last_best"\n'
+         'test = "{test}"\ndirection = "greater"\n{more}\n'
+         'a = {{ {a} = 2 }}\nb = {{ "controller.ns" = 3 }}\n')
+
+
+@pytest.mark.parametrize("test, more, a, needle", [
+    ("welch", "", ".".join(["x"] * 3000), "nested 300"),
+    ("tost", "margin = inf", '"controller.ns"', "'margin' must be a finite number"),
+    ("tost", "margin = nan", '"controller.ns"', "'margin' must be a finite number"),
+    ("tost", "ratio_margin = inf", '"controller.ns"',
+     "'ratio_margin' must be a finite number"),
+])
+def test_claims_files_refuse_runaway_nesting_and_non_finite_margins(
+        tmp_path, test, more, a, needle):
+    path = tmp_path / "claims.toml"
+    text = CLAIM.format(test=test, more=more, a=a)
+    if test == "tost":  # an equivalence test has no direction
+        text = text.replace('direction = "greater"\n', "")
+    path.write_text(text)
+    with pytest.raises(StickleError, match=re.escape(needle)) as e:
+        load_claims(path)
+    assert str(path) in str(e.value)
+
+
+@pytest.mark.parametrize("values, needle", [
+    ("[4, 4.0]", "value 4.0 is listed twice (4 and 4.0 are one value)"),
+    ("[3, 4, 4]", "value 4 is listed twice"),
+])
+def test_a_sweep_axis_value_given_twice_is_refused(tmp_path, capsys, values,
+                                                   needle):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f"base = '{tiny(tmp_path)}'\nseeds = 1\ngenerations = 1\n"
+                     f"[axes]\n'controller.ns' = {values}\n")
+    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", tmp_path / "s.db")
+    one_error(code, err, str(sweep), "axis 'controller.ns'", needle)
+    assert not (tmp_path / "s.db").exists()
+
+
+def test_a_deeply_nested_sweep_file_is_one_line(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[axes]\n" + ".".join(["k"] * 5000) + " = [1]\n")
+    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", tmp_path / "s.db")
+    one_error(code, err, str(sweep), "nested")

@@ -14,6 +14,7 @@ from typing import Any
 from .errors import StickleError
 
 MAX_FILE_BYTES = 16 * 2**20  # configuration files are a few kB
+MAX_DEPTH = 32  # a body, world, experiment, sweep or claims file nests a few deep
 
 
 def read_toml(path: Path) -> dict[str, Any]:
@@ -39,11 +40,32 @@ def read_toml(path: Path) -> dict[str, Any]:
             f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start})"
         ) from None
     try:
-        return tomllib.loads(text)
+        table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise StickleError(f"{path}: not valid TOML: {e}") from None
     except RecursionError:
         raise StickleError(f"{path}: not valid TOML: nested too deeply") from None
+    deepest = _depth(table)
+    if deepest > MAX_DEPTH:
+        raise StickleError(
+            f"{path}: tables and lists nested {deepest} deep (at most {MAX_DEPTH}"
+            "), not a config file"
+        )
+    return table
+
+
+def _depth(value: Any) -> int:
+    """How deep tables and lists nest in `value` (a scalar: 0), without
+    recursion."""
+    deepest, todo = 0, [(value, 0)]
+    while todo:
+        v, d = todo.pop()
+        deepest = max(deepest, d)
+        if isinstance(v, dict):
+            todo.extend((x, d + 1) for x in v.values())
+        elif isinstance(v, list):
+            todo.extend((x, d + 1) for x in v)
+    return deepest
 
 
 def _type_ok(value: Any, hint: Any) -> bool:

@@ -224,9 +224,15 @@ def parse_claim(table: Any, where: str) -> Claim:
             raise StickleError(f"{where}: key 'baseline': the same as 'statistic'")
     elif "baseline" in table:
         raise StickleError(f"{where}: key 'baseline': only a paired test has one")
-    margin = _optional_number(table, "margin", where, lambda v: v > 0, "must be > 0")
+    margin = _optional_number(
+        table, "margin", where, lambda v: 0 < v < math.inf, "must be a finite number > 0"
+    )
     ratio = _optional_number(
-        table, "ratio_margin", where, lambda v: v > 1, "must be > 1"
+        table,
+        "ratio_margin",
+        where,
+        lambda v: 1 < v < math.inf,
+        "must be a finite number > 1",
     )
     if test == "tost" and (margin is None) == (ratio is None):
         raise StickleError(

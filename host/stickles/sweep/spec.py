@@ -206,20 +206,36 @@ def _raw_axes(table: Any, where: str) -> list[tuple[str, list[Any]]]:
     return out
 
 
+def _as_number(value: Any) -> Any:
+    """A value with every number a float (4 and 4.0 compare equal), lists and
+    tables through; booleans and text as they are."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int | float):
+        return float(value)
+    if isinstance(value, list):
+        return [_as_number(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _as_number(v) for k, v in value.items()}
+    return value
+
+
 def _axes(
     raw: list[tuple[str, list[Any]]], base: Experiment, where: str, loaded: dict
 ) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     """Every value of every axis checked once against the base experiment."""
     out = []
     for key, values in raw:
-        seen = set()
+        seen: dict[str, Any] = {}
         for value in values:
-            text = json.dumps(value, sort_keys=True, default=str)
+            text = json.dumps(_as_number(value), sort_keys=True, default=str)
             if text in seen:
+                same = "" if seen[text] == value and type(seen[text]) is type(
+                    value) else f" ({seen[text]!r} and {value!r} are one value)"
                 raise StickleError(
-                    f"{where}: axis {key!r}: value {value!r} is listed twice"
+                    f"{where}: axis {key!r}: value {value!r} is listed twice{same}"
                 )
-            seen.add(text)
+            seen[text] = value
             at = f"{where}: axis {key!r} value {value!r}"
             if key.startswith(WORLD_PREFIX):
                 setup = resolve(base, at, loaded=loaded)
