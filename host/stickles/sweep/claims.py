@@ -225,7 +225,11 @@ def parse_claim(table: Any, where: str) -> Claim:
     elif "baseline" in table:
         raise StickleError(f"{where}: key 'baseline': only a paired test has one")
     margin = _optional_number(
-        table, "margin", where, lambda v: 0 < v < math.inf, "must be a finite number > 0"
+        table,
+        "margin",
+        where,
+        lambda v: 0 < v < math.inf,
+        "must be a finite number > 0",
     )
     ratio = _optional_number(
         table,
