@@ -21,6 +21,7 @@ import os
 from dataclasses import dataclass
 
 from .errors import StickleError
+from .store import open_store
 
 MAX_FRAMES = 100_000
 MAX_RUNS = 100_000
@@ -144,6 +145,19 @@ def setup_work(setup) -> Work:
 def check_setup(setup, what: str) -> None:
     """A run of `setup` within the frames cap and the available memory."""
     check_work(setup_work(setup), what)
+
+
+ROW_BYTES = 1024  # a stored generation read: its numbers as Python objects
+
+
+def check_results(paths, what: str) -> None:
+    """Reading every generation of the results files `paths` (run folders or
+    .db files) within the available memory: their rows and best genomes."""
+    need = 0
+    for path in paths:
+        with open_store(path) as store:
+            need += store.read_bytes(ROW_BYTES)
+    check_memory(_SLACK * need, what)
 
 
 def check_runs(n_runs: int, what: str) -> None:

@@ -18,10 +18,11 @@ except ImportError:
     from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 from rich.text import Text
 
-from .budget import check_frames
+from .budget import check_frames, check_results
 from .config import load_experiment
 from .errors import StickleError
 from .outputs import FIGURE, REPORT, check_file
+from .ranges import CONTROLLER
 from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(
@@ -256,6 +257,7 @@ def plot(
     faceted as in `stickles sweep report`."""
     from .figures.runs import plot_runs
 
+    check_results(runs, "plot")
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
     lines = list(dict.fromkeys(labels))
     console = _console()
@@ -282,6 +284,7 @@ def compare_strategies(
     from .strategies.comparison import best_runs, compare, markdown, replay_best
 
     console = _console()
+    check_results([db], f"compare-strategies {db}")
     comparison = compare(db, axis, sweep)
     best = best_runs(db, comparison)
     console.print(markdown(comparison, best), soft_wrap=True, markup=False)
@@ -333,6 +336,9 @@ def bench(
     if frames < 1 or repeat < 1 or ns < 1:
         raise StickleError("--frames, --repeat and --ns must be at least 1")
     check_frames(frames, "--frames")
+    too_many = CONTROLLER["ns"].problem(ns)
+    if too_many is not None:
+        raise StickleError(f"--ns {too_many}")
     for option, path, kinds in (("--json", json, REPORT), ("--plot", plot, FIGURE),
                                 ("--scaling", scaling, REPORT)):
         if path is not None:

@@ -708,6 +708,15 @@ class Store:
         genome, _, _ = self.best_genome(run_id, row[0])
         return row[0], row[1], row[2], genome
 
+    def read_bytes(self, row_bytes: int) -> int:
+        """About how much memory reading every run's generations and best
+        genomes takes (`row_bytes` a generation's statistics)."""
+        rows = self.db.execute("SELECT count(*) FROM generations").fetchone()[0]
+        genomes = self.db.execute(
+            "SELECT total(length(genome)) FROM best_genomes"
+        ).fetchone()[0]
+        return int(rows * row_bytes + genomes)
+
     def checkpoint(self, run_id: str) -> Checkpoint | None:
         """The state to resume `run_id` from, or None before generation 0."""
         row = self.db.execute(

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .body import Body
+from .budget import Work, check_work
 from .engines.base import Job, State
 from .world import World
 
@@ -143,6 +144,19 @@ def check_case(
     return rep
 
 
+def check_cases(cases: list[tuple[Body, World, int]], n: int) -> int:
+    """The stickles a case gets when `n` are split over `cases`, each case's
+    memory checked before any is simulated."""
+    per = max(1, -(-n // len(cases)))
+    for body, world, ns in cases:
+        check_work(
+            Work(per, world.frames, ns, body.n_dof, body.n_vertices, recorded=per),
+            f"verify --n {n}: {per} stickles of {body.name} in {world.name}, "
+            f"NS={ns}",
+        )
+    return per
+
+
 def verify(
     cases: Iterable[tuple[Body, World, int]],
     n: int,
@@ -154,7 +168,7 @@ def verify(
     """Run `check_case` over the cases, `n` stickles in all (split evenly)."""
     cases = list(cases)
     rng = np.random.default_rng(seed)
-    per = max(1, -(-n // len(cases)))
+    per = check_cases(cases, n)
     reports = []
     for body, world, ns in cases:
         rep = check_case(body, world, ns, per, rng, reference, kernel)
@@ -235,6 +249,7 @@ def run_verify(
     cases = [
         (b, w, k) for b in body_list for w in world_list for k in (ns or DEFAULT_NS)
     ]
+    check_cases(cases, n)
     kernel = OpenCLEngine(precision, device=device)
     console.print(
         f"verify: {n} stickles over {len(cases)} cases, {precision}, "

@@ -3,6 +3,8 @@
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..body import load_body
+from ..budget import Work, check_work
 from .common import BATCHES, ENGINES
 from .runner import run_bench
 from .scaling import run_scaling
@@ -126,6 +128,11 @@ def main(
         TimeElapsedColumn,
     )
 
+    b = load_body(body)
+    check_work(
+        Work(max(batches), frames, ns, b.n_dof, b.n_vertices),
+        f"bench --batch {max(batches)} --frames {frames} --ns {ns}",
+    )
     console = Console()
     bar = Progress(
         BarColumn(),
