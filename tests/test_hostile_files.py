@@ -372,3 +372,32 @@ def test_a_deeply_nested_sweep_file_is_one_line(tmp_path, capsys):
     sweep.write_text("[axes]\n" + ".".join(["k"] * 5000) + " = [1]\n")
     code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", tmp_path / "s.db")
     one_error(code, err, str(sweep), "nested")
+
+
+# -- every command that allocates is bounded -------------------------------
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["bench", "--batch", "1000000000", "--engines", "numpy"],
+     "bench --batch 1000000000 --frames 900 --ns 3: needs about"),
+    (["bench", "--ns", "1000000", "--engines", "numpy"], "--ns must be >= 1 and"),
+    (["verify", "--n", "100000000"], "verify --n 100000000: 1666667 stickles"),
+])
+def test_bench_and_verify_are_refused_before_allocating(capsys, args, needle):
+    code, out, err = run_cli(capsys, *args)
+    one_error(code, err, needle)
+    assert out == ""
+
+
+def test_plot_and_compare_strategies_estimate_what_they_read(two_runs, capsys,
+                                                             tmp_path,
+                                                             monkeypatch):
+    db = two_runs[0]
+    monkeypatch.setenv("STICKLES_MAX_MEMORY", "1K")
+    code, _, err = run_cli(capsys, "plot", db, "--out", tmp_path / "p.png")
+    one_error(code, err, "plot: needs about", "more than the 1.0 KiB available")
+    code, _, err = run_cli(capsys, "compare-strategies", db)
+    one_error(code, err, f"compare-strategies {db}: needs about")
+    monkeypatch.delenv("STICKLES_MAX_MEMORY")
+    code, _, err = run_cli(capsys, "plot", db, "--out", tmp_path / "p.png")
+    assert code == 0, err

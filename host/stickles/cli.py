@@ -435,6 +435,10 @@ def main(argv: list[str] | None = None) -> None:
     except StickleError as e:
         error_line(str(e))
         sys.exit(2)
+    except OSError as e:  # a write the command did not expect to fail
+        where = f"{e.filename}: " if e.filename else ""
+        error_line(f"{where}{e.strerror or e}")
+        sys.exit(2)
     except NoArgsIsHelpError as e:
         e.show()
         sys.exit(e.exit_code)

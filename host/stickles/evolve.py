@@ -9,6 +9,7 @@ to the store. `evolve` and `resume` loop
 that with one engine, a progress bar and a line per generation.
 """
 
+import contextlib
 import dataclasses
 import time
 import uuid
@@ -279,9 +280,12 @@ def _drive(
                 if callback is not None:
                     callback(stats)
     except BaseException:
-        store.set_status(run.run_id, "interrupted")
-        if plot is not None:
-            write_plot(store, run.run_id, plot)
+        # the first failure is the one to report: a full disk may refuse
+        # these too (the status then stays 'running'; resume takes either)
+        with contextlib.suppress(StickleError, OSError):
+            store.set_status(run.run_id, "interrupted")
+            if plot is not None:
+                write_plot(store, run.run_id, plot)
         raise
     store.set_status(run.run_id, "done")
     if plot is not None:

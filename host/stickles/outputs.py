@@ -13,6 +13,8 @@ refusal is one `StickleError` line naming the option, the path and the reason.
 import fnmatch
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import StickleError
@@ -187,3 +189,27 @@ def make_parents(path: Path, option: str = "--out") -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         _fail(option, path, f"cannot create its folder ({e.strerror})")
+
+
+@contextmanager
+def atomic(path: str | Path) -> Iterator[Path]:
+    """`with atomic(out) as tmp:` write to `tmp` (a hidden name beside `out`,
+    with its suffix); `out` is replaced only when the block succeeds. A
+    failed write (a full disk: OSError ENOSPC) removes `tmp` and is one
+    StickleError naming `out`, which is left as it was."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.part{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException as e:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        if isinstance(e, OSError):
+            raise StickleError(
+                f"{path}: cannot write it ({e.strerror or e}); nothing was "
+                "replaced"
+            ) from None
+        raise

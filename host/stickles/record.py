@@ -13,7 +13,7 @@ from .budget import Work, check_work
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
-from .outputs import TRAJECTORY, check_file, make_parents
+from .outputs import TRAJECTORY, atomic, check_file, make_parents
 from .store import open_store
 from .tables import joint_angles
 from .tomlio import to_table
@@ -144,5 +144,6 @@ def record_run(
         }
     )
     make_parents(out)
-    np.savez_compressed(out, **data)
+    with atomic(out) as tmp:
+        np.savez_compressed(tmp, **data)
     return data

@@ -16,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..config import Experiment, loads_config
+from ..outputs import atomic
 from ..strategies.budget import evaluations
 from ..tomlio import build
 
@@ -82,7 +83,8 @@ def plot_best_by_evaluations(
     series: Sequence[Series], path: str | Path, title: str, spread: str = "min-max"
 ) -> Path:
     """Write `best_by_evaluations_figure` (PNG, or any suffix matplotlib knows)."""
-    best_by_evaluations_figure(series, title, spread).savefig(path)
+    with atomic(path) as tmp:
+        best_by_evaluations_figure(series, title, spread).savefig(tmp)
     return Path(path)
 
 

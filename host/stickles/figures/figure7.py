@@ -14,6 +14,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from ..outputs import atomic
+
 TITLE = "Best movement (by generation)"
 
 
@@ -81,5 +83,6 @@ def plot_best_by_generation(
     series: (label, best score of generation 0, 1, ...) per run, scores in
     metres travelled in +x by the centre of mass; labels such as "NS=3".
     """
-    best_by_generation_figure(series, title).savefig(path)
+    with atomic(path) as tmp:
+        best_by_generation_figure(series, title).savefig(tmp)
     return Path(path)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..config import loads_config
 from ..errors import StickleError
-from ..outputs import FIGURE, check_file, make_parents
+from ..outputs import FIGURE, atomic, check_file, make_parents
 from ..store import Store, open_store
 from ..tomlio import dotted_items
 from .evaluations import plot_best_by_evaluations, run_evaluations
@@ -108,5 +108,6 @@ def _plot_sweep(store: Store, out: str | Path) -> tuple[Path, list[str]] | None:
     curves = [(r.cell, r.stats[:, 0]) for r in runs]
     fig = facet_figure(record.spec.axes, curves, "best", f"{record.name}: ")
     make_parents(out)
-    fig.savefig(out)
+    with atomic(out) as tmp:
+        fig.savefig(tmp)
     return Path(out), [cell_label(r.cell) for r in runs]

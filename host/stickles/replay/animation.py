@@ -14,6 +14,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from ..body import Body
 from ..errors import StickleError
+from ..outputs import atomic
 from ..world import World
 from .camera import Camera, clip_segments, label_row, lead_camera, lead_track
 from .page import floor_bounds, head_segment
@@ -317,5 +318,6 @@ def render_gif(
         if advance is not None:
             advance()
     write = _write_mp4 if suffix == ".mp4" else _write_gif
-    write(images, painter.theme, path, rate)
+    with atomic(path) as tmp:
+        write(images, painter.theme, tmp, rate)
     return path

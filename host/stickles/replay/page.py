@@ -11,6 +11,7 @@ import numpy as np
 
 from ..body import Body
 from ..errors import StickleError
+from ..outputs import atomic
 from ..world import World
 from .camera import lead_track
 from .codec import encode_positions
@@ -116,5 +117,6 @@ def build_page(
     template = (_HERE / "viewer.html").read_text(encoding="utf-8")
     page = re.sub(r"\{\{(\w+)\}\}", lambda m: parts[m.group(1)], template)
     out = Path(out_path)
-    out.write_text(page, encoding="utf-8")
+    with atomic(out) as tmp:
+        tmp.write_text(page, encoding="utf-8")
     return out

@@ -6,10 +6,12 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..outputs import atomic
+
 
 def write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
     """Rows as CSV with the first row's keys as header; NaN as empty."""
-    with open(path, "w", newline="") as f:
+    with atomic(path) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else [])
         writer.writeheader()
         writer.writerows(
@@ -43,6 +45,7 @@ def write_tables(
         return files, False
     for stem, rows in tables.items():
         path = folder / f"{stem}.parquet"
-        pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), path)
+        with atomic(path) as tmp:
+            pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), tmp)
         files.append(path)
     return files, True

@@ -8,6 +8,7 @@ import html
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..outputs import atomic
 from .cells import Grid
 
 CSS = """
@@ -121,5 +122,6 @@ def write_page(
         f'<a href="{html.escape(f.name)}">{html.escape(f.name)}</a>' for f in files
     )
     parts.append(f"<section><h2>Files</h2><p>{links}</p></section></body></html>")
-    path.write_text("\n".join(parts), encoding="utf-8")
+    with atomic(path) as tmp:
+        tmp.write_text("\n".join(parts), encoding="utf-8")
     return path

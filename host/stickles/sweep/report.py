@@ -23,7 +23,7 @@ from ..errors import StickleError
 from ..figures.evaluations import sweep_figures
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
-from ..outputs import check_folder, make_parents
+from ..outputs import atomic, check_folder, make_parents
 from ..store import Store, finite_rows, json_object, open_store
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .claims import load_claims
@@ -200,10 +200,14 @@ def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
         ),
     ):
         path = folder / f"{stem}.png"
-        facet_figure(spec.axes, curves, measure, title).savefig(path)
+        with atomic(path) as tmp:
+            facet_figure(spec.axes, curves, measure, title).savefig(tmp)
         out.append((path, caption))
     path = folder / "summary.png"
-    summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(path)
+    with atomic(path) as tmp:
+        summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(
+            tmp
+        )
     out.append((path, "Final best per cell, both measures, with 95% t intervals."))
     return out
 
