@@ -329,6 +329,8 @@ class Store:
         except sqlite3.DatabaseError as e:
             if self.db is not None:
                 self.db.close()
+            if isinstance(e, sqlite3.OperationalError):  # a full disk, say
+                raise StickleError(f"{self.path}: cannot open it ({e})") from None
             raise StickleError(
                 f"{self.path}: not a stickles run database ({e})"
             ) from None
@@ -395,7 +397,10 @@ class Store:
     def transaction(self) -> Iterator[sqlite3.Connection]:
         """BEGIN IMMEDIATE ... COMMIT, rolled back on any exception (Ctrl-C too);
         database errors become a `StickleError` naming the file."""
-        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            self.db.execute("BEGIN IMMEDIATE")
+        except sqlite3.Error as e:
+            raise StickleError(f"{self.path}: {e}") from e
         try:
             yield self.db
             self.db.execute("COMMIT")

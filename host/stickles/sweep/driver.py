@@ -4,6 +4,7 @@ each run as its shard comes back. Ctrl-C or a failure leaves the finished runs
 written and the started ones 'interrupted'; running the sweep again finishes
 the rest, to the same results."""
 
+import contextlib
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -165,7 +166,10 @@ def run_sweep(
                         soft_wrap=True,
                     )
         except BaseException:
-            mark_interrupted(store, sorted(started - finished))
+            # the first failure is the one to report: on a full disk this
+            # may fail too (the runs then stay 'running': either continues)
+            with contextlib.suppress(StickleError, OSError):
+                mark_interrupted(store, sorted(started - finished))
             raise
         finally:
             if cluster is not None:
