@@ -326,13 +326,16 @@ class Store:
                 self.db.execute("PRAGMA foreign_keys = ON")
                 self._check_schema()
                 self.db.execute("PRAGMA journal_mode = WAL")
-        except sqlite3.DatabaseError as e:
+        except (sqlite3.DatabaseError, StickleError) as e:
             if self.db is not None:
                 self.db.close()
-            if isinstance(e, sqlite3.OperationalError):  # a full disk, say
-                raise StickleError(f"{self.path}: cannot open it ({e})") from None
+            cause = e.__cause__ if isinstance(e, StickleError) else e
+            if not isinstance(cause, sqlite3.DatabaseError):
+                raise
+            if isinstance(cause, sqlite3.OperationalError):  # a full disk, say
+                raise StickleError(f"{self.path}: cannot open it ({cause})") from None
             raise StickleError(
-                f"{self.path}: not a stickles run database ({e})"
+                f"{self.path}: not a stickles run database ({cause})"
             ) from None
         except BaseException:
             if self.db is not None:
