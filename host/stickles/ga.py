@@ -20,6 +20,7 @@ numbers a lone `tell` draws, so the children are the same, bit for bit.
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -148,7 +149,7 @@ BIT_GENERATORS = {
 }
 
 
-def generator(state: dict) -> np.random.Generator:
+def generator(state: Any) -> np.random.Generator:
     """A generator in a state that `rng.bit_generator.state` gave (read from
     a file: a known bit generator only, a damaged state a StickleError)."""
     name = state.get("bit_generator") if isinstance(state, dict) else None
@@ -157,7 +158,7 @@ def generator(state: dict) -> np.random.Generator:
             f"the generator state names bit generator {name!r}, not one of "
             f"{', '.join(BIT_GENERATORS)}"
         )
-    bit_generator = BIT_GENERATORS[name]()
+    bit_generator: Any = BIT_GENERATORS[name]()
     try:
         bit_generator.state = state
     except (TypeError, ValueError, KeyError, OverflowError) as e:

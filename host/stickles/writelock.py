@@ -27,6 +27,7 @@ import socket
 import stat
 import time
 from pathlib import Path
+from typing import Any
 
 from .errors import StickleError
 from .store import now
@@ -34,11 +35,11 @@ from .store import now
 try:
     import fcntl
 except ImportError:  # Windows
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]
 try:
     import msvcrt
 except ImportError:  # everywhere else
-    msvcrt = None
+    msvcrt = None  # type: ignore[assignment]
 
 SUFFIX = ".lock"
 _FAR = 1 << 30  # msvcrt: the locked byte's offset, past any holder's line
@@ -59,9 +60,10 @@ def _flock(fd: int, take: bool) -> bool:
 
 
 def _msvcrt(fd: int, take: bool) -> bool:
+    m: Any = msvcrt  # its names exist on Windows only
     os.lseek(fd, _FAR, os.SEEK_SET)
     try:
-        msvcrt.locking(fd, msvcrt.LK_NBLCK if take else msvcrt.LK_UNLCK, 1)
+        m.locking(fd, m.LK_NBLCK if take else m.LK_UNLCK, 1)
     except OSError:
         return False
     finally:
@@ -224,7 +226,8 @@ class WriterLock:
         if self.fd is None:
             return
         self._discard(self.fd)
-        _HELD.pop(self._key, None)
+        if self._key is not None:
+            _HELD.pop(self._key, None)
         self.fd = self._key = None
 
     def __enter__(self) -> "WriterLock":
