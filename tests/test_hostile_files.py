@@ -21,8 +21,8 @@ from helpers import one_error, quiet, run_cli
 from stickles.config import load_experiment
 from stickles.errors import StickleError
 from stickles.evolve import evolve
+from stickles.report.claims.parse import load_claims
 from stickles.store import open_store
-from stickles.sweep.claims import load_claims
 
 HOST = Path(__file__).resolve().parent.parent / "host"
 SMALL = {"ga.initial_population": 8, "ga.top_k": 2, "cma_es.population": 8,

@@ -74,7 +74,7 @@ def test_ask_and_tell_shapes_and_determinism(name):
 
 
 def test_the_paper_strategy_breeds_as_the_paper_ga():
-    from stickles.ga import PaperGA
+    from stickles.strategies.ga import PaperGA
 
     setup = setup_of("paper", **{"ga.initial_population": 12})
     exp = setup.experiment
@@ -251,7 +251,7 @@ def test_bad_strategy_names_and_options_are_one_line(tmp_path, capsys, args, nee
 
 
 def test_the_memory_check_counts_the_strategys_own_population():
-    from stickles.budget import setup_work
+    from stickles.limits import setup_work
 
     for strategy, key in (("cma-es", "cma_es"), ("openai-es", "openai_es")):
         setup = load_experiment(
@@ -310,8 +310,8 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
     code, _, err = run_cli(capsys, "plot", *folders, "--x", "seconds")
     assert code == 2 and "--x must be generation or evaluations" in err
 
+    from stickles.report.sweep import sweep_report
     from stickles.sweep.driver import run_sweep
-    from stickles.sweep.report import sweep_report
 
     table = {"base": to_table(setup_of("paper").experiment), "seeds": 2,
              "frames": 12, "axes": {"strategy": ["paper", "cma-es"],
@@ -330,13 +330,13 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
 
 def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     """compare-strategies' tables: each cell's intervals over its seeds and
-    Welch tests Holm-adjusted over the family (stickles.sweep.stats), and
+    Welch tests Holm-adjusted over the family (stickles.stats), and
     each strategy's best run with its gait."""
     from scipy import stats
 
-    from stickles.strategies.comparison import best_runs, compare, markdown
+    from stickles.report.compare import best_runs, compare, markdown
+    from stickles.stats import holm, mean_interval
     from stickles.sweep.driver import run_sweep
-    from stickles.sweep.stats import holm, mean_interval
 
     table = {"base": to_table(setup_of("paper").experiment), "seeds": 3,
              "frames": 12, "axes": {"strategy": ["paper", "cma-es"],

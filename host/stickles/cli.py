@@ -24,12 +24,14 @@ except ImportError:
 from rich.text import Text
 
 from ._version import __version__
-from .budget import check_frames, check_results
 from .config import load_experiment
 from .errors import StickleError
+from .limits import check_frames, check_results
 from .outputs import FIGURE, REPORT, check_file
 from .provenance import package_version
 from .ranges import CONTROLLER
+from .report.cli import report as sweep_report_command
+from .report.cli import status as sweep_status_command
 from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(
@@ -37,6 +39,8 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Evolve crawling stick figures in Stickleworld.",
 )
+sweep_app.command("status")(sweep_status_command)
+sweep_app.command("report")(sweep_report_command)
 
 
 def version_text() -> str:
@@ -307,7 +311,7 @@ def plot(
     by what differs in their configurations; runs that differ only by seed are
     drawn as their mean with the spread shaded. A sweep's file alone is
     faceted as in `stickles sweep report`."""
-    from .figures.runs import plot_runs
+    from .report.plot import plot_runs
 
     check_results(runs, "plot")
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
@@ -333,7 +337,7 @@ def compare_strategies(
     """Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
     between the axis's values, and the gait of each value's best run, as
     Markdown."""
-    from .strategies.comparison import best_runs, compare, markdown, replay_best
+    from .report.compare import best_runs, compare, markdown, replay_best
 
     console = _console()
     check_results([db], f"compare-strategies {db}")

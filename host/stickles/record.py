@@ -10,10 +10,10 @@ from typing import Any
 import numpy as np
 
 from .body import Body
-from .budget import Work, check_work
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
+from .limits import Work, check_work
 from .outputs import TRAJECTORY, atomic, check_file, make_parents
 from .store import open_store
 from .tables import joint_angles

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .body import Body
-from .budget import Work, check_work
 from .engines.base import Job, State
+from .limits import Work, check_work
 from .world import World
 
 QUANTITIES = ("p", "R", "w", "contact", "theta")

@@ -4,7 +4,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..body import load_body
-from ..budget import Work, check_work
+from ..limits import Work, check_work
 from .common import BATCHES, ENGINES
 from .runner import run_bench
 from .scaling import run_scaling
@@ -207,7 +207,7 @@ def scaling_tables(report: dict) -> list:
             str(h["batch"]),
             f"{h['wall_seconds']:.4f}",
             f"{h['kernel_seconds']:.4f}",
-            f"{h['ga_seconds']:.4f}" if h["ga"] else "no stickles.ga",
+            f"{h['ga_seconds']:.4f}" if h["ga"] else "no stickles.strategies.ga",
             f"{h['engine_host_seconds']:.4f}",
             f"{100 * h['outside_kernel']:.1f}%",
         )

@@ -33,9 +33,9 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from ..errors import StickleError
-from ..ga import checked_fitness, random_genomes
 from ..store import Checkpoint
 from .base import array_json, checked_int, json_array, state_of, to_genomes
+from .ga import checked_fitness, random_genomes
 
 FORMAT = 2
 PICKLED = 1  # the format that held a pickle: never loaded
