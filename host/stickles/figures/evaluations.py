@@ -15,6 +15,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..outputs import atomic
+
 Series = tuple[str, np.ndarray, np.ndarray]  # label, evaluations (G,), best (G,)
 
 
@@ -78,5 +80,6 @@ def plot_best_by_evaluations(
     series: Sequence[Series], path: str | Path, title: str, spread: str = "min-max"
 ) -> Path:
     """Write `best_by_evaluations_figure` (PNG, or any suffix matplotlib knows)."""
-    best_by_evaluations_figure(series, title, spread).savefig(path)
+    with atomic(path) as tmp:
+        best_by_evaluations_figure(series, title, spread).savefig(tmp)
     return Path(path)

@@ -7,15 +7,15 @@ alone) is drawn faceted instead, as `stickles sweep report` draws it: one
 panel per cell of the axes other than NS, one line per NS.
 """
 
-import json
 from pathlib import Path
 
+from ..config import loads_config
 from ..errors import StickleError
 from ..figures.evaluations import plot_best_by_evaluations
 from ..figures.facets import facet_figure
 from ..figures.figure7 import plot_best_by_generation
 from ..labels import cell_label, part
-from ..outputs import FIGURE, check_file, make_parents
+from ..outputs import FIGURE, atomic, check_file, make_parents
 from ..store import Store, open_store
 from ..sweep.store import done_runs, sweeps
 from ..tomlio import dotted_items
@@ -67,9 +67,10 @@ def plot_runs(
                 gens = store.generations(info.run_id)
                 if not gens:
                     continue
-                configs.append(_flatten(json.loads(info.config)["experiment"]))
+                where = f"{path}: run {info.run_id}"
+                configs.append(_flatten(loads_config(info.config, where)["experiment"]))
                 series.append([g.best for g in gens])
-                evals.append(run_evaluations(info.config, len(gens)))
+                evals.append(run_evaluations(info.config, len(gens), where))
     if not series:
         raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
     labels = labels_by_difference(configs)
@@ -94,5 +95,6 @@ def _plot_sweep(store: Store, out: str | Path) -> tuple[Path, list[str]] | None:
     curves = [(r.cell, r.stats[:, 0]) for r in runs]
     fig = facet_figure(record.spec.axes, curves, "best", f"{record.name}: ")
     make_parents(out)
-    fig.savefig(out)
+    with atomic(out) as tmp:
+        fig.savefig(tmp)
     return Path(out), [cell_label(r.cell) for r in runs]

@@ -22,7 +22,7 @@ from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..labels import cell_label
-from ..outputs import check_folder, make_parents
+from ..outputs import atomic, check_folder, make_parents
 from ..provenance import summary as provenance_summary
 from ..store import Store, open_store
 from ..sweep.store import (
@@ -157,10 +157,14 @@ def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
         ),
     ):
         path = folder / f"{stem}.png"
-        facet_figure(spec.axes, curves, measure, title).savefig(path)
+        with atomic(path) as tmp:
+            facet_figure(spec.axes, curves, measure, title).savefig(tmp)
         out.append((path, caption))
     path = folder / "summary.png"
-    summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(path)
+    with atomic(path) as tmp:
+        summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(
+            tmp
+        )
     out.append((path, "Final best per cell, both measures, with 95% t intervals."))
     return out
 
