@@ -1,13 +1,14 @@
 """The replay page (in headless Chromium), its data encoding, and the GIF."""
 
-import base64
 import io
 import json
 import re
-import zlib
+import sys
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
+from helpers import decode, page_data
 from PIL import Image
 
 from stickles.body import load_body
@@ -22,7 +23,6 @@ from stickles.replay.camera import (
     lead_camera,
     lead_track,
 )
-from stickles.replay.page import DATA_ID
 from stickles.verify import random_genomes
 from stickles.world import load_world
 
@@ -71,30 +71,6 @@ def pages(tmp_path_factory, scenes, worlds, body):
         name: build_page(scenes[name], worlds[name], body, folder / f"{name}.html")
         for name in scenes
     }
-
-
-def page_data(path) -> dict:
-    text = path.read_text(encoding="utf-8")
-    m = re.search(
-        rf'<script type="application/json" id="{DATA_ID}">(.*?)</script>',
-        text,
-        re.DOTALL,
-    )
-    return json.loads(m.group(1))
-
-
-def decode(scene: dict, n_vertices: int) -> np.ndarray:
-    """The page's positions (n, frames + 1, n_vertices, 3) in metres, decoded
-    as codec.py describes (independently of the viewer's decoder)."""
-    raw = np.frombuffer(zlib.decompress(base64.b64decode(scene["positions"])), "u1")
-    low, high = raw.reshape(2, -1).astype(np.uint16)
-    deltas = (low | high << 8).view(np.int16)
-    n, t = scene["n"], scene["frames"] + 1
-    q = np.cumsum(deltas.reshape(n, 3, n_vertices, t), axis=-1, dtype=np.int16)
-    offsets = np.array(scene["offsets_mm"], dtype=np.float64)[:, :, None, None]
-    steps = np.array(scene["step_mm"], dtype=np.float64)[:, None, None, None]
-    mm = q * steps + offsets
-    return mm.transpose(0, 3, 2, 1) / 1000.0
 
 
 @pytest.mark.parametrize("name", ["rotating", "torso-locked"])
@@ -467,21 +443,31 @@ def test_a_following_gif_in_the_red_world(scenes, worlds, body, tmp_path):
         assert np.abs(np.asarray(im.convert("RGB"))[2, -2] - LOCKED_BG).max() <= 8
 
 
-def test_an_mp4_needs_imageio_ffmpeg(scenes, worlds, body, tmp_path):
-    scene = scenes["rotating"][0]
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError:
-        with pytest.raises(StickleError, match="imageio-ffmpeg"):
-            render_gif(scene, worlds["rotating"], body, tmp_path / "a.mp4")
-        return
-    out = render_gif(
-        scene, worlds["rotating"], body, tmp_path / "a.mp4", size=(320, 180), every=2
-    )
+def test_an_mp4_has_the_frames_size_and_pixels_of_the_gif(scenes, worlds, body,
+                                                          tmp_path):
+    scene, world = scenes["rotating"][0], worlds["rotating"]
+    out = render_gif(scene, world, body, tmp_path / "a.mp4", size=(320, 180), every=2)
     frames = imageio_ffmpeg.read_frames(str(out))
     meta = next(frames)
     assert (tuple(meta["size"]), meta["fps"]) == ((320, 180), 30)
-    assert sum(1 for _ in frames) == FRAMES // 2 + 1
+    video = [np.frombuffer(f, np.uint8).reshape(180, 320, 3) for f in frames]
+    assert len(video) == FRAMES // 2 + 1
+    gif = render_gif(scene, world, body, tmp_path / "a.gif", size=(320, 180),
+                     every=2)
+    with Image.open(gif) as im:  # the same drawing, lossily compressed
+        for i in (0, len(video) - 1):
+            im.seek(i)
+            drawn = np.asarray(im.convert("RGB"), dtype=np.float64)
+            assert np.abs(video[i] - drawn).mean() < 6, i
+
+
+def test_an_mp4_without_imageio_ffmpeg_is_one_clear_error(scenes, worlds, body,
+                                                          tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails
+    with pytest.raises(StickleError, match="needs imageio-ffmpeg"):
+        render_gif(scenes["rotating"][0], worlds["rotating"], body,
+                   tmp_path / "a.mp4")
+    assert not (tmp_path / "a.mp4").exists()
 
 
 def test_bad_animation_requests_are_refused(scenes, worlds, body, tmp_path):

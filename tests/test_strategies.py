@@ -1,17 +1,17 @@
 """Strategies: the interface's shapes and determinism, a known objective,
 exact checkpoints, resume, budgets, mixed-strategy lockstep, bad options."""
 
-import base64
 import dataclasses
 import json
-import pickle
 
 import numpy as np
 import pytest
-from cma.utilities.utils import ElapsedWCTime
 from helpers import quiet, run_cli
 
 from stickles.config import load_experiment
+from stickles.engines import default_precision
+from stickles.engines.base import Job
+from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
 from stickles.store import open_store
@@ -131,21 +131,6 @@ def test_a_checkpoint_of_another_strategy_is_refused():
         cma.restore(paper.checkpoint(paper.init(0)))
 
 
-def timeless(rng: dict) -> dict:
-    """A checkpoint's JSON part with the wall-clock timers of CMA-ES and its
-    logger (which `cma` keeps for its display and its `timeout` option, and
-    which the search never reads) taken out of the pickled object: all else
-    must match bit for bit."""
-    if rng.get("strategy") != "cma-es":
-        return rng
-    es, x = pickle.loads(base64.b64decode(rng["pickle"]))
-    for obj in (es, es.logger):
-        for key, value in list(vars(obj).items()):
-            if isinstance(value, ElapsedWCTime):
-                setattr(obj, key, None)
-    return {**rng, "pickle": base64.b64encode(pickle.dumps((es, x))).decode()}
-
-
 def contents(folder):
     with open_store(folder) as store:
         info = store.run()
@@ -157,7 +142,7 @@ def contents(folder):
             [store.population(info.run_id, g.gen)[0].tobytes() for g in gens],
             cp.next_gen,
             cp.population.tobytes(),
-            json.dumps(timeless(cp.rng), sort_keys=True),
+            json.dumps(cp.rng, sort_keys=True),
         )
 
 
@@ -375,9 +360,58 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     assert [t.p_holm for t in c.tests] == holm(p)
     best = best_runs(db, c)
     assert set(best) == {"paper", "cma-es"}
+    # the stickle's hands, knees and feet by name (docs/claims.md: the hand
+    # ends the forearm, the knee the thigh, the foot the shin)
+    ends = {"hands": "lower_arm", "knees": "upper_leg", "feet": "lower_leg"}
     for b in best.values():
-        g = b["gait"]
-        assert g["fitness"] == b["final"]
-        assert 0 <= g["hands"] + g["knees"] + g["feet"] <= 1
+        g, setup = b["gait"], b["setup"]
+        with open_store(db) as store:
+            last = store.generations(b["run_id"])[-1]
+            genome, _ = store.genome(b["run_id"], last.gen, last.best_index)
+        job = Job(genome[None], setup.body, setup.world, record=(0,))
+        exp = setup.experiment  # the reference, bit-identical to the run's engine
+        ev = ReferenceEngine(exp.precision or default_precision(exp.engine)).evaluate(
+            job)
+        assert g["fitness"] == b["final"] == ev.fitness[0]
+        contacts, names = ev.contacts[0], setup.body.vertex_names
+        total = contacts.sum()
+        assert total > 0
+        for group, bone in ends.items():
+            cols = [names.index(f"{side}_{bone}.end") for side in ("left", "right")]
+            assert g[group] == contacts[:, cols].sum() / total, group
+        assert g["other"] == pytest.approx(1 - g["hands"] - g["knees"] - g["feet"])
+        pelvis = ev.vertices[0][:, names.index("torso.start")]
+        step = np.linalg.norm(np.diff(pelvis, axis=0), axis=1) * 1000.0
+        assert g["pelvis_median_mm"] == np.median(step)
+        assert g["pelvis_max_mm"] == step.max()
     text = markdown(c, best)
     assert "| controller.ns=2 | paper - cma-es |" in text
+
+
+def test_openai_es_with_sgd_takes_momentum_steps_up_the_gradient():
+    """Two SGD steps recomputed by hand (Salimans et al.): centred ranks of
+    the antithetic pairs' scores, g = sum (r+ - r-) eps / n, m = 0.9 m + 0.1 g,
+    mean += learning rate * m; Adam's second moment stays unused."""
+    from scipy.stats import rankdata
+
+    setup = setup_of("openai-es", **{"openai_es.optimizer": "sgd"})
+    es, o = make_strategy(setup), setup.experiment.openai_es
+    assert o.optimizer == "sgd"
+    state, m = es.init(3), 0.0
+    for _ in range(2):
+        pop = es.ask(state)
+        half = state.eps.shape[0]
+        x = np.concatenate([state.mean + o.sigma * state.eps,
+                            state.mean - o.sigma * state.eps])
+        x = x.reshape(pop.shape)  # phases wrapped into [0, 1)
+        assert (pop[..., 0] == x[..., 0]).all()
+        np.testing.assert_allclose(pop[..., 1], np.mod(x[..., 1], 1.0), atol=1e-15)
+        f = scores(pop)
+        r = (rankdata(f, method="ordinal") - 1) / (f.size - 1) - 0.5
+        g = ((r[:half] - r[half:])[:, None] * state.eps).sum(axis=0) / f.size
+        m = 0.9 * m + 0.1 * g
+        expected = state.mean + o.learning_rate * m
+        state = es.tell(state, f)
+        np.testing.assert_allclose(state.mean, expected, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(state.m, m, rtol=1e-12, atol=1e-15)
+        assert not state.v.any()

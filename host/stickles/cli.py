@@ -26,9 +26,10 @@ from rich.text import Text
 from ._version import __version__
 from .config import load_experiment
 from .errors import StickleError
-from .limits import check_frames
+from .limits import check_frames, check_results
 from .outputs import FIGURE, REPORT, check_file
 from .provenance import package_version
+from .ranges import CONTROLLER
 from .report.cli import report as sweep_report_command
 from .report.cli import serve as sweep_serve_command
 from .report.cli import status as sweep_status_command
@@ -143,6 +144,13 @@ def evolve(
             "default: PYOPENCL_CTX, else PoCL's CPU device)."
         ),
     ] = None,
+    rebuild_state: Annotated[
+        bool,
+        typer.Option(
+            help="With --resume: rebuild an older CMA-ES checkpoint (a pickle, "
+            "never loaded) from the run's stored scores."
+        ),
+    ] = False,
 ) -> None:
     """Run the paper's GA (or another strategy) and store every generation in a
     run folder."""
@@ -168,10 +176,14 @@ def evolve(
                     "--resume continues a run with its stored configuration: "
                     "give no other option"
                 )
-            driver.resume(resume, console, device=device, run_id=run_id)
+            driver.resume(
+                resume, console, device=device, run_id=run_id, rebuild=rebuild_state
+            )
         else:
-            if run_id is not None:
-                raise StickleError("--run-id names the run that --resume continues")
+            if run_id is not None or rebuild_state:
+                raise StickleError(
+                    "--run-id and --rebuild-state go with --resume only"
+                )
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
             try:
@@ -303,6 +315,7 @@ def plot(
     faceted as in `stickles sweep report`."""
     from .report.plot import plot_runs
 
+    check_results(runs, "plot")
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
     lines = list(dict.fromkeys(labels))
     console = _console()
@@ -351,6 +364,7 @@ def compare_strategies(
     from .report.compare import best_runs, compare, markdown, replay_best
 
     console = _console()
+    check_results([db], f"compare-strategies {db}")
     comparison = compare(db, axis, sweep)
     best = best_runs(db, comparison)
     console.print(markdown(comparison, best), soft_wrap=True, markup=False)
@@ -402,6 +416,9 @@ def bench(
     if frames < 1 or repeat < 1 or ns < 1:
         raise StickleError("--frames, --repeat and --ns must be at least 1")
     check_frames(frames, "--frames")
+    too_many = CONTROLLER["ns"].problem(ns)
+    if too_many is not None:
+        raise StickleError(f"--ns {too_many}")
     for option, path, kinds in (("--json", json, REPORT), ("--plot", plot, FIGURE),
                                 ("--scaling", scaling, REPORT)):
         if path is not None:
@@ -494,6 +511,10 @@ def main(argv: list[str] | None = None) -> None:
         code = app(args=argv, prog_name="stickles", standalone_mode=False)
     except StickleError as e:
         error_line(str(e))
+        sys.exit(2)
+    except OSError as e:  # a write the command did not expect to fail
+        where = f"{e.filename}: " if e.filename else ""
+        error_line(f"{where}{e.strerror or e}")
         sys.exit(2)
     except NoArgsIsHelpError as e:
         e.show()

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..body import Body
 from ..errors import StickleError
+from ..outputs import atomic
 from ..world import World
 from .camera import lead_track
 from .codec import encode_positions
@@ -126,5 +127,7 @@ def build_page(
 ) -> Path:
     """Write `page_html` to one HTML file; returns the path written."""
     out = Path(out_path)
-    out.write_text(page_html(scenes, world, body, title, advance), encoding="utf-8")
+    page = page_html(scenes, world, body, title, advance)
+    with atomic(out) as tmp:
+        tmp.write_text(page, encoding="utf-8")
     return out

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import StickleError
-from ..outputs import check_file, make_parents
+from ..outputs import atomic, check_file, make_parents
 from .results import table_rows
 
 TABLE_FILES = (".csv", ".parquet")
@@ -16,7 +16,7 @@ TABLE_FILES = (".csv", ".parquet")
 
 def write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
     """Rows as CSV with the first row's keys as header; NaN as empty."""
-    with open(path, "w", newline="") as f:
+    with atomic(path) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else [])
         writer.writeheader()
         writer.writerows(
@@ -50,7 +50,8 @@ def write_tables(
         return files, False
     for stem, rows in tables.items():
         path = folder / f"{stem}.parquet"
-        pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), path)
+        with atomic(path) as tmp:
+            pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), tmp)
         files.append(path)
     return files, True
 
@@ -76,7 +77,8 @@ def export_table(
     rows = table_rows(db, table, sweep)
     make_parents(out)
     if pyarrow is not None:
-        pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), out)
+        with atomic(out) as tmp:
+            pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), tmp)
     else:
         write_csv(out, rows)
     return out, len(rows)

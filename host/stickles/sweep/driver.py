@@ -15,6 +15,7 @@ generation of one shard, which the scheduler runs again elsewhere), a lost
 client every slice in flight (as much, for each busy worker).
 """
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass
@@ -240,7 +241,10 @@ def run_sweep(
                     for result in cluster.results(shards, starting):
                         writer.take(result)
         except BaseException:
-            mark_interrupted(store, sorted(started - finished))
+            # the first failure is the one to report: on a full disk this
+            # may fail too (the runs then stay 'running': either continues)
+            with contextlib.suppress(StickleError, OSError):
+                mark_interrupted(store, sorted(started - finished))
             raise
         finally:
             if cluster is not None:

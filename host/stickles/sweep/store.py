@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import StickleError
-from ..store import Checkpoint, Store, now, to_blob
+from ..store import Checkpoint, Store, finite_rows, json_object, now, to_blob
 from .lockstep import ShardResult
 from .spec import RunPlan, Sweep, SweepSpec
 
@@ -290,7 +290,7 @@ def run_work(store: Store, sweep_id: str) -> list[tuple]:
 def written_cells(store: Store, sweep_id: str) -> dict[str, dict[str, Any]]:
     """The cells of the sweep's finished runs, by run id."""
     return {
-        r: json.loads(c)
+        r: json_object(c, f"{store.path}: run {r}: its sweep cell")
         for r, c in store.db.execute(
             "SELECT run_id, cell FROM sweep_runs WHERE sweep_id = ?", (sweep_id,)
         )
@@ -382,7 +382,12 @@ def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
         if run_id in gens:
             gens[run_id].append(tuple(values))
     return [
-        DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
+        DoneRun(
+            r,
+            json_object(c, f"{store.path}: run {r}: its sweep cell"),
+            s,
+            finite_rows(gens[r], f"{store.path}: run {r}"),
+        )
         for r, c, s in rows
     ]
 
