@@ -114,17 +114,17 @@ def test_evolve_on_a_full_disk_keeps_what_it_committed_and_resumes(
 
 def test_a_sweep_on_a_full_disk_keeps_its_shards_and_continues(
         tmp_path, capsys, monkeypatch, whole):
-    db, real = tmp_path / "s.db", sweep_store.write_runs
-    calls = []
+    db, real = tmp_path / "s.db", sweep_store.write_slice
+    shards = set()
 
-    def write_runs(store, *args):
-        calls.append(1)
-        if len(calls) == 2:
+    def write_slice(store, sweep_id, plans, shard, *args):
+        shards.add(shard.shard_id)
+        if len(shards) == 2:  # the second shard's first write
             with store.transaction():
                 raise sqlite3.OperationalError("database or disk is full")
-        return real(store, *args)
+        return real(store, sweep_id, plans, shard, *args)
 
-    monkeypatch.setattr(sweep_driver, "write_runs", write_runs)
+    monkeypatch.setattr(sweep_driver, "write_slice", write_slice)
     sweep = sweep_file(tmp_path)
     code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", db,
                            "--shard-runs", "1")

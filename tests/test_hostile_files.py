@@ -38,8 +38,8 @@ def setup_of(strategy: str, generations: int = 4):
 
 
 def stop_after(gen: int):
-    def stop(stats):
-        if stats.gen == gen:
+    def stop(run_id, generation, stats):
+        if generation == gen:
             raise KeyboardInterrupt
     return stop
 
@@ -47,7 +47,7 @@ def stop_after(gen: int):
 def interrupted(folder: Path, strategy: str) -> Path:
     """A run folder of `strategy` stopped after generation 1 of 4."""
     with pytest.raises(KeyboardInterrupt):
-        evolve(setup_of(strategy), folder, quiet(), callback=stop_after(1))
+        evolve(setup_of(strategy), folder, quiet(), on_generation=stop_after(1))
     return folder
 
 
