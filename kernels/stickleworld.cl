@@ -8,12 +8,14 @@
  * vectors of VW REALs for coef, state and rec):
  *   chunks  per work-item: CH_* fields below
  *   itab    per body: n_bones, n_v, then per bone B_* fields, then per DOF axis
- *   rtab    per body: per bone offset[3], ldir[3], weight; per DOF neutral,
- *           up, down. Per world: cushion, gravity, dt, lim (the joint step,
- *           inf when unlimited), then S[n][k], C[n][k]
+ *   rtab    per body and actuator: per bone offset[3], ldir[3], weight; per
+ *           DOF neutral, up, down, lo, hi, lim (the joint step, inf when
+ *           unlimited). Per world: cushion, gravity, dt, acc, acc2 (the
+ *           acceleration step and its double, 0 for a first-order actuator),
+ *           then S[n][k], C[n][k]
  *   coef    per chunk: A[dof][k], B[dof][k] interleaved as [dof][k][2]
  *   state   per chunk: p[3], R[3][3], w[MAX_V][3], contact[MAX_V], com0,
- *           theta[MAX_DOF]
+ *           theta[MAX_DOF], omega[MAX_DOF]
  */
 #include "stickle_types.h"
 #include "stickle_sincos.h"
@@ -38,6 +40,7 @@
 #define B_DOF_COUNT 6
 #define B_INTS 7
 #define B_REALS 7
+#define D_REALS 6
 
 #define ST_P 0
 #define ST_R 3
@@ -45,7 +48,8 @@
 #define ST_C (ST_W + 3 * MAX_V)
 #define ST_COM0 (ST_C + MAX_V)
 #define ST_TH (ST_COM0 + 1)
-#define ST_LEN (ST_TH + MAX_DOF)
+#define ST_OM (ST_TH + MAX_DOF)
+#define ST_LEN (ST_OM + MAX_DOF)
 
 /* SPEC_ITAB: a body topology known at build time (every chunk of the launch
  * shares it), so that loops unroll and private arrays stay in registers. */
@@ -62,24 +66,27 @@ typedef struct {
     itab_ptr bi;              /* per bone ints */
     itab_ptr axis;            /* per DOF */
     __global const REAL *br;  /* per bone reals */
-    __global const REAL *dr;  /* per DOF reals: neutral, up, down */
+    __global const REAL *dr;  /* per DOF reals: neutral, up, down, lo, hi, lim */
     int nb, nv;
 } body_t;
 
-/* Joint angles th at frame n (each moves toward the controller's target by
- * at most lim; at the first frame it is the target), then the vertex offsets r
- * (3 x MAX_V) of that pose, from R. Every angle and its sine and cosine come
+/* Joint angles th and velocities om at frame n (each follows the controller's
+ * target under the actuator of physics.md section 2: first order when acc is
+ * 0, else second order; at the first frame the angle is the target and the
+ * velocity 0), then the vertex offsets r (3 x MAX_V) of that pose, from R. Every angle and its sine and cosine come
  * first: they are independent of one another, so the core overlaps them, and
  * the frames' chain from bone to bone follows with them at hand. */
 INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
                  __global const REAL *tab, int ns_stride, int n, int first,
-                 REAL lim, realv th[MAX_DOF], const realv R[9], realv rx[MAX_V],
-                 realv ry[MAX_V], realv rz[MAX_V])
+                 REAL acc, REAL acc2, realv th[MAX_DOF], realv om[MAX_DOF],
+                 const realv R[9], realv rx[MAX_V], realv ry[MAX_V],
+                 realv rz[MAX_V])
 {
     realv fr[MAX_BONES][9]; /* bone frames, column-major: fr[b][3 * col + row] */
     realv sn[MAX_DOF], cs[MAX_DOF];
     __global const REAL *row = tab + 2 * ns_stride * n;
-    const realv lv = (realv)(lim);
+    const int second = acc > (REAL)0;
+    const realv av = (realv)(acc), a2v = (realv)(acc2);
     UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
         itab_ptr I = b->bi + B_INTS * bi;
@@ -99,14 +106,33 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
             F = MINV(MAXV(F, -ONE), ONE);
             const realv Fp = MAXV(F, ZERO);
             const realv Fn = MAXV(-F, ZERO);
-            __global const REAL *D = b->dr + 3 * j;
+            __global const REAL *D = b->dr + D_REALS * j;
             const realv tgt = ((realv)(D[0]) + Fp * (realv)(D[1]))
                               - Fn * (realv)(D[2]);
-            /* the actuator: follow the target at most lim a frame */
+            const realv lv = (realv)(D[5]);
             const realv d = tgt - th[j];
-            th[j] = first ? tgt
-                          : ((d > lv) ? th[j] + lv
-                                      : ((d < -lv) ? th[j] - lv : tgt));
+            if (first) {
+                th[j] = tgt;
+                om[j] = ZERO;
+            } else if (!second) {
+                /* first order: follow the target at most lim a frame */
+                th[j] = (d > lv) ? th[j] + lv : ((d < -lv) ? th[j] - lv : tgt);
+            } else {
+                /* second order: speed bounded by lim and by the braking bound
+                 * sqrt(acc2 |d|), changed by at most acc, zeroed at a limit */
+                const realv m = (d < ZERO) ? -d : d;
+                const realv sb = SQRT(a2v * m);
+                const realv v = (sb < lv) ? sb : lv;
+                const realv u = (d > v) ? v : ((d < -v) ? -v : d);
+                const realv e = u - om[j];
+                const realv w1 = (e > av) ? om[j] + av
+                                          : ((e < -av) ? om[j] - av : u);
+                const realv t1 = th[j] + w1;
+                const realv lo = (realv)(D[3]), hi = (realv)(D[4]);
+                const maskv above = t1 > hi, below = t1 < lo;
+                th[j] = above ? hi : (below ? lo : t1);
+                om[j] = (above | below) ? ZERO : w1;
+            }
             stickle_sincos(th[j], &sn[j], &cs[j]);
         }
     }
@@ -372,8 +398,9 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     b.br = rtab + ch[CH_RBODY];
     b.dr = b.br + B_REALS * b.nb;
     __global const REAL *wt = rtab + ch[CH_WORLD];
-    const REAL cushion = wt[0], gravity = wt[1], dt = wt[2], lim = wt[3];
-    __global const REAL *tab = wt + 4;
+    const REAL cushion = wt[0], gravity = wt[1], dt = wt[2];
+    const REAL acc = wt[3], acc2 = wt[4];
+    __global const REAL *tab = wt + 5;
 #if defined(SPEC_NS)
     const int ns = SPEC_NS, ns_stride = SPEC_NS;
 #else
@@ -386,7 +413,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     __global REAL *rc = rec + (size_t)(ch[CH_REC] < 0 ? 0 : ch[CH_REC]) * VW;
     const int nv = b.nv;
 
-    realv p[3], R[9], wx[MAX_V], wy[MAX_V], wz[MAX_V], th[MAX_DOF];
+    realv p[3], R[9], wx[MAX_V], wy[MAX_V], wz[MAX_V], th[MAX_DOF], om[MAX_DOF];
     realv rx[MAX_V], ry[MAX_V], rz[MAX_V];
     maskv C[MAX_V];
     realv com0;
@@ -396,7 +423,7 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             R[k] = (k % 4 == 0) ? ONE : ZERO;
         p[0] = ZERO;
         p[1] = ZERO;
-        pose(&b, g, ns, tab, ns_stride, 0, 1, lim, th, R, rx, ry, rz);
+        pose(&b, g, ns, tab, ns_stride, 0, 1, acc, acc2, th, om, R, rx, ry, rz);
         p[2] = snap(nv, rz);
         contacts(nv, p[2], rz, cushion, C);
         place(nv, p, rx, ry, rz, wx, wy, wz);
@@ -417,15 +444,17 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         }
         com0 = VLOAD(st, ST_COM0);
         UNROLL
-        for (int j = 0; j < MAX_DOF; j++)
+        for (int j = 0; j < MAX_DOF; j++) {
             th[j] = VLOAD(st, ST_TH + j);
+            om[j] = VLOAD(st, ST_OM + j);
+        }
     }
     const int recording = ch[CH_REC] >= 0;
     if (recording && !load)
         record_frame(rc, nv, wx, wy, wz, C);
 
     for (int n = n0 + 1; n <= last; n++) {
-        pose(&b, g, ns, tab, ns_stride, n, 0, lim, th, R, rx, ry, rz);
+        pose(&b, g, ns, tab, ns_stride, n, 0, acc, acc2, th, om, R, rx, ry, rz);
         /* friction: mean slip of the previous contacts */
         realv cnt = ZERO, sx = ZERO, sy = ZERO;
         UNROLL
@@ -465,7 +494,9 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     }
     VSTORE(com0, st, ST_COM0);
     UNROLL
-    for (int j = 0; j < MAX_DOF; j++)
+    for (int j = 0; j < MAX_DOF; j++) {
         VSTORE(th[j], st, ST_TH + j);
+        VSTORE(om[j], st, ST_OM + j);
+    }
     VSTORE(com_x(&b, wx) - com0, fitness, gid);
 }

@@ -18,7 +18,8 @@ XLA starts: then its fitness has the reference's bits in both precisions
 (tests/test_vec_peers.py). With `XLA_FLAGS=--xla_cpu_max_isa=AVX512` it uses
 the whole CPU, FMAs included, and agrees only to rounding.
 
-Shapes, per stickle: p (3,), R (3, 3), w (3, nv), C (nv,), theta (n_dof,).
+Shapes, per stickle: p (3,), R (3, 3), w (3, nv), C (nv,), theta and omega
+(n_dof,).
 """
 
 import os
@@ -39,9 +40,9 @@ import numpy as np  # noqa: E402
 from stickles.engines.base import Evaluation, Job  # noqa: E402
 from stickles.numerics import constants, dtype_of  # noqa: E402
 from stickles.tables import (  # noqa: E402
+    actuator,
     body_tables,
     gene_coefficients,
-    joint_step,
     sine_table,
 )
 
@@ -64,7 +65,7 @@ class _Physics:
         dt = dtype_of(precision)
         self.dt, self.k, self.w = dt, constants(precision), job.world
         self.b = body_tables(job.body, precision)
-        self.lim = joint_step(job.world, precision)
+        self.act = actuator(job.body, job.world, precision)
         nv = self.b.n_vertices
         pairs = np.array([(i, j) for i in range(nv) for j in range(i, nv)])
         self.pi, self.pj = pairs[:, 0], pairs[:, 1]
@@ -224,19 +225,34 @@ class _Physics:
         p = jnp.stack([self.c(0), self.c(0), pz])
         C = self.contacts(pz, r[2])
         w = p[:, None] + r
-        return (p, R, w, C, theta), self.com_x(w[0])
+        return (p, R, w, C, theta, jnp.zeros_like(theta)), self.com_x(w[0])
+
+    def actuate(self, theta, omega, tgt):
+        """(θ', ω') one frame on toward tgt (physics.md §2), per DOF (n_dof,)."""
+        a, c = self.act, self.c
+        lim = a.lim
+        d = tgt - theta
+        if not a.second_order:
+            first = jnp.where(d > lim, theta + lim, jnp.where(d < -lim, theta - lim, tgt))
+            return first, omega
+        m = jnp.where(d < c(0), -d, d)
+        sb = jnp.sqrt(a.acc2 * m)
+        v = _min(sb, lim)
+        u = jnp.where(d > v, v, jnp.where(d < -v, -v, d))
+        e = u - omega
+        w1 = jnp.where(e > a.acc, omega + a.acc, jnp.where(e < -a.acc, omega - a.acc, u))
+        t1 = theta + w1
+        above, below = t1 > a.hi, t1 < a.lo
+        return (
+            jnp.where(above, a.hi, jnp.where(below, a.lo, t1)),
+            jnp.where(above | below, c(0), w1),
+        )
 
     def step(self, state, A, B, Sn, Cn):
         """One frame of one stickle (section 3)."""
         c = self.c
-        p, R, w, C, theta = state
-        tgt = self.target(A, B, Sn, Cn)
-        d = tgt - theta
-        theta = jnp.where(
-            d > self.lim,
-            theta + self.lim,
-            jnp.where(d < -self.lim, theta - self.lim, tgt),
-        )
+        p, R, w, C, theta, omega = state
+        theta, omega = self.actuate(theta, omega, self.target(A, B, Sn, Cn))
         r = self.pose(theta, R)
         cnt, sx, sy = c(0), c(0), c(0)
         for v in range(self.b.n_vertices):
@@ -257,7 +273,7 @@ class _Physics:
             p, R, r = self.topple(p, R, r, C)
             p = p.at[2].set(self.snap(r[2]))
             C = self.contacts(p[2], r[2])
-        return (p, R, p[:, None] + r, C, theta)
+        return (p, R, p[:, None] + r, C, theta, omega)
 
 
 def rollout_function(job: Job, precision: str):

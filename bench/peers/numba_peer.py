@@ -20,14 +20,16 @@ from numba import njit, prange
 
 from stickles.engines.base import Evaluation, Job
 from stickles.numerics import constants, dtype_of
-from stickles.tables import body_tables, gene_coefficients, joint_step, sine_table
+from stickles.tables import actuator, body_tables, gene_coefficients, sine_table
 
 # Indices into the constants vector K (the working precision).
 ZERO, ONE, HALF, PIO4, PIO4_3, PIO2_HI, PIO2_LO = range(7)
-BALANCE_EPS, HULL_EPS, CUSHION, GRAVITY, DT, INF, LIM = range(7, 14)
+BALANCE_EPS, HULL_EPS, CUSHION, GRAVITY, DT, INF, ACC, ACC2 = range(7, 15)
 # Columns of the per-bone int table BI and real table BR.
 PARENT, START, END, BASE, HAS_OFFSET, DOF_FIRST, DOF_COUNT = range(7)
 WEIGHT = 6  # BR: offset[0:3], ldir[3:6], weight
+# Columns of the per-DOF real table DR.
+NEUTRAL, UP, DOWN, LO, HI, LIM = range(6)
 
 
 @njit(fastmath=False)
@@ -70,16 +72,38 @@ def _target(s, j, n, A, B, S, Ctab, DR, K):
     F = F if F < one else one
     Fp = F if F > zero else zero
     Fn = -F if -F > zero else zero
-    return (DR[j, 0] + Fp * DR[j, 1]) - Fn * DR[j, 2]
+    return (DR[j, NEUTRAL] + Fp * DR[j, UP]) - Fn * DR[j, DOWN]
 
 
 @njit(fastmath=False, inline="always")
-def _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, rx, ry, rz):
-    """Joint angles th (n_dof,) at frame n, each following its target at most
-    K[LIM] a frame (the target itself at n = 0), then the offsets r (rx, ry, rz:
-    (nv,)) from R (3, 3); fr (nb + 1, 3, 3) holds the bone frames by column,
-    fr[b, col, row], and fr[nb] is scratch."""
-    lim = K[LIM]
+def _actuate(th, om, tgt, j, DR, K):
+    """(θ', ω') of DOF j one frame on toward tgt (physics.md §2): first order
+    where K[ACC] is 0, else second order."""
+    zero, lim, acc = K[ZERO], DR[j, LIM], K[ACC]
+    d = tgt - th
+    if not acc > zero:
+        return (th + lim if d > lim else (th - lim if d < -lim else tgt)), om
+    m = -d if d < zero else d
+    sb = np.sqrt(K[ACC2] * m)
+    v = sb if sb < lim else lim
+    u = v if d > v else (-v if d < -v else d)
+    e = u - om
+    w1 = om + acc if e > acc else (om - acc if e < -acc else u)
+    t1 = th + w1
+    lo, hi = DR[j, LO], DR[j, HI]
+    if t1 > hi:
+        return hi, zero
+    if t1 < lo:
+        return lo, zero
+    return t1, w1
+
+
+@njit(fastmath=False, inline="always")
+def _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, om, fr, rx, ry, rz):
+    """Joint angles th and velocities om (n_dof,) at frame n, each following
+    its target under the actuator (the target itself, at rest, at n = 0),
+    then the offsets r (rx, ry, rz: (nv,)) from R (3, 3); fr (nb + 1, 3, 3)
+    holds the bone frames by column, fr[b, col, row], and fr[nb] is scratch."""
     c = fr[BI.shape[0]]
     for bi in range(BI.shape[0]):
         st, en = BI[bi, START], BI[bi, END]
@@ -104,15 +128,10 @@ def _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, rx, ry, rz)
             j0 = BI[bi, DOF_FIRST]
             for j in range(j0, j0 + BI[bi, DOF_COUNT]):
                 tgt = _target(s, j, n, A, B, S, Ctab, DR, K)
-                d = tgt - th[j]
                 if n == 0:
-                    th[j] = tgt
-                elif d > lim:
-                    th[j] = th[j] + lim
-                elif d < -lim:
-                    th[j] = th[j] - lim
+                    th[j], om[j] = tgt, K[ZERO]
                 else:
-                    th[j] = tgt
+                    th[j], om[j] = _actuate(th[j], om[j], tgt, j, DR, K)
                 sn, cs = _sincos(th[j], K, SP, CP)
                 ax = AX[j]
                 i1 = 1 if ax == 0 else (2 if ax == 1 else 0)
@@ -272,11 +291,12 @@ def _rollout(s, nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP):
     ux, uy = np.empty(nv, dtype=dt), np.empty(nv, dtype=dt)
     C = np.empty(nv, dtype=np.bool_)
     th = np.empty(AX.shape[0], dtype=dt)
+    om = np.empty(AX.shape[0], dtype=dt)
     for i in range(3):
         R[i, i] = K[ONE]
     com0 = K[ZERO]
     for n in range(frames + 1):
-        _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, rx, ry, rz)
+        _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, om, fr, rx, ry, rz)
         if n:
             _friction(p, rx, ry, wx, wy, C, K)
         p[2] = _snap(rz)
@@ -314,7 +334,7 @@ def kernel_inputs(job: Job, precision: str) -> tuple:
     K = np.array(
         [0.0, 1.0, k["HALF"], k["PIO4"], k["PIO4_3"], k["PIO2_HI"], k["PIO2_LO"]]
         + [k["BALANCE_EPS"], k["HULL_EPS"], w.cushion, w.gravity, w.dt, np.inf]
-        + [joint_step(w, precision)]
+        + list(w.accel_steps)
     ).astype(dt)
     m = sum(1 for name in k if name[0] == "S" and name[1:].isdigit())
     SP = np.array([k[f"S{i}"] for i in range(1, m + 1)]).astype(dt)
@@ -324,7 +344,8 @@ def kernel_inputs(job: Job, precision: str) -> tuple:
         axis=1,
     ).astype(np.int64)
     BR = np.concatenate([t.offset, t.ldir, t.weight[:, None]], axis=1).astype(dt)
-    DR = np.stack([t.neutral, t.up, t.down], axis=1).astype(dt)
+    act = actuator(job.body, w, precision)
+    DR = np.stack([t.neutral, t.up, t.down, act.lo, act.hi, act.lim], axis=1)
     S, Ctab = sine_table(w, job.ns, precision)
     A, B = gene_coefficients(job.genomes, precision)
     head = (t.n_vertices, w.frames, bool(w.rotation))

@@ -11,7 +11,7 @@ hull scan visits every vertex pair (i <= j) that some lane of the block has in
 contact, and the fall is computed where any lane of the block falls.
 
 Shapes inside a block of L lanes: p (3, L), R (3, 3, L), r, w (3, nv, L),
-C (nv, L), th (n_dof, L), bone frames fr (nb + 1, 3, 3, L).
+C (nv, L), th and om (n_dof, L), bone frames fr (nb + 1, 3, 3, L).
 """
 
 import numpy as np
@@ -27,7 +27,6 @@ from numba_peer import (  # bench/peers/ is on sys.path when this is loaded
     HAS_OFFSET,
     HULL_EPS,
     INF,
-    LIM,
     ONE,
     PARENT,
     PIO2_HI,
@@ -39,6 +38,7 @@ from numba_peer import (  # bench/peers/ is on sys.path when this is loaded
     ZERO,
     NumbaEngine,
     _com_x,
+    _actuate,
     _fall_matrix,
     _target,
     kernel_inputs,
@@ -74,16 +74,20 @@ def _sincos(x, K, SP, CP):
 
 
 @njit(fastmath=False, inline="always")
-def _pose(s0, L, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, r, sn, cs):
-    """Angles th at frame n (the targets at n = 0), their sines and cosines,
-    then the offsets r from R, for lanes 0..L-1 (stickles s0..s0+L-1)."""
-    zero, lim = K[ZERO], K[LIM]
+def _pose(
+    s0, L, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, om, fr, r, sn, cs
+):
+    """Angles th and velocities om at frame n (the targets, at rest, at n = 0),
+    the angles' sines and cosines, then the offsets r from R, for lanes
+    0..L-1 (stickles s0..s0+L-1)."""
+    zero = K[ZERO]
     for j in range(AX.shape[0]):
         for la in range(L):
             tgt = _target(s0 + la, j, n, A, B, S, Ctab, DR, K)
-            d = tgt - th[j, la]
-            lv = th[j, la] + lim if d > lim else (th[j, la] - lim if d < -lim else tgt)
-            th[j, la] = tgt if n == 0 else lv
+            if n == 0:
+                th[j, la], om[j, la] = tgt, zero
+            else:
+                th[j, la], om[j, la] = _actuate(th[j, la], om[j, la], tgt, j, DR, K)
             sn[j, la], cs[j, la] = _sincos(th[j, la], K, SP, CP)
     c = fr[BI.shape[0]]
     for bi in range(BI.shape[0]):
@@ -240,13 +244,16 @@ def _block(s0, L, nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP
     w = np.empty((3, nv, W), dtype=dt)
     C = np.zeros((nv, W), dtype=np.bool_)
     th = np.zeros((nd, W), dtype=dt)
+    om = np.zeros((nd, W), dtype=dt)
     sn, cs = np.empty((nd, W), dtype=dt), np.empty((nd, W), dtype=dt)
     u, q, tmp = np.empty((2, nv, W), dt), np.empty((4, W), dt), np.empty((5, W), dt)
     com0, out = np.zeros(W, dtype=dt), np.empty(W, dtype=dt)
     for i in range(3):
         R[i, i, :] = one
     for n in range(frames + 1):
-        _pose(s0, L, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, fr, r, sn, cs)
+        _pose(
+            s0, L, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, om, fr, r, sn, cs
+        )
         if n:
             for la in range(L):
                 cnt, sx, sy = zero, zero, zero

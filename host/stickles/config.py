@@ -24,7 +24,7 @@ from .resources import resolve_named
 from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
 from .strategies.options import CMAES, OpenAIES
 from .tomlio import build, read_toml, to_table
-from .world import World, load_world
+from .world import World, load_world, world_table
 
 Precision = Literal["float32", "float64"]
 
@@ -156,7 +156,7 @@ class Setup:
             {
                 "experiment": to_table(self.experiment),
                 "body": self.body_table,
-                "world": to_table(self.world),
+                "world": world_table(self.world),
             },
             sort_keys=True,
         )

@@ -11,6 +11,7 @@ overflow in float32, and are generous for anything physically sensible:
     world   fps          1 .. 10000            duration 0 < d <= 86400 s
             cushion      1e-6 .. 1 m           period   1e-3 .. 3600 s
             gravity      1e-3 .. 1000 m/s^2
+            max_joint_speed 0 .. 1e4 rad/s  max_joint_accel 0 .. 1e6 rad/s^2
     ga      mutation     0 .. 100              diversity 0 .. 100
             initial_population 1 .. 1e6        top_k    1 .. 1000
     controller ns        1 .. 1000
@@ -63,6 +64,8 @@ WORLD = {
     "gravity": Range(1e-3, 1000.0, "m/s^2"),
     # 0: unlimited (the literal physics); a human joint turns a few rad/s
     "max_joint_speed": Range(0.0, 10_000.0, "rad/s"),
+    # 0: unlimited (first order); a human joint reaches 10-100s of rad/s^2
+    "max_joint_accel": Range(0.0, 1e6, "rad/s^2"),
 }
 
 GA = {

@@ -16,8 +16,7 @@ from .errors import StickleError
 from .outputs import TRAJECTORY, check_file, make_parents
 from .store import open_store
 from .tables import joint_angles
-from .tomlio import to_table
-from .world import World
+from .world import World, world_table
 
 
 def segment_names(body: Body) -> list[str]:
@@ -126,7 +125,7 @@ def record_run(
         {
             "genome": genome,
             "stored_fitness": np.float64(stored_fitness),
-            "world": np.array(json.dumps(to_table(setup.world), sort_keys=True)),
+            "world": np.array(json.dumps(world_table(setup.world), sort_keys=True)),
             "body": np.array(json.dumps(setup.body_table, sort_keys=True)),
             "run": np.array(
                 json.dumps(

@@ -116,19 +116,81 @@ def gene_terms(genomes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return A, phi
 
 
-def joint_step(world: World, precision: str):
-    """lim = max_joint_speed * dt in the working precision (inf: unlimited)."""
-    return dtype_of(precision)(world.joint_step)
+@dataclass(frozen=True)
+class Actuator:
+    """A world's joint actuator for one body (physics.md §2), in the working
+    precision: per DOF (n_dof,) the step lim (inf: unlimited) and the range
+    lo, hi; acc and acc2 = 2 acc (rad per frame per frame; 0: first order)."""
+
+    lim: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    acc: np.floating
+    acc2: np.floating
+
+    @property
+    def second_order(self) -> bool:
+        return bool(self.acc > 0)
+
+
+def actuator(body: Body, world: World, precision: str) -> Actuator:
+    """The host constants of `world`'s actuator for `body`, rounded once from
+    float64 (lim, acc, acc2) or computed in `precision` (lo, hi)."""
+    dt = dtype_of(precision)
+    t = body_tables(body, precision)
+    lim = np.array([world.joint_step(d.name) for d in body.dofs], dtype=np.float64)
+    acc, acc2 = world.accel_steps
+    return Actuator(
+        lim=lim.astype(dt),
+        lo=t.neutral - t.down,
+        hi=t.neutral + t.up,
+        acc=dt(acc),
+        acc2=dt(acc2),
+    )
 
 
 def follow(theta: np.ndarray, target: np.ndarray, lim) -> np.ndarray:
     """The angles one frame on: each moves toward its target by at most lim.
 
-    physics.md §2, in the working precision: d = target - θ; θ + lim where
-    d > lim, θ - lim where d < -lim, else the target itself. Any shape.
+    physics.md §2, first order, in the working precision: d = target - θ;
+    θ + lim where d > lim, θ - lim where d < -lim, else the target itself.
+    Any shapes that broadcast.
     """
     d = target - theta
     return np.where(d > lim, theta + lim, np.where(d < -lim, theta - lim, target))
+
+
+def follow2(theta, omega, target, lim, lo, hi, acc, acc2):
+    """(θ', ω') one frame on under the second-order actuator (physics.md §2):
+    the velocity ω (rad per frame) toward the target bounded by lim and by
+    sqrt(acc2 |d|), changed by at most acc, zeroed where the angle meets lo
+    or hi. Working precision; any shapes that broadcast."""
+    zero = theta.dtype.type(0)
+    d = target - theta
+    m = np.where(d < zero, -d, d)
+    s = np.sqrt(acc2 * m)
+    v = np.where(s < lim, s, lim)
+    u = np.where(d > v, v, np.where(d < -v, -v, d))
+    e = u - omega
+    w1 = np.where(e > acc, omega + acc, np.where(e < -acc, omega - acc, u))
+    t1 = theta + w1
+    above, below = t1 > hi, t1 < lo
+    return (
+        np.where(above, hi, np.where(below, lo, t1)),
+        np.where(above | below, zero, w1),
+    )
+
+
+def actuate(theta, omega, target, act: Actuator, dof_axis: int):
+    """(θ', ω') one frame on under `act`; the arrays' DOF axis is `dof_axis`
+    (0 for (n_dof, batch), -1 for (batch, n_dof)). First order: ω stays."""
+    shape = [1] * theta.ndim
+    shape[dof_axis] = -1
+    lim = act.lim.reshape(shape)
+    if not act.second_order:
+        return follow(theta, target, lim), omega
+    lo, hi = act.lo.reshape(shape), act.hi.reshape(shape)
+    return follow2(theta, omega, target, lim, lo, hi, act.acc, act.acc2)
 
 
 def joint_targets(
@@ -159,12 +221,13 @@ def joint_angles(
     genomes: np.ndarray, body: Body, world: World, precision: str
 ) -> np.ndarray:
     """Joint angles (batch, frames + 1, n_dof) in radians, as the engines pose
-    them: the targets of `joint_targets`, followed at the world's joint speed
-    limit from the first frame's targets (physics.md §2)."""
+    them: the targets of `joint_targets`, followed by the world's actuator
+    from the first frame's targets at rest (physics.md §2)."""
     targets = joint_targets(genomes, body, world, precision)
-    lim = joint_step(world, precision)
+    act = actuator(body, world, precision)
     out = np.empty_like(targets)
     out[:, 0] = targets[:, 0]
+    omega = np.zeros_like(targets[:, 0])
     for n in range(1, targets.shape[1]):
-        out[:, n] = follow(out[:, n - 1], targets[:, n], lim)
+        out[:, n], omega = actuate(out[:, n - 1], omega, targets[:, n], act, -1)
     return out

@@ -37,7 +37,9 @@ class State:
     p: (batch, 3) pelvis; R: (batch, 3, 3) torso orientation; w: (batch,
     n_vertices, 3) world vertices; contact: (batch, n_vertices) bool; com0:
     (batch,) the centre of mass's x at t = 0; theta: (batch, n_dof) joint angles
-    (radians, physics.md §2). Arrays are in the working precision.
+    (radians) and omega: (batch, n_dof) their velocities (radians per frame, 0
+    under a first-order actuator), physics.md §2. Arrays are in the working
+    precision.
     """
 
     frame: int
@@ -47,6 +49,7 @@ class State:
     contact: np.ndarray
     com0: np.ndarray
     theta: np.ndarray
+    omega: np.ndarray
 
 
 @dataclass(frozen=True)

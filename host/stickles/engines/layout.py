@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..numerics import dtype_of
-from ..tables import body_tables, gene_coefficients, joint_step, sine_table
+from ..tables import actuator, body_tables, gene_coefficients, sine_table
 from .base import Job, State
 
 CH_INTS = 9
@@ -20,8 +20,8 @@ B_REALS = 7
 
 
 def state_len(max_v: int, max_dof: int) -> int:
-    """Vectors of state per chunk: p, R, w, contact, com0, theta."""
-    return 3 + 9 + 3 * max_v + max_v + 1 + max_dof
+    """Vectors of state per chunk: p, R, w, contact, com0, theta, omega."""
+    return 3 + 9 + 3 * max_v + max_v + 1 + 2 * max_dof
 
 
 @dataclass
@@ -48,8 +48,11 @@ class Packed:
     ns: int | None  # NS, when every job shares it
 
 
-def _body_arrays(job_body, precision):
+def _body_arrays(job_body, world, precision):
+    """The body's ints, and its reals under `world`'s actuator: per bone
+    offset, ldir, weight; per DOF neutral, up, down, lo, hi, lim."""
     t = body_tables(job_body, precision)
+    act = actuator(job_body, world, precision)
     nb = len(t.parent)
     ints = np.stack(
         [t.parent, t.start, t.end, t.base, t.has_offset, t.dof_first, t.dof_count],
@@ -57,7 +60,7 @@ def _body_arrays(job_body, precision):
     )
     itab = np.concatenate([[nb, t.n_vertices], ints.ravel(), t.axis]).astype(np.int32)
     reals = np.concatenate([t.offset, t.ldir, t.weight[:, None]], axis=1)
-    dofs = np.stack([t.neutral, t.up, t.down], axis=1)
+    dofs = np.stack([t.neutral, t.up, t.down, act.lo, act.hi, act.lim], axis=1)
     return itab, np.concatenate([reals.ravel(), dofs.ravel()])
 
 
@@ -66,27 +69,29 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
     dt = dtype_of(precision)
     itab, rtab, coef, chunks, spans, rec_slots = [], [], [], [], [], []
     n_int = n_real = n_coef = n_rec = 0
-    bodies: dict[int, tuple[int, int]] = {}
+    bodies: dict[int, int] = {}
+    body_reals: dict[tuple, int] = {}
     topologies = set()
     worlds: dict[tuple, tuple[int, int]] = {}
     for job in jobs:
         key = id(job.body)
-        if key not in bodies:
-            bi, br = _body_arrays(job.body, precision)
-            bodies[key] = (n_int, n_real)
-            topologies.add(tuple(int(x) for x in bi))
-            itab.append(bi)
+        rkey = (key, job.world)
+        if key not in bodies or rkey not in body_reals:
+            bi, br = _body_arrays(job.body, job.world, precision)
+            if key not in bodies:
+                bodies[key] = n_int
+                topologies.add(tuple(int(x) for x in bi))
+                itab.append(bi)
+                n_int += bi.size
+            body_reals[rkey] = n_real
             rtab.append(br.astype(dt))
-            n_int += bi.size
             n_real += br.size
         ns = job.ns
         wkey = (job.world, ns)
         if wkey not in worlds:
             S, C = sine_table(job.world, ns, precision)
             w = job.world
-            head = np.array(
-                [w.cushion, w.gravity, w.dt, joint_step(w, precision)]
-            ).astype(dt)
+            head = np.array([w.cushion, w.gravity, w.dt, *w.accel_steps]).astype(dt)
             table = np.stack([S, C], axis=2).ravel()
             worlds[wkey] = (n_real, ns)
             rtab.append(np.concatenate([head, table]))
@@ -111,8 +116,8 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
                 n_rec += (frames + 1) * 4 * job.body.n_vertices
             chunks.append(
                 [
-                    bodies[key][0],
-                    bodies[key][1],
+                    bodies[key],
+                    body_reals[rkey],
                     worlds[wkey][0],
                     ns,
                     n_coef + c * g.shape[1],
@@ -177,6 +182,8 @@ def state_to_lanes(
     out[:batch, c0 : c0 + nv] = state.contact
     out[:batch, c0 + max_v] = state.com0
     out[:batch, c0 + max_v + 1 : c0 + max_v + 1 + nd] = state.theta
+    o0 = c0 + max_v + 1 + max_dof
+    out[:batch, o0 : o0 + nd] = state.omega
     return out.reshape(n_chunks, vw, -1).transpose(0, 2, 1).copy()
 
 
@@ -186,6 +193,7 @@ def lanes_to_state(
     """The inverse of `state_to_lanes` for the first `batch` lanes."""
     flat = lanes.transpose(0, 2, 1).reshape(-1, lanes.shape[1])[:batch]
     c0 = 12 + 3 * max_v
+    o0 = c0 + max_v + 1 + (lanes.shape[1] - (c0 + max_v + 1)) // 2
     return State(
         frame=frame,
         p=flat[:, 0:3].copy(),
@@ -194,4 +202,5 @@ def lanes_to_state(
         contact=flat[:, c0 : c0 + nv] > 0,
         com0=flat[:, c0 + max_v].copy(),
         theta=flat[:, c0 + max_v + 1 : c0 + max_v + 1 + nd].copy(),
+        omega=flat[:, o0 : o0 + nd].copy(),
     )

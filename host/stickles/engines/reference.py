@@ -11,10 +11,10 @@ import numpy as np
 from ..numerics import constants, dtype_of, select_max, select_min
 from ..tables import (
     BodyTables,
+    actuate,
+    actuator,
     body_tables,
-    follow,
     gene_coefficients,
-    joint_step,
     sine_table,
 )
 from .base import Evaluation, Job, State
@@ -60,7 +60,7 @@ class _Rollout:
         self.B = np.moveaxis(B, 0, -1)
         self.batch = job.batch
         self.ns = job.ns
-        self.lim = joint_step(job.world, precision)
+        self.act = actuator(job.body, job.world, precision)
         self.pairs = np.array(
             [
                 (i, j)
@@ -137,11 +137,12 @@ class _Rollout:
             R[i, i] = dt(1)
         p = np.zeros((3, self.batch), dtype=dt)
         theta = self.targets(0)
+        omega = np.zeros_like(theta)
         r = self.pose(theta, R)
         p[2] = self.snap(r)
         C = self.contacts(p[2], r)
         w = p[:, None] + r
-        return self._pack(0, p, R, w, C, self.com_x(w[0]), theta)
+        return self._pack(0, p, R, w, C, self.com_x(w[0]), theta, omega)
 
     def topple(self, p, R, r, C):
         """Section 4: returns the new (p.xy, R, r) and the falling mask."""
@@ -207,8 +208,8 @@ class _Rollout:
 
     def step(self, state: State, n: int) -> State:
         dt = self.dt
-        p, R, w, C, theta = self._unpack(state)
-        theta = follow(theta, self.targets(n), self.lim)
+        p, R, w, C, theta, omega = self._unpack(state)
+        theta, omega = actuate(theta, omega, self.targets(n), self.act, 0)
         r = self.pose(theta, R)
         cnt = np.zeros(self.batch, dtype=dt)
         sx = np.zeros(self.batch, dtype=dt)
@@ -228,7 +229,7 @@ class _Rollout:
             p[:2], R, r, _ = self.topple(p, R, r, C)
             p[2] = self.snap(r)
             C = self.contacts(p[2], r)
-        return self._pack(n, p, R, p[:, None] + r, C, state.com0, theta)
+        return self._pack(n, p, R, p[:, None] + r, C, state.com0, theta, omega)
 
     def com_x(self, wx: np.ndarray) -> np.ndarray:
         """World centre of mass x (batch,) from vertex x (nv, batch)."""
@@ -242,7 +243,7 @@ class _Rollout:
         X = self.com_x(np.moveaxis(state.w[:, :, 0], 0, -1))
         return (X - state.com0).astype(np.float64)
 
-    def _pack(self, n, p, R, w, C, com0, theta) -> State:
+    def _pack(self, n, p, R, w, C, com0, theta, omega) -> State:
         return State(
             n,
             p.T.copy(),
@@ -251,6 +252,7 @@ class _Rollout:
             C.T.copy(),
             com0.copy(),
             theta.T.copy(),
+            omega.T.copy(),
         )
 
     def _unpack(self, s: State):
@@ -260,6 +262,7 @@ class _Rollout:
             s.w.transpose(2, 1, 0).copy(),
             s.contact.T.copy(),
             s.theta.T.astype(self.dt),
+            s.omega.T.astype(self.dt),
         )
 
 
