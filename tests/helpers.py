@@ -103,6 +103,7 @@ def tilted_state(job: Job, precision: str, R: np.ndarray, pxy=(0.0, 0.0)) -> Sta
         contact=np.zeros((b, nv), dtype=bool),
         com0=np.zeros(b, dtype=dt),
         theta=joint_targets(job.genomes, job.body, job.world, precision)[:, 0],
+        omega=np.zeros((b, job.body.n_dof), dtype=dt),
     )
 
 

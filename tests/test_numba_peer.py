@@ -10,7 +10,7 @@ import pytest
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
-from stickles.verify import random_genomes
+from stickles.verify import SHIPPED_WORLDS, random_genomes
 from stickles.world import load_world
 
 if importlib.util.find_spec("numba") is None:
@@ -28,10 +28,7 @@ def peer():
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
-@pytest.mark.parametrize(
-    "world",
-    ["rotating", "torso-locked", "rotating-unlimited", "torso-locked-unlimited"],
-)
+@pytest.mark.parametrize("world", SHIPPED_WORLDS)
 @pytest.mark.parametrize("body", ["stickle", "asym-leg"])
 def test_bit_identical_to_reference(peer, precision, world, body):
     b = load_body(body)

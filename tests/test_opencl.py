@@ -13,7 +13,7 @@ from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
-from stickles.verify import random_genomes
+from stickles.verify import SHIPPED_WORLDS, random_genomes
 from stickles.world import load_world
 
 cl = pytest.importorskip("pyopencl")
@@ -125,10 +125,7 @@ def _assert_identical(ref, ker):
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
-@pytest.mark.parametrize(
-    "world",
-    ["rotating", "torso-locked", "rotating-unlimited", "torso-locked-unlimited"],
-)
+@pytest.mark.parametrize("world", SHIPPED_WORLDS)
 @pytest.mark.parametrize("body", SHIPPED)
 def test_shipped_bodies_bit_identical(precision, world, body):
     job = _job(load_body(body), world, ns=3)

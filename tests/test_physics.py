@@ -33,6 +33,7 @@ from stickles.world import load_world
 
 BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
 WORLDS = ("rotating", "torso-locked", "rotating-unlimited", "torso-locked-unlimited")
+WORLDS += ("torso-locked-torque", "rotating-human")  # the second order, per group
 
 # Each example simulates 60..120 frames of a batch of 1..3 stickles.
 INVARIANTS = settings(max_examples=8, deadline=None)

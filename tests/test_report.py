@@ -107,8 +107,12 @@ def test_gait_of_a_hand_made_trajectory():
 def test_progress_statistics_of_a_run():
     s = progress_stats(np.array([1.0, 3.0, 2.0, 5.0, 4.0]))
     assert s == {"gen0_best": 1.0, "last_best": 4.0, "best_so_far": 5.0,
-                 "half_gen": 1.0}  # best so far 1, 3, 3, 5, 5: 3 >= 2.5
+                 "half_gen": 1.0,  # best so far 1, 3, 3, 5, 5: 3 >= 2.5
+                 "early_gain": 1.0}  # (5 - 1) / 4: a run shorter than 10
     assert np.isnan(progress_stats(np.array([-2.0, -1.0]))["half_gen"])
+    assert np.isnan(progress_stats(np.array([2.0]))["early_gain"])
+    long = progress_stats(np.array([1.0, 0.0] + [2.0] * 9 + [6.0, 9.0]))
+    assert long["early_gain"] == pytest.approx(0.1)  # generation 10 reads 2
 
 
 def test_band_is_the_t_interval_of_each_generation():

@@ -17,7 +17,7 @@ from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.evolve import resume
 from stickles.store import open_store
-from stickles.tables import follow, joint_angles, joint_step, joint_targets
+from stickles.tables import actuator, follow, joint_angles, joint_targets
 from stickles.world import load_world
 
 DATA = Path(__file__).parent / "data" / "pre-speed-limit"
@@ -88,7 +88,7 @@ def test_unlimited_joints_are_exactly_the_controller(precision):
     bit for bit: the literal physics of every run stored before the limit."""
     body = load_body("stickle")
     world = limited("rotating", 0.0, frames=120)
-    assert np.isinf(joint_step(world, precision))
+    assert np.isinf(actuator(body, world, precision).lim).all()
     g = random_genomes(np.random.default_rng(2), 8, body.n_dof, 3, 3.0)
     targets = joint_targets(g, body, world, precision)
     assert np.array_equal(joint_angles(g, body, world, precision), targets)

@@ -15,7 +15,8 @@ from stickles.errors import StickleError
 from stickles.verify import random_genomes
 from stickles.world import load_world
 
-WORLDS = ["rotating", "torso-locked", "rotating-unlimited"]
+WORLDS = ["rotating", "torso-locked", "rotating-unlimited", "torso-locked-torque"]
+WORLDS += ["rotating-human"]
 
 
 def _job(body: str, world: str, batch: int, frames: int) -> Job:

@@ -233,14 +233,15 @@ class _Physics:
         lim = a.lim
         d = tgt - theta
         if not a.second_order:
-            first = jnp.where(d > lim, theta + lim, jnp.where(d < -lim, theta - lim, tgt))
-            return first, omega
+            down = jnp.where(d < -lim, theta - lim, tgt)
+            return jnp.where(d > lim, theta + lim, down), omega
         m = jnp.where(d < c(0), -d, d)
         sb = jnp.sqrt(a.acc2 * m)
         v = _min(sb, lim)
         u = jnp.where(d > v, v, jnp.where(d < -v, -v, d))
         e = u - omega
-        w1 = jnp.where(e > a.acc, omega + a.acc, jnp.where(e < -a.acc, omega - a.acc, u))
+        slower = jnp.where(e < -a.acc, omega - a.acc, u)
+        w1 = jnp.where(e > a.acc, omega + a.acc, slower)
         t1 = theta + w1
         above, below = t1 > a.hi, t1 < a.lo
         return (

@@ -198,6 +198,10 @@ SHIPPED_WORLDS = (
     "torso-locked",
     "rotating-unlimited",
     "torso-locked-unlimited",
+    "rotating-torque",
+    "torso-locked-torque",
+    "rotating-human",
+    "torso-locked-human",
 )
 DEFAULT_NS = (2, 3, 15)
 BAR = 1.0  # the documented bar: every stickle bit-identical on the device

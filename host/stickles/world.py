@@ -10,7 +10,6 @@ from .ranges import WORLD, problems
 from .resources import resolve_named
 from .tomlio import build, read_toml, to_table
 
-
 # Peak sagittal angular velocities of human walking, rounded (rad/s; sources
 # in docs/results.md): the per-joint limits of joint_speeds = "human".
 HUMAN_JOINT_SPEEDS = {"hip": 4.0, "knee": 7.0, "shoulder": 2.5, "elbow": 3.5}

@@ -9,6 +9,10 @@ From the stored best score of every generation:
     best_so_far   the best of all generations
     half_gen      the first generation at which the best so far reached half
                   its final value (NaN when that value is not positive)
+    early_gain    the best so far gained per generation over the first
+                  EARLY generations: (best so far at generation EARLY -
+                  generation 0's best) / EARLY, m per generation (over all of
+                  them in a shorter run; NaN in a run of one generation)
 
 From the final generation's best genome, re-simulated with recording on (the
 run's own engine, precision, body and world; one engine call per group of
@@ -31,9 +35,10 @@ from ..engines import Job, get_engine
 from ..store import Store
 from .gait import GAIT_STATS, gait_of
 
-PROGRESS_STATS = ("gen0_best", "last_best", "best_so_far", "half_gen")
+PROGRESS_STATS = ("gen0_best", "last_best", "best_so_far", "half_gen", "early_gain")
 RUN_STATS = PROGRESS_STATS + GAIT_STATS
 CHUNK = 256  # genomes per engine call
+EARLY = 10  # generations of early_gain (Figure 7's first ten)
 
 def progress_stats(best: np.ndarray) -> dict[str, float]:
     """PROGRESS_STATS of one run from its best score by generation (G,)."""
@@ -41,11 +46,14 @@ def progress_stats(best: np.ndarray) -> dict[str, float]:
     so_far = np.maximum.accumulate(b)
     final = so_far[-1]
     half = float(np.argmax(so_far >= 0.5 * final)) if final > 0 else float("nan")
+    early = min(EARLY, len(b) - 1)
+    gain = (so_far[early] - b[0]) / early if early > 0 else float("nan")
     return {
         "gen0_best": float(b[0]),
         "last_best": float(b[-1]),
         "best_so_far": float(final),
         "half_gen": half,
+        "early_gain": float(gain),
     }
 
 
