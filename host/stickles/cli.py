@@ -350,7 +350,7 @@ def verify(
     ] = None,
     world: Annotated[
         list[str] | None,
-        typer.Option(help="World name or file (repeat; default: both shipped worlds)."),
+        typer.Option(help="World name or file (repeat; default: every shipped world)."),
     ] = None,
     ns: Annotated[
         list[int] | None, typer.Option(help="NS values (repeat; default: 2, 3, 15).")

@@ -97,8 +97,8 @@ def world_table(world: World) -> dict:
 
 
 def load_world(name_or_path: str | Path) -> World:
-    """A shipped world by name (`rotating`, `torso-locked`, `rotating-unlimited`,
-    `torso-locked-unlimited`) or a TOML file."""
+    """A shipped world by name (`rotating`, `torso-locked`, and each with
+    `-unlimited`, `-torque` or `-human`) or a TOML file."""
     path = resolve_named("worlds", name_or_path)
     table = read_toml(path)
     table.setdefault("name", path.stem)
