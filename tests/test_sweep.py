@@ -9,17 +9,18 @@ import threading
 import time
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from helpers import quiet
 
 from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import write_plot
+from stickles.stats import holm, mean_interval
 from stickles.store import open_store
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.sweep.stats import holm, mean_interval
 
 WORLD = """fps = 60
 duration = 0.25
@@ -347,6 +348,12 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
         capsys, "sweep", "report", str(local_db), "--out", str(report)
     )
     assert code in (0, None) and "8 of 8 runs done" in out and "95%" in out
+    with open_store(local_db) as s:  # each run records what ran it
+        [prov] = {json.dumps(s.provenance(r.run_id)) for r in s.runs()}
+    [(start, info)] = json.loads(prov)
+    assert start == 0 and info["engine"] == "opencl" and info["build_options"]
+    assert f"provenance of 8 runs:\n  software: stickles {info['stickles']}" in out
+    assert f"  device: {info['device']} (" in out
     for png in ("figure7-best.png", "figure7-best-so-far.png", "summary.png"):
         assert (report / png).read_bytes().startswith(b"\x89PNG")
     with open(report / "cells.csv") as f:
@@ -363,12 +370,18 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
     with open(report / "generations.csv") as f:
         gens = list(csv.DictReader(f))
     assert len(gens) == 8 * 3 and {g["gen"] for g in gens} == {"0", "1", "2"}
-    try:
-        import pyarrow  # noqa: F401
-
-        assert (report / "cells.parquet").is_file()
-    except ImportError:
-        assert "pyarrow is not installed: wrote CSV only" in out
+    for stem in ("cells", "runs", "generations"):  # the Parquet twin of each CSV
+        table = pq.read_table(report / f"{stem}.parquet").to_pylist()
+        with open(report / f"{stem}.csv") as f:
+            rows = list(csv.DictReader(f))
+        assert len(table) == len(rows) > 0 and list(table[0]) == list(rows[0])
+        for got, row in zip(table, rows, strict=True):
+            for key, value in got.items():
+                if isinstance(value, float):
+                    assert float(row[key]) == value or (
+                        np.isnan(value) and np.isnan(float(row[key]))), (stem, key)
+                else:
+                    assert str(value) == row[key], (stem, key)
 
     with open_store(local_db) as s:
         run = s.runs()[0]

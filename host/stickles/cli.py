@@ -9,19 +9,29 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 
 try:  # typer >= 0.22 carries its own copy of click
     from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 except ImportError:
-    from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+    from click.exceptions import (  # type: ignore[assignment]
+        ClickException,
+        NoArgsIsHelpError,
+        UsageError,
+    )
 from rich.text import Text
 
-from .budget import check_frames
+from ._version import __version__
 from .config import load_experiment
 from .errors import StickleError
+from .limits import check_frames, check_results
 from .outputs import FIGURE, REPORT, check_file
+from .provenance import package_version
+from .ranges import CONTROLLER
+from .report.cli import report as sweep_report_command
+from .report.cli import status as sweep_status_command
 from .sweep.cli import sweep_app, worker
 
 app = typer.Typer(
@@ -29,6 +39,53 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Evolve crawling stick figures in Stickleworld.",
 )
+sweep_app.command("status")(sweep_status_command)
+sweep_app.command("report")(sweep_report_command)
+
+
+def version_text() -> str:
+    """What `stickles --version` prints: the package's version, numpy's and
+    pyopencl's, and each OpenCL platform's (or why there is none)."""
+    from .engines.opencl import list_platforms
+
+    pyopencl = package_version("pyopencl")
+    lines = [
+        f"stickles {__version__}",
+        f"numpy {np.__version__}",
+        f"pyopencl {pyopencl or 'not installed'}",
+    ]
+    try:
+        platforms = list_platforms()
+    except StickleError as e:  # pyopencl installed but not importable
+        platforms, why = [], str(e)
+    else:
+        why = "none found (the numpy engine needs none: --engine numpy)"
+    lines += [f"OpenCL platform: {p}" for p in platforms] or [f"OpenCL platform: {why}"]
+    return "\n".join(lines)
+
+
+def _version(value: bool) -> None:
+    if value:
+        _console().print(version_text(), soft_wrap=True, markup=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_version,
+            is_eager=True,
+            help="Print the version, numpy's, pyopencl's and the OpenCL "
+            "platforms', and exit.",
+        ),
+    ] = False,
+) -> None:
+    """Evolve crawling stick figures in Stickleworld."""
+
+
 app.add_typer(sweep_app, name="sweep")
 app.command()(worker)
 
@@ -85,6 +142,13 @@ def evolve(
             "default: PYOPENCL_CTX, else PoCL's CPU device)."
         ),
     ] = None,
+    rebuild_state: Annotated[
+        bool,
+        typer.Option(
+            help="With --resume: rebuild an older CMA-ES checkpoint (a pickle, "
+            "never loaded) from the run's stored scores."
+        ),
+    ] = False,
 ) -> None:
     """Run the paper's GA (or another strategy) and store every generation in a
     run folder."""
@@ -110,10 +174,14 @@ def evolve(
                     "--resume continues a run with its stored configuration: "
                     "give no other option"
                 )
-            driver.resume(resume, console, device=device, run_id=run_id)
+            driver.resume(
+                resume, console, device=device, run_id=run_id, rebuild=rebuild_state
+            )
         else:
-            if run_id is not None:
-                raise StickleError("--run-id names the run that --resume continues")
+            if run_id is not None or rebuild_state:
+                raise StickleError(
+                    "--run-id and --rebuild-state go with --resume only"
+                )
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
             try:
@@ -243,8 +311,9 @@ def plot(
     by what differs in their configurations; runs that differ only by seed are
     drawn as their mean with the spread shaded. A sweep's file alone is
     faceted as in `stickles sweep report`."""
-    from .figures.runs import plot_runs
+    from .report.plot import plot_runs
 
+    check_results(runs, "plot")
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
     lines = list(dict.fromkeys(labels))
     console = _console()
@@ -268,9 +337,10 @@ def compare_strategies(
     """Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
     between the axis's values, and the gait of each value's best run, as
     Markdown."""
-    from .strategies.comparison import best_runs, compare, markdown, replay_best
+    from .report.compare import best_runs, compare, markdown, replay_best
 
     console = _console()
+    check_results([db], f"compare-strategies {db}")
     comparison = compare(db, axis, sweep)
     best = best_runs(db, comparison)
     console.print(markdown(comparison, best), soft_wrap=True, markup=False)
@@ -322,6 +392,9 @@ def bench(
     if frames < 1 or repeat < 1 or ns < 1:
         raise StickleError("--frames, --repeat and --ns must be at least 1")
     check_frames(frames, "--frames")
+    too_many = CONTROLLER["ns"].problem(ns)
+    if too_many is not None:
+        raise StickleError(f"--ns {too_many}")
     for option, path, kinds in (("--json", json, REPORT), ("--plot", plot, FIGURE),
                                 ("--scaling", scaling, REPORT)):
         if path is not None:
@@ -389,14 +462,11 @@ def verify(
 @app.command()
 def devices() -> None:
     """List the OpenCL devices (give one to --device as 'P:D')."""
-    from .engines.opencl import list_devices
+    from .engines.opencl import NO_PLATFORM, list_devices
 
     found = list_devices()
     if not found:
-        raise StickleError(
-            "no OpenCL platform found: pip install "
-            "pocl-binary-distribution, or use --engine numpy"
-        )
+        raise StickleError(NO_PLATFORM)
     console = _console()
     for spec, name in found:
         console.print(f"{spec}  {name}", soft_wrap=True)
@@ -417,6 +487,10 @@ def main(argv: list[str] | None = None) -> None:
         code = app(args=argv, prog_name="stickles", standalone_mode=False)
     except StickleError as e:
         error_line(str(e))
+        sys.exit(2)
+    except OSError as e:  # a write the command did not expect to fail
+        where = f"{e.filename}: " if e.filename else ""
+        error_line(f"{where}{e.strerror or e}")
         sys.exit(2)
     except NoArgsIsHelpError as e:
         e.show()

@@ -21,8 +21,9 @@ from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
 from .ranges import problems
 from .resources import resolve_named
+from .store import json_object
 from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
-from .strategies.options import CMAES, OpenAIES
+from .strategies.options import CMAES, GA, OpenAIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world, world_table
 
@@ -37,40 +38,6 @@ class Controller:
 
     def check(self) -> list[tuple[str, str]]:
         return problems(self, ranges.CONTROLLER)
-
-
-@dataclass(frozen=True)
-class GA:
-    """The paper's genetic algorithm: breed the best, mutate every child."""
-
-    initial_population: int = 64  # paper: "64 initial beings"
-    top_k: int = 4  # paper: "The top four scorers are selected"
-    mutation: float = 0.15  # paper: "mutation rate .15"
-    diversity: float = 0.15  # paper: "initial diversity .15"
-    elite: int = 0  # paper: none; the best `elite` parents survive unmutated
-
-    def check(self) -> list[tuple[str, str]]:
-        out = problems(self, ranges.GA)
-        if out:
-            return out
-        if self.top_k > self.initial_population:
-            out.append(
-                (
-                    "top_k",
-                    f"must be <= initial_population "
-                    f"({self.initial_population}), got {self.top_k}",
-                )
-            )
-        if self.elite < 0:
-            out.append(("elite", f"must be >= 0, got {self.elite}"))
-        elif self.elite > self.top_k:
-            out.append(("elite", f"must be <= top_k ({self.top_k}), got {self.elite}"))
-        return out
-
-    @property
-    def children(self) -> int:
-        """Population size after generation 0: 2 * top_k**2 children + elite."""
-        return 2 * self.top_k * self.top_k + self.elite
 
 
 @dataclass(frozen=True)
@@ -170,7 +137,7 @@ class Setup:
         cache: a dict shared by many calls, so that equal bodies and worlds
         are parsed once and are one object.
         """
-        data = json.loads(text)
+        data = loads_config(text, where)
         exp = build(Experiment, data["experiment"], where)
         cache = {} if cache is None else cache
         key = ("body", json.dumps(data["body"], sort_keys=True))
@@ -180,6 +147,21 @@ class Setup:
         if wkey not in cache:
             cache[wkey] = build(World, data["world"], f"{where}: world")
         return cls(exp, cache[key], cache[wkey], data["body"])
+
+
+def loads_config(text: str, where: str = "stored config") -> dict[str, Any]:
+    """A stored configuration's JSON text (`Setup.to_json`) as a dict with
+    its "experiment", "body" and "world" objects; damaged text is one
+    StickleError naming `where`."""
+    data = json_object(text, f"{where}: its configuration")
+    if not all(
+        isinstance(data.get(k), dict) for k in ("experiment", "body", "world")
+    ):
+        raise StickleError(
+            f"{where}: its configuration is not an object holding 'experiment', "
+            "'body' and 'world' objects"
+        )
+    return data
 
 
 def _load_body(name: str) -> tuple[Body, dict[str, Any]]:
@@ -221,7 +203,7 @@ def resolve(
 def _known_keys(cls: type, prefix: str = "") -> list[str]:
     keys = []
     for f in dataclasses.fields(cls):
-        if dataclasses.is_dataclass(f.type):
+        if isinstance(f.type, type) and dataclasses.is_dataclass(f.type):
             keys.extend(_known_keys(f.type, f"{prefix}{f.name}."))
         else:
             keys.append(prefix + f.name)

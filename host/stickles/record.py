@@ -5,15 +5,16 @@ The format is documented in docs/record-format.md.
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .body import Body
-from .budget import Work, check_work
 from .config import Setup
 from .engines import Job, get_engine
 from .errors import StickleError
-from .outputs import TRAJECTORY, check_file, make_parents
+from .limits import Work, check_work
+from .outputs import TRAJECTORY, atomic, check_file, make_parents
 from .store import open_store
 from .tables import joint_angles
 from .world import World, world_table
@@ -119,7 +120,9 @@ def record_run(
     body = setup.body
     work = Work(1, setup.world.frames, genome.shape[1], body.n_dof, body.n_vertices, 1)
     check_work(work, f"record of run {info.run_id}")
-    data = trajectory(genome, setup.body, setup.world, info.engine, info.precision)
+    data: dict[str, Any] = trajectory(
+        genome, setup.body, setup.world, info.engine, info.precision
+    )
     data.update(body_arrays(setup.body))
     data.update(
         {
@@ -143,5 +146,6 @@ def record_run(
         }
     )
     make_parents(out)
-    np.savez_compressed(out, **data)
+    with atomic(out) as tmp:
+        np.savez_compressed(tmp, **data)
     return data

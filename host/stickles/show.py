@@ -7,6 +7,8 @@ from rich.console import Console
 from rich.table import Table
 
 from .config import Setup
+from .errors import StickleError
+from .provenance import lines as provenance_lines
 from .store import RunInfo, Store, open_store
 from .terminal import Column, fitted_table, short_ids
 
@@ -21,7 +23,11 @@ def short_name(info: RunInfo) -> str:
     return re.sub(r"[\w-]+\.(?=[\w-]+=)", "", cell)
 
 
-def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
+def _runs_table(
+    store: Store, runs: list[RunInfo], width: int, damaged: list[str]
+) -> Table:
+    """The runs as a table; a damaged run's row says so, and its error goes
+    to `damaged`."""
     short = short_ids([r.run_id for r in runs])
     sweeps = short_ids({r.sweep_id for r in runs if r.sweep_id})
     columns = (
@@ -35,13 +41,18 @@ def _runs_table(store: Store, runs: list[RunInfo], width: int) -> Table:
     )
     rows = []
     for r in runs:
-        gens = store.generations(r.run_id)
+        try:
+            gens = store.generations(r.run_id)
+            status = r.status
+        except StickleError as e:
+            damaged.append(str(e))
+            gens, status = [], "damaged"
         best = max((g.best for g in gens), default=None)
         rows.append((
             short[r.run_id],
-            sweeps.get(r.sweep_id, ""),
+            sweeps.get(r.sweep_id or "", ""),
             short_name(r),
-            r.status,
+            status,
             str(r.seed),
             str(len(gens)),
             "" if best is None else f"{best:.3f}",
@@ -104,6 +115,21 @@ def _strategy(exp) -> str:
     )
 
 
+def _provenance(store: Store, info: RunInfo, n: int) -> list[str]:
+    """What produced the run, session by session (generations FROM-TO: ...
+    where it was resumed), or that its file predates provenance."""
+    sessions = store.provenance(info.run_id)
+    if not sessions:
+        return ["provenance: not recorded (stored by a stickles that did not)"]
+    out = []
+    for i, (start, prov) in enumerate(sessions):
+        if len(sessions) > 1:
+            end = sessions[i + 1][0] - 1 if i + 1 < len(sessions) else n - 1
+            out.append(f"generations {start}-{end}:")
+        out += provenance_lines(prov)
+    return out
+
+
 def show_run(
     path: str | Path, run_id: str | None = None, console: Console | None = None
 ) -> None:
@@ -113,7 +139,11 @@ def show_run(
     with open_store(path) as store:
         runs = store.runs()
         if run_id is None and len(runs) != 1:
-            console.print(_runs_table(store, runs, console.width))
+            damaged: list[str] = []
+            console.print(_runs_table(store, runs, console.width, damaged))
+            if damaged:
+                more = f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else ""
+                raise StickleError(damaged[0] + more)
             return
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
@@ -138,6 +168,8 @@ def show_run(
             f"updated {info.updated}",
             soft_wrap=True,
         )
+        for line in _provenance(store, info, n):
+            console.print(line, soft_wrap=True, markup=False)
         if n:
             console.print(_generations_table(store, info, console.width))
             gen, index, best, _ = store.best(info.run_id)

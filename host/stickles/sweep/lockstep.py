@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 from ..config import Setup
 from ..engines import get_engine
+from ..engines.base import TimedEngine
+from ..provenance import collect
 from ..strategies.budget import steady_population
 from .flock import Flock, RunResult, SoloFlock, flock_key
 from .packing import ShardEngine
@@ -86,6 +88,7 @@ class ShardResult:
     worker: str  # the Dask worker's address, or "local"
     timings: Timings
     launches: int  # engine calls, one a generation
+    provenance: dict  # what ran it (stickles.provenance.collect)
 
 
 def _flocks(spec: ShardSpec) -> list[Flock]:
@@ -127,8 +130,9 @@ def run_shard(
         t1 = time.perf_counter()
         fitness = shard_engine.evaluate(active)
         seconds = time.perf_counter() - t1
-        in_kernel = getattr(engine, "last_kernel_seconds", seconds)
-        built = getattr(engine, "last_build_seconds", 0.0)
+        in_kernel, built = seconds, 0.0
+        if isinstance(engine, TimedEngine):
+            in_kernel, built = engine.last_kernel_seconds, engine.last_build_seconds
         kernel, build = kernel + in_kernel, build + built
         transfer += seconds - in_kernel - built
         launches += 1
@@ -144,7 +148,14 @@ def run_shard(
     timings = Timings(time.perf_counter() - t0, kernel, build, transfer, ga, genes)
     device = getattr(engine, "device_name", spec.engine)
     return ShardResult(
-        spec.shard_id, results, socket.gethostname(), device, "local", timings, launches
+        spec.shard_id,
+        results,
+        socket.gethostname(),
+        device,
+        "local",
+        timings,
+        launches,
+        collect(engine),
     )
 
 

@@ -31,10 +31,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..budget import check_frames, check_runs
 from ..config import Experiment, Setup, resolve, with_overrides
 from ..engines import default_precision
 from ..errors import StickleError
+from ..labels import cell_label
+from ..limits import check_frames, check_runs
 from ..resources import resolve_named
 from ..tomlio import build, dotted_items, read_toml, to_table
 from ..world import World
@@ -60,9 +61,13 @@ class SweepSpec:
 
     @classmethod
     def from_json(cls, text: str) -> "SweepSpec":
-        d = json.loads(text)
-        axes = tuple((key, tuple(values)) for key, values in d.pop("axes"))
-        return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
+        """The inverse of `to_json`; damaged text is one StickleError."""
+        try:
+            d = json.loads(text)
+            axes = tuple((str(key), tuple(values)) for key, values in d.pop("axes"))
+            return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
+        except (ValueError, KeyError, TypeError, AttributeError, RecursionError):
+            raise StickleError("its stored sweep specification is damaged") from None
 
     @functools.cached_property
     def sweep_id(self) -> str:
@@ -103,11 +108,6 @@ class Sweep:
     @property
     def sweep_id(self) -> str:
         return self.spec.sweep_id
-
-
-def cell_label(cell: dict[str, Any]) -> str:
-    """`controller.ns=2,world=rotating` (`base` for the empty grid)."""
-    return ",".join(f"{k}={v}" for k, v in cell.items()) or "base"
 
 
 WORLD_PREFIX = "world."
@@ -202,20 +202,36 @@ def _raw_axes(table: Any, where: str) -> list[tuple[str, list[Any]]]:
     return out
 
 
+def _as_number(value: Any) -> Any:
+    """A value with every number a float (4 and 4.0 compare equal), lists and
+    tables through; booleans and text as they are."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int | float):
+        return float(value)
+    if isinstance(value, list):
+        return [_as_number(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _as_number(v) for k, v in value.items()}
+    return value
+
+
 def _axes(
     raw: list[tuple[str, list[Any]]], base: Experiment, where: str, loaded: dict
 ) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     """Every value of every axis checked once against the base experiment."""
     out = []
     for key, values in raw:
-        seen = set()
+        seen: dict[str, Any] = {}
         for value in values:
-            text = json.dumps(value, sort_keys=True, default=str)
+            text = json.dumps(_as_number(value), sort_keys=True, default=str)
             if text in seen:
+                same = "" if seen[text] == value and type(seen[text]) is type(
+                    value) else f" ({seen[text]!r} and {value!r} are one value)"
                 raise StickleError(
-                    f"{where}: axis {key!r}: value {value!r} is listed twice"
+                    f"{where}: axis {key!r}: value {value!r} is listed twice{same}"
                 )
-            seen.add(text)
+            seen[text] = value
             at = f"{where}: axis {key!r} value {value!r}"
             if key.startswith(WORLD_PREFIX):
                 setup = resolve(base, at, loaded=loaded)
@@ -281,7 +297,7 @@ def expand(
     """The runs of a sweep, each cell validated and resolved (bodies and worlds
     loaded once per name, into `loaded` (see config.resolve), the engine's
     default precision filled in); the number of runs and each cell's frames
-    are checked against stickles.budget's caps first."""
+    are checked against stickles.limits's caps first."""
     check_runs(spec.n_runs, where)
     loaded = {} if loaded is None else loaded
     base = build(Experiment, spec.base, f"{where}: [base]")

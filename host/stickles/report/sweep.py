@@ -6,14 +6,12 @@ Two measures of a run's final score are kept apart everywhere: the last
 generation's best (`last_best`) and the best of all generations
 (`best_so_far`); the GA keeps no elite, so the first can be below the second.
 A cell's value is the mean over its finished seeds with a 95% Student t
-interval. The per-run statistics are stickles.sweep.runstats'.
+interval. The per-run statistics are stickles.report.runstats'.
 """
 
 import dataclasses
-import json
 import re
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,58 +19,33 @@ import numpy as np
 from rich.console import Console
 
 from ..errors import StickleError
-from ..figures.evaluations import sweep_figures
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
-from ..outputs import check_folder, make_parents
+from ..labels import cell_label
+from ..outputs import atomic, check_folder, make_parents
+from ..provenance import summary as provenance_summary
 from ..store import Store, open_store
+from ..sweep.store import (
+    DoneRun,
+    SweepRecord,
+    done_runs,
+    one_sweep,
+    pace_totals,
+    status_counts,
+    sweeps,
+)
+from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
-from .claims import load_claims
+from .claims.parse import load_claims
+from .claims.verdicts import claim_rows, evaluate_claims
 from .export import write_tables
 from .page import Section, write_page
 from .runstats import RunStats, run_stats
-from .spec import cell_label
-from .store import SweepRecord, one_sweep, sweeps
-from .verdicts import claim_rows, evaluate_claims
 from .views import claims_grid, claims_text, grid_table
 
 STATS = ("best", "mean", "median", "worst")
 # what a report writes in its folder
 REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
-
-
-@dataclass(frozen=True)
-class DoneRun:
-    """A finished run of a sweep: its cell, seed and (G, 4) statistics
-    (best, mean, median, worst of each generation)."""
-
-    run_id: str
-    cell: dict[str, Any]
-    seed: int
-    stats: np.ndarray
-
-
-def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
-    """The sweep's finished runs, in the order they were written."""
-    rows = store.db.execute(
-        "SELECT r.run_id, s.cell, r.seed FROM runs r JOIN sweep_runs s"
-        " ON r.run_id = s.run_id WHERE s.sweep_id = ? AND r.status = 'done'"
-        " ORDER BY s.rowid",
-        (sweep_id,),
-    ).fetchall()
-    gens: dict[str, list[tuple[float, ...]]] = {r[0]: [] for r in rows}
-    for run_id, *values in store.db.execute(
-        "SELECT g.run_id, g.best, g.mean, g.median, g.worst FROM generations g"
-        " JOIN sweep_runs s ON g.run_id = s.run_id WHERE s.sweep_id = ?"
-        " ORDER BY g.run_id, g.gen",
-        (sweep_id,),
-    ):
-        if run_id in gens:
-            gens[run_id].append(tuple(values))
-    return [
-        DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
-        for r, c, s in rows
-    ]
 
 
 def _duration(seconds: float) -> str:
@@ -94,13 +67,7 @@ def sweep_status(db: str | Path, console: Console) -> None:
         if not found:
             console.print(f"{store.path}: holds no sweep", soft_wrap=True)
         for sw in found:
-            counts = dict(
-                store.db.execute(
-                    "SELECT status, count(*) FROM runs WHERE sweep_id = ?"
-                    " GROUP BY status",
-                    (sw.sweep_id,),
-                ).fetchall()
-            )
+            counts = status_counts(store, sw.sweep_id)
             done, running = counts.get("done", 0), counts.get("running", 0)
             left = sw.spec.n_runs - done - running
             console.print(
@@ -109,13 +76,7 @@ def sweep_status(db: str | Path, console: Console) -> None:
                 f"({counts.get('interrupted', 0)} of them interrupted)",
                 soft_wrap=True,
             )
-            pace, workers, kernel, host, last = store.db.execute(
-                "SELECT avg(s.wall_seconds), count(DISTINCT s.worker),"
-                " total(r.kernel_seconds), total(r.host_seconds), max(s.finished)"
-                " FROM sweep_runs s JOIN runs r ON r.run_id = s.run_id"
-                " WHERE s.sweep_id = ?",
-                (sw.sweep_id,),
-            ).fetchone()
+            pace, workers, kernel, host, last = pace_totals(store, sw.sweep_id)
             if not done:
                 continue
             todo = left + running
@@ -196,10 +157,14 @@ def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
         ),
     ):
         path = folder / f"{stem}.png"
-        facet_figure(spec.axes, curves, measure, title).savefig(path)
+        with atomic(path) as tmp:
+            facet_figure(spec.axes, curves, measure, title).savefig(tmp)
         out.append((path, caption))
     path = folder / "summary.png"
-    summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(path)
+    with atomic(path) as tmp:
+        summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(
+            tmp
+        )
     out.append((path, "Final best per cell, both measures, with 95% t intervals."))
     return out
 
@@ -244,6 +209,12 @@ def restrict(
     return dataclasses.replace(record, spec=spec), runs
 
 
+def _first(store: Store, run_id: str) -> dict[str, Any] | None:
+    """What produced a sweep's run (its first session), None if unrecorded."""
+    sessions = store.provenance(run_id)
+    return sessions[0][1] if sessions else None
+
+
 def sweep_report(
     db: str | Path,
     out: str | Path | None = None,
@@ -258,7 +229,7 @@ def sweep_report(
     file), and write figures, cells/runs/generations(/claims).csv (and
     .parquet with pyarrow) and index.html into `out` (default: DB's folder /
     DB-NAME-report). Gait statistics are re-simulated where the file holds
-    none yet (see stickles.sweep.runstats). where: report only the sub-grid
+    none yet (see stickles.report.runstats). where: report only the sub-grid
     of `restrict`. The folder is checked before any work (stickles.outputs:
     files of the report's kinds in it are replaced, others only with
     `force`). Returns the files written."""
@@ -281,6 +252,7 @@ def sweep_report(
             )
 
         stats = run_stats(store, runs, device, note)
+        provenance = provenance_summary([_first(store, r.run_id) for r in runs])
         by_evaluations = sweep_figures(store, record, runs, folder, _slug)
     spec = record.spec
     cells = cell_summaries(spec, stats)
@@ -291,6 +263,8 @@ def sweep_report(
         "with a 95% t interval; metres travelled in +x."
     )
     console.print(lead, soft_wrap=True)
+    for line in provenance:
+        console.print(line, soft_wrap=True, markup=False)
     moved = [s for s in stats if s.resim_fitness != s.values["last_best"]]
     if moved:
         console.print(
@@ -347,6 +321,7 @@ def sweep_report(
         ),
         Section("Cells", grids=tuple(grids)),
         Section("Gait of each cell's final bests", gait.note, grids=(gait,)),
+        Section("Provenance", "\n".join(provenance)),
     ]
     page = write_page(
         folder / "index.html", f"Sweep {record.name}", lead, sections, data_files

@@ -20,13 +20,14 @@ numbers a lone `tell` draws, so the children are the same, bit for bit.
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .body import Body
-from .config import GA
-from .errors import StickleError
-from .rows import over_rows
+from ..body import Body
+from ..errors import StickleError
+from ..rows import over_rows
+from .options import GA
 
 LEFT_FROM_A = ("head", "left_arm", "left_leg")  # left-bred: the rest from B
 LEGS_FROM_B = ("left_leg", "right_leg")  # leg-bred: the rest from A
@@ -141,10 +142,27 @@ def checked_fitness(fitness: np.ndarray, n: int) -> np.ndarray:
     return f
 
 
-def generator(state: dict) -> np.random.Generator:
-    """A generator in a state that `rng.bit_generator.state` gave."""
-    bit_generator = getattr(np.random, state["bit_generator"])()
-    bit_generator.state = state
+BIT_GENERATORS = {
+    cls.__name__: cls
+    for cls in (np.random.PCG64, np.random.PCG64DXSM, np.random.MT19937,
+                np.random.Philox, np.random.SFC64)
+}
+
+
+def generator(state: Any) -> np.random.Generator:
+    """A generator in a state that `rng.bit_generator.state` gave (read from
+    a file: a known bit generator only, a damaged state a StickleError)."""
+    name = state.get("bit_generator") if isinstance(state, dict) else None
+    if name not in BIT_GENERATORS:
+        raise StickleError(
+            f"the generator state names bit generator {name!r}, not one of "
+            f"{', '.join(BIT_GENERATORS)}"
+        )
+    bit_generator: Any = BIT_GENERATORS[name]()
+    try:
+        bit_generator.state = state
+    except (TypeError, ValueError, KeyError, OverflowError) as e:
+        raise StickleError(f"the generator state is damaged ({e})") from None
     return np.random.Generator(bit_generator)
 
 

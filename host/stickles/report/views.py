@@ -8,9 +8,9 @@ from rich import box
 from rich.table import Table
 from rich.text import Text
 
-from ..figures.facets import short
-from .cells import Grid, Summary, fmt_interval
-from .verdicts import BlockResult, ClaimResult, Group
+from ..labels import block_label
+from .cells import Grid, fmt_interval
+from .claims.verdicts import BlockResult, ClaimResult, Group
 
 STYLE = {"reproduced": "green", "refuted": "red", "inconclusive": "yellow"}
 
@@ -22,11 +22,6 @@ def fmt_p(p: float) -> str:
     return "< 0.0001" if p < 1e-4 else f"{p:.2g}" if p < 0.01 else f"{p:.3f}"
 
 
-def block_label(block: dict) -> str:
-    """`NS=2, world=rotating` ('all' for the whole selection)."""
-    return ", ".join(f"{short(k)}={v}" for k, v in block.items()) or "all"
-
-
 def group_text(g: Group, binomial: bool) -> str:
     """`74.6 ± 13.7 (n=8)`; a binomial share as `0.86 [0.78, 0.92] of 128`."""
     if binomial:
@@ -35,7 +30,7 @@ def group_text(g: Group, binomial: bool) -> str:
         return f"{g.mean:.2f} [{g.low:.2f}, {g.high:.2f}] of {g.n}"
     if g.n == 0:
         return "no runs"
-    return f"{fmt_interval(Summary(g.n, g.mean, g.low, g.high, g.mean))} (n={g.n})"
+    return f"{fmt_interval(g)} (n={g.n})"
 
 
 def _decisive(r: ClaimResult) -> BlockResult | None:
