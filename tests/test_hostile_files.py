@@ -23,6 +23,7 @@ from stickles.errors import StickleError
 from stickles.evolve import evolve
 from stickles.report.claims.parse import load_claims
 from stickles.store import open_store
+from stickles.verify import DEFAULT_NS, SHIPPED_BODIES, SHIPPED_WORLDS
 
 HOST = Path(__file__).resolve().parent.parent / "host"
 SMALL = {"ga.initial_population": 8, "ga.top_k": 2, "cma_es.population": 8,
@@ -377,11 +378,17 @@ def test_a_deeply_nested_sweep_file_is_one_line(tmp_path, capsys):
 # -- every command that allocates is bounded -------------------------------
 
 
+# verify splits --n evenly over every shipped body, world and NS (rounded up)
+VERIFY_PER_CASE = -(-100_000_000 // (
+    len(SHIPPED_BODIES) * len(SHIPPED_WORLDS) * len(DEFAULT_NS)))
+
+
 @pytest.mark.parametrize("args, needle", [
     (["bench", "--batch", "1000000000", "--engines", "numpy"],
      "bench --batch 1000000000 --frames 900 --ns 3: needs about"),
     (["bench", "--ns", "1000000", "--engines", "numpy"], "--ns must be >= 1 and"),
-    (["verify", "--n", "100000000"], "verify --n 100000000: 1666667 stickles"),
+    (["verify", "--n", "100000000"],
+     f"verify --n 100000000: {VERIFY_PER_CASE} stickles"),
 ])
 def test_bench_and_verify_are_refused_before_allocating(capsys, args, needle):
     code, out, err = run_cli(capsys, *args)
