@@ -7,7 +7,9 @@ NS 2 ends higher and reaches half its best sooner than NS 15, NS 3 ends level
 with NS 15 but later, long limbs go further than the stickle and so do chopped
 ones, one long leg is level with two (but too spread over NS for the 25%
 equivalence margin to be shown), torso-locked knees always touch, torso-locked
-arms touch in half the runs, and rotating arms are used in exactly half.
+arms touch in half the runs, and rotating arms are used in exactly half; its
+early_gain column (drawn later, seed 17) has NS 2 gaining twice NS 15's
+0.5 m a generation and NS 3 level with NS 15.
 
 The expected verdicts are rebuilt here from the stored numbers with scipy.stats
 and the rules of docs/claims.md, independently of stickles.sweep.verdicts.
@@ -46,7 +48,7 @@ def stored_rows() -> list[dict]:
     for r in rows:
         r["controller.ns"] = int(r["controller.ns"])
         for k in ("gen0_best", "last_best", "half_gen", "contact.knees",
-                  "contact.arms"):
+                  "contact.arms", "early_gain"):
             r[k] = float(r[k])
     return rows
 
@@ -158,6 +160,8 @@ def test_the_paper_claims_on_a_stored_sweep_give_the_known_verdicts():
         "torso-locked-knee-crawl": "reproduced",
         "torso-locked-arms-off": "refuted",
         "rotating-arm-use": "inconclusive",
+        "ns2-learns-faster-absolute": "reproduced",
+        "ns3-learns-faster-absolute": "inconclusive",
     }
 
 
@@ -174,4 +178,4 @@ def test_a_sweep_without_long_legs_leaves_the_equivalence_out_of_the_family():
     assert gone.verdict == "not in this sweep"
     assert "body=long-legs (group b)" in gone.note
     family = sorted(results.values(), key=lambda r: r.p_for)
-    assert family[0].p_holm == pytest.approx(min(1.0, 10 * family[0].p_for))
+    assert family[0].p_holm == pytest.approx(min(1.0, 12 * family[0].p_for))
