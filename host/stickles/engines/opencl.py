@@ -231,8 +231,9 @@ class OpenCLEngine:
         return self.device.name.strip()
 
     def program(self, packed: Packed) -> _Program:
-        """The built kernel for this layout's bodies (built once per process);
-        last_build_seconds: the time this call spent building (0 when cached)."""
+        """The built kernel for this layout's bodies (built once per process,
+        warmed by `_warm`); last_build_seconds: the time this call spent
+        building and warming (0 when cached)."""
         cl = _cl()
         self.last_build_seconds = 0.0
         topology = packed.topology if self.specialise else None
@@ -261,11 +262,23 @@ class OpenCLEngine:
                     f"building {KERNEL_FILE} for {self.device_name} failed.\n"
                     f"options: {' '.join(opts)}\n{e}"
                 ) from None
+            self._warm(prg.stickleworld)
             self._programs[key] = _Program(
                 prg.stickleworld, opts, time.perf_counter() - t0
             )
             self.last_build_seconds = self._programs[key].build_seconds
         return self._programs[key]
+
+    def _warm(self, kernel) -> None:
+        """One launch of no chunks with the work-group size every launch uses,
+        so that a driver compiling per work-group size at the first enqueue
+        (PoCL) does it now, inside the build: the first generation then costs
+        what the others cost, and PoCL's cache keeps that binary as well."""
+        cl = _cl()
+        ls = self.local_size
+        scratch = self._buffer("warm", None, 16)
+        no_chunks = [np.int32(0)] * 4  # load, n0, n1, n_chunks
+        kernel(self.queue, (ls,), (ls,), *[scratch] * 7, *no_chunks).wait()
 
     def _buffer(self, name: str, array: np.ndarray | None, nbytes: int = 0):
         """A device buffer reused between launches, grown when too small."""
