@@ -13,13 +13,22 @@
   runs per hour, kernel and host shares.
 
 Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
-`numba` (float64), `numba-f32`, `numba-vec`, `numba-vec-f32`, `jax`, `jax-f32`.
-The peers live in bench/peers/ of a source checkout (numba and jax are bench
-extras); each result carries its ratio to numpy and to the fastest peer.
+`numba` (float64), `numba-f32`, `numba-vec`, `numba-vec-f32`, `jax`, `jax-f32`;
+`-fast` after an opencl or peer name is its full-speed build (fast math, FMAs;
+not bit-identical), and `all` is every one of them (`EVERY_ENGINE`) that this
+machine has. The peers live in bench/peers/ of a source checkout (numba and
+jax are bench extras); each result carries its ratio to numpy and to the
+fastest peer, exact or full-speed, and that peer's name.
 """
 
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES
-from .engines import frames_timed, make_bencher, paper_genomes, parse_engine
+from .engines import (
+    EVERY_ENGINE,
+    frames_timed,
+    make_bencher,
+    paper_genomes,
+    parse_engine,
+)
 from .flops import flop_model, hull_statistics, machine_limit
 from .machine import nominal_peak
 from .output import bench_table, limit_lines, main, scaling_main, scaling_tables
@@ -32,6 +41,7 @@ __all__ = [
     "BATCHES",
     "BUDGET",
     "ENGINES",
+    "EVERY_ENGINE",
     "MIN_FRAMES",
     "bench_table",
     "contact_cases",

@@ -23,11 +23,24 @@ PEER_MODULES = {  # the CPU peers in bench/peers/: (needs, module, engine class)
     "jax": ("jax", "jax_peer", "JaxEngine"),
 }
 PEERS = tuple(PEER_MODULES)
+FAST = "-fast"  # suffix of a name: the full-speed build (not bit-identical)
+FAST_PEERS = {  # each peer's full-speed build: (module, engine class)
+    "numba": ("fast_variant", "FastNumbaEngine"),
+    "numba-vec": ("fast_variant", "FastNumbaVecEngine"),
+    "jax": ("jax_fast_peer", "JaxFastEngine"),
+}
+# `--engines all`: every engine, exact and fast, in both precisions
+ALL = "all"
+EVERY_ENGINE = (
+    "opencl-f32", "opencl-f64", "opencl-f32-fast", "opencl-f64-fast",
+    "numpy", "numpy-f32",
+    *(f"{k}{p}{f}" for k in PEERS for f in ("", FAST) for p in ("", "-f32")),
+)  # fmt: skip
 
 
 def parse_engine(name: str) -> tuple[str, str]:
     """(kind, precision) of an engine name such as `opencl-f32`, `numba` or
-    `numba-vec-f32`."""
+    `numba-vec-f32` (without a `-fast` suffix)."""
     kind = next((k for k in KINDS if name == k or name.startswith(k + "-")), "")
     suffix = name[len(kind) + 1 :] if kind else ""
     default = "float32" if kind == "opencl" else "float64"
@@ -35,20 +48,31 @@ def parse_engine(name: str) -> tuple[str, str]:
     if not kind or precision is None:
         raise StickleError(
             f"unknown bench engine {name!r}: use opencl-f32, opencl-f64, numpy, "
-            "numpy-f32, numba, numba-f32, numba-vec, numba-vec-f32, jax or jax-f32"
+            "numpy-f32, numba, numba-f32, numba-vec, numba-vec-f32, jax or jax-f32 "
+            f"(add {FAST} to an opencl or peer name for its full-speed build), "
+            f"or {ALL}"
         )
     return kind, precision
 
 
-FAST = "-fast"  # suffix of an opencl engine name: contraction, native sqrt
+def engine_names(engines: Iterable[str]) -> tuple[list[str], bool]:
+    """The engine names to bench and whether `all` asked for them (then an
+    engine this machine lacks is skipped, with its reason, not an error)."""
+    names = [n.strip() for n in engines if n.strip()]
+    if ALL not in names:
+        return names, False
+    extra = [n for n in names if n != ALL and n not in EVERY_ENGINE]
+    return list(EVERY_ENGINE) + extra, True
 
 
 @functools.cache
-def peer_module(kind: str):
-    """The module of a CPU peer (bench/peers/<module>.py of a source checkout),
-    imported by its own name from bench/peers/ on sys.path, so that a peer
-    importing another (numba_vec_peer uses numba_peer) shares that module."""
-    needs, module_name, _ = PEER_MODULES[kind]
+def peer_module(kind: str, module_name: str | None = None):
+    """The module of a CPU peer (bench/peers/<module>.py of a source checkout;
+    default: the exact peer of `kind`), imported by its own name from
+    bench/peers/ on sys.path, so that a peer importing another (numba_vec_peer
+    uses numba_peer) shares that module."""
+    needs, exact, _ = PEER_MODULES[kind]
+    module_name = module_name or exact
     if importlib.util.find_spec(needs) is None:
         raise StickleError(
             f"{needs} is not importable: pip install '.[bench]' in a source checkout"
@@ -83,10 +107,12 @@ class Bencher:
     def run(self, job: Job) -> tuple[float, float | None, float | None, float]:
         """(wall, kernel, engine host, CPU) seconds of one evaluation; kernel
         and host (packing, transfers, launch) only for OpenCL; CPU: the
-        process's user + system time over all its threads."""
+        process's user + system time over all its threads, and of a worker
+        process the engine ran it in (its `last_worker_cpu_seconds`)."""
         c0, t0 = cpu_seconds(), time.perf_counter()
         self.engine.evaluate(job)
         wall, cpu = time.perf_counter() - t0, cpu_seconds() - c0
+        cpu += getattr(self.engine, "last_worker_cpu_seconds", 0.0)
         if self.kind != "opencl":
             return wall, None, None, cpu
         e = self.engine
@@ -101,10 +127,12 @@ def cpu_seconds() -> float:
 def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Bencher:
     """An engine by bench name, built (compiled) on a tiny job whose time is
     `build_seconds`. options: OpenCL `vw`, `local_size`, `device`."""
-    fast = name.endswith(FAST)  # the fast-math build: what exactness costs
+    fast = name.endswith(FAST)  # the full-speed build: what exactness costs
     kind, precision = parse_engine(name.removesuffix(FAST) if fast else name)
-    if fast and kind != "opencl":
-        raise StickleError(f"{name!r}: only the opencl engines have a {FAST} build")
+    if fast and kind == "numpy":
+        raise StickleError(
+            f"{name!r}: only the opencl engines and the peers have a {FAST} build"
+        )
     if kind == "opencl":
         from ..engines.opencl import OpenCLEngine
 
@@ -114,7 +142,8 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
 
         engine = ReferenceEngine(precision)
     else:
-        engine = getattr(peer_module(kind), PEER_MODULES[kind][2])(precision)
+        module, cls = FAST_PEERS[kind] if fast else (None, PEER_MODULES[kind][2])
+        engine = getattr(peer_module(kind, module), cls)(precision)
     bencher = Bencher(name, kind, precision, engine)
     tiny = Job(paper_genomes(2, body, ns, 0), body, world.with_frames(1))
     bencher.build_seconds = bencher.run(tiny)[0]

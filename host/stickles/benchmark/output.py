@@ -165,6 +165,8 @@ def main(
             f"{', '.join(slow)}: timed on fewer frames (column 'frames'); the "
             "cost is linear in frames"
         )
+    for name, why in report["missing"].items():
+        console.print(f"not on this machine: {name} ({why})", soft_wrap=True)
     for line in limit_lines(report):
         console.print(line)
     return report

@@ -17,6 +17,7 @@ from .engines import (
     FAST,
     PEERS,
     Bencher,
+    engine_names,
     frames_timed,
     make_bencher,
     paper_genomes,
@@ -79,6 +80,22 @@ def _measure(benchers, batches, frames, repeat, body, world, ns, seed, step):
     return cells
 
 
+def _build(names, everything, body, world, ns) -> tuple[list[Bencher], dict]:
+    """The engines built, and {name: why not} of those this machine lacks
+    (only when `everything`: otherwise a missing engine is an error)."""
+    benchers, missing = [], {}
+    for name in names:
+        try:
+            benchers.append(make_bencher(name, body, world, ns))
+        except StickleError as e:
+            if not everything:
+                raise
+            missing[name] = str(e)
+    if not benchers:
+        raise StickleError("no engine of the bench could be built: " + str(missing))
+    return benchers, missing
+
+
 def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
     sf = batch * cell.frames / 1e6
     out = {
@@ -102,7 +119,8 @@ def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
 
 def _ratios(results: list[dict]) -> None:
     """Add each result's median-throughput ratio to numpy and to the fastest
-    CPU peer (numba, numba-vec, jax) at the same batch."""
+    CPU peer at the same batch (numba, numba-vec, jax, exact or full-speed
+    `-fast`, either precision), and that peer's name."""
 
     numpy, fastest = {}, {}
     for r in results:
@@ -144,9 +162,12 @@ def run_bench(
     overrides of `nominal_peak`'s factors (cores, simd_lanes, fma_units, ghz).
     progress(message, steps done, steps in all) is called before each step.
     Each result's load_before_max: the highest 1-minute load average read
-    before one of its timed runs.
+    before one of its timed runs. engines may name `all`: every engine and
+    peer (`EVERY_ENGINE`); those this machine lacks are left out and listed
+    with the reason under the report's "missing".
     """
-    batches, engines = [int(b) for b in batches], list(engines)
+    batches = [int(b) for b in batches]
+    engines, everything = engine_names(engines)
     total = steps_of(batches, engines, repeat)
 
     def step(message: str, done: int) -> None:
@@ -158,7 +179,9 @@ def run_bench(
     bd, wd = load_body(body), load_world(world).with_frames(frames)
     load_before = os.getloadavg()
     step("building " + ", ".join(engines), 0)
-    benchers = [make_bencher(n, bd, wd, ns) for n in engines]
+    benchers, missing = _build(engines, everything, bd, wd, ns)
+    engines = [e.name for e in benchers]
+    total = steps_of(batches, engines, repeat)
     cells = _measure(benchers, batches, frames, repeat, bd, wd, ns, seed, step)
     results = [_result(e, b, cells[e.name, b]) for b in batches for e in benchers]
     _ratios(results)
@@ -179,6 +202,7 @@ def run_bench(
             f"per run (never under {MIN_FRAMES} frames); see frames_timed",
         },
         "results": results,
+        "missing": missing,
     }
     step("machine limit: recording hull statistics", total - 1)
     report["limit"] = machine_limit(benchers, results, bd, wd, ns, seed, peak)

@@ -262,10 +262,9 @@ class OpenCLEngine:
                     f"building {KERNEL_FILE} for {self.device_name} failed.\n"
                     f"options: {' '.join(opts)}\n{e}"
                 ) from None
-            self._warm(prg.stickleworld)
-            self._programs[key] = _Program(
-                prg.stickleworld, opts, time.perf_counter() - t0
-            )
+            kernel = prg.stickleworld
+            self._warm(kernel)
+            self._programs[key] = _Program(kernel, opts, time.perf_counter() - t0)
             self.last_build_seconds = self._programs[key].build_seconds
         return self._programs[key]
 
@@ -274,7 +273,6 @@ class OpenCLEngine:
         so that a driver compiling per work-group size at the first enqueue
         (PoCL) does it now, inside the build: the first generation then costs
         what the others cost, and PoCL's cache keeps that binary as well."""
-        cl = _cl()
         ls = self.local_size
         scratch = self._buffer("warm", None, 16)
         no_chunks = [np.int32(0)] * 4  # load, n0, n1, n_chunks
