@@ -10,7 +10,7 @@ BUDGET = {
     "numpy": 250_000,
     "numba": 4_000_000,
     "numba-vec": 4_000_000,
-    "jax": 4_000_000,
+    "jax": 1_000_000,
 }
 MIN_FRAMES = 30
 PAPER_AMPLITUDE = 0.15  # paper: "initial diversity .15"
