@@ -1,0 +1,68 @@
+"""The full-speed peers (`numba-fast`, `numba-vec-fast`, `jax-fast`) against
+the numpy reference: fast math changes bits, so they agree to a stated
+tolerance, not exactly; and `--engines all` in the bench.
+
+The tolerance, over 48 paper stickles x 120 frames of the rotating world: in
+float64 every fitness within 1e-12 m of the reference's (FMAs and reordered
+sums change the last bits; nothing is decided the other way); in float32 the
+median within 1e-4 m and every one within 0.1 m (a rounding difference can
+decide a fall the other way a frame earlier or later)."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from stickles import benchmark
+from stickles.benchmark.engines import engine_names, make_bencher
+from stickles.body import load_body
+from stickles.engines.base import Job
+from stickles.engines.reference import ReferenceEngine
+from stickles.errors import StickleError
+from stickles.world import load_world
+
+TOLERANCE = {"float64": (1e-12, 1e-12), "float32": (1e-4, 0.1)}  # median, max
+NEEDS = {"numba": "numba", "numba-vec": "numba", "jax": "jax"}
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("peer", ["numba", "numba-vec", "jax"])
+def test_fast_peer_agrees_with_the_reference_to_its_tolerance(peer, precision):
+    if importlib.util.find_spec(NEEDS[peer]) is None:
+        pytest.skip(f"no {NEEDS[peer]}")
+    body, world = load_body("stickle"), load_world("rotating")
+    suffix = "-f32" if precision == "float32" else ""
+    bencher = make_bencher(f"{peer}{suffix}-fast", body, world, 3)
+    job = Job(benchmark.paper_genomes(48, body, 3, 7), body, world.with_frames(120))
+    ref = ReferenceEngine(precision).evaluate(job).fitness
+    got = bencher.engine.evaluate(job).fitness
+    assert got.dtype == np.float64 and got.shape == ref.shape
+    diff = np.abs(got - ref)
+    median, most = TOLERANCE[precision]
+    assert np.median(diff) <= median and diff.max() <= most
+    assert np.abs(ref).max() > 0.1  # the stickles moved: the check has teeth
+    assert (got != ref).any()  # fast math is on (FMAs): not the exact build
+
+
+def test_all_names_every_engine_exact_and_fast_in_both_precisions():
+    names, everything = engine_names(["all"])
+    assert everything and len(names) == len(set(names))
+    for peer in ("numba", "numba-vec", "jax"):
+        assert {peer, f"{peer}-f32", f"{peer}-fast", f"{peer}-f32-fast"} <= set(names)
+    assert {"opencl-f32", "opencl-f64", "numpy", "numpy-f32"} <= set(names)
+    assert engine_names(["numpy", "numba"]) == (["numpy", "numba"], False)
+
+
+def test_bench_all_lists_what_this_machine_lacks_and_why(monkeypatch):
+    monkeypatch.setattr(
+        benchmark.runner, "engine_names", lambda _: (["numpy", "tpu-f16"], True)
+    )
+    report = benchmark.run_bench(batches=(4,), frames=3, engines=["all"], repeat=1)
+    assert [r["engine"] for r in report["results"]] == ["numpy"]
+    assert report["settings"]["engines"] == ["numpy"]
+    assert report["missing"]["tpu-f16"].startswith("unknown bench engine 'tpu-f16'")
+
+
+def test_a_named_engine_the_machine_lacks_is_an_error():
+    with pytest.raises(StickleError, match="only the opencl engines and the peers"):
+        benchmark.run_bench(batches=(4,), frames=3, engines=["numpy-fast"], repeat=1)
