@@ -198,7 +198,7 @@ def run_bench(
             "body": body,
             "seed": seed,
             "genomes": "amplitudes uniform [-0.15, 0.15], phases uniform [0, 1)",
-            "frames_rule": f"numpy and numba time at most {BUDGET} stickle-frames "
+            "frames_rule": f"numpy and the peers time at most {BUDGET} stickle-frames "
             f"per run (never under {MIN_FRAMES} frames); see frames_timed",
         },
         "results": results,
