@@ -53,14 +53,17 @@ def test_all_names_every_engine_exact_and_fast_in_both_precisions():
     assert engine_names(["numpy", "numba"]) == (["numpy", "numba"], False)
 
 
-def test_bench_all_lists_what_this_machine_lacks_and_why(monkeypatch):
+def test_bench_all_lists_what_this_machine_lacks_and_why(monkeypatch, capsys):
     monkeypatch.setattr(
         benchmark.runner, "engine_names", lambda _: (["numpy", "tpu-f16"], True)
     )
-    report = benchmark.run_bench(batches=(4,), frames=3, engines=["all"], repeat=1)
+    report = benchmark.main(batches=(4,), frames=3, engines=["all"], repeat=1,
+                            quiet=True)  # fmt: skip
     assert [r["engine"] for r in report["results"]] == ["numpy"]
     assert report["settings"]["engines"] == ["numpy"]
     assert report["missing"]["tpu-f16"].startswith("unknown bench engine 'tpu-f16'")
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "not on this machine: tpu-f16 (unknown bench engine 'tpu-f16'" in printed
 
 
 def test_a_named_engine_the_machine_lacks_is_an_error():
