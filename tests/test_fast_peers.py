@@ -69,3 +69,16 @@ def test_bench_all_lists_what_this_machine_lacks_and_why(monkeypatch, capsys):
 def test_a_named_engine_the_machine_lacks_is_an_error():
     with pytest.raises(StickleError, match="only the opencl engines and the peers"):
         benchmark.run_bench(batches=(4,), frames=3, engines=["numpy-fast"], repeat=1)
+
+
+def test_the_fastest_peer_may_be_a_full_speed_one_and_is_named():
+    from stickles.benchmark.runner import _ratios
+
+    rows = [
+        {"engine": e, "batch": 64, "msfps": {"median": v}}
+        for e, v in (("opencl-f32", 30.0), ("opencl-f32-fast", 60.0),
+                     ("numba-f32", 2.0), ("numba-f32-fast", 3.0), ("jax-fast", 1.0))
+    ]  # fmt: skip
+    _ratios(rows)
+    assert {r["fastest_peer"] for r in rows} == {"numba-f32-fast"}
+    assert rows[0]["ratio_to_fastest_peer"] == 10.0  # the OpenCL builds are no peer
