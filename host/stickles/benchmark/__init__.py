@@ -19,6 +19,11 @@ not bit-identical), and `all` is every one of them (`EVERY_ENGINE`) that this
 machine has. The peers live in bench/peers/ of a source checkout (numba and
 jax are bench extras); each result carries its ratio to numpy and to the
 fastest peer, exact or full-speed, and that peer's name.
+
+Modules: common (shared settings), engines (an engine or peer by bench name),
+runner (`run_bench`), flops and machine (the arithmetic model and the CPU's
+peak), scaling (`run_scaling`), sweeps (`run_sweep_bench`), output (tables and
+the entry points), plotting (the throughput plot).
 """
 
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES

@@ -1,43 +1,19 @@
 """A shard's engine calls: every flock's population in one launch.
 
-On an engine that takes a layout (`evaluate_packed`, the OpenCL engine), the
+On an engine that takes a layout (a PackedEngine: the OpenCL engine), the
 launch's layout is built once for each set of job shapes (generation 0, then
 the children's size) and reused by every later generation: only the genes
 change, and they are written in place, each flock's in a few whole-array
-operations (`write_genes`). Other engines get one Job per run.
+operations (stickles.engines.layout.write_genes). Other engines get one Job per run.
 """
 
 import time
 
 import numpy as np
 
-from ..engines import Job
-from ..engines.layout import Packed, coef_lanes, pack
-from ..rows import over_rows
-from ..tables import gene_terms
+from ..engines.base import Job, ManyEngine, PackedEngine
+from ..engines.layout import Packed, coef_lanes, pack, write_genes
 from .flock import Flock
-
-
-def write_genes(block: np.ndarray, population: np.ndarray) -> None:
-    """The genes of population (runs, n, n_dof, ns, 2) into block (runs,
-    n_chunks, n_dof, ns, 2, vw) of `coef_lanes`, rounded to the block's
-    precision: the values `gene_coefficients` gives, in `pack`'s lanes, a
-    block of runs at a time (`stickles.rows`)."""
-    runs, n, n_dof, ns, _ = population.shape
-    vw = block.shape[-1]
-    full, rest = divmod(n, vw)
-
-    def rows(lo: int, hi: int) -> None:
-        out = block[lo:hi]
-        for part, terms in enumerate(gene_terms(population[lo:hi])):
-            if full:
-                lanes = terms[:, : full * vw].reshape(hi - lo, full, vw, n_dof, ns)
-                out[:, :full, :, :, part, :] = lanes.transpose(0, 1, 3, 4, 2)
-            if rest:
-                tail = terms[:, full * vw :].transpose(0, 2, 3, 1)
-                out[:, full, :, :, part, :rest] = tail
-
-    over_rows(rows, runs, population[0].nbytes)
 
 
 def _jobs(flock: Flock, genomes: np.ndarray | None = None) -> list[Job]:
@@ -61,10 +37,12 @@ class ShardEngine:
 
     def evaluate(self, flocks: list[Flock]) -> list[np.ndarray]:
         """Each flock's fitness (runs, n), float64."""
-        if not hasattr(self.engine, "evaluate_packed"):
+        if not isinstance(self.engine, PackedEngine):
             jobs = [j for f in flocks for j in _jobs(f)]
-            many = getattr(self.engine, "evaluate_many", None)
-            evs = many(jobs) if many else [self.engine.evaluate(j) for j in jobs]
+            if isinstance(self.engine, ManyEngine):
+                evs = self.engine.evaluate_many(jobs)
+            else:
+                evs = [self.engine.evaluate(j) for j in jobs]
         else:
             t0 = time.perf_counter()
             self._layout(flocks)

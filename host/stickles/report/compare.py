@@ -6,12 +6,12 @@ final best (the best score of a run's last generation, as the sweep report
 has it) as the mean over seeds with a 95% Student t interval
 (scipy.stats.t), and for every pair of values Welch's t-test
 (scipy.stats.ttest_ind, unequal variances), its p-values Holm-adjusted over
-all the sweep's pairs and cells together (stickles.sweep.stats).
+all the sweep's pairs and cells together (stickles.stats).
 
 Gait of a value's best run (the highest final best over all its runs): its
 last generation's best stickle re-simulated with recording on, the share of
 ground contacts (vertex-frames in contact) made by the hands, the knees and
-the feet (the vertex groups of stickles.sweep.gait) and the rest, and the
+the feet (the vertex groups of stickles.report.gait) and the rest, and the
 pelvis's movement each frame (median and maximum, mm).
 """
 
@@ -26,25 +26,23 @@ from scipy import stats
 from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
+from ..evolve import evolve
+from ..labels import cell_label
+from ..replay.from_run import replay_run
+from ..stats import Interval, holm, interval
 from ..store import open_store
-from ..sweep.gait import group_masks
-from ..sweep.report import done_runs
-from ..sweep.spec import cell_label
-from ..sweep.stats import holm, mean_interval
-from ..sweep.store import one_sweep
+from ..sweep.store import done_runs, one_sweep
+from .gait import group_masks
 
-GROUPS = ("hands", "knees", "feet")  # body parts of stickles.sweep.gait
+GROUPS = ("hands", "knees", "feet")  # body parts of stickles.report.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
 
 
 @dataclass(frozen=True)
-class Summary:
+class Summary(Interval):
     """One value of the compared axis in one cell: n seeds' final bests."""
 
     finals: tuple[float, ...]
-    mean: float
-    low: float | None
-    high: float | None
 
 
 @dataclass(frozen=True)
@@ -73,8 +71,8 @@ class Comparison:
 
 
 def _summary(finals: list[float]) -> Summary:
-    mean, low, high = mean_interval(finals)
-    return Summary(tuple(finals), mean, low, high)
+    i = interval(finals)
+    return Summary(i.n, i.mean, i.low, i.high, tuple(finals))
 
 
 def compare(
@@ -226,9 +224,6 @@ def replay_best(
     sweep's bits), check that its last best equals the sweep's, and replay
     that generation's best stickle into FOLDER/best-VALUE/replay.html.
     best: `best_runs`."""
-    from ..evolve import evolve
-    from ..replay.from_run import replay_run
-
     pages = []
     for value, b in best.items():
         run = Path(folder) / f"best-{value}"
