@@ -13,6 +13,7 @@ from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
+from stickles.resources import configs_dir
 from stickles.verify import random_genomes
 from stickles.world import load_world
 
@@ -20,6 +21,7 @@ cl = pytest.importorskip("pyopencl")
 from stickles.engines import opencl  # noqa: E402
 
 SHIPPED = ("stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs")
+SHIPPED_WORLDS = sorted(p.stem for p in (configs_dir() / "worlds").glob("*.toml"))
 FRAMES = 120
 
 # A body the code has never seen: another topology (a tail, no head, one arm),
@@ -139,6 +141,26 @@ def test_shipped_bodies_bit_identical(precision, world, body):
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("world", SHIPPED_WORLDS)
+def test_ns15_whole_trajectory_state_bit_identical(precision, world):
+    """NS 15, each engine stepping its own state from frame 0 in chunks: the
+    pelvis, torso rotation, vertices, contacts, joint angles and centre of
+    mass start agree to the bit at every chunk's end, and so does fitness."""
+    job = _job(load_body("stickle"), world, ns=15, n=8, frames=120)
+    ref, ker = ReferenceEngine(precision), opencl.OpenCLEngine(precision)
+    a, b = ref.initial_state(job), ker.initial_state(job)
+    moved = False
+    while a.frame < job.world.frames:
+        a, b = ref.advance(job, a, 30), ker.advance(job, b, 30)
+        assert a.frame == b.frame
+        for q in ("p", "R", "w", "contact", "theta", "com0"):
+            np.testing.assert_array_equal(getattr(b, q), getattr(a, q), err_msg=q)
+        moved |= bool(a.contact.any()) and bool((a.theta != 0).any())
+    assert moved
+    _assert_identical(ref.evaluate(job), ker.evaluate(job))
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
 @pytest.mark.parametrize("world", ["rotating", "torso-locked"])
 def test_unseen_body_bit_identical(precision, world, odd_body):
     job = _job(odd_body, world, ns=2, frames=200)
@@ -231,9 +253,11 @@ def test_zero_genome_stands_still():
 
 
 def test_cold_cache_build_then_cached(tmp_path):
-    """A build with an empty PoCL cache works; a second process needs no compile."""
+    """A build with an empty PoCL cache writes its binary; a second process
+    loads it and compiles nothing (its binaries are left as they were). The
+    time this saves is measured by bench/cache_bench.py, not here."""
     script = textwrap.dedent("""
-        import time, numpy as np
+        import numpy as np
         from stickles.body import load_body
         from stickles.world import load_world
         from stickles.engines.base import Job
@@ -241,9 +265,10 @@ def test_cold_cache_build_then_cached(tmp_path):
         e = OpenCLEngine("float32")
         job = Job(np.zeros((2, 18, 2, 2)), load_body("stickle"),
                   load_world("rotating").with_frames(3))
-        t = time.perf_counter(); e.evaluate(job); print(time.perf_counter() - t)
+        print(e.evaluate(job).fitness.tolist())
     """)
-    env = dict(os.environ, POCL_CACHE_DIR=str(tmp_path / "pocl"))
+    cache = tmp_path / "pocl"
+    env = dict(os.environ, POCL_CACHE_DIR=str(cache))
     if "PoCL" not in opencl.select_device(None).platform.version:
         pytest.skip("the default device is not PoCL")
 
@@ -255,12 +280,17 @@ def test_cold_cache_build_then_cached(tmp_path):
             capture_output=True,
             text=True,
         )
-        return float(out.stdout.strip().splitlines()[-1])
+        return out.stdout.strip().splitlines()[-1]
 
-    cold = run()
-    assert any((tmp_path / "pocl").rglob("*.so")), "PoCL cached no binary"
-    warm = run()
-    assert warm < cold / 3, (cold, warm)
+    def files():  # the program and kernel binaries (not PoCL's access stamps)
+        return {p: (p.stat().st_size, p.stat().st_mtime_ns)
+                for p in cache.rglob("*") if p.suffix in (".bc", ".so")}
+
+    assert run() == "[0.0, 0.0]"
+    built = files()
+    assert any(p.suffix == ".so" for p in built), "PoCL cached no binary"
+    assert run() == "[0.0, 0.0]"
+    assert files() == built  # nothing compiled or rewritten
 
 
 def test_build_failure_names_log_and_options(tmp_path, monkeypatch):

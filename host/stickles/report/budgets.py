@@ -2,21 +2,22 @@
 cumulative evaluations, and `stickles sweep report`'s figures against them
 (drawn by stickles.figures.evaluations)."""
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from ..config import Experiment
+from ..config import Experiment, loads_config
 from ..figures.evaluations import plot_best_by_evaluations
 from ..strategies.budget import evaluations
 from ..sweep.store import run_configs
 from ..tomlio import build
 
 
-def run_evaluations(config: str, generations: int) -> np.ndarray:
+def run_evaluations(
+    config: str, generations: int, where: str = "stored config"
+) -> np.ndarray:
     """Cumulative evaluations (generations,) of a stored run's config JSON."""
-    exp = build(Experiment, json.loads(config)["experiment"], "stored config")
+    exp = build(Experiment, loads_config(config, where)["experiment"], where)
     return evaluations(exp, generations)
 
 
@@ -28,8 +29,9 @@ def sweep_figures(store, record, runs, folder: Path, slug) -> list[Path]:
     runs: the report's finished runs (stickles.report.sweep.DoneRun)."""
     configs = run_configs(store, record.sweep_id)
     evals = {r.run_id: run_evaluations(configs[r.run_id], len(r.stats)) for r in runs}
-    budgets = {json.loads(configs[r.run_id])["experiment"].get("evaluations")
-               for r in runs}
+    budgets = {
+        loads_config(configs[r.run_id])["experiment"].get("evaluations") for r in runs
+    }
     shapes = {tuple(e[:2]) for e in evals.values()}
     if not runs or (budgets == {None} and len(shapes) <= 1):
         return []
