@@ -25,7 +25,7 @@ from .store import json_object
 from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
 from .strategies.options import CMAES, GA, OpenAIES
 from .tomlio import build, read_toml, to_table
-from .world import World, load_world
+from .world import World, load_world, world_table
 
 Precision = Literal["float32", "float64"]
 
@@ -123,7 +123,7 @@ class Setup:
             {
                 "experiment": to_table(self.experiment),
                 "body": self.body_table,
-                "world": to_table(self.world),
+                "world": world_table(self.world),
             },
             sort_keys=True,
         )
