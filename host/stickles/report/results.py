@@ -7,14 +7,15 @@ Any results file: a sweep's (its axes become columns, one per axis, and
 `run.db` (no axes; `cells` needs a sweep). Columns:
 
     runs         run_id, name, status, AXES..., seed, engine, precision,
-                 host, generations (written so far), gen0_best, last_best,
-                 best_so_far, half_gen (stickles.sweep.runstats), and
-                 kernel_seconds, host_seconds, created, updated
+                 host, generations (written so far), the PROGRESS_STATS of
+                 stickles.report.runstats (gen0_best, last_best, best_so_far,
+                 half_gen, ...), and kernel_seconds, host_seconds, created,
+                 updated
     generations  run_id, AXES..., seed, gen, best, mean, median, worst,
                  best_so_far, best_index, eval_seconds, host_seconds
-    cells        AXES..., seeds (finished), planned_seeds, and for each of
-                 gen0_best, last_best, best_so_far, half_gen: _mean,
-                 _ci95_low, _ci95_high (Student t over the finished seeds)
+    cells        AXES..., seeds (finished), planned_seeds, and _mean,
+                 _ci95_low, _ci95_high for each of the PROGRESS_STATS (Student t
+                 over the finished seeds)
 
 A run still running or interrupted is in `runs` and `generations` with the
 generations it has written; `cells` summarises the finished runs only.
