@@ -13,7 +13,7 @@ from PIL import Image
 from stickles.body import load_body
 from stickles.engines import evaluate
 from stickles.errors import StickleError
-from stickles.replay import Scene, build_page, render_gif
+from stickles.replay import Scene, build_page, camera, render_gif
 from stickles.replay.camera import (
     LEAD,
     MARGIN,
@@ -307,6 +307,34 @@ def test_the_default_camera_rides_along_the_leading_group(browser, pages, scenes
     overlay = page.evaluate("document.getElementById('overlay').textContent")
     best = scene.best_index()
     assert overlay == f"generation 0 · best #{best} {scene.scores[best]:.2f} m"
+
+
+def test_the_page_frames_with_the_camera_constants_it_receives(
+    browser, scenes, worlds, body, tmp_path, monkeypatch
+):
+    """The viewer holds no camera constant of its own: built with other ones,
+    the page looks from their angles and frames the group at their distance."""
+    changed = {"YAW": -1.2, "PITCH": 0.9, "FOV": 0.7, "FRAME": 0.4, "HEIGHT": 2.5}
+    for name, value in changed.items():
+        monkeypatch.setattr(camera, name, value)
+    camera.framing.cache_clear()
+    scene = scenes["rotating"][0]
+    path = build_page([scene], worlds["rotating"], body, tmp_path / "c.html")
+    page = load(browser, path)
+    state = page.evaluate("window.stickles.state()")["camera"]
+    r = json.loads(
+        page.evaluate(
+            "JSON.stringify(document.getElementById('view').getBoundingClientRect())"
+        )
+    )
+    half = page_data(path)["scenes"][0]["lead_half"]  # as the page holds it
+    size = (r["width"], r["height"])
+    want = camera.lead_camera(lead_track(scene)[0], half, 0, size)
+    camera.framing.cache_clear()
+    assert (state["yaw"], state["pitch"], state["fov"]) == (-1.2, 0.9, 0.7)
+    assert (want.yaw, want.pitch, want.fov) == (-1.2, 0.9, 0.7)
+    assert state["dist"] == pytest.approx(want.dist, rel=1e-6)
+    assert_clean(page, path)
 
 
 def test_the_followed_stickle_is_marked_and_named(browser, pages, scenes):

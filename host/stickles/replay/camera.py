@@ -1,4 +1,5 @@
-"""The viewer's perspective camera in numpy (viewer.js draws with the same one)."""
+"""The viewer's perspective camera in numpy; viewer.js draws with the same one,
+its constants received from here (`constants`, in the page's data)."""
 
 import functools
 import math
@@ -14,6 +15,21 @@ PITCH = 0.6  # rad above the floor
 FOV = math.radians(30)  # vertical field of view
 NEAR = 0.05  # m, the near clipping plane
 HEIGHT = 1.8  # m, a standing stickle's height, kept in the framed box
+FRAME = 0.46  # a framed point's greatest offset from the centre, per image side
+
+
+def constants() -> dict[str, float]:
+    """The camera's constants as the replay page's script reads them."""
+    return {
+        "yaw": YAW,
+        "pitch": PITCH,
+        "fov": FOV,
+        "near": NEAR,
+        "height": HEIGHT,
+        "frame": FRAME,
+        "label_px": LABEL_PX,
+        "label_inset": LABEL_INSET,
+    }
 
 
 @dataclass(frozen=True)
@@ -60,6 +76,7 @@ LEAD = 3  # the leading group: the scene's best scores
 SMOOTH = 61  # frames the lead track is averaged over (1 s at 60 fps)
 MARGIN = 1.5  # m around the leading group
 LABEL_PX = 80  # pixels a metre label needs
+LABEL_INSET = 0.3  # m from the framed box's near edge to the metre labels
 
 
 def _moving_average(a: np.ndarray, window: int) -> np.ndarray:
@@ -98,7 +115,7 @@ def label_row(
     image `width` pixels wide: every grid line when the framed box leaves
     LABEL_PX pixels a line, else every fifth; along the box's near edge."""
     every = grid if 2 * half[0] / grid * LABEL_PX <= width else 5 * grid
-    return every, float(track[min(f, len(track) - 1), 1] - half[1] + 0.3)
+    return every, float(track[min(f, len(track) - 1), 1] - half[1] + LABEL_INSET)
 
 
 def lead_camera(track: np.ndarray, half, f: int, size: tuple[int, int]) -> Camera:
@@ -119,8 +136,8 @@ def _fits(cam: Camera, box) -> bool:
     s = cam.to_screen(c)
     w, h = cam.size
     return bool(
-        (np.abs(s[:, 0] - w / 2) <= 0.46 * w).all()
-        and (np.abs(s[:, 1] - h / 2) <= 0.46 * h).all()
+        (np.abs(s[:, 0] - w / 2) <= FRAME * w).all()
+        and (np.abs(s[:, 1] - h / 2) <= FRAME * h).all()
     )
 
 
@@ -129,7 +146,8 @@ def framing(box: tuple, size: tuple[int, int]) -> Camera:
     """The camera looking at the centre of `box` (x_min, x_max, y_min, y_max)
     from the nearest distance that keeps it (and a stickle's height above it)
     in the image (cached: an animation frames one box at every image)."""
-    cam = Camera(((box[0] + box[1]) / 2, (box[2] + box[3]) / 2, 0.0), 1.0, size)
+    centre = ((box[0] + box[1]) / 2, (box[2] + box[3]) / 2, 0.0)
+    cam = Camera(centre, 1.0, size, yaw=YAW, pitch=PITCH, fov=FOV)
     lo, hi = 0.5, 2000.0
     for _ in range(40):
         mid = math.sqrt(lo * hi)

@@ -12,6 +12,7 @@ import numpy as np
 from ..body import Body
 from ..errors import StickleError
 from ..world import World
+from . import camera
 from .camera import lead_track
 from .codec import encode_positions
 from .scene import Scene
@@ -83,6 +84,7 @@ def page_data(
             "segments": [list(p) for p in body.segments()],
             "head": head_segment(body),
         },
+        "camera": camera.constants(),
         "bounds": floor_bounds(scenes),
         "scenes": out,
     }

@@ -17,12 +17,14 @@
     : { bg: "#f1d64a", grid: "rgba(70,50,0,0.22)", major: "rgba(70,50,0,0.42)",
         ink: "#1d1d1d", best: "#1747d1", shadow: "rgba(70,50,0,0.16)",
         hover: "rgba(255,255,255,0.8)" };
-  const NEAR = 0.05;
+  // The camera's constants, from camera.py (the page's data carries them).
+  const NEAR = DATA.camera.near;
+  const HEIGHT_M = DATA.camera.height; // m, a standing stickle's height
+  const FRAME = DATA.camera.frame; // a framed point's offset from the centre
+  const YAW = DATA.camera.yaw;
+  const PITCH = DATA.camera.pitch;
   const STICK_M = 0.03; // drawn thickness of a bone at 1 m depth scale
-  const HEIGHT_M = 1.8; // m, a standing stickle's height, kept in the framed box
   const FOLLOW_DIST = 10; // m, the camera's distance when it starts following
-  const YAW = -Math.PI / 2 - 0.15; // from the -y side, +x to the right (camera.py)
-  const PITCH = 0.6;
 
   const $ = (id) => document.getElementById(id);
   const canvas = $("view");
@@ -39,7 +41,7 @@
     width: 1, height: 1, dirty: true,
   };
   const cam = { target: [0, 0, 0], yaw: YAW, pitch: PITCH,
-                dist: 20, fov: (30 * Math.PI) / 180 };
+                dist: 20, fov: DATA.camera.fov };
   let view = null; // eye, basis and focal length of the last draw
   let hits = []; // per stickle: projected segments [x1, y1, x2, y2, ...]
   const decoded = [];
@@ -160,8 +162,8 @@
           const c = toCamera([x, y, z]);
           if (c[2] < NEAR) return false;
           const s = toScreen(c);
-          if (Math.abs(s[0] - state.width / 2) > 0.46 * state.width) return false;
-          if (Math.abs(s[1] - state.height / 2) > 0.46 * state.height) return false;
+          if (Math.abs(s[0] - state.width / 2) > FRAME * state.width) return false;
+          if (Math.abs(s[1] - state.height / 2) > FRAME * state.height) return false;
         }
       }
     }
@@ -206,10 +208,12 @@
     ctx.font = "12px system-ui, sans-serif";
     ctx.textAlign = "center";
     // Metre labels along the near edge of the framed box (camera.py's
-    // label_row): every grid line when each gets 80 pixels, else every fifth.
+    // label_row): every grid line when each gets its pixels, else every fifth.
     const sc = scene();
-    const every = (2 * sc.lead_half[0] / g) * 80 <= state.width ? g : 5 * g;
-    const y = leadTarget(state.gen, frameOf())[1] - sc.lead_half[1] + 0.3;
+    const px = DATA.camera.label_px;
+    const every = (2 * sc.lead_half[0] / g) * px <= state.width ? g : 5 * g;
+    const inset = DATA.camera.label_inset;
+    const y = leadTarget(state.gen, frameOf())[1] - sc.lead_half[1] + inset;
     for (let x = Math.ceil(x0 / every) * every; x <= x1; x += every) {
       label([x, y, 0], `${x} m`);
     }
