@@ -1,6 +1,7 @@
 """Tables at 80 and 120 columns: the cells that identify a row stay whole."""
 
 import io
+import re
 
 import numpy as np
 import pytest
@@ -9,7 +10,14 @@ from rich.console import Console
 from stickles import benchmark
 from stickles.show import show_run
 from stickles.store import Checkpoint, GenerationStats, Store
-from stickles.terminal import Column, decimals_for, fitted_table, interval, short_ids
+from stickles.terminal import (
+    Column,
+    decimals_for,
+    fitted_table,
+    interval,
+    progress,
+    short_ids,
+)
 from stickles.verify import CaseReport, verify_table
 
 WIDTHS = (80, 120)
@@ -134,3 +142,26 @@ def test_short_ids_are_the_shortest_unique_prefixes():
                               "abcdef0129999": "abcdef0129", "ffff": "ffff",
                               "abc": "abc"}  # fmt: skip
     assert short_ids(["1234567890ab", "1234567890ab"]) == {"1234567890ab": "12345678"}
+
+
+@pytest.mark.parametrize("remaining", [False, True])
+def test_the_progress_bar_shows_done_of_total_and_goes_when_done(remaining):
+    out = io.StringIO()
+    console = Console(file=out, width=100, force_terminal=True, highlight=False)
+    with progress(console, remaining=remaining) as bar:
+        task = bar.add_task("runs", total=7)
+        bar.advance(task, 3)
+        bar.refresh()
+        line = bar.make_tasks_table(bar.tasks)
+        shown = render(line, 100)[0]
+    assert shown.startswith("runs") and "3/7" in shown and "0:00:00" in shown
+    times = re.findall(r"-:--:--|\d:\d\d:\d\d", shown)
+    assert len(times) == (2 if remaining else 1)
+
+
+def test_a_quiet_progress_bar_prints_nothing():
+    out = io.StringIO()
+    console = Console(file=out, width=100, force_terminal=True)
+    with progress(console, quiet=True) as bar:
+        bar.advance(bar.add_task("runs", total=2), 2)
+    assert out.getvalue() == ""

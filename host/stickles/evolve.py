@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
+from . import terminal
 from .config import Setup
 from .engines import Job, get_engine
 from .engines.base import TimedEngine
@@ -234,14 +234,8 @@ def _drive(
     exp = setup.experiment
     store.set_status(run.run_id, "running")
     build, kernel, evaluated = 0.0, None, 0
-    columns = (
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
     try:
-        with Progress(*columns, console=console, transient=True) as progress:
+        with terminal.progress(console) as progress:
             task = progress.add_task(
                 "generations", total=exp.total_generations, completed=run.generation
             )

@@ -1,5 +1,5 @@
-"""Tables that fit the terminal, numbers rounded to what they can tell, and
-run ids printed short.
+"""Tables that fit the terminal, numbers rounded to what they can tell, run
+ids printed short, and the one progress bar every command shows (`progress`).
 
 A `fitted_table` keeps every column that identifies a row whole (never
 wrapped, never cut): when the table is wider than the console, columns take
@@ -14,9 +14,35 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    ProgressColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 ID_LENGTH = 8  # the shortest run id printed, as git prints 7 hex digits
+
+
+def progress(
+    console: Console, remaining: bool = False, quiet: bool = False
+) -> Progress:
+    """The commands' progress bar, gone when done: each task's description,
+    its bar, done of total and the time taken (and left, with `remaining`);
+    quiet: nothing shown."""
+    columns: list[str | ProgressColumn] = [
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    ]
+    if remaining:
+        columns.append(TimeRemainingColumn())
+    return Progress(*columns, console=console, transient=True, disable=quiet)
 
 
 @dataclass(frozen=True)

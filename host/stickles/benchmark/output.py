@@ -3,6 +3,10 @@
 from collections.abc import Iterable
 from pathlib import Path
 
+from rich.console import Console
+
+from .. import terminal
+from ..terminal import Column, fitted_table
 from .common import BATCHES, ENGINES
 from .runner import run_bench
 from .scaling import run_scaling
@@ -11,8 +15,6 @@ from .scaling import run_scaling
 def bench_table(report: dict, width: int = 120):
     """The rich table of a `run_bench` report, fitted to `width` columns:
     the spread and the per-CPU-second figure go first."""
-    from ..terminal import Column, fitted_table
-
     cores = report["machine"].get("cores") or 0
     columns = (
         Column("engine", "left", key=True),
@@ -118,24 +120,8 @@ def main(
     """`stickles bench`: run_bench with progress, then the table and limit.
 
     peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TimeElapsedColumn,
-    )
-
     console = Console()
-    bar = Progress(
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        "[progress.description]{task.description}",
-        console=console,
-        transient=True,
-        disable=quiet,
-    )
+    bar = terminal.progress(console, quiet=quiet)
     task = bar.add_task("bench", total=None)
 
     def step(message: str, done: int, total: int) -> None:
@@ -235,8 +221,6 @@ def scaling_main(
     quiet: bool = False,
 ) -> dict:
     """run_scaling with progress, then its tables."""
-    from rich.console import Console
-
     console = Console()
     progress = None if quiet else (lambda msg: console.log(msg))
     report = run_scaling(engine, body, ns, repeat, json_path, progress)

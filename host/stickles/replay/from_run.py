@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
+from .. import terminal
 from ..config import Setup
 from ..engines import Job, get_engine
 from ..errors import StickleError
@@ -169,17 +169,6 @@ def run_scenes(
     return setup, scenes, warnings
 
 
-def _progress(console: Console) -> Progress:
-    return Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    )
-
-
 def replay_run(
     path: str | Path,
     generations: str = "last",
@@ -207,7 +196,7 @@ def replay_run(
         check_file(page, PAGE, "--out", force)
     if gif is not None:
         gif = check_file(gif, ANIMATION, "--gif", force)
-    with _progress(console) as progress:
+    with terminal.progress(console) as progress:
         with open_store(path) as store:
             info = store.run(run_id)
             count = len(parse_generations(generations, store.generations(info.run_id)))

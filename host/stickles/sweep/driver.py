@@ -11,14 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
+from rich.progress import Progress
 
+from .. import terminal
 from ..errors import StickleError
 from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
@@ -120,16 +115,9 @@ def run_sweep(
             started.update(shard.run_ids)
 
         timings, store_seconds, written, n_shards = Timings(), 0.0, 0, 0
-        columns = (
-            "[progress.description]{task.description}",
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-        )
         cluster = None
         try:
-            with Progress(*columns, console=console, transient=True) as progress:
+            with terminal.progress(console, remaining=True) as progress:
                 runs_bar = progress.add_task(
                     "runs", total=len(sweep.runs), completed=skipped
                 )
