@@ -9,9 +9,9 @@ import pytest
 from scipy import stats
 
 from stickles.errors import StickleError
-from stickles.report.claims.parse import load_claims, parse_claims
-from stickles.report.claims.verdicts import evaluate_claims
-from stickles.report.runstats import RUN_STATS, RunStats
+from stickles.claims.parse import load_claims, parse_claims
+from stickles.claims.verdicts import evaluate_claims
+from stickles.measures.runstats import RUN_STATS, RunStats
 from stickles.sweep.spec import SweepSpec
 
 SPEC = SweepSpec(

@@ -14,8 +14,8 @@ from scipy import stats
 
 from stickles.body import load_body, parse_body
 from stickles.figures.facets import band, facet_figure
-from stickles.report.gait import GAIT_STATS, gait_of, vertex_groups
-from stickles.report.runstats import progress_stats
+from stickles.measures.gait import GAIT_STATS, gait_of, vertex_groups
+from stickles.measures.runstats import progress_stats
 from stickles.store import open_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep

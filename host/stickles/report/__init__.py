@@ -1,4 +1,6 @@
 """Reading results: everything that looks at stored runs and sweeps, never runs one.
+It stands on the claims (`stickles.claims`) and the per-run measures
+(`stickles.measures`).
 
     cli       `stickles sweep status` and `stickles sweep report`
     sweep     progress, tables, figures, claims' verdicts and the index page
@@ -8,9 +10,6 @@
     views     the terminal and Markdown tables of grids and verdicts
     page      the report's self-contained index.html
     export    cells/runs/generations as CSV (and Parquet with pyarrow)
-    runstats  per-run statistics of finished runs (scores, gait)
-    gait      gait statistics of a run's best: contacts per body part
     compare   `stickles compare-strategies`: strategies side by side
     plot      `stickles plot`: Figure 7 of many stored runs or a sweep
-    claims/   claims files, their tests and verdicts (see claims/__init__)
 """

@@ -18,9 +18,9 @@ import numpy as np
 
 from ..figures.facets import facet_cells, line_axis
 from ..labels import short
+from ..measures.runstats import RUN_STATS, RunStats
 from ..stats import Interval, interval
 from ..sweep.spec import SweepSpec
-from .runstats import RUN_STATS, RunStats
 
 MEASURES = {
     "last_best": "last generation's best",

@@ -28,11 +28,11 @@ from ..engines import evaluate
 from ..errors import StickleError
 from ..evolve import evolve
 from ..labels import cell_label
+from ..measures.gait import group_masks
 from ..replay.from_run import replay_run
 from ..stats import Interval, holm, interval
 from ..store import open_store
 from ..sweep.store import done_runs, one_sweep
-from .gait import group_masks
 
 GROUPS = ("hands", "knees", "feet")  # body parts of stickles.report.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)

@@ -18,10 +18,13 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
+from ..claims.parse import load_claims
+from ..claims.verdicts import claim_rows, evaluate_claims
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..labels import cell_label
+from ..measures.runstats import RunStats, run_stats
 from ..outputs import check_folder, make_parents
 from ..provenance import summary as provenance_summary
 from ..store import Store, open_store
@@ -36,11 +39,8 @@ from ..sweep.store import (
 )
 from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
-from .claims.parse import load_claims
-from .claims.verdicts import claim_rows, evaluate_claims
 from .export import write_tables
 from .page import Section, write_page
-from .runstats import RunStats, run_stats
 from .views import claims_grid, claims_text, grid_table
 
 STATS = ("best", "mean", "median", "worst")

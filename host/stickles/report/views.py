@@ -8,9 +8,9 @@ from rich import box
 from rich.table import Table
 from rich.text import Text
 
+from ..claims.verdicts import BlockResult, ClaimResult, Group
 from ..labels import block_label
 from .cells import Grid, fmt_interval
-from .claims.verdicts import BlockResult, ClaimResult, Group
 
 STYLE = {"reproduced": "green", "refuted": "red", "inconclusive": "yellow"}
 

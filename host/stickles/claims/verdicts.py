@@ -10,11 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from ...labels import cell_label
-from ...stats import Interval, holm, interval
-from ...sweep.spec import SweepSpec
-from ...tomlio import dotted_get
-from ..runstats import RunStats
+from ..labels import cell_label
+from ..measures.runstats import RunStats
+from ..stats import Interval, holm, interval
+from ..sweep.spec import SweepSpec
+from ..tomlio import dotted_get
 from . import inference
 from .parse import Claim, ClaimsFile, Selector
 

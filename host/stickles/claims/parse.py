@@ -24,11 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ...config import Experiment, with_overrides
-from ...errors import StickleError
-from ...resources import resolve_named
-from ...tomlio import dotted_items, read_toml
-from ..runstats import RUN_STATS
+from ..config import Experiment, with_overrides
+from ..errors import StickleError
+from ..measures.runstats import RUN_STATS
+from ..resources import resolve_named
+from ..tomlio import dotted_items, read_toml
 from . import inference
 
 TOP_KEYS = ("alpha", "claim")
