@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from stickles.errors import StickleError
 from stickles.claims.parse import load_claims, parse_claims
 from stickles.claims.verdicts import evaluate_claims
+from stickles.errors import StickleError
 from stickles.measures.runstats import RUN_STATS, RunStats
 from stickles.sweep.spec import SweepSpec
 

@@ -1,5 +1,5 @@
 """Claims as data: a file of findings, each a comparison over a sweep's grid
-cells, loaded and validated (stickles.report.claims.verdicts evaluates them).
+cells, loaded and validated (stickles.claims.verdicts evaluates them).
 docs/claims.md describes the file and the verdicts.
 
     alpha = 0.05                          # family-wise, Holm over the claims
@@ -7,7 +7,7 @@ docs/claims.md describes the file and the verdicts.
     name = "ns2-ends-better"
     text = "NS 2 ends better than NS 15"  # shown in the report
     statistic = "last_best"               # a per-run statistic (RUN_STATS)
-    test = "welch"                        # see stickles.report.claims.inference
+    test = "welch"                        # see stickles.claims.inference
     direction = "greater"                 # a > b
     a = { "controller.ns" = 2 }           # a group: axis = value or [values]
     b = { "controller.ns" = 15 }

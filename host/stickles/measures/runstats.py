@@ -12,7 +12,7 @@ From the stored best score of every generation:
 
 From the final generation's best genome, re-simulated with recording on (the
 run's own engine, precision, body and world; one engine call per group of
-runs that share them and NS): the gait statistics of stickles.report.gait.
+runs that share them and NS): the gait statistics of stickles.measures.gait.
 
 The gait statistics are computed in memory each time: a report reads its
 results file and never writes it (1.5 s for the paper grid's runs on a

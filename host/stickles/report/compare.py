@@ -11,7 +11,7 @@ all the sweep's pairs and cells together (stickles.stats).
 Gait of a value's best run (the highest final best over all its runs): its
 last generation's best stickle re-simulated with recording on, the share of
 ground contacts (vertex-frames in contact) made by the hands, the knees and
-the feet (the vertex groups of stickles.report.gait) and the rest, and the
+the feet (the vertex groups of stickles.measures.gait) and the rest, and the
 pelvis's movement each frame (median and maximum, mm).
 """
 
@@ -34,7 +34,7 @@ from ..stats import Interval, holm, interval
 from ..store import open_store
 from ..sweep.store import done_runs, one_sweep
 
-GROUPS = ("hands", "knees", "feet")  # body parts of stickles.report.gait
+GROUPS = ("hands", "knees", "feet")  # body parts of stickles.measures.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
 
 

@@ -6,7 +6,7 @@ Two measures of a run's final score are kept apart everywhere: the last
 generation's best (`last_best`) and the best of all generations
 (`best_so_far`); the GA keeps no elite, so the first can be below the second.
 A cell's value is the mean over its finished seeds with a 95% Student t
-interval. The per-run statistics are stickles.report.runstats'.
+interval. The per-run statistics are stickles.measures.runstats'.
 """
 
 import dataclasses
@@ -225,7 +225,7 @@ def sweep_report(
     file), and write figures, cells/runs/generations(/claims).csv (and
     .parquet with pyarrow) and index.html into `out` (default: DB's folder /
     DB-NAME-report). Gait statistics are re-simulated where the file holds
-    none yet (see stickles.report.runstats). where: report only the sub-grid
+    none yet (see stickles.measures.runstats). where: report only the sub-grid
     of `restrict`. The folder is checked before any work (stickles.outputs:
     files of the report's kinds in it are replaced, others only with
     `force`). Returns the files written."""
