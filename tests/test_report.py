@@ -14,8 +14,10 @@ from scipy import stats
 
 from stickles.body import load_body, parse_body
 from stickles.figures.facets import band, facet_figure
+from stickles.figures.summary import summary_figure
 from stickles.measures.gait import GAIT_STATS, gait_of, vertex_groups
 from stickles.measures.runstats import progress_stats
+from stickles.stats import Interval
 from stickles.store import open_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
@@ -118,6 +120,37 @@ def test_band_is_the_t_interval_of_each_generation():
     half = stats.t.ppf(0.975, 2) * 1.0 / np.sqrt(3)  # generation 0: sd 1, n 3
     assert high[0] - mean[0] == pytest.approx(half)
     assert low[2] == high[2] == 4.0  # one curve reaches generation 2
+
+
+def test_the_summary_draws_the_intervals_it_is_given_and_skips_empty_cells():
+    axes = (("controller.ns", (2, 3)), ("world", ("rotating", "locked")))
+    given = {
+        (2, "rotating"): Interval(3, 10.0, 8.0, 13.0),
+        (3, "rotating"): Interval(1, 20.0, None, None),
+        (2, "locked"): Interval(0, float("nan"), None, None),
+        (3, "locked"): Interval(2, 5.0, 4.0, 6.0),
+    }
+    cells = [
+        ({"controller.ns": ns, "world": w}, {"last_best": i, "best_so_far": i})
+        for (ns, w), i in given.items()
+    ]
+    fig = summary_figure(axes, cells)
+    top = fig.axes[0]
+    drawn = []
+    for line in top.get_lines():
+        x, y = line.get_data()
+        if line.get_marker() == "o":
+            drawn += [(round(float(a), 3), float(b)) for a, b in zip(x, y)]
+    # x: the world's slot, shifted per NS (2 left, 3 right); the empty cell
+    # (NS 2 in the locked world) has no point
+    assert sorted(drawn) == [(-0.2, 10.0), (0.2, 20.0), (1.2, 5.0)]
+    bars = [c for c in top.collections if c.get_segments()]
+    spans = sorted(
+        (round(float(seg[0][1]), 3), round(float(seg[1][1]), 3))
+        for c in bars
+        for seg in c.get_segments()
+    )
+    assert spans == [(4.0, 6.0), (8.0, 13.0), (20.0, 20.0)]
 
 
 def test_facets_one_panel_per_cell_one_line_per_ns():

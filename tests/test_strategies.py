@@ -353,7 +353,7 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     from scipy import stats
 
     from stickles.report.compare import best_runs, compare, markdown
-    from stickles.stats import holm, mean_interval
+    from stickles.stats import holm, interval
     from stickles.sweep.driver import run_sweep
 
     table = {"base": to_table(setup_of("paper").experiment), "seeds": 3,
@@ -368,7 +368,8 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
         finals[r.cell["controller.ns"], r.cell["strategy"]].append(r.stats[-1, 0])
     for (ns, strategy), f in finals.items():
         got = c.cells[f"controller.ns={ns}"][strategy]
-        assert (got.mean, got.low, got.high) == mean_interval(f)
+        want = interval(f)
+        assert (got.mean, got.low, got.high) == (want.mean, want.low, want.high)
     p = [stats.ttest_ind(finals[ns, "paper"], finals[ns, "cma-es"],
                          equal_var=False).pvalue for ns in (2, 3)]
     assert [t.p for t in c.tests] == p

@@ -15,7 +15,7 @@ from helpers import quiet
 from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import write_plot
-from stickles.stats import holm, mean_interval
+from stickles.stats import Interval, holm, interval
 from stickles.store import open_store
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
@@ -185,14 +185,19 @@ def test_bad_sweep_files_stop_with_one_line_before_any_work(
 
 def test_student_t_interval_over_seeds_and_holm():
     for n, t in ((2, 12.7062), (3, 4.3027), (5, 2.7764), (10, 2.2622)):
-        mean, lo, hi = mean_interval(np.arange(n, dtype=float))
+        i = interval(np.arange(n, dtype=float))
         sd = np.std(np.arange(n), ddof=1)
-        assert hi - mean == pytest.approx(t * sd / np.sqrt(n), abs=1e-4)
-    assert mean_interval([1.0, np.nan, 3.0]) == pytest.approx((2.0, 2.0 - 12.7062, 2.0
-                                                               + 12.7062), abs=1e-4)
-    mean, lo, hi = mean_interval([1.0, 2.0, 3.0])
-    assert mean == 2.0 and hi - mean == pytest.approx(4.3027 / np.sqrt(3), 1e-4)
-    assert mean_interval([5.0]) == (5.0, None, None)
+        assert i.n == n
+        assert i.high - i.mean == pytest.approx(t * sd / np.sqrt(n), abs=1e-4)
+    i = interval([1.0, np.nan, 3.0])
+    assert i.n == 2
+    assert (i.mean, i.low, i.high) == pytest.approx((2.0, 2.0 - 12.7062, 2.0
+                                                     + 12.7062), abs=1e-4)
+    i = interval([1.0, 2.0, 3.0])
+    assert i.mean == 2.0 and i.high - i.mean == pytest.approx(4.3027 / np.sqrt(3), 1e-4)
+    assert interval([5.0]) == Interval(1, 5.0, None, None)
+    empty = interval([np.nan])
+    assert empty.n == 0 and np.isnan(empty.mean) and empty.low is None
     # Holm: sorted 0.01, 0.02, 0.04 of m=3 -> 0.03, 0.04, 0.04 (made monotone)
     assert holm([0.04, 0.01, float("nan"), 0.02]) == pytest.approx(
         [0.04, 0.03, float("nan"), 0.04], nan_ok=True

@@ -11,24 +11,6 @@ import numpy as np
 from scipy import stats
 
 
-def mean_interval(
-    values: Sequence[float], level: float = 0.95
-) -> tuple[float, float | None, float | None]:
-    """(mean, low, high): the Student t interval of the mean over seeds,
-    mean -/+ t(level, n - 1) * sd / sqrt(n); NaN values are left out; no
-    interval (None) for fewer than two values, no mean (NaN) for none."""
-    v = np.asarray(values, dtype=np.float64)
-    v = v[~np.isnan(v)]
-    if v.size == 0:
-        return float("nan"), None, None
-    mean = float(v.mean())
-    if v.size < 2:
-        return mean, None, None
-    t = float(stats.t.ppf(0.5 + level / 2, v.size - 1))
-    half = t * float(v.std(ddof=1)) / math.sqrt(v.size)
-    return mean, mean - half, mean + half
-
-
 @dataclass(frozen=True)
 class Interval:
     """A mean over n values and its 95% t interval (low, high: None below two
@@ -41,10 +23,19 @@ class Interval:
 
 
 def interval(values: Sequence[float], level: float = 0.95) -> Interval:
-    """`mean_interval` of the values that are not NaN, with their number."""
+    """The Student t interval of the mean over the values that are not NaN,
+    mean -/+ t(level, n - 1) * sd / sqrt(n), with their number n; no interval
+    (None) for fewer than two values, no mean (NaN) for none."""
     v = np.asarray(values, dtype=np.float64)
     v = v[~np.isnan(v)]
-    return Interval(int(v.size), *mean_interval(v, level))
+    if v.size == 0:
+        return Interval(0, float("nan"), None, None)
+    mean = float(v.mean())
+    if v.size < 2:
+        return Interval(1, mean, None, None)
+    t = float(stats.t.ppf(0.5 + level / 2, v.size - 1))
+    half = t * float(v.std(ddof=1)) / math.sqrt(v.size)
+    return Interval(int(v.size), mean, mean - half, mean + half)
 
 
 def holm(p: Sequence[float]) -> list[float]:

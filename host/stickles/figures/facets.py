@@ -1,7 +1,7 @@
 """A sweep's Figure 7, faceted: one panel per cell of the axes other than the
 line axis (NS where the sweep varies it), one line per value of the line
 axis: the mean over seeds of the best score by generation, with its 95%
-Student t band (scipy.stats.t).
+Student t band (stickles.stats.interval at each generation).
 
 With two facet axes the first gives the rows and the second the columns
 (the paper sweep: a row per world, a column per body); the panels of a row
@@ -17,9 +17,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
-from scipy import stats
 
 from ..labels import cell_title, short
+from ..stats import interval
 from .colours import colour
 
 Axes = Sequence[tuple[str, Sequence[Any]]]  # (dotted key, values) of a sweep
@@ -47,22 +47,26 @@ def facet_cells(axes: Axes) -> tuple[list[str], list[dict[str, Any]]]:
     return [k for k, _ in facets], cells
 
 
+def in_cell(c: dict[str, Any], cell: dict[str, Any], line: str | None, value) -> bool:
+    """Whether a run's grid cell `c` lies in facet `cell` at line-axis `value`."""
+    return all(c.get(k) == v for k, v in cell.items()) and (
+        line is None or c.get(line) == value
+    )
+
+
 def band(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean and 95% t band by generation of curves of any lengths (a
-    generation's statistics over the curves that reach it; no band where
-    only one does). Returns (mean, low, high), each (G,)."""
+    generation's interval over the curves that reach it; no band, low = high
+    = mean, where only one does). Returns (mean, low, high), each (G,)."""
     width = max(len(c) for c in curves)
     grid = np.full((len(curves), width), np.nan)
     for i, c in enumerate(curves):
         grid[i, : len(c)] = c
-    n = np.sum(~np.isnan(grid), axis=0)
-    mean = np.nansum(grid, axis=0) / n
-    sd = np.array(
-        [np.nanstd(grid[:, g], ddof=1) if n[g] > 1 else 0.0 for g in range(width)]
-    )
-    t = np.where(n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)), 0.0)
-    half = t * sd / np.sqrt(n)
-    return mean, mean - half, mean + half
+    per = [interval(grid[:, g]) for g in range(width)]
+    mean = np.array([i.mean for i in per])
+    low = np.array([i.mean if i.low is None else i.low for i in per])
+    high = np.array([i.mean if i.high is None else i.high for i in per])
+    return mean, low, high
 
 
 def _grid(facet_keys: list[str], axes: Axes, count: int) -> tuple[int, int]:
@@ -93,8 +97,7 @@ def facet_figure(
             mine = [
                 np.maximum.accumulate(c) if measure == "best_so_far" else c
                 for cc, c in curves
-                if all(cc.get(k) == v for k, v in cell.items())
-                and (line is None or cc.get(line) == value)
+                if in_cell(cc, cell, line, value)
             ]
             if not mine:
                 continue

@@ -137,7 +137,7 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
 
 
-def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
+def _figures(record, runs, cells, folder) -> list[tuple[Path, str]]:
     spec, title = record.spec, f"{record.name}: "
     curves = [(r.cell, r.stats[:, 0]) for r in runs]
     out = []
@@ -160,7 +160,7 @@ def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
         facet_figure(spec.axes, curves, measure, title).savefig(path)
         out.append((path, caption))
     path = folder / "summary.png"
-    summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(path)
+    summary_figure(spec.axes, [(c.cell, c.stats) for c in cells], title).savefig(path)
     out.append((path, "Final best per cell, both measures, with 95% t intervals."))
     return out
 
@@ -291,7 +291,7 @@ def sweep_report(
                 grids=(claims_grid(claim_results, claim_file.alpha),),
             )
         )
-    figures = _figures(record, runs, stats, folder) if runs else []
+    figures = _figures(record, runs, cells, folder) if runs else []
     files = [f for f, _ in figures] + by_evaluations
     data_files, parquet = write_tables(folder, tables)
     if not parquet:
