@@ -140,7 +140,7 @@ def test_the_summary_draws_the_intervals_it_is_given_and_skips_empty_cells():
     for line in top.get_lines():
         x, y = line.get_data()
         if line.get_marker() == "o":
-            drawn += [(round(float(a), 3), float(b)) for a, b in zip(x, y)]
+            drawn += [(round(float(a), 3), float(b)) for a, b in zip(x, y, strict=True)]
     # x: the world's slot, shifted per NS (2 left, 3 right); the empty cell
     # (NS 2 in the locked world) has no point
     assert sorted(drawn) == [(-0.2, 10.0), (0.2, 20.0), (1.2, 5.0)]
