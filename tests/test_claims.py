@@ -247,7 +247,10 @@ def test_bad_groups_are_one_line(group, needle):
     [
         (('statistic = "last_best"', 'statistic = "speed"'),
          "key 'statistic': unknown statistic 'speed' (known: gen0_best"),
-        (('test = "welch"', 'test = "anova"'), "unknown test 'anova'"),
+        (('test = "welch"', 'test = "anova"'),
+         "key 'test': unknown test 'anova' (known: welch, mann-whitney, tost, "
+         "paired-t, wilcoxon, binomial)"),
+        (('test = "welch"', 'test = ["welch"]'), "unknown test ['welch'] (known: "),
         (('test = "welch"', 'test = "tost"'), "key 'direction'"),
         (('b = { "controller.ns" = 15 }\n', ""), "key 'b': empty group"),
         (('b = { "controller.ns" = 15 }', 'b = { "controller.ns" = 2 }'),

@@ -48,6 +48,16 @@ def test_the_registry_names_every_strategy_once():
     assert tuple(STRATEGIES) == STRATEGY_NAMES == ("paper", "cma-es", "openai-es")
 
 
+def test_an_unknown_strategy_is_named_with_the_known_ones():
+    setup = setup_of("paper")
+    exp = dataclasses.replace(setup.experiment, strategy="nelder-mead")
+    with pytest.raises(StickleError) as e:
+        make_strategy(dataclasses.replace(setup, experiment=exp))
+    assert str(e.value) == (
+        "unknown strategy 'nelder-mead' (known: paper, cma-es, openai-es)"
+    )
+
+
 @pytest.mark.parametrize("name", STRATEGY_NAMES)
 def test_ask_and_tell_shapes_and_determinism(name):
     setup = setup_of(name)

@@ -20,14 +20,17 @@ effect size with its name. docs/claims.md states what each one tests.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
 
-TWO_GROUP = ("welch", "mann-whitney", "tost")
-PAIRED = ("paired-t", "wilcoxon")
-TESTS = TWO_GROUP + PAIRED + ("binomial",)
+from ..errors import StickleError
+
+# what a test compares: groups a and b; each run's statistic with its
+# baseline; the share of runs that meet a threshold with a claimed share
+TWO_GROUP, PAIRED, SHARE = "two groups", "paired", "share"
 OPPOSITE = {"greater": "less", "less": "greater"}
 
 
@@ -118,9 +121,34 @@ def binomial(hits: int, n: int, share: float, direction: str) -> Outcome:
     return Outcome(p(direction), p(OPPOSITE[direction]), hits / n, "share")
 
 
-# the tests by name that take (a, b, direction) and (differences, direction)
-TWO_GROUP_TESTS = {"welch": welch, "mann-whitney": mann_whitney}
-PAIRED_TESTS = {"paired-t": paired_t, "wilcoxon": wilcoxon}
+@dataclass(frozen=True)
+class ClaimTest:
+    """A test a claim names: what it compares (TWO_GROUP, PAIRED or SHARE)
+    and its function, taking (a, b, direction), or (a, b, margin, ratio) for
+    tost; (differences, direction); (hits, n, share, direction)."""
+
+    compares: str
+    run: Callable[..., Outcome]
+
+
+TESTS = {
+    "welch": ClaimTest(TWO_GROUP, welch),
+    "mann-whitney": ClaimTest(TWO_GROUP, mann_whitney),
+    "tost": ClaimTest(TWO_GROUP, tost),
+    "paired-t": ClaimTest(PAIRED, paired_t),
+    "wilcoxon": ClaimTest(PAIRED, wilcoxon),
+    "binomial": ClaimTest(SHARE, binomial),
+}
+
+
+def claim_test(name, where: str) -> ClaimTest:
+    """The test called `name`; another name is one error at `where` naming
+    the known tests."""
+    if not isinstance(name, str) or name not in TESTS:
+        raise StickleError(
+            f"{where}: unknown test {name!r} (known: {', '.join(TESTS)})"
+        )
+    return TESTS[name]
 
 
 def share_interval(hits: int, n: int) -> tuple[float, float]:

@@ -167,11 +167,7 @@ def parse_claim(table: Any, where: str) -> Claim:
         if key not in table:
             raise StickleError(f"{where}: key {key!r} missing")
     test = table["test"]
-    if test not in inference.TESTS:
-        raise StickleError(
-            f"{where}: key 'test': unknown test {test!r} "
-            f"(known: {', '.join(inference.TESTS)})"
-        )
+    compares = inference.claim_test(test, f"{where}: key 'test'").compares
     statistic = _statistic(table["statistic"], f"{where}: key 'statistic'")
     text = table.get("text", name)
     if not isinstance(text, str):
@@ -196,7 +192,7 @@ def parse_claim(table: Any, where: str) -> Claim:
         raise StickleError(
             f"{where}: key 'direction' must be 'greater' or 'less', got {direction!r}"
         )
-    if test in inference.TWO_GROUP:
+    if compares == inference.TWO_GROUP:
         for k in ("a", "b"):
             if k not in groups:
                 raise StickleError(
@@ -213,7 +209,7 @@ def parse_claim(table: Any, where: str) -> Claim:
                     "group, given by 'where'"
                 )
     baseline = None
-    if test in inference.PAIRED:
+    if compares == inference.PAIRED:
         if "baseline" not in table:
             raise StickleError(
                 f"{where}: key 'baseline' missing (test {test!r} "

@@ -105,23 +105,23 @@ def _select(runs, claim, block, extra, spec) -> list[RunStats]:
 
 
 def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
-    if claim.test in inference.TWO_GROUP:
+    test = inference.TESTS[claim.test]
+    if test.compares == inference.TWO_GROUP:
         a = _values(_select(runs, claim, block, claim.a, spec), claim.statistic)
         b = _values(_select(runs, claim, block, claim.b, spec), claim.statistic)
         groups = (_group("a", a), _group("b", b))
         if min(len(a), len(b)) < 2:
             return BlockResult(block, groups, None, "fewer than 2 runs in a group")
-        if claim.test in inference.TWO_GROUP_TESTS:
-            test = inference.TWO_GROUP_TESTS[claim.test]
-            return BlockResult(block, groups, test(a, b, claim.direction))
+        if claim.test != "tost":
+            return BlockResult(block, groups, test.run(a, b, claim.direction))
         if claim.ratio_margin is not None and (a.min() <= 0 or b.min() <= 0):
             return BlockResult(
                 block, groups, None, "a ratio margin needs positive values"
             )
-        out = inference.tost(a, b, claim.margin, claim.ratio_margin)
+        out = test.run(a, b, claim.margin, claim.ratio_margin)
         return BlockResult(block, groups, out)
     chosen = _select(runs, claim, block, {}, spec)
-    if claim.test in inference.PAIRED:
+    if test.compares == inference.PAIRED:
         pairs = np.array(
             [(r.values[claim.statistic], r.values[claim.baseline]) for r in chosen],
             dtype=np.float64,
@@ -134,8 +134,7 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         diff = pairs[:, 0] - pairs[:, 1]
         if len(diff) < 2 or (claim.test == "wilcoxon" and not diff.any()):
             return BlockResult(block, groups, None, "fewer than 2 paired runs")
-        paired = inference.PAIRED_TESTS[claim.test]
-        return BlockResult(block, groups, paired(diff, claim.direction))
+        return BlockResult(block, groups, test.run(diff, claim.direction))
     values = _values(chosen, claim.statistic)
     hits = int(
         np.sum(values >= claim.at_least)
@@ -151,7 +150,7 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         Group(len(values), hits / len(values), low, high, "runs counted"),
         Group(0, claim.share, None, None, "claimed share"),
     )
-    out = inference.binomial(hits, len(values), claim.share, claim.direction)
+    out = test.run(hits, len(values), claim.share, claim.direction)
     return BlockResult(block, groups, out)
 
 

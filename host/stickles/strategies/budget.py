@@ -10,23 +10,25 @@ configuration: nothing more needs storing.
 
 import numpy as np
 
-STRATEGY_NAMES = ("paper", "cma-es", "openai-es")
+# (stickles of generation 0, of every later generation) of an `Experiment`,
+# by strategy name: the names a run may choose (stickles.strategies.registry
+# holds the same names' classes)
+POPULATIONS = {
+    "paper": lambda exp: (exp.ga.initial_population, exp.ga.children),
+    "cma-es": lambda exp: (exp.cma_es.population,) * 2,
+    "openai-es": lambda exp: (exp.openai_es.population,) * 2,
+}
+STRATEGY_NAMES = tuple(POPULATIONS)
 
 
 def first_population(exp) -> int:
     """Stickles of generation 0 of an `Experiment`."""
-    if exp.strategy == "paper":
-        return exp.ga.initial_population
-    return steady_population(exp)
+    return POPULATIONS[exp.strategy](exp)[0]
 
 
 def steady_population(exp) -> int:
     """Stickles of every generation after the first."""
-    if exp.strategy == "paper":
-        return exp.ga.children
-    if exp.strategy == "cma-es":
-        return exp.cma_es.population
-    return exp.openai_es.population
+    return POPULATIONS[exp.strategy](exp)[1]
 
 
 def planned_generations(exp) -> int:

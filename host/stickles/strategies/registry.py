@@ -1,5 +1,6 @@
 """The strategies by name: `experiment.strategy` picks one for a run."""
 
+from ..errors import StickleError
 from .base import Strategy
 from .cmaes import CMAStrategy
 from .openai_es import OpenAIESStrategy
@@ -13,6 +14,11 @@ STRATEGIES = {  # in the order of stickles.strategies.budget.STRATEGY_NAMES
 
 
 def make_strategy(setup) -> Strategy:
-    """The strategy of a `Setup`, for its body and controller size (the name
-    was checked when the experiment was built)."""
-    return STRATEGIES[setup.experiment.strategy](setup)
+    """The strategy of a `Setup`, for its body and controller size; an
+    unknown name is one error naming the known ones."""
+    name = setup.experiment.strategy
+    if name not in STRATEGIES:
+        raise StickleError(
+            f"unknown strategy {name!r} (known: {', '.join(STRATEGIES)})"
+        )
+    return STRATEGIES[name](setup)
