@@ -73,6 +73,8 @@ BAD = [
     ("mass=0", lambda t: bone(t, "thigh").update(mass=0), "thigh", "mass"),
     ("root-mass<0", lambda t: bone(t, "torso").update(mass=-1), "torso", "mass"),
     ("axis", lambda t: dof(t, "shin").update(axis="w"), "shin", "dof 'knee': axis"),
+    ("axis-list", lambda t: dof(t, "shin").update(axis=[1, 2]), "shin",
+     "dof 'knee': axis"),
     ("group", lambda t: dof(t, "shin").update(group="tail"), "shin",
      "dof 'knee': group"),
     ("missing-mass", lambda t: bone(t, "shin").pop("mass"), "shin", "mass"),

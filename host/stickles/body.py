@@ -153,7 +153,7 @@ def _parse_dof(path, bone_name, bone_index, table) -> Dof:
     if not isinstance(name, str):
         _fail(path, bone_name, "dof.name", f"must be a string, got {name!r}")
     axis = table["axis"]
-    if axis not in AXES:
+    if not isinstance(axis, str) or axis not in AXES:
         _fail(
             path, bone_name, f"dof {name!r}: axis", f"must be x, y or z, got {axis!r}"
         )
