@@ -6,6 +6,8 @@ from pathlib import Path
 from rich.console import Console
 
 from .. import terminal
+from ..body import load_body
+from ..limits import Work, check_work
 from ..terminal import Column, fitted_table
 from .common import BATCHES, ENGINES
 from .runner import run_bench
@@ -120,6 +122,11 @@ def main(
     """`stickles bench`: run_bench with progress, then the table and limit.
 
     peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}."""
+    b = load_body(body)
+    check_work(
+        Work(max(batches), frames, ns, b.n_dof, b.n_vertices),
+        f"bench --batch {max(batches)} --frames {frames} --ns {ns}",
+    )
     console = Console()
     bar = terminal.progress(console, quiet=quiet)
     task = bar.add_task("bench", total=None)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import StickleError
-from ..store import Store, now, to_blob
+from ..store import Store, finite_rows, json_object, now, to_blob
 from .flock import RunResult
 from .lockstep import ShardResult
 from .spec import RunPlan, Sweep, SweepSpec
@@ -294,7 +294,12 @@ def done_runs(store: Store, sweep_id: str) -> list[DoneRun]:
         if run_id in gens:
             gens[run_id].append(tuple(values))
     return [
-        DoneRun(r, json.loads(c), s, np.array(gens[r], dtype=np.float64))
+        DoneRun(
+            r,
+            json_object(c, f"{store.path}: run {r}: its sweep cell"),
+            s,
+            finite_rows(gens[r], f"{store.path}: run {r}"),
+        )
         for r, c, s in rows
     ]
 
