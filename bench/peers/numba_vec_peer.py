@@ -16,7 +16,7 @@ C (nv, L), th (n_dof, L), bone frames fr (nb + 1, 3, 3, L).
 
 import numpy as np
 from numba import njit, prange
-from numba_peer import (  # installed beside it (bench/peers/pyproject.toml)
+from numba_peer import (  # bench/peers/ is on sys.path when this is loaded
     BALANCE_EPS,
     BASE,
     CUSHION,

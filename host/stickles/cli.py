@@ -368,9 +368,8 @@ def bench(
     engines: Annotated[str, typer.Option(
         help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, and the "
              "CPU peers numba, numba-vec, jax, each also -f32 (pip install "
-             "'.[bench]' ./bench/peers in a checkout; the default leaves out "
-             "numba where it is not installed); add -fast to an opencl name for "
-             "its fast-math build.")
+             "'.[bench]' in a checkout); add -fast to an opencl name for its "
+             "fast-math build.")
     ] = "opencl-f32,opencl-f64,numpy,numba",
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,

@@ -14,11 +14,8 @@
 
 Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
 `numba` (float64), `numba-f32`, `numba-vec`, `numba-vec-f32`, `jax`, `jax-f32`.
-The peers are a package of their own in bench/peers/ of a source checkout
-(`pip install '.[bench]' ./bench/peers`), found through the `stickles.peers`
-entry-point group (`engines.PEER_GROUP`); `stickles bench` says which are
-found, and from the wheel alone benches opencl and numpy. Each result carries
-its ratio to numpy and to the fastest peer.
+The peers live in bench/peers/ of a source checkout (numba and jax are bench
+extras); each result carries its ratio to numpy and to the fastest peer.
 
 Modules: common (shared settings), engines (an engine or peer by bench name),
 runner (`run_bench`), flops and machine (the arithmetic model and the CPU's

@@ -2,10 +2,11 @@
 
 import functools
 import importlib.util
+import sys
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
-from importlib.metadata import EntryPoint, entry_points
+from pathlib import Path
 
 import numpy as np
 
@@ -16,34 +17,12 @@ from ..world import World
 from .common import BUDGET, MIN_FRAMES, PAPER_AMPLITUDE
 
 KINDS = ("opencl", "numpy", "numba-vec", "numba", "jax")
-PEER_GROUP = "stickles.peers"  # the entry-point group the peers are declared in
-PEERS = ("numba", "numba-vec", "jax")  # the peers' bench names (KINDS after numpy)
-NEEDS = {"numba": "numba", "numba-vec": "numba", "jax": "jax"}  # what each imports
-
-
-def installed_peers() -> dict[str, EntryPoint]:
-    """The peers declared in PEER_GROUP (bench/peers/pyproject.toml, once
-    `pip install ./bench/peers`), by bench name."""
-    return {ep.name: ep for ep in entry_points(group=PEER_GROUP) if ep.name in PEERS}
-
-
-def available_peers() -> list[str]:
-    """The peers installed whose imports this Python has, in PEERS order."""
-    found = installed_peers()
-    return [k for k in PEERS if k in found and importlib.util.find_spec(NEEDS[k])]
-
-
-def peer_lines() -> list[str]:
-    """Which peers this Python has: one line for those found, one for those
-    missing with how to install them."""
-    have = available_peers()
-    lines = [f"peers found: {', '.join(have) or 'none'}"]
-    if len(have) < len(PEERS):
-        lines.append(
-            f"peers missing: {', '.join(k for k in PEERS if k not in have)} "
-            "(pip install '.[bench]' ./bench/peers in a source checkout)"
-        )
-    return lines
+PEER_MODULES = {  # the CPU peers in bench/peers/: (needs, module, engine class)
+    "numba": ("numba", "numba_peer", "NumbaEngine"),
+    "numba-vec": ("numba", "numba_vec_peer", "NumbaVecEngine"),
+    "jax": ("jax", "jax_peer", "JaxEngine"),
+}
+PEERS = tuple(PEER_MODULES)
 
 
 def parse_engine(name: str) -> tuple[str, str]:
@@ -65,21 +44,30 @@ FAST = "-fast"  # suffix of an opencl engine name: contraction, native sqrt
 
 
 @functools.cache
-def peer_engine(kind: str):
-    """The engine class of a CPU peer, from its PEER_GROUP entry point; a peer
-    not installed, or without what it imports, is one error saying so."""
-    ep = installed_peers().get(kind)
-    if ep is None:
+def peer_module(kind: str):
+    """The module of a CPU peer (bench/peers/<module>.py of a source checkout),
+    imported by its own name from bench/peers/ on sys.path, so that a peer
+    importing another (numba_vec_peer uses numba_peer) shares that module."""
+    needs, module_name, _ = PEER_MODULES[kind]
+    if importlib.util.find_spec(needs) is None:
         raise StickleError(
-            f"the {kind} peer is not installed: pip install ./bench/peers in a "
-            "source checkout (it is not in the stickles wheel)"
+            f"{needs} is not importable: pip install '.[bench]' in a source checkout"
         )
-    if importlib.util.find_spec(NEEDS[kind]) is None:
+    where = Path("bench") / "peers" / f"{module_name}.py"
+    found = [
+        p / where
+        for p in (Path(__file__).resolve().parents[3], Path.cwd())
+        if (p / where).is_file()
+    ]
+    if not found:
         raise StickleError(
-            f"{NEEDS[kind]} is not importable: pip install '.[bench]' in a source "
-            "checkout"
+            f"the {kind} peer ships in bench/peers/ of a source checkout, "
+            "not in the wheel: run the bench from a checkout"
         )
-    return ep.load()
+    path = found[0]
+    if str(path.parent) not in sys.path:
+        sys.path.insert(0, str(path.parent))
+    return importlib.import_module(module_name)
 
 
 @dataclass
@@ -126,7 +114,7 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
 
         engine = ReferenceEngine(precision)
     else:
-        engine = peer_engine(kind)(precision)
+        engine = getattr(peer_module(kind), PEER_MODULES[kind][2])(precision)
     bencher = Bencher(name, kind, precision, engine)
     tiny = Job(paper_genomes(2, body, ns, 0), body, world.with_frames(1))
     bencher.build_seconds = bencher.run(tiny)[0]

@@ -10,7 +10,6 @@ from ..body import load_body
 from ..limits import Work, check_work
 from ..terminal import Column, fitted_table
 from .common import BATCHES, ENGINES
-from .engines import PEERS, available_peers, parse_engine, peer_lines
 from .runner import run_bench
 from .scaling import run_scaling
 
@@ -122,14 +121,7 @@ def main(
 ) -> dict:
     """`stickles bench`: run_bench with progress, then the table and limit.
 
-    peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}. With
-    the default engines, a peer this Python lacks is left out (and named)."""
-    engines = list(engines)
-    if tuple(engines) == ENGINES:
-        have = available_peers()
-        kinds = [parse_engine(e)[0] for e in engines]
-        engines = [e for e, k in zip(engines, kinds, strict=True)
-                   if k not in PEERS or k in have]  # fmt: skip
+    peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}."""
     b = load_body(body)
     check_work(
         Work(max(batches), frames, ns, b.n_dof, b.n_vertices),
@@ -168,8 +160,6 @@ def main(
         )
     for line in limit_lines(report):
         console.print(line)
-    for line in peer_lines():
-        console.print(line, soft_wrap=True, markup=False)
     return report
 
 
