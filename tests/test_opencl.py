@@ -127,10 +127,7 @@ def _assert_identical(ref, ker):
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
-@pytest.mark.parametrize(
-    "world",
-    ["rotating", "torso-locked", "rotating-unlimited", "torso-locked-unlimited"],
-)
+@pytest.mark.parametrize("world", SHIPPED_WORLDS)
 @pytest.mark.parametrize("body", SHIPPED)
 def test_shipped_bodies_bit_identical(precision, world, body):
     job = _job(load_body(body), world, ns=3)
