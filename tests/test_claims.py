@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from stickles.claims.parse import load_claims, parse_claims
+from stickles.claims.verdicts import evaluate_claims
 from stickles.errors import StickleError
-from stickles.report.claims.parse import load_claims, parse_claims
-from stickles.report.claims.verdicts import evaluate_claims
-from stickles.report.runstats import RUN_STATS, RunStats
+from stickles.measures.runstats import RUN_STATS, RunStats
 from stickles.sweep.spec import SweepSpec
 
 SPEC = SweepSpec(
@@ -279,7 +279,10 @@ def test_bad_groups_are_one_line(group, needle):
     [
         (('statistic = "last_best"', 'statistic = "speed"'),
          "key 'statistic': unknown statistic 'speed' (known: gen0_best"),
-        (('test = "welch"', 'test = "anova"'), "unknown test 'anova'"),
+        (('test = "welch"', 'test = "anova"'),
+         "key 'test': unknown test 'anova' (known: welch, mann-whitney, tost, "
+         "paired-t, wilcoxon, binomial)"),
+        (('test = "welch"', 'test = ["welch"]'), "unknown test ['welch'] (known: "),
         (('test = "welch"', 'test = "tost"'), "key 'direction'"),
         (('b = { "controller.ns" = 15 }\n', ""), "key 'b': empty group"),
         (('b = { "controller.ns" = 15 }', 'b = { "controller.ns" = 2 }'),

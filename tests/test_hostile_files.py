@@ -18,10 +18,10 @@ import cma
 import pytest
 from helpers import one_error, quiet, run_cli
 
+from stickles.claims.parse import load_claims
 from stickles.config import load_experiment
 from stickles.errors import StickleError
 from stickles.evolve import evolve
-from stickles.report.claims.parse import load_claims
 from stickles.store import open_store
 from stickles.verify import DEFAULT_NS, SHIPPED_BODIES, SHIPPED_WORLDS
 

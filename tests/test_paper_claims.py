@@ -25,9 +25,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from stickles.report.claims.parse import load_claims
-from stickles.report.claims.verdicts import evaluate_claims
-from stickles.report.runstats import RUN_STATS, RunStats
+from stickles.claims.parse import load_claims
+from stickles.claims.verdicts import evaluate_claims
+from stickles.measures.runstats import RUN_STATS, RunStats
 from stickles.resources import configs_dir
 from stickles.sweep.spec import SweepSpec
 

@@ -13,6 +13,7 @@ from ..body import Body
 from ..errors import StickleError
 from ..outputs import atomic
 from ..world import World
+from . import camera
 from .camera import lead_track
 from .codec import encode_positions
 from .scene import Scene
@@ -84,6 +85,7 @@ def page_data(
             "segments": [list(p) for p in body.segments()],
             "head": head_segment(body),
         },
+        "camera": camera.constants(),
         "bounds": floor_bounds(scenes),
         "scenes": out,
     }

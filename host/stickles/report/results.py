@@ -8,7 +8,7 @@ Any results file: a sweep's (its axes become columns, one per axis, and
 
     runs         run_id, name, status, AXES..., seed, engine, precision,
                  host, generations (written so far), the PROGRESS_STATS of
-                 stickles.report.runstats (gen0_best, last_best, best_so_far,
+                 stickles.measures.runstats (gen0_best, last_best, best_so_far,
                  half_gen, ...), and kernel_seconds, host_seconds, created,
                  updated
     generations  run_id, AXES..., seed, gen, best, mean, median, worst,
@@ -29,11 +29,11 @@ import numpy as np
 
 from ..errors import StickleError
 from ..labels import cell_label
+from ..measures.runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
 from ..store import RunInfo, Store, open_store
 from ..sweep.spec import SweepSpec, expand
 from ..sweep.store import SweepRecord, one_sweep, sweeps, written_cells
 from .cells import CellSummary, cell_summaries
-from .runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
 
 TABLES = ("runs", "generations", "cells")
 STATS = ("best", "mean", "median", "worst")
@@ -179,12 +179,18 @@ def table_rows(
             f"{db}: holds no sweep, so no cells (its runs and generations are "
             "exported as for any file)"
         )
+    return cell_rows(record.spec, progress_cells(record, runs), PROGRESS_STATS)
+
+
+def progress_cells(record: SweepRecord, runs: list[StoredRun]) -> list[CellSummary]:
+    """Each cell's summary of its finished runs' PROGRESS_STATS (the gait's
+    NaN: nothing is re-simulated)."""
     done = []
     for r in runs:
         if r.info.status == "done":
             values = {k: float(np.nan) for k in RUN_STATS} | progress_of(r)
             done.append(RunStats(r.run_id, r.cell, r.seed, values, np.nan))
-    return cell_rows(record.spec, cell_summaries(record.spec, done), PROGRESS_STATS)
+    return cell_summaries(record.spec, done)
 
 
 def _pandas():

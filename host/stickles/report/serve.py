@@ -35,7 +35,7 @@ from ..replay.from_run import run_scenes
 from ..replay.page import page_html
 from ..store import Store, open_store
 from ..sweep.store import SweepRecord, one_sweep
-from .results import progress_of, stored_runs
+from .results import progress_cells, stored_runs
 from .status import status_of
 
 PAGE = Path(__file__).with_name("dashboard.html")
@@ -124,8 +124,10 @@ class Dashboard:
                 curves = [(r.cell, r.stats[:, 0]) for r in runs]
                 fig = facet_figure(record.spec.axes, curves, "best", title)
             else:
-                values = [(r.cell, progress_of(r)) for r in runs]
-                fig = summary_figure(record.spec.axes, values, title)
+                cells = progress_cells(record, runs)
+                fig = summary_figure(
+                    record.spec.axes, [(c.cell, c.stats) for c in cells], title
+                )
             buf = BytesIO()
             fig.savefig(buf, format="png")
             self._figures[name] = (key, buf.getvalue())

@@ -22,14 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
+from rich.progress import Progress
 
+from .. import terminal
 from ..errors import StickleError
 from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
@@ -200,16 +195,9 @@ def run_sweep(
         plans = {p.run_id: p for p in todo}
         started: set[str] = set()
         finished: set[str] = set()
-        columns = (
-            "[progress.description]{task.description}",
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-        )
         cluster = None
         try:
-            with Progress(*columns, console=console, transient=True) as progress:
+            with terminal.progress(console, remaining=True) as progress:
                 writer = _Writer(
                     store, sweep, plans, progress, on_generation, finished
                 )
