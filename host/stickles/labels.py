@@ -1,5 +1,6 @@
 """How a grid cell and an axis key are named: the same words in every table,
-figure and CSV of a sweep, a report and `stickles plot`.
+figure and CSV of a sweep, a report and `stickles plot`, and a time span as
+status lines print it.
 
     short        an axis key's short name: NS for controller.ns, else the key's
                  last part (ga.top_k reads top_k, world.max_joint_speed
@@ -9,6 +10,7 @@ figure and CSV of a sweep, a report and `stickles plot`.
     block_label  a claim's block, `NS=2, world=rotating`
     cell_label   a cell's full key, `controller.ns=2,world=rotating`, as the
                  CSVs and the verdicts write it
+    duration     a time span, `42 s`, `12.5 min`, `3.1 h`
 """
 
 from typing import Any
@@ -43,3 +45,12 @@ def block_label(block: dict[str, Any]) -> str:
 def cell_label(cell: dict[str, Any]) -> str:
     """`controller.ns=2,world=rotating` (`base` for the empty grid)."""
     return ",".join(f"{k}={v}" for k, v in cell.items()) or "base"
+
+
+def duration(seconds: float) -> str:
+    """`42 s`, `12.5 min` or `3.1 h`: a time span as status lines print it."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds / 3600:.1f} h"

@@ -142,3 +142,49 @@ def dotted_get(table: Any, key: str) -> Any:
     for part in key.split("."):
         table = table.get(part) if isinstance(table, dict) else None
     return table
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {type(value).__name__}")
+
+
+def dumps(table: dict[str, Any], prefix: str = "") -> str:
+    """A table as TOML text (`tomllib.loads` reads it back equal): plain keys
+    first, then each sub-table under its [header]; None values are left out
+    (TOML has no null: a missing key means the default)."""
+    plain = [f"{k} = {_toml_value(v)}" for k, v in table.items()
+             if v is not None and not isinstance(v, dict)]  # fmt: skip
+    parts = ["\n".join(plain)] if plain else []
+    for key, value in table.items():
+        if isinstance(value, dict):
+            parts.append(f"[{prefix}{key}]\n" + dumps(value, f"{prefix}{key}."))
+    return "\n\n".join(p.rstrip("\n") for p in parts) + "\n"
+
+
+def parse_value(text: str) -> Any:
+    """A command line's value as TOML reads it (`4`, `0.5`, `true`,
+    `[1, 2]`, `"x"`), else the text itself as a string (`torso-locked`)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_assignments(items: list[str], option: str) -> dict[str, Any]:
+    """`KEY=VALUE` strings (dotted keys) into {key: value}; a missing `=` or
+    an empty key fails naming the option and the item."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise StickleError(f"{option} takes KEY=VALUE, got {item!r}")
+        out[key.strip()] = parse_value(value.strip())
+    return out

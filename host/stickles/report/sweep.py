@@ -11,7 +11,6 @@ interval. The per-run statistics are stickles.report.runstats'.
 
 import dataclasses
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +20,7 @@ from rich.console import Console
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
-from ..labels import cell_label
+from ..labels import cell_label, duration
 from ..outputs import check_folder, make_parents
 from ..provenance import summary as provenance_summary
 from ..store import Store, open_store
@@ -34,6 +33,7 @@ from ..sweep.store import (
     status_counts,
     sweeps,
 )
+from ..tomlio import parse_assignments
 from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .claims.parse import load_claims
@@ -46,14 +46,6 @@ from .views import claims_grid, claims_text, grid_table
 STATS = ("best", "mean", "median", "worst")
 # what a report writes in its folder
 REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
-
-
-def _duration(seconds: float) -> str:
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.1f} min"
-    return f"{seconds / 3600:.1f} h"
 
 
 def sweep_status(db: str | Path, console: Console) -> None:
@@ -80,7 +72,7 @@ def sweep_status(db: str | Path, console: Console) -> None:
             if not done:
                 continue
             todo = left + running
-            eta = "done" if not todo else f"ETA {_duration(todo * pace / workers)}"
+            eta = "done" if not todo else f"ETA {duration(todo * pace / workers)}"
             console.print(
                 f"  {pace:.2f} s a run on each of {workers} worker"
                 f"{'s' if workers != 1 else ''}: {eta}; finished runs' time: "
@@ -168,17 +160,7 @@ def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
 def parse_where(items: list[str]) -> dict[str, Any]:
     """`KEY=VALUE` texts (a TOML value: 4, 2.5, "rotating" or rotating) as a
     dict; a text without `=` is one error line."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise StickleError(f"--where takes KEY=VALUE, got {item!r}")
-        try:
-            value = tomllib.loads(f"v = {text.strip()}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = text.strip()
-        out[key.strip()] = value
-    return out
+    return parse_assignments(items, "--where")
 
 
 def restrict(

@@ -2,6 +2,7 @@
 
     spec      the sweep file and its grid of runs
     driver    a sweep run locally or on a Dask cluster, resumable
+    plan      its cells, runs, shards and estimated time, without running
     lockstep  a shard's runs, one launch a generation
     flock     runs bred together as whole arrays
     packing   a flock's genomes packed into one launch

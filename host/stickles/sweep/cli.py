@@ -47,14 +47,25 @@ def run(
         str | None,
         typer.Option(help="OpenCL device of a local sweep, 'P:D' or a name substring."),
     ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            help="List the cells, runs and shards and estimate the time; run nothing."
+        ),
+    ] = False,
 ) -> None:
     """Run a sweep's unfinished runs: here, or on a Dask cluster."""
     from .driver import run_sweep
+    from .plan import plan_lines, plan_sweep
     from .spec import load_sweep
 
     sweep = load_sweep(file)
     db = db or Path("runs") / f"{sweep.spec.name}.db"
     console = _console()
+    if dry_run:
+        for line in plan_lines(sweep, plan_sweep(sweep, db, shard_runs)):
+            console.print(line, soft_wrap=True, markup=False)
+        return
     try:
         out = run_sweep(sweep, db, shard_runs, scheduler, device, console)
     except KeyboardInterrupt:

@@ -1,0 +1,112 @@
+"""A sweep's plan without running it (`stickles sweep run FILE --dry-run`): its
+cells, runs, shards, the stickle-frames they evaluate and an estimated time.
+
+The estimate divides the runs left by the pace of the results file's finished
+runs when it has some (as `stickles sweep status` does), else the stickle-frames
+left by NOMINAL_RATE.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..labels import cell_label, duration
+from ..store import open_store
+from ..strategies.budget import evaluations
+from .lockstep import make_shards
+from .spec import RunPlan, Sweep
+from .store import done_ids, pace_totals
+
+# stickle-frames a second: opencl-f32 at batch 4096 on two cores of an AMD EPYC
+# (docs/performance.md); a machine's own pace replaces it once runs are done
+NOMINAL_RATE = 10e6
+
+
+@dataclass(frozen=True)
+class CellPlan:
+    """One cell of the grid: its label, runs (one a seed) and their work."""
+
+    label: str
+    runs: int
+    generations: int
+    frames: int
+    stickle_frames: int  # over all its runs
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """What `stickles sweep run` would do with a sweep and a results file."""
+
+    cells: tuple[CellPlan, ...]
+    runs: int
+    done: int
+    shards: int
+    stickle_frames: int  # of the runs left
+    seconds: float  # estimated, for the runs left
+    basis: str  # how `seconds` was estimated
+
+
+def _stickle_frames(plan: RunPlan) -> int:
+    exp = plan.setup.experiment
+    total = evaluations(exp, exp.total_generations)
+    return int(total[-1]) * plan.setup.world.frames if len(total) else 0
+
+
+def _finished(db: Path, sweep: Sweep) -> tuple[set[str], float | None, int]:
+    """The run ids done in `db`, the mean wall seconds a run and the workers."""
+    if not db.exists():
+        return set(), None, 0
+    with open_store(db) as store:
+        done = done_ids(store, sweep.sweep_id)
+        pace, workers, *_ = pace_totals(store, sweep.sweep_id)
+    return done, pace, workers or 0
+
+
+def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPlan:
+    """The plan of `sweep` into the results file `db` (read, never written)."""
+    done, pace, workers = _finished(db, sweep)
+    by_cell: dict[str, list[RunPlan]] = {}
+    for p in sweep.runs:
+        by_cell.setdefault(cell_label(p.cell), []).append(p)
+    cells = tuple(
+        CellPlan(
+            label,
+            len(plans),
+            plans[0].setup.experiment.total_generations,
+            plans[0].setup.world.frames,
+            sum(_stickle_frames(p) for p in plans),
+        )
+        for label, plans in by_cell.items()
+    )
+    todo = [p for p in sweep.runs if p.run_id not in done]
+    work = sum(_stickle_frames(p) for p in todo)
+    if pace is not None and workers:
+        seconds = len(todo) * pace / workers
+        basis = f"{pace:.2f} s a run on {workers} worker(s), from {db}"
+    else:
+        seconds = work / NOMINAL_RATE
+        basis = f"{NOMINAL_RATE / 1e6:.0f} M stickle-frames/s, nominal"
+    shards = len(make_shards(todo, shard_runs, sweep.spec.populations))
+    return SweepPlan(cells, len(sweep.runs), len(sweep.runs) - len(todo), shards,
+                     work, seconds, basis)  # fmt: skip
+
+
+def plan_lines(sweep: Sweep, plan: SweepPlan) -> list[str]:
+    """The plan as the lines `--dry-run` prints."""
+    lines = [f"sweep {sweep.spec.name} ({sweep.sweep_id}): {len(plan.cells)} cells"]
+    for c in plan.cells:
+        lines.append(
+            f"  {c.label}: {c.runs} runs x {c.generations} generations x "
+            f"{c.frames} frames, {_count(c.stickle_frames)} stickle-frames"
+        )
+    lines.append(
+        f"{plan.runs} runs ({plan.done} done, {plan.runs - plan.done} to run) in "
+        f"{plan.shards} shard{'s' if plan.shards != 1 else ''}: "
+        f"{_count(plan.stickle_frames)} stickle-frames, about "
+        f"{duration(plan.seconds)} ({plan.basis})"
+    )
+    return lines
+
+
+
+def _count(n: int) -> str:
+    return f"{n / 1e6:.1f} M" if n >= 10**6 else f"{n:,}"
