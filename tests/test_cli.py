@@ -25,8 +25,13 @@ from stickles.store import Store, open_store
     ("body = 'blob'\n", [], ["key 'body'", "unknown body 'blob'"]),
     ("", ["--ns", "0"], ["command line", "key 'ns'"]),
     ("", ["--body", "blob"], ["command line", "unknown body 'blob'"]),
-    ("", ["--engine", "cuda"], ["command line", "key 'engine'"]),
-    ("", ["--precision", "half"], ["key 'precision'"]),
+    ("", ["--set", "engine=cuda"], ["command line", "key 'engine'"]),
+    ("", ["--set", "precision=half"], ["key 'precision'"]),
+    ("", ["--engine", "cuda"], ["'--engine'", "'cuda' is not one of 'opencl'"]),
+    ("", ["--precision", "half"], ["'--precision'", "'float32', 'float64'"]),
+    ("", ["--set", "ga.mutaton=0.1"], ["command line", "unknown key 'ga.mutaton'"]),
+    ("", ["--set", "ga.mutation=big"], ["command line", "key 'mutation'"]),
+    ("", ["--set", "cma_es.sigma0"], ["--set takes KEY=VALUE"]),
 ])
 def test_bad_configs_stop_with_one_red_line_and_status_2(
         tmp_path, capsys, text, args, needles):

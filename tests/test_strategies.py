@@ -233,8 +233,10 @@ def test_a_shard_fills_with_any_strategys_population():
 @pytest.mark.parametrize(
     "args, needles",
     [
-        (["--strategy", "cmaes"],
+        (["--set", "strategy=cmaes"],
          ["key 'strategy' must be one of paper, cma-es, openai-es, got 'cmaes'"]),
+        (["--strategy", "cmaes"],
+         ["'--strategy'", "'cmaes' is not one of 'paper', 'cma-es', 'openai-es'"]),
         (["--strategy", "cma-es", "--evaluations", "8"],
          ["key 'evaluations' must be >= the 32 stickles of generation 0"]),
         (["--strategy", "cma-es", "--evaluations", str(10**15)],

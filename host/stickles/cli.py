@@ -1,11 +1,17 @@
-"""The `stickles` command line: evolve, record, show, replay, verify, devices,
-and sweeps (`stickles sweep run|status|report`, `stickles worker`).
+"""The `stickles` command line: evolve, show, replay, record, plot; sweeps
+(`stickles sweep run|status|report`, `compare-strategies`, `worker`); verify,
+bench, devices; `stickles config show`.
+
+Shell completion: `stickles --install-completion`. `-q` prints errors only,
+`-v`/`-vv` the library's log (stickles.verbosity).
 
 Every `StickleError` (a bad config, an unknown engine, a missing run folder)
 ends the command with one red line `error: ...` on stderr and exit status 2.
 """
 
+import dataclasses
 import sys
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -24,7 +30,8 @@ except ImportError:
 from rich.text import Text
 
 from ._version import __version__
-from .config import load_experiment
+from .config import Experiment, load_experiment
+from .engines import default_precision
 from .errors import StickleError
 from .limits import check_frames
 from .outputs import FIGURE, REPORT, check_file
@@ -32,14 +39,47 @@ from .provenance import package_version
 from .report.cli import report as sweep_report_command
 from .report.cli import status as sweep_status_command
 from .sweep.cli import sweep_app, worker
+from .tomlio import dumps, parse_assignments, to_table
+from .verbosity import console as _console
+from .verbosity import set_verbosity
 
 app = typer.Typer(
-    add_completion=False,
     no_args_is_help=True,
     help="Evolve crawling stick figures in Stickleworld.",
 )
+config_app = typer.Typer(
+    no_args_is_help=True, help="The experiment a command would run, as TOML."
+)
 sweep_app.command("status")(sweep_status_command)
 sweep_app.command("report")(sweep_report_command)
+
+RUNS, SWEEPS, CHECKS = "Runs", "Sweeps", "Checks and speed"
+
+
+class EngineName(StrEnum):
+    """The evaluation engines (stickles.engines.ENGINES)."""
+
+    opencl = "opencl"
+    numpy = "numpy"
+
+
+class PrecisionName(StrEnum):
+    """The engines' float types."""
+
+    float32 = "float32"
+    float64 = "float64"
+
+
+class StrategyName(StrEnum):
+    """The search strategies (stickles.strategies)."""
+
+    paper = "paper"
+    cma_es = "cma-es"
+    openai_es = "openai-es"
+
+
+def _value(choice: StrEnum | None) -> str | None:
+    return None if choice is None else choice.value
 
 
 def version_text() -> str:
@@ -81,19 +121,29 @@ def _options(
             "platforms', and exit.",
         ),
     ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Print errors only.")
+    ] = False,
+    verbose: Annotated[
+        int,
+        typer.Option(
+            "--verbose", "-v", count=True, help="Also the log (-vv: debug)."
+        ),
+    ] = 0,
 ) -> None:
     """Evolve crawling stick figures in Stickleworld."""
+    if quiet and verbose:
+        raise StickleError("--quiet and --verbose contradict each other")
+    set_verbosity(-1 if quiet else verbose)
 
 
-app.add_typer(sweep_app, name="sweep")
-app.command()(worker)
+SET_HELP = (
+    "KEY=VALUE: any experiment key, dotted (ga.mutation=0.2, "
+    "cma_es.sigma0=0.3); repeatable; see `stickles config show`."
+)
 
 
-def _console() -> Console:
-    return Console(highlight=False)
-
-
-@app.command()
+@app.command(rich_help_panel=RUNS)
 def evolve(
     config: Annotated[
         str | None,
@@ -110,14 +160,15 @@ def evolve(
         typer.Option(help="A budget in stickle evaluations (instead of generations)."),
     ] = None,
     strategy: Annotated[
-        str | None, typer.Option(help="paper (the default), cma-es or openai-es.")
+        StrategyName | None, typer.Option(help="Search strategy (default: paper).")
     ] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the generator.")] = None,
     engine: Annotated[
-        str | None, typer.Option(help="Evaluation engine: opencl or numpy.")
+        EngineName | None, typer.Option(help="Evaluation engine (default: opencl).")
     ] = None,
     precision: Annotated[
-        str | None, typer.Option(help="float32 or float64 (default: the engine's).")
+        PrecisionName | None,
+        typer.Option(help="Float type (default: the engine's)."),
     ] = None,
     out: Annotated[
         Path | None,
@@ -141,9 +192,14 @@ def evolve(
             "default: PYOPENCL_CTX, else PoCL's CPU device)."
         ),
     ] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help=SET_HELP)
+    ] = None,
 ) -> None:
-    """Run the paper's GA (or another strategy) and store every generation in a
-    run folder."""
+    """Run an experiment, storing each generation.
+
+    The paper's GA by default, or another strategy; the options override the
+    experiment file's keys, and --set any key."""
     from . import evolve as driver
 
     overrides = {
@@ -152,12 +208,13 @@ def evolve(
         "controller.ns": ns,
         "generations": generations,
         "evaluations": evaluations,
-        "strategy": strategy,
+        "strategy": _value(strategy),
         "seed": seed,
-        "engine": engine,
-        "precision": precision,
+        "engine": _value(engine),
+        "precision": _value(precision),
     }
     given = {k: v for k, v in overrides.items() if v is not None}
+    given.update(parse_assignments(set_ or [], "--set"))
     console = _console()
     try:
         if resume is not None:
@@ -189,50 +246,19 @@ def evolve(
         raise typer.Exit(130) from None
 
 
-@app.command()
-def record(
-    run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    generation: Annotated[str, typer.Option(
-        help="Generation number, 'last' or 'best' (that of the best score).")],
-    index: Annotated[str, typer.Option(
-        help="Stickle index in the generation, or 'best'.")],
-    out: Annotated[Path, typer.Option(help="Output .npz file.")],
-    run_id: Annotated[str | None, typer.Option(
-        help="Run id or a unique prefix, for a file holding several runs.")] = None,
-    force: Annotated[
-        bool, typer.Option(help="Replace an existing --out that is not a .npz.")
-    ] = False,
-) -> None:
-    """Re-simulate one stickle of a run and write its trajectory (.npz)."""
-    from .record import record_run
-
-    data = record_run(run, generation, index, out, run_id, force)
-    console = _console()
-    frames = data["vertices"].shape[0]
-    console.print(
-        f"wrote {out}: {frames} frames, fitness {data['fitness']:.6f}", soft_wrap=True
-    )
-    if data["fitness"] != data["stored_fitness"]:
-        console.print(
-            f"[yellow]warning: the stored fitness was "
-            f"{data['stored_fitness']:.6f}[/yellow]",
-            soft_wrap=True,
-        )
-
-
-@app.command()
+@app.command(rich_help_panel=RUNS)
 def show(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
     run_id: Annotated[str | None, typer.Option(
         help="Run id or a unique prefix, for a file holding several runs.")] = None,
 ) -> None:
-    """Summarise a stored run: its configuration and every generation."""
+    """Summarise a stored run and its generations."""
     from .show import show_run
 
     show_run(run, run_id, _console())
 
 
-@app.command()
+@app.command(rich_help_panel=RUNS)
 def replay(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
     generation: Annotated[str, typer.Option(
@@ -259,14 +285,46 @@ def replay(
     force: Annotated[bool, typer.Option(
         help="Replace an existing --out or --gif of another kind.")] = False,
 ) -> None:
-    """Re-simulate generations of a run into a self-contained HTML page.
+    """Re-simulate generations of a run into an HTML page.
 
+    The page is self-contained.
     A sweep's run keeps only each generation's best stickle: its replay shows
     those (with --together, side by side)."""
     from .replay.from_run import replay_run
 
     replay_run(run, generation, top, out, gif, run_id, device, _console(), follow,
                together, lanes, force)  # fmt: skip
+
+
+@app.command(rich_help_panel=RUNS)
+def record(
+    run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
+    generation: Annotated[str, typer.Option(
+        help="Generation number, 'last' or 'best' (that of the best score).")],
+    index: Annotated[str, typer.Option(
+        help="Stickle index in the generation, or 'best'.")],
+    out: Annotated[Path, typer.Option(help="Output .npz file.")],
+    run_id: Annotated[str | None, typer.Option(
+        help="Run id or a unique prefix, for a file holding several runs.")] = None,
+    force: Annotated[
+        bool, typer.Option(help="Replace an existing --out that is not a .npz.")
+    ] = False,
+) -> None:
+    """Re-simulate one stickle into a trajectory (.npz)."""
+    from .record import record_run
+
+    data = record_run(run, generation, index, out, run_id, force)
+    console = _console()
+    frames = data["vertices"].shape[0]
+    console.print(
+        f"wrote {out}: {frames} frames, fitness {data['fitness']:.6f}", soft_wrap=True
+    )
+    if data["fitness"] != data["stored_fitness"]:
+        console.print(
+            f"[yellow]warning: the stored fitness was "
+            f"{data['stored_fitness']:.6f}[/yellow]",
+            soft_wrap=True,
+        )
 
 
 def _plural(n: int, word: str) -> str:
@@ -281,7 +339,7 @@ def _default_plot(first: Path) -> Path:
     return first.with_name(f"{first.stem}-figure7.png")
 
 
-@app.command()
+@app.command(rich_help_panel=RUNS)
 def plot(
     runs: Annotated[list[Path], typer.Argument(
         help="Run folders or results files.")],
@@ -295,10 +353,11 @@ def plot(
         "--x", help="generation, or evaluations (stickles evaluated so far).")
     ] = "generation",
 ) -> None:
-    """Best score by generation of many runs (the paper's Figure 7), labelled
-    by what differs in their configurations; runs that differ only by seed are
-    drawn as their mean with the spread shaded. A sweep's file alone is
-    faceted as in `stickles sweep report`."""
+    """Best score by generation of many runs (Figure 7).
+
+    Runs are labelled by what differs in their configurations; runs that
+    differ only by seed are drawn as their mean with the spread shaded. A
+    sweep's file alone is faceted as in `stickles sweep report`."""
     from .report.plot import plot_runs
 
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
@@ -311,7 +370,7 @@ def plot(
                   soft_wrap=True)
 
 
-@app.command("compare-strategies")
+@app.command("compare-strategies", rich_help_panel=SWEEPS)
 def compare_strategies(
     db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
     axis: Annotated[str, typer.Option(help="The axis to compare.")] = "strategy",
@@ -321,9 +380,10 @@ def compare_strategies(
         help="Also run each value's best run alone into this folder and replay "
              "its last best stickle.")] = None,
 ) -> None:
-    """Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
-    between the axis's values, and the gait of each value's best run, as
-    Markdown."""
+    """Compare a sweep's strategies (or an axis) as Markdown.
+
+    Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
+    between the axis's values, and the gait of each value's best run."""
     from .report.compare import best_runs, compare, markdown, replay_best
 
     console = _console()
@@ -346,7 +406,7 @@ def _int_list(text: str, option: str) -> list[int]:
     return values
 
 
-@app.command()
+@app.command(rich_help_panel=CHECKS)
 def bench(
     batch: Annotated[str, typer.Option(
         help="Batch sizes, comma separated.")] = "32,256,1024,4096,16384",
@@ -372,7 +432,9 @@ def bench(
              "e.g. paper,scaled): wall time, runs per hour, kernel and host "
              "shares.")] = None,
 ) -> None:
-    """Throughput of the engines side by side (stickle-frames per second)."""
+    """Throughput of the engines side by side.
+
+    In stickle-frames per second (batch x frames / seconds)."""
     from . import benchmark
 
     if frames < 1 or repeat < 1 or ns < 1:
@@ -395,11 +457,13 @@ def bench(
                    ns, world, body, json, plot)
 
 
-@app.command()
+@app.command(rich_help_panel=CHECKS)
 def verify(
     n: Annotated[int, typer.Option(help="Random stickles in all.")] = 1000,
     seed: Annotated[int, typer.Option(help="Seed of the genomes.")] = 0,
-    precision: Annotated[str, typer.Option(help="float64 or float32.")] = "float64",
+    precision: Annotated[
+        PrecisionName, typer.Option(help="Float type.")
+    ] = PrecisionName.float64,
     body: Annotated[
         list[str] | None,
         typer.Option(help="Body name or file (repeat; default: every shipped body)."),
@@ -416,8 +480,9 @@ def verify(
     ] = None,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
 ) -> None:
-    """Check that the OpenCL kernel and the numpy reference agree bit for bit.
+    """Check the OpenCL kernel against the numpy reference.
 
+    Every stickle's fitness must agree bit for bit.
     Exits 1 when fewer than all stickles are bit-identical.
     """
     from .verify import run_verify
@@ -431,7 +496,7 @@ def verify(
     code = run_verify(
         n=n,
         seed=seed,
-        precision=precision,
+        precision=precision.value,
         bodies=tuple(body or ()),
         worlds=tuple(world or ()),
         ns=tuple(ns or ()),
@@ -442,9 +507,9 @@ def verify(
     raise typer.Exit(code)
 
 
-@app.command()
+@app.command(rich_help_panel=CHECKS)
 def devices() -> None:
-    """List the OpenCL devices (give one to --device as 'P:D')."""
+    """List the OpenCL devices (for --device 'P:D')."""
     from .engines.opencl import NO_PLATFORM, list_devices
 
     found = list_devices()
@@ -453,6 +518,38 @@ def devices() -> None:
     console = _console()
     for spec, name in found:
         console.print(f"{spec}  {name}", soft_wrap=True)
+
+
+@config_app.command("show")
+def config_show(
+    experiment: Annotated[
+        str | None,
+        typer.Argument(
+            help="Experiment file or shipped name (default: the paper's numbers)."
+        ),
+    ] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
+) -> None:
+    """Print the resolved experiment as TOML (an experiment file)."""
+    _console().print(config_text(experiment, set_ or []), soft_wrap=True,
+                     markup=False, end="")  # fmt: skip
+
+
+def config_text(experiment: str | None, assignments: list[str]) -> str:
+    """The experiment file (or the defaults) with `--set` KEY=VALUE applied,
+    validated and its names resolved as `stickles evolve` would, and the
+    engine's default precision filled in: TOML that `--config` reads back."""
+    exp: Experiment = load_experiment(
+        experiment, parse_assignments(assignments, "--set")
+    ).experiment
+    if exp.precision is None:
+        exp = dataclasses.replace(exp, precision=default_precision(exp.engine))
+    return dumps(to_table(exp))
+
+
+app.add_typer(sweep_app, name="sweep", rich_help_panel=SWEEPS)
+app.command(rich_help_panel=SWEEPS)(worker)
+app.add_typer(config_app, name="config", rich_help_panel="Configuration")
 
 
 def error_line(message: str) -> None:

@@ -10,6 +10,7 @@ that with one engine, a progress bar and a line per generation.
 """
 
 import dataclasses
+import logging
 import time
 import uuid
 from collections.abc import Callable
@@ -40,6 +41,8 @@ from .strategies.registry import make_strategy
 from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
 from .tables import check_genomes
 from .writelock import WriterLock, lock_path
+
+log = logging.getLogger(__name__)
 
 RUNS_DIR = Path("runs")
 PLOT_NAME = "best-by-generation.png"
@@ -153,6 +156,8 @@ def engine_for(setup: Setup, device: str | None = None) -> tuple[Setup, Any]:
     exp = setup.experiment
     engine = get_engine(exp.engine, exp.precision, device=device)
     exp = dataclasses.replace(exp, precision=engine.precision)
+    where = getattr(getattr(engine, "device", None), "name", "this process")
+    log.info("engine %s (%s) on %s", exp.engine, exp.precision, where.strip())
     return dataclasses.replace(setup, experiment=exp), engine
 
 
@@ -255,6 +260,7 @@ def _drive(
                 if stats.gen == start:
                     store.record_provenance(run.run_id, start, collect(engine))
                 line = _summary(stats, exp.total_generations, built)
+                log.debug("generation %d evaluated in %.3f s", stats.gen, seconds)
                 progress.console.print(line, soft_wrap=True)
                 progress.advance(task)
                 if callback is not None:

@@ -6,14 +6,15 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
+
+from ..verbosity import console as make_console
 
 
 def status(db: Annotated[Path, typer.Argument(help="A sweep's results file.")]) -> None:
     """Progress of the sweeps in a results file: done, running, left, ETA."""
     from .sweep import sweep_status
 
-    sweep_status(db, Console(highlight=False))
+    sweep_status(db, make_console())
 
 
 def report(
@@ -56,6 +57,6 @@ def report(
     pyarrow)."""
     from .sweep import parse_where, sweep_report
 
-    console = Console(highlight=False)
+    console = make_console()
     keep = parse_where(where or [])
     sweep_report(db, out, sweep, console, claims, device, keep, force)

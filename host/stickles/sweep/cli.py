@@ -6,16 +6,13 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
+
+from ..verbosity import console as make_console
 
 sweep_app = typer.Typer(
     no_args_is_help=True,
-    help=("Parameter sweeps: many runs in lockstep into one results file."),
+    help="Parameter sweeps: many runs into one results file.",
 )
-
-
-def _console() -> Console:
-    return Console(highlight=False)
 
 
 def _share(part: float, whole: float) -> str:
@@ -61,7 +58,7 @@ def run(
 
     sweep = load_sweep(file)
     db = db or Path("runs") / f"{sweep.spec.name}.db"
-    console = _console()
+    console = make_console()
     if dry_run:
         for line in plan_lines(sweep, plan_sweep(sweep, db, shard_runs)):
             console.print(line, soft_wrap=True, markup=False)
@@ -104,10 +101,12 @@ def worker(
     ] = None,
     name: Annotated[str | None, typer.Option(help="The worker's name.")] = None,
 ) -> None:
-    """A Dask worker for sweeps: builds the kernel, then takes shards."""
+    """A Dask worker that runs a sweep's shards.
+
+    It builds the kernel first, then joins the scheduler."""
     from .dask import serve_worker
 
-    console = _console()
+    console = make_console()
 
     def ready(device_name: str) -> None:
         console.print(

@@ -4,6 +4,7 @@ each run as its shard comes back. Ctrl-C or a failure leaves the finished runs
 written and the started ones 'interrupted'; running the sweep again finishes
 the rest, to the same results."""
 
+import logging
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -27,6 +28,8 @@ from ..writelock import WriterLock
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import Sweep
 from .store import done_ids, mark_interrupted, mark_running, register, write_runs
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -148,6 +151,7 @@ def run_sweep(
                     results = cluster.results(shards, starting)
                 for result in results:
                     n_shards += 1
+                    log.info("shard %d of %d done", n_shards, len(shards))
                     timings += result.timings
                     t1 = time.perf_counter()
                     ids = [run.run_id for run in result.runs]

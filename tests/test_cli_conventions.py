@@ -1,0 +1,135 @@
+"""The command line's conventions: enum options, --set, config show, -q/-v,
+sweep run --dry-run, and the order and length of the command summaries."""
+
+import logging
+import tomllib
+
+import pytest
+import typer
+from helpers import one_error, run_cli
+
+from stickles.cli import EngineName, PrecisionName, StrategyName, app, config_text
+from stickles.config import Experiment, Setup, load_experiment
+from stickles.engines import ENGINES
+from stickles.store import Store
+from stickles.strategies.budget import STRATEGY_NAMES
+from stickles.sweep.driver import run_sweep
+from stickles.sweep.plan import NOMINAL_RATE, plan_lines, plan_sweep
+from stickles.sweep.spec import load_sweep
+from stickles.tomlio import build, dumps, parse_assignments, to_table
+from stickles.verbosity import console
+
+
+def test_the_enum_options_are_the_registries():
+    assert [e.value for e in EngineName] == list(ENGINES)
+    assert [s.value for s in StrategyName] == list(STRATEGY_NAMES)
+    assert {p.value for p in PrecisionName} == {"float32", "float64"}
+
+
+def test_evolve_help_lists_the_allowed_values(capsys):
+    code, out, _ = run_cli(capsys, "evolve", "--help")
+    assert code == 0
+    flat = " ".join(out.split())
+    for values in ("opencl|numpy", "paper|cma-es|openai-es", "float32|float64"):
+        assert values in flat
+    assert "--set" in out
+
+
+def test_commands_have_one_line_summaries_evolve_first_worker_late(capsys):
+    group = typer.main.get_command(app)
+    names = list(group.commands)
+    assert names[0] == "evolve" and names.index("worker") > len(names) // 2
+    for name, command in group.commands.items():
+        summary = (command.help or "").split("\n\n")[0]
+        assert "\n" not in summary and 0 < len(summary) <= 56, (name, summary)
+    code, out, _ = run_cli(capsys, "--help")
+    assert code == 0 and "--install-completion" in out and "--quiet" in out
+
+
+@pytest.mark.parametrize("items, want", [
+    (["ga.mutation=0.2"], {"ga.mutation": 0.2}),
+    (["world=torso-locked"], {"world": "torso-locked"}),
+    (["controller.ns=4", "seed=7"], {"controller.ns": 4, "seed": 7}),
+    (['precision="float32"'], {"precision": "float32"}),
+])
+def test_assignments_read_values_as_toml(items, want):
+    assert parse_assignments(items, "--set") == want
+
+
+def test_config_show_round_trips_through_a_file(tmp_path):
+    text = config_text("paper", ["ga.mutation=0.25", "cma_es.sigma0=0.3",
+                                 "world=torso-locked"])  # fmt: skip
+    table = tomllib.loads(text)
+    assert table["ga"]["mutation"] == 0.25 and table["world"] == "torso-locked"
+    path = tmp_path / "shown.toml"
+    path.write_text(text)
+    again = load_experiment(str(path)).experiment
+    assert again == build(Experiment, table, "shown")
+    assert again.cma_es.sigma0 == 0.3 and again.precision == "float32"
+
+
+def test_dumps_leaves_none_out_and_reads_back():
+    exp = Experiment()
+    table = tomllib.loads(dumps(to_table(exp)))
+    assert "evaluations" not in table and "precision" not in table
+    assert build(Experiment, table, "x") == exp
+
+
+def test_config_show_prints_toml_and_errors_in_one_line(capsys):
+    code, out, _ = run_cli(capsys, "config", "show", "--set", "controller.ns=15")
+    assert code == 0 and tomllib.loads(out)["controller"]["ns"] == 15
+    code, _, err = run_cli(capsys, "config", "show", "--set", "controller.ns=0")
+    one_error(code, err, "command line", "key 'ns'", ">= 1")
+
+
+def test_evolve_set_reaches_the_run(tmp_path, capsys, small):
+    out = tmp_path / "run"
+    code, _, err = run_cli(capsys, "evolve", "--config", small, "--out", out,
+                           "--generations", 1, "--set", "ga.mutation=0.4",
+                           "--set", "controller.ns=2")  # fmt: skip
+    assert code == 0, err
+    with Store(out / "run.db", create=False, readonly=True) as store:
+        (run,) = store.runs()
+    exp = Setup.from_json(run.config).experiment
+    assert exp.ga.mutation == 0.4 and exp.controller.ns == 2
+
+
+def test_quiet_prints_errors_only_and_verbose_logs(tmp_path, capsys, small):
+    code, out, err = run_cli(capsys, "-q", "evolve", "--config", small,
+                             "--out", tmp_path / "a", "--generations", 1)
+    assert code == 0 and out == "" and err == ""
+    code, _, err = run_cli(capsys, "-v", "evolve", "--config", small,
+                           "--out", tmp_path / "b", "--generations", 1)
+    assert code == 0 and "engine numpy (float64)" in err
+    assert logging.getLogger("stickles").level == logging.INFO
+    code, _, err = run_cli(capsys, "-q", "config", "show", "--set", "seed=-1")
+    one_error(code, err, "key 'seed'")
+    run_cli(capsys, "config", "show")
+    assert not console().quiet
+
+
+def test_dry_run_lists_cells_and_writes_nothing(tmp_path, capsys):
+    db = tmp_path / "smoke.db"
+    code, out, _ = run_cli(capsys, "sweep", "run", "smoke", "--db", db, "--dry-run")
+    assert code == 0 and not db.exists()
+    sweep = load_sweep("smoke")
+    cells = {c for p in sweep.runs for c in [",".join(f"{k}={v}" for k, v in
+                                               p.cell.items())]}  # fmt: skip
+    for cell in cells:
+        assert f"  {cell}: 2 runs x 3 generations x 30 frames" in out
+    assert "8 runs (0 done, 8 to run) in 1 shard" in out
+
+
+def test_the_plan_counts_the_work_and_then_uses_the_measured_pace(tmp_path):
+    sweep = load_sweep("smoke")
+    db = tmp_path / "smoke.db"
+    plan = plan_sweep(sweep, db)
+    exp = sweep.runs[0].setup.experiment
+    per_run = (exp.ga.initial_population + exp.ga.children * 2) * 30
+    assert plan.stickle_frames == 8 * per_run
+    assert plan.seconds == pytest.approx(8 * per_run / NOMINAL_RATE)
+    assert plan.shards == 1 and len(plan.cells) == 4
+    run_sweep(sweep, db, shard_runs=4, console=console())
+    after = plan_sweep(sweep, db)
+    assert after.done == 8 and after.stickle_frames == 0 and after.seconds == 0
+    assert "from " + str(db) in plan_lines(sweep, after)[-1]
