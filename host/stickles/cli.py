@@ -13,7 +13,7 @@ import dataclasses
 import sys
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, cast
 
 import numpy as np
 import typer
@@ -30,7 +30,7 @@ except ImportError:
 from rich.text import Text
 
 from ._version import __version__
-from .config import Experiment, load_experiment
+from .config import Experiment, Precision, load_experiment
 from .engines import default_precision
 from .errors import StickleError
 from .limits import check_frames
@@ -543,7 +543,8 @@ def config_text(experiment: str | None, assignments: list[str]) -> str:
         experiment, parse_assignments(assignments, "--set")
     ).experiment
     if exp.precision is None:
-        exp = dataclasses.replace(exp, precision=default_precision(exp.engine))
+        precision = cast(Precision, default_precision(exp.engine))
+        exp = dataclasses.replace(exp, precision=precision)
     return dumps(to_table(exp))
 
 
