@@ -1,0 +1,90 @@
+"""The README and the docs pages: every runnable block runs (tests/docblocks.py
+says how a block is marked, shrunk or skipped), and the facts they state are
+the code's."""
+
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+from docblocks import ROOT, blocks, pages
+
+from stickles.config import load_experiment
+from stickles.resources import configs_dir
+from stickles.sweep.spec import load_sweep
+
+
+def _run_sh(block, cwd: Path) -> None:
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
+           f"{os.environ.get('PATH', '')}", "COLUMNS": "100"}  # fmt: skip
+    done = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code()], cwd=cwd,
+                          env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert done.returncode == 0, f"{block.where}\n{block.code()}\n{done.stderr}"
+
+
+@pytest.mark.parametrize("page", pages(), ids=lambda p: p.name)
+def test_every_runnable_block_runs(page, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {"__name__": "__doc__"}
+    for block in blocks(page):
+        if block.lang == "toml":
+            table = tomllib.loads(block.code())  # every TOML shown parses
+            if block.file is not None:
+                (tmp_path / block.file).write_text(block.code())
+            assert table is not None
+        elif block.lang in ("sh", "python") and block.skip is None:
+            if block.lang == "sh":
+                _run_sh(block, tmp_path)
+            else:
+                exec(compile(block.code(), block.where, "exec"), namespace)
+
+
+def test_skipped_blocks_say_why():
+    for page in pages():
+        for block in blocks(page):
+            if block.skip is not None:
+                assert len(block.skip.split()) >= 3, block.where
+
+
+def _text() -> str:
+    return "\n".join(p.read_text() for p in pages())
+
+
+def test_the_paper_sweep_is_stated_as_it_is():
+    sweep = load_sweep("paper")
+    n = len(sweep.runs)
+    assert n == 400 and sweep.spec.generations == 30
+    for runs in re.findall(r"paper's grid \((\d+) runs", _text()):
+        assert int(runs) == n
+    assert f"Run the paper's grid ({n} runs)" in (ROOT / "README.md").read_text()
+    assert f"{len(sweep.spec.seeds)} seeds, {n} runs" in _text()
+
+
+def test_the_shipped_bodies_and_worlds_are_the_ones_named():
+    page = (ROOT / "docs" / "evolve-and-watch.md").read_text()
+    flat = " ".join(page.split())
+    for kind in ("bodies", "worlds"):
+        names = sorted(p.stem for p in (configs_dir() / kind).glob("*.toml"))
+        for name in names:
+            assert f"`{name}`" in flat, (kind, name)
+    listed = re.search(r"worlds are named \((.*?)\) or given", flat)[1]
+    shipped = {p.stem for k in ("bodies", "worlds")
+               for p in (configs_dir() / k).glob("*.toml")}  # fmt: skip
+    assert set(re.findall(r"`([\w-]+)`", listed)) == shipped
+
+
+def test_the_paper_experiment_is_stated_as_it_is():
+    setup = load_experiment(None)  # what `stickles evolve` runs
+    exp, world = setup.experiment, setup.world
+    assert exp == load_experiment("paper").experiment
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    ga = exp.ga
+    stated = (f"NS = {exp.controller.ns}, {ga.initial_population} random stickles, "
+              f"the top {ga.top_k} breed {ga.children} children each generation, "
+              f"mutation and diversity {ga.mutation}, {world.duration:g} s at "
+              f"{world.fps:g} fps, {exp.generations} generations, seed {exp.seed}")  # fmt: skip
+    assert ga.mutation == ga.diversity
+    assert stated in readme
