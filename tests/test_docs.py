@@ -17,9 +17,16 @@ from stickles.resources import configs_dir
 from stickles.sweep.spec import load_sweep
 
 
+# made absolute now: the blocks run in another folder
+PYTHONPATH = os.pathsep.join(str(Path(p).resolve())
+                             for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
+                             if p)  # fmt: skip
+
+
 def _run_sh(block, cwd: Path) -> None:
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
-           f"{os.environ.get('PATH', '')}", "COLUMNS": "100"}  # fmt: skip
+           f"{os.environ.get('PATH', '')}", "COLUMNS": "100",
+           "PYTHONPATH": PYTHONPATH}  # fmt: skip
     done = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code()], cwd=cwd,
                           env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
     assert done.returncode == 0, f"{block.where}\n{block.code()}\n{done.stderr}"

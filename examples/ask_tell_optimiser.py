@@ -1,0 +1,64 @@
+"""Your own optimiser driving the evaluator by ask/tell: a cross-entropy
+method (sample a Gaussian, keep the elite, refit) over the stickle's
+sum-of-sines genomes, every draw from one seeded numpy Generator. The
+evaluator scores a whole population in one call (on the OpenCL kernel, or
+`--engine numpy`).
+
+    python examples/ask_tell_optimiser.py --generations 20
+"""
+
+import argparse
+
+import numpy as np
+
+from stickles.body import load_body
+from stickles.engines import evaluate
+from stickles.world import load_world
+
+
+class CrossEntropy:
+    """ask() -> genomes (population, n_dof, ns, 2); tell(fitness)."""
+
+    def __init__(self, shape: tuple[int, ...], population: int, elite: int,
+                 rng: np.random.Generator):  # fmt: skip
+        self.mean = np.zeros(shape)
+        self.sd = np.full(shape, 0.1)
+        self.population, self.elite, self.rng = population, elite, rng
+        self.samples = np.empty((0, *shape))
+
+    def ask(self) -> np.ndarray:
+        noise = self.rng.standard_normal((self.population, *self.mean.shape))
+        self.samples = self.mean + self.sd * noise
+        return self.samples
+
+    def tell(self, fitness: np.ndarray) -> None:
+        best = self.samples[np.argsort(fitness)[::-1][: self.elite]]
+        self.mean = best.mean(axis=0)
+        self.sd = best.std(axis=0) + 1e-3
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--generations", type=int, default=20)
+    parser.add_argument("--population", type=int, default=64)
+    parser.add_argument("--frames", type=int, default=900)
+    parser.add_argument("--engine", default="opencl", choices=("opencl", "numpy"))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    body = load_body("stickle")
+    world = load_world("rotating").with_frames(args.frames)
+    ns = 3
+    optimiser = CrossEntropy((body.n_dof, ns, 2), args.population,
+                             args.population // 8, np.random.default_rng(args.seed))  # fmt: skip
+    for generation in range(args.generations):
+        genomes = optimiser.ask()
+        genomes[..., 1] %= 1.0  # phases live in [0, 1)
+        fitness = evaluate(genomes, body, world, engine=args.engine).fitness
+        optimiser.tell(fitness)
+        print(f"generation {generation}: best {fitness.max():.3f} m, "
+              f"mean {fitness.mean():.3f} m")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
