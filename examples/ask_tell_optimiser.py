@@ -49,8 +49,9 @@ def main() -> None:
     body = load_body("stickle")
     world = load_world("rotating").with_frames(args.frames)
     ns = 3
+    rng = np.random.default_rng(args.seed)
     optimiser = CrossEntropy((body.n_dof, ns, 2), args.population,
-                             args.population // 8, np.random.default_rng(args.seed))  # fmt: skip
+                             args.population // 8, rng)  # fmt: skip
     for generation in range(args.generations):
         genomes = optimiser.ask()
         genomes[..., 1] %= 1.0  # phases live in [0, 1)

@@ -16,7 +16,6 @@ from stickles.config import load_experiment
 from stickles.resources import configs_dir
 from stickles.sweep.spec import load_sweep
 
-
 # made absolute now: the blocks run in another folder
 PYTHONPATH = os.pathsep.join(str(Path(p).resolve())
                              for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
@@ -27,8 +26,9 @@ def _run_sh(block, cwd: Path) -> None:
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
            f"{os.environ.get('PATH', '')}", "COLUMNS": "100",
            "PYTHONPATH": PYTHONPATH}  # fmt: skip
-    done = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code()], cwd=cwd,
-                          env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
+    done = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code()],
+                          cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=600)  # fmt: skip
     assert done.returncode == 0, f"{block.where}\n{block.code()}\n{done.stderr}"
 
 
@@ -92,6 +92,7 @@ def test_the_paper_experiment_is_stated_as_it_is():
     stated = (f"NS = {exp.controller.ns}, {ga.initial_population} random stickles, "
               f"the top {ga.top_k} breed {ga.children} children each generation, "
               f"mutation and diversity {ga.mutation}, {world.duration:g} s at "
-              f"{world.fps:g} fps, {exp.generations} generations, seed {exp.seed}")  # fmt: skip
+              f"{world.fps:g} fps, {exp.generations} generations, "
+              f"seed {exp.seed}")  # fmt: skip
     assert ga.mutation == ga.diversity
     assert stated in readme
