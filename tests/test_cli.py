@@ -215,7 +215,8 @@ def test_verify_command_passes_and_refuses_bad_arguments(capsys):
     code, _, err = run_cli(capsys, "verify", "--n", "0")
     one_error(code, err, "--n must be at least 1")
     code, _, err = run_cli(capsys, "verify", "--precision", "float16", "--n", "2")
-    one_error(code, err, "unknown precision 'float16'")
+    one_error(code, err, "'--precision'",
+              "'float16' is not one of 'float32', 'float64'")
     code, _, err = run_cli(capsys, "verify", "--n", "2", "--body", "no-such-body")
     one_error(code, err, "unknown body 'no-such-body'")
 
