@@ -64,8 +64,11 @@ def test_the_paper_sweep_is_stated_as_it_is():
     sweep = load_sweep("paper")
     n = len(sweep.runs)
     assert n == 400 and sweep.spec.generations == 30
-    for runs in re.findall(r"paper's grid \((\d+) runs", _text()):
-        assert int(runs) == n
+    text = _text() + (ROOT / "bench" / "README.md").read_text()
+    stated = re.findall(r"paper's grid \((\d+) runs|sweep run paper`: (\d+) runs",
+                        " ".join(text.split()))  # fmt: skip
+    assert stated and all(int(a or b) == n for a, b in stated), stated
+    assert f"`stickles sweep run paper` now makes {n} runs" in " ".join(text.split())
     assert f"Run the paper's grid ({n} runs)" in (ROOT / "README.md").read_text()
     assert f"{len(sweep.spec.seeds)} seeds, {n} runs" in _text()
 
