@@ -26,7 +26,8 @@ def test_the_enum_options_are_the_registries():
     assert {p.value for p in PrecisionName} == {"float32", "float64"}
 
 
-def test_evolve_help_lists_the_allowed_values(capsys):
+def test_evolve_help_lists_the_allowed_values(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "160")  # the choices unwrapped
     code, out, _ = run_cli(capsys, "evolve", "--help")
     assert code == 0
     flat = " ".join(out.split())
