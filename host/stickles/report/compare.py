@@ -11,7 +11,7 @@ all the sweep's pairs and cells together (stickles.stats).
 Gait of a value's best run (the highest final best over all its runs): its
 last generation's best stickle re-simulated with recording on, the share of
 ground contacts (vertex-frames in contact) made by the hands, the knees and
-the feet (the vertex groups of stickles.report.gait) and the rest, and the
+the feet (the vertex groups of stickles.measures.gait) and the rest, and the
 pelvis's movement each frame (median and maximum, mm).
 """
 
@@ -28,13 +28,13 @@ from ..engines import evaluate
 from ..errors import StickleError
 from ..evolve import evolve
 from ..labels import cell_label
+from ..measures.gait import group_masks
 from ..replay.from_run import replay_run
 from ..stats import Interval, holm, interval
 from ..store import open_store
 from ..sweep.store import done_runs, one_sweep
-from .gait import group_masks
 
-GROUPS = ("hands", "knees", "feet")  # body parts of stickles.report.gait
+GROUPS = ("hands", "knees", "feet")  # body parts of stickles.measures.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
 
 
