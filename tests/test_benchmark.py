@@ -1,6 +1,7 @@
 """The benchmark module on tiny settings: report shape, flop model, peak."""
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -150,8 +151,8 @@ def test_sweep_bench_splits_each_run_of_a_sweep_into_kernel_and_host(tmp_path):
     )
     # 8 runs: 12 stickles, then 2 * 3**2 children twice, 30 frames each
     assert r["stickle_frames"] == 8 * (12 + 2 * 18) * 30
-    for s in (*r["samples"], r["first"]):  # disjoint parts: none counted twice
-        assert s["kernel"] > 0 and all(s[p] >= -1e-9 for p in benchmark.sweeps.PARTS)
+    for s in (*r["samples"], r["first"]):  # the parts' sums: the fake clock's test
+        assert s["kernel"] > 0 and set(benchmark.sweeps.PARTS) <= set(s)
     wall = r["wall_seconds"]["median"]
     assert r["runs_per_hour"] == pytest.approx(3600 * 8 / wall)
     share = np.median([1 - s["kernel"] / s["wall"] for s in r["samples"]])
@@ -177,3 +178,76 @@ def test_sweep_stickle_frames_follow_a_strategys_budget(tmp_path):
 def test_sweep_bench_refuses_no_sweep():
     with pytest.raises(StickleError, match="needs a sweep name"):
         benchmark.run_sweep_bench((), 1)
+
+
+class _Clock:
+    """A clock that moves only when told: every timed part's seconds known."""
+
+    def __init__(self):
+        self.now = 0.0
+        self.spent = dict.fromkeys(("kernel", *benchmark.sweeps.PARTS), 0.0)
+
+    def __call__(self) -> float:
+        return self.now
+
+    def spend(self, part: str, seconds: float) -> None:
+        self.now += seconds
+        self.spent[part] += seconds
+
+
+class _TimedStub:
+    """The real engine's fitness, its kernel, build and launch seconds spent
+    on the fake clock (a build on the first call only)."""
+
+    def __init__(self, engine, clock: _Clock):
+        self._engine, self._clock = engine, clock
+        self.last_kernel_seconds = self.last_build_seconds = 0.0
+
+    def __getattr__(self, name):
+        return getattr(self._engine, name)
+
+    def evaluate_packed(self, packed, jobs):
+        out = self._engine.evaluate_packed(packed, jobs)
+        first = self._clock.spent["build"] == 0
+        self.last_kernel_seconds, self.last_build_seconds = 1.0, 64.0 * first
+        self._clock.spend("kernel", 1.0)
+        self._clock.spend("build", 64.0 * first)
+        self._clock.spend("launch", 2.0)
+        return out
+
+
+def test_sweep_bench_parts_add_up_on_a_fake_clock(monkeypatch, tmp_path):
+    """Each kind of work spends known seconds on a clock that moves only then:
+    every part reads back its own seconds exactly, so a part timed inside
+    another (counted twice) or left out shows (no part counted twice)."""
+    from stickles.strategies.ga import PaperGA
+    from stickles.sweep import driver, lockstep, packing
+
+    clock = _Clock()
+    monkeypatch.setattr(time, "perf_counter", clock)
+
+    def spending(part, seconds, f):
+        def wrapped(*args, **kwargs):
+            out = f(*args, **kwargs)
+            clock.spend(part, seconds)
+            return out
+
+        return wrapped
+
+    real = lockstep.get_engine
+
+    def stub(*args, **kwargs):
+        return _TimedStub(real(*args, **kwargs), clock)
+
+    monkeypatch.setattr(lockstep, "get_engine", stub)
+    for owner, name, part, seconds in (
+        (packing, "write_genes", "genes", 4.0),
+        (PaperGA, "tell_many", "ga", 8.0),
+        (driver, "write_runs", "store", 16.0),
+        (driver, "register", "other", 32.0),
+    ):
+        monkeypatch.setattr(owner, name, spending(part, seconds, getattr(owner, name)))
+    sample = benchmark.sweeps.time_sweep("smoke", tmp_path)
+    assert clock.spent["kernel"] > 0 and clock.spent["ga"] > 0  # the stubs ran
+    assert {p: sample[p] for p in clock.spent} == clock.spent
+    assert sample["wall"] == clock.now
