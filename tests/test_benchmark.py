@@ -86,12 +86,78 @@ def test_engine_names():
         benchmark.parse_engine("cuda-f16")
 
 
-def test_flop_model_without_toppling_is_the_straight_line_count():
-    body = load_body("stickle")  # 18 DOFs, 10 bones (4 offset), 15 vertices
-    f = benchmark.flop_model(body, 3, "float32", rotation=False)
-    assert f["total"] == 18 * (19 + 28 + 18) + 18 * 14 + (7 * 15 + 4) + 15 + 45
-    g = benchmark.flop_model(body, 3, "float64", True, pairs=2, slots=2, falls=0.5)
-    assert g["hull scan"] == 34 and g["fall"] == 0.5 * (97 + 28 + 225)
+TINY_BODY = """name = "tiny"
+[[bone]]
+name = "torso"
+length = 0.6
+mass = 35.0
+direction = [0, 0, 1]
+[[bone]]
+name = "leg"
+parent = "torso"
+length = 0.5
+mass = 5.0
+offset = [0, 0.1, 0]
+direction = [0, 0, -1]
+[[bone.dof]]
+name = "hip"
+axis = "y"
+lo = -30
+neutral = 0
+hi = 30
+group = "left_leg"
+"""
+
+
+def test_flop_model_is_a_hand_count_of_the_kernel_for_a_tiny_body(tmp_path):
+    """Two bones (the leg on an offset), one DOF, 4 vertices, NS 2: each
+    section's + - * / sqrt counted by hand from kernels/stickleworld.cl and
+    stickle_sincos.h, one frame of one chunk."""
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY_BODY)
+    body = load_body(path)
+    assert (body.n_dof, body.n_vertices) == (1, 4)
+    straight = {
+        # F = F + A S, F = F + B C per sine (2 x 2); tgt = (D0 + Fp D1) - Fn D2
+        # (4); d = tgt - th (1); th + lv and th - lv (2)
+        "controller": 2 * 4 + 4 + 1 + 2,
+        "joint rotations": 3 * (2 + 1 + 2 + 1),  # c_i1, c_i2 for k = 0..2
+        # rx/ry/rz of the offset vertex and of both bones' ends: 3 mul, 3 add
+        "bone points": 3 * 3 * 6,
+        # per vertex cnt + mask, sx + (wx - (p0 + rx)), the same in y; then
+        # sx / safe, sy / safe and their two sums into p
+        "friction": 4 * (1 + 3 + 3) + 4,
+        "contacts": 4,  # pz + rz per vertex
+        "remember": 4 * 3,  # w = p + r
+    }
+    # quadrant n (3), r = (x - n hi) - n lo (4), z = r r (1), s = r + (r z) ps
+    # (3), c = (1 - h z) + (z z) pc (5), then 2 per Horner step of ps and pc
+    sincos = {"float32": 3 + 4 + 1 + 3 + 5 + 2 * (3 + 3), "float64": 28 + 2 * 6}
+    for precision, sc in sincos.items():
+        f = benchmark.flop_model(body, 2, precision, rotation=False)
+        want = straight | {"joint sincos": sc}
+        assert f == want | {"total": sum(want.values())}
+    pairs, slots, falls, steps, top = 3.0, 2.5, 0.5, 4.0, 2.0
+    g = benchmark.flop_model(body, 2, "float32", True, pairs, slots, falls, steps, top)
+    topple = {
+        # G += m (rs + re) per bone and axis (3 x 3 x 2); ux, uy per vertex
+        "centre of mass": 2 * 9 + 4 * 2,
+        # per filled slot cnt + mask; per compaction step kv + 1
+        "contact compaction": slots + steps,
+        # per pair bv + 1, ex, ey (3), ee (3), t's numerator (3) and division
+        # (1), qx, qy (4), d2 (3); per outer trip av + 1
+        "hull scan": pairs * 17 + top,
+        # delta = sqrt(Qx Qx + Qy Qy) (4), hx, hy (2); per trip the dot
+        # (sx - Qx) hx + (sy - Qy) hy (5) and kv + 1
+        "balance test": 6 + top * 6,
+        # H (1), L (4), phi (5), H / Ls (1), sincos (28), 1 - c (1), M01 (2),
+        # the other M entries (10), R (3 x 3 x 5), the pivot px, py (2), M v
+        # (2 x 5), p += px + M v (4), r (4 vertices x 3 x 5)
+        "fall": falls * (1 + 4 + 5 + 1 + 28 + 1 + 2 + 10 + 45 + 2 + 10 + 4 + 60),
+        "contacts again": 4,
+    }
+    for section, flops in topple.items():
+        assert g[section] == flops, section
 
 
 def test_nominal_peak_from_given_factors():

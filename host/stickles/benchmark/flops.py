@@ -14,8 +14,10 @@ from .machine import nominal_peak
 
 def hull_statistics(engine, job: Job) -> dict:
     """Per chunk of `engine.vw` lanes and frame, from a run frame by frame:
-    contact slots filled, slot pairs visited and whether any lane falls (the
-    kernel's topple() compaction), and per lane the same for comparison.
+    contact slots filled, compaction steps (1 + 2 + ... + slots), the hull
+    loops' trip count (the most contacts of a lane), slot pairs visited and
+    whether any lane falls (the kernel's topple() compaction), and per lane
+    the same for comparison.
 
     Contacts are those at the end of each frame (exact where nothing falls);
     a lane falls in frame n when its R changes. job.batch must be a multiple of
@@ -23,14 +25,18 @@ def hull_statistics(engine, job: Job) -> dict:
     """
     vw = engine.vw
     state = engine.initial_state(job)
-    slots, pairs, falls, lane_pairs, lane_falls = [], [], [], [], []
+    slots, steps, tops, pairs, falls = [], [], [], [], []
+    lane_pairs, lane_falls = [], []
     for _ in range(job.world.frames):
         nxt = engine.advance(job, state, 1)
         fell = (nxt.R != state.R).any(axis=(1, 2)).reshape(-1, vw)
         c = nxt.contact.reshape(-1, vw, nxt.contact.shape[1])  # (chunk, lane, v)
         cnt = c.sum(axis=2)
         top = cnt.max(axis=1)
-        slots.append(c.any(axis=1).sum(axis=1))
+        filled = c.any(axis=1).sum(axis=1)
+        slots.append(filled)
+        steps.append(filled * (filled + 1) / 2)
+        tops.append(top)
         pairs.append(top * (top + 1) / 2)
         falls.append(fell.any(axis=1))
         lane_pairs.append(cnt * (cnt + 1) / 2)
@@ -40,6 +46,8 @@ def hull_statistics(engine, job: Job) -> dict:
         "vw": vw,
         "sample": job.batch,
         "slots": float(np.mean(slots)),
+        "steps": float(np.mean(steps)),
+        "top": float(np.mean(tops)),
         "pairs": float(np.mean(pairs)),
         "falls": float(np.mean(falls)),
         "lane_pairs": float(np.mean(lane_pairs)),
@@ -55,14 +63,18 @@ def flop_model(
     pairs: float = 0.0,
     slots: float = 0.0,
     falls: float = 0.0,
+    steps: float = 0.0,
+    top: float = 0.0,
 ) -> dict[str, float]:
     """Floating-point operations (+ - * / sqrt) per stickle-frame of the kernel
     by section of kernels/stickleworld.cl, as vector instructions per chunk and
     frame (each lane of a vector op counts once).
 
-    pairs, slots: hull slot pairs visited and slots filled per chunk-frame;
-    falls: fraction of chunk-frames where some lane falls (hull_statistics).
-    Compares, selects, min/max and negations are not counted.
+    pairs, slots, steps, top: per chunk-frame, hull slot pairs visited, slots
+    filled, compaction steps and the hull loops' trip count; falls: fraction
+    of chunk-frames where some lane falls (hull_statistics). The toppling's
+    loop counters (REAL vectors counted up) count; compares, selects, min/max
+    and negations do not.
     """
     t = body_tables(body, precision)
     nd, nb, nv = body.n_dof, len(t.parent), t.n_vertices
@@ -81,8 +93,10 @@ def flop_model(
     if rotation:
         out |= {
             "centre of mass": 9 * nb + 2 * nv,
-            "hull scan": 16 * pairs + slots,  # per pair: 7 mul, 8 add/sub, 1 div
-            "balance test": 6 + 5 * slots,
+            "contact compaction": slots + steps,  # the count, the slot counter
+            # per pair: 8 mul, 8 add/sub (the pair counter too), 1 div
+            "hull scan": 17 * pairs + top,
+            "balance test": 6 + 6 * top,  # per slot: 2 mul, 4 add/sub
             "fall": falls * (97 + 4 * m + 15 * nv),
             "contacts again": nv,
         }
@@ -114,4 +128,5 @@ def machine_limit(benchers, results, body, world, ns, seed, peak=None) -> dict:
 
 
 def hull_summary(stats: dict) -> dict:
-    return {k: stats.get(k, 0.0) for k in ("pairs", "slots", "falls")}
+    keys = ("pairs", "slots", "falls", "steps", "top")
+    return {k: stats.get(k, 0.0) for k in keys}
