@@ -388,6 +388,56 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     assert "| controller.ns=2 | paper - cma-es |" in text
 
 
+def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
+    capsys, tmp_path
+):
+    """`stickles compare-strategies --replay`: the printed intervals and the
+    Welch test recomputed from each run's stored last generation (scipy),
+    and each strategy's replay page holding the sweep's best stickle, its
+    trajectory a reference re-simulation of the stored genome."""
+    from helpers import decode, page_data
+    from scipy import stats
+
+    from stickles.stats import mean_interval
+    from stickles.sweep.driver import run_sweep
+
+    table = {"base": to_table(setup_of("paper").experiment), "seeds": 2,
+             "frames": 12, "axes": {"strategy": ["paper", "cma-es"]}}
+    db = tmp_path / "compare.db"
+    sweep = parse_sweep(table, "test", "cmp")
+    run_sweep(sweep, db, console=quiet())
+    code, out, err = run_cli(capsys, "compare-strategies", db, "--replay",
+                             tmp_path / "best")
+    assert code in (None, 0), err
+    finals, best = {}, {}
+    with open_store(db) as store:
+        for plan in sweep.runs:
+            last = store.generations(plan.run_id)[-1]
+            strategy = plan.cell["strategy"]
+            finals.setdefault(strategy, []).append(last.best)
+            genome, _ = store.genome(plan.run_id, last.gen, last.best_index)
+            if last.best > best.get(strategy, (-np.inf,))[0]:
+                best[strategy] = (last.best, genome, plan.setup)
+    ci = ["{:.3f} [{:.3f}, {:.3f}]".format(*mean_interval(finals[s]))
+          for s in ("paper", "cma-es")]
+    assert f"| base | {ci[0]} | {ci[1]} |" in out.splitlines()
+    p = stats.ttest_ind(finals["paper"], finals["cma-es"], equal_var=False).pvalue
+    diff = np.mean(finals["paper"]) - np.mean(finals["cma-es"])
+    assert f"| base | paper - cma-es | {diff:+.3f} | {p:.2g} | {p:.2g}" in out
+    for strategy, (final, genome, setup) in best.items():
+        page = tmp_path / "best" / f"best-{strategy}" / "replay.html"
+        assert f"wrote {page}" in out
+        (scene,) = page_data(page)["scenes"]
+        assert scene["scores"] == [final]
+        ev = ReferenceEngine(setup.experiment.precision
+                             or default_precision(setup.experiment.engine)
+                             ).evaluate(Job(genome[None], setup.body, setup.world,
+                                            (0,)))
+        assert ev.fitness[0] == final
+        error = np.abs(decode(scene, setup.body.n_vertices) - ev.vertices).max()
+        assert error <= max(scene["step_mm"]) / 2000 + 1e-9
+
+
 def test_openai_es_with_sgd_takes_momentum_steps_up_the_gradient():
     """Two SGD steps recomputed by hand (Salimans et al.): centred ranks of
     the antithetic pairs' scores, g = sum (r+ - r-) eps / n, m = 0.9 m + 0.1 g,
