@@ -551,6 +551,49 @@ def test_a_worker_killed_mid_shard_costs_no_run(
     assert contents(db) == contents(local_db)
 
 
+def test_a_stickles_worker_evaluates_shards_as_the_local_sweep_does(
+    files, local_db, tmp_path
+):
+    """`stickles worker` joins a loopback scheduler once its kernel is built,
+    evaluates every shard of a sweep to the local sweep's bits, and stops on
+    Ctrl-C with one line."""
+    import subprocess
+    import sys
+
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=0, host="127.0.0.1", dashboard_address=None
+    ) as scheduler:
+        address = scheduler.scheduler_address
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "stickles", "worker", "--scheduler", address,
+             "--name", "w1"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        try:
+            first = proc.stdout.readline()
+            assert first.startswith("kernel ready on ") and first.rstrip().endswith(
+                f"; joining {address}"
+            ), first + proc.stderr.read()
+            client = distributed.Client(address)
+            client.wait_for_workers(1, timeout=60)
+            [(worker, info)] = client.scheduler_info()["workers"].items()
+            client.close()
+            assert info["name"] == "w1"
+            db = tmp_path / "worker.db"
+            out = run_sweep(load_sweep(files["sweep"]), db, shard_runs=4,
+                            scheduler=address, console=quiet())  # fmt: skip
+        finally:
+            proc.send_signal(signal.SIGINT)
+            rest, err = proc.communicate(timeout=60)
+    assert (out.written, out.shards) == (8, 2)
+    assert contents(db) == contents(local_db)
+    with open_store(db) as s:
+        workers = {w for (w,) in s.db.execute("SELECT worker FROM sweep_runs")}
+    assert workers == {worker}
+    assert proc.returncode == 130 and rest.strip() == "worker stopped", err
+
+
 def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
     import sys
 
