@@ -61,6 +61,33 @@ def test_replay_gif_and_errors(runs, capsys, tmp_path):
     assert code == 2 and "Traceback" not in err
 
 
+def test_replay_follow_puts_the_camera_on_the_stored_best_stickle(
+    runs, capsys, tmp_path
+):
+    """`replay --gif --follow`: the animation is the one whose camera follows
+    the stickle with the stored generation's best score, not the lead
+    camera's."""
+    from stickles.replay import render_gif
+    from stickles.replay.from_run import run_scenes
+
+    gif = tmp_path / "follow.gif"
+    code, out, err = run_cli(capsys, "replay", runs["a"], "--generation", "last",
+                             "--top", "3", "--gif", gif, "--follow")
+    assert code in (None, 0) and f"wrote {gif}" in out, err
+    with open_store(runs["a"]) as store:
+        info = store.run()
+        last = store.generations(info.run_id)[-1]
+    setup, (scene,), _ = run_scenes(runs["a"], "last", 3, animation=True)
+    best = list(scene.ids).index(last.best_index)
+    assert float(scene.scores[best]) == last.best
+    drawn = {}
+    for name, follow in (("best", best), ("lead", None)):
+        drawn[name] = render_gif(scene, setup.world, setup.body,
+                                 tmp_path / f"{name}.gif", follow=follow)
+    assert gif.read_bytes() == drawn["best"].read_bytes()
+    assert gif.read_bytes() != drawn["lead"].read_bytes()
+
+
 def test_plot_labels_runs_by_their_difference(runs, capsys, tmp_path):
     png = tmp_path / "fig7.png"
     code, out, err = run_cli(capsys, "plot", str(runs["a"]), str(runs["b"]),
