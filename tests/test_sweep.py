@@ -594,6 +594,43 @@ def test_a_stickles_worker_evaluates_shards_as_the_local_sweep_does(
     assert proc.returncode == 130 and rest.strip() == "worker stopped", err
 
 
+def test_a_second_sweep_run_on_one_file_is_refused_and_the_first_unharmed(
+    files, local_db, capsys, tmp_path
+):
+    """Two `sweep run`s into one file: while the first holds it (stopped
+    just after it took the file), the second fails at once with one line
+    naming the first's process, and writes nothing; the first, let go,
+    finishes to the uninterrupted sweep's bits."""
+    import socket
+    import subprocess
+    import sys
+
+    from helpers import one_error
+
+    db = tmp_path / "both.db"
+    sweep = str(files["sweep"])
+    first = subprocess.Popen(
+        [sys.executable, "-m", "stickles", "sweep", "run", sweep, "--db", str(db)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        line = first.stdout.readline()  # printed once it holds the file
+        first.send_signal(signal.SIGSTOP)
+        assert "8 runs, 0 done, 8 to run into" in line, line + first.stderr.read()
+        with open_store(db) as s:
+            before = [(r.run_id, r.status) for r in s.runs()]
+        code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", db)
+        one_error(code, err, f"{db} is being written by pid {first.pid} on host "
+                  f"{socket.gethostname()}")  # fmt: skip
+        with open_store(db) as s:
+            assert [(r.run_id, r.status) for r in s.runs()] == before
+    finally:
+        first.send_signal(signal.SIGCONT)
+        _, err = first.communicate(timeout=120)
+    assert first.returncode == 0, err
+    assert contents(db) == contents(local_db)
+
+
 def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
     import sys
 
