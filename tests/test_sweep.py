@@ -594,6 +594,41 @@ def test_a_stickles_worker_evaluates_shards_as_the_local_sweep_does(
     assert proc.returncode == 130 and rest.strip() == "worker stopped", err
 
 
+def test_an_interrupted_sweep_of_es_runs_resumes_to_the_uninterrupted_bits(
+    files, capsys, tmp_path, monkeypatch
+):
+    """CMA-ES and OpenAI-ES runs, Ctrl-C as the third of four shards is
+    written: the next `sweep run` finishes the file to the bits of the same
+    sweep run without a break."""
+    sweep = tmp_path / "es.toml"
+    sweep.write_text(
+        f"base = '{files['exp']}'\nseeds = 2\n[axes]\n"
+        "strategy = ['cma-es', 'openai-es']\n"
+    )
+    whole = tmp_path / "whole.db"
+    run_sweep(load_sweep(sweep), whole, shard_runs=1, console=quiet())
+    real, written = sweep_store._write_run, []
+
+    def interrupting(*args):
+        if len(written) == 2:
+            raise KeyboardInterrupt
+        written.append(real(*args))
+        return written[-1]
+
+    db = tmp_path / "cut.db"
+    args = ("sweep", "run", str(sweep), "--db", str(db), "--shard-runs", "1")
+    monkeypatch.setattr(sweep_store, "_write_run", interrupting)
+    code, _, _ = run_cli(capsys, *args)
+    assert code == 130
+    with open_store(db) as s:
+        statuses = sorted(r.status for r in s.runs())
+    assert statuses == ["done", "done", "interrupted"]  # shard 4 not started
+    monkeypatch.setattr(sweep_store, "_write_run", real)
+    code, _, err = run_cli(capsys, *args)
+    assert code in (None, 0), err
+    assert contents(db) == contents(whole)
+
+
 def test_a_second_sweep_run_on_one_file_is_refused_and_the_first_unharmed(
     files, local_db, capsys, tmp_path
 ):
@@ -619,7 +654,7 @@ def test_a_second_sweep_run_on_one_file_is_refused_and_the_first_unharmed(
         assert "8 runs, 0 done, 8 to run into" in line, line + first.stderr.read()
         with open_store(db) as s:
             before = [(r.run_id, r.status) for r in s.runs()]
-        code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", db)
+        code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", str(db))
         one_error(code, err, f"{db} is being written by pid {first.pid} on host "
                   f"{socket.gethostname()}")  # fmt: skip
         with open_store(db) as s:
