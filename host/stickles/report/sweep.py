@@ -6,7 +6,7 @@ Two measures of a run's final score are kept apart everywhere: the last
 generation's best (`last_best`) and the best of all generations
 (`best_so_far`); the GA keeps no elite, so the first can be below the second.
 A cell's value is the mean over its finished seeds with a 95% Student t
-interval. The per-run statistics are stickles.report.runstats'.
+interval. The per-run statistics are stickles.measures.runstats'.
 """
 
 import dataclasses
@@ -18,10 +18,13 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
+from ..claims.parse import load_claims
+from ..claims.verdicts import claim_rows, evaluate_claims
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..labels import cell_label
+from ..measures.runstats import RunStats, run_stats
 from ..outputs import atomic, check_folder, make_parents
 from ..provenance import summary as provenance_summary
 from ..store import Store, open_store
@@ -36,11 +39,8 @@ from ..sweep.store import (
 )
 from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
-from .claims.parse import load_claims
-from .claims.verdicts import claim_rows, evaluate_claims
 from .export import write_tables
 from .page import Section, write_page
-from .runstats import RunStats, run_stats
 from .views import claims_grid, claims_text, grid_table
 
 STATS = ("best", "mean", "median", "worst")
@@ -137,7 +137,7 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
 
 
-def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
+def _figures(record, runs, cells, folder) -> list[tuple[Path, str]]:
     spec, title = record.spec, f"{record.name}: "
     curves = [(r.cell, r.stats[:, 0]) for r in runs]
     out = []
@@ -162,7 +162,7 @@ def _figures(record, runs, stats, folder) -> list[tuple[Path, str]]:
         out.append((path, caption))
     path = folder / "summary.png"
     with atomic(path) as tmp:
-        summary_figure(spec.axes, [(s.cell, s.values) for s in stats], title).savefig(
+        summary_figure(spec.axes, [(c.cell, c.stats) for c in cells], title).savefig(
             tmp
         )
     out.append((path, "Final best per cell, both measures, with 95% t intervals."))
@@ -229,7 +229,7 @@ def sweep_report(
     file), and write figures, cells/runs/generations(/claims).csv (and
     .parquet with pyarrow) and index.html into `out` (default: DB's folder /
     DB-NAME-report). Gait statistics are re-simulated where the file holds
-    none yet (see stickles.report.runstats). where: report only the sub-grid
+    none yet (see stickles.measures.runstats). where: report only the sub-grid
     of `restrict`. The folder is checked before any work (stickles.outputs:
     files of the report's kinds in it are replaced, others only with
     `force`). Returns the files written."""
@@ -295,7 +295,7 @@ def sweep_report(
                 grids=(claims_grid(claim_results, claim_file.alpha),),
             )
         )
-    figures = _figures(record, runs, stats, folder) if runs else []
+    figures = _figures(record, runs, cells, folder) if runs else []
     files = [f for f, _ in figures] + by_evaluations
     data_files, parquet = write_tables(folder, tables)
     if not parquet:

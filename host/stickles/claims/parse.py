@@ -1,5 +1,5 @@
 """Claims as data: a file of findings, each a comparison over a sweep's grid
-cells, loaded and validated (stickles.report.claims.verdicts evaluates them).
+cells, loaded and validated (stickles.claims.verdicts evaluates them).
 docs/claims.md describes the file and the verdicts.
 
     alpha = 0.05                          # family-wise, Holm over the claims
@@ -7,7 +7,7 @@ docs/claims.md describes the file and the verdicts.
     name = "ns2-ends-better"
     text = "NS 2 ends better than NS 15"  # shown in the report
     statistic = "last_best"               # a per-run statistic (RUN_STATS)
-    test = "welch"                        # see stickles.report.claims.inference
+    test = "welch"                        # see stickles.claims.inference
     direction = "greater"                 # a > b
     a = { "controller.ns" = 2 }           # a group: axis = value or [values]
     b = { "controller.ns" = 15 }
@@ -24,11 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ...config import Experiment, with_overrides
-from ...errors import StickleError
-from ...resources import resolve_named
-from ...tomlio import dotted_items, read_toml
-from ..runstats import RUN_STATS
+from ..config import Experiment, with_overrides
+from ..errors import StickleError
+from ..measures.runstats import RUN_STATS
+from ..resources import resolve_named
+from ..tomlio import dotted_items, read_toml
 from . import inference
 
 TOP_KEYS = ("alpha", "claim")
@@ -167,11 +167,7 @@ def parse_claim(table: Any, where: str) -> Claim:
         if key not in table:
             raise StickleError(f"{where}: key {key!r} missing")
     test = table["test"]
-    if test not in inference.TESTS:
-        raise StickleError(
-            f"{where}: key 'test': unknown test {test!r} "
-            f"(known: {', '.join(inference.TESTS)})"
-        )
+    compares = inference.claim_test(test, f"{where}: key 'test'").compares
     statistic = _statistic(table["statistic"], f"{where}: key 'statistic'")
     text = table.get("text", name)
     if not isinstance(text, str):
@@ -196,7 +192,7 @@ def parse_claim(table: Any, where: str) -> Claim:
         raise StickleError(
             f"{where}: key 'direction' must be 'greater' or 'less', got {direction!r}"
         )
-    if test in inference.TWO_GROUP:
+    if compares == inference.TWO_GROUP:
         for k in ("a", "b"):
             if k not in groups:
                 raise StickleError(
@@ -213,7 +209,7 @@ def parse_claim(table: Any, where: str) -> Claim:
                     "group, given by 'where'"
                 )
     baseline = None
-    if test in inference.PAIRED:
+    if compares == inference.PAIRED:
         if "baseline" not in table:
             raise StickleError(
                 f"{where}: key 'baseline' missing (test {test!r} "
