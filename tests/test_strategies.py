@@ -409,7 +409,6 @@ def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
     from helpers import decode, page_data
     from scipy import stats
 
-    from stickles.stats import mean_interval
     from stickles.sweep.driver import run_sweep
 
     table = {"base": to_table(setup_of("paper").experiment), "seeds": 2,
@@ -429,7 +428,12 @@ def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
             genome, _ = store.genome(plan.run_id, last.gen, last.best_index)
             if last.best > best.get(strategy, (-np.inf,))[0]:
                 best[strategy] = (last.best, genome, plan.setup)
-    ci = ["{:.3f} [{:.3f}, {:.3f}]".format(*mean_interval(finals[s]))
+    def t_interval(v):  # scipy's Student t interval of the mean
+        v = np.asarray(v, dtype=np.float64)
+        lo, hi = stats.t.interval(0.95, v.size - 1, loc=v.mean(), scale=stats.sem(v))
+        return v.mean(), lo, hi
+
+    ci = ["{:.3f} [{:.3f}, {:.3f}]".format(*t_interval(finals[s]))
           for s in ("paper", "cma-es")]
     assert f"| base | {ci[0]} | {ci[1]} |" in out.splitlines()
     p = stats.ttest_ind(finals["paper"], finals["cma-es"], equal_var=False).pvalue
