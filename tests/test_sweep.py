@@ -556,6 +556,121 @@ def test_a_worker_killed_mid_shard_costs_no_run(
     assert contents(db) == contents(local_db)
 
 
+def test_a_stickles_worker_evaluates_shards_as_the_local_sweep_does(
+    files, local_db, tmp_path
+):
+    """`stickles worker` joins a loopback scheduler once its kernel is built,
+    evaluates every shard of a sweep to the local sweep's bits, and stops on
+    Ctrl-C with one line."""
+    import subprocess
+    import sys
+
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=0, host="127.0.0.1", dashboard_address=None
+    ) as scheduler:
+        address = scheduler.scheduler_address
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "stickles", "worker", "--scheduler", address,
+             "--name", "w1"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        try:
+            first = proc.stdout.readline()
+            assert first.startswith("kernel ready on ") and first.rstrip().endswith(
+                f"; joining {address}"
+            ), first + proc.stderr.read()
+            client = distributed.Client(address)
+            client.wait_for_workers(1, timeout=60)
+            [(worker, info)] = client.scheduler_info()["workers"].items()
+            client.close()
+            assert info["name"] == "w1"
+            db = tmp_path / "worker.db"
+            out = run_sweep(load_sweep(files["sweep"]), db, shard_runs=4,
+                            scheduler=address, console=quiet())  # fmt: skip
+        finally:
+            proc.send_signal(signal.SIGINT)
+            rest, err = proc.communicate(timeout=60)
+    assert (out.written, out.shards) == (8, 2)
+    assert contents(db) == contents(local_db)
+    with open_store(db) as s:
+        workers = {w for (w,) in s.db.execute("SELECT worker FROM sweep_runs")}
+    assert workers == {worker}
+    assert proc.returncode == 130 and rest.strip() == "worker stopped", err
+
+
+def test_an_interrupted_sweep_of_es_runs_resumes_to_the_uninterrupted_bits(
+    files, capsys, tmp_path, monkeypatch
+):
+    """CMA-ES and OpenAI-ES runs, Ctrl-C as the third of four shards is
+    written: the next `sweep run` finishes the file to the bits of the same
+    sweep run without a break."""
+    sweep = tmp_path / "es.toml"
+    sweep.write_text(
+        f"base = '{files['exp']}'\nseeds = 2\n[axes]\n"
+        "strategy = ['cma-es', 'openai-es']\n"
+    )
+    whole = tmp_path / "whole.db"
+    run_sweep(load_sweep(sweep), whole, shard_runs=1, console=quiet())
+    real, written = sweep_store._write_run, []
+
+    def interrupting(*args):
+        if len(written) == 2:
+            raise KeyboardInterrupt
+        written.append(real(*args))
+        return written[-1]
+
+    db = tmp_path / "cut.db"
+    args = ("sweep", "run", str(sweep), "--db", str(db), "--shard-runs", "1")
+    monkeypatch.setattr(sweep_store, "_write_run", interrupting)
+    code, _, _ = run_cli(capsys, *args)
+    assert code == 130
+    with open_store(db) as s:
+        statuses = sorted(r.status for r in s.runs())
+    assert statuses == ["done", "done", "interrupted"]  # shard 4 not started
+    monkeypatch.setattr(sweep_store, "_write_run", real)
+    code, _, err = run_cli(capsys, *args)
+    assert code in (None, 0), err
+    assert contents(db) == contents(whole)
+
+
+def test_a_second_sweep_run_on_one_file_is_refused_and_the_first_unharmed(
+    files, local_db, capsys, tmp_path
+):
+    """Two `sweep run`s into one file: while the first holds it (stopped
+    just after it took the file), the second fails at once with one line
+    naming the first's process, and writes nothing; the first, let go,
+    finishes to the uninterrupted sweep's bits."""
+    import socket
+    import subprocess
+    import sys
+
+    from helpers import one_error
+
+    db = tmp_path / "both.db"
+    sweep = str(files["sweep"])
+    first = subprocess.Popen(
+        [sys.executable, "-m", "stickles", "sweep", "run", sweep, "--db", str(db)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        line = first.stdout.readline()  # printed once it holds the file
+        first.send_signal(signal.SIGSTOP)
+        assert "8 runs, 0 done, 8 to run into" in line, line + first.stderr.read()
+        with open_store(db) as s:
+            before = [(r.run_id, r.status) for r in s.runs()]
+        code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", str(db))
+        one_error(code, err, f"{db} is being written by pid {first.pid} on host "
+                  f"{socket.gethostname()}")  # fmt: skip
+        with open_store(db) as s:
+            assert [(r.run_id, r.status) for r in s.runs()] == before
+    finally:
+        first.send_signal(signal.SIGCONT)
+        _, err = first.communicate(timeout=120)
+    assert first.returncode == 0, err
+    assert contents(db) == contents(local_db)
+
+
 def test_cluster_errors_are_one_line(files, tmp_path, monkeypatch, capsys):
     import sys
 
