@@ -184,12 +184,13 @@ def test_runs_step_in_lockstep_with_one_engine_call(tmp_path):
         assert [g.best for g in gens] == [g.best for g in solo]
 
 
-def test_the_readme_logger_example_runs_and_sees_every_stored_generation(
+def test_the_docs_logger_example_runs_and_sees_every_stored_generation(
     tmp_path, monkeypatch, capsys
 ):
-    """The README's on_generation example, as written, in a scratch folder:
-    one line per generation, with the best the store holds."""
-    text = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    """The Python API page's on_generation example, as written, in a scratch
+    folder: one line per generation, with the best the store holds."""
+    page = Path(__file__).parents[1] / "docs" / "python-api.md"
+    text = page.read_text(encoding="utf-8")
     blocks = [b.split("```")[0] for b in text.split("```python\n")[1:]]
     [example] = [b for b in blocks if "on_generation=log" in b]
     monkeypatch.chdir(tmp_path)

@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
+
+from ..verbosity import console as make_console
 
 
 def status(
@@ -38,7 +39,7 @@ def status(
 
     if not every > 0:
         raise StickleError(f"--every must be above 0 s, got {every}")
-    console = Console(highlight=False)
+    console = make_console()
     cache: dict = {}
     try:
         while True:
@@ -73,7 +74,7 @@ def serve(
 
     server = make_server(db, host, port, sweep)
     bound = server.server_address[1]
-    Console(highlight=False).print(
+    make_console().print(
         f"serving {db} on http://{host}:{bound}/ (read-only; Ctrl-C stops)",
         soft_wrap=True,
     )
@@ -125,6 +126,6 @@ def report(
     pyarrow)."""
     from .sweep import parse_where, sweep_report
 
-    console = Console(highlight=False)
+    console = make_console()
     keep = parse_where(where or [])
     sweep_report(db, out, sweep, console, claims, device, keep, force)

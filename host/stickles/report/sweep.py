@@ -11,7 +11,6 @@ interval. The per-run statistics are stickles.measures.runstats'.
 
 import dataclasses
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +31,7 @@ from ..sweep.store import (
     done_runs,
     one_sweep,
 )
+from ..tomlio import parse_assignments
 from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .export import write_tables
@@ -107,17 +107,7 @@ def _figures(record, runs, cells, folder) -> list[tuple[Path, str]]:
 def parse_where(items: list[str]) -> dict[str, Any]:
     """`KEY=VALUE` texts (a TOML value: 4, 2.5, "rotating" or rotating) as a
     dict; a text without `=` is one error line."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise StickleError(f"--where takes KEY=VALUE, got {item!r}")
-        try:
-            value = tomllib.loads(f"v = {text.strip()}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = text.strip()
-        out[key.strip()] = value
-    return out
+    return parse_assignments(items, "--where")
 
 
 def restrict(

@@ -3,6 +3,7 @@
     spec      the sweep file and its grid of runs
     driver    a sweep run locally or on a Dask cluster, its progress written
               as it goes, resumable from every run's last written generation
+    plan      its cells, runs, shards and estimated time, without running
     lockstep  a shard's runs, one launch a generation, in slices
     flock     runs bred together as whole arrays, from generation 0 or
               their checkpoints

@@ -6,16 +6,13 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
+
+from ..verbosity import console as make_console
 
 sweep_app = typer.Typer(
     no_args_is_help=True,
-    help=("Parameter sweeps: many runs in lockstep into one results file."),
+    help="Parameter sweeps: many runs into one results file.",
 )
-
-
-def _console() -> Console:
-    return Console(highlight=False)
 
 
 def _share(part: float, whole: float) -> str:
@@ -47,14 +44,25 @@ def run(
         str | None,
         typer.Option(help="OpenCL device of a local sweep, 'P:D' or a name substring."),
     ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            help="List the cells, runs and shards and estimate the time; run nothing."
+        ),
+    ] = False,
 ) -> None:
     """Run a sweep's unfinished runs: here, or on a Dask cluster."""
     from .driver import run_sweep
+    from .plan import plan_lines, plan_sweep
     from .spec import load_sweep
 
     sweep = load_sweep(file)
     db = db or Path("runs") / f"{sweep.spec.name}.db"
-    console = _console()
+    console = make_console()
+    if dry_run:
+        for line in plan_lines(sweep, plan_sweep(sweep, db, shard_runs)):
+            console.print(line, soft_wrap=True, markup=False)
+        return
     try:
         out = run_sweep(sweep, db, shard_runs, scheduler, device, console)
     except KeyboardInterrupt:
@@ -95,10 +103,12 @@ def worker(
     ] = None,
     name: Annotated[str | None, typer.Option(help="The worker's name.")] = None,
 ) -> None:
-    """A Dask worker for sweeps: builds the kernel, then takes shards."""
+    """A Dask worker that runs a sweep's shards.
+
+    It builds the kernel first, then joins the scheduler."""
     from .dask import serve_worker
 
-    console = _console()
+    console = make_console()
 
     def ready(device_name: str) -> None:
         console.print(

@@ -16,6 +16,7 @@ client every slice in flight (as much, for each busy worker).
 """
 
 import contextlib
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -43,6 +44,8 @@ from .store import (
 
 FLUSH_SECONDS = 1.0  # a local sweep writes its progress at most this often
 SLICE_SECONDS = 10.0  # a cluster's task: this much of a shard, then it returns
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -117,6 +120,7 @@ class _Writer:
                     self.on_generation(run.run_id, g.gen, g)
         if ids and tally[0] == 0:
             self.shards_done += 1
+            log.info("shard %s done (%d so far)", result.shard_id, self.shards_done)
             self.progress.console.print(
                 f"shard {result.shard_id}: {tally[1]} launches on "
                 f"{result.device} ({result.worker}, {result.host}) in "

@@ -275,6 +275,18 @@ def generations_written(store: Store, sweep_id: str) -> int:
     ).fetchone()[0]
 
 
+def pace_totals(store: Store, sweep_id: str) -> tuple:
+    """(mean wall seconds a run, workers, total kernel seconds, total host
+    seconds, last finished) over the sweep's finished runs."""
+    return store.db.execute(
+        "SELECT avg(s.wall_seconds), count(DISTINCT s.worker),"
+        " total(r.kernel_seconds), total(r.host_seconds), max(s.finished)"
+        " FROM sweep_runs s JOIN runs r ON r.run_id = s.run_id"
+        " WHERE s.sweep_id = ?",
+        (sweep_id,),
+    ).fetchone()
+
+
 def run_work(store: Store, sweep_id: str) -> list[tuple]:
     """Per run with generations: (run id, host, engine, precision,
     generations written, the seconds they took: evaluation and host)."""
