@@ -1031,7 +1031,7 @@ def test_an_interrupted_sweep_of_es_runs_resumes_to_the_uninterrupted_bits(
     )
     whole = tmp_path / "whole.db"
     run_sweep(load_sweep(sweep), whole, shard_runs=1, console=quiet())
-    real, written = sweep_store._write_run, []
+    real, written = sweep_driver.write_slice, []
 
     def interrupting(*args):
         if len(written) == 2:
@@ -1041,13 +1041,13 @@ def test_an_interrupted_sweep_of_es_runs_resumes_to_the_uninterrupted_bits(
 
     db = tmp_path / "cut.db"
     args = ("sweep", "run", str(sweep), "--db", str(db), "--shard-runs", "1")
-    monkeypatch.setattr(sweep_store, "_write_run", interrupting)
+    monkeypatch.setattr(sweep_driver, "write_slice", interrupting)
     code, _, _ = run_cli(capsys, *args)
     assert code == 130
     with open_store(db) as s:
         statuses = sorted(r.status for r in s.runs())
     assert statuses == ["done", "done", "interrupted"]  # shard 4 not started
-    monkeypatch.setattr(sweep_store, "_write_run", real)
+    monkeypatch.setattr(sweep_driver, "write_slice", real)
     code, _, err = run_cli(capsys, *args)
     assert code in (None, 0), err
     assert contents(db) == contents(whole)
