@@ -309,7 +309,7 @@ def test_sweep_bench_parts_add_up_on_a_fake_clock(monkeypatch, tmp_path):
     for owner, name, part, seconds in (
         (packing, "write_genes", "genes", 4.0),
         (PaperGA, "tell_many", "ga", 8.0),
-        (driver, "write_runs", "store", 16.0),
+        (driver, "write_slice", "store", 16.0),
         (driver, "register", "other", 32.0),
     ):
         monkeypatch.setattr(owner, name, spending(part, seconds, getattr(owner, name)))

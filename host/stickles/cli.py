@@ -397,8 +397,7 @@ def export(
     force: Annotated[bool, typer.Option(
         help="Replace an existing --out that is not a table.")] = False,
 ) -> None:
-    """One table of a results file, as it is now (a running sweep's too),
-    without re-simulating anything."""
+    """Write one table of a results file, as it stands."""
     from .report.export import export_table
     from .store import store_path
 
