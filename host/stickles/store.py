@@ -203,7 +203,13 @@ def from_blob(
             f"{what} holds {size} bytes, not the {8 * int(np.prod(dims))} of its "
             f"shape {dims}"
         )
-    a = np.frombuffer(blob, dtype="<f8").reshape(dims).astype(np.float64)
+    return finite_f8(blob, dims, what)
+
+
+def finite_f8(raw: bytes, shape, what: str) -> np.ndarray:
+    """Little-endian float64 bytes of the right size as an array of `shape`,
+    every number finite (else one StickleError naming `what`)."""
+    a = np.frombuffer(raw, dtype="<f8").reshape(shape).astype(np.float64)
     if not np.isfinite(a).all():
         raise StickleError(f"{what} holds NaN or infinity")
     return a

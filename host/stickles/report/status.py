@@ -35,6 +35,7 @@ is null; "resume" is null when no run is interrupted.
 from pathlib import Path
 from typing import Any
 
+from ..labels import duration
 from ..store import Store, open_store
 from ..strategies.budget import evaluations
 from ..sweep.spec import RunPlan, expand
@@ -152,15 +153,6 @@ def status_of(db: str | Path, cache: dict | None = None) -> dict[str, Any]:
                 _sweep(store, Path(db), r, alive, cache) for r in sweeps(store)
             ],
         }
-
-
-def duration(seconds: float) -> str:
-    """12 s, 3.4 min, 2.1 h."""
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.1f} min"
-    return f"{seconds / 3600:.1f} h"
 
 
 def _rate(h: dict) -> str:

@@ -21,7 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import StickleError
-from ..store import Checkpoint
+from ..store import Checkpoint, finite_f8
 from .ga import wrap_phases
 
 
@@ -69,10 +69,7 @@ def json_array(d: dict, key: str, shape: tuple[int, ...]) -> np.ndarray:
             f"{where} has shape {a.get('shape')} and {len(raw)} bytes, not "
             f"shape {list(shape)} ({8 * int(np.prod(shape))} bytes)"
         )
-    out = np.frombuffer(raw, dtype="<f8").reshape(shape).astype(np.float64)
-    if not np.isfinite(out).all():
-        raise StickleError(f"{where} holds NaN or infinity")
-    return out
+    return finite_f8(raw, shape, where)
 
 
 def checked_int(d: dict, key: str, low: int, high: int) -> int:
