@@ -23,7 +23,7 @@ from .ranges import problems
 from .resources import resolve_named
 from .store import json_object
 from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
-from .strategies.options import CMAES, GA, OpenAIES
+from .strategies.options import CMAES, GA, QD, OpenAIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world, world_table
 
@@ -49,13 +49,15 @@ class Experiment:
     seed: int = 0
     generations: int = 30
     evaluations: int | None = None  # a budget in stickles: replaces generations
-    strategy: str = "paper"  # paper, cma-es or openai-es (stickles.strategies)
+    strategy: str = "paper"  # paper, cma-es, openai-es, map-elites or cma-me
+    # (stickles.strategies)
     engine: str = DEFAULT_ENGINE
     precision: Precision | None = None  # None: the engine's default
     controller: Controller = field(default_factory=Controller)
     ga: GA = field(default_factory=GA)
     cma_es: CMAES = field(default_factory=CMAES)
     openai_es: OpenAIES = field(default_factory=OpenAIES)
+    qd: QD = field(default_factory=QD)
 
     def check(self) -> list[tuple[str, str]]:
         out = []

@@ -12,7 +12,9 @@ by default, no populations (see stickles.sweep.store).
 
 Schema version 2 added the tables `best_genomes`, `sweeps` and `sweep_runs`,
 version 3 the table `provenance` (what produced each run: stickles.provenance,
-one row per session of a run, from the generation it started at). An older
+one row per session of a run, from the generation it started at), version 4
+the tables `elites` and `archive_stats` (a quality-diversity run's archive:
+stickles.elites). An older
 file gets the newer tables (empty) when it is opened for writing, and a
 read-only open sees them as empty temporary tables.
 
@@ -36,10 +38,12 @@ from pathlib import Path
 
 import numpy as np
 
+from . import elites
+from .elites import ArchiveStep, Elites
 from .errors import StickleError
 from .terminal import few, short_ids
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 DB_NAME = "run.db"  # the store inside a run folder
 STATUSES = ("running", "done", "interrupted")
 
@@ -144,8 +148,13 @@ CREATE TEMP TABLE sweep_runs (run_id TEXT, sweep_id TEXT, cell TEXT, worker TEXT
 
 
 # what brings a file of version N to SCHEMA_VERSION (for writing; read-only)
-_UPGRADES = {1: _SCHEMA_V2 + _SCHEMA_V3, 2: _SCHEMA_V3}
-_UPGRADES_TEMP = {1: _SCHEMA_V2_TEMP + _SCHEMA_V3_TEMP, 2: _SCHEMA_V3_TEMP}
+_V4, _V4_TEMP = elites.SCHEMA, elites.SCHEMA_TEMP
+_UPGRADES = {1: _SCHEMA_V2 + _SCHEMA_V3 + _V4, 2: _SCHEMA_V3 + _V4, 3: _V4}
+_UPGRADES_TEMP = {
+    1: _SCHEMA_V2_TEMP + _SCHEMA_V3_TEMP + _V4_TEMP,
+    2: _SCHEMA_V3_TEMP + _V4_TEMP,
+    3: _V4_TEMP,
+}
 
 
 def _connect_readonly(path: Path) -> sqlite3.Connection:
@@ -382,7 +391,7 @@ class Store:
             raise StickleError(
                 f"{self.path}: an empty file, not a stickles run database"
             )
-        if version in (1, 2):
+        if version in _UPGRADES_TEMP:
             _execute_script(self.db, _UPGRADES_TEMP[version])
         elif version != SCHEMA_VERSION:
             raise StickleError(
@@ -401,7 +410,7 @@ class Store:
             if version == 0 and not tables:
                 _execute_script(db, _SCHEMA + _UPGRADES[1])
                 db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
-            elif version in (1, 2):
+            elif version in _UPGRADES:
                 _execute_script(db, _UPGRADES[version])
                 db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
             elif version != SCHEMA_VERSION:
@@ -492,10 +501,12 @@ class Store:
         fitness: np.ndarray,
         checkpoint: Checkpoint,
         population: bool = True,
+        archive: ArchiveStep | None = None,
     ) -> None:
         """Generation `stats.gen` of a run in ONE transaction: its statistics,
         best genome, genomes (n, n_dof, ns, 2) and fitness (n,) (unless not
-        `population`: a sweep's run), the checkpoint, the run's time totals.
+        `population`: a sweep's run), the checkpoint, a quality-diversity
+        run's archive step (stickles.elites), the run's time totals.
         Writing the same generation again replaces it."""
         b_shape, b_blob = to_blob(genomes[stats.best_index])
         c_shape, c_blob = to_blob(checkpoint.population)
@@ -545,6 +556,8 @@ class Store:
                 " population = excluded.population, rng = excluded.rng",
                 (run_id, checkpoint.next_gen, c_shape, c_blob, rng),
             )
+            if archive is not None:
+                elites.write_step(db, run_id, s.gen, archive)
             db.execute(
                 "UPDATE runs SET updated = ?,"
                 " kernel_seconds = (SELECT total(eval_seconds) FROM generations"
@@ -792,6 +805,14 @@ class Store:
             raise StickleError(f"{self.path}: run {run_id!r} has no generations")
         genome, _, _ = self.best_genome(run_id, row[0])
         return row[0], row[1], row[2], genome
+
+    def elites(self, run_id: str, n_groups: int, genome: tuple) -> Elites:
+        """A quality-diversity run's archive (stickles.elites.read_elites)."""
+        return elites.read_elites(self.db, self.path, run_id, n_groups, genome)
+
+    def archive_stats(self, run_id: str) -> tuple[np.ndarray, ...]:
+        """(gens, cells, QD scores) of a run's archive (elites.read_stats)."""
+        return elites.read_stats(self.db, self.path, run_id)
 
     def read_bytes(self, row_bytes: int) -> int:
         """About how much memory reading every run's generations and best

@@ -5,7 +5,9 @@
     paper      the paper's GA behind the strategy interface
     cmaes      CMA-ES (the `cma` package) on the flattened genome
     openai_es  OpenAI-ES: antithetic perturbations, rank shaping, Adam
-    options    every strategy's params (GA, CMAES, OpenAIES), as frozen
+    qd         MAP-Elites and CMA-ME (pyribs): an archive over gait descriptors
+    ribsstate  pyribs objects' state as plain JSON data, and back
+    options    every strategy's params (GA, CMAES, OpenAIES, QD), as frozen
                dataclasses an experiment file's tables build
     budget     populations and generations within a budget in evaluations
     registry   the strategies by name (`experiment.strategy`)

@@ -17,6 +17,8 @@ POPULATIONS = {
     "paper": lambda exp: (exp.ga.initial_population, exp.ga.children),
     "cma-es": lambda exp: (exp.cma_es.population,) * 2,
     "openai-es": lambda exp: (exp.openai_es.population,) * 2,
+    "map-elites": lambda exp: (exp.qd.population,) * 2,
+    "cma-me": lambda exp: (exp.qd.population,) * 2,
 }
 STRATEGY_NAMES = tuple(POPULATIONS)
 

@@ -1,5 +1,5 @@
 """The options of every strategy, as frozen dataclasses that an experiment
-file's `[ga]`, `[cma_es]` and `[openai_es]` tables build
+file's `[ga]`, `[cma_es]`, `[openai_es]` and `[qd]` tables build
 (unknown keys and values out of range fail naming the key).
 
 Genome units: an amplitude is the sine's amplitude, a phase a fraction of the
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from .. import ranges
+from ..limbs import GROUPS
 from ..ranges import problems
 
 PAPER_MUTATION_SD = 0.15 / math.sqrt(3.0)  # sd of the paper's uniform [-.15, .15]
@@ -108,3 +109,65 @@ class OpenAIES:
                 ("population", f"must be even and >= 2, got {self.population}")
             )
         return out + _positive(self, ("sigma", "learning_rate"))
+
+
+@dataclass(frozen=True)
+class QD:
+    """Quality-diversity search (MAP-Elites, CMA-ME; stickles.strategies.qd):
+    a grid over two gait descriptors, each a limb group's contact share (the
+    share of frames in which the group touches the ground, 0..1), keeping in
+    every cell the stickle that went furthest."""
+
+    x: str = "knees"  # the grid's first descriptor: one of stickles.limbs.GROUPS
+    y: str = "arms"  # the second (arms: hands or elbows touch)
+    x_bins: int = 20  # cells along x: 20 over [0, 1] is 0.05 of share a cell,
+    # so the knee crawl (knee share >= 5%) is every column but the first
+    y_bins: int = 20  # cells along y
+    x_min: float = 0.0  # the grid's range in each descriptor (a share outside
+    x_max: float = 1.0  # it falls into the nearest edge cell)
+    y_min: float = 0.0
+    y_max: float = 1.0
+    emitters: int = 4  # pyribs's CMA-ME papers run 5-15 on larger budgets;
+    # 4 x 8 keeps the paper's 32 stickles a generation
+    batch_size: int = 8  # stickles each emitter asks for a generation
+    sigma: float = PAPER_MUTATION_SD  # MAP-Elites' Gaussian mutation, CMA-ME's
+    # initial step size: the paper's mutation spread, as the other strategies
+    min_distance: float = 0.0  # m: a cell takes only a stickle that went
+    # further (forward); the QD score is the sum of the elites' distances
+
+    def check(self) -> list[tuple[str, str]]:
+        out = []
+        for key in ("x", "y"):
+            if getattr(self, key) not in GROUPS:
+                out.append(
+                    (key, f"must be one of {', '.join(GROUPS)}, "
+                     f"got {getattr(self, key)!r}")
+                )
+        if not out and self.x == self.y:
+            out.append(("y", f"must differ from x ({self.x!r})"))
+        for key in ("x_bins", "y_bins"):
+            if not 1 <= getattr(self, key) <= 1000:
+                out.append((key, f"must be in 1 .. 1000, got {getattr(self, key)}"))
+        for axis in ("x", "y"):
+            low, high = getattr(self, f"{axis}_min"), getattr(self, f"{axis}_max")
+            if not (math.isfinite(low) and math.isfinite(high) and low < high):
+                out.append(
+                    (f"{axis}_max", f"must be finite and > {axis}_min ({low}), "
+                     f"got {high}")
+                )
+        for key in ("emitters", "batch_size"):
+            if not 1 <= getattr(self, key) <= 10_000:
+                out.append((key, f"must be in 1 .. 10000, got {getattr(self, key)}"))
+        if not math.isfinite(self.min_distance):
+            out.append(("min_distance", f"must be finite, got {self.min_distance}"))
+        return out + _positive(self, ("sigma",))
+
+    @property
+    def descriptors(self) -> tuple[str, str]:
+        """The grid's two groups, (x, y)."""
+        return (self.x, self.y)
+
+    @property
+    def population(self) -> int:
+        """Stickles a generation: emitters x batch_size."""
+        return self.emitters * self.batch_size

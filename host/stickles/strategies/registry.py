@@ -5,11 +5,14 @@ from .base import Strategy
 from .cmaes import CMAStrategy
 from .openai_es import OpenAIESStrategy
 from .paper import PaperStrategy
+from .qd import CMAMEStrategy, MapElitesStrategy
 
 STRATEGIES = {  # in the order of stickles.strategies.budget.STRATEGY_NAMES
     "paper": PaperStrategy,
     "cma-es": CMAStrategy,
     "openai-es": OpenAIESStrategy,
+    "map-elites": MapElitesStrategy,
+    "cma-me": CMAMEStrategy,
 }
 
 
