@@ -74,16 +74,19 @@ def evaluate(
     engine: str = DEFAULT_ENGINE,
     precision: str | None = None,
     record: tuple[int, ...] = (),
+    descriptors: bool = False,
 ) -> Evaluation:
     """Fitness of a batch of genomes (batch, n_dof, ns, 2) in one world.
 
-    record: indices of stickles whose per-frame vertices and contacts are kept.
+    record: indices of stickles whose per-frame vertices and contacts are kept;
+    descriptors: return the contact shares too (`Evaluation.shares`).
     """
     g = check_genomes(genomes, body)
     for i in record:
         if not 0 <= i < g.shape[0]:
             raise StickleError(f"record index {i} outside the batch of {g.shape[0]}")
-    return get_engine(engine, precision).evaluate(Job(g, body, world, tuple(record)))
+    job = Job(g, body, world, tuple(record), descriptors)
+    return get_engine(engine, precision).evaluate(job)
 
 
 __all__ = [

@@ -15,12 +15,15 @@ class Job:
 
     genomes: (batch, n_dof, ns, 2) float64, amplitude and phase per sine.
     record: indices into the batch whose per-frame vertices are kept.
+    descriptors: whether the evaluation returns the contact shares
+    (`Evaluation.shares`).
     """
 
     genomes: np.ndarray
     body: Body
     world: World
     record: tuple[int, ...] = ()
+    descriptors: bool = False
 
     @property
     def batch(self) -> int:
@@ -60,11 +63,15 @@ class Evaluation:
     fitness: (batch,) float64 holding working-precision values.
     vertices: (n_record, frames + 1, n_vertices, 3) world positions.
     contacts: (n_record, frames + 1, n_vertices) bool.
+    shares: (batch, len(stickles.limbs.GROUPS)) float64, when the job asked for
+    descriptors: [b, g] is the number of frames 1..N in which a vertex of
+    group g touches the ground, divided by N (None otherwise).
     """
 
     fitness: np.ndarray
     vertices: np.ndarray | None = None
     contacts: np.ndarray | None = None
+    shares: np.ndarray | None = None
 
 
 @runtime_checkable

@@ -8,6 +8,7 @@ matmul, no np.sin in the physics, and every branch a masked select.
 
 import numpy as np
 
+from ..limbs import group_matrix, shares
 from ..numerics import constants, dtype_of, select_max, select_min
 from ..tables import (
     BodyTables,
@@ -295,12 +296,19 @@ class ReferenceEngine:
         state = ro.init()
         rec = list(job.record)
         verts, conts = [], []
+        groups = group_matrix(job.body)  # (n_groups, n_vertices)
+        counts = np.zeros((job.batch, len(groups)), dtype=np.int64)
         for n in range(job.world.frames + 1):
             if n:
                 state = ro.step(state, n)
+                if job.descriptors:
+                    counts += (state.contact[:, None, :] & groups).any(axis=2)
             if rec:
                 verts.append(state.w[rec])
                 conts.append(state.contact[rec])
-        if not rec:
-            return Evaluation(ro.fitness(state))
-        return Evaluation(ro.fitness(state), np.stack(verts, 1), np.stack(conts, 1))
+        return Evaluation(
+            ro.fitness(state),
+            np.stack(verts, 1) if rec else None,
+            np.stack(conts, 1) if rec else None,
+            shares(counts, job.world.frames) if job.descriptors else None,
+        )
