@@ -79,6 +79,8 @@ class StrategyName(StrEnum):
     paper = "paper"
     cma_es = "cma-es"
     openai_es = "openai-es"
+    map_elites = "map-elites"
+    cma_me = "cma-me"
 
 
 def _value(choice: StrEnum | None) -> str | None:

@@ -38,6 +38,7 @@ from .store import (
     open_store,
     store_path,
 )
+from .strategies.base import QualityDiversity
 from .strategies.cmaes import pickled_checkpoint
 from .strategies.registry import make_strategy
 from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
@@ -63,6 +64,8 @@ class Run:
         self.strategy = strategy  # make_strategy(setup)
         self.state = state
         self.keep_populations = True  # False: each generation's best genome only
+        # told each stickle's contact shares (the engine is asked for them)
+        self.descriptors = isinstance(strategy, QualityDiversity)
         self._pending: tuple[np.ndarray, float] | None = None
 
     @classmethod
@@ -135,11 +138,17 @@ class Run:
         self._pending = (genomes, time.perf_counter() - t0)
         return genomes
 
-    def tell(self, fitness: np.ndarray, eval_seconds: float) -> GenerationStats:
-        """Score the asked genomes (fitness (population,)), let the strategy
-        make the next generation and commit this one with its checkpoint in
-        one transaction (the strategy leaves the state it is told unchanged,
-        so a failed commit can be told again).
+    def tell(
+        self,
+        fitness: np.ndarray,
+        eval_seconds: float,
+        shares: np.ndarray | None = None,
+    ) -> GenerationStats:
+        """Score the asked genomes (fitness (population,); shares (population,
+        len(GROUPS)) too when `descriptors`), let the strategy make the next
+        generation and commit this one with its checkpoint (and archive
+        step) in one transaction (the strategy leaves the state it is told
+        unchanged, so a failed commit can be told again).
 
         host_seconds of the generation: the time spent in `ask` and `tell`.
         """
@@ -148,7 +157,12 @@ class Run:
         t0 = time.perf_counter()
         genomes, ask_seconds = self._pending
         fitness = np.asarray(fitness, dtype=np.float64)
-        nxt = self.strategy.tell(self.state, fitness)
+        archive = None
+        if self.descriptors:
+            nxt = self.strategy.tell(self.state, fitness, shares)
+            archive = self.strategy.archive_step(nxt)
+        else:
+            nxt = self.strategy.tell(self.state, fitness)
         checkpoint = self.strategy.checkpoint(nxt)
         host = ask_seconds + (time.perf_counter() - t0)
         stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
@@ -159,6 +173,7 @@ class Run:
             fitness,
             checkpoint,
             population=self.keep_populations,
+            archive=archive,
         )
         self.state = nxt
         self._pending = None
@@ -274,11 +289,11 @@ def _drive(
             )
             while not run.done:
                 genomes = run.ask()
-                job = Job(genomes, setup.body, setup.world)
+                job = Job(genomes, setup.body, setup.world, descriptors=run.descriptors)
                 ev, seconds, built, in_kernel = _timed_evaluate(engine, job)
                 build, evaluated = build + built, evaluated + 1
                 kernel = None if in_kernel is None else (kernel or 0.0) + in_kernel
-                stats = run.tell(ev.fitness, seconds)
+                stats = run.tell(ev.fitness, seconds, ev.shares)
                 if stats.gen == start:
                     store.record_provenance(run.run_id, start, collect(engine))
                 line = _summary(stats, exp.total_generations, built)

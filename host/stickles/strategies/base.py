@@ -7,6 +7,12 @@
     checkpoint = strategy.checkpoint(state)  # a stickles.store.Checkpoint
     state = strategy.restore(checkpoint)     # the same future, bit for bit
 
+A quality-diversity strategy (`QualityDiversity`: MAP-Elites, CMA-ME) is
+told each stickle's contact shares too, `tell(state, fitness, shares)`, so
+its runs ask the engine for them (`Job.descriptors`), and its state holds an
+archive of elites (stickles.elites), a generation's change of which the run
+stores with the generation (`archive_step`).
+
 A state holds `population` (the genomes `ask` gives, not yet evaluated) and
 `generation`. `tell` leaves the state it is given unchanged, so a failed
 commit can tell again. All randomness comes from one numpy Generator seeded
@@ -16,10 +22,11 @@ self-describing object {"strategy": NAME, "format": N, ...}.
 """
 
 import base64
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..elites import ArchiveStep, Elites
 from ..errors import StickleError
 from ..store import Checkpoint, finite_f8
 from .ga import wrap_phases
@@ -37,6 +44,21 @@ class Strategy(Protocol):
     def checkpoint(self, state: Any) -> Checkpoint: ...
 
     def restore(self, checkpoint: Checkpoint) -> Any: ...
+
+
+@runtime_checkable
+class QualityDiversity(Protocol):
+    """A strategy told every stickle's contact shares (population,
+    len(stickles.limbs.GROUPS)) with its fitness, keeping an archive."""
+
+    name: str
+    descriptors: bool
+
+    def tell(self, state: Any, fitness: np.ndarray, shares: np.ndarray) -> Any: ...
+
+    def elites(self, state: Any) -> Elites: ...
+
+    def archive_step(self, state: Any) -> ArchiveStep: ...
 
 
 def to_genomes(x: np.ndarray, n_dof: int, ns: int) -> np.ndarray:

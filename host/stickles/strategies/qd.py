@@ -55,7 +55,8 @@ except ImportError:
 
 from ..errors import StickleError
 from ..limbs import GROUPS
-from ..store import Checkpoint, Elites
+from ..elites import ArchiveStep, Elites
+from ..store import Checkpoint
 from .base import array_json, checked_int, json_array, state_of, to_genomes
 from .cmaes import one_blas_thread
 from .ga import checked_fitness, random_genomes
@@ -179,6 +180,14 @@ class QDStrategy:
             d["shares"][order].astype(np.float64),
             to_genomes(d["solution"][order], self.n_dof, self.ns),
         )
+
+    def archive_step(self, state: QDState) -> ArchiveStep:
+        """What the generation told last (state.generation - 1) did to the
+        archive: the elites it found, the cells and QD score after it."""
+        e = self.elites(state)
+        found = e.where(e.gens == state.generation - 1)
+        score = float(np.sum(e.distances - self.options.min_distance))
+        return ArchiveStep(found, len(e), score)
 
     def checkpoint(self, state: QDState) -> Checkpoint:
         plain = None if state.scheduler is None else to_plain(state.scheduler)

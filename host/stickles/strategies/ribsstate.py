@@ -45,7 +45,7 @@ def _leaf(value: Any, path: str, owner: dict[int, str]) -> Any:
         if id(value) in owner:
             return {"t": "same", "as": owner[id(value)]}
         owner[id(value)] = path
-        a = np.ascontiguousarray(value)
+        a = np.ascontiguousarray(value).reshape(value.shape)
         dtype = a.dtype.newbyteorder("<") if a.dtype.byteorder == ">" else a.dtype
         if dtype.str not in DTYPES:
             raise StickleError(f"{path}: cannot store an array of {a.dtype}")
@@ -183,7 +183,7 @@ def _array(data: dict, path: str, fresh: Any, made: dict[str, Any]) -> np.ndarra
         raise StickleError(f"{path}: its array is not base64") from None
     if len(raw) != np.dtype(dtype).itemsize * int(np.prod(shape)):
         raise StickleError(f"{path}: its array has {len(raw)} bytes, not {shape}")
-    a = np.frombuffer(raw, dtype=dtype).reshape(shape)
+    a = np.frombuffer(raw, dtype=dtype).reshape(tuple(shape))
     if (
         isinstance(fresh, np.ndarray)
         and fresh.shape == a.shape
