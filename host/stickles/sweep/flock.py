@@ -7,7 +7,9 @@ both crossovers, mutation and the statistics of all of them are a handful of
 numpy calls (`PaperGA.tell_many`), while each run keeps its own generator and
 breeds, bit for bit, the children a lone `stickles evolve` breeds. A run of
 another strategy (CMA-ES, OpenAI-ES) is a `SoloFlock`: the same interface,
-stepped by its strategy's own ask/tell, as `stickles.evolve.Run` steps it.
+stepped by its strategy's own ask/tell, as `stickles.evolve.Run` steps it
+(a quality-diversity strategy's with each stickle's contact shares, and
+each generation's archive step).
 
 A flock starts at generation 0 of its runs' seeds or from their checkpoints
 (all at one generation: the checkpoint `stickles.evolve.Run` commits, so a
@@ -22,8 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Setup
+from ..elites import ArchiveStep
 from ..store import Checkpoint, GenerationStats
-from ..strategies.base import generator_state
+from ..strategies.base import QualityDiversity, generator_state
 from ..strategies.ga import PaperGA, generator
 from ..strategies.registry import make_strategy
 from ..tables import check_genomes
@@ -34,7 +37,8 @@ class RunResult:
     """Generations of a run told since the last drain (G of them, G >= 0),
     the best genome of each, (G, n_dof, ns, 2), if the shard kept them every
     generation's (genomes (n, n_dof, ns, 2), fitness (n,)), and the
-    checkpoint that continues the run after them; done: no generation left."""
+    checkpoint that continues the run after them; done: no generation left;
+    archives: a quality-diversity run's archive step of each generation."""
 
     run_id: str
     generations: tuple[GenerationStats, ...]
@@ -42,6 +46,7 @@ class RunResult:
     populations: tuple[tuple[np.ndarray, np.ndarray], ...] | None
     checkpoint: Checkpoint
     done: bool
+    archives: tuple[ArchiveStep, ...] = ()
 
 
 def flock_key(setup: Setup) -> tuple:
@@ -58,6 +63,8 @@ class Flock:
 
     population: (runs, n, n_dof, ns, 2), the generation to evaluate next.
     """
+
+    descriptors = False  # whether its strategy is told the contact shares
 
     def __init__(
         self,
@@ -84,6 +91,7 @@ class Flock:
         self._stats: list[list[GenerationStats]] = []
         self._best: list[np.ndarray] = []  # per generation (runs, n_dof, ns, 2)
         self._kept: list[tuple[np.ndarray, np.ndarray]] = []
+        self._archives: list[ArchiveStep] = []
 
     @property
     def size(self) -> int:
@@ -94,11 +102,16 @@ class Flock:
     def done(self) -> bool:
         return self.generation >= self.generations
 
-    def tell(self, fitness: np.ndarray, eval_seconds: np.ndarray) -> float:
+    def tell(
+        self,
+        fitness: np.ndarray,
+        eval_seconds: np.ndarray,
+        shares: np.ndarray | None = None,
+    ) -> float:
         """Score the population (fitness (runs, n)), record the generation and
         breed the next; eval_seconds (runs,): each run's share of the engine
-        call. Returns the seconds this took (each run's host_seconds is its
-        share)."""
+        call; shares: (runs, n, len(GROUPS)) where `descriptors`. Returns the
+        seconds this took (each run's host_seconds is its share)."""
         t0 = time.perf_counter()
         fitness = np.asarray(fitness, dtype=np.float64)
         nxt = self.strategy.tell_many(self.population, fitness, self.rngs)
@@ -137,8 +150,12 @@ class Flock:
             if self.keep:
                 pops = tuple((g[r], f[r]) for g, f in self._kept)
             stats = tuple(gen[r] for gen in self._stats)
-            out.append(RunResult(run_id, stats, best[r], pops, cp, self.done))
+            archives = tuple(self._archives) if self.descriptors else ()
+            out.append(
+                RunResult(run_id, stats, best[r], pops, cp, self.done, archives)
+            )
         self._stats, self._best, self._kept = [], [], []
+        self._archives = []
         return out
 
 
@@ -160,6 +177,7 @@ class SoloFlock(Flock):
         self.run_ids = [run_id]
         self.setups = [setup]
         self.strategy = make_strategy(setup)
+        self.descriptors = isinstance(self.strategy, QualityDiversity)
         if checkpoint is None:
             self.state = self.strategy.init(exp.seed)
         else:
@@ -170,6 +188,7 @@ class SoloFlock(Flock):
         self._stats = []
         self._best = []
         self._kept = []
+        self._archives = []
         if not self.done:
             self.population = self._ask()
 
@@ -179,11 +198,22 @@ class SoloFlock(Flock):
     def _ask(self) -> np.ndarray:
         return check_genomes(self.strategy.ask(self.state), self.setups[0].body)[None]
 
-    def tell(self, fitness: np.ndarray, eval_seconds: np.ndarray) -> float:
-        """As `Flock.tell`, for the one run: fitness (1, n)."""
+    def tell(
+        self,
+        fitness: np.ndarray,
+        eval_seconds: np.ndarray,
+        shares: np.ndarray | None = None,
+    ) -> float:
+        """As `Flock.tell`, for the one run: fitness (1, n), shares (1, n,
+        len(GROUPS))."""
         t0 = time.perf_counter()
         fitness = np.asarray(fitness, dtype=np.float64)
-        self.state = self.strategy.tell(self.state, fitness[0])
+        if self.descriptors:
+            mine = None if shares is None else shares[0]
+            self.state = self.strategy.tell(self.state, fitness[0], mine)
+            self._archives.append(self.strategy.archive_step(self.state))
+        else:
+            self.state = self.strategy.tell(self.state, fitness[0])
         self._best.append(self.population[:, int(np.argmax(fitness[0]))])
         if self.keep:
             self._kept.append((self.population, fitness))

@@ -225,13 +225,13 @@ def run_shard(
         if spec.seconds is not None and launches and elapsed >= spec.seconds:
             break
         t1 = time.perf_counter()
-        fitness = shard_engine.evaluate(active)
+        scores = shard_engine.evaluate_all(active)
         seconds = time.perf_counter() - t1
         stickles = sum(f.size for f in active)
         ga = 0.0
-        for f, fit in zip(active, fitness, strict=True):
+        for f, (fit, shares) in zip(active, scores, strict=True):
             share = seconds * f.population.shape[1] / stickles
-            ga += f.tell(fit, [share] * len(f.run_ids))
+            ga += f.tell(fit, [share] * len(f.run_ids), shares)
         tally.launch(seconds, ga)
         launches += 1
         if progress is not None and time.perf_counter() - tally.mark >= wait:

@@ -5,6 +5,8 @@ launch's layout is built once for each set of job shapes (generation 0, then
 the children's size) and reused by every later generation: only the genes
 change, and they are written in place, each flock's in a few whole-array
 operations (stickles.engines.layout.write_genes). Other engines get one Job per run.
+A flock whose strategy is told the contact shares (`Flock.descriptors`) asks
+for them (`Job.descriptors`).
 """
 
 import time
@@ -19,7 +21,12 @@ from .flock import Flock
 def _jobs(flock: Flock, genomes: np.ndarray | None = None) -> list[Job]:
     """One Job per run of the flock: its population, or `genomes` for all."""
     return [
-        Job(flock.population[r] if genomes is None else genomes, s.body, s.world)
+        Job(
+            flock.population[r] if genomes is None else genomes,
+            s.body,
+            s.world,
+            descriptors=flock.descriptors,
+        )
         for r, s in enumerate(flock.setups)
     ]
 
@@ -37,6 +44,13 @@ class ShardEngine:
 
     def evaluate(self, flocks: list[Flock]) -> list[np.ndarray]:
         """Each flock's fitness (runs, n), float64."""
+        return [f for f, _ in self.evaluate_all(flocks)]
+
+    def evaluate_all(
+        self, flocks: list[Flock]
+    ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """Each flock's fitness (runs, n) and, if it asked for them, contact
+        shares (runs, n, len(GROUPS)), float64."""
         if not isinstance(self.engine, PackedEngine):
             jobs = [j for f in flocks for j in _jobs(f)]
             if isinstance(self.engine, ManyEngine):
@@ -57,14 +71,18 @@ class ShardEngine:
         out, first = [], 0
         for f in flocks:
             runs = f.population.shape[0]
-            out.append(np.stack([e.fitness for e in evs[first : first + runs]]))
+            mine = evs[first : first + runs]
+            shares = None
+            if f.descriptors:
+                shares = np.stack([e.shares for e in mine])
+            out.append((np.stack([e.fitness for e in mine]), shares))
             first += runs
         return out
 
     def _layout(self, flocks: list[Flock]) -> None:
         """The layout of these flocks' jobs, built only when their shapes
         change (its genes are zeros until `write_genes`)."""
-        key = tuple((id(f), f.population.shape) for f in flocks)
+        key = tuple((id(f), f.population.shape, f.descriptors) for f in flocks)
         if key == self._key:
             return
         self._jobs = []

@@ -1,4 +1,5 @@
-"""A sweep's runs in a results file (stickles.store's schema, version 2).
+"""A sweep's runs in a results file (stickles.store's schema, version 2; a
+quality-diversity run's archive steps, stickles.elites, version 4).
 
 The client is the only writer (it holds stickles.writelock's lock). It
 registers the sweep (`sweeps`: id, name, resolved spec), marks the runs it
@@ -20,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..elites import write_step
 from ..errors import StickleError
 from ..store import Checkpoint, Store, finite_rows, json_object, now, to_blob
 from .lockstep import ShardResult
@@ -188,6 +190,10 @@ def write_slice(
                 )
             ],
         )
+        for r in runs:
+            if r.archives:
+                for g, step in zip(r.generations, r.archives, strict=True):
+                    write_step(db, r.run_id, g.gen, step)
         db.executemany(
             "UPDATE runs SET status = ?, updated = ?, host = ?,"
             " kernel_seconds = kernel_seconds + ?, host_seconds = host_seconds + ?"
