@@ -6,6 +6,8 @@
               than NS, one line per NS (mean over seeds, 95% band)
     summary   a sweep's final best per cell with 95% intervals, both measures
               (the last generation's best, the best so far)
+    archive   a quality-diversity archive's heatmap, and its QD score and
+              coverage by evaluations
     colours   one colour per value of the line axis, shared by the figures
 
 The benchmark's throughput plot lives with the benchmark

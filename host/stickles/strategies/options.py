@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
+
 from .. import ranges
 from ..limbs import GROUPS
 from ..ranges import problems
@@ -171,3 +173,28 @@ class QD:
     def population(self) -> int:
         """Stickles a generation: emitters x batch_size."""
         return self.emitters * self.batch_size
+
+    @property
+    def cells(self) -> int:
+        """Cells of the grid: x_bins x y_bins."""
+        return self.x_bins * self.y_bins
+
+    def bin_of(self, axis: str, share: float) -> int:
+        """The bin (0 .. bins - 1) of a share along `axis` ("x" or "y"), as
+        pyribs's grid places it (its epsilon 1e-6 included; a value outside
+        the range: the edge bin)."""
+        low, high = getattr(self, f"{axis}_min"), getattr(self, f"{axis}_max")
+        bins = getattr(self, f"{axis}_bins")
+        i = int((bins * (share - low) + 1e-6) / (high - low))
+        return min(max(i, 0), bins - 1)
+
+    def grid_index(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ix, iy) of flat cell indices (pyribs's: ix * y_bins + iy)."""
+        return np.divmod(np.asarray(cells, dtype=np.int64), self.y_bins)
+
+    def centres(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The descriptor values (x, y) at the centres of flat cells."""
+        ix, iy = self.grid_index(cells)
+        wx = (self.x_max - self.x_min) / self.x_bins
+        wy = (self.y_max - self.y_min) / self.y_bins
+        return self.x_min + (ix + 0.5) * wx, self.y_min + (iy + 0.5) * wy
