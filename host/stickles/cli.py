@@ -267,11 +267,14 @@ def show(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
     run_id: Annotated[str | None, typer.Option(
         help="Run id or a unique prefix, for a file holding several runs.")] = None,
+    heatmap: Annotated[Path | None, typer.Option(
+        help="A map-elites or cma-me run: write its archive heatmap (PNG).")] = None,
 ) -> None:
-    """Summarise a stored run and its generations."""
+    """Summarise a stored run and its generations (and a quality-diversity
+    run's archive)."""
     from .show import show_run
 
-    show_run(run, run_id, _console())
+    show_run(run, run_id, _console(), heatmap)
 
 
 @app.command(rich_help_panel=RUNS)

@@ -8,6 +8,9 @@ from rich.table import Table
 
 from .config import Setup
 from .errors import StickleError
+from .figures.archive import archive_figure, save
+from .measures import atlas
+from .outputs import FIGURE, check_file
 from .provenance import lines as provenance_lines
 from .store import RunInfo, Store, open_store
 from .terminal import Column, fitted_table, short_ids
@@ -101,6 +104,8 @@ def _strategy(exp) -> str:
     if exp.strategy == "cma-es":
         o = exp.cma_es
         return f"CMA-ES: population {o.population}, sigma0 {o.sigma0:g}{budget}"
+    if exp.strategy in atlas.QD_STRATEGIES:
+        return _qd(exp) + budget
     if exp.strategy == "openai-es":
         o = exp.openai_es
         return (
@@ -113,6 +118,59 @@ def _strategy(exp) -> str:
         f"mutation {ga.mutation:g}, diversity {ga.diversity:g}, elite {ga.elite}"
         f"{budget}"
     )
+
+
+def _qd(exp) -> str:
+    o = exp.qd
+    return (
+        f"{exp.strategy}: {o.emitters} emitters of {o.batch_size}, sigma "
+        f"{o.sigma:g}, grid {o.x} x {o.y} ({o.x_bins} x {o.y_bins} cells over "
+        f"[{o.x_min:g}, {o.x_max:g}] x [{o.y_min:g}, {o.y_max:g}])"
+    )
+
+
+def archive_lines(store: Store, info: RunInfo, setup: Setup) -> list[str]:
+    """A quality-diversity run's archive: cells, QD score, and the furthest
+    elite of each gait family (stickles.measures.atlas)."""
+    qd = setup.experiment.qd
+    elites = atlas.run_archive(store, info.run_id, setup)
+    spent, coverage, score = atlas.run_progress(store, info.run_id, setup)
+    if not len(spent):
+        return ["archive: empty (no generation finished)"]
+    out = [
+        f"archive: {len(elites)} of {qd.cells} cells ({100 * coverage[-1]:.1f}%), "
+        f"QD score {score[-1]:.1f} m after {spent[-1]} evaluations"
+    ]
+    for name, best in atlas.family_bests(elites).items():
+        if best is None:
+            out.append(f"  {name}: none")
+            continue
+        i = best.index
+        shares = ", ".join(
+            f"{g} {elites.shares[i, j]:.3f}" for j, g in enumerate(atlas.GROUPS)
+            if elites.shares[i, j] > 0
+        )
+        out.append(
+            f"  {name}: {best.count} cells, best {best.distance:.3f} m "
+            f"(cell {elites.cells[i]}, generation {elites.gens[i]}; {shares})"
+        )
+    return out
+
+
+def write_heatmap(store: Store, info: RunInfo, setup: Setup, path: Path) -> Path:
+    """The run's archive heatmap, its gait families' best marked."""
+    qd = setup.experiment.qd
+    elites = atlas.run_archive(store, info.run_id, setup)
+    fig = archive_figure(
+        atlas.grid(elites, qd),
+        (qd.x_min, qd.x_max),
+        (qd.y_min, qd.y_max),
+        qd.descriptors,
+        atlas.marks(elites, qd),
+        f"{setup.experiment.strategy}, {setup.world.name}: {len(elites)} of "
+        f"{qd.cells} cells",
+    )
+    return save(fig, path)
 
 
 def _provenance(store: Store, info: RunInfo, n: int) -> list[str]:
@@ -131,11 +189,18 @@ def _provenance(store: Store, info: RunInfo, n: int) -> list[str]:
 
 
 def show_run(
-    path: str | Path, run_id: str | None = None, console: Console | None = None
+    path: str | Path,
+    run_id: str | None = None,
+    console: Console | None = None,
+    heatmap: str | Path | None = None,
 ) -> None:
-    """Print a run's configuration, status and generations; for a file with
-    several runs and no run_id, a table of its runs."""
+    """Print a run's configuration, status and generations (and a
+    quality-diversity run's archive); for a file with several runs and no
+    run_id, a table of its runs. heatmap: where to write a
+    quality-diversity run's archive heatmap (PNG)."""
     console = console or Console()
+    if heatmap is not None:
+        heatmap = check_file(heatmap, FIGURE, "--heatmap")
     with open_store(path) as store:
         runs = store.runs()
         if run_id is None and len(runs) != 1:
@@ -175,4 +240,17 @@ def show_run(
             gen, index, best, _ = store.best(info.run_id)
             console.print(
                 f"best {best:.4f} m: generation {gen}, stickle {index}", soft_wrap=True
+            )
+        if atlas.is_qd(setup):
+            for line in archive_lines(store, info, setup):
+                console.print(line, soft_wrap=True, markup=False)
+        if heatmap is not None:
+            if not atlas.is_qd(setup):
+                raise StickleError(
+                    f"--heatmap: run {info.run_id} is a {exp.strategy} run, which "
+                    f"keeps no archive (strategies that do: "
+                    f"{', '.join(atlas.QD_STRATEGIES)})"
+                )
+            console.print(
+                f"wrote {write_heatmap(store, info, setup, heatmap)}", soft_wrap=True
             )

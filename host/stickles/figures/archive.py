@@ -19,6 +19,9 @@ from ..outputs import atomic
 from .colours import colour
 
 MARKERS = "os^DvP*X"
+# where the i-th mark sits in its cell, in cell widths from the centre (marks
+# of one cell stay apart)
+OFFSETS = ((-0.25, 0.25), (0.25, 0.25), (-0.25, -0.25), (0.25, -0.25), (0, 0))
 
 
 def archive_figure(
@@ -40,9 +43,12 @@ def archive_figure(
     ys = np.linspace(*y_range, g.shape[1] + 1)
     mesh = ax.pcolormesh(xs, ys, g.T, cmap="viridis", shading="flat")
     fig.colorbar(mesh, ax=ax, label="best distance (m)")
+    wx, wy = xs[1] - xs[0], ys[1] - ys[0]
     for i, (name, x, y) in enumerate(marks):
-        ax.plot(x, y, MARKERS[i % len(MARKERS)], color="white", markersize=9,
-                markeredgecolor="black", label=name)  # fmt: skip
+        dx, dy = OFFSETS[i % len(OFFSETS)]
+        ax.plot(x + dx * wx, y + dy * wy, MARKERS[i % len(MARKERS)],
+                color="white", markersize=7, markeredgecolor="black",
+                label=name)  # fmt: skip
     if marks:
         ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
     ax.set_xlim(*x_range)

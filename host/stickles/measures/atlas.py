@@ -24,11 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import Setup
 from ..elites import Elites
 from ..limbs import GROUPS
+from ..store import Store
 from ..strategies.budget import evaluations
 from ..strategies.options import QD
 
+QD_STRATEGIES = ("map-elites", "cma-me")  # stickles.strategies.qd's
 TOUCH = 0.05
 # family: (groups that touch, groups that do not)
 FAMILIES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -115,3 +118,19 @@ def progress(exp, gens: np.ndarray, cells: np.ndarray, scores: np.ndarray):
     each generation (`Store.archive_stats`); exp: the run's Experiment."""
     spent = evaluations(exp, int(gens.max()) + 1 if len(gens) else 0)
     return spent[gens], cells / exp.qd.cells, scores
+
+
+def is_qd(setup: Setup) -> bool:
+    """Whether a run's strategy keeps an archive."""
+    return setup.experiment.strategy in QD_STRATEGIES
+
+
+def run_archive(store: Store, run_id: str, setup: Setup) -> Elites:
+    """A stored run's archive (its last generation's)."""
+    shape = (setup.body.n_dof, setup.experiment.controller.ns, 2)
+    return store.elites(run_id, len(GROUPS), shape)
+
+
+def run_progress(store: Store, run_id: str, setup: Setup):
+    """`progress` of a stored run."""
+    return progress(setup.experiment, *store.archive_stats(run_id))
