@@ -6,6 +6,8 @@
  *   VW         stickles per work-item, in SIMD lanes (1, 2, 4, 8 or 16)
  *   MAX_V      vertices of the largest body in the batch
  *   MAX_BONES  bones of the largest body in the batch
+ *   N_GROUPS   when defined: count the frames each of N_GROUPS vertex groups
+ *              touches the ground (the gait descriptors); undefined: no cost
  *   PIO4, PIO4_3, PIO2_HI, PIO2_LO, S1.., C2.., HALF, BIG, BALANCE_EPS,
  *   HULL_EPS   constants of docs/physics.md, as exact hexadecimal literals
  */
@@ -37,12 +39,17 @@
 #if VW == 1
 typedef REAL realv;
 typedef int maskv;
+/* a true comparison is 1 on scalars, -1 (all bits) on vectors */
+#define MASK_COUNT(m) (m)
+#define COUNT_TO_REAL(n) ((REAL)(n))
 #define ANY(m) (m)
 #define VLOAD(p, i) ((p)[i])
 #define VSTORE(v, p, i) ((p)[i] = (v))
 #else
 typedef CAT(REAL, VW) realv;
 typedef CAT(MASKT, VW) maskv;
+#define MASK_COUNT(m) (-(m))
+#define COUNT_TO_REAL(n) CAT(convert_, CAT(REAL, VW))(n)
 /* Buffers are allocated by the runtime (aligned far beyond a vector) and every
  * offset counts whole vectors, so plain vector pointers are safe: PoCL does not
  * inline vloadN/vstoreN/any, and the calls cost more than the physics. */

@@ -7,7 +7,9 @@
  * Buffers (offsets in the chunk table count REALs for rtab, ints for itab, and
  * vectors of VW REALs for coef, state and rec):
  *   chunks  per work-item: CH_* fields below
- *   itab    per body: n_bones, n_v, then per bone B_* fields, then per DOF axis
+ *   itab    per body: n_bones, n_v, then per bone B_* fields, then per vertex
+ *           its group bits (bit g: group g of stickles.limbs.GROUPS), then
+ *           per DOF axis
  *   rtab    per body and actuator: per bone offset[3], ldir[3], weight; per
  *           DOF neutral, up, down, lo, hi, lim (the joint step, inf when
  *           unlimited). Per world: cushion, gravity, dt, acc, acc2 (the
@@ -16,6 +18,9 @@
  *   coef    per chunk: A[dof][k], B[dof][k] interleaved as [dof][k][2]
  *   state   per chunk: p[3], R[3][3], w[MAX_V][3], contact[MAX_V], com0,
  *           theta[MAX_DOF], omega[MAX_DOF]
+ *   desc    per chunk, when built with N_GROUPS (the gait descriptors): per
+ *           group, the number of frames n0+1 .. n1 in which a vertex of the
+ *           group touches the ground (integer counters, stored as REALs)
  */
 #include "stickle_types.h"
 #include "stickle_sincos.h"
@@ -64,6 +69,7 @@ typedef __global const int *itab_ptr;
 
 typedef struct {
     itab_ptr bi;              /* per bone ints */
+    itab_ptr groups;          /* per vertex: its group bits */
     itab_ptr axis;            /* per DOF */
     __global const REAL *br;  /* per bone reals */
     __global const REAL *dr;  /* per DOF reals: neutral, up, down, lo, hi, lim */
@@ -361,6 +367,24 @@ INLINE void place(int nv, const realv p[3], const realv rx[MAX_V],
     }
 }
 
+#if defined(N_GROUPS)
+/* One frame of the descriptor counters: dc[g] counts the frames in which any
+ * vertex of group g touches (a union over the group's vertices). */
+INLINE void count_contacts(const body_t *b, const maskv C[MAX_V],
+                           maskv dc[N_GROUPS])
+{
+    UNROLL
+    for (int g = 0; g < N_GROUPS; g++) {
+        maskv hit = (maskv)(0);
+        UNROLL
+        for (int v = 0; v < b->nv; v++)
+            if ((b->groups[v] >> g) & 1)
+                hit = hit | C[v];
+        dc[g] = dc[g] + MASK_COUNT(hit);
+    }
+}
+#endif
+
 /* One recorded frame: x, y, z and the contact flag of every vertex. */
 INLINE void record_frame(__global REAL *out, int nv, const realv wx[MAX_V],
                          const realv wy[MAX_V], const realv wz[MAX_V],
@@ -378,7 +402,8 @@ INLINE void record_frame(__global REAL *out, int nv, const realv wx[MAX_V],
 __kernel void stickleworld(__global const int *chunks, __global const int *itab,
                            __global const REAL *rtab, __global const REAL *coef,
                            __global REAL *state, __global REAL *fitness,
-                           __global REAL *rec, const int load, const int n0,
+                           __global REAL *rec, __global REAL *desc,
+                           const int load, const int n0,
                            const int n1, const int n_chunks)
 {
     const int gid = get_global_id(0);
@@ -394,7 +419,8 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     b.nb = ib[0];
     b.nv = ib[1];
     b.bi = ib + 2;
-    b.axis = ib + 2 + B_INTS * b.nb;
+    b.groups = ib + 2 + B_INTS * b.nb;
+    b.axis = b.groups + b.nv;
     b.br = rtab + ch[CH_RBODY];
     b.dr = b.br + B_REALS * b.nb;
     __global const REAL *wt = rtab + ch[CH_WORLD];
@@ -449,6 +475,12 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             om[j] = VLOAD(st, ST_OM + j);
         }
     }
+#if defined(N_GROUPS)
+    maskv dc[N_GROUPS];
+    UNROLL
+    for (int g = 0; g < N_GROUPS; g++)
+        dc[g] = (maskv)(0);
+#endif
     const int recording = ch[CH_REC] >= 0;
     if (recording && !load)
         record_frame(rc, nv, wx, wy, wz, C);
@@ -475,6 +507,9 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             contacts(nv, p[2], rz, cushion, C);
         }
         place(nv, p, rx, ry, rz, wx, wy, wz);
+#if defined(N_GROUPS)
+        count_contacts(&b, C, dc);
+#endif
         if (recording)
             record_frame(rc + (size_t)n * 4 * nv * VW, nv, wx, wy, wz, C);
     }
@@ -499,4 +534,9 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         VSTORE(om[j], st, ST_OM + j);
     }
     VSTORE(com_x(&b, wx) - com0, fitness, gid);
+#if defined(N_GROUPS)
+    UNROLL
+    for (int g = 0; g < N_GROUPS; g++)
+        VSTORE(COUNT_TO_REAL(dc[g]), desc, (size_t)gid * N_GROUPS + g);
+#endif
 }

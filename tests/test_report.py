@@ -14,14 +14,22 @@ from rich.console import Console
 from scipy import stats
 
 from stickles.body import load_body, parse_body
+from stickles.config import Setup
+from stickles.engines import evaluate
 from stickles.figures.facets import band, facet_figure
 from stickles.figures.summary import summary_figure
-from stickles.measures.gait import GAIT_STATS, gait_of, vertex_groups
-from stickles.measures.runstats import progress_stats
+from stickles.measures.gait import (
+    GAIT_STATS,
+    gait_of,
+    trajectory_shares,
+    vertex_groups,
+)
+from stickles.measures.runstats import progress_stats, run_stats
 from stickles.stats import Interval
 from stickles.store import open_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
+from stickles.sweep.store import done_runs, one_sweep
 
 WORLD = """fps = 60
 duration = 0.25
@@ -93,7 +101,8 @@ def test_gait_of_a_hand_made_trajectory():
     steps = np.array([0.1] * 9 + [1.0])
     vertices[1:, 0, 0] = np.cumsum(steps)
     vertices[:, 0, 2] = 0.5  # height constant: only x moves
-    g = gait_of(vertices, contacts, fitness=2.0, body=body, fps=60).values
+    shares = trajectory_shares(contacts, body)
+    g = gait_of(vertices, shares, fitness=2.0, fps=60).values
     assert list(g) == list(GAIT_STATS)
     assert g["contact.knees"] == pytest.approx(0.5)
     assert g["contact.feet"] == 1.0 and g["contact.head"] == 0.0
@@ -399,3 +408,22 @@ def test_the_command_line_reports_one_axis_value_on_the_shipped_claims(
             assert rows[c["name"]]["verdict"] == "not in this sweep", c["name"]
     assert rows["learning"]["verdict"] != "not in this sweep"
     assert int(rows["learning"]["a_n"]) == 3  # one block: NS 3, one world
+
+
+def test_run_statistics_take_the_engines_shares_with_the_same_values(sweep_db):
+    """The report's contact shares, counted by the engine, are the numbers the
+    recorded trajectory of each run's final best gives, bit for bit."""
+    with open_store(sweep_db["db"]) as store:
+        runs = done_runs(store, one_sweep(store, None).sweep_id)
+        stats = {s.run_id: s for s in run_stats(store, runs)}
+        for r in runs:
+            info = store.run(r.run_id)
+            setup = Setup.from_json(info.config, "run")
+            genome, _, _ = store.best_genome(r.run_id, len(r.stats) - 1)
+            ev = evaluate(genome[None], setup.body, setup.world, info.engine,
+                          info.precision, record=(0,))
+            want = gait_of(ev.vertices[0], trajectory_shares(ev.contacts[0],
+                                                             setup.body),
+                           float(ev.fitness[0]), setup.world.fps).values
+            got = stats[r.run_id].values
+            assert {k: got[k] for k in want} == want

@@ -1,5 +1,6 @@
 """`stickles verify`'s machinery: it finds where two engines part."""
 
+import dataclasses
 import io
 
 import numpy as np
@@ -9,6 +10,7 @@ from rich.console import Console
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
+from stickles.limbs import GROUPS
 from stickles.verify import check_case, run_verify
 from stickles.world import load_world
 
@@ -28,7 +30,35 @@ def test_identical_engines_report_full_agreement():
         OpenCLEngine("float32"),
     )
     assert rep.fraction == 1.0 and rep.divergences == []
+    assert rep.shares_identical == rep.n == 6
     assert rep.step_identical == rep.step_checks > 0
+
+
+class OneFrameOff:
+    """The kernel, except that stickle 2 counts one knee frame too many."""
+
+    def __init__(self, kernel):
+        self.kernel = kernel
+
+    def evaluate(self, job):
+        ev = self.kernel.evaluate(job)
+        shares = ev.shares.copy()
+        shares[2, GROUPS.index("knees")] += 1 / job.world.frames
+        return dataclasses.replace(ev, shares=shares)
+
+    def advance(self, job, state, frames):
+        return self.kernel.advance(job, state, frames)
+
+
+def test_a_share_that_differs_is_caught_where_the_trajectory_agrees():
+    world = load_world("rotating").with_frames(60)
+    rep = check_case(load_body("stickle"), world, 2, 5, np.random.default_rng(0),
+                     ReferenceEngine("float64"),
+                     OneFrameOff(OpenCLEngine("float64")))
+    assert rep.identical == rep.shares_identical == 4
+    [d] = rep.divergences
+    assert (d.index, d.frame, d.quantity) == (2, 60, "share of knees")
+    assert d.difference == pytest.approx(1 / 60, rel=1e-12)
 
 
 def fast_math_case(seed: int = 1, n: int = 8):
@@ -75,7 +105,9 @@ def test_a_fast_math_kernel_is_caught_at_its_first_frame():
 
 def test_run_verify_exit_code_follows_the_bar(monkeypatch):
     args = dict(n=4, frames=30, bodies=("stickle",), worlds=("torso-locked",), ns=(2,))
-    assert run_verify(**args, console=Console(file=io.StringIO())) == 0
+    text = io.StringIO()
+    assert run_verify(**args, console=Console(file=text, width=200)) == 0
+    assert "contact shares: 4/4 stickles bit-identical" in text.getvalue()
     # a kernel that really parts from the reference: exit 1 at the default bar
     # (every stickle bit-identical), exit 0 at a bar it meets
     monkeypatch.setattr(opencl, "OpenCLEngine", lambda precision, device=None:

@@ -3,9 +3,11 @@
 Two checks, the habit of gymnax's and brax's agreement tests:
 
 * whole trajectories: the same random genomes through both engines with every
-  stickle recorded; a stickle agrees when every vertex position, contact flag
-  and its fitness are bit-identical over all frames. For one that differs, the
-  first frame and quantity where they part, and the size of the difference.
+  stickle recorded and its gait descriptors counted; a stickle agrees when
+  every vertex position, contact flag, its fitness and its contact shares
+  (`Evaluation.shares`) are bit-identical over all frames. For one that
+  differs, the first frame and quantity where they part, and the size of the
+  difference.
 * one step: states taken from the reference trajectory are loaded into both
   engines, stepped one frame, and every quantity (p, R, w, contacts) compared;
   this stays meaningful where bit-identity is lost on some device.
@@ -18,6 +20,7 @@ import numpy as np
 
 from .body import Body
 from .engines.base import Job, State
+from .limbs import GROUPS
 from .limits import Work, check_work
 from .world import World
 
@@ -44,6 +47,7 @@ class CaseReport:
     n: int
     identical: int
     divergences: list[Divergence] = field(default_factory=list)
+    shares_identical: int = 0
     max_fitness_difference: float = 0.0
     step_checks: int = 0
     step_identical: int = 0
@@ -106,17 +110,22 @@ def check_case(
 ) -> CaseReport:
     """Whole-trajectory and one-step agreement of `kernel` with `reference`."""
     genomes = random_genomes(rng, n, body, ns)
-    job = Job(genomes, body, world, record=tuple(range(n)))
+    job = Job(genomes, body, world, record=tuple(range(n)), descriptors=True)
     ref = reference.evaluate(job)
     ker = kernel.evaluate(job)
     same_v = (ref.vertices == ker.vertices).all(axis=(1, 2, 3))
     same_c = (ref.contacts == ker.contacts).all(axis=(1, 2))
     same_f = ref.fitness == ker.fitness
-    ok = same_v & same_c & same_f
+    d_share = np.abs(ref.shares - ker.shares)  # (n, len(GROUPS))
+    same_s = (d_share == 0).all(axis=1)
+    ok = same_v & same_c & same_f & same_s
     rep = CaseReport(body.name, world.name, ns, n, int(ok.sum()))
+    rep.shares_identical = int(same_s.sum())
     rep.max_fitness_difference = float(np.abs(ref.fitness - ker.fitness).max())
     for i in np.flatnonzero(~ok):
-        if same_v[i] and same_c[i]:
+        if not (same_v[i] and same_c[i]):
+            rep.divergences.append(_first_divergence(int(i), ref, ker, body))
+        elif not same_f[i]:
             rep.divergences.append(
                 Divergence(
                     int(i),
@@ -126,7 +135,12 @@ def check_case(
                 )
             )
         else:
-            rep.divergences.append(_first_divergence(int(i), ref, ker, body))
+            g = int(np.argmax(d_share[i]))
+            rep.divergences.append(
+                Divergence(
+                    int(i), world.frames, f"share of {GROUPS[g]}", float(d_share[i, g])
+                )
+            )
     frames = sorted(set(rng.integers(0, world.frames, step_frames).tolist()))
     plain = Job(genomes, body, world)
     worst = dict.fromkeys(QUANTITIES, 0.0)
@@ -188,6 +202,7 @@ def verify_table(reports: list[CaseReport], width: int):
         Column("NS", key=True),
         Column("stickles", short="n"),
         Column("bit-identical", short="identical", key=True),
+        Column("shares", drop=2),
         Column("one-step", short="step", drop=1),
         Column("max |fitness diff|", short="|Δ fitness|"),
     )
@@ -198,6 +213,7 @@ def verify_table(reports: list[CaseReport], width: int):
             str(r.ns),
             str(r.n),
             f"{r.fraction:.1%}",
+            f"{r.shares_identical}/{r.n}",
             f"{r.step_identical}/{r.step_checks}",
             f"{r.max_fitness_difference:.3g}",
         )
@@ -280,6 +296,8 @@ def run_verify(
     same = sum(r.identical for r in reports)
     fraction = same / total if total else 1.0
     ok = fraction >= bar
+    shares = sum(r.shares_identical for r in reports)
+    console.print(f"contact shares: {shares}/{total} stickles bit-identical")
     console.print(
         f"{'[green]PASS' if ok else '[red]FAIL'}[/]: {same}/{total} stickles "
         f"bit-identical ({fraction:.2%}; bar {bar:.0%})"

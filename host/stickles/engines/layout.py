@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..limbs import group_matrix
 from ..numerics import dtype_of
 from ..rows import over_rows
 from ..tables import actuator, body_tables, gene_terms, sine_table
@@ -19,6 +20,18 @@ CH_INTS = 9
 CH_COEF = 4  # the chunk int holding its first coef vector (CH_COEF in the kernel)
 B_INTS = 7
 B_REALS = 7
+
+
+def descriptor_counts(
+    desc: np.ndarray, first: int, batch: int, n_groups: int
+) -> np.ndarray:
+    """The kernel's per-group frame counts (n_chunks * n_groups vectors of vw
+    REALs) of one job's `batch` stickles from chunk `first`, as int64
+    (batch, n_groups)."""
+    vw = desc.shape[-1]
+    n = -(-batch // vw)
+    block = desc.reshape(-1, n_groups, vw)[first : first + n]
+    return block.transpose(0, 2, 1).reshape(n * vw, n_groups)[:batch].astype(np.int64)
 
 
 def state_len(max_v: int, max_dof: int) -> int:
@@ -50,8 +63,17 @@ class Packed:
     ns: int | None  # NS, when every job shares it
 
 
+def vertex_group_bits(body) -> np.ndarray:
+    """(n_vertices,) int32: bit g set where the vertex belongs to group g of
+    stickles.limbs.GROUPS (the kernel's descriptor counters)."""
+    member = group_matrix(body)  # (n_groups, n_vertices)
+    bits = 1 << np.arange(len(member))
+    return (member * bits[:, None]).sum(axis=0).astype(np.int32)
+
+
 def _body_arrays(job_body, world, precision):
-    """The body's ints, and its reals under `world`'s actuator: per bone
+    """The body's ints (n_bones, n_v, per bone B_INTS, per vertex its group
+    bits, per DOF its axis), and its reals under `world`'s actuator: per bone
     offset, ldir, weight; per DOF neutral, up, down, lo, hi, lim."""
     t = body_tables(job_body, precision)
     act = actuator(job_body, world, precision)
@@ -60,7 +82,9 @@ def _body_arrays(job_body, world, precision):
         [t.parent, t.start, t.end, t.base, t.has_offset, t.dof_first, t.dof_count],
         axis=1,
     )
-    itab = np.concatenate([[nb, t.n_vertices], ints.ravel(), t.axis]).astype(np.int32)
+    head = [nb, t.n_vertices]
+    groups = vertex_group_bits(job_body)
+    itab = np.concatenate([head, ints.ravel(), groups, t.axis]).astype(np.int32)
     reals = np.concatenate([t.offset, t.ldir, t.weight[:, None]], axis=1)
     dofs = np.stack([t.neutral, t.up, t.down, act.lo, act.hi, act.lim], axis=1)
     return itab, np.concatenate([reals.ravel(), dofs.ravel()])

@@ -18,10 +18,18 @@ from typing import Any
 import numpy as np
 
 from ..errors import StickleError
+from ..limbs import GROUPS, shares
 from ..numerics import constants, dtype_of, hex_literal
 from ..resources import kernels_dir
 from .base import Evaluation, Job, State
-from .layout import Packed, lanes_to_state, pack, state_len, state_to_lanes
+from .layout import (
+    Packed,
+    descriptor_counts,
+    lanes_to_state,
+    pack,
+    state_len,
+    state_to_lanes,
+)
 
 KERNEL_FILE = "stickleworld.cl"
 NO_PLATFORM = (
@@ -134,6 +142,7 @@ def build_options(
     topology: tuple[int, ...] | None = None,
     fast_math: bool = False,
     ns: int | None = None,
+    descriptors: bool = False,
 ) -> list[str]:
     """The -D defines and flags of one program build (no fast-math, no mad).
 
@@ -142,6 +151,8 @@ def build_options(
     ns likewise for the controller's sum, when every chunk shares NS.
     fast_math: contraction, native sqrt and -cl-fast-relaxed-math; faster, but
     no longer bit-identical to the reference (to measure what exactness costs).
+    descriptors: count each vertex group's contact frames (-DN_GROUPS); off,
+    the kernel has no counter at all.
     """
     real = "float" if precision == "float32" else "double"
     opts = [
@@ -159,6 +170,8 @@ def build_options(
         opts.append("-DSPEC_ITAB=" + ",".join(str(x) for x in topology))
     if ns is not None:
         opts.append(f"-DSPEC_NS={ns}")
+    if descriptors:
+        opts.append(f"-DN_GROUPS={len(GROUPS)}")
     opts += _constant_defines(precision)
     if fast_math:
         opts += ["-DFAST_MATH", "-cl-fast-relaxed-math", "-cl-mad-enable"]
@@ -259,10 +272,10 @@ class OpenCLEngine:
             "build_options": [" ".join(o) for o in self._used_options],
         }
 
-    def program(self, packed: Packed) -> _Program:
-        """The built kernel for this layout's bodies (built once per process,
-        warmed by `_warm`); last_build_seconds: the time this call spent
-        building and warming (0 when cached)."""
+    def program(self, packed: Packed, descriptors: bool = False) -> _Program:
+        """The built kernel for this layout's bodies, counting the descriptors
+        or not (built once per process, warmed by `_warm`); last_build_seconds:
+        the time this call spent building and warming (0 when cached)."""
         cl = _cl()
         self.last_build_seconds = 0.0
         topology = packed.topology if self.specialise else None
@@ -275,6 +288,7 @@ class OpenCLEngine:
             topology,
             self.fast_math,
             packed.ns if self.specialise else None,
+            descriptors,
         )
         key = (self.device.int_ptr, tuple(opts))
         if key[1] not in self._used_options:
@@ -307,7 +321,7 @@ class OpenCLEngine:
         ls = self.local_size
         scratch = self._buffer("warm", None, 16)
         no_chunks = [np.int32(0)] * 4  # load, n0, n1, n_chunks
-        kernel(self.queue, (ls,), (ls,), *[scratch] * 7, *no_chunks).wait()
+        kernel(self.queue, (ls,), (ls,), *[scratch] * 8, *no_chunks).wait()
 
     def _buffer(self, name: str, array: np.ndarray | None, nbytes: int = 0):
         """A device buffer reused between launches, grown when too small."""
@@ -328,12 +342,14 @@ class OpenCLEngine:
         n1: int,
         state: np.ndarray | None = None,
         want_state: bool = False,
+        descriptors: bool = False,
     ):
         """Run frames n0+1..n1 for every chunk; returns (fitness, state or None
-        unless want_state, recordings or None)."""
+        unless want_state, recordings or None, descriptor counts or None unless
+        descriptors: (n_chunks * len(GROUPS), vw) REALs)."""
         cl = _cl()
         t0 = time.perf_counter()
-        prog = self.program(packed)
+        prog = self.program(packed, descriptors)
         n_chunks = packed.chunks.shape[0]
         slen = state_len(packed.max_v, packed.max_dof)
         bufs = [
@@ -347,6 +363,8 @@ class OpenCLEngine:
         st = self._buffer("state", state, n_chunks * slen * item)
         fit = self._buffer("fitness", None, n_chunks * item)
         rec = self._buffer("rec", None, packed.rec_vectors * item)
+        n_desc = n_chunks * len(GROUPS) if descriptors else 1
+        desc = self._buffer("desc", None, n_desc * item)
         ls = self.local_size
         gsize = -(-n_chunks // ls) * ls
         host = time.perf_counter() - t0
@@ -358,6 +376,7 @@ class OpenCLEngine:
             st,
             fit,
             rec,
+            desc,
             np.int32(state is not None),
             np.int32(n0),
             np.int32(n1),
@@ -375,9 +394,13 @@ class OpenCLEngine:
         if any(packed.rec_slots):
             recs = np.empty((packed.rec_vectors, vw), dtype=self.dtype)
             cl.enqueue_copy(self.queue, recs, rec)
+        counts = None
+        if descriptors:
+            counts = np.empty((n_desc, vw), dtype=self.dtype)
+            cl.enqueue_copy(self.queue, counts, desc)
         self.last_kernel_seconds = (ev.profile.end - ev.profile.start) * 1e-9
         self.last_host_seconds = host + (time.perf_counter() - t1)
-        return fitness, lanes, recs
+        return fitness, lanes, recs, counts
 
     def evaluate_many(self, jobs: list[Job]) -> list[Evaluation]:
         """Evaluate several jobs (bodies, worlds, NS may differ) in ONE launch."""
@@ -390,9 +413,11 @@ class OpenCLEngine:
     ) -> list[Evaluation]:
         """`evaluate_many` of jobs already laid out by `pack(jobs, ...)` with
         this engine's precision and vw; the genes in packed.coef are the ones
-        evaluated (a caller may rewrite them in place, `layout.coef_lanes`)."""
+        evaluated (a caller may rewrite them in place, `layout.coef_lanes`).
+        The launch counts the descriptors when any job asks for them."""
         n1 = max(j.world.frames for j in jobs)
-        fitness, _, recs = self._launch(packed, 0, n1)
+        wanted = any(j.descriptors for j in jobs)
+        fitness, _, recs, counts = self._launch(packed, 0, n1, None, False, wanted)
         t1 = time.perf_counter()
         out = []
         for job, (c0, _), slots in zip(
@@ -400,8 +425,12 @@ class OpenCLEngine:
         ):
             f = fitness[c0 * packed.vw : c0 * packed.vw + job.batch]
             f = f.astype(np.float64)
+            sh = None
+            if job.descriptors and counts is not None:
+                n = descriptor_counts(counts, c0, job.batch, len(GROUPS))
+                sh = shares(n, job.world.frames)
             if not slots:
-                out.append(Evaluation(f))
+                out.append(Evaluation(f, shares=sh))
                 continue
             nv, frames = job.body.n_vertices, job.world.frames
             tr = np.stack(
@@ -412,7 +441,7 @@ class OpenCLEngine:
                     for off, lane in slots
                 ]
             )
-            out.append(Evaluation(f, tr[..., :3].copy(), tr[..., 3] > 0))
+            out.append(Evaluation(f, tr[..., :3].copy(), tr[..., 3] > 0, sh))
         self.last_host_seconds += pack_seconds + (time.perf_counter() - t1)
         return out
 
@@ -432,7 +461,7 @@ class OpenCLEngine:
             lanes_in = state_to_lanes(
                 state, n_chunks, packed.vw, packed.max_v, packed.max_dof, self.dtype
             )
-        _, lanes, _ = self._launch(packed, n0, n0 + frames, lanes_in, True)
+        _, lanes, _, _ = self._launch(packed, n0, n0 + frames, lanes_in, True)
         return lanes_to_state(
             lanes,
             n0 + frames,

@@ -2,7 +2,9 @@
 how far the pelvis moves in a frame, and the mean speed.
 
 The limb parts (which vertices make up the hands, the knees, ...) and the
-contact shares are stickles.limbs'; they are re-exported here.
+contact shares are stickles.limbs'; they are re-exported here. The shares
+come from the engine (`Job.descriptors`, counted during the rollout) or from
+a recorded trajectory (`trajectory_shares`): the same numbers.
 """
 
 from dataclasses import dataclass
@@ -24,24 +26,29 @@ class Gait:
     values: dict[str, float]
 
 
+def trajectory_shares(contacts: np.ndarray, body: Body) -> np.ndarray:
+    """The contact shares (len(GROUPS),) float64 of a recorded trajectory,
+    contacts (frames + 1, n_vertices) bool: per group, the mean over frames
+    1..N of "a vertex of the group touches"."""
+    c = np.asarray(contacts, dtype=bool)[1:]
+    return np.array(
+        [np.mean(np.any(c[:, m], axis=1)) for m in group_masks(body).values()]
+    )
+
+
 def gait_of(
-    vertices: np.ndarray,
-    contacts: np.ndarray,
-    fitness: float,
-    body: Body,
-    fps: int,
+    vertices: np.ndarray, shares: np.ndarray, fitness: float, fps: int
 ) -> Gait:
     """Statistics of a recorded stickle.
 
-    vertices: (frames + 1, n_vertices, 3) world positions; contacts:
-    (frames + 1, n_vertices) bool; fitness: its score (m in +x). The pelvis
-    step is the 3D distance vertex 0 moves from one frame to the next.
+    vertices: (frames + 1, n_vertices, 3) world positions; shares:
+    (len(GROUPS),) its contact shares (`Evaluation.shares` or
+    `trajectory_shares`); fitness: its score (m in +x). The pelvis step is the
+    3D distance vertex 0 moves from one frame to the next.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    c = np.asarray(contacts, dtype=bool)[1:]
     values = {
-        f"contact.{name}": float(np.mean(np.any(c[:, mask], axis=1)))
-        for name, mask in group_masks(body).items()
+        f"contact.{name}": float(x) for name, x in zip(GROUPS, shares, strict=True)
     }
     step = np.linalg.norm(np.diff(v[:, 0, :], axis=0), axis=1)
     values["pelvis_step_median"] = float(np.median(step))
@@ -60,5 +67,6 @@ __all__ = [
     "Gait",
     "gait_of",
     "group_masks",
+    "trajectory_shares",
     "vertex_groups",
 ]

@@ -16,7 +16,9 @@ From the stored best score of every generation:
 
 From the final generation's best genome, re-simulated with recording on (the
 run's own engine, precision, body and world; one engine call per group of
-runs that share them and NS): the gait statistics of stickles.measures.gait.
+runs that share them and NS): the gait statistics of stickles.measures.gait,
+its contact shares counted by the engine (`Job.descriptors`), its pelvis
+steps from the recorded trajectory.
 
 The gait statistics are computed in memory each time: a report reads its
 results file and never writes it (1.5 s for the paper grid's runs on a
@@ -121,11 +123,11 @@ def simulate_gaits(
             part = members[lo : lo + CHUNK]
             genomes = np.stack([t.genome for t in part])
             ev = engines[spec].evaluate(
-                Job(genomes, body, world, tuple(range(len(part))))
+                Job(genomes, body, world, tuple(range(len(part))), descriptors=True)
             )
             for i, t in enumerate(part):
                 fit = float(ev.fitness[i])
-                gait = gait_of(ev.vertices[i], ev.contacts[i], fit, body, world.fps)
+                gait = gait_of(ev.vertices[i], ev.shares[i], fit, world.fps)
                 out[t.run_id] = (fit, gait.values)
     return out
 
