@@ -303,8 +303,13 @@ def replay(
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
     force: Annotated[bool, typer.Option(
         help="Replace an existing --out or --gif of another kind.")] = False,
+    elite: Annotated[list[str] | None, typer.Option(
+        help="A map-elites or cma-me run's elite instead: the filled cell "
+             "nearest knees=0.3,arms=0, the row arms=0, or a cell index; "
+             "repeatable, side by side.")] = None,
 ) -> None:
-    """Re-simulate generations of a run into an HTML page.
+    """Re-simulate generations of a run (or elites of its archive) into an
+    HTML page.
 
     The page is self-contained.
     A sweep's run keeps only each generation's best stickle: its replay shows
@@ -312,7 +317,7 @@ def replay(
     from .replay.from_run import replay_run
 
     replay_run(run, generation, top, out, gif, run_id, device, _console(), follow,
-               together, lanes, force)  # fmt: skip
+               together, lanes, force, elite)  # fmt: skip
 
 
 @app.command(rich_help_panel=RUNS)

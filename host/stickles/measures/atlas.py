@@ -30,8 +30,8 @@ from ..limbs import GROUPS
 from ..store import Store
 from ..strategies.budget import evaluations
 from ..strategies.options import QD
+from ..strategies.registry import QD_STRATEGIES
 
-QD_STRATEGIES = ("map-elites", "cma-me")  # stickles.strategies.qd's
 TOUCH = 0.05
 # family: (groups that touch, groups that do not)
 FAMILIES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {

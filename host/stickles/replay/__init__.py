@@ -2,6 +2,7 @@
 
     scene      one generation to replay: its stickles' trajectories
     from_run   replays of stored runs, re-simulated with recording on
+    elites     replays of a quality-diversity run's elites, chosen by cell
     page       the replay page (viewer.html, .css and .js inlined)
     codec      trajectories as small text for the page
     camera     the viewer's perspective camera (viewer.js draws with it)

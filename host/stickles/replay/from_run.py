@@ -20,6 +20,7 @@ from ..limits import Work, check_work
 from ..outputs import ANIMATION, PAGE, check_file, make_parents
 from ..store import Store, open_store
 from .animation import EVERY, frame_indices, render_gif
+from .elites import elite_scene
 from .page import build_page
 from .scene import Scene
 
@@ -182,10 +183,13 @@ def replay_run(
     together: bool = False,
     lanes: bool = True,
     force: bool = False,
+    elites: list[str] | None = None,
 ) -> list[Path]:
     """`stickles replay`: write the HTML page (default RUN/replay.html) and,
     with `gif`, an animation of the first chosen scene (the camera on its best
-    stickle with `follow`, else on the leading group). Both paths are checked
+    stickle with `follow`, else on the leading group). elites: a
+    quality-diversity run's elites to replay side by side instead of
+    generations (stickles.replay.elites). Both paths are checked
     before any work (stickles.outputs; force replaces files of another kind).
     Returns the files."""
     console = console or Console(quiet=True)
@@ -201,11 +205,18 @@ def replay_run(
             info = store.run(run_id)
             count = len(parse_generations(generations, store.generations(info.run_id)))
             several = len(store.runs()) > 1
-        sim = progress.add_task("simulating generations", total=count)
-        setup, scenes, warnings = run_scenes(
-            path, generations, top, info.run_id, device, together, lanes,
-            lambda: progress.advance(sim), gif is not None,
-        )  # fmt: skip
+        if elites:
+            sim = progress.add_task("simulating elites", total=1)
+            setup, scenes, warnings = elite_scene(
+                path, elites, info.run_id, device, lanes
+            )
+            progress.advance(sim)
+        else:
+            sim = progress.add_task("simulating generations", total=count)
+            setup, scenes, warnings = run_scenes(
+                path, generations, top, info.run_id, device, together, lanes,
+                lambda: progress.advance(sim), gif is not None,
+            )  # fmt: skip
         for w in warnings:
             progress.console.print(f"[yellow]warning: {w}[/yellow]", soft_wrap=True)
         written = []

@@ -15,6 +15,9 @@ STRATEGIES = {  # in the order of stickles.strategies.budget.STRATEGY_NAMES
     "cma-me": CMAMEStrategy,
 }
 
+# the strategies that keep an archive of elites (told the contact shares)
+QD_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if getattr(c, "descriptors", False))
+
 
 def make_strategy(setup) -> Strategy:
     """The strategy of a `Setup`, for its body and controller size; an

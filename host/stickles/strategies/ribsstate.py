@@ -7,7 +7,7 @@ plain JSON data, and back: exact, and without pickle.
 `to_plain` walks the attributes of every pyribs object reachable from the
 root (an object reached twice is walked once: the emitters' archive is the
 scheduler's) and records each value: arrays as their dtype, shape and bytes
-(base64), numpy generators as their bit generator's state, floats as
+(base64; zlib-compressed where mostly zeros: an archive's empty cells), numpy generators as their bit generator's state, floats as
 `float.hex` (exact), ints, bools, strings and None as themselves, and dicts,
 lists and tuples of those. Types, dtypes and modules are settings that the
 fresh object already has and are skipped. `from_plain` walks the fresh
@@ -19,6 +19,7 @@ checkpoint is a StickleError, never code run.
 
 import base64
 import types
+import zlib
 from typing import Any
 
 import numpy as np
@@ -39,6 +40,14 @@ def _skipped(value: Any) -> bool:
     return isinstance(value, types.ModuleType | type | np.dtype)
 
 
+def _bytes(a: np.ndarray) -> dict[str, str]:
+    """An array's bytes as base64, compressed where mostly zeros."""
+    raw = a.tobytes()
+    if np.count_nonzero(a) < a.size / 2:
+        return {"zlib": base64.b64encode(zlib.compress(raw, 1)).decode()}
+    return {"b64": base64.b64encode(raw).decode()}
+
+
 def _leaf(value: Any, path: str, owner: dict[int, str]) -> Any:
     """The plain form of a value that is not a pyribs object."""
     if isinstance(value, np.ndarray):
@@ -53,7 +62,7 @@ def _leaf(value: Any, path: str, owner: dict[int, str]) -> Any:
             "t": "array",
             "dtype": dtype.str,
             "shape": list(a.shape),
-            "b64": base64.b64encode(a.astype(dtype).tobytes()).decode(),
+            **_bytes(a.astype(dtype)),
         }
     if isinstance(value, np.random.Generator):
         return {"t": "generator", "state": value.bit_generator.state}
@@ -177,11 +186,19 @@ def _array(data: dict, path: str, fresh: Any, made: dict[str, Any]) -> np.ndarra
         isinstance(n, int) and not isinstance(n, bool) and 0 <= n for n in shape
     ):
         raise StickleError(f"{path}: not a stored array")
+    size = np.dtype(dtype).itemsize * int(np.prod(shape))
+    unpack = zlib.decompressobj()
     try:
-        raw = base64.b64decode(data.get("b64", ""), validate=True)
-    except (TypeError, ValueError):
-        raise StickleError(f"{path}: its array is not base64") from None
-    if len(raw) != np.dtype(dtype).itemsize * int(np.prod(shape)):
+        if "zlib" in data:
+            packed = base64.b64decode(data["zlib"], validate=True)
+            raw = unpack.decompress(packed, size + 1)
+            if unpack.unconsumed_tail or not unpack.eof:
+                raw = b""
+        else:
+            raw = base64.b64decode(data.get("b64", ""), validate=True)
+    except (TypeError, ValueError, zlib.error):
+        raise StickleError(f"{path}: its array's bytes are damaged") from None
+    if len(raw) != size:
         raise StickleError(f"{path}: its array has {len(raw)} bytes, not {shape}")
     a = np.frombuffer(raw, dtype=dtype).reshape(tuple(shape))
     if (
