@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 from helpers import quiet, run_cli
 
-from stickles.config import load_experiment
+from stickles.config import Setup, load_experiment
 from stickles.engines import default_precision
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
+from stickles.limbs import GROUPS
 from stickles.store import open_store
+from stickles.strategies.base import QualityDiversity
 from stickles.strategies.budget import STRATEGY_NAMES, evaluations
 from stickles.strategies.openai_es import centred_ranks
 from stickles.strategies.registry import STRATEGIES, make_strategy
@@ -24,8 +26,9 @@ from stickles.tomlio import to_table
 
 SMALL = {  # 8 stickles a generation for every strategy (the paper's: 8, then 8)
     "ga.initial_population": 8, "ga.top_k": 2,
-    "cma_es.population": 8, "openai_es.population": 8,
+    "cma_es.population": 8, "openai_es.population": 8, "qd.batch_size": 2,
 }
+KNOWN = "paper, cma-es, openai-es, map-elites, cma-me"
 
 
 def setup_of(strategy: str, seed: int = 1, generations: int = 4, **more):
@@ -44,8 +47,21 @@ def scores(genomes: np.ndarray) -> np.ndarray:
     return -(amp + 0.1 * phase)
 
 
+def fake_shares(genomes: np.ndarray) -> np.ndarray:
+    """Contact shares (population, len(GROUPS)) that follow the genes."""
+    g = genomes.reshape(len(genomes), -1)
+    return np.abs(np.sin(7 * g[:, : len(GROUPS)] + g[:, -1:]))
+
+
+def told(strategy, state, fitness: np.ndarray):
+    """`tell`, with a quality-diversity strategy's shares of the genomes."""
+    if isinstance(strategy, QualityDiversity):
+        return strategy.tell(state, fitness, fake_shares(strategy.ask(state)))
+    return strategy.tell(state, fitness)
+
+
 def test_the_registry_names_every_strategy_once():
-    assert tuple(STRATEGIES) == STRATEGY_NAMES == ("paper", "cma-es", "openai-es")
+    assert tuple(STRATEGIES) == STRATEGY_NAMES == tuple(KNOWN.split(", "))
 
 
 def test_an_unknown_strategy_is_named_with_the_known_ones():
@@ -54,7 +70,7 @@ def test_an_unknown_strategy_is_named_with_the_known_ones():
     with pytest.raises(StickleError) as e:
         make_strategy(dataclasses.replace(setup, experiment=exp))
     assert str(e.value) == (
-        "unknown strategy 'nelder-mead' (known: paper, cma-es, openai-es)"
+        f"unknown strategy 'nelder-mead' (known: {KNOWN})"
     )
 
 
@@ -72,18 +88,18 @@ def test_ask_and_tell_shapes_and_determinism(name):
         assert a.generation == gen
         assert ga.tobytes() != strategy.ask(other).tobytes()
         before = strategy.checkpoint(a)
-        nxt = strategy.tell(a, scores(ga))
+        nxt = told(strategy, a, scores(ga))
         # tell leaves the state it is given as it was: told again, the same
         assert strategy.ask(a).tobytes() == ga.tobytes()
-        again = strategy.tell(a, scores(ga))
+        again = told(strategy, a, scores(ga))
         assert strategy.ask(again).tobytes() == strategy.ask(nxt).tobytes()
         assert json.dumps(strategy.checkpoint(a).rng) == json.dumps(before.rng)
-        a, b = nxt, strategy.tell(b, scores(gb))
-        other = strategy.tell(other, scores(strategy.ask(other)))
+        a, b = nxt, told(strategy, b, scores(gb))
+        other = told(strategy, other, scores(strategy.ask(other)))
     with pytest.raises(StickleError, match=r"fitness must have shape \(8,\)"):
-        strategy.tell(a, np.zeros(7))
+        told(strategy, a, np.zeros(7))
     with pytest.raises(StickleError, match="NaN"):
-        strategy.tell(a, np.full(8, np.nan))
+        told(strategy, a, np.full(8, np.nan))
 
 
 def test_the_paper_strategy_breeds_as_the_paper_ga():
@@ -120,14 +136,16 @@ def test_a_restored_checkpoint_has_the_same_future(name):
     strategy = make_strategy(setup_of(name))
     state = strategy.init(5)
     for _ in range(2):
-        state = strategy.tell(state, scores(strategy.ask(state)))
+        state = told(strategy, state, scores(strategy.ask(state)))
     cp = strategy.checkpoint(state)
     cp = dataclasses.replace(cp, rng=json.loads(json.dumps(cp.rng)))  # as stored
     restored = strategy.restore(cp)
     for _ in range(3):
         assert strategy.ask(restored).tobytes() == strategy.ask(state).tobytes()
         f = scores(strategy.ask(state))
-        state, restored = strategy.tell(state, f), strategy.tell(restored, f)
+        state, restored = told(strategy, state, f), told(strategy, restored, f)
+    after = (json.dumps(strategy.checkpoint(s).rng) for s in (state, restored))
+    assert next(after) == next(after)
 
 
 def test_a_checkpoint_of_another_strategy_is_refused():
@@ -146,7 +164,12 @@ def contents(folder):
         info = store.run()
         gens = store.generations(info.run_id)
         cp = store.checkpoint(info.run_id)
+        setup = Setup.from_json(info.config)
+        elites = store.elites(info.run_id, len(GROUPS),
+                              (setup.body.n_dof, setup.experiment.controller.ns, 2))
         return (
+            [a.tobytes() for a in dataclasses.astuple(elites)],
+            [a.tobytes() for a in store.archive_stats(info.run_id)],
             info.status,
             [(g.gen, g.best, g.mean, g.median, g.worst, g.best_index) for g in gens],
             [store.population(info.run_id, g.gen)[0].tobytes() for g in gens],
@@ -167,10 +190,10 @@ def test_resume_after_ctrl_c_equals_the_uninterrupted_run(tmp_path, name):
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
         evolve(setup_of(name), cut, quiet(), on_generation=stop)
-    assert len(contents(cut)[1]) == 2
+    assert len(contents(cut)[3]) == 2
     resume(cut, quiet())
     assert contents(cut) == contents(whole)
-    assert contents(whole)[0] == "done" and len(contents(whole)[1]) == 4
+    assert contents(whole)[2] == "done" and len(contents(whole)[3]) == 4
 
 
 def test_a_budget_stops_before_the_generation_that_would_exceed_it(tmp_path):
@@ -212,6 +235,10 @@ def test_a_mixed_strategy_shard_equals_each_run_alone(tmp_path):
             info = store.run()
             alone = store.generations(info.run_id)
             pops = [store.population(info.run_id, g.gen) for g in alone]
+            _, cells, qd = store.archive_stats(info.run_id)
+        # a quality-diversity run's archive, generation by generation
+        assert [(a.cells, a.qd_score) for a in result.archives] == list(
+            zip(cells.tolist(), qd.tolist(), strict=True))
         assert [dataclasses.replace(g, eval_seconds=0, host_seconds=0)
                 for g in result.generations] == [
             dataclasses.replace(g, eval_seconds=0, host_seconds=0) for g in alone]
@@ -229,9 +256,10 @@ def test_a_shard_fills_with_any_strategys_population():
     "args, needles",
     [
         (["--set", "strategy=cmaes"],
-         ["key 'strategy' must be one of paper, cma-es, openai-es, got 'cmaes'"]),
+         [f"key 'strategy' must be one of {KNOWN}, got 'cmaes'"]),
         (["--strategy", "cmaes"],
-         ["'--strategy'", "'cmaes' is not one of 'paper', 'cma-es', 'openai-es'"]),
+         ["'--strategy'", "'cmaes' is not one of 'paper', 'cma-es', 'openai-es', "
+          "'map-elites', 'cma-me'"]),
         (["--strategy", "cma-es", "--evaluations", "8"],
          ["key 'evaluations' must be >= the 32 stickles of generation 0"]),
         (["--strategy", "cma-es", "--evaluations", str(10**15)],
@@ -283,7 +311,7 @@ def test_a_bad_strategy_on_a_sweep_axis_is_one_line(tmp_path, capsys):
                            str(tmp_path / "bad.db"))
     [line] = err.strip().splitlines()
     assert code == 2 and "axis 'strategy' value 'nes'" in line
-    assert "must be one of paper, cma-es, openai-es" in line
+    assert f"must be one of {KNOWN}" in line
 
 
 def test_centred_ranks():

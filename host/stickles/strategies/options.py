@@ -134,8 +134,6 @@ class QD:
     batch_size: int = 8  # stickles each emitter asks for a generation
     sigma: float = PAPER_MUTATION_SD  # MAP-Elites' Gaussian mutation, CMA-ME's
     # initial step size: the paper's mutation spread, as the other strategies
-    min_distance: float = 0.0  # m: a cell takes only a stickle that went
-    # further (forward); the QD score is the sum of the elites' distances
 
     def check(self) -> list[tuple[str, str]]:
         out = []
@@ -160,8 +158,6 @@ class QD:
         for key in ("emitters", "batch_size"):
             if not 1 <= getattr(self, key) <= 10_000:
                 out.append((key, f"must be in 1 .. 10000, got {getattr(self, key)}"))
-        if not math.isfinite(self.min_distance):
-            out.append(("min_distance", f"must be finite, got {self.min_distance}"))
         return out + _positive(self, ("sigma",))
 
     @property

@@ -22,10 +22,11 @@ score. From generation 1 on, a pyribs `Scheduler` asks each emitter for
                 arXiv:1912.02400); emitter i starts at generation 0's
                 i-th best, with step size sigma
 
-A cell takes a stickle only if it went further than `min_distance` and
-further than the cell's elite (the archive is pyribs's CMA-MAE archive with
-learning rate 1: MAP-Elites' rule, with that floor for an empty cell); the
-QD score is the sum of the elites' distances above `min_distance`. Genomes
+A cell takes a stickle that falls into it if it is empty or the stickle went
+further than its elite (MAP-Elites' rule, for both). The QD score is the sum
+over the filled cells of the distance each elite went forward (max(d, 0): a
+stickle that went backwards fills its cell but adds nothing), so it grows
+with every cell filled and every elite improved. Genomes
 are unbounded; a phase is wrapped into [0, 1) where a sample becomes a
 genome, as for CMA-ES. Each pyribs object takes an integer seed, drawn from
 the run's generator after generation 0's genomes.
@@ -94,6 +95,24 @@ def checked_shares(shares, n: int) -> np.ndarray:
     return s
 
 
+def settle(scheduler: "Scheduler") -> None:
+    """Zero what pyribs's archive leaves uninitialised (np.empty): the fields
+    of its empty cells and its list of filled cells past their count. It
+    never reads them (an empty cell's values are defaults), so the run is
+    unchanged, and its checkpoint is then a function of the run alone."""
+    store = scheduler.archive._store  # pyribs's ArrayStore
+    props = store._props
+    props["occupied_list"][props["n_occupied"] :] = 0
+    for values in store._fields.values():
+        values[~props["occupied"]] = 0
+
+
+def qd_score(distances: np.ndarray) -> float:
+    """The QD score of an archive's elites' distances (k,): the sum of the
+    distances forward, max(d, 0)."""
+    return float(np.sum(np.maximum(distances, 0.0)))
+
+
 class QDStrategy:
     """What MAP-Elites and CMA-ME share; a subclass makes the emitters."""
 
@@ -124,9 +143,6 @@ class QDStrategy:
             solution_dim=self.dim,
             dims=(o.x_bins, o.y_bins),
             ranges=[(o.x_min, o.x_max), (o.y_min, o.y_max)],
-            learning_rate=1.0,
-            threshold_min=o.min_distance,
-            qd_score_offset=o.min_distance,
             seed=seeds[0],
             extra_fields={"gen": ((), np.int64), "shares": ((len(GROUPS),), np.float64)},
         )
@@ -165,6 +181,7 @@ class QDStrategy:
                 scheduler = copy.deepcopy(state.scheduler)
                 scheduler.tell(f, s[:, self.columns], **fields)
             x = np.array(scheduler.ask(), dtype=np.float64)
+        settle(scheduler)
         return self._state(x, state.generation + 1, state.seeds, scheduler)
 
     def elites(self, state: QDState) -> Elites:
@@ -186,7 +203,7 @@ class QDStrategy:
         archive: the elites it found, the cells and QD score after it."""
         e = self.elites(state)
         found = e.where(e.gens == state.generation - 1)
-        score = float(np.sum(e.distances - self.options.min_distance))
+        score = qd_score(e.distances)
         return ArchiveStep(found, len(e), score)
 
     def checkpoint(self, state: QDState) -> Checkpoint:
