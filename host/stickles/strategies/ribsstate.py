@@ -224,7 +224,7 @@ def from_plain(root: Any, data: Any) -> None:
     made: dict[str, Any] = {}
     for where, stored in data.items():
         path, _, name = where.rpartition(".")
-        if path not in objects or not name:
+        if path not in objects or name not in vars(objects[path]):
             raise StickleError(f"its pyribs state holds {where}, which pyribs lacks")
         obj = objects[path]
         value = _value(stored, where, vars(obj).get(name), made)
