@@ -12,6 +12,8 @@ It stands on the claims (`stickles.claims`) and the per-run measures
     sweep     the report: tables, figures, claims' verdicts and the index page
               of a sweep
     budgets   runs read against their budget in stickle evaluations
+    archives  quality-diversity runs' archives per cell: coverage, QD score,
+              gait families, merged heatmaps, the strategies compared
     cells     per-cell summaries over seeds (mean, 95% interval) and the grids
     views     the terminal and Markdown tables of grids and verdicts
     page      the report's self-contained index.html

@@ -6,7 +6,9 @@ Two measures of a run's final score are kept apart everywhere: the last
 generation's best (`last_best`) and the best of all generations
 (`best_so_far`); the GA keeps no elite, so the first can be below the second.
 A cell's value is the mean over its finished seeds with a 95% Student t
-interval. The per-run statistics are stickles.measures.runstats'.
+interval. The per-run statistics are stickles.measures.runstats'; a
+quality-diversity run's archive is reported per cell by
+stickles.report.archives.
 """
 
 import dataclasses
@@ -32,6 +34,7 @@ from ..sweep.store import (
     one_sweep,
 )
 from ..tomlio import parse_assignments
+from .archives import archive_cells, archive_figures, archive_grid, comparison_grid
 from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .export import write_tables
@@ -179,6 +182,7 @@ def sweep_report(
         stats = run_stats(store, runs, device, note)
         provenance = provenance_summary([_first(store, r.run_id) for r in runs])
         by_evaluations = sweep_figures(store, record, runs, folder, _slug)
+        archives = archive_cells(store, record.sweep_id, runs)
     spec = record.spec
     cells = cell_summaries(spec, stats)
     lead = (
@@ -206,7 +210,10 @@ def sweep_report(
     claim_results = (
         evaluate_claims(claim_file, spec, stats) if claim_file is not None else None
     )
-    for g in [*grids, *pivots["last_best"], narrow]:
+    qd_grids = [archive_grid(archives)] if archives else []
+    compared = comparison_grid(archives)
+    qd_grids += [compared] if compared is not None else []
+    for g in [*grids, *pivots["last_best"], narrow, *qd_grids]:
         console.print(grid_table(g, console.width))
     tables = _tables(record, runs, stats, cells)
     sections = []
@@ -221,7 +228,8 @@ def sweep_report(
             )
         )
     figures = _figures(record, runs, cells, folder) if runs else []
-    files = [f for f, _ in figures] + by_evaluations
+    qd_figures = archive_figures(archives, folder, _slug)
+    files = [f for f, _ in figures + qd_figures] + by_evaluations
     data_files, parquet = write_tables(folder, tables)
     if not parquet:
         console.print(
@@ -245,6 +253,11 @@ def sweep_report(
             ),
         ),
         Section("Cells", grids=tuple(grids)),
+        *(
+            [Section("Quality-diversity archives", grids=tuple(qd_grids),
+                     figures=tuple(qd_figures))]
+            if archives else []
+        ),
         Section("Gait of each cell's final bests", gait.note, grids=(gait,)),
         Section("Provenance", "\n".join(provenance)),
     ]
