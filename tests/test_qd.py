@@ -179,18 +179,24 @@ def test_the_stored_archive_is_the_strategys(tmp_path, name):
     assert np.array_equal(stored.shares * frames, np.round(stored.shares * frames))
 
 
-def test_a_sweeps_qd_runs_store_the_archives_a_lone_run_stores(tmp_path):
+@pytest.fixture(scope="module")
+def qd_sweep(tmp_path_factory):
+    """A small sweep of both QD strategies and the paper's GA, 2 seeds."""
     table = {
         "base": {"engine": "numpy", "controller": {"ns": 2},
                  "qd": {"batch_size": 2}},
         "axes": {"strategy": ["map-elites", "cma-me", "paper"]},
-        "seeds": [3], "generations": 3, "frames": 12,
+        "seeds": [3, 4], "generations": 3, "frames": 12,
     }
-    sweep = parse_sweep(table, "test", "qd")
-    run_sweep(sweep, tmp_path / "qd.db", console=quiet())
-    with open_store(tmp_path / "qd.db") as store:
+    db = tmp_path_factory.mktemp("qd") / "qd.db"
+    run_sweep(parse_sweep(table, "test", "qd"), db, console=quiet())
+    return db
+
+
+def test_a_sweeps_qd_runs_store_the_archives_a_lone_run_stores(qd_sweep, tmp_path):
+    with open_store(qd_sweep) as store:
         runs = {Setup.from_json(r.config).experiment.strategy: r for r in
-                store.runs()}
+                store.runs() if r.seed == 3}
         swept = {n: (atlas.run_archive(store, r.run_id, Setup.from_json(r.config)),
                      store.archive_stats(r.run_id)) for n, r in runs.items()}
     assert len(swept["paper"][0]) == 0 and len(swept["paper"][1][0]) == 0
@@ -301,3 +307,41 @@ def test_an_older_file_gets_the_archive_tables(tmp_path):
     with Store(db) as store:
         assert store.db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
         assert store.archive_stats(store.run().run_id)[0].size == 0
+
+
+def test_the_report_and_the_dashboard_show_the_archives(qd_sweep, tmp_path, capsys):
+    import http.client
+    import threading
+
+    from stickles.report.serve import make_server
+
+    code, out, err = run_cli(capsys, "sweep", "report", str(qd_sweep), "--out",
+                             str(tmp_path / "report"))
+    assert code == 0, err
+    flat = " ".join(out.split())
+    assert "archives: coverage" in flat and "cma-me - map-elites" in flat
+    names = sorted(p.name for p in (tmp_path / "report").glob("*.png"))
+    assert "qd-by-evaluations.png" in names
+    assert sum(n.startswith("archive-strategy-") for n in names) == 2
+    server = make_server(qd_sweep, port=0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+
+    def ask(path):
+        conn = http.client.HTTPConnection("127.0.0.1", server.server_address[1],
+                                          timeout=60)
+        conn.request("GET", path)
+        reply = conn.getresponse()
+        return reply.status, reply.read()
+
+    try:
+        status, body = ask("/data.json")
+        assert status == 200
+        assert json.loads(body)["archives"] == [
+            "strategy=map-elites", "strategy=cma-me"]
+        for path in ("/qd.png", "/archive/0.png", "/archive/1.png"):
+            status, body = ask(path)
+            assert status == 200 and body.startswith(b"\x89PNG"), path
+        assert ask("/archive/2.png")[0] == 404
+        assert ask("/archive/x.png")[0] == 404
+    finally:
+        server.shutdown()

@@ -13,10 +13,13 @@ generation 0): the mean difference with its 95% t interval, and the seeds in
 which the second is at least the first.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from ..config import Setup
 from ..elites import Elites
@@ -26,7 +29,7 @@ from ..measures import atlas
 from ..stats import interval
 from ..store import Store
 from ..strategies.options import QD
-from ..sweep.store import DoneRun, run_configs
+from ..sweep.store import run_configs
 from .cells import Grid, fmt_interval
 
 
@@ -54,10 +57,11 @@ class ArchiveCell:
         return cell_label(self.cell)
 
 
-def archive_cells(store: Store, sweep_id: str, runs: list[DoneRun]) -> list[ArchiveCell]:
-    """The report's quality-diversity cells, in the order of their runs."""
+def archive_cells(store: Store, sweep_id: str, runs: Sequence) -> list[ArchiveCell]:
+    """The quality-diversity cells of a sweep's runs (each with run_id, cell
+    and seed: a DoneRun or a StoredRun), in the order of their runs."""
     configs = run_configs(store, sweep_id)
-    by_cell: dict[str, list[tuple[DoneRun, Setup]]] = {}
+    by_cell: dict[str, list[tuple[Any, Setup]]] = {}
     for r in runs:
         setup = Setup.from_json(configs[r.run_id], f"{store.path}: run {r.run_id}")
         if atlas.is_qd(setup):
@@ -147,25 +151,34 @@ def comparison_grid(cells: list[ArchiveCell]) -> Grid | None:
     )
 
 
+def heatmap(c: ArchiveCell) -> Figure:
+    """A cell's merged archive as a heatmap, its families' best marked."""
+    return archive_figure(
+        atlas.grid(c.merged, c.qd), (c.qd.x_min, c.qd.x_max),
+        (c.qd.y_min, c.qd.y_max), c.qd.descriptors, atlas.marks(c.merged, c.qd),
+        f"{c.strategy}, {c.world}: {len(c.merged)} of {c.qd.cells} cells "
+        f"({len(c.seeds)} seeds)",
+    )  # fmt: skip
+
+
+def progress(cells: list[ArchiveCell]) -> Figure:
+    """Every cell's coverage and QD score by evaluations."""
+    return progress_figure(
+        [(c.label, c.spent, c.coverage_curves, c.score_curves) for c in cells]
+    )
+
+
 def archive_figures(
     cells: list[ArchiveCell], folder: Path, slug
 ) -> list[tuple[Path, str]]:
     """A merged heatmap per cell and the QD progress of every cell."""
     out = []
     for c in cells:
-        path = folder / f"archive-{slug(c.label)}.png"
-        fig = archive_figure(
-            atlas.grid(c.merged, c.qd), (c.qd.x_min, c.qd.x_max),
-            (c.qd.y_min, c.qd.y_max), c.qd.descriptors, atlas.marks(c.merged, c.qd),
-            f"{c.strategy}, {c.world}: {len(c.merged)} of {c.qd.cells} cells "
-            f"({len(c.seeds)} seeds)",
-        )  # fmt: skip
-        out.append((save(fig, path), f"{c.label}: the archives of every seed "
-                    "merged, each cell's best distance; marks: each gait family's "
-                    "best"))  # fmt: skip
+        path = save(heatmap(c), folder / f"archive-{slug(c.label)}.png")
+        out.append((path, f"{c.label}: the archives of every seed merged, each "
+                    "cell's best distance; marks: each gait family's best"))  # fmt: skip
     if cells:
-        series = [(c.label, c.spent, c.coverage_curves, c.score_curves) for c in cells]
-        path = save(progress_figure(series), folder / "qd-by-evaluations.png")
+        path = save(progress(cells), folder / "qd-by-evaluations.png")
         out.append((path, "Coverage and QD score by stickle evaluations, mean over "
                     "seeds, min-max shaded."))  # fmt: skip
     return out

@@ -9,6 +9,10 @@ Routes, and nothing else (GET and HEAD only; no file is served by path):
                              cells' best so far and the figures' version
     /figure7.png             the faceted Figure 7 of the finished runs
     /summary.png             the summary figure of the finished runs
+    /qd.png                  coverage and QD score by evaluations of the
+                             finished quality-diversity runs, every cell's
+    /archive/N.png           the N-th such cell's archive heatmap (all its
+                             seeds merged; data.json's `archives` names them)
     /replay/RUN/GEN          the replay page of run RUN's generation GEN best
     /favicon.ico             nothing (204), for the browsers that ask
 
@@ -35,11 +39,13 @@ from ..replay.from_run import run_scenes
 from ..replay.page import page_html
 from ..store import Store, open_store
 from ..sweep.store import SweepRecord, one_sweep
+from .archives import archive_cells, heatmap, progress
 from .results import progress_cells, stored_runs
 from .status import status_of
 
 PAGE = Path(__file__).with_name("dashboard.html")
 REPLAY = re.compile(r"/replay/([0-9a-f]{1,64})/([0-9]{1,9})")
+ARCHIVE = re.compile(r"/archive/([0-9]{1,4})\.png")
 HOST = "127.0.0.1"
 PORT = 8765
 
@@ -97,23 +103,27 @@ class Dashboard:
             store, record = self._open()
             with store:
                 runs = stored_runs(store, record)
+                finished = [r for r in runs if r.info.status == "done"]
+                archives = archive_cells(store, record.sweep_id, finished)
         except StickleError as e:
             return {"error": str(e)}
-        done = sum(r.info.status == "done" for r in runs)
         return {
             "error": None,
             "status": status,
             "sweep": record.name,
             "cells": _cells(record, runs),
-            "figures": f"{record.sweep_id}-{done}",
+            "figures": f"{record.sweep_id}-{len(finished)}",
+            "archives": [c.label for c in archives],
         }
 
     def figure(self, name: str) -> bytes:
-        """figure7 or summary as PNG bytes, drawn again only when the
-        finished runs change."""
+        """figure7, summary, qd or archive-N as PNG bytes, drawn again only
+        when the finished runs change."""
         store, record = self._open()
         with store:
             runs = [r for r in stored_runs(store, record) if r.info.status == "done"]
+            qd = [] if name in ("figure7", "summary") else archive_cells(
+                store, record.sweep_id, runs)
         key = (record.sweep_id, tuple(r.run_id for r in runs))
         with self._lock:
             cached = self._figures.get(name)
@@ -123,6 +133,15 @@ class Dashboard:
             if name == "figure7":
                 curves = [(r.cell, r.stats[:, 0]) for r in runs]
                 fig = facet_figure(record.spec.axes, curves, "best", title)
+            elif name == "qd":
+                fig = progress(qd)
+            elif name.startswith("archive-"):
+                i = int(name.split("-")[1])
+                if i >= len(qd):
+                    raise StickleError(
+                        f"no archive {i}: the finished runs have {len(qd)}"
+                    )
+                fig = heatmap(qd[i])
             else:
                 cells = progress_cells(record, runs)
                 fig = summary_figure(
@@ -185,8 +204,11 @@ def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:
                 elif path == "/data.json":
                     body = json.dumps(board.data()).encode()
                     self._send(200, "application/json", body)
-                elif path in ("/figure7.png", "/summary.png"):
+                elif path in ("/figure7.png", "/summary.png", "/qd.png"):
                     self._send(200, "image/png", board.figure(path[1:-4]))
+                elif m := ARCHIVE.fullmatch(path):
+                    png = board.figure(f"archive-{int(m.group(1))}")
+                    self._send(200, "image/png", png)
                 elif m := REPLAY.fullmatch(path):
                     html = board.replay(m.group(1), int(m.group(2)))
                     self._send(200, "text/html; charset=utf-8", html.encode())
