@@ -25,6 +25,7 @@ from ..strategies.options import QD
 from ..strategies.registry import QD_STRATEGIES
 from .scene import Scene
 
+
 def _values(spec: str, qd: QD) -> dict[str, float]:
     """'knees=0.3,arms=0' as {descriptor: share}, each one of the grid's."""
     out: dict[str, float] = {}

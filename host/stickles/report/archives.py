@@ -97,10 +97,10 @@ def archive_grid(cells: list[ArchiveCell]) -> Grid:
         bests = atlas.family_bests(c.merged)
         n = len(c.seeds)
         rows.append(
-            [c.label, str(n), fmt_interval(interval(c.coverage), 100.0),
-             fmt_interval(interval(c.score))]
-            + ["-" if bests[f] is None else f"{bests[f].distance:.2f} ({c.found[f]}/{n})"
-               for f in atlas.FAMILIES]
+            [c.label, str(n), fmt_interval(interval(c.coverage.tolist()), 100.0),
+             fmt_interval(interval(c.score.tolist()))]
+            + ["-" if b is None else f"{b.distance:.2f} ({c.found[f]}/{n})"
+               for f, b in bests.items()]
         )  # fmt: skip
     return Grid(
         "archives: coverage (% of cells), QD score (m), each gait family's best "
@@ -134,9 +134,11 @@ def comparison_grid(cells: list[ArchiveCell]) -> Grid | None:
         ib = [int(np.flatnonzero(b.seeds == s)[0]) for s in common]
         rest = cell_label({k: v for k, v in a.cell.items() if k != "strategy"})
         row = [rest, f"{b.strategy} - {a.strategy}", str(len(common))]
-        for va, vb, scale in ((a.coverage, b.coverage, 100.0), (a.score, b.score, 1.0)):
+        pairs = ((a.coverage, b.coverage, 100.0), (a.score, b.score, 1.0))
+        for va, vb, scale in pairs:
             d = vb[ib] - va[ia]
-            row += [fmt_interval(interval(d), scale), f"{int((d >= 0).sum())}/{len(d)}"]
+            at_least = f"{int((d >= 0).sum())}/{len(d)}"
+            row += [fmt_interval(interval(d.tolist()), scale), at_least]
         rows.append(row)
     if not rows:
         return None
@@ -175,8 +177,9 @@ def archive_figures(
     out = []
     for c in cells:
         path = save(heatmap(c), folder / f"archive-{slug(c.label)}.png")
-        out.append((path, f"{c.label}: the archives of every seed merged, each "
-                    "cell's best distance; marks: each gait family's best"))  # fmt: skip
+        out.append((path, f"{c.label}: the archives of every seed merged, "
+                    "each cell's best distance; marks: each gait family's "
+                    "best"))  # fmt: skip
     if cells:
         path = save(progress(cells), folder / "qd-by-evaluations.png")
         out.append((path, "Coverage and QD score by stickle evaluations, mean over "

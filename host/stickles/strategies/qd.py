@@ -43,6 +43,7 @@ installation.
 
 import copy
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -52,11 +53,11 @@ try:  # the `qd` extra: pip install stickles[qd]
     from ribs.emitters import EvolutionStrategyEmitter, GaussianEmitter
     from ribs.schedulers import Scheduler
 except ImportError:
-    ribs = None
+    ribs = None  # type: ignore[assignment]
 
+from ..elites import ArchiveStep, Elites
 from ..errors import StickleError
 from ..limbs import GROUPS
-from ..elites import ArchiveStep, Elites
 from ..store import Checkpoint
 from .base import array_json, checked_int, json_array, state_of, to_genomes
 from .cmaes import one_blas_thread
@@ -100,7 +101,8 @@ def settle(scheduler: "Scheduler") -> None:
     of its empty cells and its list of filled cells past their count. It
     never reads them (an empty cell's values are defaults), so the run is
     unchanged, and its checkpoint is then a function of the run alone."""
-    store = scheduler.archive._store  # pyribs's ArrayStore
+    archive: Any = scheduler.archive
+    store = archive._store  # pyribs's ArrayStore
     props = store._props
     props["occupied_list"][props["n_occupied"] :] = 0
     for values in store._fields.values():
@@ -144,7 +146,10 @@ class QDStrategy:
             dims=(o.x_bins, o.y_bins),
             ranges=[(o.x_min, o.x_max), (o.y_min, o.y_max)],
             seed=seeds[0],
-            extra_fields={"gen": ((), np.int64), "shares": ((len(GROUPS),), np.float64)},
+            extra_fields={
+                "gen": ((), np.int64),
+                "shares": ((len(GROUPS),), np.float64),
+            },
         )
         return Scheduler(archive, self.emitters(archive, x0s, seeds[1:]))
 
@@ -156,7 +161,8 @@ class QDStrategy:
         rng = np.random.default_rng(seed)
         n = self.options.population
         g = random_genomes(rng, n, self.n_dof, self.ns, self.diversity)
-        seeds = tuple(int(s) for s in rng.integers(MAX_SEED, size=1 + self.options.emitters))
+        drawn = rng.integers(MAX_SEED, size=1 + self.options.emitters)
+        seeds = tuple(int(s) for s in drawn)
         return self._state(g.reshape(n, -1), 0, seeds, None)
 
     def ask(self, state: QDState) -> np.ndarray:
@@ -233,7 +239,8 @@ class QDStrategy:
         x = json_array(d, "x", (self.options.population, self.dim))
         scheduler = None
         if checkpoint.next_gen > 0:
-            scheduler = self._scheduler(seeds, np.zeros((self.options.emitters, self.dim)))
+            x0s = np.zeros((self.options.emitters, self.dim))
+            scheduler = self._scheduler(seeds, x0s)
             try:
                 from_plain(scheduler, d.get("scheduler"))
             except StickleError as e:
@@ -243,7 +250,8 @@ class QDStrategy:
                 ) from None
         state = self._state(x, checkpoint.next_gen, seeds, scheduler)
         got, want = (
-            np.ascontiguousarray(a, "<f8") for a in (state.population, checkpoint.population)
+            np.ascontiguousarray(a, "<f8")
+            for a in (state.population, checkpoint.population)
         )
         if got.shape != want.shape or got.tobytes() != want.tobytes():
             raise StickleError(

@@ -16,7 +16,9 @@ STRATEGIES = {  # in the order of stickles.strategies.budget.STRATEGY_NAMES
 }
 
 # the strategies that keep an archive of elites (told the contact shares)
-QD_STRATEGIES = tuple(n for n, c in STRATEGIES.items() if getattr(c, "descriptors", False))
+QD_STRATEGIES = tuple(
+    n for n, c in STRATEGIES.items() if getattr(c, "descriptors", False)
+)
 
 
 def make_strategy(setup) -> Strategy:

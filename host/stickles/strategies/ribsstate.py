@@ -7,8 +7,9 @@ plain JSON data, and back: exact, and without pickle.
 `to_plain` walks the attributes of every pyribs object reachable from the
 root (an object reached twice is walked once: the emitters' archive is the
 scheduler's) and records each value: arrays as their dtype, shape and bytes
-(base64; zlib-compressed where mostly zeros: an archive's empty cells), numpy generators as their bit generator's state, floats as
-`float.hex` (exact), ints, bools, strings and None as themselves, and dicts,
+(base64; zlib-compressed where mostly zeros: an archive's empty cells), numpy
+generators as their bit generator's state, floats as `float.hex` (exact),
+ints, bools, strings and None as themselves, and dicts,
 lists and tuples of those. Types, dtypes and modules are settings that the
 fresh object already has and are skipped. `from_plain` walks the fresh
 object the same way and sets every value from the data: each pyribs object
@@ -150,8 +151,11 @@ def _value(data: Any, path: str, fresh: Any, made: dict[str, Any]) -> Any:
     if t == "generator":
         if not isinstance(fresh, np.random.Generator):
             raise StickleError(f"{path}: a generator where the strategy has none")
+        state = data.get("state")
+        if not isinstance(state, dict):
+            raise StickleError(f"{path}: not a generator state")
         try:
-            fresh.bit_generator.state = data.get("state")
+            fresh.bit_generator.state = state
         except (TypeError, ValueError, KeyError) as e:
             raise StickleError(f"{path}: not a generator state ({e})") from None
         return fresh
@@ -171,9 +175,9 @@ def _value(data: Any, path: str, fresh: Any, made: dict[str, Any]) -> Any:
             k: _value(x, f"{path}[{k}]", old.get(k), made) for k, x in v.items()
         }
     if t in ("list", "tuple") and isinstance(v, list):
-        old = fresh if isinstance(fresh, list | tuple) else []
+        seq = fresh if isinstance(fresh, list | tuple) else []
         items = [
-            _value(x, f"{path}[{i}]", old[i] if i < len(old) else None, made)
+            _value(x, f"{path}[{i}]", seq[i] if i < len(seq) else None, made)
             for i, x in enumerate(v)
         ]
         return items if t == "list" else tuple(items)
