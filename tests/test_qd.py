@@ -345,3 +345,19 @@ def test_the_report_and_the_dashboard_show_the_archives(qd_sweep, tmp_path, caps
         assert ask("/archive/x.png")[0] == 404
     finally:
         server.shutdown()
+
+
+def test_the_qd_table_of_the_strategies_page_is_the_defaults():
+    import re
+    import tomllib
+    from pathlib import Path
+
+    from stickles.tomlio import to_table
+
+    page = (Path(__file__).parents[1] / "docs" / "strategies.md").read_text()
+    [block] = [b for b in re.findall(r"```toml\n(.*?)```", page, re.S) if "[qd]" in b]
+    stated = tomllib.loads(block)["qd"]
+    defaults = to_table(QD())
+    assert set(stated) == set(defaults)
+    for key, value in stated.items():
+        assert value == pytest.approx(defaults[key], abs=1e-4), key

@@ -7,7 +7,8 @@ Coverage is the share of the grid's cells filled, the QD score the sum of
 the elites' forward distances (stickles.strategies.qd), each after the run's
 last generation, as a mean over seeds with a 95% t interval. A family's best
 is the furthest elite of the family in any seed's archive, "k/n" the seeds
-whose archive holds one. Two strategies are compared where their cells
+whose archive holds one; each seed's best of a family is also averaged over
+the seeds holding one. Two strategies are compared where their cells
 differ in the strategy alone, seed by seed (the same seed draws the same
 generation 0): the mean difference with its 95% t interval, and the seeds in
 which the second is at least the first.
@@ -51,6 +52,8 @@ class ArchiveCell:
     score_curves: np.ndarray
     merged: Elites
     found: dict[str, int]  # family: seeds whose archive holds one
+    seed_bests: dict[str, np.ndarray]  # family: (runs,) each seed's best, NaN
+    # where its archive holds none
 
     @property
     def label(self) -> str:
@@ -69,12 +72,14 @@ def archive_cells(store: Store, sweep_id: str, runs: Sequence) -> list[ArchiveCe
     out = []
     for group in by_cell.values():
         archives, curves, found = [], [], dict.fromkeys(atlas.FAMILIES, 0)
+        bests: dict[str, list[float]] = {f: [] for f in atlas.FAMILIES}
         for r, setup in group:
             elites = atlas.run_archive(store, r.run_id, setup)
             archives.append(elites)
             curves.append(atlas.run_progress(store, r.run_id, setup))
-            for name, mask in atlas.family_masks(elites.shares).items():
-                found[name] += bool(mask.any())
+            for name, best in atlas.family_bests(elites).items():
+                found[name] += best is not None
+                bests[name].append(np.nan if best is None else best.distance)
         lengths = {len(c[0]) for c in curves}
         if len(lengths) != 1:
             continue  # runs of one cell share a budget; a damaged file may not
@@ -86,6 +91,7 @@ def archive_cells(store: Store, sweep_id: str, runs: Sequence) -> list[ArchiveCe
             setup.experiment.strategy, np.array([r.seed for r, _ in group]),
             coverage[:, -1], score[:, -1], curves[0][0], coverage, score,
             atlas.merged(archives), found,
+            {f: np.array(v) for f, v in bests.items()},
         ))  # fmt: skip
     return out
 
@@ -109,6 +115,25 @@ def archive_grid(cells: list[ArchiveCell]) -> Grid:
         rows,
         note="mean over seeds with a 95% t interval; families: "
         "stickles.measures.atlas",
+    )
+
+
+def family_grid(cells: list[ArchiveCell]) -> Grid:
+    """Each family's best distance per seed, over the seeds holding one."""
+    rows = [
+        [c.label] + [
+            "-" if not c.found[f] else
+            f"{fmt_interval(interval(c.seed_bests[f].tolist()))} ({c.found[f]})"
+            for f in atlas.FAMILIES
+        ]
+        for c in cells
+    ]  # fmt: skip
+    return Grid(
+        "each seed's best distance (m) of each gait family: mean over the seeds "
+        "whose archive holds one (their number)",
+        ["cell", *atlas.FAMILIES],
+        rows,
+        note="mean with a 95% t interval",
     )
 
 

@@ -34,7 +34,13 @@ from ..sweep.store import (
     one_sweep,
 )
 from ..tomlio import parse_assignments
-from .archives import archive_cells, archive_figures, archive_grid, comparison_grid
+from .archives import (
+    archive_cells,
+    archive_figures,
+    archive_grid,
+    comparison_grid,
+    family_grid,
+)
 from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .export import write_tables
@@ -210,7 +216,7 @@ def sweep_report(
     claim_results = (
         evaluate_claims(claim_file, spec, stats) if claim_file is not None else None
     )
-    qd_grids = [archive_grid(archives)] if archives else []
+    qd_grids = [archive_grid(archives), family_grid(archives)] if archives else []
     compared = comparison_grid(archives)
     qd_grids += [compared] if compared is not None else []
     for g in [*grids, *pivots["last_best"], narrow, *qd_grids]:
