@@ -40,7 +40,7 @@
 typedef REAL realv;
 typedef int maskv;
 /* a true comparison is 1 on scalars, -1 (all bits) on vectors */
-#define MASK_COUNT(m) (m)
+#define MASK_ALL(m) (-(m))
 #define COUNT_TO_REAL(n) ((REAL)(n))
 #define ANY(m) (m)
 #define VLOAD(p, i) ((p)[i])
@@ -48,7 +48,7 @@ typedef int maskv;
 #else
 typedef CAT(REAL, VW) realv;
 typedef CAT(MASKT, VW) maskv;
-#define MASK_COUNT(m) (-(m))
+#define MASK_ALL(m) (m)
 #define COUNT_TO_REAL(n) CAT(convert_, CAT(REAL, VW))(n)
 /* Buffers are allocated by the runtime (aligned far beyond a vector) and every
  * offset counts whole vectors, so plain vector pointers are safe: PoCL does not

@@ -368,20 +368,26 @@ INLINE void place(int nv, const realv p[3], const realv rx[MAX_V],
 }
 
 #if defined(N_GROUPS)
-/* One frame of the descriptor counters: dc[g] counts the frames in which any
- * vertex of group g touches (a union over the group's vertices). */
-INLINE void count_contacts(const body_t *b, const maskv C[MAX_V],
-                           maskv dc[N_GROUPS])
+/* The descriptor counters. A lane's touching groups gather as bits (bit g:
+ * a vertex of group g touches, a union over the group's vertices; one and and
+ * one or per vertex, inside the friction loop that reads the contacts
+ * anyway), then each counter dc[g] takes its bit. */
+#define GATHER_HITS(hit, groups, c) ((hit) | (MASK_ALL(c) & (maskv)(groups)))
+
+INLINE void add_hits(maskv hit, maskv dc[N_GROUPS])
 {
     UNROLL
-    for (int g = 0; g < N_GROUPS; g++) {
-        maskv hit = (maskv)(0);
-        UNROLL
-        for (int v = 0; v < b->nv; v++)
-            if ((b->groups[v] >> g) & 1)
-                hit = hit | C[v];
-        dc[g] = dc[g] + MASK_COUNT(hit);
-    }
+    for (int g = 0; g < N_GROUPS; g++)
+        dc[g] = dc[g] + ((hit >> g) & (maskv)(1));
+}
+
+INLINE maskv group_hits(const body_t *b, int nv, const maskv C[MAX_V])
+{
+    maskv hit = (maskv)(0);
+    UNROLL
+    for (int v = 0; v < nv; v++)
+        hit = GATHER_HITS(hit, b->groups[v], C[v]);
+    return hit;
 }
 #endif
 
@@ -489,12 +495,23 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         pose(&b, g, ns, tab, ns_stride, n, 0, acc, acc2, th, om, R, rx, ry, rz);
         /* friction: mean slip of the previous contacts */
         realv cnt = ZERO, sx = ZERO, sy = ZERO;
+#if defined(N_GROUPS)
+        maskv hit = (maskv)(0);
+#endif
         UNROLL
         for (int v = 0; v < nv; v++) {
             cnt = cnt + MASK_TO_REAL(C[v]);
             sx = sx + (C[v] ? wx[v] - (p[0] + rx[v]) : ZERO);
             sy = sy + (C[v] ? wy[v] - (p[1] + ry[v]) : ZERO);
+#if defined(N_GROUPS)
+            hit = GATHER_HITS(hit, b.groups[v], C[v]);
+#endif
         }
+#if defined(N_GROUPS)
+        /* these are frame n - 1's contacts: counted from frame n0 + 1 on */
+        if (n > n0 + 1)
+            add_hits(hit, dc);
+#endif
         const maskv some = cnt > ZERO;
         const realv safe = some ? cnt : ONE;
         p[0] = p[0] + (some ? sx / safe : ZERO);
@@ -507,13 +524,14 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             contacts(nv, p[2], rz, cushion, C);
         }
         place(nv, p, rx, ry, rz, wx, wy, wz);
-#if defined(N_GROUPS)
-        count_contacts(&b, C, dc);
-#endif
         if (recording)
             record_frame(rc + (size_t)n * 4 * nv * VW, nv, wx, wy, wz, C);
     }
 
+#if defined(N_GROUPS)
+    if (last > n0)
+        add_hits(group_hits(&b, nv, C), dc); /* the last frame's contacts */
+#endif
     UNROLL
     for (int k = 0; k < 3; k++)
         VSTORE(p[k], st, ST_P + k);
