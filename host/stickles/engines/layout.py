@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..body import Body
 from ..limbs import group_matrix
 from ..numerics import dtype_of
 from ..rows import over_rows
@@ -63,7 +64,7 @@ class Packed:
     ns: int | None  # NS, when every job shares it
 
 
-def vertex_group_bits(body) -> np.ndarray:
+def vertex_group_bits(body: Body) -> np.ndarray:
     """(n_vertices,) int32: bit g set where the vertex belongs to group g of
     stickles.limbs.GROUPS (the kernel's descriptor counters)."""
     member = group_matrix(body)  # (n_groups, n_vertices)
