@@ -66,7 +66,7 @@ def progress_figure(
 ) -> Figure:
     """(label, evaluations (G,), coverage (runs, G), QD score (runs, G)) per
     line: coverage (share of cells filled) left, QD score right."""
-    fig = Figure(figsize=(9.6, 3.8), dpi=100)
+    fig = Figure(figsize=(9.6, 4.2 + 0.2 * ((len(series) + 1) // 2)), dpi=100)
     FigureCanvasAgg(fig)
     left, right = fig.subplots(1, 2)
     for i, (label, spent, coverage, score) in enumerate(series):
@@ -82,8 +82,12 @@ def progress_figure(
     for ax in (left, right):
         ax.set_xlabel("stickle evaluations")
         ax.grid(alpha=0.3)
-    left.legend(fontsize="small")
     fig.tight_layout()
+    rows = (len(series) + 1) // 2
+    fig.subplots_adjust(bottom=0.14 + 0.05 * rows)
+    handles, labels = left.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize="small",
+               frameon=False)  # fmt: skip
     return fig
 
 

@@ -188,11 +188,19 @@ def heatmap(c: ArchiveCell) -> Figure:
     )  # fmt: skip
 
 
+def short_labels(cells: list[ArchiveCell]) -> list[str]:
+    """Each cell's values of the axes whose values differ between the cells
+    (`strategy=cma-me, world=rotating` -> `cma-me, rotating`)."""
+    keys = [k for k in cells[0].cell if len({str(c.cell.get(k)) for c in cells}) > 1]
+    return [", ".join(str(c.cell[k]) for k in keys) or c.label for c in cells]
+
+
 def progress(cells: list[ArchiveCell]) -> Figure:
     """Every cell's coverage and QD score by evaluations."""
-    return progress_figure(
-        [(c.label, c.spent, c.coverage_curves, c.score_curves) for c in cells]
-    )
+    return progress_figure([
+        (label, c.spent, c.coverage_curves, c.score_curves)
+        for label, c in zip(short_labels(cells), cells, strict=True)
+    ])  # fmt: skip
 
 
 def archive_figures(
