@@ -361,3 +361,61 @@ def test_the_qd_table_of_the_strategies_page_is_the_defaults():
     assert set(stated) == set(defaults)
     for key, value in stated.items():
         assert value == pytest.approx(defaults[key], abs=1e-4), key
+
+
+def _archive_rows(db):
+    with open_store(db) as store:
+        return (
+            store.db.execute(
+                "SELECT r.name, e.cell, e.gen, e.distance, e.shares, e.genome"
+                " FROM elites e JOIN runs r ON r.run_id = e.run_id"
+                " ORDER BY r.name, e.cell").fetchall(),
+            store.db.execute(
+                "SELECT r.name, a.gen, a.cells, a.qd_score FROM archive_stats a"
+                " JOIN runs r ON r.run_id = a.run_id ORDER BY r.name, a.gen"
+            ).fetchall(),
+            store.db.execute(
+                "SELECT r.name, g.gen, g.best, g.mean, g.best_index FROM generations g"
+                " JOIN runs r ON r.run_id = g.run_id ORDER BY r.name, g.gen"
+            ).fetchall(),
+            sorted(r.status for r in store.runs()),
+        )
+
+
+def test_a_qd_sweep_cut_mid_run_resumes_to_the_uninterrupted_bits(
+    tmp_path, monkeypatch
+):
+    """Both QD strategies in one shard, written every generation, Ctrl-C at
+    the third write: the next run continues both from their checkpoints to
+    the archives of the sweep never stopped."""
+    from stickles.sweep import driver, lockstep
+
+    table = {
+        "base": {"engine": "numpy", "controller": {"ns": 2},
+                 "qd": {"batch_size": 2}},
+        "axes": {"strategy": ["map-elites", "cma-me"]},
+        "seeds": [5], "generations": 6, "frames": 12,
+    }
+    sweep = parse_sweep(table, "test", "cut")
+    whole = tmp_path / "whole.db"
+    run_sweep(sweep, whole, console=quiet())
+    real, written = driver.write_slice, []
+
+    def interrupting(*args):
+        if len(written) == 2:
+            raise KeyboardInterrupt
+        written.append(real(*args))
+        return written[-1]
+
+    cut = tmp_path / "cut.db"
+    monkeypatch.setattr(driver, "write_slice", interrupting)
+    monkeypatch.setattr(lockstep, "WRITE_SHARE", 1.0)  # a write every generation
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sweep, cut, console=quiet(), flush_seconds=0.0)
+    rows = _archive_rows(cut)
+    assert rows[3] == ["interrupted", "interrupted"]
+    assert 0 < len(rows[2]) < 12
+    monkeypatch.setattr(driver, "write_slice", real)
+    run_sweep(sweep, cut, console=quiet())
+    assert _archive_rows(cut) == _archive_rows(whole)
+    assert _archive_rows(whole)[3] == ["done", "done"]
