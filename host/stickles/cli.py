@@ -270,8 +270,7 @@ def show(
     heatmap: Annotated[Path | None, typer.Option(
         help="A map-elites or cma-me run: write its archive heatmap (PNG).")] = None,
 ) -> None:
-    """Summarise a stored run and its generations (and a quality-diversity
-    run's archive)."""
+    """Summarise a stored run, its generations and any archive."""
     from .show import show_run
 
     show_run(run, run_id, _console(), heatmap)
@@ -308,9 +307,9 @@ def replay(
              "nearest knees=0.3,arms=0, the row arms=0, or a cell index; "
              "repeatable, side by side.")] = None,
 ) -> None:
-    """Re-simulate generations of a run (or elites of its archive) into an
-    HTML page.
+    """Re-simulate generations of a run into an HTML page.
 
+    Or, with --elite, cells of a quality-diversity run's archive.
     The page is self-contained.
     A sweep's run keeps only each generation's best stickle: its replay shows
     those (with --together, side by side)."""
