@@ -22,7 +22,7 @@ class Interval:
     high: float | None
 
 
-def interval(values: Sequence[float], level: float = 0.95) -> Interval:
+def interval(values: Sequence[float] | np.ndarray, level: float = 0.95) -> Interval:
     """The Student t interval of the mean over the values that are not NaN,
     mean -/+ t(level, n - 1) * sd / sqrt(n), with their number n; no interval
     (None) for fewer than two values, no mean (NaN) for none."""
@@ -42,13 +42,13 @@ def holm(p: Sequence[float]) -> list[float]:
     """Holm's step-down adjusted p-values, in the order given: the i-th
     smallest of m is multiplied by m - i (i from 0), then made monotone and
     capped at 1. NaN entries are left out of the family and stay NaN."""
-    p = np.asarray(p, dtype=np.float64)
-    keep = np.flatnonzero(~np.isnan(p))
-    order = keep[np.argsort(p[keep], kind="stable")]
+    a = np.asarray(p, dtype=np.float64)
+    keep = np.flatnonzero(~np.isnan(a))
+    order = keep[np.argsort(a[keep], kind="stable")]
     m = len(order)
-    out = np.full(p.shape, np.nan)
+    out = np.full(a.shape, np.nan)
     running = 0.0
     for i, j in enumerate(order):
-        running = max(running, min(1.0, (m - i) * p[j]))
+        running = max(running, min(1.0, (m - i) * a[j]))
         out[j] = running
     return out.tolist()

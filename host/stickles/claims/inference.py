@@ -84,9 +84,11 @@ def tost(
     if ratio is not None:
         x, y, m = np.log(a), np.log(b), math.log(ratio)
         effect, name = math.exp(float(x.mean() - y.mean())), "ratio"
-    else:
+    elif margin is not None:
         x, y, m = a, b, float(margin)
         effect, name = cohen_d(a, b), "d"
+    else:
+        raise ValueError("tost needs a margin or a ratio (stickles.claims.parse)")
     above_low = _welch(x + m, y, "greater")  # H0: diff <= -m
     below_high = _welch(x - m, y, "less")  # H0: diff >= +m
     beyond = min(_welch(x - m, y, "greater"), _welch(x + m, y, "less"))

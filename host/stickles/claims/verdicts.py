@@ -6,7 +6,7 @@ the file, and one verdict per claim."""
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -53,6 +53,17 @@ class ClaimResult:
     verdict: str
     note: str
     decisive: int | None
+
+
+T = TypeVar("T")
+
+
+def _given(value: T | None, key: str, claim: Claim) -> T:
+    """A key the claim's test requires (stickles.claims.parse refuses a claim
+    without it)."""
+    if value is None:
+        raise ValueError(f"claim {claim.name!r} has no {key}")
+    return value
 
 
 def _base_value(spec: SweepSpec, key: str) -> Any:
@@ -122,14 +133,15 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         return BlockResult(block, groups, out)
     chosen = _select(runs, claim, block, {}, spec)
     if test.compares == inference.PAIRED:
+        baseline = _given(claim.baseline, "baseline", claim)
         pairs = np.array(
-            [(r.values[claim.statistic], r.values[claim.baseline]) for r in chosen],
+            [(r.values[claim.statistic], r.values[baseline]) for r in chosen],
             dtype=np.float64,
         ).reshape(-1, 2)
         pairs = pairs[~np.isnan(pairs).any(axis=1)]
         groups = (
             _group(claim.statistic, pairs[:, 0]),
-            _group(claim.baseline, pairs[:, 1]),
+            _group(baseline, pairs[:, 1]),
         )
         diff = pairs[:, 0] - pairs[:, 1]
         if len(diff) < 2 or (claim.test == "wilcoxon" and not diff.any()):
@@ -145,12 +157,13 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         return BlockResult(
             block, (Group(0, math.nan, None, None, "runs"),), None, "no runs"
         )
+    share = _given(claim.share, "share", claim)
     low, high = inference.share_interval(hits, len(values))
     groups = (
         Group(len(values), hits / len(values), low, high, "runs counted"),
-        Group(0, claim.share, None, None, "claimed share"),
+        Group(0, share, None, None, "claimed share"),
     )
-    out = test.run(hits, len(values), claim.share, claim.direction)
+    out = test.run(hits, len(values), share, claim.direction)
     return BlockResult(block, groups, out)
 
 
@@ -158,7 +171,9 @@ def evaluate_claims(
     claims: ClaimsFile, spec: SweepSpec, runs: list[RunStats]
 ) -> list[ClaimResult]:
     """Every claim's verdict on a sweep's finished runs (see docs/claims.md)."""
-    partial = []
+    partial: list[
+        tuple[Claim, tuple[BlockResult, ...], float, float, str, int | None]
+    ] = []
     for claim in claims.claims:
         absent = _absent(claim, spec)
         if absent is not None:
@@ -174,10 +189,11 @@ def evaluate_claims(
                 (claim, blocks, math.nan, math.nan, f"{label}: {missing[0].note}", None)
             )
             continue
-        p_for = [b.outcome.p_for for b in blocks]
-        decisive = int(np.argmax(p_for))
-        p_against = min(1.0, len(blocks) * min(b.outcome.p_against for b in blocks))
-        partial.append((claim, blocks, p_for[decisive], p_against, "", decisive))
+        outcomes = [b.outcome for b in blocks if b.outcome is not None]
+        fors = [o.p_for for o in outcomes]
+        best = int(np.argmax(fors))
+        p_against = min(1.0, len(blocks) * min(o.p_against for o in outcomes))
+        partial.append((claim, blocks, fors[best], p_against, "", best))
     p_holm = holm([p[2] for p in partial])
     against_holm = holm([p[3] for p in partial])
     out = []

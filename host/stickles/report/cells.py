@@ -81,7 +81,7 @@ def fmt_interval(s: Interval, scale: float = 1.0) -> str:
     if s.n == 0 or math.isnan(s.mean):
         return ""
     mean = s.mean * scale
-    if s.low is None:
+    if s.low is None or s.high is None:
         return f"{mean:.3g}"
     half = (s.high - s.mean) * scale
     if half <= 0:

@@ -115,6 +115,8 @@ def gait(setup: Setup, genome: np.ndarray) -> dict[str, float]:
     exp = setup.experiment
     ev = evaluate(genome[None], setup.body, setup.world, exp.engine, exp.precision,
                   record=(0,))
+    if ev.contacts is None or ev.vertices is None:
+        raise ValueError(f"engine {exp.engine!r} kept no trajectory of stickle 0")
     contacts, vertices = ev.contacts[0], ev.vertices[0]
     masks = group_masks(setup.body)
     total = max(int(contacts.sum()), 1)

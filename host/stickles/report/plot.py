@@ -9,6 +9,8 @@ panel per cell of the axes other than NS, one line per NS.
 
 from pathlib import Path
 
+import numpy as np
+
 from ..config import loads_config
 from ..errors import StickleError
 from ..figures.evaluations import plot_best_by_evaluations
@@ -54,10 +56,10 @@ def plot_runs(
         raise StickleError(f"--x must be generation or evaluations, got {x!r}")
     if not paths:
         raise StickleError("give at least one run folder or results file")
-    out = check_file(out, FIGURE, "--out", force)
+    target = check_file(out, FIGURE, "--out", force)
     if len(paths) == 1 and x == "generation":
         with open_store(paths[0]) as store:
-            faceted = _plot_sweep(store, out)
+            faceted = _plot_sweep(store, target)
         if faceted is not None:
             return faceted
     configs, series, evals = [], [], []
@@ -74,15 +76,18 @@ def plot_runs(
     if not series:
         raise StickleError(f"no finished generation in {', '.join(map(str, paths))}")
     labels = labels_by_difference(configs)
-    make_parents(out)
+    make_parents(target)
     if x == "evaluations":
-        runs = list(zip(labels, evals, series, strict=True))
-        return plot_best_by_evaluations(runs, out, BY_EVALUATIONS), labels
-    path = plot_best_by_generation(list(zip(labels, series, strict=True)), out)
+        runs = [
+            (label, e, np.asarray(s))
+            for label, e, s in zip(labels, evals, series, strict=True)
+        ]
+        return plot_best_by_evaluations(runs, target, BY_EVALUATIONS), labels
+    path = plot_best_by_generation(list(zip(labels, series, strict=True)), target)
     return path, labels
 
 
-def _plot_sweep(store: Store, out: str | Path) -> tuple[Path, list[str]] | None:
+def _plot_sweep(store: Store, out: Path) -> tuple[Path, list[str]] | None:
     """The faceted Figure 7 of the file's only sweep (None where the file
     holds no sweep, or several); labels: each run's grid cell."""
     found = sweeps(store)

@@ -210,9 +210,9 @@ def sweep_report(
         console.print(grid_table(g, console.width))
     tables = _tables(record, runs, stats, cells)
     sections = []
-    if claim_results is not None:
-        for line in claims_text(claim_results, claim_file.alpha, claim_file.path.name):
-            console.print(line)
+    if claim_file is not None and claim_results is not None:
+        for text in claims_text(claim_results, claim_file.alpha, claim_file.path.name):
+            console.print(text)
         tables["claims"] = claim_rows(claim_results)
         sections.append(
             Section(

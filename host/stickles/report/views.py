@@ -82,7 +82,7 @@ def claims_grid(results: list[ClaimResult], alpha: float) -> Grid:
     for r in results:
         c, block = r.claim, _decisive(r)
         cells = ["", c.test, "", "", ""]
-        if block is not None:
+        if block is not None and block.outcome is not None:
             binomial = c.test == "binomial"
             o = block.outcome
             cells = [
@@ -125,7 +125,7 @@ def claims_text(results: list[ClaimResult], alpha: float, source: str) -> list[T
         line = Text("  ")
         line.append(r.verdict, style=STYLE.get(r.verdict, "dim"))
         line.append(f"  {c.name}")
-        if block is not None:
+        if block is not None and block.outcome is not None:
             o = block.outcome
             line.append(
                 f": p {fmt_p(r.p_holm)} for, {fmt_p(r.p_against_holm)} against "
