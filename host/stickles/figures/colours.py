@@ -3,7 +3,11 @@ tab20's lighter shades), the same in every panel and figure of a report."""
 
 from matplotlib import colormaps
 
-_COLOURS = list(colormaps["tab10"].colors) + list(colormaps["tab20"].colors[1::2])
+# matplotlib's stubs give the registry's maps as Colormap, which has no .colors;
+# tab10 and tab20 are ListedColormaps, whose .colors are their RGB tuples
+_COLOURS = list(colormaps["tab10"].colors) + list(  # type: ignore[attr-defined]
+    colormaps["tab20"].colors[1::2]  # type: ignore[attr-defined]
+)
 
 
 def colour(i: int) -> tuple[float, float, float]:

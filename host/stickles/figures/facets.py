@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
@@ -34,6 +35,12 @@ def line_axis(axes: Axes) -> str | None:
     if "controller.ns" in keys:
         return "controller.ns"
     return keys[0] if keys else None
+
+
+def line_values(axes: Axes) -> Sequence[Any]:
+    """The values of the line axis ((None,): one line, where nothing is swept)."""
+    line = line_axis(axes)
+    return (None,) if line is None else dict(axes)[line]
 
 
 def facet_cells(axes: Axes) -> tuple[list[str], list[dict[str, Any]]]:
@@ -89,8 +96,8 @@ def facet_figure(
     fig = Figure(figsize=(3.3 * cols, 2.6 * rows + 0.9), dpi=100)
     FigureCanvasAgg(fig)
     grid = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey="row")
-    values = dict(axes).get(line, (None,))
-    handles = {}
+    values = line_values(axes)
+    handles: dict[str, Artist] = {}
     for i, cell in enumerate(cells):
         ax = grid[i // cols][i % cols]
         for j, value in enumerate(values):

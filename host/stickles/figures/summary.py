@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from ..labels import cell_title, short
 from ..stats import Interval
 from .colours import colour
-from .facets import Axes, facet_cells, in_cell, line_axis
+from .facets import Axes, facet_cells, in_cell, line_axis, line_values
 
 PANELS = (("last_best", "last generation's best"), ("best_so_far", "best so far"))
 
@@ -30,7 +30,7 @@ def summary_figure(
     two-panel figure."""
     line = line_axis(axes)
     _, facets = facet_cells(axes)
-    values = dict(axes).get(line, (None,))
+    values = line_values(axes)
     width = max(6.4, 0.9 * len(facets) * max(1, len(values)) ** 0.5 + 1.5)
     fig = Figure(figsize=(min(width, 18.0), 6.6), dpi=100)
     FigureCanvasAgg(fig)
@@ -38,7 +38,8 @@ def summary_figure(
     step = 0.8 / max(1, len(values))
     for ax, (key, name) in zip(panels, PANELS, strict=True):
         for j, value in enumerate(values):
-            xs, means, errs = [], [], [[], []]
+            xs, means = [], []
+            errs: list[list[float]] = [[], []]
             for i, facet in enumerate(facets):
                 for c, stats in cells:
                     s = stats[key]
