@@ -86,11 +86,12 @@ def checked_int(d: dict, key: str, low: int, high: int) -> int:
 def generator_state(rng: np.random.Generator) -> dict:
     """A generator's state as a JSON-able dict (stickles.strategies.ga.generator's
     inverse)."""
-    return rng.bit_generator.state
+    return dict(rng.bit_generator.state)
 
 
-def state_of(checkpoint: Checkpoint, name: str, version: int) -> dict:
-    """A checkpoint's strategy object, checked to be `name`'s format `version`."""
+def state_of(checkpoint: Checkpoint, name: str, version: int | None) -> dict:
+    """A checkpoint's strategy object, checked to be `name`'s format `version`
+    (None: a state without a format, the paper GA's)."""
     d = checkpoint.rng
     if not isinstance(d, dict):
         raise StickleError("the run's checkpoint state is not a JSON object")

@@ -1,12 +1,15 @@
 """The strategies by name: `experiment.strategy` picks one for a run."""
 
+from collections.abc import Callable
+
 from ..errors import StickleError
 from .base import Strategy
 from .cmaes import CMAStrategy
 from .openai_es import OpenAIESStrategy
 from .paper import PaperStrategy
 
-STRATEGIES = {  # in the order of stickles.strategies.budget.STRATEGY_NAMES
+# in the order of stickles.strategies.budget.STRATEGY_NAMES; each takes a Setup
+STRATEGIES: dict[str, Callable[..., Strategy]] = {
     "paper": PaperStrategy,
     "cma-es": CMAStrategy,
     "openai-es": OpenAIESStrategy,
