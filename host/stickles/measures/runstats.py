@@ -114,7 +114,9 @@ def simulate_gaits(
         first = members[0]
         spec = (first.engine, first.precision)
         if spec not in engines:
-            options = {"device": device} if first.engine == "opencl" else {}
+            options: dict[str, Any] = (
+                {"device": device} if first.engine == "opencl" else {}
+            )
             engines[spec] = get_engine(*spec, **options)
         body, world = first.setup.body, first.setup.world
         for lo in range(0, len(members), CHUNK):

@@ -73,8 +73,8 @@ def _chosen(store: Store, run_id: str, gens: list[int], top: int | None):
     if not store.has_populations(run_id):
         out = []
         for g in gens:
-            genome, fitness, index = store.best_genome(run_id, g)
-            out.append((genome[None], np.array([fitness]), np.array([index])))
+            genome, best, index = store.best_genome(run_id, g)
+            out.append((genome[None], np.array([best]), np.array([index])))
         return out
     out = []
     for g in gens:

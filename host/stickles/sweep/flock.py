@@ -17,6 +17,7 @@ with the checkpoint that continues it.
 """
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,9 +70,9 @@ class Flock:
         exp = setups[0].experiment
         self.run_ids = run_ids
         self.setups = setups
-        self.strategy = PaperGA(exp.ga, setups[0].body, exp.controller.ns)
+        self.ga = PaperGA(exp.ga, setups[0].body, exp.controller.ns)
         if checkpoints is None:
-            states = [self.strategy.init(s.experiment.seed) for s in setups]
+            states = [self.ga.init(s.experiment.seed) for s in setups]
             self.population = np.stack([s.population for s in states])
             self.rngs = [s.rng for s in states]
             self.generation = 0
@@ -94,14 +95,14 @@ class Flock:
     def done(self) -> bool:
         return self.generation >= self.generations
 
-    def tell(self, fitness: np.ndarray, eval_seconds: np.ndarray) -> float:
+    def tell(self, fitness: np.ndarray, eval_seconds: Sequence[float]) -> float:
         """Score the population (fitness (runs, n)), record the generation and
         breed the next; eval_seconds (runs,): each run's share of the engine
         call. Returns the seconds this took (each run's host_seconds is its
         share)."""
         t0 = time.perf_counter()
         fitness = np.asarray(fitness, dtype=np.float64)
-        nxt = self.strategy.tell_many(self.population, fitness, self.rngs)
+        nxt = self.ga.tell_many(self.population, fitness, self.rngs)
         runs = len(self.run_ids)
         best = np.argmax(fitness, axis=1)
         self._best.append(self.population[np.arange(runs), best])
@@ -128,7 +129,7 @@ class Flock:
         """Every run's generations told since the last drain, in run order
         (forgotten here once handed over)."""
         runs = len(self.run_ids)
-        best = np.stack(self._best, axis=1) if self._best else [[]] * runs
+        best = np.stack(self._best, axis=1) if self._best else np.empty((runs, 0))
         out = []
         for r, (run_id, cp) in enumerate(
             zip(self.run_ids, self.checkpoints(), strict=True)
@@ -179,7 +180,7 @@ class SoloFlock(Flock):
     def _ask(self) -> np.ndarray:
         return check_genomes(self.strategy.ask(self.state), self.setups[0].body)[None]
 
-    def tell(self, fitness: np.ndarray, eval_seconds: np.ndarray) -> float:
+    def tell(self, fitness: np.ndarray, eval_seconds: Sequence[float]) -> float:
         """As `Flock.tell`, for the one run: fitness (1, n)."""
         t0 = time.perf_counter()
         fitness = np.asarray(fitness, dtype=np.float64)

@@ -31,7 +31,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..config import Setup
-from ..engines import get_engine
+from ..engines import default_precision, get_engine
 from ..engines.base import TimedEngine
 from ..provenance import collect
 from ..store import Checkpoint
@@ -129,7 +129,7 @@ def _flocks(spec: ShardSpec) -> list[Flock]:
     strategy's run alone); equal bodies and worlds are one object (the
     layout packs each once)."""
     cache: dict = {}
-    groups: dict[tuple, tuple[list[str], list[Setup], list]] = {}
+    groups: dict[tuple | str, tuple[list[str], list[Setup], list]] = {}
     for run_id, text, cp in zip(
         spec.run_ids, spec.configs, spec.starts(), strict=True
     ):
@@ -263,8 +263,9 @@ def make_shards(
     checkpoints = checkpoints or {}
     groups: dict[tuple[str, str], list[RunPlan]] = {}
     for p in plans:
-        exp = p.setup.experiment
-        groups.setdefault((exp.engine, exp.precision), []).append(p)
+        exp = p.setup.experiment  # its precision filled in (spec.expand)
+        precision = exp.precision or default_precision(exp.engine)
+        groups.setdefault((exp.engine, precision), []).append(p)
     shards = []
     for (engine, precision), group in groups.items():
         size = shard_runs or fill_runs(group[0])

@@ -45,15 +45,15 @@ class ShardEngine:
                 evs = [self.engine.evaluate(j) for j in jobs]
         else:
             t0 = time.perf_counter()
-            self._layout(flocks)
+            packed = self._layout(flocks)
             first = 0
             for f in flocks:
                 runs, _, n_dof, ns, _ = f.population.shape
-                block = coef_lanes(self._packed, first, runs, n_dof, ns)
+                block = coef_lanes(packed, first, runs, n_dof, ns)
                 write_genes(block, f.population)
                 first += runs
             self.genes_seconds += time.perf_counter() - t0
-            evs = self.engine.evaluate_packed(self._packed, self._jobs)
+            evs = self.engine.evaluate_packed(packed, self._jobs)
         out, first = [], 0
         for f in flocks:
             runs = f.population.shape[0]
@@ -61,12 +61,12 @@ class ShardEngine:
             first += runs
         return out
 
-    def _layout(self, flocks: list[Flock]) -> None:
+    def _layout(self, flocks: list[Flock]) -> Packed:
         """The layout of these flocks' jobs, built only when their shapes
         change (its genes are zeros until `write_genes`)."""
         key = tuple((id(f), f.population.shape) for f in flocks)
-        if key == self._key:
-            return
+        if key == self._key and self._packed is not None:
+            return self._packed
         self._jobs = []
         for f in flocks:
             zeros = np.zeros(f.population.shape[1:])
@@ -75,3 +75,4 @@ class ShardEngine:
         self._packed = pack(self._jobs, eng.precision, eng.vw)
         self._key = key
         self.layouts += 1
+        return self._packed

@@ -23,6 +23,8 @@ def finish_sweep_run(store: Store, run_id: str, device: str, seconds: float) -> 
     """The finished run's `sweep_runs` row, unless it has one (or its sweep
     is not in the file)."""
     info = store.run(run_id)
+    if info.sweep_id is None:  # not a sweep's run
+        return
     spec = sweep_spec(store, info.sweep_id)
     if spec is None or info.status != "done":
         return

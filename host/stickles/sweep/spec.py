@@ -29,9 +29,9 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
-from ..config import Experiment, Setup, resolve, with_overrides
+from ..config import Experiment, Precision, Setup, resolve, with_overrides
 from ..engines import default_precision
 from ..errors import StickleError
 from ..labels import cell_label
@@ -309,7 +309,8 @@ def expand(
         exp_keys, world_keys = _split(cell)
         exp = with_overrides(base, exp_keys, cell_where, loaded)
         if exp.precision is None:
-            exp = dataclasses.replace(exp, precision=default_precision(exp.engine))
+            precision = cast(Precision, default_precision(exp.engine))
+            exp = dataclasses.replace(exp, precision=precision)
         setup = _with_world(
             resolve(exp, cell_where, loaded=loaded), world_keys, cell_where
         )
