@@ -7,11 +7,12 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..body import Body
-from ..engines.base import Job
+from ..engines.base import Engine, Job
 from ..errors import StickleError
 from ..world import World
 from .common import BUDGET, MIN_FRAMES, PAPER_AMPLITUDE
@@ -101,7 +102,9 @@ class Bencher:
     name: str
     kind: str
     precision: str
-    engine: object
+    # an engine of stickles.engines or a peer's, duck-typed: evaluate(job);
+    # OpenCL's also last_kernel_seconds, last_host_seconds, device, vw, local_size
+    engine: Any
     build_seconds: float = 0.0
 
     def run(self, job: Job) -> tuple[float, float | None, float | None, float]:
@@ -133,6 +136,7 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
         raise StickleError(
             f"{name!r}: only the opencl engines and the peers have a {FAST} build"
         )
+    engine: Engine
     if kind == "opencl":
         from ..engines.opencl import OpenCLEngine
 

@@ -80,7 +80,7 @@ def flop_model(
     nd, nb, nv = body.n_dof, len(t.parent), t.n_vertices
     m = SINCOS_TERMS[precision]
     sincos = 12 + 4 * m  # quadrant 3, reduction 4, z 1, sin 2(m-1)+3, cos 2m+3
-    out = {
+    out: dict[str, float] = {
         # F: 2 mul 2 add per sine; the target 4; the speed limit 3 (d, th +- lim)
         "controller": nd * (4 * ns + 7),
         "joint sincos": nd * sincos,

@@ -5,6 +5,7 @@ import os
 import platform
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -14,7 +15,10 @@ from .engines import Bencher
 
 def cpu_info() -> dict:
     """Model, family/model numbers, flags and clock from /proc/cpuinfo."""
-    info = {"model": platform.processor() or platform.machine(), "flags": set()}
+    info: dict[str, Any] = {
+        "model": platform.processor() or platform.machine(),
+        "flags": set(),
+    }
     try:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:

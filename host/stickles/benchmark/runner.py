@@ -122,7 +122,8 @@ def _ratios(results: list[dict]) -> None:
     CPU peer at the same batch (numba, numba-vec, jax, exact or full-speed
     `-fast`, either precision), and that peer's name."""
 
-    numpy, fastest = {}, {}
+    numpy: dict[int, float] = {}
+    fastest: dict[int, tuple[str, float]] = {}
     for r in results:
         kind = parse_engine(r["engine"].removesuffix(FAST))[0]
         b, v = r["batch"], r["msfps"]["median"]

@@ -116,7 +116,8 @@ def run_sweep_bench(
     if repeat < 1 or not names:
         raise StickleError("bench --sweep needs a sweep name and --repeat >= 1")
     load_before = os.getloadavg()
-    firsts, samples = {}, {n: [] for n in names}
+    firsts: dict[str, dict] = {}
+    samples: dict[str, list[dict]] = {n: [] for n in names}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for r in range(repeat + 1):
