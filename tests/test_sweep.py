@@ -471,27 +471,144 @@ def test_status_watch_follows_a_sweep_running_in_another_process(
     assert any(s["runs"]["running"] == 4 and s["eta_seconds"] for s in live)
 
 
+# over the tiny sweep: NS 2's cells alone, all four cells, and no cell
+CLAIMS = """alpha = 0.05
+[[claim]]
+name = "ns2-learns"
+text = "NS 2 learns in each world"
+statistic = "last_best"
+baseline = "gen0_best"
+test = "paired-t"
+direction = "greater"
+where = { "controller.ns" = 2 }
+each = ["world"]
+[[claim]]
+name = "ns2-beats-ns3"
+text = "NS 2 ends better than NS 3"
+statistic = "last_best"
+test = "welch"
+direction = "greater"
+a = { "controller.ns" = 2 }
+b = { "controller.ns" = 3 }
+[[claim]]
+name = "ns7-learns"
+text = "NS 7 learns"
+statistic = "last_best"
+baseline = "gen0_best"
+test = "paired-t"
+direction = "greater"
+where = { "controller.ns" = 7 }
+"""
+
+
+@pytest.fixture
+def claims_file(tmp_path):
+    path = tmp_path / "claims.toml"
+    path.write_text(CLAIMS)
+    return path
+
+
+def reported_claims(capsys, db, claims, out) -> dict[str, list[str]]:
+    """`sweep report DB --claims`'s verdict and Holm p-values per claim, as
+    the claims table shows them."""
+    from stickles.report.views import fmt_p
+
+    code, _, err = run_cli(capsys, "sweep", "report", str(db), "--claims",
+                           str(claims), "--out", str(out))  # fmt: skip
+    assert code == 0, err
+    with open(out / "claims.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["block"] == "all"]
+    def p(text):  # NaN is written as an empty field
+        return fmt_p(float(text or "nan"))
+
+    return {r["claim"]: [r["verdict"], p(r["p_holm"]), p(r["p_against_holm"])]
+            for r in rows}  # fmt: skip
+
+
+def shown_claims(claims: dict) -> dict[str, list[str]]:
+    """The dashboard's verdict and Holm p-values per claim."""
+    col = claims["columns"].index
+    return {row[0].split(":")[0]: [row[col("verdict")], row[col("p for")],
+                                   row[col("p against")]]
+            for row in claims["rows"]}  # fmt: skip
+
+
+def test_the_dashboard_shows_each_claims_verdict_once_its_cells_are_done(
+    files, local_db, tmp_path, capsys, claims_file
+):
+    import shutil
+    import sqlite3
+
+    from stickles.report.serve import Dashboard
+
+    partial = tmp_path / "partial.db"
+    shutil.copyfile(local_db, partial)
+    with sqlite3.connect(partial) as db:  # NS 3's runs in the second world left
+        db.execute(
+            "UPDATE runs SET status = 'running' WHERE run_id IN (SELECT run_id"
+            " FROM sweep_runs WHERE json_extract(cell, '$.\"controller.ns\"') = 3"
+            " AND json_extract(cell, '$.world') = ?)", (files["worlds"][1],))
+    db.close()
+    before = partial.read_bytes()
+    shown = Dashboard(partial, claims=str(claims_file)).data()["claims"]
+    assert shown["file"] == "claims.toml" and shown["waiting"] == [0, 2, 0]
+    reported = reported_claims(capsys, partial, claims_file, tmp_path / "r1")
+    got = shown_claims(shown)
+    assert got["ns2-beats-ns3"] == ["waiting for 2 runs", "", ""]
+    assert got["ns7-learns"] == ["not in this sweep", "", ""]
+    for name in ("ns2-learns", "ns7-learns"):
+        assert got[name] == reported[name]
+    assert got["ns2-learns"][0] in ("reproduced", "refuted", "inconclusive")
+    assert partial.read_bytes() == before  # read-only
+    done = Dashboard(local_db, claims=str(claims_file)).data()["claims"]
+    assert done["waiting"] == [0, 0, 0] and "Holm" in done["rule"]
+    assert shown_claims(done) == reported_claims(
+        capsys, local_db, claims_file, tmp_path / "r2"
+    )
+    bad = tmp_path / "bad.toml"
+    bad.write_text("alpha = 2\n")
+    code, _, err = run_cli(capsys, "sweep", "serve", str(local_db), "--port", "0",
+                           "--claims", str(bad))  # fmt: skip
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "alpha" in err
+
+
+def has_sweep(db) -> bool:
+    """Whether `sweep status` sees a sweep in db (whose writer may hold the
+    file before its schema is in)."""
+    from stickles.report.status import status_of
+
+    try:
+        return bool(status_of(db)["sweeps"])
+    except StickleError:
+        return False
+
+
 def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
-    files, tmp_path, browser
+    files, tmp_path, browser, capsys, claims_file
 ):
     from stickles.report.serve import make_server
-    from stickles.report.status import status_of
 
     db = tmp_path / "live.db"
     proc = slow_sweep(files["sweep"], db, 0.3)
     try:
         deadline = time.monotonic() + 60
-        while not status_of(db)["sweeps"]:
+        while not has_sweep(db):
             assert time.monotonic() < deadline
             time.sleep(0.05)
-        server = make_server(db, port=0)
+        server = make_server(db, port=0, claims=str(claims_file))
         threading.Thread(target=server.serve_forever, daemon=True).start()
         base = f"http://127.0.0.1:{server.server_address[1]}/"
         page = browser.open(base, (1000, 800))
         page.evaluate("window.unreloaded = true")
         done = "Number(document.getElementById('progress').textContent"
         done += ".match(/generations (\\d+) of 24/)?.[1] ?? -1)"
-        first = page.wait_for(f"{done} > 0 && {done} < 24 && {done}", 60)
+        verdicts = ("[...document.querySelectorAll('#claims tr')]"
+                    ".map(tr => tr.children[1].textContent)")  # fmt: skip
+        first, early = page.wait_for(
+            f"{done} > 0 && {done} < 24 && {verdicts}.length && [{done}, {verdicts}]",
+            60,
+        )
+        assert early[1].startswith("waiting for ") and early[2] == "not in this sweep"
         later = page.wait_for(f"{done} > {first} && {done}", 60)
         running = page.evaluate("document.getElementById('writer').textContent")
         assert later > first and running.startswith("being written by pid")
@@ -500,7 +617,10 @@ def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
         page.wait_for("!document.getElementById('figure7').hidden"
                       " && document.getElementById('figure7').complete"
                       " && document.getElementById('figure7').naturalWidth > 0", 60)
+        page.wait_for("document.getElementById('claimsnote').textContent"
+                      ".includes('final, the report')", 60)
         assert page.evaluate("window.unreloaded") is True
+        final = page.evaluate(verdicts)
         links = page.evaluate(
             "[...document.querySelectorAll('#cells a')].map(a => a.href)"
         )
@@ -514,6 +634,8 @@ def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
         server.server_close()
     finally:
         assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()[-2000:]
+    reported = reported_claims(capsys, db, claims_file, tmp_path / "report")
+    assert final == [v[0] for v in reported.values()]
 
 
 def test_the_dashboard_serves_its_own_routes_only_and_follows_its_file(

@@ -2,5 +2,6 @@
 
     parse      the claims file (TOML), loaded and validated
     inference  the statistical tests a claim may name (Welch, ...)
-    verdicts   claims evaluated on a sweep's runs, Holm-adjusted per family
+    verdicts   claims evaluated on a sweep's runs, Holm-adjusted per family, and
+               the grid cells each claim reads
 """

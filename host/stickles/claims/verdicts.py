@@ -110,9 +110,32 @@ def _group(label: str, values: np.ndarray) -> Group:
     return Group(i.n, i.mean, i.low, i.high, label)
 
 
+def _selector(claim: Claim, block: dict[str, Any], extra: Selector) -> Selector:
+    return {**claim.where, **extra, **{k: (v,) for k, v in block.items()}}
+
+
 def _select(runs, claim, block, extra, spec) -> list[RunStats]:
-    sel = {**claim.where, **extra, **{k: (v,) for k, v in block.items()}}
+    sel = _selector(claim, block, extra)
     return [r for r in runs if _matches(sel, r.cell, spec)]
+
+
+def claim_cells(claim: Claim, spec: SweepSpec) -> list[int]:
+    """The indices in `spec.cells()` of the grid cells whose runs the claim's
+    tests read (its groups' in every block; none for a claim whose groups
+    select no cell, which is "not in this sweep")."""
+    if _absent(claim, spec) is not None:
+        return []
+    two = inference.TESTS[claim.test].compares == inference.TWO_GROUP
+    selectors = [
+        _selector(claim, block, group)
+        for block in _blocks(claim, spec)
+        for group in ((claim.a, claim.b) if two else ({},))
+    ]
+    return [
+        i
+        for i, cell in enumerate(spec.cells())
+        if any(_matches(s, cell, spec) for s in selectors)
+    ]
 
 
 def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:

@@ -7,6 +7,8 @@ It stands on the claims (`stickles.claims`) and the per-run measures
     status    a sweep's progress: runs, generations, rate, ETA, the live
               writer (the `--json` format)
     serve     the live page of a sweep (dashboard.html) and its routes
+    live      the claims' verdicts on the live page, each once its cells
+              are done
     results   any results file's runs, generations and cells as rows and
               pandas DataFrames
     sweep     the report: tables, figures, claims' verdicts and the index page

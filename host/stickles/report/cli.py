@@ -67,12 +67,20 @@ def serve(
     sweep: Annotated[
         str | None, typer.Option(help="The sweep's name, for a file holding several.")
     ] = None,
+    claims: Annotated[
+        str | None,
+        typer.Option(
+            help="Claims file or shipped name (paper): show each claim's verdict "
+            "once its cells' runs are done (docs/claims.md)."
+        ),
+    ] = None,
 ) -> None:
     """A live page of the sweep (progress, ETA, cells' best so far with their
-    replays, Figure 7, summary), read-only, updating itself; Ctrl-C stops it."""
+    replays, Figure 7, summary, claims' verdicts), read-only, updating itself;
+    Ctrl-C stops it."""
     from .serve import make_server
 
-    server = make_server(db, host, port, sweep)
+    server = make_server(db, host, port, sweep, claims)
     bound = server.server_address[1]
     make_console().print(
         f"serving {db} on http://{host}:{bound}/ (read-only; Ctrl-C stops)",

@@ -6,7 +6,9 @@ Routes, and nothing else (GET and HEAD only; no file is served by path):
     /                        the page (dashboard.html: script and style inline,
                              no network beyond these routes)
     /data.json               `stickles sweep status --json`'s object, the
-                             cells' best so far and the figures' version
+                             cells' best so far, the figures' version and,
+                             given a claims file, the claims' table
+                             (stickles.report.live)
     /figure7.png             the faceted Figure 7 of the finished runs
     /summary.png             the summary figure of the finished runs
     /replay/RUN/GEN          the replay page of run RUN's generation GEN best
@@ -27,6 +29,7 @@ from io import BytesIO
 from pathlib import Path
 from typing import Any
 
+from ..claims.parse import load_claims
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
@@ -35,6 +38,7 @@ from ..replay.from_run import run_scenes
 from ..replay.page import page_html
 from ..store import Store, open_store
 from ..sweep.store import SweepRecord, one_sweep
+from .live import LiveClaims
 from .results import progress_cells, stored_runs
 from .status import status_of
 
@@ -73,10 +77,13 @@ def _cells(record: SweepRecord, runs: list) -> list[dict[str, Any]]:
 
 class Dashboard:
     """What the routes show of results file `db` (sweep: a name, for a file
-    holding several)."""
+    holding several; claims: a claims file, whose verdicts the page shows)."""
 
-    def __init__(self, db: Path, sweep: str | None = None):
+    def __init__(
+        self, db: Path, sweep: str | None = None, claims: str | Path | None = None
+    ):
         self.db, self.sweep = db, sweep
+        self.claims = None if claims is None else LiveClaims(load_claims(claims))
         self._figures: dict[str, tuple[tuple, bytes]] = {}
         self._lock = threading.Lock()
         self._cache: dict = {}
@@ -97,6 +104,8 @@ class Dashboard:
             store, record = self._open()
             with store:
                 runs = stored_runs(store, record)
+                live = self.claims
+                claims = live.view(store, record, runs) if live is not None else None
         except StickleError as e:
             return {"error": str(e)}
         done = sum(r.info.status == "done" for r in runs)
@@ -106,6 +115,7 @@ class Dashboard:
             "sweep": record.name,
             "cells": _cells(record, runs),
             "figures": f"{record.sweep_id}-{done}",
+            "claims": claims,
         }
 
     def figure(self, name: str) -> bytes:
@@ -199,11 +209,16 @@ def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:
 
 
 def make_server(
-    db: Path, host: str = HOST, port: int = PORT, sweep: str | None = None
+    db: Path,
+    host: str = HOST,
+    port: int = PORT,
+    sweep: str | None = None,
+    claims: str | Path | None = None,
 ) -> http.server.ThreadingHTTPServer:
     """The dashboard's server (not yet serving); refuses, with one line, a
-    file that is not a sweep's results file or an address it cannot take."""
-    board = Dashboard(db, sweep)
+    file that is not a sweep's results file, a bad claims file (a path or a
+    shipped name) or an address it cannot take."""
+    board = Dashboard(db, sweep, claims)
     try:
         server = http.server.ThreadingHTTPServer((host, port), handler(board))
     except OSError as e:
