@@ -6,7 +6,7 @@ the file, and one verdict per claim."""
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -55,6 +55,17 @@ class ClaimResult:
     decisive: int | None
 
 
+T = TypeVar("T")
+
+
+def _given(value: T | None, key: str, claim: Claim) -> T:
+    """A key the claim's test requires (stickles.claims.parse refuses a claim
+    without it)."""
+    if value is None:
+        raise ValueError(f"claim {claim.name!r} has no {key}")
+    return value
+
+
 def _base_value(spec: SweepSpec, key: str) -> Any:
     return dotted_get(spec.base, key)
 
@@ -99,9 +110,32 @@ def _group(label: str, values: np.ndarray) -> Group:
     return Group(i.n, i.mean, i.low, i.high, label)
 
 
+def _selector(claim: Claim, block: dict[str, Any], extra: Selector) -> Selector:
+    return {**claim.where, **extra, **{k: (v,) for k, v in block.items()}}
+
+
 def _select(runs, claim, block, extra, spec) -> list[RunStats]:
-    sel = {**claim.where, **extra, **{k: (v,) for k, v in block.items()}}
+    sel = _selector(claim, block, extra)
     return [r for r in runs if _matches(sel, r.cell, spec)]
+
+
+def claim_cells(claim: Claim, spec: SweepSpec) -> list[int]:
+    """The indices in `spec.cells()` of the grid cells whose runs the claim's
+    tests read (its groups' in every block; none for a claim whose groups
+    select no cell, which is "not in this sweep")."""
+    if _absent(claim, spec) is not None:
+        return []
+    two = inference.TESTS[claim.test].compares == inference.TWO_GROUP
+    selectors = [
+        _selector(claim, block, group)
+        for block in _blocks(claim, spec)
+        for group in ((claim.a, claim.b) if two else ({},))
+    ]
+    return [
+        i
+        for i, cell in enumerate(spec.cells())
+        if any(_matches(s, cell, spec) for s in selectors)
+    ]
 
 
 def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
@@ -122,14 +156,15 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         return BlockResult(block, groups, out)
     chosen = _select(runs, claim, block, {}, spec)
     if test.compares == inference.PAIRED:
+        baseline = _given(claim.baseline, "baseline", claim)
         pairs = np.array(
-            [(r.values[claim.statistic], r.values[claim.baseline]) for r in chosen],
+            [(r.values[claim.statistic], r.values[baseline]) for r in chosen],
             dtype=np.float64,
         ).reshape(-1, 2)
         pairs = pairs[~np.isnan(pairs).any(axis=1)]
         groups = (
             _group(claim.statistic, pairs[:, 0]),
-            _group(claim.baseline, pairs[:, 1]),
+            _group(baseline, pairs[:, 1]),
         )
         diff = pairs[:, 0] - pairs[:, 1]
         if len(diff) < 2 or (claim.test == "wilcoxon" and not diff.any()):
@@ -145,12 +180,13 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
         return BlockResult(
             block, (Group(0, math.nan, None, None, "runs"),), None, "no runs"
         )
+    share = _given(claim.share, "share", claim)
     low, high = inference.share_interval(hits, len(values))
     groups = (
         Group(len(values), hits / len(values), low, high, "runs counted"),
-        Group(0, claim.share, None, None, "claimed share"),
+        Group(0, share, None, None, "claimed share"),
     )
-    out = test.run(hits, len(values), claim.share, claim.direction)
+    out = test.run(hits, len(values), share, claim.direction)
     return BlockResult(block, groups, out)
 
 
@@ -158,7 +194,9 @@ def evaluate_claims(
     claims: ClaimsFile, spec: SweepSpec, runs: list[RunStats]
 ) -> list[ClaimResult]:
     """Every claim's verdict on a sweep's finished runs (see docs/claims.md)."""
-    partial = []
+    partial: list[
+        tuple[Claim, tuple[BlockResult, ...], float, float, str, int | None]
+    ] = []
     for claim in claims.claims:
         absent = _absent(claim, spec)
         if absent is not None:
@@ -174,10 +212,11 @@ def evaluate_claims(
                 (claim, blocks, math.nan, math.nan, f"{label}: {missing[0].note}", None)
             )
             continue
-        p_for = [b.outcome.p_for for b in blocks]
-        decisive = int(np.argmax(p_for))
-        p_against = min(1.0, len(blocks) * min(b.outcome.p_against for b in blocks))
-        partial.append((claim, blocks, p_for[decisive], p_against, "", decisive))
+        outcomes = [b.outcome for b in blocks if b.outcome is not None]
+        fors = [o.p_for for o in outcomes]
+        best = int(np.argmax(fors))
+        p_against = min(1.0, len(blocks) * min(o.p_against for o in outcomes))
+        partial.append((claim, blocks, fors[best], p_against, "", best))
     p_holm = holm([p[2] for p in partial])
     against_holm = holm([p[3] for p in partial])
     out = []
