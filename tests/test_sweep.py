@@ -1143,9 +1143,10 @@ def test_a_stickles_worker_evaluates_shards_as_the_local_sweep_does(
 def test_an_interrupted_sweep_of_es_runs_resumes_to_the_uninterrupted_bits(
     files, capsys, tmp_path, monkeypatch
 ):
-    """CMA-ES and OpenAI-ES runs, Ctrl-C as the third of four shards is
-    written: the next `sweep run` finishes the file to the bits of the same
-    sweep run without a break."""
+    """CMA-ES and OpenAI-ES runs, Ctrl-C at the first write of the third of
+    four one-run shards (however many slices the first two took): the next
+    `sweep run` finishes the file to the bits of the same sweep run without a
+    break."""
     sweep = tmp_path / "es.toml"
     sweep.write_text(
         f"base = '{files['exp']}'\nseeds = 2\n[axes]\n"
@@ -1153,13 +1154,14 @@ def test_an_interrupted_sweep_of_es_runs_resumes_to_the_uninterrupted_bits(
     )
     whole = tmp_path / "whole.db"
     run_sweep(load_sweep(sweep), whole, shard_runs=1, console=quiet())
-    real, written = sweep_driver.write_slice, []
+    real, shards = sweep_driver.write_slice, []
 
-    def interrupting(*args):
-        if len(written) == 2:
+    def interrupting(store, sweep_id, plans, shard, *rest):
+        if shard.shard_id not in shards:
+            shards.append(shard.shard_id)
+        if len(shards) == 3:
             raise KeyboardInterrupt
-        written.append(real(*args))
-        return written[-1]
+        return real(store, sweep_id, plans, shard, *rest)
 
     db = tmp_path / "cut.db"
     args = ("sweep", "run", str(sweep), "--db", str(db), "--shard-runs", "1")
