@@ -6,7 +6,9 @@ Routes, and nothing else (GET and HEAD only; no file is served by path):
     /                        the page (dashboard.html: script and style inline,
                              no network beyond these routes)
     /data.json               `stickles sweep status --json`'s object, the
-                             cells' best so far and the figures' version
+                             cells' best so far, the figures' version and,
+                             given a claims file, the claims' table
+                             (stickles.report.live)
     /figure7.png             the faceted Figure 7 of the finished runs
     /summary.png             the summary figure of the finished runs
     /qd.png                  coverage and QD score by evaluations of the
@@ -31,6 +33,7 @@ from io import BytesIO
 from pathlib import Path
 from typing import Any
 
+from ..claims.parse import load_claims
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
@@ -40,6 +43,7 @@ from ..replay.page import page_html
 from ..store import Store, open_store
 from ..sweep.store import SweepRecord, one_sweep
 from .archives import archive_cells, heatmap, progress
+from .live import LiveClaims
 from .results import progress_cells, stored_runs
 from .status import status_of
 
@@ -79,10 +83,13 @@ def _cells(record: SweepRecord, runs: list) -> list[dict[str, Any]]:
 
 class Dashboard:
     """What the routes show of results file `db` (sweep: a name, for a file
-    holding several)."""
+    holding several; claims: a claims file, whose verdicts the page shows)."""
 
-    def __init__(self, db: Path, sweep: str | None = None):
+    def __init__(
+        self, db: Path, sweep: str | None = None, claims: str | Path | None = None
+    ):
         self.db, self.sweep = db, sweep
+        self.claims = None if claims is None else LiveClaims(load_claims(claims))
         self._figures: dict[str, tuple[tuple, bytes]] = {}
         self._lock = threading.Lock()
         self._cache: dict = {}
@@ -105,6 +112,8 @@ class Dashboard:
                 runs = stored_runs(store, record)
                 finished = [r for r in runs if r.info.status == "done"]
                 archives = archive_cells(store, record.sweep_id, finished)
+                live = self.claims
+                claims = live.view(store, record, runs) if live is not None else None
         except StickleError as e:
             return {"error": str(e)}
         return {
@@ -114,6 +123,7 @@ class Dashboard:
             "cells": _cells(record, runs),
             "figures": f"{record.sweep_id}-{len(finished)}",
             "archives": [c.label for c in archives],
+            "claims": claims,
         }
 
     def figure(self, name: str) -> bytes:
@@ -221,11 +231,16 @@ def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:
 
 
 def make_server(
-    db: Path, host: str = HOST, port: int = PORT, sweep: str | None = None
+    db: Path,
+    host: str = HOST,
+    port: int = PORT,
+    sweep: str | None = None,
+    claims: str | Path | None = None,
 ) -> http.server.ThreadingHTTPServer:
     """The dashboard's server (not yet serving); refuses, with one line, a
-    file that is not a sweep's results file or an address it cannot take."""
-    board = Dashboard(db, sweep)
+    file that is not a sweep's results file, a bad claims file (a path or a
+    shipped name) or an address it cannot take."""
+    board = Dashboard(db, sweep, claims)
     try:
         server = http.server.ThreadingHTTPServer((host, port), handler(board))
     except OSError as e:
