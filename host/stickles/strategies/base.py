@@ -54,7 +54,9 @@ class QualityDiversity(Protocol):
     name: str
     descriptors: bool
 
-    def tell(self, state: Any, fitness: np.ndarray, shares: np.ndarray) -> Any: ...
+    def tell(
+        self, state: Any, fitness: np.ndarray, shares: np.ndarray | None
+    ) -> Any: ...
 
     def elites(self, state: Any) -> Elites: ...
 

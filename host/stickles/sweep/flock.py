@@ -209,10 +209,11 @@ class SoloFlock(Flock):
         len(GROUPS))."""
         t0 = time.perf_counter()
         fitness = np.asarray(fitness, dtype=np.float64)
-        if self.descriptors:
+        qd = self.strategy
+        if isinstance(qd, QualityDiversity):
             mine = None if shares is None else shares[0]
-            self.state = self.strategy.tell(self.state, fitness[0], mine)
-            self._archives.append(self.strategy.archive_step(self.state))
+            self.state = qd.tell(self.state, fitness[0], mine)
+            self._archives.append(qd.archive_step(self.state))
         else:
             self.state = self.strategy.tell(self.state, fitness[0])
         self._best.append(self.population[:, int(np.argmax(fitness[0]))])

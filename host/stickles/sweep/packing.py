@@ -72,9 +72,10 @@ class ShardEngine:
         for f in flocks:
             runs = f.population.shape[0]
             mine = evs[first : first + runs]
-            shares = None
-            if f.descriptors:
-                shares = np.stack([e.shares for e in mine])
+            got = [e.shares for e in mine if e.shares is not None]
+            shares = None  # None where the engine gave none: the strategy says
+            if f.descriptors and len(got) == runs:
+                shares = np.stack(got)
             out.append((np.stack([e.fitness for e in mine]), shares))
             first += runs
         return out
