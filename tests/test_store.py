@@ -45,7 +45,8 @@ def test_a_new_file_gets_the_schema_wal_and_foreign_keys(store):
     tables = {r[0] for r in db.execute(
         "SELECT name FROM sqlite_master WHERE type = 'table'")}
     assert tables == {"runs", "generations", "populations", "checkpoints",
-                      "best_genomes", "sweeps", "sweep_runs", "provenance"}
+                      "best_genomes", "sweeps", "sweep_runs", "provenance",
+                      "elites", "archive_stats"}
     assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
     assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     assert db.execute("PRAGMA foreign_keys").fetchone()[0] == 1
@@ -215,7 +216,8 @@ def test_a_version_1_file_gets_the_new_tables_and_stays_readable(tmp_path):
     with Store(path) as s:
         s.create_run("r1", "old", "{}", 1, "numpy", "float64")
         genomes, _ = commit(s, "r1", 0)
-        for table in ("sweep_runs", "sweeps", "best_genomes", "provenance"):
+        for table in ("sweep_runs", "sweeps", "best_genomes", "provenance",
+                      "elites", "archive_stats"):
             s.db.execute(f"DROP TABLE {table}")
         s.db.execute("PRAGMA user_version = 1")
     before = path.read_bytes()
