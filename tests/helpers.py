@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+from stickles.benchmark.engines import peer_engine, peer_status
 from stickles.body import Body
 from stickles.cli import main
 from stickles.engines.base import Job, State
@@ -341,6 +342,15 @@ def cannot_run_here(reason: str) -> None:
     if os.environ.get("CI"):
         pytest.fail(f"{reason} (CI runs every test)", pytrace=False)
     pytest.skip(reason)
+
+
+def peer(kind: str, precision: str, fast: bool = False):
+    """A CPU peer's engine (bench/peers, found through its entry point), or a
+    skip (under CI a failure) naming why this Python cannot run it."""
+    why = peer_status()[kind]
+    if why != "available":
+        cannot_run_here(f"the {kind} peer: {why}")
+    return peer_engine(kind, precision, fast)
 
 
 # --------------------------------------------------------------------------

@@ -1,20 +1,20 @@
-"""The full-speed peers (`numba-fast`, `numba-vec-fast`, `jax-fast`) against
-the numpy reference: fast math changes bits, so they agree to a stated
-tolerance, not exactly; and `--engines all` in the bench.
+"""The full-speed peers (`numba-fast`, `numba-vec-fast`, `jax-fast`,
+`taichi-fast`) against the numpy reference: fast math changes bits, so they
+agree to a stated tolerance, not exactly; and `--engines all` in the bench.
 
 The tolerance, over 48 paper stickles x 120 frames of the rotating world: in
 float64 every fitness within 1e-12 m of the reference's (FMAs and reordered
 sums change the last bits; nothing is decided the other way); in float32 the
 median within 1e-4 m and every one within 0.1 m (a rounding difference can
-decide a fall the other way a frame earlier or later)."""
-
-import importlib.util
+decide a fall the other way a frame earlier or later). Measured for Taichi:
+float64 at most 3e-15 m, float32 median 4e-7 m, at most 1.5e-6 m."""
 
 import numpy as np
 import pytest
+from helpers import peer
 
 from stickles import benchmark
-from stickles.benchmark.engines import engine_names, make_bencher
+from stickles.benchmark.engines import engine_names
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
@@ -22,20 +22,16 @@ from stickles.errors import StickleError
 from stickles.world import load_world
 
 TOLERANCE = {"float64": (1e-12, 1e-12), "float32": (1e-4, 0.1)}  # median, max
-NEEDS = {"numba": "numba", "numba-vec": "numba", "jax": "jax"}
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
-@pytest.mark.parametrize("peer", ["numba", "numba-vec", "jax"])
-def test_fast_peer_agrees_with_the_reference_to_its_tolerance(peer, precision):
-    if importlib.util.find_spec(NEEDS[peer]) is None:
-        pytest.skip(f"no {NEEDS[peer]}")
+@pytest.mark.parametrize("kind", ["numba", "numba-vec", "jax", "taichi"])
+def test_fast_peer_agrees_with_the_reference_to_its_tolerance(kind, precision):
     body, world = load_body("stickle"), load_world("rotating")
-    suffix = "-f32" if precision == "float32" else ""
-    bencher = make_bencher(f"{peer}{suffix}-fast", body, world, 3)
+    engine = peer(kind, precision, fast=True)
     job = Job(benchmark.paper_genomes(48, body, 3, 7), body, world.with_frames(120))
     ref = ReferenceEngine(precision).evaluate(job).fitness
-    got = bencher.engine.evaluate(job).fitness
+    got = engine.evaluate(job).fitness
     assert got.dtype == np.float64 and got.shape == ref.shape
     diff = np.abs(got - ref)
     median, most = TOLERANCE[precision]
@@ -47,8 +43,9 @@ def test_fast_peer_agrees_with_the_reference_to_its_tolerance(peer, precision):
 def test_all_names_every_engine_exact_and_fast_in_both_precisions():
     names, everything = engine_names(["all"])
     assert everything and len(names) == len(set(names))
-    for peer in ("numba", "numba-vec", "jax"):
-        assert {peer, f"{peer}-f32", f"{peer}-fast", f"{peer}-f32-fast"} <= set(names)
+    for kind in ("numba", "numba-vec", "jax"):
+        assert {kind, f"{kind}-f32", f"{kind}-fast", f"{kind}-f32-fast"} <= set(names)
+    assert {"taichi-fast", "taichi-f32-fast"} <= set(names) and "taichi" not in names
     assert {"opencl-f32", "opencl-f64", "numpy", "numpy-f32"} <= set(names)
     assert engine_names(["numpy", "numba"]) == (["numpy", "numba"], False)
 

@@ -1,13 +1,12 @@
-"""The batch-vectorised numba peer and the JAX peer (bench/peers/) against the
-numpy reference: the same operations in the same order, so the same fitness
-bits; and their names in the bench."""
-
-import importlib.util
+"""The batch-vectorised numba peer and the JAX peer (bench/peers/stickles_peers)
+against the numpy reference: the same operations in the same order, so the
+same fitness bits; and their names in the bench."""
 
 import numpy as np
 import pytest
+from helpers import peer
 
-from stickles.benchmark.engines import parse_engine, peer_module
+from stickles.benchmark.engines import parse_engine
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
@@ -32,35 +31,31 @@ def _agree(engine, job: Job, precision: str) -> None:
     np.testing.assert_array_equal(got, ref)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="no numba")
 @pytest.mark.parametrize("precision", ["float64", "float32"])
 @pytest.mark.parametrize("world", WORLDS)
 def test_numba_vec_bit_identical(precision, world):
     # 70 stickles: one full block of 64 lanes and a partial one of 6
-    peer = peer_module("numba-vec").NumbaVecEngine(precision)
-    _agree(peer, _job("stickle", world, 70, 120), precision)
+    engine = peer("numba-vec", precision)
+    _agree(engine, _job("stickle", world, 70, 120), precision)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="no numba")
 def test_numba_vec_other_body():
-    peer = peer_module("numba-vec").NumbaVecEngine("float64")
-    _agree(peer, _job("asym-leg", "rotating", 9, 90), "float64")
+    engine = peer("numba-vec", "float64")
+    _agree(engine, _job("asym-leg", "rotating", 9, 90), "float64")
 
 
-@pytest.mark.skipif(importlib.util.find_spec("jax") is None, reason="no jax")
 @pytest.mark.parametrize("precision", ["float64", "float32"])
 @pytest.mark.parametrize("world", WORLDS)
 def test_jax_bit_identical(precision, world):
-    peer = peer_module("jax").JaxEngine(precision)
-    _agree(peer, _job("stickle", world, 12, 120), precision)
+    engine = peer("jax", precision)
+    _agree(engine, _job("stickle", world, 12, 120), precision)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("jax") is None, reason="no jax")
 def test_jax_other_body_and_recompiles_per_shape():
-    peer = peer_module("jax").JaxEngine("float64")
-    _agree(peer, _job("asym-leg", "rotating", 5, 90), "float64")
-    _agree(peer, _job("asym-leg", "rotating", 7, 60), "float64")
-    assert len(peer._compiled) == 2
+    engine = peer("jax", "float64")
+    _agree(engine, _job("asym-leg", "rotating", 5, 90), "float64")
+    _agree(engine, _job("asym-leg", "rotating", 7, 60), "float64")
+    assert len(engine._compiled) == 2
 
 
 def test_peer_names_parse():

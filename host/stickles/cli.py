@@ -450,10 +450,12 @@ def bench(
     frames: Annotated[int, typer.Option(help="Frames per evaluation.")] = 900,
     engines: Annotated[str, typer.Option(
         help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, and the "
-             "CPU peers numba, numba-vec, jax, each also -f32 (pip install "
-             "'.[bench]' in a checkout); add -fast to an opencl or peer name for "
-             "its full-speed build (fast math, not bit-identical); 'all' for "
-             "every engine this machine has (the others listed, with why).")
+             "CPU peers numba, numba-vec, jax, each also -f32, and taichi-fast, "
+             "taichi-f32-fast (pip install './bench/peers[all]' in a checkout); "
+             "add -fast to an opencl or peer name for its full-speed build (fast "
+             "math, not bit-identical); 'all' for every engine this machine has. "
+             "With 'all' or the default, an engine this machine lacks is left "
+             "out and listed, with why.")
     ] = "opencl-f32,opencl-f64,numpy,numba",
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,

@@ -15,10 +15,13 @@
 Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
 `numba` (float64), `numba-f32`, `numba-vec`, `numba-vec-f32`, `jax`, `jax-f32`;
 `-fast` after an opencl or peer name is its full-speed build (fast math, FMAs;
-not bit-identical), and `all` is every one of them (`EVERY_ENGINE`) that this
-machine has. The peers live in bench/peers/ of a source checkout (numba and
-jax are bench extras); each result carries its ratio to numpy and to the
-fastest peer, exact or full-speed, and that peer's name.
+not bit-identical; the Taichi peer has only `taichi-fast`, `taichi-f32-fast`),
+and `all` is every one of them (`EVERY_ENGINE`) that this machine has. The
+peers are a package of their own, bench/peers/ of a source checkout
+(`pip install './bench/peers[all]'`), found through the `stickles.peers`
+entry-point group (`engines.PEER_GROUP`, `engines.peer_status`); the wheel
+alone benches opencl and numpy. Each result carries its ratio to numpy and to
+the fastest peer, exact or full-speed, and that peer's name.
 
 Modules: common (shared settings), engines (an engine or peer by bench name),
 runner (`run_bench`), flops and machine (the arithmetic model and the CPU's

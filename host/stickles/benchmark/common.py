@@ -11,6 +11,7 @@ BUDGET = {
     "numba": 4_000_000,
     "numba-vec": 4_000_000,
     "jax": 1_000_000,
+    "taichi": 4_000_000,
 }
 MIN_FRAMES = 30
 PAPER_AMPLITUDE = 0.15  # paper: "initial diversity .15"

@@ -2,40 +2,51 @@
 
 import functools
 import importlib.util
-import sys
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
-from pathlib import Path
+from importlib.metadata import entry_points
+from typing import Protocol
 
 import numpy as np
 
 from ..body import Body
-from ..engines.base import Job
+from ..engines.base import Engine, Job
 from ..errors import StickleError
 from ..world import World
-from .common import BUDGET, MIN_FRAMES, PAPER_AMPLITUDE
+from .common import BUDGET, ENGINES, MIN_FRAMES, PAPER_AMPLITUDE
 
-KINDS = ("opencl", "numpy", "numba-vec", "numba", "jax")
-PEER_MODULES = {  # the CPU peers in bench/peers/: (needs, module, engine class)
-    "numba": ("numba", "numba_peer", "NumbaEngine"),
-    "numba-vec": ("numba", "numba_vec_peer", "NumbaVecEngine"),
-    "jax": ("jax", "jax_peer", "JaxEngine"),
-}
-PEERS = tuple(PEER_MODULES)
 FAST = "-fast"  # suffix of a name: the full-speed build (not bit-identical)
-FAST_PEERS = {  # each peer's full-speed build: (module, engine class)
-    "numba": ("fast_variant", "FastNumbaEngine"),
-    "numba-vec": ("fast_variant", "FastNumbaVecEngine"),
-    "jax": ("jax_fast_peer", "JaxFastEngine"),
+# The CPU peers the bench knows and their builds ("" exact, FAST full speed):
+# a package of their own in bench/peers/ of a source checkout, each declared
+# in the PEER_GROUP entry-point group under its bench name.
+PEERS = {
+    "numba": ("", FAST),
+    "numba-vec": ("", FAST),
+    "jax": ("", FAST),
+    "taichi": (FAST,),
 }
+PEER_GROUP = "stickles.peers"
+INSTALL_PEERS = "pip install './bench/peers[all]' in a source checkout"
+KINDS = ("opencl", "numpy", *sorted(PEERS, key=len, reverse=True))
 # `--engines all`: every engine, exact and fast, in both precisions
 ALL = "all"
 EVERY_ENGINE = (
     "opencl-f32", "opencl-f64", "opencl-f32-fast", "opencl-f64-fast",
     "numpy", "numpy-f32",
-    *(f"{k}{p}{f}" for k in PEERS for f in ("", FAST) for p in ("", "-f32")),
+    *(f"{k}{p}{f}" for k, builds in PEERS.items() for f in builds
+      for p in ("", "-f32")),
 )  # fmt: skip
+
+
+class Peer(Protocol):
+    """What a PEER_GROUP entry point names (bench/peers/stickles_peers)."""
+
+    needs: str  # the top-level module it runs on (numba, jax, taichi)
+
+    def engine(self, precision: str, fast: bool = False) -> Engine:
+        """Its exact (or `fast`: full-speed) build in `precision`."""
+        ...
 
 
 def parse_engine(name: str) -> tuple[str, str]:
@@ -48,50 +59,76 @@ def parse_engine(name: str) -> tuple[str, str]:
     if not kind or precision is None:
         raise StickleError(
             f"unknown bench engine {name!r}: use opencl-f32, opencl-f64, numpy, "
-            "numpy-f32, numba, numba-f32, numba-vec, numba-vec-f32, jax or jax-f32 "
-            f"(add {FAST} to an opencl or peer name for its full-speed build), "
-            f"or {ALL}"
+            "numpy-f32, or a peer (numba, numba-vec, jax, each also -f32; "
+            f"taichi-fast, taichi-f32-fast); add {FAST} to an opencl or peer "
+            f"name for its full-speed build, or use {ALL}"
         )
     return kind, precision
 
 
 def engine_names(engines: Iterable[str]) -> tuple[list[str], bool]:
-    """The engine names to bench and whether `all` asked for them (then an
-    engine this machine lacks is skipped, with its reason, not an error)."""
+    """The engine names to bench and whether an engine this machine lacks is
+    skipped, with its reason, rather than an error: so with `all` (every
+    engine) and with the default engines (a wheel alone benches opencl and
+    numpy)."""
     names = [n.strip() for n in engines if n.strip()]
     if ALL not in names:
-        return names, False
+        return names, tuple(names) == ENGINES
     extra = [n for n in names if n != ALL and n not in EVERY_ENGINE]
     return list(EVERY_ENGINE) + extra, True
 
 
 @functools.cache
-def peer_module(kind: str, module_name: str | None = None):
-    """The module of a CPU peer (bench/peers/<module>.py of a source checkout;
-    default: the exact peer of `kind`), imported by its own name from
-    bench/peers/ on sys.path, so that a peer importing another (numba_vec_peer
-    uses numba_peer) shares that module."""
-    needs, exact, _ = PEER_MODULES[kind]
-    module_name = module_name or exact
-    if importlib.util.find_spec(needs) is None:
+def installed_peers() -> dict[str, Peer]:
+    """The peers of PEER_GROUP this Python has installed, by bench name."""
+    return {ep.name: ep.load() for ep in entry_points(group=PEER_GROUP)}
+
+
+def peer_status() -> dict[str, str]:
+    """{peer: "available", or why it cannot run here} for every peer in
+    PEERS, in that order (without importing any peer's library)."""
+    found = installed_peers()
+    status = {}
+    for kind in PEERS:
+        peer = found.get(kind)
+        if peer is None:
+            status[kind] = (
+                f"not declared by the installed peers package ({INSTALL_PEERS})"
+                if found
+                else f"peers package not installed: {INSTALL_PEERS}"
+            )
+        elif importlib.util.find_spec(peer.needs) is None:
+            status[kind] = (
+                f"{peer.needs} not installed: pip install "
+                f"'./bench/peers[{peer.needs}]' in a source checkout"
+            )
+        else:
+            status[kind] = "available"
+    return status
+
+
+def peer_lines() -> list[str]:
+    """The peers this Python has, then each one it lacks with the reason."""
+    status = peer_status()
+    have = [k for k, why in status.items() if why == "available"]
+    lines = [f"peers available: {', '.join(have) or 'none'}"]
+    lines += [f"peer missing: {k} ({why})" for k, why in status.items()
+              if k not in have]  # fmt: skip
+    return lines
+
+
+def peer_engine(kind: str, precision: str, fast: bool) -> Engine:
+    """A peer's exact or full-speed build, or one error saying why this
+    Python cannot run it."""
+    if (FAST if fast else "") not in PEERS[kind]:
         raise StickleError(
-            f"{needs} is not importable: pip install '.[bench]' in a source checkout"
+            f"the {kind} peer has only its full-speed build: {kind}{FAST}, "
+            f"{kind}-f32{FAST}"
         )
-    where = Path("bench") / "peers" / f"{module_name}.py"
-    found = [
-        p / where
-        for p in (Path(__file__).resolve().parents[3], Path.cwd())
-        if (p / where).is_file()
-    ]
-    if not found:
-        raise StickleError(
-            f"the {kind} peer ships in bench/peers/ of a source checkout, "
-            "not in the wheel: run the bench from a checkout"
-        )
-    path = found[0]
-    if str(path.parent) not in sys.path:
-        sys.path.insert(0, str(path.parent))
-    return importlib.import_module(module_name)
+    why = peer_status()[kind]
+    if why != "available":
+        raise StickleError(f"the {kind} peer cannot run here: {why}")
+    return installed_peers()[kind].engine(precision, fast)
 
 
 @dataclass
@@ -142,8 +179,7 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
 
         engine = ReferenceEngine(precision)
     else:
-        module, cls = FAST_PEERS[kind] if fast else (None, PEER_MODULES[kind][2])
-        engine = getattr(peer_module(kind, module), cls)(precision)
+        engine = peer_engine(kind, precision, fast)
     bencher = Bencher(name, kind, precision, engine)
     tiny = Job(paper_genomes(2, body, ns, 0), body, world.with_frames(1))
     bencher.build_seconds = bencher.run(tiny)[0]

@@ -10,6 +10,7 @@ from ..body import load_body
 from ..limits import Work, check_work
 from ..terminal import Column, fitted_table
 from .common import BATCHES, ENGINES
+from .engines import peer_lines
 from .runner import run_bench
 from .scaling import run_scaling
 
@@ -160,6 +161,8 @@ def main(
         )
     for name, why in report["missing"].items():
         console.print(f"not on this machine: {name} ({why})", soft_wrap=True)
+    for line in peer_lines():
+        console.print(line, soft_wrap=True, markup=False)
     for line in limit_lines(report):
         console.print(line)
     return report

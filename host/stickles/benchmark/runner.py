@@ -22,6 +22,7 @@ from .engines import (
     make_bencher,
     paper_genomes,
     parse_engine,
+    peer_status,
     summary,
 )
 from .flops import machine_limit
@@ -119,8 +120,8 @@ def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
 
 def _ratios(results: list[dict]) -> None:
     """Add each result's median-throughput ratio to numpy and to the fastest
-    CPU peer at the same batch (numba, numba-vec, jax, exact or full-speed
-    `-fast`, either precision), and that peer's name."""
+    CPU peer at the same batch (any of PEERS, exact or full-speed `-fast`,
+    either precision), and that peer's name."""
 
     numpy, fastest = {}, {}
     for r in results:
@@ -163,8 +164,9 @@ def run_bench(
     progress(message, steps done, steps in all) is called before each step.
     Each result's load_before_max: the highest 1-minute load average read
     before one of its timed runs. engines may name `all`: every engine and
-    peer (`EVERY_ENGINE`); those this machine lacks are left out and listed
-    with the reason under the report's "missing".
+    peer (`EVERY_ENGINE`); those this machine lacks (with `all` or the
+    default engines) are left out and listed with the reason under the
+    report's "missing"; "peers" says which peers this Python has.
     """
     batches = [int(b) for b in batches]
     engines, everything = engine_names(engines)
@@ -203,6 +205,7 @@ def run_bench(
         },
         "results": results,
         "missing": missing,
+        "peers": peer_status(),
     }
     step("machine limit: recording hull statistics", total - 1)
     report["limit"] = machine_limit(benchers, results, bd, wd, ns, seed, peak)

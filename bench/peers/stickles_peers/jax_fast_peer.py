@@ -1,7 +1,7 @@
 """The JAX peer at full speed (`jax-fast`): XLA's whole ISA, FMAs on.
 
 XLA reads its flags once per process, and the exact JAX peer
-(bench/peers/jax_peer.py) caps the ISA at AVX in any process that imports it
+(jax_peer.py) caps the ISA at AVX in any process that imports it
 first. So the full-speed peer runs the same code (`jax_peer.JaxEngine`) in a
 worker process of its own, started with XLA_FLAGS capping the ISA at AVX512
 (above what an AVX2 CPU has, so nothing is capped: AVX2 and FMA on this
@@ -27,7 +27,7 @@ FULL_ISA = "--xla_cpu_max_isa=AVX512"
 def _serve(conn, precision: str) -> None:
     """The worker: evaluate each job received until the pipe closes."""
     os.environ["XLA_FLAGS"] = FULL_ISA
-    from jax_peer import JaxEngine  # bench/peers/ is on the worker's sys.path
+    from .jax_peer import JaxEngine  # after XLA_FLAGS: XLA reads them at import
 
     engine = JaxEngine(precision)
     while True:

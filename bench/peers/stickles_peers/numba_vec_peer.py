@@ -1,7 +1,7 @@
 """A batch-vectorised numba peer of the Stickleworld physics (docs/physics.md).
 
-The other way a numba user would write it (bench/peers/numba_peer.py is the
-scalar one): `prange` over blocks of LANES stickles, and inside a block every
+The other way a numba user would write it (numba_peer.py is the scalar
+one): `prange` over blocks of LANES stickles, and inside a block every
 quantity an array whose LAST axis is the lane, every loop over lanes innermost
 and branch-free (ternaries LLVM turns into selects), so that LLVM vectorises
 each of them across stickles, as the OpenCL kernel does by construction. The
@@ -16,7 +16,10 @@ C (nv, L), th and om (n_dof, L), bone frames fr (nb + 1, 3, 3, L).
 
 import numpy as np
 from numba import njit, prange
-from numba_peer import (  # bench/peers/ is on sys.path when this is loaded
+
+from stickles.engines.base import Evaluation, Job
+
+from .inputs import (
     BALANCE_EPS,
     BASE,
     CUSHION,
@@ -36,15 +39,9 @@ from numba_peer import (  # bench/peers/ is on sys.path when this is loaded
     START,
     WEIGHT,
     ZERO,
-    NumbaEngine,
-    _actuate,
-    _com_x,
-    _fall_matrix,
-    _target,
     kernel_inputs,
 )
-
-from stickles.engines.base import Evaluation, Job
+from .numba_peer import NumbaEngine, _actuate, _com_x, _fall_matrix, _target
 
 LANES = 64  # stickles per block: the inner loops' trip count
 
