@@ -17,8 +17,8 @@ local vectors too, so that LLVM keeps them in registers.
 
 Per stickle: P (12,) p (3) then R (3, 3) row-major; V (8, nv) rows RX RY RZ
 WX WY UX UY CON (offsets r, world x and y, centred u, contacts as 0 or 1);
-FR (3 * (nb + 1), 3) bone frames by column, FR[3 * b + col, row], and bone
-nb is scratch; T (2, n_dof) joint angles and velocities.
+FR (3 * nb, 3) bone frames by column, FR[3 * b + col, row]; T (2, n_dof)
+joint angles and velocities.
 """
 
 import numpy as np
@@ -137,31 +137,30 @@ def _pose(s, n, A: ti.template(), B: ti.template(), S: ti.template(),
           Ctab: ti.template(), BI: ti.template(), BR: ti.template(),
           AX: ti.template(), DR: ti.template(), K: ti.template(),
           SP: ti.template(), CP: ti.template(), P: ti.template(),
-          V: ti.template(), FR: ti.template(), T: ti.template()):  # fmt: skip
+          V: ti.template(), FR: ti.template(), T: ti.template(),
+          c: ti.template()):  # fmt: skip
     """Joint angles and velocities T at frame n, then the offsets V[RX..RZ]
-    from R = P[3:12] and the bone frames FR."""
-    c = 3 * BI.shape[0]  # the rows of FR's scratch frame
+    from R = P[3:12] and the bone frames FR; the frame being built, c[col,
+    row], is a local 3x3 with static indices only (one code path per joint
+    axis), so that LLVM keeps it in registers."""
     for bi in range(BI.shape[0]):
         st, en = BI[bi, START], BI[bi, END]
         parent = BI[bi, PARENT]
         if parent < 0:
-            for col in range(3):
-                for k in range(3):
-                    FR[c + col, k] = P[3 + 3 * k + col]
+            for col, k in ti.static(ti.ndrange(3, 3)):
+                c[col, k] = P[3 + 3 * k + col]
             V[RX, st] = K[ZERO]
             V[RY, st] = K[ZERO]
             V[RZ, st] = K[ZERO]
         else:
-            for col in range(3):
-                for k in range(3):
-                    FR[c + col, k] = FR[3 * parent + col, k]
+            for col, k in ti.static(ti.ndrange(3, 3)):
+                c[col, k] = FR[3 * parent + col, k]
             if BI[bi, HAS_OFFSET]:
                 b0 = BI[bi, BASE]
                 o0, o1, o2 = BR[bi, 0], BR[bi, 1], BR[bi, 2]
                 for q in ti.static(range(3)):
                     V[RX + q, st] = V[RX + q, b0] + (
-                        (FR[c + 0, q] * o0 + FR[c + 1, q] * o1)
-                        + FR[c + 2, q] * o2
+                        (c[0, q] * o0 + c[1, q] * o1) + c[2, q] * o2
                     )
             j0 = BI[bi, DOF_FIRST]
             for j in range(j0, j0 + BI[bi, DOF_COUNT]):
@@ -172,20 +171,19 @@ def _pose(s, n, A: ti.template(), B: ti.template(), S: ti.template(),
                     to = _actuate(T[0, j], T[1, j], tgt, j, DR, K)
                     T[0, j], T[1, j] = to[0], to[1]
                 sc = _sincos(T[0, j], K, SP, CP)
-                ax = AX[j]
-                i1 = 1 if ax == 0 else (2 if ax == 1 else 0)
-                i2 = 2 if ax == 0 else (0 if ax == 1 else 1)
-                for k in range(3):
-                    ci, cj = FR[c + i1, k], FR[c + i2, k]
-                    FR[c + i1, k] = sc[1] * ci + sc[0] * cj
-                    FR[c + i2, k] = sc[1] * cj - sc[0] * ci
-        for col in range(3):
-            for k in range(3):
-                FR[3 * bi + col, k] = FR[c + col, k]
+                for axis in ti.static(range(3)):  # the rotation about x, y or z
+                    if AX[j] == axis:
+                        i1, i2 = ti.static((axis + 1) % 3, (axis + 2) % 3)
+                        for k in ti.static(range(3)):
+                            ci, cj = c[i1, k], c[i2, k]
+                            c[i1, k] = sc[1] * ci + sc[0] * cj
+                            c[i2, k] = sc[1] * cj - sc[0] * ci
+        for col, k in ti.static(ti.ndrange(3, 3)):
+            FR[3 * bi + col, k] = c[col, k]
         l0, l1, l2 = BR[bi, 3], BR[bi, 4], BR[bi, 5]
         for q in ti.static(range(3)):
             V[RX + q, en] = V[RX + q, st] + (
-                (FR[c + 0, q] * l0 + FR[c + 1, q] * l1) + FR[c + 2, q] * l2
+                (c[0, q] * l0 + c[1, q] * l1) + c[2, q] * l2
             )
 
 
@@ -333,13 +331,14 @@ def rollouts(real: ti.template(), nv: ti.template(), nb: ti.template(),
         CP = ti.Vector([CPin[i] for i in ti.static(range(m))], dt=real)
         P = ti.Vector.zero(real, 12)
         V = ti.Matrix.zero(real, 8, nv)
-        FR = ti.Matrix.zero(real, 3 * (nb + 1), 3)
+        FR = ti.Matrix.zero(real, 3 * nb, 3)
         T = ti.Matrix.zero(real, 2, n_dof)
+        c = ti.Matrix.zero(real, 3, 3)
         for i in ti.static(range(3)):
             P[3 + 4 * i] = K[ONE]
         com0 = K[ZERO]
         for n in range(frames + 1):
-            _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, P, V, FR, T)
+            _pose(s, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, P, V, FR, T, c)
             if n:
                 _friction(P, V, K)
             _snap_contacts(V, P, K)
