@@ -59,6 +59,7 @@ def test_a_peer_whose_library_is_missing_is_named_with_it(declared):
     declared(
         EntryPoint("numba", "stickles_peers:NUMBA", PEER_GROUP),
         EntryPoint("jax", "test_peers_found:NO_LIBRARY", PEER_GROUP),
+        EntryPoint("numba-vec", "no_such_package_here:PEER", PEER_GROUP),
     )
     status = engines.peer_status()
     assert status["numba"] == "available"
@@ -67,6 +68,9 @@ def test_a_peer_whose_library_is_missing_is_named_with_it(declared):
         "'./bench/peers[no_such_library_here]' in a source checkout"
     )
     assert status["taichi"].startswith("not declared by the installed peers package")
+    assert status["numba-vec"].startswith(
+        "its entry point no_such_package_here:PEER does not load: No module named"
+    )
     lines = engines.peer_lines()
     assert lines[0] == "peers available: numba"
     assert f"peer missing: jax ({status['jax']})" in lines

@@ -79,9 +79,16 @@ def engine_names(engines: Iterable[str]) -> tuple[list[str], bool]:
 
 
 @functools.cache
-def installed_peers() -> dict[str, Peer]:
-    """The peers of PEER_GROUP this Python has installed, by bench name."""
-    return {ep.name: ep.load() for ep in entry_points(group=PEER_GROUP)}
+def installed_peers() -> dict[str, Peer | str]:
+    """The peers of PEER_GROUP this Python has installed, by bench name: the
+    Peer its entry point names, or why that could not be loaded."""
+    found: dict[str, Peer | str] = {}
+    for ep in entry_points(group=PEER_GROUP):
+        try:
+            found[ep.name] = ep.load()
+        except (ImportError, AttributeError) as e:
+            found[ep.name] = f"its entry point {ep.value} does not load: {e}"
+    return found
 
 
 def peer_status() -> dict[str, str]:
@@ -97,6 +104,8 @@ def peer_status() -> dict[str, str]:
                 if found
                 else f"peers package not installed: {INSTALL_PEERS}"
             )
+        elif isinstance(peer, str):
+            status[kind] = peer
         elif importlib.util.find_spec(peer.needs) is None:
             status[kind] = (
                 f"{peer.needs} not installed: pip install "
@@ -126,9 +135,10 @@ def peer_engine(kind: str, precision: str, fast: bool) -> Engine:
             f"{kind}-f32{FAST}"
         )
     why = peer_status()[kind]
-    if why != "available":
+    peer = installed_peers().get(kind)
+    if why != "available" or isinstance(peer, str) or peer is None:
         raise StickleError(f"the {kind} peer cannot run here: {why}")
-    return installed_peers()[kind].engine(precision, fast)
+    return peer.engine(precision, fast)
 
 
 @dataclass
