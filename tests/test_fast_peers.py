@@ -7,7 +7,7 @@ float64 every fitness within 1e-12 m of the reference's (FMAs and reordered
 sums change the last bits; nothing is decided the other way); in float32 the
 median within 1e-4 m and every one within 0.1 m (a rounding difference can
 decide a fall the other way a frame earlier or later). Measured for Taichi:
-float64 at most 3e-15 m, float32 median 4e-7 m, at most 1.5e-6 m."""
+float64 at most 3e-15 m; float32 median 2e-7 m, at most 1.6e-3 m."""
 
 import numpy as np
 import pytest
