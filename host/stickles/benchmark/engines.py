@@ -6,7 +6,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -148,7 +148,9 @@ class Bencher:
     name: str
     kind: str
     precision: str
-    engine: object
+    # an engine of stickles.engines or a peer's, duck-typed: evaluate(job);
+    # OpenCL's also last_kernel_seconds, last_host_seconds, device, vw, local_size
+    engine: Any
     build_seconds: float = 0.0
 
     def run(self, job: Job) -> tuple[float, float | None, float | None, float]:
@@ -180,6 +182,7 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
         raise StickleError(
             f"{name!r}: only the opencl engines and the peers have a {FAST} build"
         )
+    engine: Engine
     if kind == "opencl":
         from ..engines.opencl import OpenCLEngine
 
