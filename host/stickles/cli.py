@@ -79,6 +79,8 @@ class StrategyName(StrEnum):
     paper = "paper"
     cma_es = "cma-es"
     openai_es = "openai-es"
+    map_elites = "map-elites"
+    cma_me = "cma-me"
 
 
 def _value(choice: StrEnum | None) -> str | None:
@@ -265,11 +267,13 @@ def show(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
     run_id: Annotated[str | None, typer.Option(
         help="Run id or a unique prefix, for a file holding several runs.")] = None,
+    heatmap: Annotated[Path | None, typer.Option(
+        help="A map-elites or cma-me run: write its archive heatmap (PNG).")] = None,
 ) -> None:
-    """Summarise a stored run and its generations."""
+    """Summarise a stored run, its generations and any archive."""
     from .show import show_run
 
-    show_run(run, run_id, _console())
+    show_run(run, run_id, _console(), heatmap)
 
 
 @app.command(rich_help_panel=RUNS)
@@ -298,16 +302,21 @@ def replay(
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
     force: Annotated[bool, typer.Option(
         help="Replace an existing --out or --gif of another kind.")] = False,
+    elite: Annotated[list[str] | None, typer.Option(
+        help="A map-elites or cma-me run's elite instead: the filled cell "
+             "nearest knees=0.3,arms=0, the row arms=0, or a cell index; "
+             "repeatable, side by side.")] = None,
 ) -> None:
     """Re-simulate generations of a run into an HTML page.
 
+    Or, with --elite, cells of a quality-diversity run's archive.
     The page is self-contained.
     A sweep's run keeps only each generation's best stickle: its replay shows
     those (with --together, side by side)."""
     from .replay.from_run import replay_run
 
     replay_run(run, generation, top, out, gif, run_id, device, _console(), follow,
-               together, lanes, force)  # fmt: skip
+               together, lanes, force, elite)  # fmt: skip
 
 
 @app.command(rich_help_panel=RUNS)

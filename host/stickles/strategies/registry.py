@@ -7,13 +7,21 @@ from .base import Strategy
 from .cmaes import CMAStrategy
 from .openai_es import OpenAIESStrategy
 from .paper import PaperStrategy
+from .qd import CMAMEStrategy, MapElitesStrategy
 
 # in the order of stickles.strategies.budget.STRATEGY_NAMES; each takes a Setup
 STRATEGIES: dict[str, Callable[..., Strategy]] = {
     "paper": PaperStrategy,
     "cma-es": CMAStrategy,
     "openai-es": OpenAIESStrategy,
+    "map-elites": MapElitesStrategy,
+    "cma-me": CMAMEStrategy,
 }
+
+# the strategies that keep an archive of elites (told the contact shares)
+QD_STRATEGIES = tuple(
+    n for n, c in STRATEGIES.items() if getattr(c, "descriptors", False)
+)
 
 
 def make_strategy(setup) -> Strategy:
