@@ -7,7 +7,9 @@ program and evaluates the same paper-like job with each in turn, ROUNDS times
 after a first untimed round; it prints per folder the fitness digest (equal
 digests: the same bits), the median kernel throughput and the median
 stickle-frames per CPU-second of the process, and the CPU-time ratio to the
-first folder. VW=n in the environment sets the vector width.
+first folder. VW=n in the environment sets the vector width; VW=8,16 runs
+every folder at each width in turn (the ratio is then to the first folder at
+the first width).
 """
 
 import hashlib
@@ -33,26 +35,29 @@ def main(argv: list[str]) -> None:
         body,
         load_world("rotating").with_frames(frames),
     )
-    engine = ocl.OpenCLEngine(prec, vw=int(os.environ.get("VW", "0")) or None)
-    kernel = {d: [] for d in dirs}
-    cpu = {d: [] for d in dirs}
+    widths = [int(w) for w in os.environ.get("VW", "0").split(",")]
+    engines = {w: ocl.OpenCLEngine(prec, vw=w or None) for w in widths}
+    runs = [(d, w) for w in widths for d in dirs]
+    kernel: dict = {r: [] for r in runs}
+    cpu: dict = {r: [] for r in runs}
     digest = {}
     for r in range(rounds + 1):
-        for d in dirs:
+        for d, w in runs:
             ocl.kernels_dir = lambda d=d: d
+            engine = engines[w]
             c0 = time.process_time()
             fitness = engine.evaluate(job).fitness
             c = time.process_time() - c0
-            digest[d] = hashlib.sha1(fitness.tobytes()).hexdigest()[:12]
+            digest[d, w] = hashlib.sha1(fitness.tobytes()).hexdigest()[:12]
             if r:
-                kernel[d].append(engine.last_kernel_seconds)
-                cpu[d].append(c)
+                kernel[d, w].append(engine.last_kernel_seconds)
+                cpu[d, w].append(c)
     sf = batch * frames / 1e6
-    first = statistics.median(cpu[dirs[0]])
-    for d in dirs:
-        k, c = statistics.median(kernel[d]), statistics.median(cpu[d])
+    first = statistics.median(cpu[runs[0]])
+    for d, w in runs:
+        k, c = statistics.median(kernel[d, w]), statistics.median(cpu[d, w])
         print(
-            f"{prec} VW {engine.vw} {d.name}: fitness {digest[d]}, kernel "
+            f"{prec} VW {engines[w].vw} {d.name}: fitness {digest[d, w]}, kernel "
             f"{sf / k:.2f} M sf/s, {sf / c:.2f} M sf per CPU-s, "
             f"CPU-time ratio {first / c:.3f}"
         )

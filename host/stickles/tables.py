@@ -116,6 +116,72 @@ def gene_terms(genomes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return A, phi
 
 
+_TURN_STEPS = 256  # table steps a turn of `gene_terms32`'s angle addition
+_STEP = 2.0 * np.pi / _TURN_STEPS
+_STEP_COS = np.cos(np.arange(_TURN_STEPS + 1) * _STEP)
+_STEP_SIN = np.sin(np.arange(_TURN_STEPS + 1) * _STEP)
+# the approximation's error bound, relative to |a|, with a margin of 16:
+# libm's sin and cos are within 1 ulp (2^-52 here), and the table, the
+# polynomials (truncated beyond r^5 and r^6, |r| <= pi / 256: under 2^-55)
+# and the combination add a few ulp
+_TOLERANCE = 2.0**-47
+
+
+def gene_terms32(genomes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`gene_coefficients(genomes, "float32")`, bit for bit, in a fraction of
+    libm's time (physics.md §2): each cosine and sine of x = 2*pi*phi (the
+    recipe's float64 angle) by angle addition from a table of 256 steps a
+    turn and short polynomials of the rest, times a; where the float32
+    rounding of every float64 within the error bound of that product is not
+    one bit pattern, libm's term itself. Phases outside [0, 1] take libm's
+    route throughout. Each (..., n_dof, ns) of genomes (..., n_dof, ns, 2)."""
+    a = genomes[..., 0]
+    x = 2.0 * np.pi * genomes[..., 1]
+    if x.size == 0 or not (x.min() >= 0.0 and x.max() <= 2.0 * np.pi):
+        A, B = gene_terms(genomes)
+        return A.astype(np.float32), B.astype(np.float32)
+    t = np.rint(x * (1.0 / _STEP))
+    k = t.astype(np.intp)
+    t *= _STEP
+    np.subtract(x, t, out=t)  # r, exact: t is within a step of x
+    z = t * t
+    s = z * (1.0 / 120)
+    s -= 1.0 / 6
+    s *= z
+    s *= t
+    s += t  # sin r
+    c = z * (-1.0 / 720)
+    c += 1.0 / 24
+    c *= z
+    c -= 0.5
+    c *= z
+    c += 1.0  # cos r
+    ck, sk = _STEP_COS.take(k), _STEP_SIN.take(k)  # (cos, sin) of t
+    A = ck * c
+    z = sk * s
+    A -= z
+    c *= sk
+    s *= ck
+    c += s  # B
+    tol = np.abs(a) * _TOLERANCE
+    tol += np.finfo(np.float64).tiny  # a zero product's sign is undecided
+    return _decided(A, a, tol, x, np.cos), _decided(c, a, tol, x, np.sin)
+
+
+def _decided(unit, a, tol, x, exact) -> np.ndarray:
+    """float32 of a * unit where every float64 within tol of it rounds to
+    one bit pattern, else of a * exact(x) (libm's term)."""
+    unit *= a
+    lo = (unit - tol).astype(np.float32)
+    unit += tol
+    hi = unit.astype(np.float32)
+    undecided = lo.view(np.int32) != hi.view(np.int32)
+    if undecided.any():
+        at = np.nonzero(undecided)
+        lo[at] = (a[at] * exact(x[at])).astype(np.float32)
+    return lo
+
+
 @dataclass(frozen=True)
 class Actuator:
     """A world's joint actuator for one body (physics.md §2), in the working

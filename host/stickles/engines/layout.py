@@ -12,7 +12,7 @@ import numpy as np
 
 from ..numerics import dtype_of
 from ..rows import over_rows
-from ..tables import actuator, body_tables, gene_terms, sine_table
+from ..tables import actuator, body_tables, gene_terms, gene_terms32, sine_table
 from .base import Job, State
 
 CH_INTS = 9
@@ -151,14 +151,15 @@ def write_genes(block: np.ndarray, population: np.ndarray) -> None:
     """The genes of population (runs, n, n_dof, ns, 2) into block (runs,
     n_chunks, n_dof, ns, 2, vw) of `coef_lanes`, rounded to the block's
     precision: the values `gene_coefficients` gives, in `pack`'s lanes, a
-    block of runs at a time (`stickles.rows`)."""
+    block of runs at a time (`stickles.rows`; float32 by `gene_terms32`)."""
     runs, n, n_dof, ns, _ = population.shape
     vw = block.shape[-1]
     full, rest = divmod(n, vw)
+    terms_of = gene_terms32 if block.dtype == np.float32 else gene_terms
 
     def rows(lo: int, hi: int) -> None:
         out = block[lo:hi]
-        for part, terms in enumerate(gene_terms(population[lo:hi])):
+        for part, terms in enumerate(terms_of(population[lo:hi])):
             if full:
                 lanes = terms[:, : full * vw].reshape(hi - lo, full, vw, n_dof, ns)
                 out[:, :full, :, :, part, :] = lanes.transpose(0, 1, 3, 4, 2)
