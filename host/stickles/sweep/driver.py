@@ -9,10 +9,11 @@ last written generation ('interrupted'; `sweep status` tells a dead writer's
 there, to the same results as a sweep never stopped.
 
 Work lost to a kill: here, at most the generations of the one running shard
-told in the last `flush_seconds` (plus the generation then running); on a
-cluster, a lost worker costs its slice (at most `slice_seconds` plus one
-generation of one shard, which the scheduler runs again elsewhere), a lost
-client every slice in flight (as much, for each busy worker).
+told since its last write (`flush_seconds` apart, or more where the writes
+would take over lockstep.WRITE_SHARE of the time; plus the generation then
+running); on a cluster, a lost worker costs its slice (at most `slice_seconds`
+plus one generation of one shard, which the scheduler runs again elsewhere), a
+lost client every slice in flight (as much, for each busy worker).
 """
 
 import contextlib

@@ -41,7 +41,7 @@ from .packing import ShardEngine
 from .spec import RunPlan
 
 LAUNCH_STICKLES = 4096  # stickles a launch needs to fill a device (default shards)
-WRITE_SHARE = 0.05  # `progress` waits until its last call is this share of the time
+WRITE_SHARE = 0.02  # `progress` waits until its last call is this share of the time
 
 
 @dataclass(frozen=True)
