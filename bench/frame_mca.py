@@ -1,9 +1,13 @@
 """llvm-mca of the kernel's frame loop in a PoCL-cached program.
 
     python bench/frame_mca.py PATH/stickleworld.so MCPU
+    python bench/frame_mca.py PATH/parallel.bc MCPU
 
-PATH is under POCL_CACHE_DIR after one evaluation (a .o from `llc` of PoCL's
-parallel.bc works too). The frame loop is the backward jump of
+PATH is under POCL_CACHE_DIR after one evaluation. PoCL's parallel.bc (kept
+with POCL_LEAVE_KERNEL_COMPILER_TEMP_FILES=1) is compiled here for MCPU with
+`llc-14 -O3` after its target attributes are dropped, so that a build for a
+CPU this machine is not (VW 16 for AVX-512 on an AVX2 machine) can be
+modelled too. The frame loop is the backward jump of
 `_pocl_kernel_stickleworld_workgroup` that spans the most code; its
 instructions (jumps, calls and padding dropped) go to `llvm-mca -mcpu=MCPU` as
 one block, and the script prints the predicted cycles per iteration (one
@@ -14,6 +18,8 @@ only the execution ports limited it).
 import re
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 SKIP = re.compile(r"j\w+\s|call|nop|data16|xchg\s+%ax,%ax")
 
@@ -45,8 +51,26 @@ def frame_loop(ins: list[tuple[int, str]]) -> list[str]:
     return [t for a, t in ins if lo <= a <= hi and not SKIP.match(t)]
 
 
+def compiled(bitcode: str, mcpu: str, folder: str) -> str:
+    """An object file of PoCL's parallel.bc for `mcpu` (target attributes
+    removed, so that llc's -mcpu decides the instruction set)."""
+    ll = Path(folder) / "parallel.ll"
+    subprocess.run(["llvm-dis-14", bitcode, "-o", str(ll)], check=True)
+    attrs = r'"(target-cpu|target-features|tune-cpu)"="[^"]*"'
+    ll.write_text(re.sub(attrs, "", ll.read_text()))
+    obj = str(Path(folder) / f"{mcpu}.o")
+    subprocess.run(
+        ["llc-14", "-O3", f"-mcpu={mcpu}", "-filetype=obj", str(ll), "-o", obj],
+        check=True,
+    )
+    return obj
+
+
 def main(path: str, mcpu: str) -> None:
-    block = frame_loop(instructions(path))
+    with tempfile.TemporaryDirectory() as tmp:
+        if path.endswith(".bc"):
+            path = compiled(path, mcpu, tmp)
+        block = frame_loop(instructions(path))
     out = subprocess.run(
         ["llvm-mca", f"-mcpu={mcpu}", "-iterations=100"],
         input="\n".join(block),
