@@ -5,6 +5,7 @@ precision, so the numpy reference and the kernel start from the same bits.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,7 +169,13 @@ def gene_terms32(genomes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return _decided(A, a, tol, x, np.cos), _decided(c, a, tol, x, np.sin)
 
 
-def _decided(unit, a, tol, x, exact) -> np.ndarray:
+def _decided(
+    unit: np.ndarray,
+    a: np.ndarray,
+    tol: np.ndarray,
+    x: np.ndarray,
+    exact: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray:
     """float32 of a * unit where every float64 within tol of it rounds to
     one bit pattern, else of a * exact(x) (libm's term)."""
     unit *= a
