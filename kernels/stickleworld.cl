@@ -7,7 +7,9 @@
  * Buffers (offsets in the chunk table count REALs for rtab, ints for itab, and
  * vectors of VW REALs for coef, state and rec):
  *   chunks  per work-item: CH_* fields below
- *   itab    per body: n_bones, n_v, then per bone B_* fields, then per DOF axis
+ *   itab    per body: n_bones, n_v, then per bone B_* fields, then per vertex
+ *           its group bits (bit g: group g of stickles.limbs.GROUPS), then
+ *           per DOF axis
  *   rtab    per body and actuator: per bone offset[3], ldir[3], weight; per
  *           DOF neutral, up, down, lo, hi, lim (the joint step, inf when
  *           unlimited). Per world: cushion, gravity, dt, acc, acc2 (the
@@ -16,6 +18,9 @@
  *   coef    per chunk: A[dof][k], B[dof][k] interleaved as [dof][k][2]
  *   state   per chunk: p[3], R[3][3], w[MAX_V][3], contact[MAX_V], com0,
  *           theta[MAX_DOF], omega[MAX_DOF]
+ *   desc    per chunk, when built with N_GROUPS (the gait descriptors): per
+ *           group, the number of frames n0+1 .. n1 in which a vertex of the
+ *           group touches the ground (integer counters, stored as REALs)
  */
 #include "stickle_types.h"
 #include "stickle_sincos.h"
@@ -64,6 +69,7 @@ typedef __global const int *itab_ptr;
 
 typedef struct {
     itab_ptr bi;              /* per bone ints */
+    itab_ptr groups;          /* per vertex: its group bits */
     itab_ptr axis;            /* per DOF */
     __global const REAL *br;  /* per bone reals */
     __global const REAL *dr;  /* per DOF reals: neutral, up, down, lo, hi, lim */
@@ -361,6 +367,30 @@ INLINE void place(int nv, const realv p[3], const realv rx[MAX_V],
     }
 }
 
+#if defined(N_GROUPS)
+/* The descriptor counters. A lane's touching groups gather as bits (bit g:
+ * a vertex of group g touches, a union over the group's vertices; one and and
+ * one or per vertex, inside the friction loop that reads the contacts
+ * anyway), then each counter dc[g] takes its bit. */
+#define GATHER_HITS(hit, groups, c) ((hit) | (MASK_ALL(c) & (maskv)(groups)))
+
+INLINE void add_hits(maskv hit, maskv dc[N_GROUPS])
+{
+    UNROLL
+    for (int g = 0; g < N_GROUPS; g++)
+        dc[g] = dc[g] + ((hit >> g) & (maskv)(1));
+}
+
+INLINE maskv group_hits(const body_t *b, int nv, const maskv C[MAX_V])
+{
+    maskv hit = (maskv)(0);
+    UNROLL
+    for (int v = 0; v < nv; v++)
+        hit = GATHER_HITS(hit, b->groups[v], C[v]);
+    return hit;
+}
+#endif
+
 /* One recorded frame: x, y, z and the contact flag of every vertex. */
 INLINE void record_frame(__global REAL *out, int nv, const realv wx[MAX_V],
                          const realv wy[MAX_V], const realv wz[MAX_V],
@@ -378,7 +408,8 @@ INLINE void record_frame(__global REAL *out, int nv, const realv wx[MAX_V],
 __kernel void stickleworld(__global const int *chunks, __global const int *itab,
                            __global const REAL *rtab, __global const REAL *coef,
                            __global REAL *state, __global REAL *fitness,
-                           __global REAL *rec, const int load, const int n0,
+                           __global REAL *rec, __global REAL *desc,
+                           const int load, const int n0,
                            const int n1, const int n_chunks)
 {
     const int gid = get_global_id(0);
@@ -394,7 +425,8 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     b.nb = ib[0];
     b.nv = ib[1];
     b.bi = ib + 2;
-    b.axis = ib + 2 + B_INTS * b.nb;
+    b.groups = ib + 2 + B_INTS * b.nb;
+    b.axis = b.groups + b.nv;
     b.br = rtab + ch[CH_RBODY];
     b.dr = b.br + B_REALS * b.nb;
     __global const REAL *wt = rtab + ch[CH_WORLD];
@@ -449,6 +481,12 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             om[j] = VLOAD(st, ST_OM + j);
         }
     }
+#if defined(N_GROUPS)
+    maskv dc[N_GROUPS];
+    UNROLL
+    for (int g = 0; g < N_GROUPS; g++)
+        dc[g] = (maskv)(0);
+#endif
     const int recording = ch[CH_REC] >= 0;
     if (recording && !load)
         record_frame(rc, nv, wx, wy, wz, C);
@@ -457,12 +495,23 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         pose(&b, g, ns, tab, ns_stride, n, 0, acc, acc2, th, om, R, rx, ry, rz);
         /* friction: mean slip of the previous contacts */
         realv cnt = ZERO, sx = ZERO, sy = ZERO;
+#if defined(N_GROUPS)
+        maskv hit = (maskv)(0);
+#endif
         UNROLL
         for (int v = 0; v < nv; v++) {
             cnt = cnt + MASK_TO_REAL(C[v]);
             sx = sx + (C[v] ? wx[v] - (p[0] + rx[v]) : ZERO);
             sy = sy + (C[v] ? wy[v] - (p[1] + ry[v]) : ZERO);
+#if defined(N_GROUPS)
+            hit = GATHER_HITS(hit, b.groups[v], C[v]);
+#endif
         }
+#if defined(N_GROUPS)
+        /* these are frame n - 1's contacts: counted from frame n0 + 1 on */
+        if (n > n0 + 1)
+            add_hits(hit, dc);
+#endif
         const maskv some = cnt > ZERO;
         const realv safe = some ? cnt : ONE;
         p[0] = p[0] + (some ? sx / safe : ZERO);
@@ -479,6 +528,10 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
             record_frame(rc + (size_t)n * 4 * nv * VW, nv, wx, wy, wz, C);
     }
 
+#if defined(N_GROUPS)
+    if (last > n0)
+        add_hits(group_hits(&b, nv, C), dc); /* the last frame's contacts */
+#endif
     UNROLL
     for (int k = 0; k < 3; k++)
         VSTORE(p[k], st, ST_P + k);
@@ -499,4 +552,9 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
         VSTORE(om[j], st, ST_OM + j);
     }
     VSTORE(com_x(&b, wx) - com0, fitness, gid);
+#if defined(N_GROUPS)
+    UNROLL
+    for (int g = 0; g < N_GROUPS; g++)
+        VSTORE(COUNT_TO_REAL(dc[g]), desc, (size_t)gid * N_GROUPS + g);
+#endif
 }
