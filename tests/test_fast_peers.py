@@ -38,6 +38,8 @@ def test_fast_peer_agrees_with_the_reference_to_its_tolerance(kind, precision):
     assert np.median(diff) <= median and diff.max() <= most
     assert np.abs(ref).max() > 0.1  # the stickles moved: the check has teeth
     assert (got != ref).any()  # fast math is on (FMAs): not the exact build
+    tiny = np.array([5e-324])  # the peer left this process's arithmetic as
+    assert (tiny * 1.0)[0] == 5e-324  # it was: no flush-to-zero of subnormals
 
 
 def test_all_names_every_engine_exact_and_fast_in_both_precisions():

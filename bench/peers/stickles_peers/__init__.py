@@ -12,7 +12,9 @@ numba_peer (scalar `prange` over stickles, bit-identical), numba_vec_peer
 (blocks of stickles as lanes, bit-identical), numba_fast_peer (both rebuilt
 with fast math), jax_peer (`vmap` and `lax.scan`, bit-identical with the ISA
 capped), jax_fast_peer (XLA's whole ISA, in a worker process), taichi_peer
-(`ti.kernel` over the batch, Taichi's fast math; full speed only).
+(`ti.kernel` over the batch, Taichi's fast math; full speed only) and
+taichi_fast_peer (it, in a worker process); worker (a peer's engine in a
+process of its own, for libraries that set process-wide state).
 """
 
 import importlib
@@ -45,4 +47,4 @@ NUMBA_VEC = Peer(
     "numba", "numba_vec_peer:NumbaVecEngine", "numba_fast_peer:FastNumbaVecEngine"
 )
 JAX = Peer("jax", "jax_peer:JaxEngine", "jax_fast_peer:JaxFastEngine")
-TAICHI = Peer("taichi", None, "taichi_peer:TaichiEngine")
+TAICHI = Peer("taichi", None, "taichi_fast_peer:TaichiFastEngine")
