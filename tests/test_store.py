@@ -5,15 +5,14 @@ import sqlite3
 import numpy as np
 import pytest
 
+from stickles.blobs import from_blob, to_blob
 from stickles.errors import StickleError
 from stickles.store import (
     SCHEMA_VERSION,
     Checkpoint,
     GenerationStats,
     Store,
-    from_blob,
     open_store,
-    to_blob,
 )
 
 RNG = {"bit_generator": "PCG64", "state": {"state": 2**100 + 1, "inc": 7},

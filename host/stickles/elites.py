@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .blobs import f8_bytes, floats
 from .errors import StickleError
 
 SCHEMA = """
@@ -103,10 +104,6 @@ class ArchiveStep:
     qd_score: float
 
 
-def _f8(a: np.ndarray) -> bytes:
-    return np.ascontiguousarray(a, dtype="<f8").tobytes()
-
-
 def write_step(db: sqlite3.Connection, run_id: str, gen: int, step: ArchiveStep):
     """Generation `gen`'s archive step, inside the caller's transaction."""
     f = step.found
@@ -117,8 +114,8 @@ def write_step(db: sqlite3.Connection, run_id: str, gen: int, step: ArchiveStep)
         " shares = excluded.shares, shape = excluded.shape,"
         " genome = excluded.genome",
         [
-            (run_id, int(c), int(g), float(d), _f8(s), json.dumps(list(x.shape)),
-             _f8(x))
+            (run_id, int(c), int(g), float(d), f8_bytes(s), json.dumps(list(x.shape)),
+             f8_bytes(x))
             for c, g, d, s, x in zip(
                 f.cells, f.gens, f.distances, f.shares, f.genomes, strict=True
             )
@@ -130,15 +127,6 @@ def write_step(db: sqlite3.Connection, run_id: str, gen: int, step: ArchiveStep)
         " qd_score = excluded.qd_score",
         (run_id, gen, step.cells, step.qd_score),
     )
-
-
-def _floats(blob, shape: tuple[int, ...], what: str) -> np.ndarray:
-    if not isinstance(blob, bytes) or len(blob) != 8 * int(np.prod(shape)):
-        raise StickleError(f"{what} does not hold {shape} float64 numbers")
-    a = np.frombuffer(blob, dtype="<f8").reshape(shape).astype(np.float64)
-    if not np.isfinite(a).all():
-        raise StickleError(f"{what} holds NaN or infinity")
-    return a
 
 
 def read_elites(
@@ -167,8 +155,8 @@ def read_elites(
         cells.append(cell)
         gens.append(gen)
         dist.append(float(d))
-        shares.append(_floats(s, (n_groups,), f"{what}: its shares"))
-        genomes.append(_floats(g, genome, f"{what}: its genome"))
+        shares.append(floats(s, (n_groups,), f"{what}: its shares"))
+        genomes.append(floats(g, genome, f"{what}: its genome"))
     return Elites(
         np.array(cells, np.int64),
         np.array(gens, np.int64),

@@ -26,9 +26,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..blobs import finite_f8
 from ..elites import ArchiveStep, Elites
 from ..errors import StickleError
-from ..store import Checkpoint, finite_f8
+from ..store import Checkpoint
 from .ga import wrap_phases
 
 

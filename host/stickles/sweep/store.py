@@ -21,9 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from ..blobs import to_blob
 from ..elites import write_step
 from ..errors import StickleError
-from ..store import Checkpoint, Store, finite_rows, json_object, now, to_blob
+from ..store import Checkpoint, Store, finite_rows, json_object, now
 from .lockstep import ShardResult
 from .spec import RunPlan, Sweep, SweepSpec
 
