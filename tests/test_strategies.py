@@ -3,6 +3,8 @@ exact checkpoints, resume, budgets, mixed-strategy lockstep, bad options."""
 
 import dataclasses
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -62,6 +64,24 @@ def told(strategy, state, fitness: np.ndarray):
 
 def test_the_registry_names_every_strategy_once():
     assert tuple(STRATEGIES) == STRATEGY_NAMES == tuple(KNOWN.split(", "))
+
+
+def test_each_entry_loads_the_strategy_it_names():
+    for name, entry in STRATEGIES.items():
+        cls = entry.load()
+        assert cls.name == name
+        assert getattr(cls, "descriptors", False) is entry.descriptors, name
+
+
+def test_reading_commands_import_no_strategy_library():
+    """`show`, `replay` and the rest import cma and pyribs only for a run
+    that makes their strategy (seconds of imports otherwise)."""
+    code = ("import sys, stickles.cli, stickles.show, stickles.evolve, "
+            "stickles.replay, stickles.sweep.driver; "
+            "print(sorted({'cma', 'ribs'} & set(sys.modules)))")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True, check=True)  # fmt: skip
+    assert done.stdout.strip() == "[]"
 
 
 def test_an_unknown_strategy_is_named_with_the_known_ones():

@@ -38,8 +38,7 @@ from .store import (
     open_store,
     store_path,
 )
-from .strategies.base import QualityDiversity
-from .strategies.cmaes import pickled_checkpoint
+from .strategies.base import QualityDiversity, pickled_checkpoint
 from .strategies.registry import make_strategy
 from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
 from .tables import check_genomes

@@ -25,12 +25,30 @@ import base64
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from ..blobs import finite_f8
 from ..elites import ArchiveStep, Elites
 from ..errors import StickleError
 from ..store import Checkpoint
 from .ga import wrap_phases
+
+_THREADS: list[ThreadpoolController] = []  # one, made at the first use
+PICKLED_CMA = 1  # the CMA-ES checkpoint format that held a pickle: never loaded
+
+
+def pickled_checkpoint(checkpoint: Checkpoint) -> bool:
+    """Whether a checkpoint is an older stickles' pickled CMA-ES state (told
+    apart here, without importing cma)."""
+    d = checkpoint.rng
+    return d.get("strategy") == "cma-es" and d.get("format") == PICKLED_CMA
+
+
+def one_blas_thread():
+    """A context in which BLAS and LAPACK calls run on one thread."""
+    if not _THREADS:
+        _THREADS.append(ThreadpoolController())
+    return _THREADS[0].limit(limits=1, user_api="blas")
 
 
 class Strategy(Protocol):

@@ -30,23 +30,21 @@ from dataclasses import dataclass
 
 import cma
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
 from ..errors import StickleError
 from ..store import Checkpoint
-from .base import array_json, checked_int, json_array, state_of, to_genomes
+from .base import (
+    array_json,
+    checked_int,
+    json_array,
+    one_blas_thread,
+    pickled_checkpoint,
+    state_of,
+    to_genomes,
+)
 from .ga import checked_fitness, random_genomes
 
 FORMAT = 2
-PICKLED = 1  # the format that held a pickle: never loaded
-_THREADS: list[ThreadpoolController] = []  # one, made at the first use
-
-
-def one_blas_thread():
-    """A context in which BLAS and LAPACK calls run on one thread."""
-    if not _THREADS:
-        _THREADS.append(ThreadpoolController())
-    return _THREADS[0].limit(limits=1, user_api="blas")
 
 
 class NormalDraws:
@@ -71,12 +69,6 @@ class CMAState:
     x: np.ndarray
     seed: int
     told: np.ndarray
-
-
-def pickled_checkpoint(checkpoint: Checkpoint) -> bool:
-    """Whether a checkpoint is an older stickles' pickled CMA-ES state."""
-    d = checkpoint.rng
-    return d.get("strategy") == CMAStrategy.name and d.get("format") == PICKLED
 
 
 class CMAStrategy:

@@ -59,8 +59,14 @@ from ..elites import ArchiveStep, Elites
 from ..errors import StickleError
 from ..limbs import GROUPS
 from ..store import Checkpoint
-from .base import array_json, checked_int, json_array, state_of, to_genomes
-from .cmaes import one_blas_thread
+from .base import (
+    array_json,
+    checked_int,
+    json_array,
+    one_blas_thread,
+    state_of,
+    to_genomes,
+)
 from .ga import checked_fitness, random_genomes
 from .ribsstate import from_plain, to_plain
 
