@@ -2,6 +2,8 @@
 says how a block is marked, shrunk or skipped), and the facts they state are
 the code's."""
 
+import importlib.util
+import json
 import os
 import re
 import subprocess
@@ -47,6 +49,35 @@ def test_every_runnable_block_runs(page, tmp_path, monkeypatch):
                 _run_sh(block, tmp_path)
             else:
                 exec(compile(block.code(), block.where, "exec"), namespace)
+
+
+def _bench_table_module():
+    spec = importlib.util.spec_from_file_location(
+        "bench_table", ROOT / "bench" / "bench_table.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_bench_tables_are_made_from_their_reports():
+    """A table marked `<!-- bench-table: bench/X.json -->` is what
+    bench/bench_table.py makes of docs/bench/X.json, to the last digit."""
+    made = _bench_table_module().table
+    marked = 0
+    for page in pages():
+        lines = page.read_text().splitlines()
+        for i, line in enumerate(lines):
+            found = re.fullmatch(r"<!--\s*bench-table:\s*(\S+)\s*-->", line.strip())
+            if not found:
+                continue
+            marked += 1
+            rows = [x for x in lines[i + 1 :] if x.strip()]
+            end = next((k for k, x in enumerate(rows) if not x.startswith("|")),
+                       len(rows))  # fmt: skip
+            report = json.loads((page.parent / found[1]).read_text())
+            assert "\n".join(rows[:end]) == made(report), f"{page.name}:{i + 1}"
+    assert marked, "no page marks a bench table"
 
 
 def test_skipped_blocks_say_why():

@@ -1,0 +1,72 @@
+"""The Markdown table of a `stickles bench --json` report, as
+docs/performance.md shows it: one row per engine and batch, wall and kernel
+throughput (M stickle-frames/s), per CPU-second, the ratio to the fastest
+peer at that batch (by wall and by CPU-second, naming it) and, for the
+OpenCL engines, the share of the nominal peak (`limit` in the report).
+
+    python bench/bench_table.py docs/bench/REPORT.json
+
+tests/test_docs.py regenerates every table that a page marks with
+`<!-- bench-table: bench/REPORT.json -->` and checks it is the page's.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+HEADER = (
+    "| engine | batch | frames timed | wall M sf/s | kernel M sf/s | per CPU-s "
+    "| x fastest peer (wall) | x fastest peer (CPU-s) | of peak |\n"
+    "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+)
+OWN = ("opencl", "numpy")  # engines that are not peers
+
+
+def _is_peer(engine: str) -> bool:
+    return not engine.startswith(OWN)
+
+
+def _peaks(report: dict) -> dict[tuple[str, int], float]:
+    """(engine, batch) -> share of the nominal peak, where the report has it."""
+    out = {}
+    for name, e in report.get("limit", {}).get("engines", {}).items():
+        for b in e.get("by_batch", []):
+            out[name, b["batch"]] = b["of_peak"]
+    return out
+
+
+def table(report: dict) -> str:
+    """The Markdown table (header and rows, no trailing newline)."""
+    rows = report["results"]
+    best: dict[int, tuple[float, str]] = {}
+    for r in rows:
+        if _is_peer(r["engine"]):
+            cpu = r["cpu_msfps"]["median"]
+            if cpu > best.get(r["batch"], (0.0, ""))[0]:
+                best[r["batch"]] = (cpu, r["engine"])
+    peaks = _peaks(report)
+    lines = [HEADER]
+    for r in rows:
+        kernel = r.get("kernel_msfps", {}).get("median")
+        wall_peer = ""
+        if "ratio_to_fastest_peer" in r:
+            wall_peer = f"{r['ratio_to_fastest_peer']:.3g} ({r['fastest_peer']})"
+        cpu_peer = ""
+        if r["batch"] in best:
+            cpu, name = best[r["batch"]]
+            cpu_peer = f"{r['cpu_msfps']['median'] / cpu:.3g} ({name})"
+        peak = peaks.get((r["engine"], r["batch"]))
+        lines.append(
+            f"| {r['engine']} | {r['batch']} | {r['frames_timed']} "
+            f"| {r['msfps']['median']:.3g} "
+            f"| {'' if kernel is None else f'{kernel:.3g}'} "
+            f"| {r['cpu_msfps']['median']:.3g} | {wall_peer} | {cpu_peer} "
+            f"| {'' if peak is None else f'{100 * peak:.1f}%'} |"
+        )
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit("usage: python bench/bench_table.py REPORT.json")
+    print(table(json.loads(Path(sys.argv[1]).read_text())))
