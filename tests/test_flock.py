@@ -153,11 +153,13 @@ def test_generation_statistics_of_many_rows_are_each_rows_own():
             assert str(stats.best) == str(row.max())  # the sign of a zero too
 
 
+@pytest.mark.parametrize("genes", [True, False])
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 @pytest.mark.parametrize("vw", [16, 8, 1])
 @pytest.mark.parametrize("n", [32, 18, 64, 5])
-def test_genes_written_in_place_are_the_ones_pack_lays_out(precision, vw, n):
-    """Two flocks (NS 3 and 2, two bodies, two worlds) in one layout."""
+def test_genes_written_in_place_are_the_ones_pack_lays_out(precision, vw, n, genes):
+    """Two flocks (NS 3 and 2, two bodies, two worlds) in one layout, its
+    skeleton packed with zero genes or with none computed (`genes=False`)."""
     rng = np.random.default_rng(n * vw)
     worlds = [load_world("rotating"), load_world("torso-locked")]
     bodies = [BODY, load_body("long-legs")]
@@ -170,9 +172,14 @@ def test_genes_written_in_place_are_the_ones_pack_lays_out(precision, vw, n):
         for p in pops
         for r in range(len(p))
     ]
-    want = pack(jobs, precision, vw).coef
+    full = pack(jobs, precision, vw)
+    want = full.coef
     skeleton = [Job(np.zeros_like(j.genomes), j.body, j.world) for j in jobs]
-    packed = pack(skeleton, precision, vw)
+    packed = pack(skeleton, precision, vw, genes=genes)
+    if not genes:
+        assert not packed.coef.any()
+    for name in ("chunks", "itab", "rtab"):
+        assert getattr(packed, name).tobytes() == getattr(full, name).tobytes()
     first = 0
     for p in pops:
         write_genes(coef_lanes(packed, first, len(p), BODY.n_dof, p.shape[3]), p)

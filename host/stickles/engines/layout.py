@@ -91,8 +91,10 @@ def _body_arrays(job_body, world, precision):
     return itab, np.concatenate([reals.ravel(), dofs.ravel()])
 
 
-def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
-    """Lay out `jobs` for one launch with `vw` lanes per work-item."""
+def pack(jobs: list[Job], precision: str, vw: int, genes: bool = True) -> Packed:
+    """Lay out `jobs` for one launch with `vw` lanes per work-item; with
+    `genes` False the coefficients are left zero, for a caller that writes
+    every job's genes itself (`coef_lanes`, `write_genes`)."""
     dt = dtype_of(precision)
     itab, rtab, coef, spans, rec_slots = [], [], [], [], []
     chunks: list[list[int]] = []
@@ -127,7 +129,8 @@ def pack(jobs: list[Job], precision: str, vw: int) -> Packed:
         n_chunks = -(-job.batch // vw)
         # (chunk, dof, k, 2, lane): lanes innermost, one vector per gene term
         g = np.zeros((n_chunks, job.body.n_dof, ns, 2, vw), dtype=dt)
-        write_genes(g[None], job.genomes[None])
+        if genes:
+            write_genes(g[None], job.genomes[None])
         per_chunk = job.body.n_dof * ns * 2  # coef vectors of a chunk
         spans.append((len(chunks), n_chunks))
         recorded = sorted({i // vw for i in job.record})

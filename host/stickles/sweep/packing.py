@@ -91,7 +91,8 @@ class ShardEngine:
             zeros = np.zeros(f.population.shape[1:])
             self._jobs += _jobs(f, zeros)
         eng = self.engine
-        self._packed = pack(self._jobs, eng.precision, eng.vw)
+        # the genes stay zero here: `evaluate_all` writes every flock's
+        self._packed = pack(self._jobs, eng.precision, eng.vw, genes=False)
         self._key = key
         self.layouts += 1
         return self._packed
