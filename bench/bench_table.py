@@ -4,7 +4,7 @@ throughput (M stickle-frames/s), per CPU-second, the ratio to the fastest
 peer at that batch (by wall and by CPU-second, naming it) and, for the
 OpenCL engines, the share of the nominal peak (`limit` in the report).
 
-    python bench/bench_table.py docs/bench/REPORT.json
+    python bench/bench_table.py docs/bench/REPORT.json   # stickles installed
 
 tests/test_docs.py regenerates every table that a page marks with
 `<!-- bench-table: bench/REPORT.json -->` and checks it is the page's.
@@ -14,16 +14,13 @@ import json
 import sys
 from pathlib import Path
 
+from stickles.benchmark.runner import fastest_peers
+
 HEADER = (
     "| engine | batch | frames timed | wall M sf/s | kernel M sf/s | per CPU-s "
     "| x fastest peer (wall) | x fastest peer (CPU-s) | of peak |\n"
     "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
 )
-OWN = ("opencl", "numpy")  # engines that are not peers
-
-
-def _is_peer(engine: str) -> bool:
-    return not engine.startswith(OWN)
 
 
 def _peaks(report: dict) -> dict[tuple[str, int], float]:
@@ -38,12 +35,7 @@ def _peaks(report: dict) -> dict[tuple[str, int], float]:
 def table(report: dict) -> str:
     """The Markdown table (header and rows, no trailing newline)."""
     rows = report["results"]
-    best: dict[int, tuple[float, str]] = {}
-    for r in rows:
-        if _is_peer(r["engine"]):
-            cpu = r["cpu_msfps"]["median"]
-            if cpu > best.get(r["batch"], (0.0, ""))[0]:
-                best[r["batch"]] = (cpu, r["engine"])
+    best = fastest_peers(rows, "cpu_msfps")
     peaks = _peaks(report)
     lines = [HEADER]
     for r in rows:
@@ -53,7 +45,7 @@ def table(report: dict) -> str:
             wall_peer = f"{r['ratio_to_fastest_peer']:.3g} ({r['fastest_peer']})"
         cpu_peer = ""
         if r["batch"] in best:
-            cpu, name = best[r["batch"]]
+            name, cpu = best[r["batch"]]
             cpu_peer = f"{r['cpu_msfps']['median'] / cpu:.3g} ({name})"
         peak = peaks.get((r["engine"], r["batch"]))
         lines.append(

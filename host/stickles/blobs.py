@@ -19,8 +19,7 @@ def f8_bytes(a: np.ndarray) -> bytes:
 
 def to_blob(a: np.ndarray) -> tuple[str, bytes]:
     """(shape as a JSON list, raw little-endian float64 bytes) of an array."""
-    a = np.ascontiguousarray(a, dtype="<f8")
-    return json.dumps(list(a.shape)), f8_bytes(a)
+    return json.dumps(list(np.shape(a))), f8_bytes(a)
 
 
 def from_blob(
@@ -67,10 +66,3 @@ def genome_blob(shape: str, blob: bytes, what: str, batch: bool) -> np.ndarray:
         raise StickleError(f"{what} has shape {list(g.shape)}, not {want}")
     return g
 
-
-def floats(blob, shape: tuple[int, ...], what: str) -> np.ndarray:
-    """`finite_f8` of a blob whose shape the reader knows: anything but bytes
-    of exactly that many float64 numbers is one StickleError naming `what`."""
-    if not isinstance(blob, bytes) or len(blob) != 8 * int(np.prod(shape)):
-        raise StickleError(f"{what} does not hold {shape} float64 numbers")
-    return finite_f8(blob, shape, what)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .blobs import f8_bytes, floats
+from .blobs import f8_bytes, from_blob
 from .errors import StickleError
 
 SCHEMA = """
@@ -155,8 +155,8 @@ def read_elites(
         cells.append(cell)
         gens.append(gen)
         dist.append(float(d))
-        shares.append(floats(s, (n_groups,), f"{what}: its shares"))
-        genomes.append(floats(g, genome, f"{what}: its genome"))
+        shares.append(from_blob([n_groups], s, f"{what}: its shares"))
+        genomes.append(from_blob(list(genome), g, f"{what}: its genome"))
     return Elites(
         np.array(cells, np.int64),
         np.array(gens, np.int64),

@@ -118,20 +118,25 @@ def _result(e: Bencher, batch: int, cell: _Cell) -> dict:
     return out
 
 
-def _ratios(results: list[dict]) -> None:
-    """Add each result's median-throughput ratio to numpy and to the fastest
-    CPU peer at the same batch (any of PEERS, exact or full-speed `-fast`,
-    either precision), and that peer's name."""
-
-    numpy: dict[int, float] = {}
+def fastest_peers(results: list[dict], metric: str = "msfps") -> dict[int, tuple]:
+    """{batch: (engine, median)} of the CPU peer with the highest median
+    `metric` ("msfps": wall, "cpu_msfps": per CPU-second) at each batch: any
+    of PEERS, exact or full-speed `-fast`, either precision."""
     fastest: dict[int, tuple[str, float]] = {}
     for r in results:
         kind = parse_engine(r["engine"].removesuffix(FAST))[0]
-        b, v = r["batch"], r["msfps"]["median"]
-        if r["engine"] == "numpy":
-            numpy[b] = v
-        if kind in PEERS and v > fastest.get(b, ("", 0.0))[1]:
-            fastest[b] = (r["engine"], v)
+        v = r[metric]["median"]
+        if kind in PEERS and v > fastest.get(r["batch"], ("", 0.0))[1]:
+            fastest[r["batch"]] = (r["engine"], v)
+    return fastest
+
+
+def _ratios(results: list[dict]) -> None:
+    """Add each result's median-throughput ratio to numpy and to the fastest
+    CPU peer at the same batch (`fastest_peers`), and that peer's name."""
+    numpy = {r["batch"]: r["msfps"]["median"] for r in results
+             if r["engine"] == "numpy"}  # fmt: skip
+    fastest = fastest_peers(results)
     for r in results:
         if r["batch"] in numpy:
             r["ratio_to_numpy"] = r["msfps"]["median"] / numpy[r["batch"]]
