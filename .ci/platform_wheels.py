@@ -27,18 +27,30 @@ from packaging.requirements import Requirement
 TARGETS = {
     "manylinux aarch64": (
         ["manylinux_2_28_aarch64", "manylinux2014_aarch64"],
-        {"sys_platform": "linux", "platform_system": "Linux",
-         "platform_machine": "aarch64", "os_name": "posix"},
+        {
+            "sys_platform": "linux",
+            "platform_system": "Linux",
+            "platform_machine": "aarch64",
+            "os_name": "posix",
+        },
     ),
     "macOS arm64": (
         ["macosx_14_0_arm64"],
-        {"sys_platform": "darwin", "platform_system": "Darwin",
-         "platform_machine": "arm64", "os_name": "posix"},
+        {
+            "sys_platform": "darwin",
+            "platform_system": "Darwin",
+            "platform_machine": "arm64",
+            "os_name": "posix",
+        },
     ),
     "win_amd64": (
         ["win_amd64"],
-        {"sys_platform": "win32", "platform_system": "Windows",
-         "platform_machine": "AMD64", "os_name": "nt"},
+        {
+            "sys_platform": "win32",
+            "platform_system": "Windows",
+            "platform_machine": "AMD64",
+            "os_name": "nt",
+        },
     ),
 }
 
@@ -57,8 +69,19 @@ def resolve(req: Requirement, tags: list[str], python: str) -> str | None:
     with tempfile.TemporaryDirectory() as d:
         req = Requirement(str(req))
         req.marker = None
-        cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps",
-               "--only-binary=:all:", "--python-version", python, "-d", d]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pip",
+            "download",
+            "--quiet",
+            "--no-deps",
+            "--only-binary=:all:",
+            "--python-version",
+            python,
+            "-d",
+            d,
+        ]
         for tag in tags:
             cmd += ["--platform", tag]
         done = subprocess.run(cmd + [str(req)], capture_output=True, text=True)
@@ -73,10 +96,14 @@ def main() -> int:
     args = parser.parse_args()
     missing = 0
     for target, (tags, env) in TARGETS.items():
-        env = {**env, "python_version": args.python,
-               "python_full_version": f"{args.python}.0",
-               "implementation_name": "cpython",
-               "platform_python_implementation": "CPython", "extra": ""}
+        env = {
+            **env,
+            "python_version": args.python,
+            "python_full_version": f"{args.python}.0",
+            "implementation_name": "cpython",
+            "platform_python_implementation": "CPython",
+            "extra": "",
+        }
         for req in requirements(args.wheel):
             if req.marker is not None and not req.marker.evaluate(env):
                 print(f"{target}: {req.name}: not required ({req.marker})")

@@ -47,8 +47,10 @@ def main(repeats: int) -> None:
             cold = first_evaluation(cache)
             warm = first_evaluation(cache)
         ratios.append(cold / warm)
-        print(f"repeat {i + 1}: cold {cold:.3f} s, warm {warm:.3f} s, "
-              f"ratio {cold / warm:.1f}")
+        print(
+            f"repeat {i + 1}: cold {cold:.3f} s, warm {warm:.3f} s, "
+            f"ratio {cold / warm:.1f}"
+        )
     print(f"median ratio cold / warm: {statistics.median(ratios):.1f}")
 
 

@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "host"))
 from rich.console import Console  # noqa: E402
 
 from stickles.evolve import evolve  # noqa: E402
-from stickles.store import open_store  # noqa: E402
+from stickles.results.store import open_store  # noqa: E402
 from stickles.sweep.driver import run_sweep  # noqa: E402
 from stickles.sweep.spec import parse_sweep  # noqa: E402
 

@@ -19,8 +19,13 @@ from stickles.world import load_world
 class CrossEntropy:
     """ask() -> genomes (population, n_dof, ns, 2); tell(fitness)."""
 
-    def __init__(self, shape: tuple[int, ...], population: int, elite: int,
-                 rng: np.random.Generator):  # fmt: skip
+    def __init__(
+        self,
+        shape: tuple[int, ...],
+        population: int,
+        elite: int,
+        rng: np.random.Generator,
+    ):
         self.mean = np.zeros(shape)
         self.sd = np.full(shape, 0.1)
         self.population, self.elite, self.rng = population, elite, rng
@@ -50,15 +55,18 @@ def main() -> None:
     world = load_world("rotating").with_frames(args.frames)
     ns = 3
     rng = np.random.default_rng(args.seed)
-    optimiser = CrossEntropy((body.n_dof, ns, 2), args.population,
-                             args.population // 8, rng)  # fmt: skip
+    optimiser = CrossEntropy(
+        (body.n_dof, ns, 2), args.population, args.population // 8, rng
+    )
     for generation in range(args.generations):
         genomes = optimiser.ask()
         genomes[..., 1] %= 1.0  # phases live in [0, 1)
         fitness = evaluate(genomes, body, world, engine=args.engine).fitness
         optimiser.tell(fitness)
-        print(f"generation {generation}: best {fitness.max():.3f} m, "
-              f"mean {fitness.mean():.3f} m")  # fmt: skip
+        print(
+            f"generation {generation}: best {fitness.max():.3f} m, "
+            f"mean {fitness.mean():.3f} m"
+        )
 
 
 if __name__ == "__main__":

@@ -21,15 +21,43 @@ def leg(side: str, y: float) -> list[dict]:
     """A thigh swinging at the hip and a shin bending at the knee."""
     group = f"{side}_leg"
     return [
-        {"name": f"{side}_thigh", "parent": "torso", "attach": "start",
-         "offset": [0, y, 0], "length": 0.45, "mass": 8.0, "direction": [0, 0, -1],
-         "dof": [{"name": f"{side}_hip", "axis": "y", "lo": -90, "neutral": 0,
-                  "hi": 45, "group": group}]},
-        {"name": f"{side}_shin", "parent": f"{side}_thigh", "length": 0.45,
-         "mass": 4.0, "direction": [0, 0, -1],
-         "dof": [{"name": f"{side}_knee", "axis": "y", "lo": 0, "neutral": 0,
-                  "hi": 130, "group": group}]},
-    ]  # fmt: skip
+        {
+            "name": f"{side}_thigh",
+            "parent": "torso",
+            "attach": "start",
+            "offset": [0, y, 0],
+            "length": 0.45,
+            "mass": 8.0,
+            "direction": [0, 0, -1],
+            "dof": [
+                {
+                    "name": f"{side}_hip",
+                    "axis": "y",
+                    "lo": -90,
+                    "neutral": 0,
+                    "hi": 45,
+                    "group": group,
+                }
+            ],
+        },
+        {
+            "name": f"{side}_shin",
+            "parent": f"{side}_thigh",
+            "length": 0.45,
+            "mass": 4.0,
+            "direction": [0, 0, -1],
+            "dof": [
+                {
+                    "name": f"{side}_knee",
+                    "axis": "y",
+                    "lo": 0,
+                    "neutral": 0,
+                    "hi": 130,
+                    "group": group,
+                }
+            ],
+        },
+    ]
 
 
 TABLE = {
@@ -56,8 +84,10 @@ def main() -> None:
     for generation in range(args.generations):
         genomes = ga.ask(state)  # (population, n_dof, ns, 2)
         fitness = evaluate(genomes, body, world, engine="numpy").fitness
-        print(f"generation {generation}: best {np.max(fitness):.3f} m "
-              f"of {len(fitness)} bipeds with {body.n_dof} joints")  # fmt: skip
+        print(
+            f"generation {generation}: best {np.max(fitness):.3f} m "
+            f"of {len(fitness)} bipeds with {body.n_dof} joints"
+        )
         state = ga.tell(state, fitness)
 
 

@@ -39,8 +39,9 @@ ENGINES: list[tuple[str, Callable[[], Any]]] = [
 ]
 
 
-@pytest.fixture(scope="session", params=[f for _, f in ENGINES],
-                ids=[name for name, _ in ENGINES])
+@pytest.fixture(
+    scope="session", params=[f for _, f in ENGINES], ids=[name for name, _ in ENGINES]
+)
 def engine(request):
     """One engine instance per entry of ENGINES, shared by the whole session
     (session scope also keeps it usable inside hypothesis tests)."""
@@ -62,8 +63,10 @@ def small(tmp_path):
     world = tmp_path / "short.toml"
     world.write_text(SHORT_WORLD)
     exp = tmp_path / "small.toml"
-    exp.write_text(f"world = '{world}'\nengine = 'numpy'\ngenerations = 3\n"
-                   "seed = 2\n[ga]\ninitial_population = 12\ntop_k = 3\n")
+    exp.write_text(
+        f"world = '{world}'\nengine = 'numpy'\ngenerations = 3\n"
+        "seed = 2\n[ga]\ninitial_population = 12\ntop_k = 3\n"
+    )
     return exp
 
 

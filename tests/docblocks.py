@@ -65,8 +65,9 @@ def blocks(page: Path) -> list[Block]:
             pending.append((found[1], found[2]))
         elif line.startswith("```"):
             lang = line[3:].strip().split(" ")[0]
-            end = next(j for j in range(i + 1, len(lines))
-                       if lines[j].startswith("```"))  # fmt: skip
+            end = next(
+                j for j in range(i + 1, len(lines)) if lines[j].startswith("```")
+            )
             block = Block(page, i + 1, lang, "\n".join(lines[i + 1 : end]) + "\n")
             for kind, value in pending:
                 if kind == "skip":

@@ -23,9 +23,9 @@ from stickles.benchmark.engines import peer_engine, peer_status
 from stickles.body import Body
 from stickles.cli import main
 from stickles.engines.base import Job, State
+from stickles.engines.inputs import joint_targets
 from stickles.numerics import dtype_of
 from stickles.replay.page import DATA_ID
-from stickles.tables import joint_targets
 from stickles.world import World
 
 # Tolerances per working precision, with the worst case measured on the numpy
@@ -263,8 +263,18 @@ def fall(
     pivot = np.array([pivot_xy[0], pivot_xy[1], 0.0])
     w1 = pivot + (w - pivot) @ M.T
     w1[:, 2] -= w1[:, 2].min()
-    return {"axis": axis, "phi": phi, "delta": delta, "H": H, "L": L, "rate": rate,
-            "cap": H / L, "M": M, "R": M @ R, "w": w1}
+    return {
+        "axis": axis,
+        "phi": phi,
+        "delta": delta,
+        "H": H,
+        "L": L,
+        "rate": rate,
+        "cap": H / L,
+        "M": M,
+        "R": M @ R,
+        "w": w1,
+    }
 
 
 # --------------------------------------------------------------------------
@@ -303,8 +313,14 @@ def write_body(path: Path, table: dict[str, Any]) -> Path:
 
 def fixed_dof(name: str, axis: str = "y", angle: float = 0.0, group="left_leg"):
     """A DOF table held at `angle` degrees (lo = neutral = hi)."""
-    return {"name": name, "axis": axis, "lo": angle, "neutral": angle, "hi": angle,
-            "group": group}
+    return {
+        "name": name,
+        "axis": axis,
+        "lo": angle,
+        "neutral": angle,
+        "hi": angle,
+        "group": group,
+    }
 
 
 # --------------------------------------------------------------------------

@@ -19,11 +19,17 @@ from stickles.body import load_body
 from stickles.config import Experiment, resolve
 from stickles.engines import opencl
 from stickles.engines.base import Job
+from stickles.engines.inputs import (
+    actuator,
+    follow,
+    follow2,
+    joint_angles,
+    joint_targets,
+)
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.evolve import resume
-from stickles.store import open_store
-from stickles.tables import actuator, follow, follow2, joint_angles, joint_targets
+from stickles.results.store import open_store
 from stickles.world import HUMAN_JOINT_SPEEDS, load_world, world_table
 
 DATA = Path(__file__).parent / "data" / "pre-accel-limit"

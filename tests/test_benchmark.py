@@ -38,9 +38,12 @@ def test_tiny_bench_report_json_and_plot(tmp_path):
 def test_bench_steps_count_rounds_from_one_and_reach_the_total():
     seen = []
     report = benchmark.run_bench(
-        batches=(8,), frames=4, engines=("numpy",), repeat=2,
+        batches=(8,),
+        frames=4,
+        engines=("numpy",),
+        repeat=2,
         progress=lambda msg, done, total: seen.append((msg, done, total)),
-    )  # fmt: skip
+    )
     total = benchmark.runner.steps_of((8,), ("numpy",), 2)
     assert [d for _, d, _ in seen] == list(range(total))
     assert {t for _, _, t in seen} == {total}
@@ -57,15 +60,22 @@ def test_a_loaded_machine_is_named_and_its_figures_marked():
     report = {
         "machine": {"cores": 2},
         "results": [
-            {"engine": e, "batch": 32, "frames_timed": 900, "load_before_max": load,
-             "msfps": {"median": 5.0, "min": 4.0, "max": 6.0},
-             "cpu_msfps": {"median": 2.5}}
+            {
+                "engine": e,
+                "batch": 32,
+                "frames_timed": 900,
+                "load_before_max": load,
+                "msfps": {"median": 5.0, "min": 4.0, "max": 6.0},
+                "cpu_msfps": {"median": 2.5},
+            }
             for e, load in (("opencl-f32", 2.4), ("opencl-f64", 0.3))
         ],
-    }  # fmt: skip
+    }
     warning = benchmark.output.load_warning(report)
-    assert warning.startswith("warning: the load average before a timed run "
-                              "exceeded half the 2 cores (up to 2.4) for 1 of 2")
+    assert warning.startswith(
+        "warning: the load average before a timed run "
+        "exceeded half the 2 cores (up to 2.4) for 1 of 2"
+    )
     table = benchmark.bench_table(report, 80)
     assert list(table.columns[3].cells) == ["5*", "5"]
     report["results"][0]["load_before_max"] = 1.0

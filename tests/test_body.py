@@ -19,17 +19,48 @@ SHIPPED = sorted(p.stem for p in (configs_dir() / "bodies").glob("*.toml"))
 def mini():
     """A valid three-bone body: a torso, a thigh hanging from an offset on the
     pelvis, and a shin."""
-    return {"name": "mini", "bone": [
-        {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [0, 0, 1]},
-        {"name": "thigh", "parent": "torso", "length": 0.4, "mass": 8.0,
-         "attach": "start", "offset": [0, 0.1, 0], "direction": [0, 0, -1],
-         "dof": [{"name": "hip", "axis": "y", "lo": -90, "neutral": 0, "hi": 20,
-                  "group": "left_leg"}]},
-        {"name": "shin", "parent": "thigh", "length": 0.5, "mass": 5.0,
-         "direction": [0, 0, -1],
-         "dof": [{"name": "knee", "axis": "y", "lo": 0, "neutral": 0, "hi": 150,
-                  "group": "left_leg"}]},
-    ]}
+    return {
+        "name": "mini",
+        "bone": [
+            {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [0, 0, 1]},
+            {
+                "name": "thigh",
+                "parent": "torso",
+                "length": 0.4,
+                "mass": 8.0,
+                "attach": "start",
+                "offset": [0, 0.1, 0],
+                "direction": [0, 0, -1],
+                "dof": [
+                    {
+                        "name": "hip",
+                        "axis": "y",
+                        "lo": -90,
+                        "neutral": 0,
+                        "hi": 20,
+                        "group": "left_leg",
+                    }
+                ],
+            },
+            {
+                "name": "shin",
+                "parent": "thigh",
+                "length": 0.5,
+                "mass": 5.0,
+                "direction": [0, 0, -1],
+                "dof": [
+                    {
+                        "name": "knee",
+                        "axis": "y",
+                        "lo": 0,
+                        "neutral": 0,
+                        "hi": 150,
+                        "group": "left_leg",
+                    }
+                ],
+            },
+        ],
+    }
 
 
 def test_the_mini_body_loads_with_the_spec_vertices(tmp_path):
@@ -37,10 +68,18 @@ def test_the_mini_body_loads_with_the_spec_vertices(tmp_path):
     point, every bone adds its end point, in file order."""
     b = load_body(write_body(tmp_path / "mini.toml", mini()))
     assert b.name == "mini" and b.n_dof == 2
-    assert b.vertex_names == ("torso.start", "torso.end", "thigh.start",
-                              "thigh.end", "shin.end")
-    assert [(x.base, x.start, x.end) for x in b.bones] == [(-1, 0, 1), (0, 2, 3),
-                                                           (3, 3, 4)]
+    assert b.vertex_names == (
+        "torso.start",
+        "torso.end",
+        "thigh.start",
+        "thigh.end",
+        "shin.end",
+    )
+    assert [(x.base, x.start, x.end) for x in b.bones] == [
+        (-1, 0, 1),
+        (0, 2, 3),
+        (3, 3, 4),
+    ]
     assert b.segments() == [(0, 1), (0, 2), (2, 3), (3, 4)]
 
 
@@ -55,57 +94,101 @@ def dof(t, bone_name):
 # (id, change to mini(), bone the message must name, key it must name)
 BAD = [
     ("cycle", lambda t: bone(t, "thigh").update(parent="shin"), "thigh", "parent"),
-    ("own-parent", lambda t: bone(t, "shin").update(parent="shin"), "shin",
-     "parent"),
-    ("unknown-parent", lambda t: bone(t, "shin").update(parent="calf"), "shin",
-     "parent"),
-    ("lo>neutral", lambda t: dof(t, "shin").update(lo=10, hi=20), "shin",
-     "dof 'knee': lo"),
-    ("neutral>hi", lambda t: dof(t, "shin").update(neutral=160), "shin",
-     "dof 'knee': hi"),
+    ("own-parent", lambda t: bone(t, "shin").update(parent="shin"), "shin", "parent"),
+    (
+        "unknown-parent",
+        lambda t: bone(t, "shin").update(parent="calf"),
+        "shin",
+        "parent",
+    ),
+    (
+        "lo>neutral",
+        lambda t: dof(t, "shin").update(lo=10, hi=20),
+        "shin",
+        "dof 'knee': lo",
+    ),
+    (
+        "neutral>hi",
+        lambda t: dof(t, "shin").update(neutral=160),
+        "shin",
+        "dof 'knee': hi",
+    ),
     ("hi>180", lambda t: dof(t, "shin").update(hi=200), "shin", "dof 'knee': hi"),
     ("length=0", lambda t: bone(t, "shin").update(length=0), "shin", "length"),
     ("length<0", lambda t: bone(t, "shin").update(length=-0.1), "shin", "length"),
-    ("length-nan", lambda t: bone(t, "shin").update(length=float("nan")), "shin",
-     "length"),
-    ("length-text", lambda t: bone(t, "shin").update(length="long"), "shin",
-     "length"),
+    (
+        "length-nan",
+        lambda t: bone(t, "shin").update(length=float("nan")),
+        "shin",
+        "length",
+    ),
+    ("length-text", lambda t: bone(t, "shin").update(length="long"), "shin", "length"),
     ("mass=0", lambda t: bone(t, "thigh").update(mass=0), "thigh", "mass"),
     ("root-mass<0", lambda t: bone(t, "torso").update(mass=-1), "torso", "mass"),
     ("axis", lambda t: dof(t, "shin").update(axis="w"), "shin", "dof 'knee': axis"),
-    ("axis-list", lambda t: dof(t, "shin").update(axis=[1, 2]), "shin",
-     "dof 'knee': axis"),
-    ("group", lambda t: dof(t, "shin").update(group="tail"), "shin",
-     "dof 'knee': group"),
+    (
+        "axis-list",
+        lambda t: dof(t, "shin").update(axis=[1, 2]),
+        "shin",
+        "dof 'knee': axis",
+    ),
+    (
+        "group",
+        lambda t: dof(t, "shin").update(group="tail"),
+        "shin",
+        "dof 'knee': group",
+    ),
     ("missing-mass", lambda t: bone(t, "shin").pop("mass"), "shin", "mass"),
-    ("missing-root-length", lambda t: bone(t, "torso").pop("length"), "torso",
-     "length"),
-    ("missing-direction", lambda t: bone(t, "thigh").pop("direction"), "thigh",
-     "direction"),
+    (
+        "missing-root-length",
+        lambda t: bone(t, "torso").pop("length"),
+        "torso",
+        "length",
+    ),
+    (
+        "missing-direction",
+        lambda t: bone(t, "thigh").pop("direction"),
+        "thigh",
+        "direction",
+    ),
     ("missing-dof-key", lambda t: dof(t, "shin").pop("hi"), "shin", "hi"),
     ("missing-dof", lambda t: bone(t, "shin").pop("dof"), "shin", "dof"),
     ("unknown-key", lambda t: bone(t, "shin").update(lenght=1), "shin", "lenght"),
     ("unknown-dof-key", lambda t: dof(t, "shin").update(limit=1), "shin", "limit"),
-    ("root-offset", lambda t: bone(t, "torso").update(offset=[0, 0, 1]), "torso",
-     "offset"),
-    ("root-attach", lambda t: bone(t, "torso").update(attach="end"), "torso",
-     "attach"),
-    ("root-dof", lambda t: bone(t, "torso").update(dof=[dof(t, "shin")]), "torso",
-     "dof"),
-    ("duplicate-bone", lambda t: bone(t, "shin").update(name="thigh"), "thigh",
-     "name"),
-    ("duplicate-dof", lambda t: dof(t, "thigh").update(name="knee"), "thigh",
-     "dof 'knee'"),
-    ("zero-direction", lambda t: bone(t, "shin").update(direction=[0, 0, 0]),
-     "shin", "direction"),
-    ("short-offset", lambda t: bone(t, "shin").update(offset=[0, 1]), "shin",
-     "offset"),
+    (
+        "root-offset",
+        lambda t: bone(t, "torso").update(offset=[0, 0, 1]),
+        "torso",
+        "offset",
+    ),
+    ("root-attach", lambda t: bone(t, "torso").update(attach="end"), "torso", "attach"),
+    (
+        "root-dof",
+        lambda t: bone(t, "torso").update(dof=[dof(t, "shin")]),
+        "torso",
+        "dof",
+    ),
+    ("duplicate-bone", lambda t: bone(t, "shin").update(name="thigh"), "thigh", "name"),
+    (
+        "duplicate-dof",
+        lambda t: dof(t, "thigh").update(name="knee"),
+        "thigh",
+        "dof 'knee'",
+    ),
+    (
+        "zero-direction",
+        lambda t: bone(t, "shin").update(direction=[0, 0, 0]),
+        "shin",
+        "direction",
+    ),
+    ("short-offset", lambda t: bone(t, "shin").update(offset=[0, 1]), "shin", "offset"),
     ("attach", lambda t: bone(t, "shin").update(attach="middle"), "shin", "attach"),
 ]
 
 
-@pytest.mark.parametrize("change, bone_name, key", [c[1:] for c in BAD],
-                         ids=[c[0] for c in BAD])
+@pytest.mark.parametrize(
+    "change, bone_name, key", [c[1:] for c in BAD], ids=[c[0] for c in BAD]
+)
 def test_a_bad_body_file_gives_one_clear_error(tmp_path, change, bone_name, key):
     """Every broken body file is refused with a StickleError (never another
     exception): one line naming the file, the bone and the key."""
@@ -157,13 +240,18 @@ def test_long_legs_is_asym_leg_made_symmetric_with_its_long_leg():
     """The paper compares asym-leg with "the symmetric version [with] limbs as
     long as the longer limb": both legs of long-legs are asym-leg's left leg,
     every other bone is the stickle's."""
-    stickle, asym, long_legs = (load_body(n) for n in ("stickle", "asym-leg",
-                                                       "long-legs"))
-    length = {b.name: {x.name: x.length for x in b.bones}
-              for b in (stickle, asym, long_legs)}
+    stickle, asym, long_legs = (
+        load_body(n) for n in ("stickle", "asym-leg", "long-legs")
+    )
+    length = {
+        b.name: {x.name: x.length for x in b.bones} for b in (stickle, asym, long_legs)
+    }
     for part in ("upper_leg", "lower_leg"):
-        assert length["long-legs"][f"right_{part}"] == length["asym-leg"][
-            f"left_{part}"] == length["long-legs"][f"left_{part}"]
+        assert (
+            length["long-legs"][f"right_{part}"]
+            == length["asym-leg"][f"left_{part}"]
+            == length["long-legs"][f"left_{part}"]
+        )
         assert length["asym-leg"][f"left_{part}"] > length["stickle"][f"left_{part}"]
     for name, value in length["long-legs"].items():
         if "leg" not in name:
@@ -180,7 +268,12 @@ def test_a_shipped_body_has_18_dofs_and_15_vertices(name):
     assert b.n_dof == 18 and b.n_vertices == 15 and len(b.bones) == 10
     groups = [d.group for d in b.dofs]
     assert {g: groups.count(g) for g in set(groups)} == {
-        "head": 2, "left_arm": 4, "right_arm": 4, "left_leg": 4, "right_leg": 4}
+        "head": 2,
+        "left_arm": 4,
+        "right_arm": 4,
+        "left_leg": 4,
+        "right_leg": 4,
+    }
     per_bone = [sum(d.bone == i for d in b.dofs) for i in range(10)]
     assert per_bone == [0, 2, 3, 1, 3, 1, 3, 1, 3, 1]
     assert load_body(configs_dir() / "bodies" / f"{name}.toml") == b
@@ -197,8 +290,10 @@ def test_the_stickle_stands_1_8_m_tall():
     assert r[:, 2].min() == feet
     assert end["head"][2] - feet == pytest.approx(1.8, abs=1e-12)
     for side in ("left", "right"):
-        hand = end[f"{side}_lower_arm"] - r[b.bones[names.index(
-            f"{side}_upper_arm")].start]
+        hand = (
+            end[f"{side}_lower_arm"]
+            - r[b.bones[names.index(f"{side}_upper_arm")].start]
+        )
         assert hand[2] < 0 and abs(hand[0]) < 1e-12
 
 
@@ -226,7 +321,13 @@ def test_a_variant_scales_its_limbs_as_its_comment_says(name):
         want = factor if bone_groups & groups else 1.0
         assert b.length == pytest.approx(want * a.length, rel=1e-12), b.name
         assert (b.name, b.parent, b.mass, b.attach, b.offset, b.direction) == (
-            a.name, a.parent, a.mass, a.attach, a.offset, a.direction)
+            a.name,
+            a.parent,
+            a.mass,
+            a.attach,
+            a.offset,
+            a.direction,
+        )
 
 
 # --------------------------------------------------------------------------

@@ -24,8 +24,9 @@ SPEC = SweepSpec(
 def run(ns: int, world: str, seed: int, **values: float) -> RunStats:
     full = {k: math.nan for k in RUN_STATS}
     full.update(values)
-    return RunStats(f"{ns}-{world}-{seed}", {"controller.ns": ns, "world": world},
-                    seed, full, 0.0)
+    return RunStats(
+        f"{ns}-{world}-{seed}", {"controller.ns": ns, "world": world}, seed, full, 0.0
+    )
 
 
 def claims(text: str, path: Path | None = None):
@@ -74,16 +75,21 @@ def test_welch_matches_the_formula_and_gives_cohens_d():
     assert r.verdict == "reproduced" and r.p_holm == r.p_for  # a family of one
     a, b = block.groups
     half = stats.t.ppf(0.975, 7) * A.std(ddof=1) / math.sqrt(8)
-    assert (a.n, a.mean, a.high) == (8, pytest.approx(A.mean()),
-                                     pytest.approx(A.mean() + half))
+    assert (a.n, a.mean, a.high) == (
+        8,
+        pytest.approx(A.mean()),
+        pytest.approx(A.mean() + half),
+    )
     assert b.mean == pytest.approx(B.mean())
     flipped = one(TWO.format(test="welch", extra='direction = "less"'), two_groups())
     assert flipped.verdict == "refuted"
 
 
 def test_mann_whitney_of_separated_groups_is_exact():
-    r = one(TWO.format(test="mann-whitney", extra='direction = "greater"'),
-            two_groups(A[:5] + np.arange(5) / 10, B[:5] + np.arange(5) / 10))
+    r = one(
+        TWO.format(test="mann-whitney", extra='direction = "greater"'),
+        two_groups(A[:5] + np.arange(5) / 10, B[:5] + np.arange(5) / 10),
+    )
     # complete separation of 5 and 5 without ties (scipy's exact method): one
     # ordering of C(10, 5)
     assert r.p_for == pytest.approx(1 / math.comb(10, 5))
@@ -103,12 +109,13 @@ def test_tost_equivalent_different_and_undecided():
     lower = stats.ttest_ind(x + m, y, equal_var=False, alternative="greater").pvalue
     upper = stats.ttest_ind(x - m, y, equal_var=False, alternative="less").pvalue
     assert r.p_for == pytest.approx(max(lower, upper))
-    assert r.blocks[0].outcome.effect == pytest.approx(
-        math.exp(x.mean() - y.mean()))
+    assert r.blocks[0].outcome.effect == pytest.approx(math.exp(x.mean() - y.mean()))
     far = one(text, two_groups(base, base * 2))  # a ratio of 2, margin 1.25
     assert far.verdict == "refuted"
-    noisy = one(TWO.format(test="tost", extra="margin = 1.0"),
-                two_groups(rng.normal(20, 10, 8), rng.normal(20, 10, 8)))
+    noisy = one(
+        TWO.format(test="tost", extra="margin = 1.0"),
+        two_groups(rng.normal(20, 10, 8), rng.normal(20, 10, 8)),
+    )
     assert noisy.verdict == "inconclusive"
     negative = one(text, two_groups(base - 30, same))
     assert negative.verdict == "inconclusive" and "positive" in negative.note
@@ -132,8 +139,15 @@ def learning_runs(gain_15_locked: float) -> list[RunStats]:
             gain = gain_15_locked if (ns, world) == (15, "torso-locked") else 5.0
             for seed in range(8):
                 g0 = rng.uniform(1, 3)
-                out.append(run(ns, world, seed, gen0_best=g0,
-                               last_best=g0 + gain + rng.normal(0, 1)))
+                out.append(
+                    run(
+                        ns,
+                        world,
+                        seed,
+                        gen0_best=g0,
+                        last_best=g0 + gain + rng.normal(0, 1),
+                    )
+                )
     return out
 
 
@@ -152,11 +166,14 @@ def test_paired_t_must_hold_in_every_block():
     # one cell does not learn: the claim is not reproduced, and it is refuted
     # when that cell gets worse
     assert one(PAIRED.format(test="paired-t"), learning_runs(0.0)).verdict == (
-        "inconclusive")
+        "inconclusive"
+    )
     worse = one(PAIRED.format(test="paired-t"), learning_runs(-5.0))
     assert worse.verdict == "refuted"
     assert worse.decisive == 3 and worse.blocks[3].block == {
-        "controller.ns": 15, "world": "torso-locked"}
+        "controller.ns": 15,
+        "world": "torso-locked",
+    }
 
 
 def test_wilcoxon_of_all_positive_differences_is_exact():
@@ -178,8 +195,11 @@ where = { world = "torso-locked" }
 
 
 def test_binomial_counts_runs_over_the_threshold():
-    runs = [run(ns, "torso-locked", s, **{"contact.knees": 0.2})
-            for ns in (2, 15) for s in range(5)]
+    runs = [
+        run(ns, "torso-locked", s, **{"contact.knees": 0.2})
+        for ns in (2, 15)
+        for s in range(5)
+    ]
     runs[0].values["contact.knees"] = 0.01  # 9 of 10 count
     runs += [run(2, "rotating", s, **{"contact.knees": 0.0}) for s in range(5)]
     r = one(BINOMIAL, runs)
@@ -192,23 +212,28 @@ def test_binomial_counts_runs_over_the_threshold():
 
 
 def test_holm_over_the_file_and_groups_absent_from_the_sweep():
-    text = (TWO.format(test="welch", extra='direction = "greater"')
-            + TWO.format(test="welch", extra='direction = "greater"')
-            .replace('"c"', '"noisy"').replace('world = "rotating"',
-                                               'world = "torso-locked"')
-            + TWO.format(test="welch", extra='direction = "greater"')
-            .replace('"c"', '"absent"').replace("15 }", "4 }"))
+    text = (
+        TWO.format(test="welch", extra='direction = "greater"')
+        + TWO.format(test="welch", extra='direction = "greater"')
+        .replace('"c"', '"noisy"')
+        .replace('world = "rotating"', 'world = "torso-locked"')
+        + TWO.format(test="welch", extra='direction = "greater"')
+        .replace('"c"', '"absent"')
+        .replace("15 }", "4 }")
+    )
     rng = np.random.default_rng(3)
-    runs = two_groups() + two_groups(rng.normal(0, 1, 8), rng.normal(0, 1, 8),
-                                     "torso-locked")
+    runs = two_groups() + two_groups(
+        rng.normal(0, 1, 8), rng.normal(0, 1, 8), "torso-locked"
+    )
     clear, noisy, absent = evaluate_claims(claims(text), SPEC, runs)
     assert absent.verdict == "not in this sweep"
     assert absent.note == "no cell has world=rotating, controller.ns=4 (group b)"
     low, high = sorted((clear.p_for, noisy.p_for))
     assert clear.p_holm == pytest.approx(2 * clear.p_for)  # m = 2 claims
     assert noisy.p_holm == pytest.approx(max(2 * low, high))
-    few = one(TWO.format(test="welch", extra='direction = "greater"'),
-              two_groups(A[:1], B))
+    few = one(
+        TWO.format(test="welch", extra='direction = "greater"'), two_groups(A[:1], B)
+    )
     assert few.verdict == "inconclusive" and "fewer than 2" in few.note
 
 
@@ -223,10 +248,16 @@ def test_wilcoxon_refutes_a_claim_that_fails_in_one_block():
 def knee_runs() -> list[RunStats]:
     """11 torso-locked runs, 9 with knees down in >= 5% of frames (P(X >= 9)
     = 67/2048 = 0.033 for X ~ B(11, 0.5)), and 10 rotating runs, 4 of them."""
-    runs = [run(ns, "torso-locked", s, **{"contact.knees": 0.2 if s > 0 else 0.0})
-            for ns, seeds in ((2, 6), (15, 5)) for s in range(seeds)]
-    return runs + [run(ns, "rotating", s, **{"contact.knees": 0.2 * (s % 2)})
-                   for ns in (2, 15) for s in range(5)]
+    runs = [
+        run(ns, "torso-locked", s, **{"contact.knees": 0.2 if s > 0 else 0.0})
+        for ns, seeds in ((2, 6), (15, 5))
+        for s in range(seeds)
+    ]
+    return runs + [
+        run(ns, "rotating", s, **{"contact.knees": 0.2 * (s % 2)})
+        for ns in (2, 15)
+        for s in range(5)
+    ]
 
 
 def test_alpha_and_holm_decide_a_verdict_near_the_bar():
@@ -235,10 +266,12 @@ def test_alpha_and_holm_decide_a_verdict_near_the_bar():
     strict = one("alpha = 0.01\n" + BINOMIAL, knee_runs())
     assert strict.p_holm == alone.p_holm and strict.verdict == "inconclusive"
     rotating = BINOMIAL.replace('"knees"', '"rotating-knees"', 1).replace(
-        'world = "torso-locked"', 'world = "rotating"')
+        'world = "torso-locked"', 'world = "rotating"'
+    )
     knees, other = evaluate_claims(claims(BINOMIAL + rotating), SPEC, knee_runs())
-    assert other.p_for == pytest.approx(stats.binomtest(4, 10, 0.5,
-                                                        alternative="greater").pvalue)
+    assert other.p_for == pytest.approx(
+        stats.binomtest(4, 10, 0.5, alternative="greater").pvalue
+    )
     # a family of two: the smaller p-value doubled, past alpha
     assert knees.p_for == alone.p_for and knees.p_holm == pytest.approx(2 * 67 / 2048)
     assert knees.verdict == "inconclusive"
@@ -247,27 +280,38 @@ def test_alpha_and_holm_decide_a_verdict_near_the_bar():
 def test_the_paper_claims_file_loads():
     paper = load_claims("paper")
     names = [c.name for c in paper.claims]
-    assert {"learning", "ns2-ends-better", "ns3-learns-faster", "long-limbs-faster",
-            "short-limbs-slower", "asym-leg-equivalent", "torso-locked-knee-crawl",
-            "torso-locked-arms-off", "rotating-arm-use"} <= set(names)
+    assert {
+        "learning",
+        "ns2-ends-better",
+        "ns3-learns-faster",
+        "long-limbs-faster",
+        "short-limbs-slower",
+        "asym-leg-equivalent",
+        "torso-locked-knee-crawl",
+        "torso-locked-arms-off",
+        "rotating-arm-use",
+    } <= set(names)
     by = {c.name: c for c in paper.claims}
     assert by["asym-leg-equivalent"].b == {"body": ("long-legs",)}
     assert by["learning"].each == ("controller.ns", "world", "body")
 
 
 BAD = [
-    ('a = { "controller.ns" = 0 }', "claim 'c': key 'a': 'controller.ns': unknown "
-     "cell value 0"),
+    (
+        'a = { "controller.ns" = 0 }',
+        "claim 'c': key 'a': 'controller.ns': unknown cell value 0",
+    ),
     ('a = { "controller.ns" = [] }', "empty group"),
     ('a = { "controller.nss" = 2 }', "unknown key 'controller.nss'"),
-    ('a = { world = 3 }', "unknown cell value 3"),
+    ("a = { world = 3 }", "unknown cell value 3"),
 ]
 
 
 @pytest.mark.parametrize("group, needle", BAD)
 def test_bad_groups_are_one_line(group, needle):
     text = TWO.format(test="welch", extra='direction = "greater"').replace(
-        'a = { "controller.ns" = 2 }', group)
+        'a = { "controller.ns" = 2 }', group
+    )
     with pytest.raises(StickleError) as e:
         claims(text)
     assert needle in str(e.value) and "test.toml" in str(e.value)
@@ -277,16 +321,22 @@ def test_bad_groups_are_one_line(group, needle):
 @pytest.mark.parametrize(
     "change, needle",
     [
-        (('statistic = "last_best"', 'statistic = "speed"'),
-         "key 'statistic': unknown statistic 'speed' (known: gen0_best"),
-        (('test = "welch"', 'test = "anova"'),
-         "key 'test': unknown test 'anova' (known: welch, mann-whitney, tost, "
-         "paired-t, wilcoxon, binomial)"),
+        (
+            ('statistic = "last_best"', 'statistic = "speed"'),
+            "key 'statistic': unknown statistic 'speed' (known: gen0_best",
+        ),
+        (
+            ('test = "welch"', 'test = "anova"'),
+            "key 'test': unknown test 'anova' (known: welch, mann-whitney, tost, "
+            "paired-t, wilcoxon, binomial)",
+        ),
         (('test = "welch"', 'test = ["welch"]'), "unknown test ['welch'] (known: "),
         (('test = "welch"', 'test = "tost"'), "key 'direction'"),
         (('b = { "controller.ns" = 15 }\n', ""), "key 'b': empty group"),
-        (('b = { "controller.ns" = 15 }', 'b = { "controller.ns" = 2 }'),
-         "the same group as 'a'"),
+        (
+            ('b = { "controller.ns" = 15 }', 'b = { "controller.ns" = 2 }'),
+            "the same group as 'a'",
+        ),
         (('name = "c"', 'name = "c"\ncolour = 1'), "unknown key 'colour'"),
         (('direction = "greater"', 'direction = "up"'), "'greater' or 'less'"),
     ],

@@ -11,7 +11,7 @@ from helpers import one_error, run_cli
 from stickles.cli import EngineName, PrecisionName, StrategyName, app, config_text
 from stickles.config import Experiment, Setup, load_experiment
 from stickles.engines import ENGINES
-from stickles.store import Store
+from stickles.results.store import Store
 from stickles.strategies.budget import STRATEGY_NAMES
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.plan import NOMINAL_RATE, plan_lines, plan_sweep
@@ -47,19 +47,23 @@ def test_commands_have_one_line_summaries_evolve_first_worker_late(capsys):
     assert code == 0 and "--install-completion" in out and "--quiet" in out
 
 
-@pytest.mark.parametrize("items, want", [
-    (["ga.mutation=0.2"], {"ga.mutation": 0.2}),
-    (["world=torso-locked"], {"world": "torso-locked"}),
-    (["controller.ns=4", "seed=7"], {"controller.ns": 4, "seed": 7}),
-    (['precision="float32"'], {"precision": "float32"}),
-])
+@pytest.mark.parametrize(
+    "items, want",
+    [
+        (["ga.mutation=0.2"], {"ga.mutation": 0.2}),
+        (["world=torso-locked"], {"world": "torso-locked"}),
+        (["controller.ns=4", "seed=7"], {"controller.ns": 4, "seed": 7}),
+        (['precision="float32"'], {"precision": "float32"}),
+    ],
+)
 def test_assignments_read_values_as_toml(items, want):
     assert parse_assignments(items, "--set") == want
 
 
 def test_config_show_round_trips_through_a_file(tmp_path):
-    text = config_text("paper", ["ga.mutation=0.25", "cma_es.sigma0=0.3",
-                                 "world=torso-locked"])  # fmt: skip
+    text = config_text(
+        "paper", ["ga.mutation=0.25", "cma_es.sigma0=0.3", "world=torso-locked"]
+    )
     table = tomllib.loads(text)
     assert table["ga"]["mutation"] == 0.25 and table["world"] == "torso-locked"
     path = tmp_path / "shown.toml"
@@ -85,9 +89,20 @@ def test_config_show_prints_toml_and_errors_in_one_line(capsys):
 
 def test_evolve_set_reaches_the_run(tmp_path, capsys, small):
     out = tmp_path / "run"
-    code, _, err = run_cli(capsys, "evolve", "--config", small, "--out", out,
-                           "--generations", 1, "--set", "ga.mutation=0.4",
-                           "--set", "controller.ns=2")  # fmt: skip
+    code, _, err = run_cli(
+        capsys,
+        "evolve",
+        "--config",
+        small,
+        "--out",
+        out,
+        "--generations",
+        1,
+        "--set",
+        "ga.mutation=0.4",
+        "--set",
+        "controller.ns=2",
+    )
     assert code == 0, err
     with Store(out / "run.db", create=False, readonly=True) as store:
         (run,) = store.runs()
@@ -96,11 +111,29 @@ def test_evolve_set_reaches_the_run(tmp_path, capsys, small):
 
 
 def test_quiet_prints_errors_only_and_verbose_logs(tmp_path, capsys, small):
-    code, out, err = run_cli(capsys, "-q", "evolve", "--config", small,
-                             "--out", tmp_path / "a", "--generations", 1)
+    code, out, err = run_cli(
+        capsys,
+        "-q",
+        "evolve",
+        "--config",
+        small,
+        "--out",
+        tmp_path / "a",
+        "--generations",
+        1,
+    )
     assert code == 0 and out == "" and err == ""
-    code, _, err = run_cli(capsys, "-v", "evolve", "--config", small,
-                           "--out", tmp_path / "b", "--generations", 1)
+    code, _, err = run_cli(
+        capsys,
+        "-v",
+        "evolve",
+        "--config",
+        small,
+        "--out",
+        tmp_path / "b",
+        "--generations",
+        1,
+    )
     assert code == 0 and "engine numpy (float64)" in err
     assert logging.getLogger("stickles").level == logging.INFO
     code, _, err = run_cli(capsys, "-q", "config", "show", "--set", "seed=-1")
@@ -114,8 +147,9 @@ def test_dry_run_lists_cells_and_writes_nothing(tmp_path, capsys):
     code, out, _ = run_cli(capsys, "sweep", "run", "smoke", "--db", db, "--dry-run")
     assert code == 0 and not db.exists()
     sweep = load_sweep("smoke")
-    cells = {c for p in sweep.runs for c in [",".join(f"{k}={v}" for k, v in
-                                               p.cell.items())]}  # fmt: skip
+    cells = {
+        c for p in sweep.runs for c in [",".join(f"{k}={v}" for k, v in p.cell.items())]
+    }
     for cell in cells:
         assert f"  {cell}: 2 runs x 3 generations x 30 frames" in out
     assert "8 runs (0 done, 8 to run) in 1 shard" in out

@@ -12,22 +12,39 @@ from helpers import run_cli
 def test_devices_lists_every_opencl_device_as_platform_colon_device(capsys):
     code, out, err = run_cli(capsys, "devices")
     assert code in (0, None), err
-    expected = [f"{p}:{d}  {dev.name} ({plat.name})"
-                for p, plat in enumerate(cl.get_platforms())
-                for d, dev in enumerate(plat.get_devices())]
+    expected = [
+        f"{p}:{d}  {dev.name} ({plat.name})"
+        for p, plat in enumerate(cl.get_platforms())
+        for d, dev in enumerate(plat.get_devices())
+    ]
     assert expected and out.splitlines() == expected
 
 
 def test_bench_reports_each_engine_and_batch_from_its_timed_runs(capsys, tmp_path):
     path = tmp_path / "bench.json"
-    code, out, err = run_cli(capsys, "bench", "--batch", "8,16", "--frames", "20",
-                             "--engines", "opencl-f32,numpy", "--repeat", "2",
-                             "--json", path)
+    code, out, err = run_cli(
+        capsys,
+        "bench",
+        "--batch",
+        "8,16",
+        "--frames",
+        "20",
+        "--engines",
+        "opencl-f32,numpy",
+        "--repeat",
+        "2",
+        "--json",
+        path,
+    )
     assert code in (0, None), err
     report = json.loads(path.read_text())
     s = report["settings"]
     assert (s["batches"], s["frames"], s["engines"], s["repeat"]) == (
-        [8, 16], 20, ["opencl-f32", "numpy"], 2)
+        [8, 16],
+        20,
+        ["opencl-f32", "numpy"],
+        2,
+    )
     rows = {(r["engine"], r["batch"]): r for r in report["results"]}
     assert set(rows) == {(e, b) for e in ("opencl-f32", "numpy") for b in (8, 16)}
     for (_, batch), r in rows.items():
@@ -40,8 +57,10 @@ def test_bench_reports_each_engine_and_batch_from_its_timed_runs(capsys, tmp_pat
     for batch in (8, 16):
         cl_row, np_row = rows["opencl-f32", batch], rows["numpy", batch]
         assert cl_row["ratio_to_numpy"] == pytest.approx(
-            cl_row["msfps"]["median"] / np_row["msfps"]["median"])
+            cl_row["msfps"]["median"] / np_row["msfps"]["median"]
+        )
         assert cl_row["kernel_seconds"]["max"] <= cl_row["wall_seconds"]["max"]
     table = [line for line in out.splitlines() if line.startswith("│ ")]
     assert [line.split("│")[1:3] for line in table][:4] == [
-        [f" {e:<10} ", f" {b:>5} "] for b in (8, 16) for e in ("opencl-f32", "numpy")]
+        [f" {e:<10} ", f" {b:>5} "] for b in (8, 16) for e in ("opencl-f32", "numpy")
+    ]

@@ -40,8 +40,9 @@ def test_defaults_are_the_papers_numbers():
     assert (exp.body, exp.world, exp.generations) == ("stickle", "rotating", 30)
     assert exp.engine == "opencl" and exp.precision is None
     assert exp.controller == Controller(ns=3)
-    assert exp.ga == GA(initial_population=64, top_k=4, mutation=0.15,
-                        diversity=0.15, elite=0)
+    assert exp.ga == GA(
+        initial_population=64, top_k=4, mutation=0.15, diversity=0.15, elite=0
+    )
     assert exp.ga.children == 32
 
 
@@ -59,54 +60,74 @@ def test_every_shipped_experiment_loads():
         load_experiment(path)
 
 
-@pytest.mark.parametrize("text, needles", [
-    ("sead = 1\n", ["unknown key 'sead'"]),
-    ("[ga]\ntop = 3\n", ["[ga]", "unknown key 'top'"]),
-    ("seed = 'one'\n", ["key 'seed'", "must be an integer"]),
-    ("[ga]\nmutation = 'a lot'\n", ["key 'mutation'", "must be a number"]),
-    ("[ga]\ntop_k = 65\n", ["key 'top_k'", "initial_population (64)"]),
-    ("[ga]\ninitial_population = 3\n", ["key 'top_k'", "got 4"]),
-    ("[ga]\ntop_k = 0\n", ["key 'top_k'", ">= 1"]),
-    ("[ga]\nelite = 5\n", ["key 'elite'", "top_k (4)"]),
-    ("[ga]\ndiversity = -0.1\n", ["key 'diversity'", ">= 0"]),
-    ("[controller]\nns = 0\n", ["[controller]", "key 'ns'", ">= 1"]),
-    ("generations = 0\n", ["key 'generations'", ">= 1"]),
-    ("seed = -1\n", ["key 'seed'", "0 .. 2**63 - 1"]),
-    ("engine = 'cuda'\n", ["key 'engine'", "opencl, numpy"]),
-    ("precision = 'float16'\n", ["key 'precision'", "'float32'"]),
-    ("body = 'stikle'\n", ["key 'body'", "unknown body 'stikle'", "stickle"]),
-    ("world = 'flat'\n", ["key 'world'", "unknown world 'flat'", "rotating"]),
-    ("body = 'missing.toml'\n", ["key 'body'", "missing.toml: no such file"]),
-    ("seed = \n", ["not valid TOML"]),
-])
+@pytest.mark.parametrize(
+    "text, needles",
+    [
+        ("sead = 1\n", ["unknown key 'sead'"]),
+        ("[ga]\ntop = 3\n", ["[ga]", "unknown key 'top'"]),
+        ("seed = 'one'\n", ["key 'seed'", "must be an integer"]),
+        ("[ga]\nmutation = 'a lot'\n", ["key 'mutation'", "must be a number"]),
+        ("[ga]\ntop_k = 65\n", ["key 'top_k'", "initial_population (64)"]),
+        ("[ga]\ninitial_population = 3\n", ["key 'top_k'", "got 4"]),
+        ("[ga]\ntop_k = 0\n", ["key 'top_k'", ">= 1"]),
+        ("[ga]\nelite = 5\n", ["key 'elite'", "top_k (4)"]),
+        ("[ga]\ndiversity = -0.1\n", ["key 'diversity'", ">= 0"]),
+        ("[controller]\nns = 0\n", ["[controller]", "key 'ns'", ">= 1"]),
+        ("generations = 0\n", ["key 'generations'", ">= 1"]),
+        ("seed = -1\n", ["key 'seed'", "0 .. 2**63 - 1"]),
+        ("engine = 'cuda'\n", ["key 'engine'", "opencl, numpy"]),
+        ("precision = 'float16'\n", ["key 'precision'", "'float32'"]),
+        ("body = 'stikle'\n", ["key 'body'", "unknown body 'stikle'", "stickle"]),
+        ("world = 'flat'\n", ["key 'world'", "unknown world 'flat'", "rotating"]),
+        ("body = 'missing.toml'\n", ["key 'body'", "missing.toml: no such file"]),
+        ("seed = \n", ["not valid TOML"]),
+    ],
+)
 def test_a_bad_file_fails_with_one_line_naming_file_and_key(tmp_path, text, needles):
     fails(tmp_path, text, *needles)
 
 
 def test_a_bad_body_file_named_by_path_fails_before_any_work(tmp_path):
     body = tmp_path / "bad-body.toml"
-    body.write_text("[[bone]]\nname = 'torso'\nlength = 0\nmass = 1\n"
-                    "direction = [0, 0, 1]\n")
-    fails(tmp_path, f"body = '{body}'\n", "key 'body'", "bone 'torso'",
-          "key 'length'", ">= 0.001")
+    body.write_text(
+        "[[bone]]\nname = 'torso'\nlength = 0\nmass = 1\ndirection = [0, 0, 1]\n"
+    )
+    fails(
+        tmp_path,
+        f"body = '{body}'\n",
+        "key 'body'",
+        "bone 'torso'",
+        "key 'length'",
+        ">= 0.001",
+    )
 
 
 def test_overrides_replace_dotted_keys():
-    exp = with_overrides(Experiment(), {"controller.ns": 4, "world": "torso-locked",
-                                        "ga.top_k": 2, "precision": "float32"})
+    exp = with_overrides(
+        Experiment(),
+        {
+            "controller.ns": 4,
+            "world": "torso-locked",
+            "ga.top_k": 2,
+            "precision": "float32",
+        },
+    )
     assert exp.controller.ns == 4 and exp.world == "torso-locked"
     assert exp.ga.top_k == 2 and exp.precision == "float32"
     assert exp.ga.initial_population == 64
 
 
-@pytest.mark.parametrize("overrides, needles", [
-    ({"controller.nss": 4}, ["unknown key 'controller.nss'", "controller.ns"]),
-    ({"ga": 3}, ["unknown key 'ga'"]),
-    ({"controller.ns": 0}, ["key 'ns'", ">= 1"]),
-    ({"ga.top_k": 100}, ["key 'top_k'"]),
-    ({"seed": 1.5}, ["key 'seed'", "integer"]),
-    ({"body": "nobody"}, ["key 'body'", "unknown body 'nobody'"]),
-])
+@pytest.mark.parametrize(
+    "overrides, needles",
+    [
+        ({"controller.nss": 4}, ["unknown key 'controller.nss'", "controller.ns"]),
+        ({"ga": 3}, ["unknown key 'ga'"]),
+        ({"controller.ns": 0}, ["key 'ns'", ">= 1"]),
+        ({"ga.top_k": 100}, ["key 'top_k'"]),
+        ({"seed": 1.5}, ["key 'seed'", "integer"]),
+        ({"body": "nobody"}, ["key 'body'", "unknown body 'nobody'"]),
+    ],
+)
 def test_a_bad_override_fails_naming_the_key(overrides, needles):
     with pytest.raises(StickleError) as info:
         with_overrides(Experiment(), overrides)

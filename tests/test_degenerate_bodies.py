@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from helpers import one_error, run_cli
 
+from stickles.benchmark.verify import random_genomes
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
-from stickles.verify import random_genomes
 from stickles.world import load_world
 
 cl = pytest.importorskip("pyopencl")
@@ -42,13 +42,31 @@ direction = [{dx}, 0, -1]
 """
 
 
-def body_text(children: int, length=0.5, mass=1.0, offset=0.0, lo=-45,
-              neutral=0, hi=45, dx=0.3, chain=False) -> str:
+def body_text(
+    children: int,
+    length=0.5,
+    mass=1.0,
+    offset=0.0,
+    lo=-45,
+    neutral=0,
+    hi=45,
+    dx=0.3,
+    chain=False,
+) -> str:
     text = ROOT.format(length=length, mass=mass)
     for i in range(children):
         parent = f"b{i - 1}" if chain and i else "trunk"
-        text += CHILD.format(i=i, parent=parent, offset=offset, length=length,
-                             mass=mass, lo=lo, neutral=neutral, hi=hi, dx=dx)
+        text += CHILD.format(
+            i=i,
+            parent=parent,
+            offset=offset,
+            length=length,
+            mass=mass,
+            lo=lo,
+            neutral=neutral,
+            hi=hi,
+            dx=dx,
+        )
     return text
 
 
@@ -74,15 +92,27 @@ def test_a_single_bone_is_refused_in_one_line(tmp_path, capsys):
     path = body_file(tmp_path, ROOT.format(length=0.5, mass=1.0))
     with pytest.raises(StickleError, match="1 bone has nothing to move"):
         load_body(path)
-    code, _, err = run_cli(capsys, "evolve", "--body", path, "--engine", "numpy",
-                           "--generations", "1", "--out", tmp_path / "run")
+    code, _, err = run_cli(
+        capsys,
+        "evolve",
+        "--body",
+        path,
+        "--engine",
+        "numpy",
+        "--generations",
+        "1",
+        "--out",
+        tmp_path / "run",
+    )
     one_error(code, err, str(path), "nothing to move")
     assert not (tmp_path / "run").exists()
 
 
 def test_a_bone_without_degrees_of_freedom_is_refused(tmp_path):
-    text = body_text(1) + '[[bone]]\nname = "stiff"\nparent = "trunk"\n' \
+    text = (
+        body_text(1) + '[[bone]]\nname = "stiff"\nparent = "trunk"\n'
         "length = 0.3\nmass = 1.0\ndirection = [1, 0, 0]\n"
+    )
     with pytest.raises(StickleError, match="stiff.*a joint needs at least one dof"):
         load_body(body_file(tmp_path, text))
 
@@ -99,7 +129,8 @@ def test_a_joint_whose_range_is_one_angle_never_moves(tmp_path, precision):
     fixed = body_text(1, lo=20, neutral=20, hi=20)
     free = body_text(1, lo=-45, neutral=20, hi=45).replace('name = "b0"', 'name = "c"')
     text = fixed + free.split("[[bone]]", 2)[2].join(["[[bone]]", ""]).replace(
-        '"d0"', '"e0"').replace('group = "left_leg"', 'group = "right_leg"')
+        '"d0"', '"e0"'
+    ).replace('group = "left_leg"', 'group = "right_leg"')
     body = load_body(body_file(tmp_path, text))
     assert [(d.lo, d.hi) for d in body.dofs] == [(20, 20), (-45, 45)]
     job, ref = both_engines(body, precision)
@@ -107,12 +138,14 @@ def test_a_joint_whose_range_is_one_angle_never_moves(tmp_path, precision):
     other = job.genomes.copy()
     other[:, 0] = np.random.default_rng(9).uniform(0, 1, other[:, 0].shape)
     again = ReferenceEngine(precision).evaluate(
-        Job(other, body, job.world, record=job.record))
+        Job(other, body, job.world, record=job.record)
+    )
     np.testing.assert_array_equal(again.vertices, ref.vertices)
     moved = job.genomes.copy()
     moved[:, 1, :, 0] += 0.5
     changed = ReferenceEngine(precision).evaluate(
-        Job(moved, body, job.world, record=job.record))
+        Job(moved, body, job.world, record=job.record)
+    )
     assert not np.array_equal(changed.vertices, ref.vertices)
 
 

@@ -21,8 +21,14 @@ PRECISIONS = ("float64", "float32")
 
 
 def _dof(name, group):
-    return {"name": name, "axis": "z", "lo": -10, "neutral": 0, "hi": 10,
-            "group": group}
+    return {
+        "name": name,
+        "axis": "z",
+        "lo": -10,
+        "neutral": 0,
+        "hi": 10,
+        "group": group,
+    }
 
 
 def lying_body():
@@ -30,18 +36,49 @@ def lying_body():
     thigh along the ground with its shin standing up (the foot in the air)."""
     bones = [
         {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [1, 0, 0]},
-        {"name": "head", "parent": "torso", "length": 0.2, "mass": 5.0,
-         "direction": [1, 0, 0], "dof": [_dof("h", "head")]},
-        {"name": "upper_arm", "parent": "torso", "offset": [0, 0.2, 0],
-         "length": 0.3, "mass": 2.0, "direction": [0, 1, 0],
-         "dof": [_dof("a1", "left_arm")]},
-        {"name": "lower_arm", "parent": "upper_arm", "length": 0.3, "mass": 2.0,
-         "direction": [0, 1, 0], "dof": [_dof("a2", "left_arm")]},
-        {"name": "thigh", "parent": "torso", "attach": "start",
-         "offset": [0, -0.1, 0], "length": 0.4, "mass": 8.0,
-         "direction": [0, -1, 0], "dof": [_dof("l1", "left_leg")]},
-        {"name": "shin", "parent": "thigh", "length": 0.4, "mass": 4.0,
-         "direction": [0, 0, 1], "dof": [_dof("l2", "left_leg")]},
+        {
+            "name": "head",
+            "parent": "torso",
+            "length": 0.2,
+            "mass": 5.0,
+            "direction": [1, 0, 0],
+            "dof": [_dof("h", "head")],
+        },
+        {
+            "name": "upper_arm",
+            "parent": "torso",
+            "offset": [0, 0.2, 0],
+            "length": 0.3,
+            "mass": 2.0,
+            "direction": [0, 1, 0],
+            "dof": [_dof("a1", "left_arm")],
+        },
+        {
+            "name": "lower_arm",
+            "parent": "upper_arm",
+            "length": 0.3,
+            "mass": 2.0,
+            "direction": [0, 1, 0],
+            "dof": [_dof("a2", "left_arm")],
+        },
+        {
+            "name": "thigh",
+            "parent": "torso",
+            "attach": "start",
+            "offset": [0, -0.1, 0],
+            "length": 0.4,
+            "mass": 8.0,
+            "direction": [0, -1, 0],
+            "dof": [_dof("l1", "left_leg")],
+        },
+        {
+            "name": "shin",
+            "parent": "thigh",
+            "length": 0.4,
+            "mass": 4.0,
+            "direction": [0, 0, 1],
+            "dof": [_dof("l2", "left_leg")],
+        },
     ]
     return parse_body({"name": "lying", "bone": bones}, Path("lying.toml"))
 
@@ -58,8 +95,16 @@ def test_a_lying_stickle_counts_unions_not_sums(engine):
     job = zero_job(body, load_world("torso-locked").with_frames(30))
     job = Job(job.genomes, body, job.world, descriptors=True)
     ev = engine.evaluate(job)
-    want = {"hands": 1, "elbows": 1, "knees": 1, "feet": 0, "head": 1,
-            "torso": 1, "arms": 1, "legs": 1}
+    want = {
+        "hands": 1,
+        "elbows": 1,
+        "knees": 1,
+        "feet": 0,
+        "head": 1,
+        "torso": 1,
+        "arms": 1,
+        "legs": 1,
+    }
     assert ev.shares.shape == (1, len(GROUPS)) and ev.shares.dtype == np.float64
     assert dict(zip(GROUPS, ev.shares[0].tolist(), strict=True)) == want
 
@@ -121,8 +166,11 @@ def test_a_mixed_launch_gives_each_job_its_own_shares(precision):
     stickle = load_body("stickle")
     jobs = [
         crawlers(stickle, "rotating", 5, seed=1),
-        Job(crawlers(stickle, "torso-locked", 9, seed=2).genomes, stickle,
-            load_world("torso-locked").with_frames(120)),
+        Job(
+            crawlers(stickle, "torso-locked", 9, seed=2).genomes,
+            stickle,
+            load_world("torso-locked").with_frames(120),
+        ),
         crawlers(lying_body(), "rotating", 3, seed=3, frames=80),
         crawlers(load_body("long-limbs"), "rotating", 4, seed=4, frames=60),
     ]

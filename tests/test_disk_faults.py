@@ -18,7 +18,7 @@ from helpers import one_error, run_cli
 from matplotlib.figure import Figure
 
 from stickles.cli import main
-from stickles.store import Store, open_store
+from stickles.results.store import Store, open_store
 from stickles.sweep import driver as sweep_driver
 from stickles.sweep import store as sweep_store
 
@@ -54,8 +54,10 @@ def contents(db: Path) -> list:
     with open_store(db) as store:
         out = []
         for info in sorted(store.runs(), key=lambda r: r.name):
-            gens = [(g.gen, g.best, g.mean, g.median, g.worst, g.best_index)
-                    for g in store.generations(info.run_id)]
+            gens = [
+                (g.gen, g.best, g.mean, g.median, g.worst, g.best_index)
+                for g in store.generations(info.run_id)
+            ]
             bests = [store.best_genome(info.run_id, g[0])[0].tobytes() for g in gens]
             out.append((info.name.split("/", 1)[-1], info.status, gens, bests))
         return out
@@ -95,14 +97,17 @@ def whole(tmp_path_factory):
 
 @pytest.mark.parametrize("raw", [False, True])
 def test_evolve_on_a_full_disk_keeps_what_it_committed_and_resumes(
-        tmp_path, capsys, monkeypatch, whole, raw):
+    tmp_path, capsys, monkeypatch, whole, raw
+):
     run = tmp_path / "run"
     full_at(monkeypatch, 2, raw)
-    code, _, err = run_cli(capsys, "evolve", "--config", experiment(tmp_path),
-                           "--out", run)
+    code, _, err = run_cli(
+        capsys, "evolve", "--config", experiment(tmp_path), "--out", run
+    )
     line = one_error(code, err)
-    assert ("database or disk is full" in line and str(run / "run.db") in line
-            ) or "No space left on device" in line
+    assert (
+        "database or disk is full" in line and str(run / "run.db") in line
+    ) or "No space left on device" in line
     status, gens = contents(run / "run.db")[0][1:3]
     assert status == "interrupted" and [g[0] for g in gens] == [0, 1]
     assert not (run / "run.db.lock").exists()
@@ -113,7 +118,8 @@ def test_evolve_on_a_full_disk_keeps_what_it_committed_and_resumes(
 
 
 def test_a_sweep_on_a_full_disk_keeps_its_shards_and_continues(
-        tmp_path, capsys, monkeypatch, whole):
+    tmp_path, capsys, monkeypatch, whole
+):
     db, real = tmp_path / "s.db", sweep_store.write_slice
     shards = set()
 
@@ -126,8 +132,9 @@ def test_a_sweep_on_a_full_disk_keeps_its_shards_and_continues(
 
     monkeypatch.setattr(sweep_driver, "write_slice", write_slice)
     sweep = sweep_file(tmp_path)
-    code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", db,
-                           "--shard-runs", "1")
+    code, _, err = run_cli(
+        capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "1"
+    )
     one_error(code, err, str(db), "database or disk is full")
     done = [r for r in contents(db) if r[1] == "done"]
     assert 0 < len(done) < 4
@@ -139,16 +146,20 @@ def test_a_sweep_on_a_full_disk_keeps_its_shards_and_continues(
 
 @pytest.mark.parametrize("command", ["replay", "record", "plot", "report", "gif"])
 def test_an_output_meeting_a_full_disk_is_one_line_and_replaces_nothing(
-        tmp_path, capsys, monkeypatch, whole, command):
+    tmp_path, capsys, monkeypatch, whole, command
+):
     run, db = whole / "run", whole / "s.db"
-    out = {"replay": tmp_path / "r.html", "record": tmp_path / "r.npz",
-           "plot": tmp_path / "p.png", "gif": tmp_path / "a.gif",
-           "report": tmp_path / "report"}[command]
+    out = {
+        "replay": tmp_path / "r.html",
+        "record": tmp_path / "r.npz",
+        "plot": tmp_path / "p.png",
+        "gif": tmp_path / "a.gif",
+        "report": tmp_path / "report",
+    }[command]
     args = {
         "replay": ["replay", run, "--out", out],
         "gif": ["replay", run, "--gif", out],
-        "record": ["record", run, "--generation", "1", "--index", "0",
-                   "--out", out],
+        "record": ["record", run, "--generation", "1", "--index", "0", "--out", out],
         "plot": ["plot", run, "--out", out],
         "report": ["sweep", "report", db, "--out", out],
     }[command]
@@ -197,8 +208,10 @@ def small_disk(tmp_path):
     mount.mkdir()
     if shutil.which("mount") is None:
         pytest.skip("no mount command")
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4M", "tmpfs",
-                           str(mount)], capture_output=True)
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=4M", "tmpfs", str(mount)],
+        capture_output=True,
+    )
     if done.returncode != 0:
         pytest.skip("cannot mount a tmpfs here (needs root)")
     try:
@@ -208,7 +221,8 @@ def small_disk(tmp_path):
 
 
 def test_a_real_full_disk_during_evolve_and_a_resume_once_space_is_freed(
-        small_disk, tmp_path, capsys):
+    small_disk, tmp_path, capsys
+):
     exp = experiment(tmp_path, generations=30, population=100)
     whole = tmp_path / "whole"
     code, _, err = run_cli(capsys, "evolve", "--config", exp, "--out", whole)
@@ -227,8 +241,7 @@ def test_a_real_full_disk_during_evolve_and_a_resume_once_space_is_freed(
     assert contents(run / "run.db")[0][1:] == contents(whole / "run.db")[0][1:]
 
 
-def test_a_real_full_disk_during_a_sweep_and_its_report(small_disk, tmp_path,
-                                                        capsys):
+def test_a_real_full_disk_during_a_sweep_and_its_report(small_disk, tmp_path, capsys):
     sweep = sweep_file(tmp_path, extra="populations = true\n")
     filler = small_disk / "filler"
     filler.write_bytes(b"\0" * (4 * 2**20 - 100 * 2**10))
@@ -238,9 +251,16 @@ def test_a_real_full_disk_during_a_sweep_and_its_report(small_disk, tmp_path,
     filler.unlink()
     code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", db)
     assert code == 0, err
-    filler.write_bytes(b"\0" * (4 * 2**20 - sum(
-        p.stat().st_size for p in small_disk.iterdir() if p != filler) - 8192))
-    code, _, err = run_cli(capsys, "sweep", "report", db, "--out",
-                           small_disk / "report")
+    filler.write_bytes(
+        b"\0"
+        * (
+            4 * 2**20
+            - sum(p.stat().st_size for p in small_disk.iterdir() if p != filler)
+            - 8192
+        )
+    )
+    code, _, err = run_cli(
+        capsys, "sweep", "report", db, "--out", small_disk / "report"
+    )
     one_error(code, err, "No space left on device")
     assert not list((small_disk / "report").glob(".*part*"))

@@ -19,18 +19,29 @@ from stickles.resources import configs_dir
 from stickles.sweep.spec import load_sweep
 
 # made absolute now: the blocks run in another folder
-PYTHONPATH = os.pathsep.join(str(Path(p).resolve())
-                             for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
-                             if p)  # fmt: skip
+PYTHONPATH = os.pathsep.join(
+    str(Path(p).resolve())
+    for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
+    if p
+)
 
 
 def _run_sh(block, cwd: Path) -> None:
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
-           f"{os.environ.get('PATH', '')}", "COLUMNS": "100",
-           "PYTHONPATH": PYTHONPATH}  # fmt: skip
-    done = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code()],
-                          cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=600)  # fmt: skip
+    env = {
+        **os.environ,
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
+        f"{os.environ.get('PATH', '')}",
+        "COLUMNS": "100",
+        "PYTHONPATH": PYTHONPATH,
+    }
+    done = subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", block.code()],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, f"{block.where}\n{block.code()}\n{done.stderr}"
 
 
@@ -73,8 +84,9 @@ def test_bench_tables_are_made_from_their_reports():
                 continue
             marked += 1
             rows = [x for x in lines[i + 1 :] if x.strip()]
-            end = next((k for k, x in enumerate(rows) if not x.startswith("|")),
-                       len(rows))  # fmt: skip
+            end = next(
+                (k for k, x in enumerate(rows) if not x.startswith("|")), len(rows)
+            )
             report = json.loads((page.parent / found[1]).read_text())
             assert "\n".join(rows[:end]) == made(report), f"{page.name}:{i + 1}"
     assert marked, "no page marks a bench table"
@@ -96,8 +108,10 @@ def test_the_paper_sweep_is_stated_as_it_is():
     n = len(sweep.runs)
     assert n == 400 and sweep.spec.generations == 30
     text = _text() + (ROOT / "bench" / "README.md").read_text()
-    stated = re.findall(r"paper's grid \((\d+) runs|sweep run paper`: (\d+) runs",
-                        " ".join(text.split()))  # fmt: skip
+    stated = re.findall(
+        r"paper's grid \((\d+) runs|sweep run paper`: (\d+) runs",
+        " ".join(text.split()),
+    )
     assert stated and all(int(a or b) == n for a, b in stated), stated
     assert f"`stickles sweep run paper` now makes {n} runs" in " ".join(text.split())
     assert f"Run the paper's grid ({n} runs)" in (ROOT / "README.md").read_text()
@@ -112,8 +126,9 @@ def test_the_shipped_bodies_and_worlds_are_the_ones_named():
         for name in names:
             assert f"`{name}`" in flat, (kind, name)
     listed = re.search(r"worlds are named \((.*?)\) or given", flat)[1]
-    shipped = {p.stem for k in ("bodies", "worlds")
-               for p in (configs_dir() / k).glob("*.toml")}  # fmt: skip
+    shipped = {
+        p.stem for k in ("bodies", "worlds") for p in (configs_dir() / k).glob("*.toml")
+    }
     assert set(re.findall(r"`([\w-]+)`", listed)) == shipped
 
 
@@ -123,10 +138,12 @@ def test_the_paper_experiment_is_stated_as_it_is():
     assert exp == load_experiment("paper").experiment
     readme = " ".join((ROOT / "README.md").read_text().split())
     ga = exp.ga
-    stated = (f"NS = {exp.controller.ns}, {ga.initial_population} random stickles, "
-              f"the top {ga.top_k} breed {ga.children} children each generation, "
-              f"mutation and diversity {ga.mutation}, {world.duration:g} s at "
-              f"{world.fps:g} fps, {exp.generations} generations, "
-              f"seed {exp.seed}")  # fmt: skip
+    stated = (
+        f"NS = {exp.controller.ns}, {ga.initial_population} random stickles, "
+        f"the top {ga.top_k} breed {ga.children} children each generation, "
+        f"mutation and diversity {ga.mutation}, {world.duration:g} s at "
+        f"{world.fps:g} fps, {exp.generations} generations, "
+        f"seed {exp.seed}"
+    )
     assert ga.mutation == ga.diversity
     assert stated in readme

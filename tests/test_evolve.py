@@ -12,15 +12,22 @@ from stickles import evolve as driver
 from stickles.config import load_experiment
 from stickles.errors import StickleError
 from stickles.evolve import Run, engine_for, evolve, resume
-from stickles.store import Store, open_store
+from stickles.results.store import Store, open_store
 
 
 def short_setup(seed: int = 1, generations: int = 5, strategy: str = "paper"):
-    setup = load_experiment(None, {
-        "engine": "numpy", "generations": generations, "seed": seed,
-        "ga.initial_population": 12, "ga.top_k": 3, "strategy": strategy,
-        "openai_es.population": 12,
-    })
+    setup = load_experiment(
+        None,
+        {
+            "engine": "numpy",
+            "generations": generations,
+            "seed": seed,
+            "ga.initial_population": 12,
+            "ga.top_k": 3,
+            "strategy": strategy,
+            "openai_es.population": 12,
+        },
+    )
     return dataclasses.replace(setup, world=setup.world.with_frames(15))
 
 
@@ -29,13 +36,21 @@ def contents(folder):
     with open_store(folder) as store:
         info = store.run()
         gens = store.generations(info.run_id)
-        stats = [(g.gen, g.best, g.mean, g.median, g.worst, g.best_index)
-                 for g in gens]
-        pops = [tuple(a.tobytes() for a in store.population(info.run_id, g.gen))
-                for g in gens]
+        stats = [(g.gen, g.best, g.mean, g.median, g.worst, g.best_index) for g in gens]
+        pops = [
+            tuple(a.tobytes() for a in store.population(info.run_id, g.gen))
+            for g in gens
+        ]
         cp = store.checkpoint(info.run_id)
-        return (info.status, info.config, stats, pops, cp.next_gen,
-                cp.population.tobytes(), cp.rng)
+        return (
+            info.status,
+            info.config,
+            stats,
+            pops,
+            cp.next_gen,
+            cp.population.tobytes(),
+            cp.rng,
+        )
 
 
 class Stop(Exception):
@@ -94,7 +109,8 @@ def test_resume_survives_two_interruptions_and_any_failure(tmp_path):
 
 @pytest.mark.parametrize("strategy", ["paper", "openai-es"])
 def test_ctrl_c_during_an_evaluation_keeps_the_finished_generations(
-        tmp_path, monkeypatch, strategy):
+    tmp_path, monkeypatch, strategy
+):
     """Ctrl-C inside the third engine call (generation 2's evaluation): the
     two finished generations are kept, and the resumed run equals the whole
     one, its strategy's state (the GA's generator, OpenAI-ES's mean and
@@ -163,22 +179,23 @@ def test_runs_step_in_lockstep_with_one_engine_call(tmp_path):
     from stickles.engines import evaluate
 
     with Store(tmp_path / "sweep.db") as store:
-        setups = [engine_for(short_setup(seed=s, generations=3))[0]
-                  for s in (5, 6)]
-        runs = [Run.create(store, setup, f"s{setup.experiment.seed}",
-                           sweep_id="sw") for setup in setups]
+        setups = [engine_for(short_setup(seed=s, generations=3))[0] for s in (5, 6)]
+        runs = [
+            Run.create(store, setup, f"s{setup.experiment.seed}", sweep_id="sw")
+            for setup in setups
+        ]
         for _ in range(3):
             genomes = [r.ask() for r in runs]
             setup = runs[0].setup
-            f = evaluate(np.concatenate(genomes), setup.body, setup.world,
-                         engine="numpy").fitness
+            f = evaluate(
+                np.concatenate(genomes), setup.body, setup.world, engine="numpy"
+            ).fitness
             runs[0].tell(f[: len(genomes[0])], 0.0)
-            runs[1].tell(f[len(genomes[0]):], 0.0)
+            runs[1].tell(f[len(genomes[0]) :], 0.0)
         assert all(r.done for r in runs)
         together = [store.generations(r.run_id) for r in runs]
     for s, gens in zip((5, 6), together, strict=True):
-        alone = evolve(short_setup(seed=s, generations=3), tmp_path / f"a{s}",
-                       quiet())
+        alone = evolve(short_setup(seed=s, generations=3), tmp_path / f"a{s}", quiet())
         with open_store(alone) as st:
             solo = st.generations(st.run().run_id)
         assert [g.best for g in gens] == [g.best for g in solo]

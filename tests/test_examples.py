@@ -11,8 +11,13 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _run(name: str, *args: str, cwd: Path) -> str:
-    done = subprocess.run([sys.executable, str(EXAMPLES / name), *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr
     return done.stdout
 
@@ -30,15 +35,39 @@ def test_own_body_evolves_a_biped(tmp_path):
 
 @pytest.mark.parametrize("engine", ["numpy", "opencl"])
 def test_ask_tell_optimiser_runs_on_the_engine(tmp_path, engine):
-    out = _run("ask_tell_optimiser.py", "--generations", "2", "--frames", "60",
-               "--population", "16", "--engine", engine, cwd=tmp_path)  # fmt: skip
-    assert [s.split(":")[0] for s in out.splitlines()] == ["generation 0",
-                                                          "generation 1"]
+    out = _run(
+        "ask_tell_optimiser.py",
+        "--generations",
+        "2",
+        "--frames",
+        "60",
+        "--population",
+        "16",
+        "--engine",
+        engine,
+        cwd=tmp_path,
+    )
+    assert [s.split(":")[0] for s in out.splitlines()] == [
+        "generation 0",
+        "generation 1",
+    ]
 
 
 def test_own_claim_gets_a_verdict(tmp_path):
-    _run("own_claim.py", "--out", "oc", "--seeds", "3", "--generations", "2",
-         "--frames", "60", "--engine", "numpy", cwd=tmp_path)  # fmt: skip
+    _run(
+        "own_claim.py",
+        "--out",
+        "oc",
+        "--seeds",
+        "3",
+        "--generations",
+        "2",
+        "--frames",
+        "60",
+        "--engine",
+        "numpy",
+        cwd=tmp_path,
+    )
     with open(tmp_path / "oc" / "report" / "claims.csv") as f:
         rows = list(csv.DictReader(f))
     assert rows[0]["claim"] == "more-mutation-goes-further"

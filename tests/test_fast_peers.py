@@ -56,8 +56,9 @@ def test_bench_all_lists_what_this_machine_lacks_and_why(monkeypatch, capsys):
     monkeypatch.setattr(
         benchmark.runner, "engine_names", lambda _: (["numpy", "tpu-f16"], True)
     )
-    report = benchmark.main(batches=(4,), frames=3, engines=["all"], repeat=1,
-                            quiet=True)  # fmt: skip
+    report = benchmark.main(
+        batches=(4,), frames=3, engines=["all"], repeat=1, quiet=True
+    )
     assert [r["engine"] for r in report["results"]] == ["numpy"]
     assert report["settings"]["engines"] == ["numpy"]
     assert report["missing"]["tpu-f16"].startswith("unknown bench engine 'tpu-f16'")
@@ -75,9 +76,14 @@ def test_the_fastest_peer_may_be_a_full_speed_one_and_is_named():
 
     rows = [
         {"engine": e, "batch": 64, "msfps": {"median": v}}
-        for e, v in (("opencl-f32", 30.0), ("opencl-f32-fast", 60.0),
-                     ("numba-f32", 2.0), ("numba-f32-fast", 3.0), ("jax-fast", 1.0))
-    ]  # fmt: skip
+        for e, v in (
+            ("opencl-f32", 30.0),
+            ("opencl-f32-fast", 60.0),
+            ("numba-f32", 2.0),
+            ("numba-f32-fast", 3.0),
+            ("jax-fast", 1.0),
+        )
+    ]
     _ratios(rows)
     assert {r["fastest_peer"] for r in rows} == {"numba-f32-fast"}
     assert rows[0]["ratio_to_fastest_peer"] == 10.0  # the OpenCL builds are no peer

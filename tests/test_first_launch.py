@@ -55,8 +55,12 @@ def test_the_build_compiles_the_first_launchs_work_group_size(tmp_path):
     env = dict(os.environ, POCL_CACHE_DIR=str(tmp_path))
     out = subprocess.run(
         [sys.executable, "-c", SCRIPT, str(tmp_path)],
-        env=env, capture_output=True, text=True, check=True, timeout=600,
-    ).stdout.splitlines()  # fmt: skip
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    ).stdout.splitlines()
     built, local_size = out[0].split()
     after_build, cached, after_launch = out[1].split(","), out[2], out[3].split(",")
     assert built == "True" and cached == "True"

@@ -14,8 +14,8 @@ from stickles.config import load_experiment
 from stickles.engines import Job, get_engine
 from stickles.engines.layout import coef_lanes, pack, write_genes
 from stickles.errors import StickleError
+from stickles.results.store import GenerationStats
 from stickles.rows import over_rows
-from stickles.store import GenerationStats
 from stickles.strategies.ga import (
     LEFT_FROM_A,
     LEGS_FROM_B,

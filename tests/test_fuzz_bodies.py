@@ -12,11 +12,11 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from test_fuzz_cli import toml_value
 
+from stickles.benchmark.verify import random_genomes
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
-from stickles.verify import random_genomes
 from stickles.world import load_world
 
 cl = pytest.importorskip("pyopencl")
@@ -41,9 +41,14 @@ def dof(draw, i: int, j: int) -> dict:
     lo, neutral, hi = sorted(number(draw, ANGLES) for _ in range(3))
     if draw(st.integers(0, 9)) == 9:  # in the wrong order
         lo, hi = hi, lo
-    return {"name": f"d{i}_{j}", "axis": draw(st.sampled_from("xyz")), "lo": lo,
-            "neutral": neutral, "hi": hi,
-            "group": draw(st.sampled_from(["head", "left_leg", "right_arm"]))}
+    return {
+        "name": f"d{i}_{j}",
+        "axis": draw(st.sampled_from("xyz")),
+        "lo": lo,
+        "neutral": neutral,
+        "hi": hi,
+        "group": draw(st.sampled_from(["head", "left_leg", "right_arm"])),
+    }
 
 
 @st.composite
@@ -58,9 +63,11 @@ def body_text(draw) -> str:
                 offset = [number(draw, OFFSETS), 0.0, number(draw, OFFSETS)]
                 lines.append(f"offset = {toml_value(offset)}")
         direction = [number(draw, COMPONENTS) for _ in range(3)]
-        lines += [f"length = {toml_value(number(draw, LENGTHS))}",
-                  f"mass = {toml_value(number(draw, MASSES))}",
-                  f"direction = {toml_value(direction)}"]
+        lines += [
+            f"length = {toml_value(number(draw, LENGTHS))}",
+            f"mass = {toml_value(number(draw, MASSES))}",
+            f"direction = {toml_value(direction)}",
+        ]
         jointless = draw(st.integers(0, 9)) == 9  # refused
         for j in range(0 if jointless or not i else draw(st.integers(1, 2))):
             lines.append("  [[bone.dof]]")
@@ -68,11 +75,16 @@ def body_text(draw) -> str:
     return "\n".join(lines) + "\n"
 
 
-@settings(max_examples=EXAMPLES, deadline=None, database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(text=body_text(), precision=st.sampled_from(["float64", "float32"]))
 def test_a_few_bone_body_is_refused_in_one_line_or_simulates_alike(
-        tmp_path, text, precision):
+    tmp_path, text, precision
+):
     path = tmp_path / "few.toml"
     path.write_text(text)
     try:

@@ -25,8 +25,21 @@ from stickles.cli import main
 # bounded for CI; STICKLES_FUZZ_EXAMPLES=2000 searches longer, and pytest's
 # --hypothesis-show-statistics counts the exit statuses by command
 EXAMPLES = int(os.environ.get("STICKLES_FUZZ_EXAMPLES", "100"))
-BROKEN_NUMBERS = [-1, 0, -0.0, 1e-300, 1e300, 1e308, -1e308, math.nan, math.inf,
-                  -math.inf, 10**18, -(10**18), 2**63]
+BROKEN_NUMBERS = [
+    -1,
+    0,
+    -0.0,
+    1e-300,
+    1e300,
+    1e308,
+    -1e308,
+    math.nan,
+    math.inf,
+    -math.inf,
+    10**18,
+    -(10**18),
+    2**63,
+]
 BROKEN_OTHERS = ["text", "", True, [1, 2], {"a": 1}]
 COUNTER = itertools.count()
 
@@ -55,8 +68,12 @@ def toml_text(table: dict) -> str:
     for key, value in table.items():
         if isinstance(value, dict) and key in ("ga", "controller", "base", "axes"):
             subs.append((key, value))
-        elif isinstance(value, list) and value and all(
-                isinstance(v, dict) for v in value) and key == "bone":
+        elif (
+            isinstance(value, list)
+            and value
+            and all(isinstance(v, dict) for v in value)
+            and key == "bone"
+        ):
             subs.append((key, value))
         else:
             lines.append(f'"{key}" = {toml_value(value)}')
@@ -68,10 +85,14 @@ def toml_text(table: dict) -> str:
             for bone in value:
                 dofs = bone.get("dof")
                 tables = isinstance(dofs, list) and all(
-                    isinstance(d, dict) for d in dofs)
+                    isinstance(d, dict) for d in dofs
+                )
                 lines.append("[[bone]]")
-                lines += [f'"{k}" = {toml_value(v)}' for k, v in bone.items()
-                          if k != "dof" or not tables]
+                lines += [
+                    f'"{k}" = {toml_value(v)}'
+                    for k, v in bone.items()
+                    if k != "dof" or not tables
+                ]
                 for dof in dofs if tables else []:
                     lines.append("[[bone.dof]]")
                     lines += [f'"{k}" = {toml_value(v)}' for k, v in dof.items()]
@@ -80,37 +101,76 @@ def toml_text(table: dict) -> str:
 
 def good_world(draw) -> dict:
     fps = draw(st.sampled_from([10, 30, 60]))
-    return {"fps": fps, "duration": draw(st.integers(1, 6)) / fps,
-            "cushion": draw(st.sampled_from([0.01, 0.02, 0.5])),
-            "period": draw(st.sampled_from([0.5, 1.0])),
-            "gravity": draw(st.sampled_from([1.62, 9.81])),
-            "rotation": draw(st.booleans())}
+    return {
+        "fps": fps,
+        "duration": draw(st.integers(1, 6)) / fps,
+        "cushion": draw(st.sampled_from([0.01, 0.02, 0.5])),
+        "period": draw(st.sampled_from([0.5, 1.0])),
+        "gravity": draw(st.sampled_from([1.62, 9.81])),
+        "rotation": draw(st.booleans()),
+    }
 
 
 def good_body(draw) -> dict:
-    dof = {"name": "hip", "axis": draw(st.sampled_from("xyz")), "lo": -30,
-           "neutral": 0, "hi": draw(st.sampled_from([0, 30, 180])),
-           "group": "left_leg"}
-    knee = {"name": "knee", "axis": "y", "lo": 0, "neutral": 10, "hi": 90,
-            "group": "right_leg"}
-    return {"name": "fuzz", "bone": [
-        {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [0, 0, 1]},
-        {"name": "leg", "parent": "torso", "attach": "start",
-         "offset": [0, 0.1, 0], "length": draw(st.sampled_from([0.3, 0.9])),
-         "mass": 5.0, "direction": [0, 0, -1], "dof": [dof]},
-        {"name": "shin", "parent": "leg", "length": 0.4, "mass": 3.0,
-         "direction": [0, 0, -1], "dof": [knee]}]}
+    dof = {
+        "name": "hip",
+        "axis": draw(st.sampled_from("xyz")),
+        "lo": -30,
+        "neutral": 0,
+        "hi": draw(st.sampled_from([0, 30, 180])),
+        "group": "left_leg",
+    }
+    knee = {
+        "name": "knee",
+        "axis": "y",
+        "lo": 0,
+        "neutral": 10,
+        "hi": 90,
+        "group": "right_leg",
+    }
+    return {
+        "name": "fuzz",
+        "bone": [
+            {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [0, 0, 1]},
+            {
+                "name": "leg",
+                "parent": "torso",
+                "attach": "start",
+                "offset": [0, 0.1, 0],
+                "length": draw(st.sampled_from([0.3, 0.9])),
+                "mass": 5.0,
+                "direction": [0, 0, -1],
+                "dof": [dof],
+            },
+            {
+                "name": "shin",
+                "parent": "leg",
+                "length": 0.4,
+                "mass": 3.0,
+                "direction": [0, 0, -1],
+                "dof": [knee],
+            },
+        ],
+    }
 
 
 def good_experiment(draw, body: str, world: str) -> dict:
     top_k = draw(st.integers(1, 2))
-    return {"body": body, "world": world, "engine": "numpy",
-            "seed": draw(st.integers(0, 2**63 - 1)),
-            "generations": draw(st.integers(1, 2)),
-            "controller": {"ns": draw(st.integers(1, 3))},
-            "ga": {"initial_population": draw(st.integers(top_k, 5)), "top_k": top_k,
-                   "mutation": draw(st.sampled_from([0.0, 0.15, 2.0])),
-                   "diversity": 0.15, "elite": draw(st.integers(0, top_k))}}
+    return {
+        "body": body,
+        "world": world,
+        "engine": "numpy",
+        "seed": draw(st.integers(0, 2**63 - 1)),
+        "generations": draw(st.integers(1, 2)),
+        "controller": {"ns": draw(st.integers(1, 3))},
+        "ga": {
+            "initial_population": draw(st.integers(top_k, 5)),
+            "top_k": top_k,
+            "mutation": draw(st.sampled_from([0.0, 0.15, 2.0])),
+            "diversity": 0.15,
+            "elite": draw(st.integers(0, top_k)),
+        },
+    }
 
 
 def break_table(draw, table: dict) -> dict:
@@ -147,14 +207,21 @@ def write(draw, folder: Path, name: str, table: dict) -> Path:
     UTF-8, empty, a folder or missing."""
     path = folder / f"{name}.toml"
     text = toml_text(table)
-    damage = draw(st.sampled_from(["none"] * 30 + ["cut", "latin1", "empty",
-                                                  "folder", "missing", "garbage"]))
+    damage = draw(
+        st.sampled_from(
+            ["none"] * 30 + ["cut", "latin1", "empty", "folder", "missing", "garbage"]
+        )
+    )
     if damage == "folder":
         path.mkdir()
     elif damage != "missing":
-        data = {"none": text.encode(), "cut": text[: len(text) // 2].encode(),
-                "latin1": (text + "# \xe9\n").encode("latin-1"), "empty": b"",
-                "garbage": b"\xff\xfe\x00[[[\n"}[damage]
+        data = {
+            "none": text.encode(),
+            "cut": text[: len(text) // 2].encode(),
+            "latin1": (text + "# \xe9\n").encode("latin-1"),
+            "empty": b"",
+            "garbage": b"\xff\xfe\x00[[[\n",
+        }[damage]
         path.write_bytes(data)
     return path
 
@@ -174,29 +241,50 @@ def files(draw, folder: Path) -> dict[str, Path]:
     if draw(st.integers(0, 3)) == 0:
         exp = break_table(draw, exp)
     e = write(draw, folder, "exp", exp)
-    axes = draw(st.sampled_from([
-        {"controller.ns": [1, 2]}, {"world": [str(w), "torso-locked"]},
-        {"ga.mutation": [0.1, 0.2]}, {"body": [str(b)]}, {}]))
-    sweep = {"base": str(e), "seeds": draw(st.sampled_from([1, 2, [0, 5]])),
-             "generations": 1, "frames": draw(st.integers(1, 5)), "axes": axes}
+    axes = draw(
+        st.sampled_from(
+            [
+                {"controller.ns": [1, 2]},
+                {"world": [str(w), "torso-locked"]},
+                {"ga.mutation": [0.1, 0.2]},
+                {"body": [str(b)]},
+                {},
+            ]
+        )
+    )
+    sweep = {
+        "base": str(e),
+        "seeds": draw(st.sampled_from([1, 2, [0, 5]])),
+        "generations": 1,
+        "frames": draw(st.integers(1, 5)),
+        "axes": axes,
+    }
     if draw(st.integers(0, 3)) == 0:
         sweep = break_table(draw, sweep)
     s = write(draw, folder, "sweep", sweep)
     return {"world": w, "body": b, "exp": e, "sweep": s}
 
 
-def paths(area: dict, folder: Path, suffix: str, stores: bool = True
-          ) -> st.SearchStrategy:
+def paths(
+    area: dict, folder: Path, suffix: str, stores: bool = True
+) -> st.SearchStrategy:
     """Where a command may be told to write: fresh names, and every kind of
     bad place (half and half); the user's results files unless not `stores`
     (`sweep run` rightly adds to those)."""
     fresh = st.sampled_from([folder / f"new{suffix}", folder / "sub" / f"new{suffix}"])
     mine = [area["run"] / "run.db", area["db"]] if stores else []
-    return fresh | st.sampled_from([
-        *mine, area["notes"], area["fake_png"], area["notes"] / f"x{suffix}",
-        Path("/proc/stickles") / f"x{suffix}", area["run"], folder / "new.txt",
-        area["run"] / f"out{suffix}",
-    ])
+    return fresh | st.sampled_from(
+        [
+            *mine,
+            area["notes"],
+            area["fake_png"],
+            area["notes"] / f"x{suffix}",
+            Path("/proc/stickles") / f"x{suffix}",
+            area["run"],
+            folder / "new.txt",
+            area["run"] / f"out{suffix}",
+        ]
+    )
 
 
 @st.composite
@@ -205,20 +293,42 @@ def command(draw, area: dict) -> list[str]:
     folder.mkdir()
     made = draw(files(folder))
     run, db = area["run"], area["db"]
-    store = st.sampled_from([run, db, run / "run.db", area["notes"], folder / "no",
-                             area["empty"]])
+    store = st.sampled_from(
+        [run, db, run / "run.db", area["notes"], folder / "no", area["empty"]]
+    )
     number = st.sampled_from(["0", "1"]) | st.sampled_from(
-        ["-1", "7", "99999999999999999999", "x"])
-    name = draw(st.sampled_from(["evolve", "resume", "show", "record", "replay",
-                                 "plot", "sweep run", "sweep status",
-                                 "sweep report"]))
+        ["-1", "7", "99999999999999999999", "x"]
+    )
+    name = draw(
+        st.sampled_from(
+            [
+                "evolve",
+                "resume",
+                "show",
+                "record",
+                "replay",
+                "plot",
+                "sweep run",
+                "sweep status",
+                "sweep report",
+            ]
+        )
+    )
     if name == "evolve":
-        args = ["evolve", "--config", made["exp"],
-                "--out", draw(paths(area, folder, ""))]
-        for option, values in (("--ns", number), ("--generations", number),
-                               ("--body", st.just(made["body"])),
-                               ("--world", st.just(made["world"])),
-                               ("--seed", number)):
+        args = [
+            "evolve",
+            "--config",
+            made["exp"],
+            "--out",
+            draw(paths(area, folder, "")),
+        ]
+        for option, values in (
+            ("--ns", number),
+            ("--generations", number),
+            ("--body", st.just(made["body"])),
+            ("--world", st.just(made["world"])),
+            ("--seed", number),
+        ):
             if draw(st.integers(0, 3)) == 0:
                 args += [option, draw(values)]
         args += ["--engine", "numpy"]
@@ -229,16 +339,26 @@ def command(draw, area: dict) -> list[str]:
     elif name == "show":
         args = ["show", draw(store)]
     elif name == "record":
-        args = ["record", draw(store), "--generation", draw(number), "--index",
-                draw(number), "--out", draw(paths(area, folder, ".npz"))]
+        args = [
+            "record",
+            draw(store),
+            "--generation",
+            draw(number),
+            "--index",
+            draw(number),
+            "--out",
+            draw(paths(area, folder, ".npz")),
+        ]
     elif name == "replay":
         args = ["replay", draw(store), "--top", draw(st.sampled_from(["1", "0"]))]
         if draw(st.booleans()):
             args += ["--out", draw(paths(area, folder, ".html"))]
         if draw(st.booleans()):
             args += ["--gif", draw(paths(area, folder, ".gif"))]
-        args += ["--generation", draw(st.sampled_from(["last", "best", "0,1", "9",
-                                                       "x"]))]
+        args += [
+            "--generation",
+            draw(st.sampled_from(["last", "best", "0,1", "9", "x"])),
+        ]
     elif name == "plot":
         args = ["plot", draw(store), "--out", draw(paths(area, folder, ".png"))]
     elif name == "sweep run":
@@ -256,8 +376,11 @@ def command(draw, area: dict) -> list[str]:
 
 
 def snapshot(root: Path) -> dict[str, str]:
-    return {str(p): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture(scope="module")
@@ -270,12 +393,16 @@ def area(tmp_path_factory):
     world = keep / "w.toml"
     world.write_text("fps = 30\nduration = 0.1\n")
     exp = keep / "e.toml"
-    exp.write_text(f"world = '{world}'\nengine = 'numpy'\ngenerations = 2\n"
-                   "[ga]\ninitial_population = 4\ntop_k = 2\n")
+    exp.write_text(
+        f"world = '{world}'\nengine = 'numpy'\ngenerations = 2\n"
+        "[ga]\ninitial_population = 4\ntop_k = 2\n"
+    )
     sweep = keep / "s.toml"
     sweep.write_text(f"base = '{exp}'\nseeds = 2\n[axes]\n'controller.ns' = [1, 2]\n")
-    for args in (["evolve", "--config", str(exp), "--out", str(keep / "run")],
-                 ["sweep", "run", str(sweep), "--db", str(keep / "sweep.db")]):
+    for args in (
+        ["evolve", "--config", str(exp), "--out", str(keep / "run")],
+        ["sweep", "run", str(sweep), "--db", str(keep / "sweep.db")],
+    ):
         with pytest.raises(SystemExit), contextlib.redirect_stdout(io.StringIO()):
             main(args)
     (keep / "notes.txt").write_text("my notes\n")
@@ -283,17 +410,27 @@ def area(tmp_path_factory):
     (keep / "empty.db").touch()
     tmp = root / "tmp"
     tmp.mkdir()
-    return {"keep": keep, "run": keep / "run", "db": keep / "sweep.db",
-            "before": snapshot(keep),
-            "notes": keep / "notes.txt", "fake_png": keep / "fake.png",
-            "empty": keep / "empty.db", "tmp": tmp}
+    return {
+        "keep": keep,
+        "run": keep / "run",
+        "db": keep / "sweep.db",
+        "before": snapshot(keep),
+        "notes": keep / "notes.txt",
+        "fake_png": keep / "fake.png",
+        "empty": keep / "empty.db",
+        "tmp": tmp,
+    }
 
 
 # no shrinking: the examples share the user's files, so the first failure is
 # the one to see, as it was drawn
-@settings(max_examples=EXAMPLES, deadline=None, database=None,
-          phases=[Phase.explicit, Phase.generate],
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    database=None,
+    phases=[Phase.explicit, Phase.generate],
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(data=st.data())
 def test_no_input_crashes_it_or_changes_what_exists(area, data):
     args = data.draw(command(area))

@@ -1,4 +1,4 @@
-"""The float32 gene coefficients' fast route (stickles.tables.gene_terms32)
+"""The float32 gene coefficients' fast route (stickles.engines.inputs.gene_terms32)
 gives the recipe's bits (`gene_coefficients`, libm's float64 cosine and sine
 rounded once), on random genomes, on the phases where the table and the
 quadrants meet, and on amplitudes whose product's rounding or sign the
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import stickles.tables as tables
-from stickles.tables import gene_coefficients, gene_terms32
+import stickles.engines.inputs as tables
+from stickles.engines.inputs import gene_coefficients, gene_terms32
 
 
 def assert_recipe_bits(genomes: np.ndarray) -> None:
@@ -35,8 +35,12 @@ def test_random_genomes_give_the_recipes_bits(seed):
 def test_table_steps_quadrants_and_the_ends_of_a_turn():
     steps = np.arange(tables._TURN_STEPS + 1) / tables._TURN_STEPS
     near = np.concatenate(
-        [steps, np.nextafter(steps, -1.0), np.nextafter(steps, 2.0),
-         steps + 0.5 / tables._TURN_STEPS]
+        [
+            steps,
+            np.nextafter(steps, -1.0),
+            np.nextafter(steps, 2.0),
+            steps + 0.5 / tables._TURN_STEPS,
+        ]
     )
     phases = near[(near >= 0.0) & (near <= 1.0)]
     amps = np.array([0.15, -0.15, 1.0, -1.0, 3e-7, 1e30])

@@ -18,23 +18,34 @@ import cma
 import pytest
 from helpers import one_error, quiet, run_cli
 
+from stickles.benchmark.verify import DEFAULT_NS, SHIPPED_BODIES, SHIPPED_WORLDS
 from stickles.claims.parse import load_claims
 from stickles.config import load_experiment
 from stickles.errors import StickleError
 from stickles.evolve import evolve
-from stickles.store import open_store
-from stickles.verify import DEFAULT_NS, SHIPPED_BODIES, SHIPPED_WORLDS
+from stickles.results.store import open_store
 
 HOST = Path(__file__).resolve().parent.parent / "host"
-SMALL = {"ga.initial_population": 8, "ga.top_k": 2, "cma_es.population": 8,
-         "openai_es.population": 8}
+SMALL = {
+    "ga.initial_population": 8,
+    "ga.top_k": 2,
+    "cma_es.population": 8,
+    "openai_es.population": 8,
+}
 
 
 def setup_of(strategy: str, generations: int = 4):
-    setup = load_experiment(None, {
-        "engine": "numpy", "strategy": strategy, "seed": 3,
-        "generations": generations, "controller.ns": 2, **SMALL,
-    })
+    setup = load_experiment(
+        None,
+        {
+            "engine": "numpy",
+            "strategy": strategy,
+            "seed": 3,
+            "generations": generations,
+            "controller.ns": 2,
+            **SMALL,
+        },
+    )
     return dataclasses.replace(setup, world=setup.world.with_frames(12))
 
 
@@ -42,6 +53,7 @@ def stop_after(gen: int):
     def stop(run_id, generation, stats):
         if generation == gen:
             raise KeyboardInterrupt
+
     return stop
 
 
@@ -79,8 +91,7 @@ class Plant:
 def crafted(marker: Path) -> dict:
     """An older stickles' CMA-ES checkpoint (format 1, a pickle), crafted."""
     blob = base64.b64encode(pickle.dumps(Plant(marker))).decode()
-    return {"strategy": "cma-es", "format": 1, "cma": cma.__version__,
-            "pickle": blob}
+    return {"strategy": "cma-es", "format": 1, "cma": cma.__version__, "pickle": blob}
 
 
 def contents(folder: Path):
@@ -102,11 +113,20 @@ def test_a_crafted_pickle_checkpoint_runs_nothing(tmp_path):
     db, marker = cut / "run.db", tmp_path / "planted"
     set_checkpoint(db, crafted(marker))
     before = sha(db)
-    done = subprocess.run([sys.executable, "-m", "stickles", "evolve", "--resume",
-                           str(cut)], capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "stickles", "evolve", "--resume", str(cut)],
+        capture_output=True,
+        text=True,
+    )
     assert not marker.exists(), "the checkpoint's pickle was loaded"
-    one_error(done.returncode, done.stderr, "pickle", "can run any code",
-              "not loaded", "--rebuild-state")
+    one_error(
+        done.returncode,
+        done.stderr,
+        "pickle",
+        "can run any code",
+        "not loaded",
+        "--rebuild-state",
+    )
     assert sha(db) == before
 
 
@@ -122,8 +142,9 @@ def test_a_pickled_checkpoint_is_rebuilt_from_the_stored_scores(tmp_path, capsys
     assert checkpoint_json(cut / "run.db") == checkpoint_json(whole / "run.db")
 
 
-def test_a_cma_checkpoint_is_plain_numbers_and_resumes_to_the_same_bits(tmp_path,
-                                                                        capsys):
+def test_a_cma_checkpoint_is_plain_numbers_and_resumes_to_the_same_bits(
+    tmp_path, capsys
+):
     whole = evolve(setup_of("cma-es"), tmp_path / "whole", quiet())
     cut = interrupted(tmp_path / "cut", "cma-es")
     rng = checkpoint_json(cut / "run.db")
@@ -148,15 +169,18 @@ def test_no_module_unpickles_or_evaluates_stored_text():
     assert found == []
 
 
-@pytest.mark.parametrize("damage, needle", [
-    (lambda r: {**r, "told": {**r["told"], "shape": [1, 8]}}, "'told' has shape"),
-    (lambda r: {**r, "told": "many"}, "'told' is not an array"),
-    (lambda r: {**r, "seed": -1}, "'seed' must be an integer"),
-    (lambda r: {**r, "seed": 4}, "does not give the stored population"),
-    (lambda r: {**r, "told": {**r["told"], "f8": "@@@"}}, "not base64"),
-    (lambda r: {**r, "format": 7}, "format 7"),
-    (lambda r: [1, 2], "not a JSON object"),
-])
+@pytest.mark.parametrize(
+    "damage, needle",
+    [
+        (lambda r: {**r, "told": {**r["told"], "shape": [1, 8]}}, "'told' has shape"),
+        (lambda r: {**r, "told": "many"}, "'told' is not an array"),
+        (lambda r: {**r, "seed": -1}, "'seed' must be an integer"),
+        (lambda r: {**r, "seed": 4}, "does not give the stored population"),
+        (lambda r: {**r, "told": {**r["told"], "f8": "@@@"}}, "not base64"),
+        (lambda r: {**r, "format": 7}, "format 7"),
+        (lambda r: [1, 2], "not a JSON object"),
+    ],
+)
 def test_a_damaged_cma_checkpoint_is_one_line(tmp_path, capsys, damage, needle):
     cut = interrupted(tmp_path / "cut", "cma-es")
     set_checkpoint(cut / "run.db", damage(checkpoint_json(cut / "run.db")))
@@ -164,14 +188,16 @@ def test_a_damaged_cma_checkpoint_is_one_line(tmp_path, capsys, damage, needle):
     one_error(code, err, str(cut / "run.db"), "run ", needle)
 
 
-@pytest.mark.parametrize("damage, needle", [
-    (lambda r: {**r, "mean": {**r["mean"], "shape": [3]}}, "'mean' has shape"),
-    (lambda r: {**r, "step": "x"}, "'step' must be an integer"),
-    (lambda r: {**r, "rng": {"bit_generator": "seed"}}, "bit generator 'seed'"),
-    (lambda r: {**r, "rng": {**r["rng"], "state": 5}}, "generator state"),
-])
-def test_a_damaged_openai_es_checkpoint_is_one_line(tmp_path, capsys, damage,
-                                                    needle):
+@pytest.mark.parametrize(
+    "damage, needle",
+    [
+        (lambda r: {**r, "mean": {**r["mean"], "shape": [3]}}, "'mean' has shape"),
+        (lambda r: {**r, "step": "x"}, "'step' must be an integer"),
+        (lambda r: {**r, "rng": {"bit_generator": "seed"}}, "bit generator 'seed'"),
+        (lambda r: {**r, "rng": {**r["rng"], "state": 5}}, "generator state"),
+    ],
+)
+def test_a_damaged_openai_es_checkpoint_is_one_line(tmp_path, capsys, damage, needle):
     cut = interrupted(tmp_path / "cut", "openai-es")
     rng = checkpoint_json(cut / "run.db")
     if needle == "'mean' has shape":  # a short mean: 3 numbers, as stored
@@ -194,12 +220,14 @@ def two_runs(tmp_path_factory):
         with sqlite3.connect(db) as c:
             c.execute("ATTACH ? AS src", (str(run / "run.db"),))
             if seed == 0:
-                for (sql,) in c.execute("SELECT sql FROM src.sqlite_master"
-                                        " WHERE type = 'table'").fetchall():
+                for (sql,) in c.execute(
+                    "SELECT sql FROM src.sqlite_master WHERE type = 'table'"
+                ).fetchall():
                     c.execute(sql)
                 c.execute("PRAGMA user_version = 2")
-            for (t,) in c.execute("SELECT name FROM src.sqlite_master"
-                                  " WHERE type = 'table'").fetchall():
+            for (t,) in c.execute(
+                "SELECT name FROM src.sqlite_master WHERE type = 'table'"
+            ).fetchall():
                 c.execute(f"INSERT INTO {t} SELECT * FROM src.{t}")
         # the attached file is closed with the connection
     with sqlite3.connect(db) as c:
@@ -208,24 +236,37 @@ def two_runs(tmp_path_factory):
 
 
 DAMAGE = {
-    "config-not-json": ("UPDATE runs SET config = '{not json' WHERE run_id = ?",
-                        "its configuration is not valid JSON"),
-    "score-not-a-number": ("UPDATE generations SET best = 'abc' WHERE run_id = ?"
-                           " AND gen = 1", "its best is 'abc'"),
-    "score-infinite": ("UPDATE generations SET mean = 9e999 WHERE run_id = ?",
-                       "its mean is inf"),
-    "genome-short": ("UPDATE best_genomes SET genome = zeroblob(40) WHERE"
-                     " run_id = ?", "its best genome holds 40 bytes"),
-    "population-short": ("UPDATE populations SET genomes = zeroblob(40) WHERE"
-                         " run_id = ?", "its population holds 40 bytes"),
-    "shape-damaged": ("UPDATE populations SET shape = '[[' WHERE run_id = ?",
-                      "damaged shape"),
+    "config-not-json": (
+        "UPDATE runs SET config = '{not json' WHERE run_id = ?",
+        "its configuration is not valid JSON",
+    ),
+    "score-not-a-number": (
+        "UPDATE generations SET best = 'abc' WHERE run_id = ? AND gen = 1",
+        "its best is 'abc'",
+    ),
+    "score-infinite": (
+        "UPDATE generations SET mean = 9e999 WHERE run_id = ?",
+        "its mean is inf",
+    ),
+    "genome-short": (
+        "UPDATE best_genomes SET genome = zeroblob(40) WHERE run_id = ?",
+        "its best genome holds 40 bytes",
+    ),
+    "population-short": (
+        "UPDATE populations SET genomes = zeroblob(40) WHERE run_id = ?",
+        "its population holds 40 bytes",
+    ),
+    "shape-damaged": (
+        "UPDATE populations SET shape = '[[' WHERE run_id = ?",
+        "damaged shape",
+    ),
 }
 
 
 @pytest.mark.parametrize("case", DAMAGE)
 def test_a_damaged_run_is_one_line_and_the_other_stays_readable(
-        two_runs, tmp_path, capsys, case):
+    two_runs, tmp_path, capsys, case
+):
     db, (bad, good) = tmp_path / "two.db", two_runs[1]
     db.write_bytes(two_runs[0].read_bytes())
     sql, needle = DAMAGE[case]
@@ -233,10 +274,22 @@ def test_a_damaged_run_is_one_line_and_the_other_stays_readable(
         c.execute(sql, (bad,))
     before = sha(db)
     outcomes = []
-    for args in (["show", db, "--run-id", bad],
-                 ["replay", db, "--run-id", bad, "--out", tmp_path / "r.html"],
-                 ["record", db, "--run-id", bad, "--generation", "1", "--index", "0",
-                  "--out", tmp_path / "r.npz"]):
+    for args in (
+        ["show", db, "--run-id", bad],
+        ["replay", db, "--run-id", bad, "--out", tmp_path / "r.html"],
+        [
+            "record",
+            db,
+            "--run-id",
+            bad,
+            "--generation",
+            "1",
+            "--index",
+            "0",
+            "--out",
+            tmp_path / "r.npz",
+        ],
+    ):
         code, _, err = run_cli(capsys, *args)
         outcomes.append(code)
         if code:
@@ -247,8 +300,9 @@ def test_a_damaged_run_is_one_line_and_the_other_stays_readable(
     assert code == 0 or one_error(code, err, needle)
     code, out, err = run_cli(capsys, "show", db, "--run-id", good)
     assert code == 0 and "best" in out, err
-    code, _, err = run_cli(capsys, "replay", db, "--run-id", good,
-                           "--out", tmp_path / "good.html")
+    code, _, err = run_cli(
+        capsys, "replay", db, "--run-id", good, "--out", tmp_path / "good.html"
+    )
     assert code == 0, err
     assert sha(db) == before
 
@@ -260,18 +314,22 @@ def tiny(tmp_path: Path) -> Path:
     world = tmp_path / "w.toml"
     world.write_text("fps = 60\nduration = 0.1\nrotation = true\n")
     exp = tmp_path / "e.toml"
-    exp.write_text(f"world = '{world}'\nengine = 'numpy'\ngenerations = 2\n"
-                   "[ga]\ninitial_population = 6\ntop_k = 2\n")
+    exp.write_text(
+        f"world = '{world}'\nengine = 'numpy'\ngenerations = 2\n"
+        "[ga]\ninitial_population = 6\ntop_k = 2\n"
+    )
     return exp
 
 
 @pytest.mark.parametrize("kind", ["symlink", "hardlink", "foreign"])
 def test_the_lock_never_writes_through_a_link_or_over_another_file(
-        tmp_path, capsys, kind):
+    tmp_path, capsys, kind
+):
     exp = tiny(tmp_path)
     run = tmp_path / "run"
-    code, _, err = run_cli(capsys, "evolve", "--config", exp, "--out", run,
-                           "--generations", "1")
+    code, _, err = run_cli(
+        capsys, "evolve", "--config", exp, "--out", run, "--generations", "1"
+    )
     assert code == 0, err
     db, lock = run / "run.db", run / "run.db.lock"
     notes = tmp_path / "notes.txt"
@@ -284,23 +342,31 @@ def test_the_lock_never_writes_through_a_link_or_over_another_file(
         lock.write_bytes(notes.read_bytes())
     before = sha(db), sha(lock)
     code, _, err = run_cli(capsys, "evolve", "--resume", run)
-    why = {"symlink": "is a symbolic link", "hardlink": "not a plain file",
-           "foreign": "holds something else"}[kind]
+    why = {
+        "symlink": "is a symbolic link",
+        "hardlink": "not a plain file",
+        "foreign": "holds something else",
+    }[kind]
     one_error(code, err, str(lock), why)
     assert (sha(db), sha(lock)) == before
     assert lock.is_symlink() == (kind == "symlink")
 
 
-NO_FCNTL = ("import sys; sys.modules['fcntl'] = None\n"
-            "from stickles import writelock\n"
-            "assert writelock.primitive() is writelock._lockf\n")
+NO_FCNTL = (
+    "import sys; sys.modules['fcntl'] = None\n"
+    "from stickles import writelock\n"
+    "assert writelock.primitive() is writelock._lockf\n"
+)
 
 
 def test_without_fcntl_the_lock_refuses_a_second_writer_and_dies_with_its_holder(
-        tmp_path):
+    tmp_path,
+):
     db = tmp_path / "run.db"
-    hold = NO_FCNTL + (f"writelock.WriterLock({str(db)!r}).acquire()\n"
-                       "print('held', flush=True)\nimport time; time.sleep(60)\n")
+    hold = NO_FCNTL + (
+        f"writelock.WriterLock({str(db)!r}).acquire()\n"
+        "print('held', flush=True)\nimport time; time.sleep(60)\n"
+    )
     take = NO_FCNTL + (
         "from stickles.errors import StickleError\n"
         f"lock = writelock.WriterLock({str(db)!r})\n"
@@ -311,18 +377,29 @@ def test_without_fcntl_the_lock_refuses_a_second_writer_and_dies_with_its_holder
         "    lock.release()\n"
     )
     env = {**os.environ, "PYTHONPATH": str(HOST)}
-    holder = subprocess.Popen([sys.executable, "-c", hold], stdout=subprocess.PIPE,
-                              text=True, env=env)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", hold], stdout=subprocess.PIPE, text=True, env=env
+    )
     try:
         assert holder.stdout.readline().strip() == "held"
-        second = subprocess.run([sys.executable, "-c", take], capture_output=True,
-                                text=True, env=env, check=True).stdout
+        second = subprocess.run(
+            [sys.executable, "-c", take],
+            capture_output=True,
+            text=True,
+            env=env,
+            check=True,
+        ).stdout
         assert f"is being written by pid {holder.pid} on host" in second
     finally:
         holder.kill()
         holder.wait()
-    third = subprocess.run([sys.executable, "-c", take], capture_output=True,
-                           text=True, env=env, check=True).stdout.splitlines()
+    third = subprocess.run(
+        [sys.executable, "-c", take],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    ).stdout.splitlines()
     assert third[0] == "took it"
     assert third[1].startswith("again: ") and "is being written by pid" in third[1]
     assert not (tmp_path / "run.db.lock").exists()
@@ -330,20 +407,30 @@ def test_without_fcntl_the_lock_refuses_a_second_writer_and_dies_with_its_holder
 
 # -- claims and sweep files --------------------------------------------------
 
-CLAIM = ('alpha = 0.05\n[[claim]]\nname = "c"\nstatistic = "last_best"\n'
-         'test = "{test}"\ndirection = "greater"\n{more}\n'
-         'a = {{ {a} = 2 }}\nb = {{ "controller.ns" = 3 }}\n')
+CLAIM = (
+    'alpha = 0.05\n[[claim]]\nname = "c"\nstatistic = "last_best"\n'
+    'test = "{test}"\ndirection = "greater"\n{more}\n'
+    'a = {{ {a} = 2 }}\nb = {{ "controller.ns" = 3 }}\n'
+)
 
 
-@pytest.mark.parametrize("test, more, a, needle", [
-    ("welch", "", ".".join(["x"] * 3000), "nested 300"),
-    ("tost", "margin = inf", '"controller.ns"', "'margin' must be a finite number"),
-    ("tost", "margin = nan", '"controller.ns"', "'margin' must be a finite number"),
-    ("tost", "ratio_margin = inf", '"controller.ns"',
-     "'ratio_margin' must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "test, more, a, needle",
+    [
+        ("welch", "", ".".join(["x"] * 3000), "nested 300"),
+        ("tost", "margin = inf", '"controller.ns"', "'margin' must be a finite number"),
+        ("tost", "margin = nan", '"controller.ns"', "'margin' must be a finite number"),
+        (
+            "tost",
+            "ratio_margin = inf",
+            '"controller.ns"',
+            "'ratio_margin' must be a finite number",
+        ),
+    ],
+)
 def test_claims_files_refuse_runaway_nesting_and_non_finite_margins(
-        tmp_path, test, more, a, needle):
+    tmp_path, test, more, a, needle
+):
     path = tmp_path / "claims.toml"
     text = CLAIM.format(test=test, more=more, a=a)
     if test == "tost":  # an equivalence test has no direction
@@ -354,15 +441,19 @@ def test_claims_files_refuse_runaway_nesting_and_non_finite_margins(
     assert str(path) in str(e.value)
 
 
-@pytest.mark.parametrize("values, needle", [
-    ("[4, 4.0]", "value 4.0 is listed twice (4 and 4.0 are one value)"),
-    ("[3, 4, 4]", "value 4 is listed twice"),
-])
-def test_a_sweep_axis_value_given_twice_is_refused(tmp_path, capsys, values,
-                                                   needle):
+@pytest.mark.parametrize(
+    "values, needle",
+    [
+        ("[4, 4.0]", "value 4.0 is listed twice (4 and 4.0 are one value)"),
+        ("[3, 4, 4]", "value 4 is listed twice"),
+    ],
+)
+def test_a_sweep_axis_value_given_twice_is_refused(tmp_path, capsys, values, needle):
     sweep = tmp_path / "s.toml"
-    sweep.write_text(f"base = '{tiny(tmp_path)}'\nseeds = 1\ngenerations = 1\n"
-                     f"[axes]\n'controller.ns' = {values}\n")
+    sweep.write_text(
+        f"base = '{tiny(tmp_path)}'\nseeds = 1\ngenerations = 1\n"
+        f"[axes]\n'controller.ns' = {values}\n"
+    )
     code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", tmp_path / "s.db")
     one_error(code, err, str(sweep), "axis 'controller.ns'", needle)
     assert not (tmp_path / "s.db").exists()
@@ -379,26 +470,34 @@ def test_a_deeply_nested_sweep_file_is_one_line(tmp_path, capsys):
 
 
 # verify splits --n evenly over every shipped body, world and NS (rounded up)
-VERIFY_PER_CASE = -(-100_000_000 // (
-    len(SHIPPED_BODIES) * len(SHIPPED_WORLDS) * len(DEFAULT_NS)))
+VERIFY_PER_CASE = -(
+    -100_000_000 // (len(SHIPPED_BODIES) * len(SHIPPED_WORLDS) * len(DEFAULT_NS))
+)
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["bench", "--batch", "1000000000", "--engines", "numpy"],
-     "bench --batch 1000000000 --frames 900 --ns 3: needs about"),
-    (["bench", "--ns", "1000000", "--engines", "numpy"], "--ns must be >= 1 and"),
-    (["verify", "--n", "100000000"],
-     f"verify --n 100000000: {VERIFY_PER_CASE} stickles"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (
+            ["bench", "--batch", "1000000000", "--engines", "numpy"],
+            "bench --batch 1000000000 --frames 900 --ns 3: needs about",
+        ),
+        (["bench", "--ns", "1000000", "--engines", "numpy"], "--ns must be >= 1 and"),
+        (
+            ["verify", "--n", "100000000"],
+            f"verify --n 100000000: {VERIFY_PER_CASE} stickles",
+        ),
+    ],
+)
 def test_bench_and_verify_are_refused_before_allocating(capsys, args, needle):
     code, out, err = run_cli(capsys, *args)
     one_error(code, err, needle)
     assert out == ""
 
 
-def test_plot_and_compare_strategies_estimate_what_they_read(two_runs, capsys,
-                                                             tmp_path,
-                                                             monkeypatch):
+def test_plot_and_compare_strategies_estimate_what_they_read(
+    two_runs, capsys, tmp_path, monkeypatch
+):
     db = two_runs[0]
     monkeypatch.setenv("STICKLES_MAX_MEMORY", "1K")
     code, _, err = run_cli(capsys, "plot", db, "--out", tmp_path / "p.png")

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from helpers import peer
 
+from stickles.benchmark.verify import SHIPPED_WORLDS, random_genomes
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
-from stickles.verify import SHIPPED_WORLDS, random_genomes
 from stickles.world import load_world
 
 

@@ -9,12 +9,12 @@ import textwrap
 import numpy as np
 import pytest
 
+from stickles.benchmark.verify import random_genomes
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.resources import configs_dir
-from stickles.verify import random_genomes
 from stickles.world import load_world
 
 cl = pytest.importorskip("pyopencl")
@@ -217,15 +217,17 @@ def test_one_step_carries_the_loaded_joint_angles(precision):
     ref_eng = ReferenceEngine(precision)
     state = ref_eng.advance(job, ref_eng.initial_state(job), 20)
     neutral = np.radians([d.neutral for d in body.dofs])
-    state.theta = np.broadcast_to(neutral, state.theta.shape).astype(
-        state.theta.dtype
-    )
+    state.theta = np.broadcast_to(neutral, state.theta.shape).astype(state.theta.dtype)
     a = ref_eng.advance(job, state, 1)
     b = opencl.OpenCLEngine(precision).advance(job, state, 1)
     for q in ("p", "R", "w", "contact", "theta"):
         np.testing.assert_array_equal(getattr(b, q), getattr(a, q), err_msg=q)
-    assert not np.array_equal(a.theta, ref_eng.advance(job, ref_eng.advance(
-        job, ref_eng.initial_state(job), 20), 1).theta)
+    assert not np.array_equal(
+        a.theta,
+        ref_eng.advance(
+            job, ref_eng.advance(job, ref_eng.initial_state(job), 20), 1
+        ).theta,
+    )
 
 
 def test_recorded_kernel_trajectories_keep_invariants():
@@ -280,8 +282,11 @@ def test_cold_cache_build_then_cached(tmp_path):
         return out.stdout.strip().splitlines()[-1]
 
     def files():  # the program and kernel binaries (not PoCL's access stamps)
-        return {p: (p.stat().st_size, p.stat().st_mtime_ns)
-                for p in cache.rglob("*") if p.suffix in (".bc", ".so")}
+        return {
+            p: (p.stat().st_size, p.stat().st_mtime_ns)
+            for p in cache.rglob("*")
+            if p.suffix in (".bc", ".so")
+        }
 
     assert run() == "[0.0, 0.0]"
     built = files()

@@ -37,8 +37,7 @@ AXES = {
     "world": ("rotating", "torso-locked"),
     "body": ("stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs"),
 }
-SPEC = SweepSpec(name="paper-claims", axes=tuple(AXES.items()),
-                 seeds=tuple(range(8)))
+SPEC = SweepSpec(name="paper-claims", axes=tuple(AXES.items()), seeds=tuple(range(8)))
 OPPOSITE = {"greater": "less", "less": "greater"}
 
 
@@ -47,8 +46,14 @@ def stored_rows() -> list[dict]:
         rows = list(csv.DictReader(f))
     for r in rows:
         r["controller.ns"] = int(r["controller.ns"])
-        for k in ("gen0_best", "last_best", "half_gen", "contact.knees",
-                  "contact.arms", "early_gain"):
+        for k in (
+            "gen0_best",
+            "last_best",
+            "half_gen",
+            "contact.knees",
+            "contact.arms",
+            "early_gain",
+        ):
             r[k] = float(r[k])
     return rows
 
@@ -64,9 +69,11 @@ def as_runs(rows: list[dict]) -> list[RunStats]:
 
 def select(rows, *selectors) -> list[dict]:
     merged = {k: v for s in selectors for k, v in s.items()}
-    return [r for r in rows
-            if all(r[k] in (v if isinstance(v, list) else [v])
-                   for k, v in merged.items())]
+    return [
+        r
+        for r in rows
+        if all(r[k] in (v if isinstance(v, list) else [v]) for k, v in merged.items())
+    ]
 
 
 def block_p(claim: dict, rows: list[dict]) -> tuple[float, float]:
@@ -77,32 +84,42 @@ def block_p(claim: dict, rows: list[dict]) -> tuple[float, float]:
         a = np.array([r[stat] for r in select(rows, claim["a"])])
         b = np.array([r[stat] for r in select(rows, claim["b"])])
         if test == "welch":
+
             def p(alt):
-                return stats.ttest_ind(a, b, equal_var=False,
-                                       alternative=alt).pvalue
+                return stats.ttest_ind(a, b, equal_var=False, alternative=alt).pvalue
         elif test == "mann-whitney":
+
             def p(alt):
                 return stats.mannwhitneyu(a, b, alternative=alt).pvalue
         else:
             x, y, m = np.log(a), np.log(b), math.log(claim["ratio_margin"])
 
             def welch(u, alt):
-                return stats.ttest_ind(u, y, equal_var=False,
-                                       alternative=alt).pvalue
+                return stats.ttest_ind(u, y, equal_var=False, alternative=alt).pvalue
 
-            return (max(welch(x + m, "greater"), welch(x - m, "less")),
-                    min(1.0, 2 * min(welch(x - m, "greater"), welch(x + m, "less"))))
+            return (
+                max(welch(x + m, "greater"), welch(x - m, "less")),
+                min(1.0, 2 * min(welch(x - m, "greater"), welch(x + m, "less"))),
+            )
         return p(d), p(OPPOSITE[d])
     if test == "paired-t":
         diff = np.array([r[stat] - r[claim["baseline"]] for r in rows])
-        return (stats.ttest_1samp(diff, 0, alternative=d).pvalue,
-                stats.ttest_1samp(diff, 0, alternative=OPPOSITE[d]).pvalue)
+        return (
+            stats.ttest_1samp(diff, 0, alternative=d).pvalue,
+            stats.ttest_1samp(diff, 0, alternative=OPPOSITE[d]).pvalue,
+        )
     values = np.array([r[stat] for r in rows])
-    hits = int((values >= claim["at_least"]).sum() if "at_least" in claim
-               else (values <= claim["at_most"]).sum())
-    return (stats.binomtest(hits, len(values), claim["share"], alternative=d).pvalue,
-            stats.binomtest(hits, len(values), claim["share"],
-                            alternative=OPPOSITE[d]).pvalue)
+    hits = int(
+        (values >= claim["at_least"]).sum()
+        if "at_least" in claim
+        else (values <= claim["at_most"]).sum()
+    )
+    return (
+        stats.binomtest(hits, len(values), claim["share"], alternative=d).pvalue,
+        stats.binomtest(
+            hits, len(values), claim["share"], alternative=OPPOSITE[d]
+        ).pvalue,
+    )
 
 
 def holm(p: list[float]) -> list[float]:
@@ -120,18 +137,23 @@ def expected_verdicts(rows: list[dict]) -> dict[str, tuple[float, float, str]]:
     for claim in table["claim"]:
         scope = select(rows, claim.get("where", {}))
         each = claim.get("each", [])
-        blocks = [dict(zip(each, combo, strict=True))
-                  for combo in itertools.product(*(AXES[k] for k in each))]
+        blocks = [
+            dict(zip(each, combo, strict=True))
+            for combo in itertools.product(*(AXES[k] for k in each))
+        ]
         ps = [block_p(claim, select(scope, block)) for block in blocks]
-        combined[claim["name"]] = (max(p for p, _ in ps),
-                                   min(1.0, len(ps) * min(q for _, q in ps)))
+        combined[claim["name"]] = (
+            max(p for p, _ in ps),
+            min(1.0, len(ps) * min(q for _, q in ps)),
+        )
     names = list(combined)
     p_for = holm([combined[n][0] for n in names])
     p_against = holm([combined[n][1] for n in names])
     out = {}
     for n, pf, pa in zip(names, p_for, p_against, strict=True):
-        verdict = ("reproduced" if pf < alpha else
-                   "refuted" if pa < alpha else "inconclusive")
+        verdict = (
+            "reproduced" if pf < alpha else "refuted" if pa < alpha else "inconclusive"
+        )
         out[n] = (pf, pa, verdict)
     return out
 
@@ -170,10 +192,13 @@ def test_a_sweep_without_long_legs_leaves_the_equivalence_out_of_the_family():
     so every other adjusted p-value) shrinks by one."""
     rows = [r for r in stored_rows() if r["body"] != "long-legs"]
     axes = dict(AXES, body=AXES["body"][:-1])
-    spec = SweepSpec(name="no-long-legs", axes=tuple(axes.items()),
-                     seeds=tuple(range(8)))
-    results = {r.claim.name: r for r in
-               evaluate_claims(load_claims("paper"), spec, as_runs(rows))}
+    spec = SweepSpec(
+        name="no-long-legs", axes=tuple(axes.items()), seeds=tuple(range(8))
+    )
+    results = {
+        r.claim.name: r
+        for r in evaluate_claims(load_claims("paper"), spec, as_runs(rows))
+    }
     gone = results.pop("asym-leg-equivalent")
     assert gone.verdict == "not in this sweep"
     assert "body=long-legs (group b)" in gone.note

@@ -26,9 +26,9 @@ from hypothesis import strategies as st
 
 from stickles.body import load_body
 from stickles.engines.base import Job
+from stickles.engines.inputs import joint_angles, joint_targets
 from stickles.engines.reference import sincos
 from stickles.numerics import constants, dtype_of
-from stickles.tables import joint_angles, joint_targets
 from stickles.world import load_world
 
 BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
@@ -156,10 +156,12 @@ def test_joint_targets_follow_the_controller(precision, job):
     arg = 2 * np.pi * (k * t[..., None] / w.period + g[:, None, :, :, 1])
     F = np.clip((g[:, None, :, :, 0] * np.sin(arg)).sum(-1), -1, 1)
     d = job.body.dofs
-    lo, neutral, hi = (np.radians([getattr(x, a) for x in d]) for a in
-                       ("lo", "neutral", "hi"))
-    want = neutral + np.maximum(F, 0) * (hi - neutral) - np.maximum(-F, 0) * (
-        neutral - lo)
+    lo, neutral, hi = (
+        np.radians([getattr(x, a) for x in d]) for a in ("lo", "neutral", "hi")
+    )
+    want = (
+        neutral + np.maximum(F, 0) * (hi - neutral) - np.maximum(-F, 0) * (neutral - lo)
+    )
     got = joint_targets(g, job.body, w, precision).astype(np.float64)
     assert np.abs(got - want).max() <= tol("controller", precision)
 
@@ -286,7 +288,8 @@ def test_zero_genome_asym_leg_falls_towards_its_short_leg(engine):
     g = centre_of_mass(b, v)
     assert (np.diff(g[:, 1]) < 0).all() and (np.diff(g[:, 2]) < 0).all()
     assert np.abs(v[:, foot, :2] - v[0, foot, :2]).max() <= tol(
-        "topple", engine.precision)
+        "topple", engine.precision
+    )
 
 
 # --------------------------------------------------------------------------
@@ -304,17 +307,36 @@ def test_positive_angles_follow_the_right_hand_rule(engine, tmp_path):
     th = 30.0
 
     def child(name, direction, dofs, offset):
-        return {"name": name, "parent": "torso", "length": 1.0, "mass": 1.0,
-                "attach": "start", "offset": offset, "direction": direction,
-                "dof": [{"name": f"{name}_{a}", "axis": a, "lo": th, "neutral": th,
-                         "hi": th, "group": "left_arm"} for a in dofs]}
+        return {
+            "name": name,
+            "parent": "torso",
+            "length": 1.0,
+            "mass": 1.0,
+            "attach": "start",
+            "offset": offset,
+            "direction": direction,
+            "dof": [
+                {
+                    "name": f"{name}_{a}",
+                    "axis": a,
+                    "lo": th,
+                    "neutral": th,
+                    "hi": th,
+                    "group": "left_arm",
+                }
+                for a in dofs
+            ],
+        }
 
-    table = {"name": "conventions", "bone": [
-        {"name": "torso", "length": 1.0, "mass": 1.0, "direction": [0, 0, 1]},
-        child("pitch", [0, 0, -1], "y", [0.0, 0.0, 0.5]),
-        child("roll", [0, 0, -1], "x", [0.0, 0.0, 0.5]),
-        child("yaw_pitch", [1, 0, 0], "zy", [0.0, 0.0, 0.5]),
-    ]}
+    table = {
+        "name": "conventions",
+        "bone": [
+            {"name": "torso", "length": 1.0, "mass": 1.0, "direction": [0, 0, 1]},
+            child("pitch", [0, 0, -1], "y", [0.0, 0.0, 0.5]),
+            child("roll", [0, 0, -1], "x", [0.0, 0.0, 0.5]),
+            child("yaw_pitch", [1, 0, 0], "zy", [0.0, 0.0, 0.5]),
+        ],
+    }
     b = load_body(write_body(tmp_path / "conventions.toml", table))
     state = engine.initial_state(zero_job(b, world("torso-locked").with_frames(1)))
     w = state.w[0].astype(np.float64)
@@ -337,25 +359,66 @@ def test_forward_kinematics_of_a_custom_body(engine, tmp_path):
         return (np.array(v) / np.linalg.norm(v)).tolist()
 
     def pinned(name, *angles):
-        return [{"name": f"{name}_{a}", "axis": a, "lo": t, "neutral": t, "hi": t,
-                 "group": "right_arm"} for a, t in angles]
+        return [
+            {
+                "name": f"{name}_{a}",
+                "axis": a,
+                "lo": t,
+                "neutral": t,
+                "hi": t,
+                "group": "right_arm",
+            }
+            for a, t in angles
+        ]
 
-    table = {"name": "chain", "bone": [
-        {"name": "torso", "length": 0.7, "mass": 20.0,
-         "direction": unit(0.2, -0.3, 1)},
-        {"name": "arm", "parent": "torso", "length": 0.4, "mass": 2.0,
-         "offset": [0.05, 0.2, -0.1], "direction": unit(0.1, 0.2, -1),
-         "dof": pinned("arm", ("z", 20.0), ("y", -35.0), ("x", 50.0))},
-        {"name": "forearm", "parent": "arm", "length": 0.3, "mass": 1.5,
-         "offset": [0.03, -0.02, 0.05], "direction": unit(0, 0.3, -1),
-         "dof": pinned("forearm", ("y", -60.0))},
-        {"name": "hand", "parent": "forearm", "length": 0.1, "mass": 0.5,
-         "attach": "start", "offset": [0.0, 0.05, -0.1], "direction": [1, 0, 0],
-         "dof": pinned("hand", ("x", 15.0), ("z", -25.0))},
-        {"name": "leg", "parent": "torso", "length": 0.9, "mass": 8.0,
-         "attach": "start", "direction": [0, 0, -1],
-         "dof": pinned("leg", ("x", 10.0))},
-    ]}
+    table = {
+        "name": "chain",
+        "bone": [
+            {
+                "name": "torso",
+                "length": 0.7,
+                "mass": 20.0,
+                "direction": unit(0.2, -0.3, 1),
+            },
+            {
+                "name": "arm",
+                "parent": "torso",
+                "length": 0.4,
+                "mass": 2.0,
+                "offset": [0.05, 0.2, -0.1],
+                "direction": unit(0.1, 0.2, -1),
+                "dof": pinned("arm", ("z", 20.0), ("y", -35.0), ("x", 50.0)),
+            },
+            {
+                "name": "forearm",
+                "parent": "arm",
+                "length": 0.3,
+                "mass": 1.5,
+                "offset": [0.03, -0.02, 0.05],
+                "direction": unit(0, 0.3, -1),
+                "dof": pinned("forearm", ("y", -60.0)),
+            },
+            {
+                "name": "hand",
+                "parent": "forearm",
+                "length": 0.1,
+                "mass": 0.5,
+                "attach": "start",
+                "offset": [0.0, 0.05, -0.1],
+                "direction": [1, 0, 0],
+                "dof": pinned("hand", ("x", 15.0), ("z", -25.0)),
+            },
+            {
+                "name": "leg",
+                "parent": "torso",
+                "length": 0.9,
+                "mass": 8.0,
+                "attach": "start",
+                "direction": [0, 0, -1],
+                "dof": pinned("leg", ("x", 10.0)),
+            },
+        ],
+    }
     b = load_body(write_body(tmp_path / "chain.toml", table))
     assert b.n_vertices == 9
     job = zero_job(b, world("torso-locked").with_frames(1))
@@ -404,15 +467,16 @@ def test_a_stickle_does_not_depend_on_its_batch(engine):
     bits alone, in a batch, and in a reversed batch."""
     job = paper_like_job()
     full = engine.evaluate(job)
-    rev = engine.evaluate(Job(job.genomes[::-1].copy(), job.body, job.world,
-                              job.record))
+    rev = engine.evaluate(
+        Job(job.genomes[::-1].copy(), job.body, job.world, job.record)
+    )
     assert same_bits(full.fitness, rev.fitness[::-1].copy())
     assert same_bits(full.vertices, rev.vertices[::-1].copy())
     for i in (0, 3):
-        one = engine.evaluate(Job(job.genomes[i:i + 1], job.body, job.world, (0,)))
-        assert same_bits(full.fitness[i:i + 1], one.fitness)
-        assert same_bits(full.vertices[i:i + 1], one.vertices)
-        assert same_bits(full.contacts[i:i + 1], one.contacts)
+        one = engine.evaluate(Job(job.genomes[i : i + 1], job.body, job.world, (0,)))
+        assert same_bits(full.fitness[i : i + 1], one.fitness)
+        assert same_bits(full.vertices[i : i + 1], one.vertices)
+        assert same_bits(full.contacts[i : i + 1], one.contacts)
 
 
 def test_record_selects_stickles(engine):
@@ -468,8 +532,22 @@ def test_sincos_is_accurate_on_minus_pi_to_pi(precision):
     """
     dt = dtype_of(precision)
     x = np.linspace(-np.pi, np.pi, 400_001).astype(dt)
-    x = np.concatenate([x, dt([0.0, np.pi, -np.pi, np.pi / 4, -np.pi / 4,
-                               3 * np.pi / 4, -3 * np.pi / 4])])
+    x = np.concatenate(
+        [
+            x,
+            dt(
+                [
+                    0.0,
+                    np.pi,
+                    -np.pi,
+                    np.pi / 4,
+                    -np.pi / 4,
+                    3 * np.pi / 4,
+                    -3 * np.pi / 4,
+                ]
+            ),
+        ]
+    )
     s, c = sincos(x, constants(precision), dt)
     assert s.dtype == dt and c.dtype == dt
     x64 = x.astype(np.float64)

@@ -12,7 +12,7 @@ import pytest
 
 import stickles
 from stickles.cli import main
-from stickles.store import open_store
+from stickles.results.store import open_store
 
 ROOT = Path(__file__).parent.parent
 
@@ -65,8 +65,16 @@ def test_without_a_platform_evolve_refuses_naming_the_flag(
     no_platform, small, tmp_path, capsys
 ):
     out = tmp_path / "run"
-    code, _, err = run_cli(capsys, "evolve", "--config", str(small),
-                           "--engine", "opencl", "--out", str(out))  # fmt: skip
+    code, _, err = run_cli(
+        capsys,
+        "evolve",
+        "--config",
+        str(small),
+        "--engine",
+        "opencl",
+        "--out",
+        str(out),
+    )
     assert code == 2 and "no OpenCL platform found" in one_error(err)
     assert "--engine numpy" in err and not out.exists()
     code, _, err = run_cli(capsys, "devices")
@@ -78,12 +86,14 @@ def test_without_a_platform_evolve_refuses_naming_the_flag(
 
 
 @pytest.mark.parametrize("missing", ["no_platform", "no_pyopencl"])
-def test_without_opencl_the_numpy_engine_runs(missing, request, small, tmp_path,
-                                               capsys):  # fmt: skip
+def test_without_opencl_the_numpy_engine_runs(
+    missing, request, small, tmp_path, capsys
+):
     request.getfixturevalue(missing)
     out = tmp_path / "run"
-    code, _, err = run_cli(capsys, "evolve", "--config", str(small),
-                           "--engine", "numpy", "--out", str(out))  # fmt: skip
+    code, _, err = run_cli(
+        capsys, "evolve", "--config", str(small), "--engine", "numpy", "--out", str(out)
+    )
     assert code == 0, err
     with open_store(out) as s:
         run = s.run()
@@ -96,8 +106,16 @@ def test_without_pyopencl_evolve_refuses_naming_the_flag(
     no_pyopencl, small, tmp_path, capsys
 ):
     out = tmp_path / "run"
-    code, _, err = run_cli(capsys, "evolve", "--config", str(small),
-                           "--engine", "opencl", "--out", str(out))  # fmt: skip
+    code, _, err = run_cli(
+        capsys,
+        "evolve",
+        "--config",
+        str(small),
+        "--engine",
+        "opencl",
+        "--out",
+        str(out),
+    )
     assert code == 2 and "pyopencl is not importable" in one_error(err)
     assert "--engine numpy" in err and not out.exists()
     code, shown, _ = run_cli(capsys, "--version")

@@ -20,7 +20,7 @@ from stickles.engines import Job, opencl
 from stickles.engines.layout import pack
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
-from stickles.store import SCHEMA_VERSION, open_store
+from stickles.results.store import SCHEMA_VERSION, open_store
 
 OLD = Path(__file__).parent / "data" / "pre-speed-limit"
 
@@ -48,7 +48,9 @@ def test_a_numpy_run_records_the_software_and_the_machine(small, tmp_path, capsy
     assert info["python"] == platform.python_version()
     assert info["pyopencl"] == version("pyopencl")
     assert (info["engine"], info["precision"], info["device"]) == (
-        "numpy", "float64", "numpy"
+        "numpy",
+        "float64",
+        "numpy",
     )
     assert "build_options" not in info  # numpy builds no kernel
     code, shown, _ = run_cli(capsys, "show", str(out))

@@ -12,13 +12,13 @@ from helpers import quiet, run_cli
 from test_strategies import fake_shares, scores, setup_of
 
 from stickles.config import Setup
-from stickles.elites import Elites
 from stickles.errors import StickleError
 from stickles.evolve import Run, evolve
 from stickles.limbs import GROUPS
 from stickles.measures import atlas
 from stickles.replay.elites import choose
-from stickles.store import SCHEMA_VERSION, Store, open_store
+from stickles.results.elites import Elites
+from stickles.results.store import SCHEMA_VERSION, Store, open_store
 from stickles.strategies.options import QD
 from stickles.strategies.qd import qd_score
 from stickles.strategies.registry import QD_STRATEGIES, make_strategy
@@ -45,8 +45,16 @@ def test_the_qd_strategies_are_the_ones_told_the_shares():
 def test_bad_qd_options_are_one_line(tmp_path, capsys, text, needle):
     (tmp_path / "exp.toml").write_text("strategy = 'cma-me'\n" + text)
     out = tmp_path / "run"
-    code, _, err = run_cli(capsys, "evolve", "--engine", "numpy", "--config",
-                           str(tmp_path / "exp.toml"), "--out", str(out))
+    code, _, err = run_cli(
+        capsys,
+        "evolve",
+        "--engine",
+        "numpy",
+        "--config",
+        str(tmp_path / "exp.toml"),
+        "--out",
+        str(out),
+    )
     [line] = err.strip().splitlines()
     assert code == 2 and line.startswith("error: ") and needle in line, line
     assert not out.exists()
@@ -140,7 +148,8 @@ def test_every_elite_is_the_furthest_stickle_of_its_cell_and_the_qd_score_sums_t
         f, sh = scores(g) + 3.0 * (gen % 2), fake_shares(g)
         for fi, si in zip(f, sh, strict=True):
             c = qd.bin_of("x", si[GROUPS.index(qd.x)]) * qd.y_bins + qd.bin_of(
-                "y", si[GROUPS.index(qd.y)])
+                "y", si[GROUPS.index(qd.y)]
+            )
             seen[c] = max(seen.get(c, -np.inf), fi)
         state = strategy.tell(state, f, sh)
         step = strategy.archive_step(state)
@@ -156,8 +165,11 @@ def _stored(folder):
     with open_store(folder) as store:
         info = store.run()
         setup = Setup.from_json(info.config)
-        return (setup, atlas.run_archive(store, info.run_id, setup),
-                store.archive_stats(info.run_id))
+        return (
+            setup,
+            atlas.run_archive(store, info.run_id, setup),
+            store.archive_stats(info.run_id),
+        )
 
 
 @pytest.mark.parametrize("name", QD_STRATEGIES)
@@ -168,8 +180,9 @@ def test_the_stored_archive_is_the_strategys(tmp_path, name):
     with Store(folder / "run.db") as store:
         run = Run.open(store)
     final = run.strategy.elites(run.state)
-    for a, b in zip(dataclasses.astuple(stored), dataclasses.astuple(final),
-                    strict=True):
+    for a, b in zip(
+        dataclasses.astuple(stored), dataclasses.astuple(final), strict=True
+    ):
         assert a.tobytes() == b.tobytes()
     assert gens.tolist() == list(range(5)) and cells[-1] == len(final)
     assert score[-1] == qd_score(final.distances)
@@ -183,10 +196,11 @@ def test_the_stored_archive_is_the_strategys(tmp_path, name):
 def qd_sweep(tmp_path_factory):
     """A small sweep of both QD strategies and the paper's GA, 2 seeds."""
     table = {
-        "base": {"engine": "numpy", "controller": {"ns": 2},
-                 "qd": {"batch_size": 2}},
+        "base": {"engine": "numpy", "controller": {"ns": 2}, "qd": {"batch_size": 2}},
         "axes": {"strategy": ["map-elites", "cma-me", "paper"]},
-        "seeds": [3, 4], "generations": 3, "frames": 12,
+        "seeds": [3, 4],
+        "generations": 3,
+        "frames": 12,
     }
     db = tmp_path_factory.mktemp("qd") / "qd.db"
     run_sweep(parse_sweep(table, "test", "qd"), db, console=quiet())
@@ -195,10 +209,18 @@ def qd_sweep(tmp_path_factory):
 
 def test_a_sweeps_qd_runs_store_the_archives_a_lone_run_stores(qd_sweep, tmp_path):
     with open_store(qd_sweep) as store:
-        runs = {Setup.from_json(r.config).experiment.strategy: r for r in
-                store.runs() if r.seed == 3}
-        swept = {n: (atlas.run_archive(store, r.run_id, Setup.from_json(r.config)),
-                     store.archive_stats(r.run_id)) for n, r in runs.items()}
+        runs = {
+            Setup.from_json(r.config).experiment.strategy: r
+            for r in store.runs()
+            if r.seed == 3
+        }
+        swept = {
+            n: (
+                atlas.run_archive(store, r.run_id, Setup.from_json(r.config)),
+                store.archive_stats(r.run_id),
+            )
+            for n, r in runs.items()
+        }
     assert len(swept["paper"][0]) == 0 and len(swept["paper"][1][0]) == 0
     for name in QD_STRATEGIES:
         setup = Setup.from_json(runs[name].config)
@@ -206,8 +228,9 @@ def test_a_sweeps_qd_runs_store_the_archives_a_lone_run_stores(qd_sweep, tmp_pat
         _, alone, stats = _stored(folder)
         archive, sweep_stats = swept[name]
         assert len(alone) > 0
-        for a, b in zip(dataclasses.astuple(archive), dataclasses.astuple(alone),
-                        strict=True):
+        for a, b in zip(
+            dataclasses.astuple(archive), dataclasses.astuple(alone), strict=True
+        ):
             assert a.tobytes() == b.tobytes()
         for a, b in zip(sweep_stats, stats, strict=True):
             assert a.tobytes() == b.tobytes()
@@ -215,9 +238,13 @@ def test_a_sweeps_qd_runs_store_the_archives_a_lone_run_stores(qd_sweep, tmp_pat
 
 def _elites(cells, distances, shares) -> Elites:
     k = len(cells)
-    return Elites(np.array(cells, np.int64), np.zeros(k, np.int64),
-                  np.array(distances, float), np.array(shares, float),
-                  np.zeros((k, 1, 1, 2)))
+    return Elites(
+        np.array(cells, np.int64),
+        np.zeros(k, np.int64),
+        np.array(distances, float),
+        np.array(shares, float),
+        np.zeros((k, 1, 1, 2)),
+    )
 
 
 def _shares(**touch) -> list[float]:
@@ -225,18 +252,25 @@ def _shares(**touch) -> list[float]:
 
 
 def test_the_gait_families_follow_their_definitions():
-    e = _elites(range(6), [1, 2, 3, 4, 5, 6], [
-        _shares(knees=0.05, legs=0.05, feet=0.5),               # knee crawl
-        _shares(knees=0.049, feet=0.9, legs=0.9),               # feet only
-        _shares(hands=0.3, arms=0.3, torso=0.2),                # arm crawl
-        _shares(hands=0.3, arms=0.3),                           # wheelbarrow
-        _shares(head=0.1, hands=0.1, arms=0.1, torso=0.5),      # head pull, arm
-        _shares(elbows=0.2, arms=0.2, feet=0.1, legs=0.1),      # none
-    ])
+    e = _elites(
+        range(6),
+        [1, 2, 3, 4, 5, 6],
+        [
+            _shares(knees=0.05, legs=0.05, feet=0.5),  # knee crawl
+            _shares(knees=0.049, feet=0.9, legs=0.9),  # feet only
+            _shares(hands=0.3, arms=0.3, torso=0.2),  # arm crawl
+            _shares(hands=0.3, arms=0.3),  # wheelbarrow
+            _shares(head=0.1, hands=0.1, arms=0.1, torso=0.5),  # head pull, arm
+            _shares(elbows=0.2, arms=0.2, feet=0.1, legs=0.1),  # none
+        ],
+    )
     masks = atlas.family_masks(e.shares)
     assert {k: np.flatnonzero(v).tolist() for k, v in masks.items()} == {
-        "knee crawl": [0], "arm crawl": [2, 4], "wheelbarrow": [3],
-        "head pull": [4], "feet only": [1],
+        "knee crawl": [0],
+        "arm crawl": [2, 4],
+        "wheelbarrow": [3],
+        "head pull": [4],
+        "feet only": [1],
     }
     bests = atlas.family_bests(e)
     assert bests["arm crawl"] == atlas.FamilyBest(5.0, 4, 2)
@@ -264,30 +298,43 @@ def test_an_elite_is_chosen_by_nearest_cell_row_or_index():
     assert choose("arms=0.3", e, qd) == [1, 3]  # the row iy = 1, along knees
     assert choose("knees=0.4", e, qd) == [1, 2]
     assert choose("13", e, qd) == [3]
-    for spec, needle in (("7", "cell 7 of the run's archive is empty"),
-                         ("feet=0.2", "DESCRIPTOR=SHARE pairs"),
-                         ("knees=x", "'x' is not a number"),
-                         ("arms=0.9", "that row of the archive is empty")):
+    for spec, needle in (
+        ("7", "cell 7 of the run's archive is empty"),
+        ("feet=0.2", "DESCRIPTOR=SHARE pairs"),
+        ("knees=x", "'x' is not a number"),
+        ("arms=0.9", "that row of the archive is empty"),
+    ):
         with pytest.raises(StickleError, match=needle):
             choose(spec, e, qd)
 
 
 def test_show_and_replay_of_an_archive(tmp_path, capsys):
     folder = evolve(setup_of("cma-me", generations=3), tmp_path / "run", quiet())
-    code, out, err = run_cli(capsys, "show", str(folder), "--heatmap",
-                             str(tmp_path / "map.png"))
+    code, out, err = run_cli(
+        capsys, "show", str(folder), "--heatmap", str(tmp_path / "map.png")
+    )
     assert code == 0, err
     flat = " ".join(out.split())
     assert "archive:" in flat and "of 400 cells" in flat and "knee crawl:" in flat
     assert (tmp_path / "map.png").read_bytes()[:4] == b"\x89PNG"
-    code, out, err = run_cli(capsys, "replay", str(folder), "--elite",
-                             "knees=0.5,arms=0.5", "--elite", "arms=0",
-                             "--out", str(tmp_path / "elites.html"))
+    code, out, err = run_cli(
+        capsys,
+        "replay",
+        str(folder),
+        "--elite",
+        "knees=0.5,arms=0.5",
+        "--elite",
+        "arms=0",
+        "--out",
+        str(tmp_path / "elites.html"),
+    )
     assert code == 0 and "warning" not in out + err, err
     assert (tmp_path / "elites.html").stat().st_size > 1000
     paper = evolve(setup_of("paper", generations=1), tmp_path / "paper", quiet())
-    for args in (["show", str(paper), "--heatmap", str(tmp_path / "p.png")],
-                 ["replay", str(paper), "--elite", "1"]):
+    for args in (
+        ["show", str(paper), "--heatmap", str(tmp_path / "p.png")],
+        ["replay", str(paper), "--elite", "1"],
+    ):
         code, _, err = run_cli(capsys, *args)
         [line] = err.strip().splitlines()
         assert code == 2 and "a paper run, which keeps no archive" in line
@@ -315,8 +362,9 @@ def test_the_report_and_the_dashboard_show_the_archives(qd_sweep, tmp_path, caps
 
     from stickles.report.serve import make_server
 
-    code, out, err = run_cli(capsys, "sweep", "report", str(qd_sweep), "--out",
-                             str(tmp_path / "report"))
+    code, out, err = run_cli(
+        capsys, "sweep", "report", str(qd_sweep), "--out", str(tmp_path / "report")
+    )
     assert code == 0, err
     flat = " ".join(out.split())
     assert "archives: coverage" in flat and "cma-me - map-elites" in flat
@@ -327,8 +375,9 @@ def test_the_report_and_the_dashboard_show_the_archives(qd_sweep, tmp_path, caps
     threading.Thread(target=server.serve_forever, daemon=True).start()
 
     def ask(path):
-        conn = http.client.HTTPConnection("127.0.0.1", server.server_address[1],
-                                          timeout=60)
+        conn = http.client.HTTPConnection(
+            "127.0.0.1", server.server_address[1], timeout=60
+        )
         conn.request("GET", path)
         reply = conn.getresponse()
         return reply.status, reply.read()
@@ -337,7 +386,9 @@ def test_the_report_and_the_dashboard_show_the_archives(qd_sweep, tmp_path, caps
         status, body = ask("/data.json")
         assert status == 200
         assert json.loads(body)["archives"] == [
-            "strategy=map-elites", "strategy=cma-me"]
+            "strategy=map-elites",
+            "strategy=cma-me",
+        ]
         for path in ("/qd.png", "/archive/0.png", "/archive/1.png"):
             status, body = ask(path)
             assert status == 200 and body.startswith(b"\x89PNG"), path
@@ -369,7 +420,8 @@ def _archive_rows(db):
             store.db.execute(
                 "SELECT r.name, e.cell, e.gen, e.distance, e.shares, e.genome"
                 " FROM elites e JOIN runs r ON r.run_id = e.run_id"
-                " ORDER BY r.name, e.cell").fetchall(),
+                " ORDER BY r.name, e.cell"
+            ).fetchall(),
             store.db.execute(
                 "SELECT r.name, a.gen, a.cells, a.qd_score FROM archive_stats a"
                 " JOIN runs r ON r.run_id = a.run_id ORDER BY r.name, a.gen"
@@ -391,10 +443,11 @@ def test_a_qd_sweep_cut_mid_run_resumes_to_the_uninterrupted_bits(
     from stickles.sweep import driver, lockstep
 
     table = {
-        "base": {"engine": "numpy", "controller": {"ns": 2},
-                 "qd": {"batch_size": 2}},
+        "base": {"engine": "numpy", "controller": {"ns": 2}, "qd": {"batch_size": 2}},
         "axes": {"strategy": ["map-elites", "cma-me"]},
-        "seeds": [5], "generations": 6, "frames": 12,
+        "seeds": [5],
+        "generations": 6,
+        "frames": 12,
     }
     sweep = parse_sweep(table, "test", "cut")
     whole = tmp_path / "whole.db"

@@ -11,6 +11,7 @@ import pytest
 from helpers import decode, page_data
 from PIL import Image
 
+from stickles.benchmark.verify import random_genomes
 from stickles.body import load_body
 from stickles.engines import evaluate
 from stickles.errors import StickleError
@@ -23,7 +24,6 @@ from stickles.replay.camera import (
     lead_camera,
     lead_track,
 )
-from stickles.verify import random_genomes
 from stickles.world import load_world
 
 FRAMES = 60
@@ -251,9 +251,7 @@ def test_the_url_fragment_picks_the_frame_and_the_generation(browser, pages):
         assert np.abs(shots[a] - shots[b]).mean() > 0.05, (a, b)
 
 
-def test_an_unknown_generation_in_the_fragment_is_named_not_clamped(
-    browser, pages
-):
+def test_an_unknown_generation_in_the_fragment_is_named_not_clamped(browser, pages):
     path = pages["rotating"]
     page = load(browser, path, "#gen=29&frame=10&follow=77")
     assert page.evaluate("window.stickles.state().gen") == 0
@@ -471,8 +469,9 @@ def test_a_following_gif_in_the_red_world(scenes, worlds, body, tmp_path):
         assert np.abs(np.asarray(im.convert("RGB"))[2, -2] - LOCKED_BG).max() <= 8
 
 
-def test_an_mp4_has_the_frames_size_and_pixels_of_the_gif(scenes, worlds, body,
-                                                          tmp_path):
+def test_an_mp4_has_the_frames_size_and_pixels_of_the_gif(
+    scenes, worlds, body, tmp_path
+):
     scene, world = scenes["rotating"][0], worlds["rotating"]
     out = render_gif(scene, world, body, tmp_path / "a.mp4", size=(320, 180), every=2)
     frames = imageio_ffmpeg.read_frames(str(out))
@@ -480,8 +479,7 @@ def test_an_mp4_has_the_frames_size_and_pixels_of_the_gif(scenes, worlds, body,
     assert (tuple(meta["size"]), meta["fps"]) == ((320, 180), 30)
     video = [np.frombuffer(f, np.uint8).reshape(180, 320, 3) for f in frames]
     assert len(video) == FRAMES // 2 + 1
-    gif = render_gif(scene, world, body, tmp_path / "a.gif", size=(320, 180),
-                     every=2)
+    gif = render_gif(scene, world, body, tmp_path / "a.gif", size=(320, 180), every=2)
     with Image.open(gif) as im:  # the same drawing, lossily compressed
         for i in (0, len(video) - 1):
             im.seek(i)
@@ -489,12 +487,12 @@ def test_an_mp4_has_the_frames_size_and_pixels_of_the_gif(scenes, worlds, body,
             assert np.abs(video[i] - drawn).mean() < 6, i
 
 
-def test_an_mp4_without_imageio_ffmpeg_is_one_clear_error(scenes, worlds, body,
-                                                          tmp_path, monkeypatch):
+def test_an_mp4_without_imageio_ffmpeg_is_one_clear_error(
+    scenes, worlds, body, tmp_path, monkeypatch
+):
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails
     with pytest.raises(StickleError, match="needs imageio-ffmpeg"):
-        render_gif(scenes["rotating"][0], worlds["rotating"], body,
-                   tmp_path / "a.mp4")
+        render_gif(scenes["rotating"][0], worlds["rotating"], body, tmp_path / "a.mp4")
     assert not (tmp_path / "a.mp4").exists()
 
 
@@ -513,8 +511,13 @@ def test_each_generations_best_side_by_side_is_named_by_generation(
 ):
     base = scenes["rotating"][0]
     gens = np.array([0, 3, 9, 12, 29])
-    together = Scene("generations 0..29: each one's best", base.vertices,
-                     base.scores, ids=gens, id_prefix="gen ").in_lanes()  # fmt: skip
+    together = Scene(
+        "generations 0..29: each one's best",
+        base.vertices,
+        base.scores,
+        ids=gens,
+        id_prefix="gen ",
+    ).in_lanes()
     path = build_page([together], worlds["rotating"], body, tmp_path / "t.html")
     page = load(browser, path, "#frame=45&follow=29")
     assert page.evaluate("window.stickles.state().follow") == 4

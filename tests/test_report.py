@@ -25,8 +25,8 @@ from stickles.measures.gait import (
     vertex_groups,
 )
 from stickles.measures.runstats import progress_stats, run_stats
+from stickles.results.store import open_store
 from stickles.stats import Interval
-from stickles.store import open_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
 from stickles.sweep.store import done_runs, one_sweep
@@ -44,13 +44,21 @@ def test_vertex_groups_of_the_stickle():
     body = load_body("stickle")
     groups = dict(zip(body.vertex_names, vertex_groups(body), strict=True))
     assert groups == {
-        "torso.start": "torso", "torso.end": "torso", "head.end": "head",
-        "left_upper_arm.start": "torso", "left_upper_arm.end": "elbows",
-        "left_lower_arm.end": "hands", "right_upper_arm.start": "torso",
-        "right_upper_arm.end": "elbows", "right_lower_arm.end": "hands",
-        "left_upper_leg.start": "torso", "left_upper_leg.end": "knees",
-        "left_lower_leg.end": "feet", "right_upper_leg.start": "torso",
-        "right_upper_leg.end": "knees", "right_lower_leg.end": "feet",
+        "torso.start": "torso",
+        "torso.end": "torso",
+        "head.end": "head",
+        "left_upper_arm.start": "torso",
+        "left_upper_arm.end": "elbows",
+        "left_lower_arm.end": "hands",
+        "right_upper_arm.start": "torso",
+        "right_upper_arm.end": "elbows",
+        "right_lower_arm.end": "hands",
+        "left_upper_leg.start": "torso",
+        "left_upper_leg.end": "knees",
+        "left_lower_leg.end": "feet",
+        "right_upper_leg.start": "torso",
+        "right_upper_leg.end": "knees",
+        "right_lower_leg.end": "feet",
     }
 
 
@@ -58,22 +66,55 @@ def test_vertex_groups_follow_the_chains_of_any_body():
     """A three-bone arm: both inner joints are elbows, the last end a hand;
     a bone hanging off the forearm by an offset starts in the elbows group."""
     dof = {"axis": "y", "lo": -10, "neutral": 0, "hi": 10}
-    table = {"bone": [
-        {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [0, 0, 1]},
-        {"name": "upper", "parent": "torso", "length": 0.3, "mass": 2.0,
-         "offset": [0, 0.2, 0], "direction": [0, 0, -1],
-         "dof": [{"name": "a", "group": "left_arm", **dof}]},
-        {"name": "fore", "parent": "upper", "length": 0.3, "mass": 2.0,
-         "direction": [0, 0, -1], "dof": [{"name": "b", "group": "left_arm", **dof}]},
-        {"name": "palm", "parent": "fore", "length": 0.1, "mass": 0.5,
-         "direction": [0, 0, -1], "dof": [{"name": "c", "group": "left_arm", **dof}]},
-        {"name": "leg", "parent": "torso", "attach": "start", "length": 0.9,
-         "mass": 9.0, "direction": [0, 0, -1],
-         "dof": [{"name": "d", "group": "left_leg", **dof}]},
-        {"name": "spur", "parent": "fore", "attach": "start", "offset": [0.05, 0, 0],
-         "length": 0.1, "mass": 0.1, "direction": [1, 0, 0],
-         "dof": [{"name": "e", "group": "left_arm", **dof}]},
-    ]}
+    table = {
+        "bone": [
+            {"name": "torso", "length": 0.6, "mass": 30.0, "direction": [0, 0, 1]},
+            {
+                "name": "upper",
+                "parent": "torso",
+                "length": 0.3,
+                "mass": 2.0,
+                "offset": [0, 0.2, 0],
+                "direction": [0, 0, -1],
+                "dof": [{"name": "a", "group": "left_arm", **dof}],
+            },
+            {
+                "name": "fore",
+                "parent": "upper",
+                "length": 0.3,
+                "mass": 2.0,
+                "direction": [0, 0, -1],
+                "dof": [{"name": "b", "group": "left_arm", **dof}],
+            },
+            {
+                "name": "palm",
+                "parent": "fore",
+                "length": 0.1,
+                "mass": 0.5,
+                "direction": [0, 0, -1],
+                "dof": [{"name": "c", "group": "left_arm", **dof}],
+            },
+            {
+                "name": "leg",
+                "parent": "torso",
+                "attach": "start",
+                "length": 0.9,
+                "mass": 9.0,
+                "direction": [0, 0, -1],
+                "dof": [{"name": "d", "group": "left_leg", **dof}],
+            },
+            {
+                "name": "spur",
+                "parent": "fore",
+                "attach": "start",
+                "offset": [0.05, 0, 0],
+                "length": 0.1,
+                "mass": 0.1,
+                "direction": [1, 0, 0],
+                "dof": [{"name": "e", "group": "left_arm", **dof}],
+            },
+        ]
+    }
     from pathlib import Path
 
     body = parse_body(table, Path("hand-made.toml"))
@@ -118,9 +159,13 @@ def test_gait_of_a_hand_made_trajectory():
 
 def test_progress_statistics_of_a_run():
     s = progress_stats(np.array([1.0, 3.0, 2.0, 5.0, 4.0]))
-    assert s == {"gen0_best": 1.0, "last_best": 4.0, "best_so_far": 5.0,
-                 "half_gen": 1.0,  # best so far 1, 3, 3, 5, 5: 3 >= 2.5
-                 "early_gain": 1.0}  # (5 - 1) / 4: a run shorter than 10
+    assert s == {
+        "gen0_best": 1.0,
+        "last_best": 4.0,
+        "best_so_far": 5.0,
+        "half_gen": 1.0,  # best so far 1, 3, 3, 5, 5: 3 >= 2.5
+        "early_gain": 1.0,
+    }  # (5 - 1) / 4: a run shorter than 10
     assert np.isnan(progress_stats(np.array([-2.0, -1.0]))["half_gen"])
     assert np.isnan(progress_stats(np.array([2.0]))["early_gain"])
     long = progress_stats(np.array([1.0, 0.0] + [2.0] * 9 + [6.0, 9.0]))
@@ -168,22 +213,35 @@ def test_the_summary_draws_the_intervals_it_is_given_and_skips_empty_cells():
 
 
 def test_facets_one_panel_per_cell_one_line_per_ns():
-    axes = (("controller.ns", (2, 3, 15)), ("world", ("rotating", "locked")),
-            ("body", ("a", "b")))
+    axes = (
+        ("controller.ns", (2, 3, 15)),
+        ("world", ("rotating", "locked")),
+        ("body", ("a", "b")),
+    )
     rng = np.random.default_rng(0)
-    curves = [({"controller.ns": n, "world": w, "body": b}, rng.normal(0, 1, 5))
-              for n in (2, 3, 15) for w in ("rotating", "locked") for b in ("a", "b")
-              for _ in range(3)]
+    curves = [
+        ({"controller.ns": n, "world": w, "body": b}, rng.normal(0, 1, 5))
+        for n in (2, 3, 15)
+        for w in ("rotating", "locked")
+        for b in ("a", "b")
+        for _ in range(3)
+    ]
     fig = facet_figure(axes, curves, "best")
     panels = [ax for ax in fig.axes if ax.get_visible()]
     assert [ax.get_title() for ax in panels] == [
-        "rotating, a", "rotating, b", "locked, a", "locked, b"]
+        "rotating, a",
+        "rotating, b",
+        "locked, a",
+        "locked, b",
+    ]
     assert all(len(ax.get_lines()) == 3 for ax in panels)
     [legend] = fig.legends
-    assert [t.get_text() for t in legend.get_texts()] == [
-        "NS = 2", "NS = 3", "NS = 15"]
-    mine = [c for cell, c in curves
-            if cell == {"controller.ns": 3, "world": "locked", "body": "b"}]
+    assert [t.get_text() for t in legend.get_texts()] == ["NS = 2", "NS = 3", "NS = 15"]
+    mine = [
+        c
+        for cell, c in curves
+        if cell == {"controller.ns": 3, "world": "locked", "body": "b"}
+    ]
     assert np.allclose(panels[3].get_lines()[1].get_ydata(), np.mean(mine, axis=0))
 
 
@@ -200,11 +258,15 @@ def sweep_db(tmp_path_factory):
         path.write_text(WORLD.format(rotation=rotation))
         worlds.append(str(path))
     exp = folder / "exp.toml"
-    exp.write_text(f"world = '{worlds[0]}'\nengine = 'numpy'\ngenerations = 3\n"
-                   "[ga]\ninitial_population = 8\ntop_k = 2\n")
+    exp.write_text(
+        f"world = '{worlds[0]}'\nengine = 'numpy'\ngenerations = 3\n"
+        "[ga]\ninitial_population = 8\ntop_k = 2\n"
+    )
     sweep = folder / "tiny.toml"
-    sweep.write_text(f"base = '{exp}'\nseeds = 3\n[axes]\n"
-                     f"'controller.ns' = [2, 3]\nworld = {worlds!r}\n")
+    sweep.write_text(
+        f"base = '{exp}'\nseeds = 3\n[axes]\n"
+        f"'controller.ns' = [2, 3]\nworld = {worlds!r}\n"
+    )
     claims = folder / "claims.toml"
     claims.write_text(
         '[[claim]]\nname = "learning"\nstatistic = "best_so_far"\n'
@@ -228,15 +290,30 @@ def read_csv(path):
 
 def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
     db, out = sweep_db["db"], sweep_db["folder"] / "out"
-    code, text, err = run_cli(capsys, "sweep", "report", str(db), "--out", str(out),
-                              "--claims", str(sweep_db["claims"]))
+    code, text, err = run_cli(
+        capsys,
+        "sweep",
+        "report",
+        str(db),
+        "--out",
+        str(out),
+        "--claims",
+        str(sweep_db["claims"]),
+    )
     assert code in (0, None), err
     assert "re-simulating the final best of 12 runs" in text
     assert "warning" not in text  # every re-simulation gives the stored score
     assert "last generation's best" in text and "best so far" in text
-    for name in ("index.html", "figure7-best.png", "figure7-best-so-far.png",
-                 "summary.png", "cells.csv", "runs.csv", "generations.csv",
-                 "claims.csv"):
+    for name in (
+        "index.html",
+        "figure7-best.png",
+        "figure7-best-so-far.png",
+        "summary.png",
+        "cells.csv",
+        "runs.csv",
+        "generations.csv",
+        "claims.csv",
+    ):
         assert (out / name).is_file(), name
     runs = read_csv(out / "runs.csv")
     assert len(runs) == 12
@@ -255,51 +332,82 @@ def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
     for g in generations:  # every generation's scores as stored
         stored = gens[g["run_id"]][int(g["gen"])]
         assert [float(g[k]) for k in ("best", "mean", "median", "worst")] == [
-            stored.best, stored.mean, stored.median, stored.worst]
+            stored.best,
+            stored.mean,
+            stored.median,
+            stored.worst,
+        ]
         assert float(g["best_so_far"]) == max(
-            x.best for x in gens[g["run_id"]][: int(g["gen"]) + 1])
+            x.best for x in gens[g["run_id"]][: int(g["gen"]) + 1]
+        )
     cells = read_csv(out / "cells.csv")
     assert len(cells) == 4
     for c in cells:  # each cell's means over its runs' rows
-        mine = [r for r in runs if (r["controller.ns"], r["world"])
-                == (c["controller.ns"], c["world"])]
+        mine = [
+            r
+            for r in runs
+            if (r["controller.ns"], r["world"]) == (c["controller.ns"], c["world"])
+        ]
         assert int(c["seeds"]) == len(mine) == 3
-        for stat in ("last_best", "best_so_far", "contact.knees", "contact.arms",
-                     "pelvis_step_p95", "mean_speed"):
+        for stat in (
+            "last_best",
+            "best_so_far",
+            "contact.knees",
+            "contact.arms",
+            "pelvis_step_p95",
+            "mean_speed",
+        ):
             values = [float(r[stat]) for r in mine]
             assert float(c[f"{stat}_mean"]) == pytest.approx(np.mean(values))
         assert float(c["pelvis_step_max_max"]) == max(
-            float(r["pelvis_step_max"]) for r in mine)
-    claims = {r["claim"]: r for r in read_csv(out / "claims.csv")
-              if r["block"] == "all"}
+            float(r["pelvis_step_max"]) for r in mine
+        )
+    claims = {
+        r["claim"]: r for r in read_csv(out / "claims.csv") if r["block"] == "all"
+    }
     assert claims["legs"]["verdict"] == "not in this sweep"
     # the two testable claims rebuilt from runs.csv with scipy.stats
     diffs = {}
     for r in runs:
         cell = (r["controller.ns"], r["world"])
-        diffs.setdefault(cell, []).append(float(r["best_so_far"])
-                                          - float(r["gen0_best"]))
-    learning = [stats.ttest_1samp(d, 0, alternative=alt).pvalue
-                for alt in ("greater", "less") for d in diffs.values()]
-    feet = [float(r["contact.feet"]) for r in runs
-            if r["world"] == str(sweep_db["folder"] / "locked.toml")]
+        diffs.setdefault(cell, []).append(
+            float(r["best_so_far"]) - float(r["gen0_best"])
+        )
+    learning = [
+        stats.ttest_1samp(d, 0, alternative=alt).pvalue
+        for alt in ("greater", "less")
+        for d in diffs.values()
+    ]
+    feet = [
+        float(r["contact.feet"])
+        for r in runs
+        if r["world"] == str(sweep_db["folder"] / "locked.toml")
+    ]
     hits = sum(f >= 0.5 for f in feet)
-    p_feet = [stats.binomtest(hits, len(feet), 0.5, alternative=alt).pvalue
-              for alt in ("greater", "less")]
+    p_feet = [
+        stats.binomtest(hits, len(feet), 0.5, alternative=alt).pvalue
+        for alt in ("greater", "less")
+    ]
     p_learning = [max(learning[:4]), min(1.0, 4 * min(learning[4:]))]
     for name, (p_for, p_against) in (("learning", p_learning), ("feet", p_feet)):
         assert float(claims[name]["p"]) == pytest.approx(p_for, rel=1e-9)
-        assert float(claims[name]["p_against"]) == pytest.approx(p_against,
-                                                                 rel=1e-9)
+        assert float(claims[name]["p_against"]) == pytest.approx(p_against, rel=1e-9)
     for kind in ("p", "p_against"):  # Holm over a family of two
         low, high = sorted((float(claims[n][kind]), n) for n in ("learning", "feet"))
         assert float(claims[low[1]][f"{kind}_holm"]) == pytest.approx(
-            min(1.0, 2 * low[0]))
+            min(1.0, 2 * low[0])
+        )
         assert float(claims[high[1]][f"{kind}_holm"]) == pytest.approx(
-            min(1.0, max(2 * low[0], high[0])))
+            min(1.0, max(2 * low[0], high[0]))
+        )
     for c in (claims["learning"], claims["feet"]):
-        expected = ("reproduced" if float(c["p_holm"]) < 0.05 else "refuted"
-                    if float(c["p_against_holm"]) < 0.05 else "inconclusive")
+        expected = (
+            "reproduced"
+            if float(c["p_holm"]) < 0.05
+            else "refuted"
+            if float(c["p_against_holm"]) < 0.05
+            else "inconclusive"
+        )
         assert c["verdict"] == expected
     blocks = [r for r in read_csv(out / "claims.csv") if r["claim"] == "learning"]
     assert len(blocks) == 1 + 4  # the claim and its four cells
@@ -322,20 +430,35 @@ def test_plot_of_a_sweep_is_faceted(sweep_db, capsys, tmp_path):
 
 def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):
     out = tmp_path / "page"
-    code, _, err = run_cli(capsys, "sweep", "report", str(sweep_db["db"]), "--out",
-                           str(out), "--claims", str(sweep_db["claims"]))
+    code, _, err = run_cli(
+        capsys,
+        "sweep",
+        "report",
+        str(sweep_db["db"]),
+        "--out",
+        str(out),
+        "--claims",
+        str(sweep_db["claims"]),
+    )
     assert code in (0, None), err
     page = browser.open((out / "index.html").resolve().as_uri(), (1280, 900))
     assert page.errors == []
     fetched = {u for u in page.requests if not u.startswith("data:image/png")}
     assert fetched == {(out / "index.html").resolve().as_uri()}
     sizes = page.evaluate(
-        "Array.from(document.images).map(i => [i.complete, i.naturalWidth])")
+        "Array.from(document.images).map(i => [i.complete, i.naturalWidth])"
+    )
     assert len(sizes) == 3 and all(done and width > 300 for done, width in sizes)
     text = page.evaluate("document.body.innerText")
-    for needle in ("Sweep tiny", "Claims (claims.toml)", "not in this sweep",
-                   "last generation's best", "best so far", "Figure 7 by cell",
-                   "Gait of each cell's final bests"):
+    for needle in (
+        "Sweep tiny",
+        "Claims (claims.toml)",
+        "not in this sweep",
+        "last generation's best",
+        "best so far",
+        "Figure 7 by cell",
+        "Gait of each cell's final bests",
+    ):
         assert needle in text, needle
     shot = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
     assert shot.std() > 10  # not blank
@@ -365,17 +488,22 @@ def test_where_restricts_the_report_to_one_value_of_an_axis():
     assert where == {"world.max_joint_speed": 4, "world": "rotating"}
     sub, kept = restrict(record, runs, where)
     assert [r.run_id for r in kept] == ["r2"]
-    assert dict(sub.spec.axes) == {"world.max_joint_speed": (4.0,),
-                                   "world": ("rotating",)}
-    for bad, message in ((["speed=4"], "not an axis of sweep 's'"),
-                         (["world=blue"], "the axis holds 'rotating', 'red'"),
-                         (["world"], "--where takes KEY=VALUE")):
+    assert dict(sub.spec.axes) == {
+        "world.max_joint_speed": (4.0,),
+        "world": ("rotating",),
+    }
+    for bad, message in (
+        (["speed=4"], "not an axis of sweep 's'"),
+        (["world=blue"], "the axis holds 'rotating', 'red'"),
+        (["world"], "--where takes KEY=VALUE"),
+    ):
         with pytest.raises(StickleError, match=message):
             restrict(record, runs, parse_where(bad))
 
 
 def test_the_command_line_reports_one_axis_value_on_the_shipped_claims(
-        sweep_db, capsys, tmp_path):
+    sweep_db, capsys, tmp_path
+):
     """`sweep report --where controller.ns=3 --claims paper`: only NS 3's runs
     and cells, and every claim of configs/claims/paper.toml, those naming a
     body or world this sweep lacks not in it."""
@@ -384,27 +512,41 @@ def test_the_command_line_reports_one_axis_value_on_the_shipped_claims(
     from stickles.resources import configs_dir
 
     out = tmp_path / "ns3"
-    code, text, err = run_cli(capsys, "sweep", "report", str(sweep_db["db"]),
-                              "--out", str(out), "--claims", "paper",
-                              "--where", "controller.ns=3")
+    code, text, err = run_cli(
+        capsys,
+        "sweep",
+        "report",
+        str(sweep_db["db"]),
+        "--out",
+        str(out),
+        "--claims",
+        "paper",
+        "--where",
+        "controller.ns=3",
+    )
     assert code in (0, None), err
     assert "re-simulating the final best of 6 runs" in text
     runs = read_csv(out / "runs.csv")
     assert len(runs) == 6 and {r["controller.ns"] for r in runs} == {"3"}
     cells = read_csv(out / "cells.csv")
     assert sorted(c["world"] for c in cells) == sorted(
-        str(sweep_db["folder"] / f"{w}.toml") for w in ("rot", "locked"))
+        str(sweep_db["folder"] / f"{w}.toml") for w in ("rot", "locked")
+    )
     with open_store(sweep_db["db"]) as s:
-        ns3 = {r.run_id for r in s.runs()
-               if json.loads(r.config)["experiment"]["controller"]["ns"] == 3}
+        ns3 = {
+            r.run_id
+            for r in s.runs()
+            if json.loads(r.config)["experiment"]["controller"]["ns"] == 3
+        }
     assert {r["run_id"] for r in runs} == ns3
     paper = tomllib.loads((configs_dir() / "claims" / "paper.toml").read_text())
     rows = {r["claim"]: r for r in read_csv(out / "claims.csv") if r["block"] == "all"}
     assert list(rows) == [c["name"] for c in paper["claim"]]
     for c in paper["claim"]:  # the sweep has NS 3 only, the stickle, no world name
         groups = [c.get("where", {}), c.get("a", {}), c.get("b", {})]
-        if any(k in ("body", "world") or v in (2, 15)
-               for g in groups for k, v in g.items()):
+        if any(
+            k in ("body", "world") or v in (2, 15) for g in groups for k, v in g.items()
+        ):
             assert rows[c["name"]]["verdict"] == "not in this sweep", c["name"]
     assert rows["learning"]["verdict"] != "not in this sweep"
     assert int(rows["learning"]["a_n"]) == 3  # one block: NS 3, one world
@@ -420,10 +562,19 @@ def test_run_statistics_take_the_engines_shares_with_the_same_values(sweep_db):
             info = store.run(r.run_id)
             setup = Setup.from_json(info.config, "run")
             genome, _, _ = store.best_genome(r.run_id, len(r.stats) - 1)
-            ev = evaluate(genome[None], setup.body, setup.world, info.engine,
-                          info.precision, record=(0,))
-            want = gait_of(ev.vertices[0], trajectory_shares(ev.contacts[0],
-                                                             setup.body),
-                           float(ev.fitness[0]), setup.world.fps).values
+            ev = evaluate(
+                genome[None],
+                setup.body,
+                setup.world,
+                info.engine,
+                info.precision,
+                record=(0,),
+            )
+            want = gait_of(
+                ev.vertices[0],
+                trajectory_shares(ev.contacts[0], setup.body),
+                float(ev.fitness[0]),
+                setup.world.fps,
+            ).values
             got = stats[r.run_id].values
             assert {k: got[k] for k in want} == want

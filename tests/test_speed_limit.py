@@ -15,9 +15,9 @@ from rich.console import Console
 
 from stickles.body import load_body
 from stickles.engines.base import Job
+from stickles.engines.inputs import actuator, follow, joint_angles, joint_targets
 from stickles.evolve import resume
-from stickles.store import open_store
-from stickles.tables import actuator, follow, joint_angles, joint_targets
+from stickles.results.store import open_store
 from stickles.world import load_world
 
 DATA = Path(__file__).parent / "data" / "pre-speed-limit"
@@ -131,9 +131,12 @@ def test_the_shipped_worlds_limit_joints_and_the_literal_ones_do_not():
         literal = load_world(f"{name}-unlimited")
         assert limited_world.max_joint_speed > 0
         assert literal.max_joint_speed == 0
-        assert dataclasses.replace(
-            literal, name=name, max_joint_speed=limited_world.max_joint_speed
-        ) == limited_world
+        assert (
+            dataclasses.replace(
+                literal, name=name, max_joint_speed=limited_world.max_joint_speed
+            )
+            == limited_world
+        )
 
 
 def test_a_world_refuses_a_negative_or_infinite_speed(tmp_path):

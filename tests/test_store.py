@@ -5,9 +5,9 @@ import sqlite3
 import numpy as np
 import pytest
 
-from stickles.blobs import from_blob, to_blob
 from stickles.errors import StickleError
-from stickles.store import (
+from stickles.results.blobs import from_blob, to_blob
+from stickles.results.store import (
     SCHEMA_VERSION,
     Checkpoint,
     GenerationStats,
@@ -15,8 +15,12 @@ from stickles.store import (
     open_store,
 )
 
-RNG = {"bit_generator": "PCG64", "state": {"state": 2**100 + 1, "inc": 7},
-       "has_uint32": 0, "uinteger": 0}
+RNG = {
+    "bit_generator": "PCG64",
+    "state": {"state": 2**100 + 1, "inc": 7},
+    "has_uint32": 0,
+    "uinteger": 0,
+}
 
 
 def population(seed: int, n: int = 8) -> tuple[np.ndarray, np.ndarray]:
@@ -41,11 +45,21 @@ def store(tmp_path):
 
 def test_a_new_file_gets_the_schema_wal_and_foreign_keys(store):
     db = store.db
-    tables = {r[0] for r in db.execute(
-        "SELECT name FROM sqlite_master WHERE type = 'table'")}
-    assert tables == {"runs", "generations", "populations", "checkpoints",
-                      "best_genomes", "sweeps", "sweep_runs", "provenance",
-                      "elites", "archive_stats"}
+    tables = {
+        r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+    }
+    assert tables == {
+        "runs",
+        "generations",
+        "populations",
+        "checkpoints",
+        "best_genomes",
+        "sweeps",
+        "sweep_runs",
+        "provenance",
+        "elites",
+        "archive_stats",
+    }
     assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
     assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     assert db.execute("PRAGMA foreign_keys").fetchone()[0] == 1
@@ -98,10 +112,12 @@ def test_a_failed_generation_leaves_nothing_behind(store):
     commit(store, "r1", 0)
     store.db.execute(
         "CREATE TRIGGER fail BEFORE INSERT ON checkpoints WHEN 0 = 0"
-        " BEGIN SELECT RAISE(ABORT, 'disk full'); END")
+        " BEGIN SELECT RAISE(ABORT, 'disk full'); END"
+    )
     store.db.execute(
         "CREATE TRIGGER fail2 BEFORE UPDATE ON checkpoints"
-        " BEGIN SELECT RAISE(ABORT, 'disk full'); END")
+        " BEGIN SELECT RAISE(ABORT, 'disk full'); END"
+    )
     with pytest.raises(StickleError, match="disk full"):
         commit(store, "r1", 1)
     assert [g.gen for g in store.generations("r1")] == [0]
@@ -144,11 +160,17 @@ def test_ctrl_c_inside_a_generation_rolls_it_back(store, statements):
 def test_one_file_holds_many_runs_of_many_sweeps(tmp_path):
     with Store(tmp_path / "sweep.db") as s:
         for i in range(6):
-            s.create_run(f"run{i}", f"n{i}", "{}", i, "numpy", "float32",
-                         sweep_id="a" if i < 4 else "b")
+            s.create_run(
+                f"run{i}",
+                f"n{i}",
+                "{}",
+                i,
+                "numpy",
+                "float32",
+                sweep_id="a" if i < 4 else "b",
+            )
             commit(s, f"run{i}", 0)
-        assert [r.run_id for r in s.runs(sweep_id="a")] == [f"run{i}"
-                                                             for i in range(4)]
+        assert [r.run_id for r in s.runs(sweep_id="a")] == [f"run{i}" for i in range(4)]
         assert len(s.runs()) == 6
         with pytest.raises(StickleError, match="holds 6 runs"):
             s.run()
@@ -164,8 +186,11 @@ def test_a_run_id_prefix_names_a_run_when_it_is_unique(tmp_path):
         assert s.run("a1b2c").run_id == "a1b2c3d4e5"
         assert s.run("9999").run_id == "9999"
         assert s.run("a1b2ff1").run_id == "a1b2ff1234"
-        with pytest.raises(StickleError, match=r"prefix 'a1b2f' is ambiguous: 2 "
-                           r"runs start with it \(a1b2ff12, a1b2ffff\)"):
+        with pytest.raises(
+            StickleError,
+            match=r"prefix 'a1b2f' is ambiguous: 2 "
+            r"runs start with it \(a1b2ff12, a1b2ffff\)",
+        ):
             s.run("a1b2f")
         with pytest.raises(StickleError, match="no run 'A1B2'"):
             s.run("A1B2")
@@ -215,8 +240,14 @@ def test_a_version_1_file_gets_the_new_tables_and_stays_readable(tmp_path):
     with Store(path) as s:
         s.create_run("r1", "old", "{}", 1, "numpy", "float64")
         genomes, _ = commit(s, "r1", 0)
-        for table in ("sweep_runs", "sweeps", "best_genomes", "provenance",
-                      "elites", "archive_stats"):
+        for table in (
+            "sweep_runs",
+            "sweeps",
+            "best_genomes",
+            "provenance",
+            "elites",
+            "archive_stats",
+        ):
             s.db.execute(f"DROP TABLE {table}")
         s.db.execute("PRAGMA user_version = 1")
     before = path.read_bytes()

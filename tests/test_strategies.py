@@ -17,7 +17,7 @@ from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
 from stickles.limbs import GROUPS
-from stickles.store import open_store
+from stickles.results.store import open_store
 from stickles.strategies.base import QualityDiversity
 from stickles.strategies.budget import STRATEGY_NAMES, evaluations
 from stickles.strategies.openai_es import centred_ranks
@@ -27,17 +27,28 @@ from stickles.sweep.spec import parse_sweep
 from stickles.tomlio import to_table
 
 SMALL = {  # 8 stickles a generation for every strategy (the paper's: 8, then 8)
-    "ga.initial_population": 8, "ga.top_k": 2,
-    "cma_es.population": 8, "openai_es.population": 8, "qd.batch_size": 2,
+    "ga.initial_population": 8,
+    "ga.top_k": 2,
+    "cma_es.population": 8,
+    "openai_es.population": 8,
+    "qd.batch_size": 2,
 }
 KNOWN = "paper, cma-es, openai-es, map-elites, cma-me"
 
 
 def setup_of(strategy: str, seed: int = 1, generations: int = 4, **more):
-    setup = load_experiment(None, {
-        "engine": "numpy", "strategy": strategy, "seed": seed,
-        "generations": generations, "controller.ns": 2, **SMALL, **more,
-    })
+    setup = load_experiment(
+        None,
+        {
+            "engine": "numpy",
+            "strategy": strategy,
+            "seed": seed,
+            "generations": generations,
+            "controller.ns": 2,
+            **SMALL,
+            **more,
+        },
+    )
     return dataclasses.replace(setup, world=setup.world.with_frames(12))
 
 
@@ -76,11 +87,14 @@ def test_each_entry_loads_the_strategy_it_names():
 def test_reading_commands_import_no_strategy_library():
     """`show`, `replay` and the rest import cma and pyribs only for a run
     that makes their strategy (seconds of imports otherwise)."""
-    code = ("import sys, stickles.cli, stickles.show, stickles.evolve, "
-            "stickles.replay, stickles.sweep.driver; "
-            "print(sorted({'cma', 'ribs'} & set(sys.modules)))")  # fmt: skip
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True,
-                          text=True, check=True)  # fmt: skip
+    code = (
+        "import sys, stickles.cli, stickles.report.show, stickles.evolve, "
+        "stickles.replay, stickles.sweep.driver; "
+        "print(sorted({'cma', 'ribs'} & set(sys.modules)))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
     assert done.stdout.strip() == "[]"
 
 
@@ -89,9 +103,7 @@ def test_an_unknown_strategy_is_named_with_the_known_ones():
     exp = dataclasses.replace(setup.experiment, strategy="nelder-mead")
     with pytest.raises(StickleError) as e:
         make_strategy(dataclasses.replace(setup, experiment=exp))
-    assert str(e.value) == (
-        f"unknown strategy 'nelder-mead' (known: {KNOWN})"
-    )
+    assert str(e.value) == (f"unknown strategy 'nelder-mead' (known: {KNOWN})")
 
 
 @pytest.mark.parametrize("name", STRATEGY_NAMES)
@@ -185,8 +197,11 @@ def contents(folder):
         gens = store.generations(info.run_id)
         cp = store.checkpoint(info.run_id)
         setup = Setup.from_json(info.config)
-        elites = store.elites(info.run_id, len(GROUPS),
-                              (setup.body.n_dof, setup.experiment.controller.ns, 2))
+        elites = store.elites(
+            info.run_id,
+            len(GROUPS),
+            (setup.body.n_dof, setup.experiment.controller.ns, 2),
+        )
         return (
             [a.tobytes() for a in dataclasses.astuple(elites)],
             [a.tobytes() for a in store.archive_stats(info.run_id)],
@@ -218,8 +233,12 @@ def test_resume_after_ctrl_c_equals_the_uninterrupted_run(tmp_path, name):
 
 def test_a_budget_stops_before_the_generation_that_would_exceed_it(tmp_path):
     # the paper's GA: 12, then 2 * 3^2 = 18 a generation: 12, 30, 48 <= 50 < 66
-    setup = setup_of("paper", evaluations=50, generations=1,
-                     **{"ga.initial_population": 12, "ga.top_k": 3})
+    setup = setup_of(
+        "paper",
+        evaluations=50,
+        generations=1,
+        **{"ga.initial_population": 12, "ga.top_k": 3},
+    )
     exp = setup.experiment
     assert exp.total_generations == 3
     assert evaluations(exp, 3).tolist() == [12, 30, 48]
@@ -239,14 +258,25 @@ def test_a_budget_stops_before_the_generation_that_would_exceed_it(tmp_path):
 
 
 def test_a_mixed_strategy_shard_equals_each_run_alone(tmp_path):
-    setups = [setup_of(name, seed=s, generations=3)
-              for s, name in enumerate(STRATEGY_NAMES + ("cma-es",))]
-    setups = [dataclasses.replace(
-        s, experiment=dataclasses.replace(s.experiment, precision="float64"))
-        for s in setups]
+    setups = [
+        setup_of(name, seed=s, generations=3)
+        for s, name in enumerate(STRATEGY_NAMES + ("cma-es",))
+    ]
+    setups = [
+        dataclasses.replace(
+            s, experiment=dataclasses.replace(s.experiment, precision="float64")
+        )
+        for s in setups
+    ]
     ids = tuple(f"r{i}" for i in range(len(setups)))
-    spec = ShardSpec("mixed", ids, tuple(s.to_json() for s in setups),
-                     "numpy", "float64", populations=True)
+    spec = ShardSpec(
+        "mixed",
+        ids,
+        tuple(s.to_json() for s in setups),
+        "numpy",
+        "float64",
+        populations=True,
+    )
     shard = run_shard(spec)
     assert shard.launches == 3
     for setup, result in zip(setups, shard.runs, strict=True):
@@ -258,10 +288,12 @@ def test_a_mixed_strategy_shard_equals_each_run_alone(tmp_path):
             _, cells, qd = store.archive_stats(info.run_id)
         # a quality-diversity run's archive, generation by generation
         assert [(a.cells, a.qd_score) for a in result.archives] == list(
-            zip(cells.tolist(), qd.tolist(), strict=True))
-        assert [dataclasses.replace(g, eval_seconds=0, host_seconds=0)
-                for g in result.generations] == [
-            dataclasses.replace(g, eval_seconds=0, host_seconds=0) for g in alone]
+            zip(cells.tolist(), qd.tolist(), strict=True)
+        )
+        assert [
+            dataclasses.replace(g, eval_seconds=0, host_seconds=0)
+            for g in result.generations
+        ] == [dataclasses.replace(g, eval_seconds=0, host_seconds=0) for g in alone]
         for (g1, f1), (g2, f2) in zip(result.populations, pops, strict=True):
             assert g1.tobytes() == g2.tobytes() and f1.tobytes() == f2.tobytes()
 
@@ -275,18 +307,33 @@ def test_a_shard_fills_with_any_strategys_population():
 @pytest.mark.parametrize(
     "args, needles",
     [
-        (["--set", "strategy=cmaes"],
-         [f"key 'strategy' must be one of {KNOWN}, got 'cmaes'"]),
-        (["--strategy", "cmaes"],
-         ["'--strategy'", "'cmaes' is not one of 'paper', 'cma-es', 'openai-es', "
-          "'map-elites', 'cma-me'"]),
-        (["--strategy", "cma-es", "--evaluations", "8"],
-         ["key 'evaluations' must be >= the 32 stickles of generation 0"]),
-        (["--strategy", "cma-es", "--evaluations", str(10**15)],
-         ["key 'evaluations' allows 31250000000000 generations; generations must "
-          "be >= 1 and <= 1e+06"]),
-        (["--config", "{exp}"],
-         ["[openai_es]: unknown key 'sigma0'", "known: learning_rate"]),
+        (
+            ["--set", "strategy=cmaes"],
+            [f"key 'strategy' must be one of {KNOWN}, got 'cmaes'"],
+        ),
+        (
+            ["--strategy", "cmaes"],
+            [
+                "'--strategy'",
+                "'cmaes' is not one of 'paper', 'cma-es', 'openai-es', "
+                "'map-elites', 'cma-me'",
+            ],
+        ),
+        (
+            ["--strategy", "cma-es", "--evaluations", "8"],
+            ["key 'evaluations' must be >= the 32 stickles of generation 0"],
+        ),
+        (
+            ["--strategy", "cma-es", "--evaluations", str(10**15)],
+            [
+                "key 'evaluations' allows 31250000000000 generations; generations must "
+                "be >= 1 and <= 1e+06"
+            ],
+        ),
+        (
+            ["--config", "{exp}"],
+            ["[openai_es]: unknown key 'sigma0'", "known: learning_rate"],
+        ),
         (["--config", "{exp2}"], ["[cma_es]: key 'sigma0' must be a finite number"]),
         (["--config", "{exp3}"], ["[openai_es]: key 'optimizer' must be one of"]),
         (["--config", "{exp4}"], ["[openai_es]: key 'population' must be even"]),
@@ -303,8 +350,9 @@ def test_bad_strategy_names_and_options_are_one_line(tmp_path, capsys, args, nee
         (tmp_path / f"{key}.toml").write_text(text)
     args = [a.format(**{k: tmp_path / f"{k}.toml" for k in files}) for a in args]
     out = tmp_path / "run"
-    code, _, err = run_cli(capsys, "evolve", "--engine", "numpy", "--out", str(out),
-                           *args)
+    code, _, err = run_cli(
+        capsys, "evolve", "--engine", "numpy", "--out", str(out), *args
+    )
     assert code == 2 and "Traceback" not in err
     [line] = err.strip().splitlines()
     assert line.startswith("error: ")
@@ -327,8 +375,9 @@ def test_the_memory_check_counts_the_strategys_own_population():
 def test_a_bad_strategy_on_a_sweep_axis_is_one_line(tmp_path, capsys):
     path = tmp_path / "bad.toml"
     path.write_text("[axes]\nstrategy = ['paper', 'nes']\n")
-    code, _, err = run_cli(capsys, "sweep", "run", str(path), "--db",
-                           str(tmp_path / "bad.db"))
+    code, _, err = run_cli(
+        capsys, "sweep", "run", str(path), "--db", str(tmp_path / "bad.db")
+    )
     [line] = err.strip().splitlines()
     assert code == 2 and "axis 'strategy' value 'nes'" in line
     assert f"must be one of {KNOWN}" in line
@@ -354,7 +403,9 @@ def test_curves_against_evaluations_are_steps_over_the_union_of_counts():
     ax = best_by_evaluations_figure(series, "t").axes[0]
     lines = ax.get_lines()
     assert [line.get_label() for line in lines] == [
-        "paper", "cma-es (mean of 2, min-max shaded)"]
+        "paper",
+        "cma-es (mean of 2, min-max shaded)",
+    ]
     assert lines[0].get_xdata().tolist() == [64, 96, 128]
     assert lines[1].get_ydata().tolist() == [1.0, 2.0, 3.0, 4.0]
     assert ax.get_xlabel() == "stickle evaluations"
@@ -366,8 +417,9 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
         setup = setup_of(name, generations=2, **{"openai_es.population": 4})
         folders.append(str(evolve(setup, tmp_path / name, quiet())))
     out = tmp_path / "by-evaluations.png"
-    code, text, _ = run_cli(capsys, "plot", *folders, "--x", "evaluations",
-                            "--out", str(out))
+    code, text, _ = run_cli(
+        capsys, "plot", *folders, "--x", "evaluations", "--out", str(out)
+    )
     assert code in (0, None) and out.read_bytes().startswith(b"\x89PNG")
     assert "strategy=paper" in text and "strategy=openai-es" in text
     code, _, err = run_cli(capsys, "plot", *folders, "--x", "seconds")
@@ -376,15 +428,20 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
     from stickles.report.sweep import sweep_report
     from stickles.sweep.driver import run_sweep
 
-    table = {"base": to_table(setup_of("paper").experiment), "seeds": 2,
-             "frames": 12, "axes": {"strategy": ["paper", "cma-es"],
-                                    "evaluations": [24]}}
+    table = {
+        "base": to_table(setup_of("paper").experiment),
+        "seeds": 2,
+        "frames": 12,
+        "axes": {"strategy": ["paper", "cma-es"], "evaluations": [24]},
+    }
     sweep = parse_sweep(table, "test", "mixed")
     run_sweep(sweep, tmp_path / "mixed.db", console=quiet())
     files = sweep_report(tmp_path / "mixed.db", tmp_path / "report", console=quiet())
     names = {f.name for f in files}
-    assert {"best-by-strategy-evaluations.png",
-            "best-by-evaluations-evaluations.png"} <= names
+    assert {
+        "best-by-strategy-evaluations.png",
+        "best-by-evaluations-evaluations.png",
+    } <= names
     plain = parse_sweep({**table, "axes": {"controller.ns": [2, 3]}}, "test", "ns")
     run_sweep(plain, tmp_path / "ns.db", console=quiet())
     files = sweep_report(tmp_path / "ns.db", tmp_path / "ns", console=quiet())
@@ -401,9 +458,12 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     from stickles.stats import holm, interval
     from stickles.sweep.driver import run_sweep
 
-    table = {"base": to_table(setup_of("paper").experiment), "seeds": 3,
-             "frames": 12, "axes": {"strategy": ["paper", "cma-es"],
-                                    "controller.ns": [2, 3]}}
+    table = {
+        "base": to_table(setup_of("paper").experiment),
+        "seeds": 3,
+        "frames": 12,
+        "axes": {"strategy": ["paper", "cma-es"], "controller.ns": [2, 3]},
+    }
     db = tmp_path / "compare.db"
     run_sweep(parse_sweep(table, "test", "cmp"), db, console=quiet())
     c = compare(db)
@@ -415,8 +475,12 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
         got = c.cells[f"controller.ns={ns}"][strategy]
         want = interval(f)
         assert (got.mean, got.low, got.high) == (want.mean, want.low, want.high)
-    p = [stats.ttest_ind(finals[ns, "paper"], finals[ns, "cma-es"],
-                         equal_var=False).pvalue for ns in (2, 3)]
+    p = [
+        stats.ttest_ind(
+            finals[ns, "paper"], finals[ns, "cma-es"], equal_var=False
+        ).pvalue
+        for ns in (2, 3)
+    ]
     assert [t.p for t in c.tests] == p
     assert [t.p_holm for t in c.tests] == holm(p)
     best = best_runs(db, c)
@@ -432,7 +496,8 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
         job = Job(genome[None], setup.body, setup.world, record=(0,))
         exp = setup.experiment  # the reference, bit-identical to the run's engine
         ev = ReferenceEngine(exp.precision or default_precision(exp.engine)).evaluate(
-            job)
+            job
+        )
         assert g["fitness"] == b["final"] == ev.fitness[0]
         contacts, names = ev.contacts[0], setup.body.vertex_names
         total = contacts.sum()
@@ -461,13 +526,18 @@ def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
 
     from stickles.sweep.driver import run_sweep
 
-    table = {"base": to_table(setup_of("paper").experiment), "seeds": 2,
-             "frames": 12, "axes": {"strategy": ["paper", "cma-es"]}}
+    table = {
+        "base": to_table(setup_of("paper").experiment),
+        "seeds": 2,
+        "frames": 12,
+        "axes": {"strategy": ["paper", "cma-es"]},
+    }
     db = tmp_path / "compare.db"
     sweep = parse_sweep(table, "test", "cmp")
     run_sweep(sweep, db, console=quiet())
-    code, out, err = run_cli(capsys, "compare-strategies", db, "--replay",
-                             tmp_path / "best")
+    code, out, err = run_cli(
+        capsys, "compare-strategies", db, "--replay", tmp_path / "best"
+    )
     assert code in (None, 0), err
     finals, best = {}, {}
     with open_store(db) as store:
@@ -478,13 +548,16 @@ def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
             genome, _ = store.genome(plan.run_id, last.gen, last.best_index)
             if last.best > best.get(strategy, (-np.inf,))[0]:
                 best[strategy] = (last.best, genome, plan.setup)
+
     def t_interval(v):  # scipy's Student t interval of the mean
         v = np.asarray(v, dtype=np.float64)
         lo, hi = stats.t.interval(0.95, v.size - 1, loc=v.mean(), scale=stats.sem(v))
         return v.mean(), lo, hi
 
-    ci = ["{:.3f} [{:.3f}, {:.3f}]".format(*t_interval(finals[s]))
-          for s in ("paper", "cma-es")]
+    ci = [
+        "{:.3f} [{:.3f}, {:.3f}]".format(*t_interval(finals[s]))
+        for s in ("paper", "cma-es")
+    ]
     assert f"| base | {ci[0]} | {ci[1]} |" in out.splitlines()
     p = stats.ttest_ind(finals["paper"], finals["cma-es"], equal_var=False).pvalue
     diff = np.mean(finals["paper"]) - np.mean(finals["cma-es"])
@@ -494,10 +567,9 @@ def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
         assert f"wrote {page}" in out
         (scene,) = page_data(page)["scenes"]
         assert scene["scores"] == [final]
-        ev = ReferenceEngine(setup.experiment.precision
-                             or default_precision(setup.experiment.engine)
-                             ).evaluate(Job(genome[None], setup.body, setup.world,
-                                            (0,)))
+        ev = ReferenceEngine(
+            setup.experiment.precision or default_precision(setup.experiment.engine)
+        ).evaluate(Job(genome[None], setup.body, setup.world, (0,)))
         assert ev.fitness[0] == final
         error = np.abs(decode(scene, setup.body.n_vertices) - ev.vertices).max()
         assert error <= max(scene["step_mm"]) / 2000 + 1e-9
@@ -516,8 +588,9 @@ def test_openai_es_with_sgd_takes_momentum_steps_up_the_gradient():
     for _ in range(2):
         pop = es.ask(state)
         half = state.eps.shape[0]
-        x = np.concatenate([state.mean + o.sigma * state.eps,
-                            state.mean - o.sigma * state.eps])
+        x = np.concatenate(
+            [state.mean + o.sigma * state.eps, state.mean - o.sigma * state.eps]
+        )
         x = x.reshape(pop.shape)  # phases wrapped into [0, 1)
         assert (pop[..., 0] == x[..., 0]).all()
         np.testing.assert_allclose(pop[..., 1], np.mod(x[..., 1], 1.0), atol=1e-15)

@@ -18,13 +18,13 @@ from helpers import quiet
 from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import resume, write_plot
+from stickles.results.lock import WriterLock, live_holder
+from stickles.results.store import open_store
 from stickles.stats import Interval, holm, interval
-from stickles.store import open_store
 from stickles.sweep import driver as sweep_driver
 from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.writelock import WriterLock, live_holder
 
 WORLD = """fps = 60
 duration = 0.25
@@ -196,8 +196,9 @@ def test_student_t_interval_over_seeds_and_holm():
         assert i.high - i.mean == pytest.approx(t * sd / np.sqrt(n), abs=1e-4)
     i = interval([1.0, np.nan, 3.0])
     assert i.n == 2
-    assert (i.mean, i.low, i.high) == pytest.approx((2.0, 2.0 - 12.7062, 2.0
-                                                     + 12.7062), abs=1e-4)
+    assert (i.mean, i.low, i.high) == pytest.approx(
+        (2.0, 2.0 - 12.7062, 2.0 + 12.7062), abs=1e-4
+    )
     i = interval([1.0, 2.0, 3.0])
     assert i.mean == 2.0 and i.high - i.mean == pytest.approx(4.3027 / np.sqrt(3), 1e-4)
     assert interval([5.0]) == Interval(1, 5.0, None, None)
@@ -377,7 +378,11 @@ def test_a_killed_sweep_resumes_each_run_from_its_checkpoint(
     code, out, _ = run_cli(capsys, "sweep", "status", str(db), "--json")
     [sweep] = json.loads(out)["sweeps"]
     assert sweep["runs"] == {
-        "total": 8, "done": 0, "running": 0, "interrupted": 8, "left": 8
+        "total": 8,
+        "done": 0,
+        "running": 0,
+        "interrupted": 8,
+        "left": 8,
     }
     assert sweep["interrupted"] == sorted(r.run_id for r in runs)
     assert sweep["resume"] == f"stickles sweep run tiny --db {db}"
@@ -463,8 +468,10 @@ def test_status_watch_follows_a_sweep_running_in_another_process(
     finally:
         assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()[-2000:]
     looks = [json.loads(line) for line in out.splitlines()]
-    done = [look["sweeps"][0]["generations"]["done"] if look["sweeps"] else 0
-            for look in looks]
+    done = [
+        look["sweeps"][0]["generations"]["done"] if look["sweeps"] else 0
+        for look in looks
+    ]
     assert done == sorted(done) and done[-1] == 24 and len(set(done)) > 2
     assert looks[-1]["sweeps"][0]["runs"]["done"] == 8
     live = [s for look in looks for s in look["sweeps"] if look["writer"]["alive"]]
@@ -513,24 +520,32 @@ def reported_claims(capsys, db, claims, out) -> dict[str, list[str]]:
     the claims table shows them."""
     from stickles.report.views import fmt_p
 
-    code, _, err = run_cli(capsys, "sweep", "report", str(db), "--claims",
-                           str(claims), "--out", str(out))  # fmt: skip
+    code, _, err = run_cli(
+        capsys, "sweep", "report", str(db), "--claims", str(claims), "--out", str(out)
+    )
     assert code == 0, err
     with open(out / "claims.csv", newline="") as f:
         rows = [r for r in csv.DictReader(f) if r["block"] == "all"]
+
     def p(text):  # NaN is written as an empty field
         return fmt_p(float(text or "nan"))
 
-    return {r["claim"]: [r["verdict"], p(r["p_holm"]), p(r["p_against_holm"])]
-            for r in rows}  # fmt: skip
+    return {
+        r["claim"]: [r["verdict"], p(r["p_holm"]), p(r["p_against_holm"])] for r in rows
+    }
 
 
 def shown_claims(claims: dict) -> dict[str, list[str]]:
     """The dashboard's verdict and Holm p-values per claim."""
     col = claims["columns"].index
-    return {row[0].split(":")[0]: [row[col("verdict")], row[col("p for")],
-                                   row[col("p against")]]
-            for row in claims["rows"]}  # fmt: skip
+    return {
+        row[0].split(":")[0]: [
+            row[col("verdict")],
+            row[col("p for")],
+            row[col("p against")],
+        ]
+        for row in claims["rows"]
+    }
 
 
 def test_the_dashboard_shows_each_claims_verdict_once_its_cells_are_done(
@@ -547,7 +562,9 @@ def test_the_dashboard_shows_each_claims_verdict_once_its_cells_are_done(
         db.execute(
             "UPDATE runs SET status = 'running' WHERE run_id IN (SELECT run_id"
             " FROM sweep_runs WHERE json_extract(cell, '$.\"controller.ns\"') = 3"
-            " AND json_extract(cell, '$.world') = ?)", (files["worlds"][1],))
+            " AND json_extract(cell, '$.world') = ?)",
+            (files["worlds"][1],),
+        )
     db.close()
     before = partial.read_bytes()
     shown = Dashboard(partial, claims=str(claims_file)).data()["claims"]
@@ -567,8 +584,9 @@ def test_the_dashboard_shows_each_claims_verdict_once_its_cells_are_done(
     )
     bad = tmp_path / "bad.toml"
     bad.write_text("alpha = 2\n")
-    code, _, err = run_cli(capsys, "sweep", "serve", str(local_db), "--port", "0",
-                           "--claims", str(bad))  # fmt: skip
+    code, _, err = run_cli(
+        capsys, "sweep", "serve", str(local_db), "--port", "0", "--claims", str(bad)
+    )
     assert code == 2 and len(err.strip().splitlines()) == 1 and "alpha" in err
 
 
@@ -602,8 +620,10 @@ def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
         page.evaluate("window.unreloaded = true")
         done = "Number(document.getElementById('progress').textContent"
         done += ".match(/generations (\\d+) of 24/)?.[1] ?? -1)"
-        verdicts = ("[...document.querySelectorAll('#claims tr')]"
-                    ".map(tr => tr.children[1].textContent)")  # fmt: skip
+        verdicts = (
+            "[...document.querySelectorAll('#claims tr')]"
+            ".map(tr => tr.children[1].textContent)"
+        )
         first, early = page.wait_for(
             f"{done} > 0 && {done} < 24 && {verdicts}.length && [{done}, {verdicts}]",
             60,
@@ -612,13 +632,22 @@ def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
         later = page.wait_for(f"{done} > {first} && {done}", 60)
         running = page.evaluate("document.getElementById('writer').textContent")
         assert later > first and running.startswith("being written by pid")
-        page.wait_for("document.getElementById('progress').textContent"
-                      ".includes('(100.0%): done')", 120)
-        page.wait_for("!document.getElementById('figure7').hidden"
-                      " && document.getElementById('figure7').complete"
-                      " && document.getElementById('figure7').naturalWidth > 0", 60)
-        page.wait_for("document.getElementById('claimsnote').textContent"
-                      ".includes('final, the report')", 60)
+        page.wait_for(
+            "document.getElementById('progress').textContent"
+            ".includes('(100.0%): done')",
+            120,
+        )
+        page.wait_for(
+            "!document.getElementById('figure7').hidden"
+            " && document.getElementById('figure7').complete"
+            " && document.getElementById('figure7').naturalWidth > 0",
+            60,
+        )
+        page.wait_for(
+            "document.getElementById('claimsnote').textContent"
+            ".includes('final, the report')",
+            60,
+        )
         assert page.evaluate("window.unreloaded") is True
         final = page.evaluate(verdicts)
         links = page.evaluate(
@@ -673,8 +702,15 @@ def test_the_dashboard_serves_its_own_routes_only_and_follows_its_file(
         assert ask("GET", "/")[0] == 200
         assert data()["status"]["sweeps"][0]["runs"]["done"] == 8
         assert ask("GET", "/figure7.png")[1].startswith(b"\x89PNG")
-        for path in ("/../shown.db", "/shown.db", "/replay/zz/0", "/replay/ab/0",
-                     "/%2e%2e/shown.db", "/data.json/../../x", "/figure7.png/x"):
+        for path in (
+            "/../shown.db",
+            "/shown.db",
+            "/replay/zz/0",
+            "/replay/ab/0",
+            "/%2e%2e/shown.db",
+            "/data.json/../../x",
+            "/figure7.png/x",
+        ):
             assert ask("GET", path)[0] == 404, path
         for method in ("POST", "PUT", "DELETE"):
             assert ask(method, "/data.json")[0] == 501
@@ -699,7 +735,7 @@ def test_the_dashboard_serves_its_own_routes_only_and_follows_its_file(
 
 
 def test_a_run_is_written_once_and_other_settings_are_refused(files, local_db):
-    from stickles.store import Store
+    from stickles.results.store import Store
     from stickles.sweep.lockstep import make_shards, run_shard
     from stickles.sweep.store import write_slice
 
@@ -762,7 +798,8 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
             for key, value in got.items():
                 if isinstance(value, float):
                     assert float(row[key]) == value or (
-                        np.isnan(value) and np.isnan(float(row[key]))), (stem, key)
+                        np.isnan(value) and np.isnan(float(row[key]))
+                    ), (stem, key)
                 else:
                     assert str(value) == row[key], (stem, key)
 
@@ -807,18 +844,35 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
     )
     assert code == 2 and "only the best genome" in err and len(err.splitlines()) == 1
     code, out, _ = run_cli(
-        capsys, "record", str(local_db), "--run-id", run.run_id[:10],
-        "--generation", "1", "--index", "best", "--out", str(npz),
-    )  # fmt: skip
+        capsys,
+        "record",
+        str(local_db),
+        "--run-id",
+        run.run_id[:10],
+        "--generation",
+        "1",
+        "--index",
+        "best",
+        "--out",
+        str(npz),
+    )
     assert code in (0, None) and "16 frames" in out
     with np.load(npz) as d:
         assert d["fitness"] == g1.best
         assert json.loads(str(d["run"]))["index"] == g1.best_index
     page = tmp_path / "replay.html"
     code, out, err = run_cli(
-        capsys, "replay", str(local_db), "--run-id", run.run_id[:10],
-        "--generation", "all", "--together", "--out", str(page),
-    )  # fmt: skip
+        capsys,
+        "replay",
+        str(local_db),
+        "--run-id",
+        run.run_id[:10],
+        "--generation",
+        "all",
+        "--together",
+        "--out",
+        str(page),
+    )
     assert code in (0, None) and "warning" not in out, err
     data = replay_data(page)
     (scene,) = data["scenes"]
@@ -827,9 +881,16 @@ def test_status_report_show_and_record_read_a_sweep(files, local_db, capsys, tmp
         bests = [g.best for g in s.generations(run.run_id)]
     assert scene["scores"] == bests
     code, out, err = run_cli(
-        capsys, "replay", str(local_db), "--run-id", run.run_id[:10],
-        "--generation", "0,last", "--out", str(page),
-    )  # fmt: skip
+        capsys,
+        "replay",
+        str(local_db),
+        "--run-id",
+        run.run_id[:10],
+        "--generation",
+        "0,last",
+        "--out",
+        str(page),
+    )
     assert code in (0, None), err
     scenes = replay_data(page)["scenes"]
     assert [(sc["generation"], sc["n"]) for sc in scenes] == [(0, 1), (2, 1)]
@@ -873,9 +934,11 @@ def test_export_and_dataframes_read_every_table_as_stored(
             assert list(mine["best_index"]) == [g.best_index for g in stored]
             row = runs[runs["run_id"] == r.run_id].iloc[0]
             assert row["best_so_far"] == max(g.best for g in stored)
-            cell = json.loads(s.db.execute(
-                "SELECT cell FROM sweep_runs WHERE run_id = ?", (r.run_id,)
-            ).fetchone()[0])
+            cell = json.loads(
+                s.db.execute(
+                    "SELECT cell FROM sweep_runs WHERE run_id = ?", (r.run_id,)
+                ).fetchone()[0]
+            )
             assert row["controller.ns"] == cell["controller.ns"]
     cells = results.cells(local_db)
     assert len(cells) == 4 and set(cells["seeds"]) == {2}
@@ -890,10 +953,14 @@ def test_export_and_dataframes_read_every_table_as_stored(
     assert code in (0, None) and len(pandas.read_csv(tmp_path / "a.csv")) == 1
     for args, needle in (
         (["--table", "cells", "--out", "c.csv"], "holds no sweep, so no cells"),
-        (["--table", "gens", "--out", "c.csv"],
-         "unknown table 'gens': use one of runs, generations, cells"),
-        (["--table", "runs", "--out", "c.txt"],
-         "give a name ending in .csv or .parquet"),
+        (
+            ["--table", "gens", "--out", "c.csv"],
+            "unknown table 'gens': use one of runs, generations, cells",
+        ),
+        (
+            ["--table", "runs", "--out", "c.txt"],
+            "give a name ending in .csv or .parquet",
+        ),
     ):
         code, _, err = run_cli(capsys, "export", str(folder), *args)
         assert code == 2 and len(err.strip().splitlines()) == 1 and needle in err
@@ -908,8 +975,10 @@ def test_the_docs_dataframe_example_runs_on_a_sweeps_file(local_db):
     blocks = [b.split("```")[0] for b in text.split("```python\n")[1:]]
     [example] = [b for b in blocks if "results.runs(" in b]
     names: dict = {}
-    exec(compile(example.replace("runs/paper.db", str(local_db)), "README", "exec"),
-         names)
+    exec(
+        compile(example.replace("runs/paper.db", str(local_db)), "README", "exec"),
+        names,
+    )
     assert len(names["runs"]) == 8 and len(names["gens"]) == 24
     assert len(names["cells"]) == 4
 
@@ -1066,8 +1135,7 @@ def test_on_a_cluster_only_the_shards_a_worker_runs_are_running(
         console=quiet(),
     )
     thread.join(timeout=5)
-    assert seen == [{"total": 8, "done": 0, "running": 4, "interrupted": 0,
-                     "left": 4}]
+    assert seen == [{"total": 8, "done": 0, "running": 4, "interrupted": 0, "left": 4}]
     assert contents(db) == contents(local_db)
 
 
@@ -1112,10 +1180,20 @@ def test_a_stickles_worker_evaluates_shards_as_the_local_sweep_does(
     ) as scheduler:
         address = scheduler.scheduler_address
         proc = subprocess.Popen(
-            [sys.executable, "-m", "stickles", "worker", "--scheduler", address,
-             "--name", "w1"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "stickles",
+                "worker",
+                "--scheduler",
+                address,
+                "--name",
+                "w1",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         try:
             first = proc.stdout.readline()
             assert first.startswith("kernel ready on ") and first.rstrip().endswith(
@@ -1127,8 +1205,13 @@ def test_a_stickles_worker_evaluates_shards_as_the_local_sweep_does(
             client.close()
             assert info["name"] == "w1"
             db = tmp_path / "worker.db"
-            out = run_sweep(load_sweep(files["sweep"]), db, shard_runs=4,
-                            scheduler=address, console=quiet())  # fmt: skip
+            out = run_sweep(
+                load_sweep(files["sweep"]),
+                db,
+                shard_runs=4,
+                scheduler=address,
+                console=quiet(),
+            )
         finally:
             proc.send_signal(signal.SIGINT)
             rest, err = proc.communicate(timeout=60)
@@ -1194,8 +1277,10 @@ def test_a_second_sweep_run_on_one_file_is_refused_and_the_first_unharmed(
     sweep = str(files["sweep"])
     first = subprocess.Popen(
         [sys.executable, "-m", "stickles", "sweep", "run", sweep, "--db", str(db)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = first.stdout.readline()  # printed once it holds the file
         first.send_signal(signal.SIGSTOP)
@@ -1203,8 +1288,11 @@ def test_a_second_sweep_run_on_one_file_is_refused_and_the_first_unharmed(
         with open_store(db) as s:
             before = [(r.run_id, r.status) for r in s.runs()]
         code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", str(db))
-        one_error(code, err, f"{db} is being written by pid {first.pid} on host "
-                  f"{socket.gethostname()}")  # fmt: skip
+        one_error(
+            code,
+            err,
+            f"{db} is being written by pid {first.pid} on host {socket.gethostname()}",
+        )
         with open_store(db) as s:
             assert [(r.run_id, r.status) for r in s.runs()] == before
     finally:

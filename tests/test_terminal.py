@@ -8,8 +8,9 @@ import pytest
 from rich.console import Console
 
 from stickles import benchmark
-from stickles.show import show_run
-from stickles.store import Checkpoint, GenerationStats, Store
+from stickles.benchmark.verify import CaseReport, verify_table
+from stickles.report.show import show_run
+from stickles.results.store import Checkpoint, GenerationStats, Store
 from stickles.terminal import (
     Column,
     decimals_for,
@@ -18,7 +19,6 @@ from stickles.terminal import (
     progress,
     short_ids,
 )
-from stickles.verify import CaseReport, verify_table
 
 WIDTHS = (80, 120)
 BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
@@ -57,8 +57,9 @@ def sweep_store(path) -> list[tuple[str, str]]:
             fitness = rng.normal(50, 20, 8)
             stats = GenerationStats.of(0, fitness, 0.002, 0.0001)
             genomes = np.zeros((8, 18, 3, 2))
-            s.commit_generation(rid, stats, genomes, fitness,
-                                Checkpoint(1, genomes, {}))  # fmt: skip
+            s.commit_generation(
+                rid, stats, genomes, fitness, Checkpoint(1, genomes, {})
+            )
             out.append((rid, name))
     return out
 
@@ -68,8 +69,7 @@ def test_show_keeps_run_ids_and_names_whole(tmp_path, width):
     runs = sweep_store(tmp_path / "paper.db")
     lines = render(lambda c: show_run(tmp_path / "paper.db", console=c), width)
     short = short_ids(r for r, _ in runs)
-    cells = [[short[r], n.split("/", 1)[1].replace("controller.", "")]
-             for r, n in runs]  # fmt: skip
+    cells = [[short[r], n.split("/", 1)[1].replace("controller.", "")] for r, n in runs]
     assert_whole(lines, cells)
     assert all(len(v) == 8 for v in short.values())
 
@@ -78,12 +78,19 @@ def test_show_keeps_run_ids_and_names_whole(tmp_path, width):
 def test_bench_keeps_engine_and_batch_whole(width):
     engines = ("opencl-f32", "opencl-f32-fast", "opencl-f64", "numpy", "numba-f32")
     results = [
-        {"engine": e, "batch": b, "frames_timed": 900, "load_before_max": 0.1,
-         "msfps": {"median": 10.63, "min": 2.61, "max": 10.71},
-         "kernel_msfps": {"median": 11.2}, "cpu_msfps": {"median": 5.31},
-         "ratio_to_numpy": 96.8}
-        for b in (32, 4096, 16384) for e in engines
-    ]  # fmt: skip
+        {
+            "engine": e,
+            "batch": b,
+            "frames_timed": 900,
+            "load_before_max": 0.1,
+            "msfps": {"median": 10.63, "min": 2.61, "max": 10.71},
+            "kernel_msfps": {"median": 11.2},
+            "cpu_msfps": {"median": 5.31},
+            "ratio_to_numpy": 96.8,
+        }
+        for b in (32, 4096, 16384)
+        for e in engines
+    ]
     report = {"machine": {"cores": 2}, "results": results}
     lines = render(benchmark.bench_table(report, width), width)
     assert_whole(lines, [[e, str(b)] for b in (32, 4096, 16384) for e in engines])
@@ -94,9 +101,21 @@ def test_bench_keeps_engine_and_batch_whole(width):
 
 @pytest.mark.parametrize("width", WIDTHS)
 def test_verify_keeps_the_case_and_its_verdict_whole(width):
-    reports = [CaseReport(b, w, ns, 84, 84, max_fitness_difference=0.0,
-                          step_checks=8, step_identical=8)
-               for b in BODIES for w in WORLDS for ns in (2, 3, 15)]  # fmt: skip
+    reports = [
+        CaseReport(
+            b,
+            w,
+            ns,
+            84,
+            84,
+            max_fitness_difference=0.0,
+            step_checks=8,
+            step_identical=8,
+        )
+        for b in BODIES
+        for w in WORLDS
+        for ns in (2, 3, 15)
+    ]
     lines = render(verify_table(reports, width), width)
     assert_whole(lines, [[r.body, r.world, str(r.ns), "100.0%"] for r in reports])
 
@@ -112,21 +131,30 @@ def test_a_sweep_report_table_with_intervals(width):
         Column("final best (95%)", short="final best"),
         Column("half at gen", short="half", drop=2),
     )
-    rows = [(str(ns), w, b, "8/8", interval(74.61 + ns, 13.71), "7")
-            for ns in (2, 3, 4, 15) for w in WORLDS for b in BODIES]  # fmt: skip
+    rows = [
+        (str(ns), w, b, "8/8", interval(74.61 + ns, 13.71), "7")
+        for ns in (2, 3, 4, 15)
+        for w in WORLDS
+        for b in BODIES
+    ]
     lines = render(fitted_table(columns, rows, width), width)
     assert_whole(lines, [[r[0], r[1], r[2], r[4]] for r in rows])
     assert len(lines) < 32 + 8  # one line a cell
 
 
 def test_columns_go_in_the_order_of_their_value():
-    columns = (Column("id", key=True), Column("a", drop=1), Column("b", drop=2),
-               Column("c"))  # fmt: skip
+    columns = (
+        Column("id", key=True),
+        Column("a", drop=1),
+        Column("b", drop=2),
+        Column("c"),
+    )
     rows = [("x" * 30, "a" * 20, "b" * 20, "c" * 5)]
-    widths = {w: [c.header for c in fitted_table(columns, rows, w).columns]
-              for w in (100, 70, 50)}  # fmt: skip
-    assert widths == {100: ["id", "a", "b", "c"], 70: ["id", "a", "c"],
-                      50: ["id", "c"]}  # fmt: skip
+    widths = {
+        w: [c.header for c in fitted_table(columns, rows, w).columns]
+        for w in (100, 70, 50)
+    }
+    assert widths == {100: ["id", "a", "b", "c"], 70: ["id", "a", "c"], 50: ["id", "c"]}
 
 
 def test_intervals_are_rounded_to_their_precision():
@@ -138,9 +166,12 @@ def test_intervals_are_rounded_to_their_precision():
 
 def test_short_ids_are_the_shortest_unique_prefixes():
     ids = ["abcdef0123456", "abcdef0129999", "ffff", "abc"]
-    assert short_ids(ids) == {"abcdef0123456": "abcdef0123",
-                              "abcdef0129999": "abcdef0129", "ffff": "ffff",
-                              "abc": "abc"}  # fmt: skip
+    assert short_ids(ids) == {
+        "abcdef0123456": "abcdef0123",
+        "abcdef0129999": "abcdef0129",
+        "ffff": "ffff",
+        "abc": "abc",
+    }
     assert short_ids(["1234567890ab", "1234567890ab"]) == {"1234567890ab": "12345678"}
 
 

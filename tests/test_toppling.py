@@ -41,13 +41,21 @@ def root(direction, length=1.0, mass=4.0):
 
 
 def limb(name, parent, direction, length, attach="end", mass=1.0):
-    return {"name": name, "parent": parent, "length": length, "mass": mass,
-            "attach": attach, "direction": direction, "dof": [fixed_dof(name)]}
+    return {
+        "name": name,
+        "parent": parent,
+        "length": length,
+        "mass": mass,
+        "attach": attach,
+        "direction": direction,
+        "dof": [fixed_dof(name)],
+    }
 
 
 def make(tmp_path, name, bones):
-    return load_body(write_body(tmp_path / f"{name}.toml",
-                                {"name": name, "bone": bones}))
+    return load_body(
+        write_body(tmp_path / f"{name}.toml", {"name": name, "bone": bones})
+    )
 
 
 def world(frames=1):
@@ -105,8 +113,11 @@ def test_one_contact_falls_about_it(engine, tmp_path, alpha, beta):
     centre of mass moves away from it and down. At α = 1.54 the pole is nearly
     flat and the cap H / L is the smaller term.
     """
-    body = make(tmp_path, "pole", [root([0, 0, 1], mass=3.0),
-                                   limb("leg", "torso", [0, 0, -1], 1.0, "start")])
+    body = make(
+        tmp_path,
+        "pole",
+        [root([0, 0, 1], mass=3.0), limb("leg", "torso", [0, 0, -1], 1.0, "start")],
+    )
     job = zero_job(body, world())
     R0 = rotation([-math.sin(beta), math.cos(beta), 0.0], alpha)
     R0 = R0.astype(engine.precision).astype(np.float64)
@@ -127,8 +138,11 @@ def test_one_contact_keeps_falling_about_the_same_point(engine, tmp_path):
     moves away from it and down in one vertical plane (the plane of the
     initial tilt) and the fall speeds up. From a tilt of 0.1 rad this lasts
     about 60 frames at 60 fps, until the pelvis enters the cushion."""
-    body = make(tmp_path, "pole", [root([0, 0, 1], mass=3.0),
-                                   limb("leg", "torso", [0, 0, -1], 1.0, "start")])
+    body = make(
+        tmp_path,
+        "pole",
+        [root([0, 0, 1], mass=3.0), limb("leg", "torso", [0, 0, -1], 1.0, "start")],
+    )
     job = zero_job(body, world(90))
     R0 = rotation([0.6, 0.8, 0.0], 0.1).astype(engine.precision).astype(np.float64)
     s = engine.advance(job, tilted_state(job, engine.precision, R0), 1)
@@ -156,11 +170,15 @@ def foot_body(tmp_path, torso_direction):
     straight down 0.5 m from the pelvis and a sole 0.4 m along +y from the
     shin's end: the two ends of the sole (vertices 2 and 3) are the contacts,
     on the segment x = 0, y in [0, 0.4] under the pelvis."""
-    return make(tmp_path, "foot", [
-        root(torso_direction),
-        limb("shin", "torso", [0, 0, -1], 0.5, "start"),
-        limb("sole", "shin", [0, 1, 0], 0.4),
-    ])
+    return make(
+        tmp_path,
+        "foot",
+        [
+            root(torso_direction),
+            limb("shin", "torso", [0, 0, -1], 0.5, "start"),
+            limb("sole", "shin", [0, 1, 0], 0.4),
+        ],
+    )
 
 
 def test_two_contacts_topple_over_the_nearer_end(engine, tmp_path):
@@ -180,8 +198,9 @@ def test_two_contacts_topple_over_the_nearer_end(engine, tmp_path):
     w = state.w[0].astype(np.float64)
     g = centre_of_mass(body, w)
     assert g[1] < w[2, 1]  # beyond the end
-    want, after = check_fall(engine, body, job, state, np.eye(3), w[2, :2], [2, 3],
-                             stay=[2])
+    want, after = check_fall(
+        engine, body, job, state, np.eye(3), w[2, :2], [2, 3], stay=[2]
+    )
     segment = (w[3] - w[2]) / np.linalg.norm(w[3] - w[2])
     assert abs(np.dot(want["axis"], segment)) < 0.99
     assert after.w[0, 3, 2] > 0  # the far end of the sole rises
@@ -206,12 +225,14 @@ def test_two_contacts_fall_about_the_segment(engine, tmp_path):
     s = np.dot(g[:2] - w[2, :2], e) / np.dot(e, e)
     assert 0 < s < 1  # inside the segment
     pivot = w[2, :2] + s * e
-    want, after = check_fall(engine, body, job, state, np.eye(3), pivot, [2, 3],
-                             stay=[2, 3])
+    want, after = check_fall(
+        engine, body, job, state, np.eye(3), pivot, [2, 3], stay=[2, 3]
+    )
     assert abs(abs(want["axis"][:2] @ e) / np.linalg.norm(e) - 1) <= 1e-12
     got_axis, _ = axis_angle(after.R[0].astype(np.float64))
     assert abs(abs(got_axis[:2] @ e) / np.linalg.norm(e) - 1) <= tol(
-        "topple", engine.precision)
+        "topple", engine.precision
+    )
     assert after.contact[0, 2] and after.contact[0, 3]
     assert after.w[0, 2, 2] == 0 or after.w[0, 3, 2] == 0
 
@@ -228,8 +249,7 @@ def tripod(tmp_path, torso_direction):
     return make(tmp_path, "tripod", [root(torso_direction)] + legs)
 
 
-def test_three_contacts_with_the_centre_of_mass_inside_are_balanced(
-        engine, tmp_path):
+def test_three_contacts_with_the_centre_of_mass_inside_are_balanced(engine, tmp_path):
     """Three contacts and the centre of mass over their triangle, off its
     centre (so δ > 1e-6 and the balance comes from a contact beyond q):
     balanced, nothing rotates or moves, frame after frame."""
@@ -254,7 +274,8 @@ def test_three_contacts_with_the_centre_of_mass_inside_are_balanced(
 
 
 def test_three_contacts_with_the_centre_of_mass_outside_fall_over_an_edge(
-        engine, tmp_path):
+    engine, tmp_path
+):
     """Three contacts and the centre of mass outside their triangle, beside the
     edge between legs 0 and 1: the body falls about that edge (the nearest hull
     point is inside it); legs 0 and 1 stay, leg 2 lifts."""
@@ -271,21 +292,27 @@ def test_three_contacts_with_the_centre_of_mass_outside_fall_over_an_edge(
     pivot = w[2, :2] + s * e
     n = np.array([e[1], -e[0]])  # outward normal of the edge (0, 1)
     assert np.dot(g[:2] - pivot, n) > 0  # outside the triangle
-    _, after = check_fall(engine, body, job, state, np.eye(3), pivot,
-                          [2, 3, 4], stay=[2, 3])
+    _, after = check_fall(
+        engine, body, job, state, np.eye(3), pivot, [2, 3, 4], stay=[2, 3]
+    )
     assert after.w[0, 4, 2] > 0
 
 
-@pytest.mark.parametrize("alpha, balanced", [(4e-7, True), (8e-5, False)],
-                         ids=["within-1e-6", "beyond"])
+@pytest.mark.parametrize(
+    "alpha, balanced", [(4e-7, True), (8e-5, False)], ids=["within-1e-6", "beyond"]
+)
 def test_a_centre_of_mass_within_1e_6_of_the_hull_is_balanced(
-        engine, tmp_path, alpha, balanced):
+    engine, tmp_path, alpha, balanced
+):
     """δ <= 1e-6 m counts as balanced: the pole tilted by 4e-7 rad has its
     centre of mass δ = 1.25 · sin α = 5e-7 m beside its foot and stands still
     (its orientation keeps its bits); tilted by 8e-5 rad (δ = 1e-4 m) it
     falls as the one-contact case says."""
-    body = make(tmp_path, "pole", [root([0, 0, 1], mass=3.0),
-                                   limb("leg", "torso", [0, 0, -1], 1.0, "start")])
+    body = make(
+        tmp_path,
+        "pole",
+        [root([0, 0, 1], mass=3.0), limb("leg", "torso", [0, 0, -1], 1.0, "start")],
+    )
     job = zero_job(body, world())
     R0 = rotation([0.0, 1.0, 0.0], alpha).astype(engine.precision).astype(np.float64)
     state = tilted_state(job, engine.precision, R0)
@@ -296,8 +323,9 @@ def test_a_centre_of_mass_within_1e_6_of_the_hull_is_balanced(
         assert np.nonzero(after.contact[0])[0].tolist() == [foot]
     else:
         r = forward_kinematics(body, R0, neutral_angles(body))
-        want, _ = check_fall(engine, body, job, state, R0, r[foot, :2], [foot],
-                             stay=[foot])
+        want, _ = check_fall(
+            engine, body, job, state, R0, r[foot, :2], [foot], stay=[foot]
+        )
         assert want["delta"] == pytest.approx(1e-4, rel=1e-3)
 
 
@@ -306,18 +334,23 @@ def test_three_collinear_contacts_fall_about_their_line(engine, tmp_path):
     mass beside it: the hull is the segment, the middle contact lies on the
     edge that q lies on (within the 1e-5 m tolerance, not beyond it), so the
     body is not balanced and falls about the line; all three contacts stay."""
-    body = make(tmp_path, "sole", [
-        root(unit(0.5, 0.3, 1.0)),
-        limb("shin", "torso", [0, 0, -1], 0.5, "start"),
-        limb("heel", "shin", [0, 1, 0], 0.2),
-        limb("toe", "heel", [0, 1, 0], 0.2),
-    ])
+    body = make(
+        tmp_path,
+        "sole",
+        [
+            root(unit(0.5, 0.3, 1.0)),
+            limb("shin", "torso", [0, 0, -1], 0.5, "start"),
+            limb("heel", "shin", [0, 1, 0], 0.2),
+            limb("toe", "heel", [0, 1, 0], 0.2),
+        ],
+    )
     job = zero_job(body, world())
     state = engine.initial_state(job)
     w = state.w[0].astype(np.float64)
     g = centre_of_mass(body, w)
     e = w[4, :2] - w[2, :2]
     pivot = w[2, :2] + (np.dot(g[:2] - w[2, :2], e) / np.dot(e, e)) * e
-    _, after = check_fall(engine, body, job, state, np.eye(3), pivot, [2, 3, 4],
-                          stay=[2, 3, 4])
+    _, after = check_fall(
+        engine, body, job, state, np.eye(3), pivot, [2, 3, 4], stay=[2, 3, 4]
+    )
     assert after.contact[0, [2, 3, 4]].all()

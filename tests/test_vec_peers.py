@@ -7,11 +7,11 @@ import pytest
 from helpers import peer
 
 from stickles.benchmark.engines import parse_engine
+from stickles.benchmark.verify import random_genomes
 from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
-from stickles.verify import random_genomes
 from stickles.world import load_world
 
 WORLDS = ["rotating", "torso-locked", "rotating-unlimited", "torso-locked-torque"]

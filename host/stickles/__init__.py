@@ -2,8 +2,8 @@
 
 The small public API: `load_body`, `load_world`, `evaluate` (any engine),
 `get_engine`; the GA is `stickles.strategies.ga.PaperGA`, runs are in
-`stickles.store`, what produced each is `stickles.provenance`'s; the version
-is `__version__`. The library prints nothing on its own: its log is the
+`stickles.results.store`, what produced each is `stickles.results.provenance`'s;
+the version is `__version__`. The library prints nothing on its own: its log is the
 `stickles` logger (`stickles.verbosity`).
 """
 

@@ -35,11 +35,11 @@ from .engines import default_precision
 from .errors import StickleError
 from .limits import check_frames, check_results
 from .outputs import FIGURE, REPORT, check_file
-from .provenance import package_version
 from .ranges import CONTROLLER
 from .report.cli import report as sweep_report_command
 from .report.cli import serve as sweep_serve_command
 from .report.cli import status as sweep_status_command
+from .results.provenance import package_version
 from .sweep.cli import sweep_app, worker
 from .tomlio import dumps, parse_assignments, to_table
 from .verbosity import console as _console
@@ -131,9 +131,7 @@ def _options(
     ] = False,
     verbose: Annotated[
         int,
-        typer.Option(
-            "--verbose", "-v", count=True, help="Also the log (-vv: debug)."
-        ),
+        typer.Option("--verbose", "-v", count=True, help="Also the log (-vv: debug)."),
     ] = 0,
 ) -> None:
     """Evolve crawling stick figures in Stickleworld."""
@@ -204,9 +202,7 @@ def evolve(
             "never loaded) from the run's stored scores."
         ),
     ] = False,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help=SET_HELP)
-    ] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
 ) -> None:
     """Run an experiment, storing each generation.
 
@@ -240,9 +236,7 @@ def evolve(
             )
         else:
             if run_id is not None or rebuild_state:
-                raise StickleError(
-                    "--run-id and --rebuild-state go with --resume only"
-                )
+                raise StickleError("--run-id and --rebuild-state go with --resume only")
             setup = load_experiment(config, given)
             out = out or driver.RUNS_DIR / driver.default_name(setup)
             try:
@@ -265,13 +259,21 @@ def evolve(
 @app.command(rich_help_panel=RUNS)
 def show(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    run_id: Annotated[str | None, typer.Option(
-        help="Run id or a unique prefix, for a file holding several runs.")] = None,
-    heatmap: Annotated[Path | None, typer.Option(
-        help="A map-elites or cma-me run: write its archive heatmap (PNG).")] = None,
+    run_id: Annotated[
+        str | None,
+        typer.Option(
+            help="Run id or a unique prefix, for a file holding several runs."
+        ),
+    ] = None,
+    heatmap: Annotated[
+        Path | None,
+        typer.Option(
+            help="A map-elites or cma-me run: write its archive heatmap (PNG)."
+        ),
+    ] = None,
 ) -> None:
     """Summarise a stored run, its generations and any archive."""
-    from .show import show_run
+    from .report.show import show_run
 
     show_run(run, run_id, _console(), heatmap)
 
@@ -279,33 +281,61 @@ def show(
 @app.command(rich_help_panel=RUNS)
 def replay(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    generation: Annotated[str, typer.Option(
-        help="'last', 'best' (the generation of the best score), 'all', or "
-             "numbers and ranges such as 0,1,2,10-15.")] = "last",
-    top: Annotated[int, typer.Option(
-        help="Each generation's N best stickles (0: all of them).")] = 8,
-    together: Annotated[bool, typer.Option(
-        help="The chosen generations' best stickles side by side in one scene: "
-             "how the best crawl evolved.")] = False,
-    lanes: Annotated[bool, typer.Option(
-        help="Each stickle in its own lane, 1.2 m apart across the floor "
-             "(--no-lanes: all from the shared origin).")] = True,
-    out: Annotated[Path | None, typer.Option(
-        help="The HTML page (default: RUN/replay.html).")] = None,
-    gif: Annotated[Path | None, typer.Option(
-        help="Also (or only, without --out) an animation: .gif, or .mp4 with "
-             "imageio-ffmpeg.")] = None,
-    run_id: Annotated[str | None, typer.Option(
-        help="Run id or a unique prefix, for a file holding several runs.")] = None,
-    follow: Annotated[bool, typer.Option(
-        help="The animation's camera follows the best stickle.")] = False,
+    generation: Annotated[
+        str,
+        typer.Option(
+            help="'last', 'best' (the generation of the best score), 'all', or "
+            "numbers and ranges such as 0,1,2,10-15."
+        ),
+    ] = "last",
+    top: Annotated[
+        int, typer.Option(help="Each generation's N best stickles (0: all of them).")
+    ] = 8,
+    together: Annotated[
+        bool,
+        typer.Option(
+            help="The chosen generations' best stickles side by side in one scene: "
+            "how the best crawl evolved."
+        ),
+    ] = False,
+    lanes: Annotated[
+        bool,
+        typer.Option(
+            help="Each stickle in its own lane, 1.2 m apart across the floor "
+            "(--no-lanes: all from the shared origin)."
+        ),
+    ] = True,
+    out: Annotated[
+        Path | None, typer.Option(help="The HTML page (default: RUN/replay.html).")
+    ] = None,
+    gif: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also (or only, without --out) an animation: .gif, or .mp4 with "
+            "imageio-ffmpeg."
+        ),
+    ] = None,
+    run_id: Annotated[
+        str | None,
+        typer.Option(
+            help="Run id or a unique prefix, for a file holding several runs."
+        ),
+    ] = None,
+    follow: Annotated[
+        bool, typer.Option(help="The animation's camera follows the best stickle.")
+    ] = False,
     device: Annotated[str | None, typer.Option(help="OpenCL device.")] = None,
-    force: Annotated[bool, typer.Option(
-        help="Replace an existing --out or --gif of another kind.")] = False,
-    elite: Annotated[list[str] | None, typer.Option(
-        help="A map-elites or cma-me run's elite instead: the filled cell "
-             "nearest knees=0.3,arms=0, the row arms=0, or a cell index; "
-             "repeatable, side by side.")] = None,
+    force: Annotated[
+        bool, typer.Option(help="Replace an existing --out or --gif of another kind.")
+    ] = False,
+    elite: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A map-elites or cma-me run's elite instead: the filled cell "
+            "nearest knees=0.3,arms=0, the row arms=0, or a cell index; "
+            "repeatable, side by side."
+        ),
+    ] = None,
 ) -> None:
     """Re-simulate generations of a run into an HTML page.
 
@@ -315,26 +345,48 @@ def replay(
     those (with --together, side by side)."""
     from .replay.from_run import replay_run
 
-    replay_run(run, generation, top, out, gif, run_id, device, _console(), follow,
-               together, lanes, force, elite)  # fmt: skip
+    replay_run(
+        run,
+        generation,
+        top,
+        out,
+        gif,
+        run_id,
+        device,
+        _console(),
+        follow,
+        together,
+        lanes,
+        force,
+        elite,
+    )
 
 
 @app.command(rich_help_panel=RUNS)
 def record(
     run: Annotated[Path, typer.Argument(help="Run folder (or results file).")],
-    generation: Annotated[str, typer.Option(
-        help="Generation number, 'last' or 'best' (that of the best score).")],
-    index: Annotated[str, typer.Option(
-        help="Stickle index in the generation, or 'best'.")],
+    generation: Annotated[
+        str,
+        typer.Option(
+            help="Generation number, 'last' or 'best' (that of the best score)."
+        ),
+    ],
+    index: Annotated[
+        str, typer.Option(help="Stickle index in the generation, or 'best'.")
+    ],
     out: Annotated[Path, typer.Option(help="Output .npz file.")],
-    run_id: Annotated[str | None, typer.Option(
-        help="Run id or a unique prefix, for a file holding several runs.")] = None,
+    run_id: Annotated[
+        str | None,
+        typer.Option(
+            help="Run id or a unique prefix, for a file holding several runs."
+        ),
+    ] = None,
     force: Annotated[
         bool, typer.Option(help="Replace an existing --out that is not a .npz.")
     ] = False,
 ) -> None:
     """Re-simulate one stickle into a trajectory (.npz)."""
-    from .record import record_run
+    from .replay.record import record_run
 
     data = record_run(run, generation, index, out, run_id, force)
     console = _console()
@@ -364,16 +416,23 @@ def _default_plot(first: Path) -> Path:
 
 @app.command(rich_help_panel=RUNS)
 def plot(
-    runs: Annotated[list[Path], typer.Argument(
-        help="Run folders or results files.")],
-    out: Annotated[Path | None, typer.Option(
-        help="The figure to write, .png, .pdf or .svg (default: figure7.png in "
-             "the first run folder, or NAME-figure7.png beside the first "
-             "results file).")] = None,
-    force: Annotated[bool, typer.Option(
-        help="Replace an existing --out that is not a figure.")] = False,
-    x: Annotated[str, typer.Option(
-        "--x", help="generation, or evaluations (stickles evaluated so far).")
+    runs: Annotated[list[Path], typer.Argument(help="Run folders or results files.")],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="The figure to write, .png, .pdf or .svg (default: figure7.png in "
+            "the first run folder, or NAME-figure7.png beside the first "
+            "results file)."
+        ),
+    ] = None,
+    force: Annotated[
+        bool, typer.Option(help="Replace an existing --out that is not a figure.")
+    ] = False,
+    x: Annotated[
+        str,
+        typer.Option(
+            "--x", help="generation, or evaluations (stickles evaluated so far)."
+        ),
     ] = "generation",
 ) -> None:
     """Best score by generation of many runs (Figure 7).
@@ -387,43 +446,55 @@ def plot(
     path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
     lines = list(dict.fromkeys(labels))
     console = _console()
-    shown = "; ".join(lines[:8]) + (f"; ... {len(lines) - 8} more"
-                                     if len(lines) > 8 else "")
-    console.print(f"wrote {path}: {_plural(len(labels), 'run')} as "
-                  f"{_plural(len(lines), 'line')} ({shown})",
-                  soft_wrap=True)
+    shown = "; ".join(lines[:8]) + (
+        f"; ... {len(lines) - 8} more" if len(lines) > 8 else ""
+    )
+    console.print(
+        f"wrote {path}: {_plural(len(labels), 'run')} as "
+        f"{_plural(len(lines), 'line')} ({shown})",
+        soft_wrap=True,
+    )
 
 
 @app.command(rich_help_panel=RUNS)
 def export(
-    db: Annotated[Path, typer.Argument(
-        help="A results file: a sweep's, or a run's run.db (or its folder).")],
-    table: Annotated[str, typer.Option(
-        help="runs, generations or cells (a sweep's).")],
+    db: Annotated[
+        Path,
+        typer.Argument(
+            help="A results file: a sweep's, or a run's run.db (or its folder)."
+        ),
+    ],
+    table: Annotated[str, typer.Option(help="runs, generations or cells (a sweep's).")],
     out: Annotated[Path, typer.Option(help="The file to write, .csv or .parquet.")],
-    sweep: Annotated[str | None, typer.Option(
-        help="The sweep's name, for a file holding several.")] = None,
-    force: Annotated[bool, typer.Option(
-        help="Replace an existing --out that is not a table.")] = False,
+    sweep: Annotated[
+        str | None, typer.Option(help="The sweep's name, for a file holding several.")
+    ] = None,
+    force: Annotated[
+        bool, typer.Option(help="Replace an existing --out that is not a table.")
+    ] = False,
 ) -> None:
     """Write one table of a results file, as it stands."""
     from .report.export import export_table
-    from .store import store_path
+    from .results.store import store_path
 
     path, rows = export_table(store_path(db), table, out, sweep, force)
-    _console().print(f"wrote {path}: {_plural(rows, 'row')} of {table}",
-                     soft_wrap=True)
+    _console().print(f"wrote {path}: {_plural(rows, 'row')} of {table}", soft_wrap=True)
 
 
 @app.command("compare-strategies", rich_help_panel=SWEEPS)
 def compare_strategies(
     db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
     axis: Annotated[str, typer.Option(help="The axis to compare.")] = "strategy",
-    sweep: Annotated[str | None, typer.Option(
-        help="The sweep's name, for a file holding several.")] = None,
-    replay: Annotated[Path | None, typer.Option(
-        help="Also run each value's best run alone into this folder and replay "
-             "its last best stickle.")] = None,
+    sweep: Annotated[
+        str | None, typer.Option(help="The sweep's name, for a file holding several.")
+    ] = None,
+    replay: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also run each value's best run alone into this folder and replay "
+            "its last best stickle."
+        ),
+    ] = None,
 ) -> None:
     """Compare a sweep's strategies (or an axis) as Markdown.
 
@@ -445,8 +516,9 @@ def _int_list(text: str, option: str) -> list[int]:
     try:
         values = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise StickleError(f"{option} takes integers separated by commas, got "
-                           f"{text!r}") from None
+        raise StickleError(
+            f"{option} takes integers separated by commas, got {text!r}"
+        ) from None
     if not values or min(values) < 1:
         raise StickleError(f"{option} takes positive integers, got {text!r}")
     return values
@@ -454,32 +526,45 @@ def _int_list(text: str, option: str) -> list[int]:
 
 @app.command(rich_help_panel=CHECKS)
 def bench(
-    batch: Annotated[str, typer.Option(
-        help="Batch sizes, comma separated.")] = "32,256,1024,4096,16384",
+    batch: Annotated[
+        str, typer.Option(help="Batch sizes, comma separated.")
+    ] = "32,256,1024,4096,16384",
     frames: Annotated[int, typer.Option(help="Frames per evaluation.")] = 900,
-    engines: Annotated[str, typer.Option(
-        help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, and the "
-             "CPU peers numba, numba-vec, jax, each also -f32, and taichi-fast, "
-             "taichi-f32-fast (pip install './bench/peers[all]' in a checkout); "
-             "add -fast to an opencl or peer name for its full-speed build (fast "
-             "math, not bit-identical); 'all' for every engine this machine has. "
-             "With 'all' or the default, an engine this machine lacks is left "
-             "out and listed, with why.")
+    engines: Annotated[
+        str,
+        typer.Option(
+            help="Comma separated: opencl-f32, opencl-f64, numpy, numpy-f32, and the "
+            "CPU peers numba, numba-vec, jax, each also -f32, and taichi-fast, "
+            "taichi-f32-fast (pip install './bench/peers[all]' in a checkout); "
+            "add -fast to an opencl or peer name for its full-speed build (fast "
+            "math, not bit-identical); 'all' for every engine this machine has. "
+            "With 'all' or the default, an engine this machine lacks is left "
+            "out and listed, with why."
+        ),
     ] = "opencl-f32,opencl-f64,numpy,numba",
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,
     world: Annotated[str, typer.Option(help="World name or file.")] = "rotating",
     body: Annotated[str, typer.Option(help="Body name or file.")] = "stickle",
     json: Annotated[Path | None, typer.Option(help="Write the report here.")] = None,
-    plot: Annotated[Path | None, typer.Option(
-        help="Throughput against batch size (PNG).")] = None,
-    scaling: Annotated[Path | None, typer.Option(
-        help="Instead: cost against batch, frames, NS and contacts, and host "
-             "overhead, as JSON here.")] = None,
-    sweep: Annotated[str | None, typer.Option(
-        help="Instead: sweeps start to end (names or files, comma separated, "
-             "e.g. paper,scaled): wall time, runs per hour, kernel and host "
-             "shares.")] = None,
+    plot: Annotated[
+        Path | None, typer.Option(help="Throughput against batch size (PNG).")
+    ] = None,
+    scaling: Annotated[
+        Path | None,
+        typer.Option(
+            help="Instead: cost against batch, frames, NS and contacts, and host "
+            "overhead, as JSON here."
+        ),
+    ] = None,
+    sweep: Annotated[
+        str | None,
+        typer.Option(
+            help="Instead: sweeps start to end (names or files, comma separated, "
+            "e.g. paper,scaled): wall time, runs per hour, kernel and host "
+            "shares."
+        ),
+    ] = None,
 ) -> None:
     """Throughput of the engines side by side.
 
@@ -492,8 +577,11 @@ def bench(
     too_many = CONTROLLER["ns"].problem(ns)
     if too_many is not None:
         raise StickleError(f"--ns {too_many}")
-    for option, path, kinds in (("--json", json, REPORT), ("--plot", plot, FIGURE),
-                                ("--scaling", scaling, REPORT)):
+    for option, path, kinds in (
+        ("--json", json, REPORT),
+        ("--plot", plot, FIGURE),
+        ("--scaling", scaling, REPORT),
+    ):
         if path is not None:
             check_file(path, kinds, option)
     if sweep is not None:
@@ -505,8 +593,17 @@ def bench(
     if scaling is not None:
         benchmark.scaling_main(engines.split(",")[0], body, ns, json_path=scaling)
         return
-    benchmark.main(_int_list(batch, "--batch"), frames, engines.split(","), repeat,
-                   ns, world, body, json, plot)
+    benchmark.main(
+        _int_list(batch, "--batch"),
+        frames,
+        engines.split(","),
+        repeat,
+        ns,
+        world,
+        body,
+        json,
+        plot,
+    )
 
 
 @app.command(rich_help_panel=CHECKS)
@@ -537,7 +634,7 @@ def verify(
     Every stickle's fitness must agree bit for bit.
     Exits 1 when fewer than all stickles are bit-identical.
     """
-    from .verify import run_verify
+    from .benchmark.verify import run_verify
 
     if n < 1:
         raise StickleError(f"--n must be at least 1, got {n}")
@@ -583,8 +680,9 @@ def config_show(
     set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
 ) -> None:
     """Print the resolved experiment as TOML (an experiment file)."""
-    _console().print(config_text(experiment, set_ or []), soft_wrap=True,
-                     markup=False, end="")  # fmt: skip
+    _console().print(
+        config_text(experiment, set_ or []), soft_wrap=True, markup=False, end=""
+    )
 
 
 def config_text(experiment: str | None, assignments: list[str]) -> str:

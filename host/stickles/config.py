@@ -21,7 +21,7 @@ from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
 from .ranges import problems
 from .resources import resolve_named
-from .store import json_object
+from .results.store import json_object
 from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
 from .strategies.options import CMAES, GA, QD, OpenAIES
 from .tomlio import build, read_toml, to_table
@@ -156,9 +156,7 @@ def loads_config(text: str, where: str = "stored config") -> dict[str, Any]:
     its "experiment", "body" and "world" objects; damaged text is one
     StickleError naming `where`."""
     data = json_object(text, f"{where}: its configuration")
-    if not all(
-        isinstance(data.get(k), dict) for k in ("experiment", "body", "world")
-    ):
+    if not all(isinstance(data.get(k), dict) for k in ("experiment", "body", "world")):
         raise StickleError(
             f"{where}: its configuration is not an object holding 'experiment', "
             "'body' and 'world' objects"

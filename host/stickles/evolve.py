@@ -25,12 +25,14 @@ from . import terminal
 from .config import Setup
 from .engines import Job, get_engine
 from .engines.base import TimedEngine
+from .engines.inputs import check_genomes
 from .errors import StickleError
 from .figures.figure7 import plot_best_by_generation
 from .limits import check_setup
 from .outputs import FIGURE, check_file, check_folder, check_store
-from .provenance import collect
-from .store import (
+from .results.lock import WriterLock, lock_path
+from .results.provenance import collect
+from .results.store import (
     DB_NAME,
     GenerationStats,
     OnGeneration,
@@ -41,8 +43,6 @@ from .store import (
 from .strategies.base import QualityDiversity, pickled_checkpoint
 from .strategies.registry import make_strategy
 from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
-from .tables import check_genomes
-from .writelock import WriterLock, lock_path
 
 log = logging.getLogger(__name__)
 
@@ -422,9 +422,7 @@ def resume(
             )
             return Path(folder)
         with open_store(db, write=True) as store:
-            _resume(
-                store, done.run_id, plot, console, on_generation, device, rebuild
-            )
+            _resume(store, done.run_id, plot, console, on_generation, device, rebuild)
     return Path(folder)
 
 

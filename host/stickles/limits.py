@@ -21,7 +21,7 @@ import os
 from dataclasses import dataclass
 
 from .errors import StickleError
-from .store import open_store
+from .results.store import open_store
 from .strategies.budget import first_population, steady_population
 
 MAX_FRAMES = 100_000

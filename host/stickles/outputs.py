@@ -209,7 +209,6 @@ def atomic(path: str | Path) -> Iterator[Path]:
             pass
         if isinstance(e, OSError):
             raise StickleError(
-                f"{path}: cannot write it ({e.strerror or e}); nothing was "
-                "replaced"
+                f"{path}: cannot write it ({e.strerror or e}); nothing was replaced"
             ) from None
         raise

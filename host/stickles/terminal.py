@@ -97,9 +97,7 @@ def fitted_table(
         c = cols[i]
         if c.key:
             w = natural(i, headers[i])
-            table.add_column(
-                headers[i], justify=c.justify, no_wrap=True, min_width=w
-            )
+            table.add_column(headers[i], justify=c.justify, no_wrap=True, min_width=w)
         else:
             table.add_column(headers[i], justify=c.justify)
     for r in rows:

@@ -182,8 +182,11 @@ def dumps(table: dict[str, Any], prefix: str = "") -> str:
     """A table as TOML text (`tomllib.loads` reads it back equal): plain keys
     first, then each sub-table under its [header]; None values are left out
     (TOML has no null: a missing key means the default)."""
-    plain = [f"{k} = {_toml_value(v)}" for k, v in table.items()
-             if v is not None and not isinstance(v, dict)]  # fmt: skip
+    plain = [
+        f"{k} = {_toml_value(v)}"
+        for k, v in table.items()
+        if v is not None and not isinstance(v, dict)
+    ]
     parts = ["\n".join(plain)] if plain else []
     for key, value in table.items():
         if isinstance(value, dict):

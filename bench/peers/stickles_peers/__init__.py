@@ -37,9 +37,7 @@ class Peer:
         if where is None:
             raise ValueError(f"no {'fast' if fast else 'exact'} build")
         module, _, name = where.partition(":")
-        return getattr(importlib.import_module("." + module, __name__), name)(
-            precision
-        )
+        return getattr(importlib.import_module("." + module, __name__), name)(precision)
 
 
 NUMBA = Peer("numba", "numba_peer:NumbaEngine", "numba_fast_peer:FastNumbaEngine")

@@ -11,8 +11,8 @@ int64; BR (n_bones, 7); AX (n_dof,) int64; DR (n_dof, 6); K (15,); SP, CP
 import numpy as np
 
 from stickles.engines.base import Job
+from stickles.engines.inputs import actuator, body_tables, gene_coefficients, sine_table
 from stickles.numerics import constants, dtype_of
-from stickles.tables import actuator, body_tables, gene_coefficients, sine_table
 
 # Indices into the constants vector K (the working precision).
 ZERO, ONE, HALF, PIO4, PIO4_3, PIO2_HI, PIO2_LO = range(7)

@@ -38,13 +38,13 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stickles.engines.base import Evaluation, Job  # noqa: E402
-from stickles.numerics import constants, dtype_of  # noqa: E402
-from stickles.tables import (  # noqa: E402
+from stickles.engines.inputs import (  # noqa: E402
     actuator,
     body_tables,
     gene_coefficients,
     sine_table,
 )
+from stickles.numerics import constants, dtype_of  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_platforms", "cpu")

@@ -246,10 +246,16 @@ def _fall_matrix(hx, hy, delta, H, K, SP, CP):
     kk = one - c
     M01 = (ax * ay) * kk
     return (
-        c + (ax * ax) * kk, M01, ay * s,
-        M01, c + (ay * ay) * kk, -(ax * s),
-        -(ay * s), ax * s, c,
-    )  # fmt: skip
+        c + (ax * ax) * kk,
+        M01,
+        ay * s,
+        M01,
+        c + (ay * ay) * kk,
+        -(ax * s),
+        -(ay * s),
+        ax * s,
+        c,
+    )
 
 
 @njit(fastmath=False, inline="always")

@@ -71,9 +71,7 @@ def _sincos(x, K, SP, CP):
 
 
 @njit(fastmath=False, inline="always")
-def _pose(
-    s0, L, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, om, fr, r, sn, cs
-):
+def _pose(s0, L, n, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP, R, th, om, fr, r, sn, cs):
     """Angles th and velocities om at frame n (the targets, at rest, at n = 0),
     the angles' sines and cosines, then the offsets r from R, for lanes
     0..L-1 (stickles s0..s0+L-1)."""

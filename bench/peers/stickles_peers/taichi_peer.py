@@ -95,8 +95,17 @@ def _sincos(x, K: ti.template(), SP: ti.template(), CP: ti.template()):
 
 
 @ti.func
-def _target(s, j, n, A: ti.template(), B: ti.template(), S: ti.template(),
-            Ctab: ti.template(), DR: ti.template(), K: ti.template()):  # fmt: skip
+def _target(
+    s,
+    j,
+    n,
+    A: ti.template(),
+    B: ti.template(),
+    S: ti.template(),
+    Ctab: ti.template(),
+    DR: ti.template(),
+    K: ti.template(),
+):
     """The controller's target for DOF j of stickle s at frame n (physics.md §2)."""
     zero, one = K[ZERO], K[ONE]
     F = zero
@@ -133,12 +142,26 @@ def _actuate(th, om, tgt, j, DR: ti.template(), K: ti.template()):
 
 
 @ti.func
-def _pose(s, n, A: ti.template(), B: ti.template(), S: ti.template(),
-          Ctab: ti.template(), BI: ti.template(), BR: ti.template(),
-          AX: ti.template(), DR: ti.template(), K: ti.template(),
-          SP: ti.template(), CP: ti.template(), P: ti.template(),
-          V: ti.template(), FR: ti.template(), T: ti.template(),
-          c: ti.template()):  # fmt: skip
+def _pose(
+    s,
+    n,
+    A: ti.template(),
+    B: ti.template(),
+    S: ti.template(),
+    Ctab: ti.template(),
+    BI: ti.template(),
+    BR: ti.template(),
+    AX: ti.template(),
+    DR: ti.template(),
+    K: ti.template(),
+    SP: ti.template(),
+    CP: ti.template(),
+    P: ti.template(),
+    V: ti.template(),
+    FR: ti.template(),
+    T: ti.template(),
+    c: ti.template(),
+):
     """Joint angles and velocities T at frame n, then the offsets V[RX..RZ]
     from R = P[3:12] and the bone frames FR; the frame being built, c[col,
     row], is a local 3x3 with static indices only (one code path per joint
@@ -199,8 +222,7 @@ def _snap_contacts(V: ti.template(), P: ti.template(), K: ti.template()):
 
 
 @ti.func
-def _com_x(V: ti.template(), BI: ti.template(), BR: ti.template(),
-           K: ti.template()):  # fmt: skip
+def _com_x(V: ti.template(), BI: ti.template(), BR: ti.template(), K: ti.template()):
     """Centre of mass x from the vertices' world x V[WX]."""
     X = K[ZERO]
     for bi in range(BI.shape[0]):
@@ -233,8 +255,9 @@ def _nearest(V: ti.template(), K: ti.template()):
 
 
 @ti.func
-def _fall_matrix(hx, hy, delta, H, K: ti.template(), SP: ti.template(),
-                 CP: ti.template()):  # fmt: skip
+def _fall_matrix(
+    hx, hy, delta, H, K: ti.template(), SP: ti.template(), CP: ti.template()
+):
     """The rotation M of one frame's fall (physics.md §4), a 3x3 ti.Matrix."""
     zero, one = K[ZERO], K[ONE]
     L = ti.sqrt(delta * delta + H * H)
@@ -245,27 +268,37 @@ def _fall_matrix(hx, hy, delta, H, K: ti.template(), SP: ti.template(),
     ax, ay = -hy, hx
     kk = one - c
     M01 = (ax * ay) * kk
-    return ti.Matrix([
-        [c + (ax * ax) * kk, M01, ay * s],
-        [M01, c + (ay * ay) * kk, -(ax * s)],
-        [-(ay * s), ax * s, c],
-    ])  # fmt: skip
+    return ti.Matrix(
+        [
+            [c + (ax * ax) * kk, M01, ay * s],
+            [M01, c + (ay * ay) * kk, -(ax * s)],
+            [-(ay * s), ax * s, c],
+        ]
+    )
 
 
 @ti.func
 def _rotate(M, x, y, z):
     """((M_i0 x + M_i1 y) + M_i2 z) for the three rows of M."""
-    return ti.Vector([
-        (M[0, 0] * x + M[0, 1] * y) + M[0, 2] * z,
-        (M[1, 0] * x + M[1, 1] * y) + M[1, 2] * z,
-        (M[2, 0] * x + M[2, 1] * y) + M[2, 2] * z,
-    ])  # fmt: skip
+    return ti.Vector(
+        [
+            (M[0, 0] * x + M[0, 1] * y) + M[0, 2] * z,
+            (M[1, 0] * x + M[1, 1] * y) + M[1, 2] * z,
+            (M[2, 0] * x + M[2, 1] * y) + M[2, 2] * z,
+        ]
+    )
 
 
 @ti.func
-def _topple(P: ti.template(), V: ti.template(), BI: ti.template(),
-            BR: ti.template(), K: ti.template(), SP: ti.template(),
-            CP: ti.template()):  # fmt: skip
+def _topple(
+    P: ti.template(),
+    V: ti.template(),
+    BI: ti.template(),
+    BR: ti.template(),
+    K: ti.template(),
+    SP: ti.template(),
+    CP: ti.template(),
+):
     """Section 4 for one stickle: rotates p.xy, R and r in place if it falls."""
     zero, one = K[ZERO], K[ONE]
     G0, G1, G2 = zero, zero, zero
@@ -319,10 +352,27 @@ def _friction(P: ti.template(), V: ti.template(), K: ti.template()):
 
 
 @ti.kernel
-def rollouts(real: ti.template(), nv: ti.template(), nb: ti.template(),
-             n_dof: ti.template(), frames: ti.i32, rotation: ti.i32, A: nd,
-             B: nd, S: nd, Ctab: nd, BI: nd, BR: nd, AX: nd, DR: nd, Kin: nd,
-             SPin: nd, CPin: nd, m: ti.template(), out: nd):  # fmt: skip
+def rollouts(
+    real: ti.template(),
+    nv: ti.template(),
+    nb: ti.template(),
+    n_dof: ti.template(),
+    frames: ti.i32,
+    rotation: ti.i32,
+    A: nd,
+    B: nd,
+    S: nd,
+    Ctab: nd,
+    BI: nd,
+    BR: nd,
+    AX: nd,
+    DR: nd,
+    Kin: nd,
+    SPin: nd,
+    CPin: nd,
+    m: ti.template(),
+    out: nd,
+):
     """Fitness out (batch,) of every stickle (physics.md §3); the outermost
     loop, over stickles, runs in parallel; real is ti.f32 or ti.f64."""
     for s in range(A.shape[0]):
@@ -364,13 +414,29 @@ class TaichiEngine:
         self.dtype = dtype_of(self.precision)
 
     def evaluate(self, job: Job) -> Evaluation:
-        nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP = (
-            kernel_inputs(job, self.precision)
+        nv, frames, rotation, A, B, S, Ctab, BI, BR, AX, DR, K, SP, CP = kernel_inputs(
+            job, self.precision
         )
         BI, AX = BI.astype(np.int32), AX.astype(np.int32)  # Taichi's loop index
         real = ti.f32 if self.precision == "float32" else ti.f64
         sizes = (real, nv, BI.shape[0], A.shape[1])
         out = np.empty(A.shape[0], self.dtype)
-        rollouts(*sizes, frames, int(rotation), A, B, S, Ctab, BI, BR, AX, DR, K,
-                 SP, CP, SP.shape[0], out)  # fmt: skip
+        rollouts(
+            *sizes,
+            frames,
+            int(rotation),
+            A,
+            B,
+            S,
+            Ctab,
+            BI,
+            BR,
+            AX,
+            DR,
+            K,
+            SP,
+            CP,
+            SP.shape[0],
+            out,
+        )
         return Evaluation(out.astype(np.float64))

@@ -32,11 +32,19 @@ KINDS = ("opencl", "numpy", *sorted(PEERS, key=len, reverse=True))
 # `--engines all`: every engine, exact and fast, in both precisions
 ALL = "all"
 EVERY_ENGINE = (
-    "opencl-f32", "opencl-f64", "opencl-f32-fast", "opencl-f64-fast",
-    "numpy", "numpy-f32",
-    *(f"{k}{p}{f}" for k, builds in PEERS.items() for f in builds
-      for p in ("", "-f32")),
-)  # fmt: skip
+    "opencl-f32",
+    "opencl-f64",
+    "opencl-f32-fast",
+    "opencl-f64-fast",
+    "numpy",
+    "numpy-f32",
+    *(
+        f"{k}{p}{f}"
+        for k, builds in PEERS.items()
+        for f in builds
+        for p in ("", "-f32")
+    ),
+)
 
 
 class Peer(Protocol):
@@ -121,8 +129,9 @@ def peer_lines() -> list[str]:
     status = peer_status()
     have = [k for k, why in status.items() if why == "available"]
     lines = [f"peers available: {', '.join(have) or 'none'}"]
-    lines += [f"peer missing: {k} ({why})" for k, why in status.items()
-              if k not in have]  # fmt: skip
+    lines += [
+        f"peer missing: {k} ({why})" for k, why in status.items() if k not in have
+    ]
     return lines
 
 

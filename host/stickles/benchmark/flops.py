@@ -5,8 +5,8 @@ import numpy as np
 
 from ..body import Body
 from ..engines.base import Job
+from ..engines.inputs import body_tables
 from ..numerics import SINCOS_TERMS
-from ..tables import body_tables
 from .common import SAMPLE
 from .engines import paper_genomes
 from .machine import nominal_peak

@@ -35,17 +35,19 @@ def bench_table(report: dict, width: int = 120):
         s = r["msfps"]
         kernel = r.get("kernel_msfps", {}).get("median")
         loaded = cores and r.get("load_before_max", 0) > cores / 2
-        rows.append((
-            r["engine"],
-            str(r["batch"]),
-            str(r["frames_timed"]),
-            f"{s['median']:.3g}" + ("*" if loaded else ""),
-            f"{s['min']:.3g}-{s['max']:.3g}",
-            "" if kernel is None else f"{kernel:.3g}",
-            f"{r['cpu_msfps']['median']:.3g}",
-            f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
-            _peer_ratio(r),
-        ))  # fmt: skip
+        rows.append(
+            (
+                r["engine"],
+                str(r["batch"]),
+                str(r["frames_timed"]),
+                f"{s['median']:.3g}" + ("*" if loaded else ""),
+                f"{s['min']:.3g}-{s['max']:.3g}",
+                "" if kernel is None else f"{kernel:.3g}",
+                f"{r['cpu_msfps']['median']:.3g}",
+                f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
+                _peer_ratio(r),
+            )
+        )
     return fitted_table(
         columns,
         rows,
@@ -137,9 +139,18 @@ def main(
 
     with bar:
         report = run_bench(
-            batches, frames, engines, repeat, ns, world, body, json_path,
-            plot_path, step, peak=peak,
-        )  # fmt: skip
+            batches,
+            frames,
+            engines,
+            repeat,
+            ns,
+            world,
+            body,
+            json_path,
+            plot_path,
+            step,
+            peak=peak,
+        )
     m = report["machine"]
     console.print(
         f"{m['cpu']} ({m['cores']} cores); {m.get('device', 'no OpenCL device')} "

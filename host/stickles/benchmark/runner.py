@@ -134,8 +134,9 @@ def fastest_peers(results: list[dict], metric: str = "msfps") -> dict[int, tuple
 def _ratios(results: list[dict]) -> None:
     """Add each result's median-throughput ratio to numpy and to the fastest
     CPU peer at the same batch (`fastest_peers`), and that peer's name."""
-    numpy = {r["batch"]: r["msfps"]["median"] for r in results
-             if r["engine"] == "numpy"}  # fmt: skip
+    numpy = {
+        r["batch"]: r["msfps"]["median"] for r in results if r["engine"] == "numpy"
+    }
     fastest = fastest_peers(results)
     for r in results:
         if r["batch"] in numpy:

@@ -16,9 +16,9 @@ import numpy as np
 
 from ..body import Body
 from ..errors import StickleError
-from ..tables import check_genomes
 from ..world import World
 from .base import Engine, Evaluation, Job, State
+from .inputs import check_genomes
 
 
 def _opencl() -> type[Engine]:

@@ -14,8 +14,8 @@ from ..body import Body
 from ..limbs import group_matrix
 from ..numerics import dtype_of
 from ..rows import over_rows
-from ..tables import actuator, body_tables, gene_terms, gene_terms32, sine_table
 from .base import Job, State
+from .inputs import actuator, body_tables, gene_terms, gene_terms32, sine_table
 
 CH_INTS = 9
 CH_COEF = 4  # the chunk int holding its first coef vector (CH_COEF in the kernel)

@@ -257,7 +257,7 @@ class OpenCLEngine:
 
     def provenance(self) -> dict:
         """The platform, device and driver, and the options of every kernel
-        build this engine has launched (stickles.provenance)."""
+        build this engine has launched (stickles.results.provenance)."""
         d = self.device
         return {
             "engine": self.name,

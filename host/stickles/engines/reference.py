@@ -10,7 +10,8 @@ import numpy as np
 
 from ..limbs import group_matrix, shares
 from ..numerics import constants, dtype_of, select_max, select_min
-from ..tables import (
+from .base import Evaluation, Job, State
+from .inputs import (
     BodyTables,
     actuate,
     actuator,
@@ -18,7 +19,6 @@ from ..tables import (
     gene_coefficients,
     sine_table,
 )
-from .base import Evaluation, Job, State
 
 
 def sincos(
@@ -278,7 +278,7 @@ class ReferenceEngine:
         dtype_of(self.precision)
 
     def provenance(self) -> dict:
-        """What stickles.provenance records of this engine."""
+        """What stickles.results.provenance records of this engine."""
         return {"engine": self.name, "precision": self.precision, "device": "numpy"}
 
     def initial_state(self, job: Job) -> State:

@@ -46,9 +46,15 @@ def archive_figure(
     wx, wy = xs[1] - xs[0], ys[1] - ys[0]
     for i, (name, x, y) in enumerate(marks):
         dx, dy = OFFSETS[i % len(OFFSETS)]
-        ax.plot(x + dx * wx, y + dy * wy, MARKERS[i % len(MARKERS)],
-                color="white", markersize=7, markeredgecolor="black",
-                label=name)  # fmt: skip
+        ax.plot(
+            x + dx * wx,
+            y + dy * wy,
+            MARKERS[i % len(MARKERS)],
+            color="white",
+            markersize=7,
+            markeredgecolor="black",
+            label=name,
+        )
     if marks:
         ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
     ax.set_xlim(*x_range)
@@ -75,8 +81,9 @@ def progress_figure(
             c = colour(i)
             ax.plot(spent, v.mean(axis=0), color=c, label=label)
             if v.shape[0] > 1:
-                ax.fill_between(spent, v.min(axis=0), v.max(axis=0), color=c,
-                                alpha=0.2, linewidth=0)  # fmt: skip
+                ax.fill_between(
+                    spent, v.min(axis=0), v.max(axis=0), color=c, alpha=0.2, linewidth=0
+                )
     left.set_ylabel("coverage (share of cells)")
     right.set_ylabel("QD score (m)")
     for ax in (left, right):
@@ -86,8 +93,9 @@ def progress_figure(
     rows = (len(series) + 1) // 2
     fig.subplots_adjust(bottom=0.14 + 0.05 * rows)
     handles, labels = left.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize="small",
-               frameon=False)  # fmt: skip
+    fig.legend(
+        handles, labels, loc="lower center", ncol=2, fontsize="small", frameon=False
+    )
     return fig
 
 

@@ -5,9 +5,9 @@ from matplotlib import colormaps
 
 # matplotlib's stubs give the registry's maps as Colormap, which has no .colors;
 # tab10 and tab20 are ListedColormaps, whose .colors are their RGB tuples
-_COLOURS = list(colormaps["tab10"].colors) + list(  # type: ignore[attr-defined]
-    colormaps["tab20"].colors[1::2]  # type: ignore[attr-defined]
-)
+_TAB10: list = list(colormaps["tab10"].colors)  # type: ignore[attr-defined]
+_TAB20: list = list(colormaps["tab20"].colors)  # type: ignore[attr-defined]
+_COLOURS = _TAB10 + _TAB20[1::2]
 
 
 def colour(i: int) -> tuple[float, float, float]:

@@ -61,11 +61,14 @@ def best_by_evaluations_figure(
                 low, high = np.nanmin(table, axis=0), np.nanmax(table, axis=0)
         shade = "min-max" if spread != "sd" else "± sd"
         (line,) = ax.step(
-            grid, mean, where="post", label=f"{label} (mean of {len(table)}, "
-            f"{shade} shaded)"
+            grid,
+            mean,
+            where="post",
+            label=f"{label} (mean of {len(table)}, {shade} shaded)",
         )
-        ax.fill_between(grid, low, high, step="post", color=line.get_color(),
-                        alpha=0.2, linewidth=0)
+        ax.fill_between(
+            grid, low, high, step="post", color=line.get_color(), alpha=0.2, linewidth=0
+        )
     ax.set_xlabel("stickle evaluations")
     ax.set_ylabel("best distance in +x (m)")
     ax.set_title(title)

@@ -29,6 +29,8 @@ MEASURES = {
     "best": "best of each generation",
     "best_so_far": "best so far",
 }
+
+
 def line_axis(axes: Axes) -> str | None:
     """The axis drawn as lines: controller.ns if swept, else the first axis."""
     keys = [k for k, _ in axes]

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Setup
-from ..elites import Elites
 from ..limbs import GROUPS
-from ..store import Store
+from ..results.elites import Elites
+from ..results.store import Store
 from ..strategies.budget import evaluations
 from ..strategies.options import QD
 from ..strategies.registry import QD_STRATEGIES
@@ -63,10 +63,18 @@ def merged(archives: list[Elites]) -> Elites:
     nonempty = [a for a in archives if len(a)]
     if not nonempty:
         return archives[0]
-    every = Elites(*(np.concatenate(x) for x in zip(
-        *((a.cells, a.gens, a.distances, a.shares, a.genomes) for a in nonempty),
-        strict=True,
-    )))  # fmt: skip
+    every = Elites(
+        *(
+            np.concatenate(x)
+            for x in zip(
+                *(
+                    (a.cells, a.gens, a.distances, a.shares, a.genomes)
+                    for a in nonempty
+                ),
+                strict=True,
+            )
+        )
+    )
     order = np.lexsort((-every.distances, every.cells))  # by cell, furthest first
     first = np.ones(len(order), dtype=bool)
     first[1:] = every.cells[order][1:] != every.cells[order][:-1]

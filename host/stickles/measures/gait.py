@@ -36,9 +36,7 @@ def trajectory_shares(contacts: np.ndarray, body: Body) -> np.ndarray:
     )
 
 
-def gait_of(
-    vertices: np.ndarray, shares: np.ndarray, fitness: float, fps: int
-) -> Gait:
+def gait_of(vertices: np.ndarray, shares: np.ndarray, fitness: float, fps: int) -> Gait:
     """Statistics of a recorded stickle.
 
     vertices: (frames + 1, n_vertices, 3) world positions; shares:

@@ -34,13 +34,14 @@ import numpy as np
 
 from ..config import Setup
 from ..engines import Job, get_engine
-from ..store import Store
+from ..results.store import Store
 from .gait import GAIT_STATS, gait_of
 
 PROGRESS_STATS = ("gen0_best", "last_best", "best_so_far", "half_gen", "early_gain")
 RUN_STATS = PROGRESS_STATS + GAIT_STATS
 CHUNK = 256  # genomes per engine call
 EARLY = 10  # generations of early_gain (Figure 7's first ten)
+
 
 def progress_stats(best: np.ndarray) -> dict[str, float]:
     """PROGRESS_STATS of one run from its best score by generation (G,)."""

@@ -15,12 +15,12 @@ scene of all their elites, in the order chosen, each labelled by its cell.
 import numpy as np
 
 from ..config import Setup
-from ..elites import Elites
 from ..engines import Job, get_engine
 from ..errors import StickleError
 from ..limbs import GROUPS
 from ..limits import Work, check_work
-from ..store import open_store
+from ..results.elites import Elites
+from ..results.store import open_store
 from ..strategies.options import QD
 from ..strategies.registry import QD_STRATEGIES
 from .scene import Scene
@@ -97,8 +97,14 @@ def elite_scene(
         elites = store.elites(info.run_id, len(GROUPS), shape)
     chosen = [i for spec in specs for i in choose(spec, elites, exp.qd)]
     body = setup.body
-    work = Work(len(chosen), setup.world.frames, exp.controller.ns, body.n_dof,
-                body.n_vertices, len(chosen))  # fmt: skip
+    work = Work(
+        len(chosen),
+        setup.world.frames,
+        exp.controller.ns,
+        body.n_dof,
+        body.n_vertices,
+        len(chosen),
+    )
     check_work(work, f"replay of run {info.run_id}'s elites")
     engine = get_engine(exp.engine, exp.precision, device=device)
     ev = engine.evaluate(

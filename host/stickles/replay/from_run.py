@@ -18,7 +18,7 @@ from ..engines import Job, get_engine
 from ..errors import StickleError
 from ..limits import Work, check_work
 from ..outputs import ANIMATION, PAGE, check_file, make_parents
-from ..store import Store, open_store
+from ..results.store import Store, open_store
 from .animation import EVERY, frame_indices, render_gif
 from .elites import elite_scene
 from .page import build_page
@@ -129,8 +129,9 @@ def run_scenes(
     shown = sum(len(ids) for _, _, ids in chosen)
     body = setup.body
     batch = len(gens) if together else max(len(ids) for _, _, ids in chosen)
-    work = Work(batch, setup.world.frames, exp.controller.ns, body.n_dof,
-                body.n_vertices, shown)  # fmt: skip
+    work = Work(
+        batch, setup.world.frames, exp.controller.ns, body.n_dof, body.n_vertices, shown
+    )
     width, height = ANIMATION_SIZE
     images = (setup.world.frames // EVERY + 1) * width * height * 4
     check_work(work, f"replay of run {info.run_id}", images if animation else 0)
@@ -214,9 +215,16 @@ def replay_run(
         else:
             sim = progress.add_task("simulating generations", total=count)
             setup, scenes, warnings = run_scenes(
-                path, generations, top, info.run_id, device, together, lanes,
-                lambda: progress.advance(sim), gif is not None,
-            )  # fmt: skip
+                path,
+                generations,
+                top,
+                info.run_id,
+                device,
+                together,
+                lanes,
+                lambda: progress.advance(sim),
+                gif is not None,
+            )
         for w in warnings:
             progress.console.print(f"[yellow]warning: {w}[/yellow]", soft_wrap=True)
         written = []
@@ -228,9 +236,13 @@ def replay_run(
             if several:
                 title += f", run {info.run_id[:8]}"
             build_page(
-                scenes, setup.world, setup.body, page, title=title,
+                scenes,
+                setup.world,
+                setup.body,
+                page,
+                title=title,
                 advance=lambda: progress.advance(enc),
-            )  # fmt: skip
+            )
             written.append(page)
         if gif is not None:
             make_parents(gif, "--gif")
@@ -240,11 +252,14 @@ def replay_run(
             best = scene.best_index() if follow else None
             written.append(
                 render_gif(
-                    scene, setup.world, setup.body, gif, follow=best,
+                    scene,
+                    setup.world,
+                    setup.body,
+                    gif,
+                    follow=best,
                     advance=lambda: progress.advance(task),
-                )  # fmt: skip
+                )
             )
     for f in written:
         console.print(f"wrote {f} ({f.stat().st_size / 1e6:.2f} MB)", soft_wrap=True)
     return written
-

@@ -23,12 +23,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..config import Setup
-from ..elites import Elites
 from ..figures.archive import archive_figure, progress_figure, save
 from ..labels import cell_label
 from ..measures import atlas
+from ..results.elites import Elites
+from ..results.store import Store
 from ..stats import interval
-from ..store import Store
 from ..strategies.options import QD
 from ..sweep.store import run_configs
 from .cells import Grid, fmt_interval
@@ -86,13 +86,23 @@ def archive_cells(store: Store, sweep_id: str, runs: Sequence) -> list[ArchiveCe
         setup = group[0][1]
         coverage = np.stack([c[1] for c in curves])
         score = np.stack([c[2] for c in curves])
-        out.append(ArchiveCell(
-            group[0][0].cell, setup.experiment.qd, setup.world.name,
-            setup.experiment.strategy, np.array([r.seed for r, _ in group]),
-            coverage[:, -1], score[:, -1], curves[0][0], coverage, score,
-            atlas.merged(archives), found,
-            {f: np.array(v) for f, v in bests.items()},
-        ))  # fmt: skip
+        out.append(
+            ArchiveCell(
+                group[0][0].cell,
+                setup.experiment.qd,
+                setup.world.name,
+                setup.experiment.strategy,
+                np.array([r.seed for r, _ in group]),
+                coverage[:, -1],
+                score[:, -1],
+                curves[0][0],
+                coverage,
+                score,
+                atlas.merged(archives),
+                found,
+                {f: np.array(v) for f, v in bests.items()},
+            )
+        )
     return out
 
 
@@ -103,31 +113,38 @@ def archive_grid(cells: list[ArchiveCell]) -> Grid:
         bests = atlas.family_bests(c.merged)
         n = len(c.seeds)
         rows.append(
-            [c.label, str(n), fmt_interval(interval(c.coverage.tolist()), 100.0),
-             fmt_interval(interval(c.score.tolist()))]
-            + ["-" if b is None else f"{b.distance:.2f} ({c.found[f]}/{n})"
-               for f, b in bests.items()]
-        )  # fmt: skip
+            [
+                c.label,
+                str(n),
+                fmt_interval(interval(c.coverage.tolist()), 100.0),
+                fmt_interval(interval(c.score.tolist())),
+            ]
+            + [
+                "-" if b is None else f"{b.distance:.2f} ({c.found[f]}/{n})"
+                for f, b in bests.items()
+            ]
+        )
     return Grid(
         "archives: coverage (% of cells), QD score (m), each gait family's best "
         "distance (m) over the seeds' archives (seeds holding one)",
         ["cell", "seeds", "coverage %", "QD score", *atlas.FAMILIES],
         rows,
-        note="mean over seeds with a 95% t interval; families: "
-        "stickles.measures.atlas",
+        note="mean over seeds with a 95% t interval; families: stickles.measures.atlas",
     )
 
 
 def family_grid(cells: list[ArchiveCell]) -> Grid:
     """Each family's best distance per seed, over the seeds holding one."""
     rows = [
-        [c.label] + [
-            "-" if not c.found[f] else
-            f"{fmt_interval(interval(c.seed_bests[f].tolist()))} ({c.found[f]})"
+        [c.label]
+        + [
+            "-"
+            if not c.found[f]
+            else f"{fmt_interval(interval(c.seed_bests[f].tolist()))} ({c.found[f]})"
             for f in atlas.FAMILIES
         ]
         for c in cells
-    ]  # fmt: skip
+    ]
     return Grid(
         "each seed's best distance (m) of each gait family: mean over the seeds "
         "whose archive holds one (their number)",
@@ -169,8 +186,15 @@ def comparison_grid(cells: list[ArchiveCell]) -> Grid | None:
         return None
     return Grid(
         "strategies compared at equal evaluations, seed by seed",
-        ["cell", "difference", "seeds", "coverage (points)", "at least",
-         "QD score (m)", "at least"],
+        [
+            "cell",
+            "difference",
+            "seeds",
+            "coverage (points)",
+            "at least",
+            "QD score (m)",
+            "at least",
+        ],
         rows,
         keys=2,
         note="mean difference over the seeds both ran, with a 95% t interval; "
@@ -181,11 +205,14 @@ def comparison_grid(cells: list[ArchiveCell]) -> Grid | None:
 def heatmap(c: ArchiveCell) -> Figure:
     """A cell's merged archive as a heatmap, its families' best marked."""
     return archive_figure(
-        atlas.grid(c.merged, c.qd), (c.qd.x_min, c.qd.x_max),
-        (c.qd.y_min, c.qd.y_max), c.qd.descriptors, atlas.marks(c.merged, c.qd),
+        atlas.grid(c.merged, c.qd),
+        (c.qd.x_min, c.qd.x_max),
+        (c.qd.y_min, c.qd.y_max),
+        c.qd.descriptors,
+        atlas.marks(c.merged, c.qd),
         f"{c.strategy}, {c.world}: {len(c.merged)} of {c.qd.cells} cells "
         f"({len(c.seeds)} seeds)",
-    )  # fmt: skip
+    )
 
 
 def short_labels(cells: list[ArchiveCell]) -> list[str]:
@@ -197,10 +224,12 @@ def short_labels(cells: list[ArchiveCell]) -> list[str]:
 
 def progress(cells: list[ArchiveCell]) -> Figure:
     """Every cell's coverage and QD score by evaluations."""
-    return progress_figure([
-        (label, c.spent, c.coverage_curves, c.score_curves)
-        for label, c in zip(short_labels(cells), cells, strict=True)
-    ])  # fmt: skip
+    return progress_figure(
+        [
+            (label, c.spent, c.coverage_curves, c.score_curves)
+            for label, c in zip(short_labels(cells), cells, strict=True)
+        ]
+    )
 
 
 def archive_figures(
@@ -210,11 +239,21 @@ def archive_figures(
     out = []
     for c in cells:
         path = save(heatmap(c), folder / f"archive-{slug(c.label)}.png")
-        out.append((path, f"{c.label}: the archives of every seed merged, "
-                    "each cell's best distance; marks: each gait family's "
-                    "best"))  # fmt: skip
+        out.append(
+            (
+                path,
+                f"{c.label}: the archives of every seed merged, "
+                "each cell's best distance; marks: each gait family's "
+                "best",
+            )
+        )
     if cells:
         path = save(progress(cells), folder / "qd-by-evaluations.png")
-        out.append((path, "Coverage and QD score by stickle evaluations, mean over "
-                    "seeds, min-max shaded."))  # fmt: skip
+        out.append(
+            (
+                path,
+                "Coverage and QD score by stickle evaluations, mean over "
+                "seeds, min-max shaded.",
+            )
+        )
     return out

@@ -38,8 +38,11 @@ def sweep_figures(store, record, runs, folder: Path, slug) -> list[Path]:
     files = []
     for key, values in record.spec.axes or ((None, (None,)),):
         series = [
-            ("all runs" if key is None else f"{key.split('.')[-1]} = {r.cell[key]}",
-             evals[r.run_id], r.stats[:, 0])
+            (
+                "all runs" if key is None else f"{key.split('.')[-1]} = {r.cell[key]}",
+                evals[r.run_id],
+                r.stats[:, 0],
+            )
             for value in values
             for r in runs
             if key is None or r.cell[key] == value

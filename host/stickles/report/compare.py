@@ -30,8 +30,8 @@ from ..evolve import evolve
 from ..labels import cell_label
 from ..measures.gait import group_masks
 from ..replay.from_run import replay_run
+from ..results.store import open_store
 from ..stats import Interval, holm, interval
-from ..store import open_store
 from ..sweep.store import done_runs, one_sweep
 
 GROUPS = ("hands", "knees", "feet")  # body parts of stickles.measures.gait
@@ -113,8 +113,9 @@ def gait(setup: Setup, genome: np.ndarray) -> dict[str, float]:
     """Gait statistics of one genome (n_dof, ns, 2) re-simulated in its run's
     setup (engine and precision included): fitness, contact shares, pelvis."""
     exp = setup.experiment
-    ev = evaluate(genome[None], setup.body, setup.world, exp.engine, exp.precision,
-                  record=(0,))
+    ev = evaluate(
+        genome[None], setup.body, setup.world, exp.engine, exp.precision, record=(0,)
+    )
     if ev.contacts is None or ev.vertices is None:
         raise ValueError(f"engine {exp.engine!r} kept no trajectory of stickle 0")
     contacts, vertices = ev.contacts[0], ev.vertices[0]
@@ -171,7 +172,12 @@ def markdown(c: Comparison, best: dict[Any, dict]) -> str:
     """The comparison and the best runs (`best_runs`) as Markdown tables:
     final bests, tests, gaits."""
     record, axis, values, cells, tests, runs = (
-        c.record, c.axis, c.values, c.cells, c.tests, c.runs
+        c.record,
+        c.axis,
+        c.values,
+        c.cells,
+        c.tests,
+        c.runs,
     )
     lines = [
         f"Final best (m in +x), mean over seeds [95% t-interval], "
@@ -181,8 +187,7 @@ def markdown(c: Comparison, best: dict[Any, dict]) -> str:
         "|---|" + "---:|" * len(values),
     ]
     for cell, by in cells.items():
-        lines.append(f"| {cell} | " + " | ".join(_ci(by.get(v)) for v in values)
-                     + " |")
+        lines.append(f"| {cell} | " + " | ".join(_ci(by.get(v)) for v in values) + " |")
     lines += [
         "",
         f"Welch's t-test per cell, Holm-adjusted over all {len(tests)} tests "
@@ -193,8 +198,10 @@ def markdown(c: Comparison, best: dict[Any, dict]) -> str:
     ]
     for t in tests:
         mark = " *" if t.p_holm < 0.05 else ""
-        lines.append(f"| {t.cell} | {t.a} - {t.b} | {t.difference:+.3f} | "
-                     f"{t.p:.2g} | {t.p_holm:.2g}{mark} |")
+        lines.append(
+            f"| {t.cell} | {t.a} - {t.b} | {t.difference:+.3f} | "
+            f"{t.p:.2g} | {t.p_holm:.2g}{mark} |"
+        )
     lines += [
         "",
         "The best run of each (its last generation's best stickle, re-simulated): "
@@ -218,9 +225,7 @@ def markdown(c: Comparison, best: dict[Any, dict]) -> str:
     return "\n".join(lines)
 
 
-def replay_best(
-    best: dict[Any, dict], folder: str | Path, console=None
-) -> list[Path]:
+def replay_best(best: dict[Any, dict], folder: str | Path, console=None) -> list[Path]:
     """Run each value's best run alone from its stored configuration into
     FOLDER/best-VALUE (a sweep keeps no populations; a lone run gives the
     sweep's bits), check that its last best equals the sweep's, and replay

@@ -15,7 +15,7 @@ from typing import Any
 from ..claims.parse import ClaimsFile
 from ..claims.verdicts import claim_cells, evaluate_claims
 from ..measures.runstats import RunStats, run_stats
-from ..store import Store
+from ..results.store import Store
 from ..sweep.store import SweepRecord, done_runs
 from .views import claims_grid
 

@@ -18,7 +18,7 @@ from ..figures.facets import facet_figure
 from ..figures.figure7 import plot_best_by_generation
 from ..labels import cell_label, part
 from ..outputs import FIGURE, atomic, check_file, make_parents
-from ..store import Store, open_store
+from ..results.store import Store, open_store
 from ..sweep.store import done_runs, sweeps
 from ..tomlio import dotted_items
 from .budgets import run_evaluations

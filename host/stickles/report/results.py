@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import StickleError
 from ..labels import cell_label
 from ..measures.runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
-from ..store import RunInfo, Store, open_store
+from ..results.store import RunInfo, Store, open_store
 from ..sweep.spec import SweepSpec, expand
 from ..sweep.store import SweepRecord, one_sweep, sweeps, written_cells
 from .cells import CellSummary, cell_summaries
@@ -164,9 +164,7 @@ def table_rows(
 ) -> list[dict[str, Any]]:
     """The rows of one of TABLES of a results file (see the module's doc)."""
     if table not in TABLES:
-        raise StickleError(
-            f"unknown table {table!r}: use one of {', '.join(TABLES)}"
-        )
+        raise StickleError(f"unknown table {table!r}: use one of {', '.join(TABLES)}")
     with open_store(db) as store:
         record = _sweep(store, sweep)
         runs = stored_runs(store, record)

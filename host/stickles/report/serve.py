@@ -40,7 +40,7 @@ from ..figures.summary import summary_figure
 from ..labels import cell_label
 from ..replay.from_run import run_scenes
 from ..replay.page import page_html
-from ..store import Store, open_store
+from ..results.store import Store, open_store
 from ..sweep.store import SweepRecord, one_sweep
 from .archives import archive_cells, heatmap, progress
 from .live import LiveClaims
@@ -132,8 +132,11 @@ class Dashboard:
         store, record = self._open()
         with store:
             runs = [r for r in stored_runs(store, record) if r.info.status == "done"]
-            qd = [] if name in ("figure7", "summary") else archive_cells(
-                store, record.sweep_id, runs)
+            qd = (
+                []
+                if name in ("figure7", "summary")
+                else archive_cells(store, record.sweep_id, runs)
+            )
         key = (record.sweep_id, tuple(r.run_id for r in runs))
         with self._lock:
             cached = self._figures.get(name)

@@ -1,7 +1,7 @@
 """A sweep's progress as its results file holds it (`stickles sweep status`).
 
 A run is 'running' only while the file's writer is alive (it holds
-stickles.writelock's lock); a 'running' run of a dead writer (a client
+stickles.results.lock's lock); a 'running' run of a dead writer (a client
 killed with SIGKILL) is 'interrupted', as is one stopped by Ctrl-C or a
 failure, and `resume` names the command that continues them. The rate is
 the written generations over the time their runs spent on them (each run's
@@ -36,7 +36,8 @@ from pathlib import Path
 from typing import Any
 
 from ..labels import duration
-from ..store import Store, open_store
+from ..results.lock import live_holder
+from ..results.store import Store, open_store
 from ..strategies.budget import evaluations
 from ..sweep.spec import RunPlan, expand
 from ..sweep.store import (
@@ -46,7 +47,6 @@ from ..sweep.store import (
     run_work,
     sweeps,
 )
-from ..writelock import live_holder
 
 FORMAT = 1
 
@@ -149,9 +149,7 @@ def status_of(db: str | Path, cache: dict | None = None) -> dict[str, Any]:
             "format": FORMAT,
             "file": str(db),
             "writer": {"alive": alive, "holder": holder},
-            "sweeps": [
-                _sweep(store, Path(db), r, alive, cache) for r in sweeps(store)
-            ],
+            "sweeps": [_sweep(store, Path(db), r, alive, cache) for r in sweeps(store)],
         }
 
 

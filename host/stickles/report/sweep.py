@@ -25,8 +25,8 @@ from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..measures.runstats import RunStats, run_stats
 from ..outputs import atomic, check_folder, make_parents
-from ..provenance import summary as provenance_summary
-from ..store import Store, open_store
+from ..results.provenance import summary as provenance_summary
+from ..results.store import Store, open_store
 from ..sweep.store import (
     DoneRun,
     SweepRecord,
@@ -50,8 +50,6 @@ from .views import claims_grid, claims_text, grid_table
 
 # what a report writes in its folder
 REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
-
-
 
 
 def _tables(
@@ -253,16 +251,25 @@ def sweep_report(
         Section(
             "Best by stickle evaluations",
             figures=tuple(
-                (f, "Best score against stickles evaluated, mean with one standard "
-                 "deviation, per value of an axis.")
+                (
+                    f,
+                    "Best score against stickles evaluated, mean with one standard "
+                    "deviation, per value of an axis.",
+                )
                 for f in by_evaluations
             ),
         ),
         Section("Cells", grids=tuple(grids)),
         *(
-            [Section("Quality-diversity archives", grids=tuple(qd_grids),
-                     figures=tuple(qd_figures))]
-            if archives else []
+            [
+                Section(
+                    "Quality-diversity archives",
+                    grids=tuple(qd_grids),
+                    figures=tuple(qd_figures),
+                )
+            ]
+            if archives
+            else []
         ),
         Section("Gait of each cell's final bests", gait.note, grids=(gait,)),
         Section("Provenance", "\n".join(provenance)),

@@ -4,13 +4,13 @@
     state = strategy.init(seed)              # generation 0, drawn from the seed
     genomes = strategy.ask(state)            # (population, n_dof, ns, 2)
     state = strategy.tell(state, fitness)    # fitness (population,): the next
-    checkpoint = strategy.checkpoint(state)  # a stickles.store.Checkpoint
+    checkpoint = strategy.checkpoint(state)  # a stickles.results.store.Checkpoint
     state = strategy.restore(checkpoint)     # the same future, bit for bit
 
 A quality-diversity strategy (`QualityDiversity`: MAP-Elites, CMA-ME) is
 told each stickle's contact shares too, `tell(state, fitness, shares)`, so
 its runs ask the engine for them (`Job.descriptors`), and its state holds an
-archive of elites (stickles.elites), a generation's change of which the run
+archive of elites (stickles.results.elites), a generation's change of which the run
 stores with the generation (`archive_step`).
 
 A state holds `population` (the genomes `ask` gives, not yet evaluated) and
@@ -27,10 +27,10 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from ..blobs import finite_f8
-from ..elites import ArchiveStep, Elites
 from ..errors import StickleError
-from ..store import Checkpoint
+from ..results.blobs import finite_f8
+from ..results.elites import ArchiveStep, Elites
+from ..results.store import Checkpoint
 from .ga import wrap_phases
 
 _THREADS: list[ThreadpoolController] = []  # one, made at the first use
@@ -120,8 +120,7 @@ def checked_int(d: dict, key: str, low: int, high: int) -> int:
     v = d.get(key)
     if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
         raise StickleError(
-            f"its checkpoint's {key!r} must be an integer in [{low}, {high}], "
-            f"got {v!r}"
+            f"its checkpoint's {key!r} must be an integer in [{low}, {high}], got {v!r}"
         )
     return v
 

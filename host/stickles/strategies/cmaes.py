@@ -32,7 +32,7 @@ import cma
 import numpy as np
 
 from ..errors import StickleError
-from ..store import Checkpoint
+from ..results.store import Checkpoint
 from .base import (
     array_json,
     checked_int,
@@ -149,8 +149,9 @@ class CMAStrategy:
         state = self.init(seed)
         for f in told:
             state = self.tell(state, f)
-        got, want = (np.ascontiguousarray(a, "<f8") for a in (state.population,
-                                                               population))
+        got, want = (
+            np.ascontiguousarray(a, "<f8") for a in (state.population, population)
+        )
         if got.shape != want.shape or got.tobytes() != want.tobytes():
             made = f"cma {version}" if version else "another installation"
             raise StickleError(

@@ -144,8 +144,13 @@ def checked_fitness(fitness: np.ndarray, n: int) -> np.ndarray:
 
 BIT_GENERATORS = {
     cls.__name__: cls
-    for cls in (np.random.PCG64, np.random.PCG64DXSM, np.random.MT19937,
-                np.random.Philox, np.random.SFC64)
+    for cls in (
+        np.random.PCG64,
+        np.random.PCG64DXSM,
+        np.random.MT19937,
+        np.random.Philox,
+        np.random.SFC64,
+    )
 }
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..store import Checkpoint
+from ..results.store import Checkpoint
 from .base import (
     array_json,
     checked_int,
@@ -63,8 +63,9 @@ class OpenAIESStrategy:
 
     def _sample(self, mean, m, v, step, rng, generation) -> ESState:
         eps = rng.standard_normal((self.options.population // 2, mean.size))
-        x = np.concatenate([mean + self.options.sigma * eps,
-                            mean - self.options.sigma * eps])
+        x = np.concatenate(
+            [mean + self.options.sigma * eps, mean - self.options.sigma * eps]
+        )
         pop = to_genomes(x, self.n_dof, self.ns)
         return ESState(pop, generation, mean, m, v, step, eps, rng)
 
@@ -112,8 +113,12 @@ class OpenAIESStrategy:
     def restore(self, checkpoint: Checkpoint) -> ESState:
         d = state_of(checkpoint, self.name, FORMAT)
         size = self.n_dof * self.ns * 2
-        shapes = {"mean": (size,), "m": (size,), "v": (size,),
-                  "eps": (self.options.population // 2, size)}
+        shapes = {
+            "mean": (size,),
+            "m": (size,),
+            "v": (size,),
+            "eps": (self.options.population // 2, size),
+        }
         arrays = {k: json_array(d, k, shape) for k, shape in shapes.items()}
         return ESState(
             checkpoint.population,

@@ -107,9 +107,7 @@ class OpenAIES:
     def check(self) -> list[tuple[str, str]]:
         out = []
         if self.population < 2 or self.population % 2:
-            out.append(
-                ("population", f"must be even and >= 2, got {self.population}")
-            )
+            out.append(("population", f"must be even and >= 2, got {self.population}"))
         return out + _positive(self, ("sigma", "learning_rate"))
 
 
@@ -140,8 +138,11 @@ class QD:
         for key in ("x", "y"):
             if getattr(self, key) not in GROUPS:
                 out.append(
-                    (key, f"must be one of {', '.join(GROUPS)}, "
-                     f"got {getattr(self, key)!r}")
+                    (
+                        key,
+                        f"must be one of {', '.join(GROUPS)}, "
+                        f"got {getattr(self, key)!r}",
+                    )
                 )
         if not out and self.x == self.y:
             out.append(("y", f"must differ from x ({self.x!r})"))
@@ -152,8 +153,10 @@ class QD:
             low, high = getattr(self, f"{axis}_min"), getattr(self, f"{axis}_max")
             if not (math.isfinite(low) and math.isfinite(high) and low < high):
                 out.append(
-                    (f"{axis}_max", f"must be finite and > {axis}_min ({low}), "
-                     f"got {high}")
+                    (
+                        f"{axis}_max",
+                        f"must be finite and > {axis}_min ({low}), got {high}",
+                    )
                 )
         for key in ("emitters", "batch_size"):
             if not 1 <= getattr(self, key) <= 10_000:

@@ -9,7 +9,7 @@ import copy
 
 import numpy as np
 
-from ..store import Checkpoint
+from ..results.store import Checkpoint
 from .base import generator_state, state_of
 from .ga import GAState, PaperGA
 

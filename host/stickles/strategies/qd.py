@@ -55,10 +55,10 @@ try:  # the `qd` extra: pip install stickles[qd]
 except ImportError:
     ribs = None  # type: ignore[assignment]
 
-from ..elites import ArchiveStep, Elites
 from ..errors import StickleError
 from ..limbs import GROUPS
-from ..store import Checkpoint
+from ..results.elites import ArchiveStep, Elites
+from ..results.store import Checkpoint
 from .base import (
     array_json,
     checked_int,

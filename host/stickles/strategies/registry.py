@@ -26,8 +26,9 @@ class Entry:
 
     def load(self) -> Callable[..., Strategy]:
         """The class (importing its module and the module's library)."""
-        return getattr(importlib.import_module(f".{self.module}", __package__),
-                       self.name)  # fmt: skip
+        return getattr(
+            importlib.import_module(f".{self.module}", __package__), self.name
+        )
 
 
 # in the order of stickles.strategies.budget.STRATEGY_NAMES; each takes a Setup

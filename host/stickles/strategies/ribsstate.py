@@ -171,9 +171,7 @@ def _value(data: Any, path: str, fresh: Any, made: dict[str, Any]) -> Any:
         return np.dtype(t).type(v)
     if t == "dict" and isinstance(v, dict):
         old = fresh if isinstance(fresh, dict) else {}
-        return {
-            k: _value(x, f"{path}[{k}]", old.get(k), made) for k, x in v.items()
-        }
+        return {k: _value(x, f"{path}[{k}]", old.get(k), made) for k, x in v.items()}
     if t in ("list", "tuple") and isinstance(v, list):
         seq = fresh if isinstance(fresh, list | tuple) else []
         items = [
@@ -186,8 +184,12 @@ def _value(data: Any, path: str, fresh: Any, made: dict[str, Any]) -> Any:
 
 def _array(data: dict, path: str, fresh: Any, made: dict[str, Any]) -> np.ndarray:
     dtype, shape = data.get("dtype"), data.get("shape")
-    if dtype not in DTYPES or not isinstance(shape, list) or not all(
-        isinstance(n, int) and not isinstance(n, bool) and 0 <= n for n in shape
+    if (
+        dtype not in DTYPES
+        or not isinstance(shape, list)
+        or not all(
+            isinstance(n, int) and not isinstance(n, bool) and 0 <= n for n in shape
+        )
     ):
         raise StickleError(f"{path}: not a stored array")
     size = np.dtype(dtype).itemsize * int(np.prod(shape))

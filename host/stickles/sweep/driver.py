@@ -30,8 +30,8 @@ from .. import terminal
 from ..errors import StickleError
 from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
-from ..store import OnGeneration, Store
-from ..writelock import WriterLock
+from ..results.lock import WriterLock
+from ..results.store import OnGeneration, Store
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import RunPlan, Sweep
 from .store import (
@@ -159,7 +159,7 @@ def run_sweep(
     Dask scheduler's address (None: run here). device: the OpenCL device of
     a local sweep (a cluster's workers each use their own). One process
     writes a results file at a time: a second is refused at once, naming the
-    first (stickles.writelock). on_generation(run_id, generation, stats), if
+    first (stickles.results.lock). on_generation(run_id, generation, stats), if
     given, is called for each generation of each run once it is written
     (a logger's hook: TensorBoard, W&B, MLflow). flush_seconds: a local
     sweep's longest wait between writes; slice_seconds: a cluster task's
@@ -203,9 +203,7 @@ def run_sweep(
         cluster = None
         try:
             with terminal.progress(console, remaining=True) as progress:
-                writer = _Writer(
-                    store, sweep, plans, progress, on_generation, finished
-                )
+                writer = _Writer(store, sweep, plans, progress, on_generation, finished)
 
                 def starting(shard: ShardSpec) -> None:
                     runs = [plans[r] for r in shard.run_ids]

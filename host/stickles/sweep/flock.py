@@ -25,12 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Setup
-from ..elites import ArchiveStep
-from ..store import Checkpoint, GenerationStats
+from ..engines.inputs import check_genomes
+from ..results.elites import ArchiveStep
+from ..results.store import Checkpoint, GenerationStats
 from ..strategies.base import QualityDiversity, generator_state
 from ..strategies.ga import PaperGA, generator
 from ..strategies.registry import make_strategy
-from ..tables import check_genomes
 
 
 @dataclass(frozen=True)
@@ -152,9 +152,7 @@ class Flock:
                 pops = tuple((g[r], f[r]) for g, f in self._kept)
             stats = tuple(gen[r] for gen in self._stats)
             archives = tuple(self._archives) if self.descriptors else ()
-            out.append(
-                RunResult(run_id, stats, best[r], pops, cp, self.done, archives)
-            )
+            out.append(RunResult(run_id, stats, best[r], pops, cp, self.done, archives))
         self._stats, self._best, self._kept = [], [], []
         self._archives = []
         return out

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 from ..config import Setup
 from ..engines import default_precision, get_engine
 from ..engines.base import TimedEngine
-from ..provenance import collect
-from ..store import Checkpoint
+from ..results.provenance import collect
+from ..results.store import Checkpoint
 from ..strategies.budget import steady_population
 from .flock import Flock, RunResult, SoloFlock, flock_key
 from .packing import ShardEngine
@@ -120,7 +120,7 @@ class ShardResult:
     worker: str  # the Dask worker's address, or "local"
     timings: Timings
     launches: int  # engine calls, one a generation
-    provenance: dict  # what ran it (stickles.provenance.collect)
+    provenance: dict  # what ran it (stickles.results.provenance.collect)
 
 
 def _flocks(spec: ShardSpec) -> list[Flock]:
@@ -130,9 +130,7 @@ def _flocks(spec: ShardSpec) -> list[Flock]:
     layout packs each once)."""
     cache: dict = {}
     groups: dict[tuple | str, tuple[list[str], list[Setup], list]] = {}
-    for run_id, text, cp in zip(
-        spec.run_ids, spec.configs, spec.starts(), strict=True
-    ):
+    for run_id, text, cp in zip(spec.run_ids, spec.configs, spec.starts(), strict=True):
         setup = Setup.from_json(text, f"shard {spec.shard_id}: run {run_id}", cache)
         start = 0 if cp is None else cp.next_gen
         paper = setup.experiment.strategy == "paper"

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..labels import cell_label, duration
-from ..store import open_store
+from ..results.store import open_store
 from ..strategies.budget import evaluations
 from .lockstep import make_shards
 from .spec import RunPlan, Sweep
@@ -86,8 +86,15 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
         seconds = work / NOMINAL_RATE
         basis = f"{NOMINAL_RATE / 1e6:.0f} M stickle-frames/s, nominal"
     shards = len(make_shards(todo, shard_runs, sweep.spec.populations))
-    return SweepPlan(cells, len(sweep.runs), len(sweep.runs) - len(todo), shards,
-                     work, seconds, basis)  # fmt: skip
+    return SweepPlan(
+        cells,
+        len(sweep.runs),
+        len(sweep.runs) - len(todo),
+        shards,
+        work,
+        seconds,
+        basis,
+    )
 
 
 def plan_lines(sweep: Sweep, plan: SweepPlan) -> list[str]:
@@ -105,7 +112,6 @@ def plan_lines(sweep: Sweep, plan: SweepPlan) -> list[str]:
         f"{duration(plan.seconds)} ({plan.basis})"
     )
     return lines
-
 
 
 def _count(n: int) -> str:

@@ -7,7 +7,7 @@ status`, `sweep report` and a later `sweep run` treat it as the sweep's own.
 """
 
 from ..config import loads_config
-from ..store import Store
+from ..results.store import Store
 from ..tomlio import dotted_get
 from .spec import WORLD_PREFIX
 from .store import add_resumed_run, sweep_spec

@@ -226,8 +226,11 @@ def _axes(
         for value in values:
             text = json.dumps(_as_number(value), sort_keys=True, default=str)
             if text in seen:
-                same = "" if seen[text] == value and type(seen[text]) is type(
-                    value) else f" ({seen[text]!r} and {value!r} are one value)"
+                same = (
+                    ""
+                    if seen[text] == value and type(seen[text]) is type(value)
+                    else f" ({seen[text]!r} and {value!r} are one value)"
+                )
                 raise StickleError(
                     f"{where}: axis {key!r}: value {value!r} is listed twice{same}"
                 )

@@ -1,7 +1,7 @@
-"""A sweep's runs in a results file (stickles.store's schema, version 2; a
-quality-diversity run's archive steps, stickles.elites, version 4).
+"""A sweep's runs in a results file (stickles.results.store's schema, version 2; a
+quality-diversity run's archive steps, stickles.results.elites, version 4).
 
-The client is the only writer (it holds stickles.writelock's lock). It
+The client is the only writer (it holds stickles.results.lock's lock). It
 registers the sweep (`sweeps`: id, name, resolved spec), marks the runs it
 starts 'running', and writes each slice of a shard's progress (every run's
 generations since the last slice, their best genomes, and the checkpoint
@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from ..blobs import to_blob
-from ..elites import write_step
 from ..errors import StickleError
-from ..store import Checkpoint, Store, finite_rows, json_object, now
+from ..results.blobs import to_blob
+from ..results.elites import write_step
+from ..results.store import Checkpoint, Store, finite_rows, json_object, now
 from .lockstep import ShardResult
 from .spec import RunPlan, Sweep, SweepSpec
 
@@ -171,8 +171,7 @@ def write_slice(
             ],
         )
         db.executemany(
-            "INSERT INTO best_genomes (run_id, gen, shape, genome)"
-            " VALUES (?, ?, ?, ?)",
+            "INSERT INTO best_genomes (run_id, gen, shape, genome) VALUES (?, ?, ?, ?)",
             [
                 (r.run_id, g.gen, *to_blob(genome))
                 for r in runs

@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .body import Body
-from .engines.base import Job, State
-from .limbs import GROUPS
-from .limits import Work, check_work
-from .world import World
+from ..body import Body
+from ..engines.base import Job, State
+from ..limbs import GROUPS
+from ..limits import Work, check_work
+from ..world import World
 
 QUANTITIES = ("p", "R", "w", "contact", "theta")
 
@@ -165,8 +165,7 @@ def check_cases(cases: list[tuple[Body, World, int]], n: int) -> int:
     for body, world, ns in cases:
         check_work(
             Work(per, world.frames, ns, body.n_dof, body.n_vertices, recorded=per),
-            f"verify --n {n}: {per} stickles of {body.name} in {world.name}, "
-            f"NS={ns}",
+            f"verify --n {n}: {per} stickles of {body.name} in {world.name}, NS={ns}",
         )
     return per
 
@@ -194,7 +193,7 @@ def verify(
 
 def verify_table(reports: list[CaseReport], width: int):
     """The agreement table, fitted to `width` columns with every case whole."""
-    from .terminal import Column, fitted_table
+    from ..terminal import Column, fitted_table
 
     columns = (
         Column("body", "left", key=True),
@@ -256,10 +255,10 @@ def run_verify(
     """
     from rich.console import Console
 
-    from .body import load_body
-    from .engines.opencl import OpenCLEngine
-    from .engines.reference import ReferenceEngine
-    from .world import load_world
+    from ..body import load_body
+    from ..engines.opencl import OpenCLEngine
+    from ..engines.reference import ReferenceEngine
+    from ..world import load_world
 
     console = console or Console()
     body_list = [load_body(b) for b in (bodies or SHIPPED_BODIES)]

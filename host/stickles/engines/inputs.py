@@ -10,10 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .body import Body
-from .errors import StickleError
-from .numerics import dtype_of, select_max, select_min
-from .world import World
+from ..body import Body
+from ..errors import StickleError
+from ..numerics import dtype_of, select_max, select_min
+from ..world import World
 
 
 @dataclass(frozen=True)

@@ -6,14 +6,14 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from .config import Setup
-from .errors import StickleError
-from .figures.archive import archive_figure, save
-from .measures import atlas
-from .outputs import FIGURE, check_file
-from .provenance import lines as provenance_lines
-from .store import RunInfo, Store, open_store
-from .terminal import Column, fitted_table, short_ids
+from ..config import Setup
+from ..errors import StickleError
+from ..figures.archive import archive_figure, save
+from ..measures import atlas
+from ..outputs import FIGURE, check_file
+from ..results.provenance import lines as provenance_lines
+from ..results.store import RunInfo, Store, open_store
+from ..terminal import Column, fitted_table, short_ids
 
 
 def short_name(info: RunInfo) -> str:
@@ -51,15 +51,17 @@ def _runs_table(
             damaged.append(str(e))
             gens, status = [], "damaged"
         best = max((g.best for g in gens), default=None)
-        rows.append((
-            short[r.run_id],
-            sweeps.get(r.sweep_id or "", ""),
-            short_name(r),
-            status,
-            str(r.seed),
-            str(len(gens)),
-            "" if best is None else f"{best:.3f}",
-        ))  # fmt: skip
+        rows.append(
+            (
+                short[r.run_id],
+                sweeps.get(r.sweep_id or "", ""),
+                short_name(r),
+                status,
+                str(r.seed),
+                str(len(gens)),
+                "" if best is None else f"{best:.3f}",
+            )
+        )
     return fitted_table(
         columns,
         rows,
@@ -147,7 +149,8 @@ def archive_lines(store: Store, info: RunInfo, setup: Setup) -> list[str]:
             continue
         i = best.index
         shares = ", ".join(
-            f"{g} {elites.shares[i, j]:.3f}" for j, g in enumerate(atlas.GROUPS)
+            f"{g} {elites.shares[i, j]:.3f}"
+            for j, g in enumerate(atlas.GROUPS)
             if elites.shares[i, j] > 0
         )
         out.append(

@@ -1,6 +1,6 @@
 """A quality-diversity run's archive in the results file: its elites, cell by
 cell, and its size and QD score after every generation (schema version 4,
-stickles.store).
+stickles.results.store).
 
     elites         (run_id, cell): the generation that found the cell's
                    elite, its distance, its contact shares (len(GROUPS),)
@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import StickleError
 from .blobs import f8_bytes, from_blob
-from .errors import StickleError
 
 SCHEMA = """
 CREATE TABLE elites (
@@ -114,8 +114,15 @@ def write_step(db: sqlite3.Connection, run_id: str, gen: int, step: ArchiveStep)
         " shares = excluded.shares, shape = excluded.shape,"
         " genome = excluded.genome",
         [
-            (run_id, int(c), int(g), float(d), f8_bytes(s), json.dumps(list(x.shape)),
-             f8_bytes(x))
+            (
+                run_id,
+                int(c),
+                int(g),
+                float(d),
+                f8_bytes(s),
+                json.dumps(list(x.shape)),
+                f8_bytes(x),
+            )
             for c, g, d, s, x in zip(
                 f.cells, f.gens, f.distances, f.shares, f.genomes, strict=True
             )
@@ -145,8 +152,10 @@ def read_elites(
     cells, gens, dist, shares, genomes = [], [], [], [], []
     for cell, gen, d, s, shape, g in rows:
         what = f"{path}: run {run_id!r}: its archive's cell {cell!r}"
-        if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
-                   for v in (cell, gen)):
+        if not all(
+            isinstance(v, int) and not isinstance(v, bool) and v >= 0
+            for v in (cell, gen)
+        ):
             raise StickleError(f"{what} has cell or generation {gen!r}, not >= 0")
         if isinstance(d, bool) or not isinstance(d, int | float) or not np.isfinite(d):
             raise StickleError(f"{what} has distance {d!r}, not a finite number")
@@ -172,14 +181,15 @@ def read_stats(
     """(gens, cells, QD scores), each (G,), of every generation of a run's
     archive, in order (empty for a run of another strategy)."""
     rows = db.execute(
-        "SELECT gen, cells, qd_score FROM archive_stats WHERE run_id = ?"
-        " ORDER BY gen",
+        "SELECT gen, cells, qd_score FROM archive_stats WHERE run_id = ? ORDER BY gen",
         (run_id,),
     ).fetchall()
     for gen, cells, score in rows:
         if (
-            any(isinstance(v, bool) or not isinstance(v, int) or v < 0
-                for v in (gen, cells))
+            any(
+                isinstance(v, bool) or not isinstance(v, int) or v < 0
+                for v in (gen, cells)
+            )
             or isinstance(score, bool)
             or not isinstance(score, int | float)
             or not np.isfinite(score)

@@ -9,15 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from .body import Body
-from .config import Setup
-from .engines import Job, get_engine
-from .errors import StickleError
-from .limits import Work, check_work
-from .outputs import TRAJECTORY, atomic, check_file, make_parents
-from .store import open_store
-from .tables import joint_angles
-from .world import World, world_table
+from ..body import Body
+from ..config import Setup
+from ..engines import Job, get_engine
+from ..engines.inputs import joint_angles
+from ..errors import StickleError
+from ..limits import Work, check_work
+from ..outputs import TRAJECTORY, atomic, check_file, make_parents
+from ..results.store import open_store
+from ..world import World, world_table
 
 
 def segment_names(body: Body) -> list[str]:
@@ -104,7 +104,7 @@ def record_run(
     stickle. out: checked before any work (stickles.outputs; force replaces
     a file of another kind). Returns the arrays written.
     """
-    from .replay.from_run import parse_generations
+    from .from_run import parse_generations
 
     out = check_file(out, TRAJECTORY, "--out", force)
     with open_store(path) as store:

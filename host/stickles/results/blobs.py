@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 
-from .errors import StickleError
+from ..errors import StickleError
 
 
 def f8_bytes(a: np.ndarray) -> bytes:
@@ -35,8 +35,9 @@ def from_blob(
     if (
         not isinstance(dims, list)
         or len(dims) > 8
-        or not all(isinstance(d, int) and not isinstance(d, bool) and d >= 0
-                   for d in dims)
+        or not all(
+            isinstance(d, int) and not isinstance(d, bool) and d >= 0 for d in dims
+        )
     ):
         raise StickleError(f"{what} has a damaged shape {shape!r}")
     if not isinstance(blob, bytes) or len(blob) != 8 * int(np.prod(dims)):
@@ -65,4 +66,3 @@ def genome_blob(shape: str, blob: bytes, what: str, batch: bool) -> np.ndarray:
         want = "(stickles, n_dof, ns, 2)" if batch else "(n_dof, ns, 2)"
         raise StickleError(f"{what} has shape {list(g.shape)}, not {want}")
     return g
-

@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .errors import StickleError
+from ..errors import StickleError
 from .store import now
 
 try:

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ._version import __version__
-from .numerics import constants
+from .._version import __version__
+from ..numerics import constants
 
 
 def package_version(name: str) -> str | None:

@@ -11,10 +11,10 @@ none of them. A sweep keeps each generation's statistics and best genome but,
 by default, no populations (see stickles.sweep.store).
 
 Schema version 2 added the tables `best_genomes`, `sweeps` and `sweep_runs`,
-version 3 the table `provenance` (what produced each run: stickles.provenance,
+version 3 the table `provenance` (what produced each run: stickles.results.provenance,
 one row per session of a run, from the generation it started at), version 4
 the tables `elites` and `archive_stats` (a quality-diversity run's archive:
-stickles.elites). An older
+stickles.results.elites). An older
 file gets the newer tables (empty) when it is opened for writing, and a
 read-only open sees them as empty temporary tables.
 
@@ -22,7 +22,7 @@ Readers (show, record, replay, plot, sweep status and report) open a file
 read-only (`mode=ro`) and change nothing in it or beside it: a writer leaves
 the file in rollback-journal mode when it closes, so a reader needs no WAL
 side files, and a file left in WAL mode by a killed writer without its -wal
-file is opened `immutable`. Writers hold stickles.writelock's lock.
+file is opened `immutable`. Writers hold stickles.results.lock's lock.
 """
 
 import json
@@ -38,11 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import StickleError
+from ..terminal import few, short_ids
 from . import elites
 from .blobs import from_blob, genome_blob, to_blob
 from .elites import ArchiveStep, Elites
-from .errors import StickleError
-from .terminal import few, short_ids
 
 SCHEMA_VERSION = 4
 DB_NAME = "run.db"  # the store inside a run folder
@@ -201,12 +201,13 @@ def finite_rows(rows: Sequence[Sequence], what: str) -> np.ndarray:
     text or a blob); else one StickleError naming `what` and the row."""
     for i, row in enumerate(rows):
         for v in row:
-            if isinstance(v, bool) or not isinstance(v, int | float) or not (
-                np.isfinite(v)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not (np.isfinite(v))
             ):
                 raise StickleError(
-                    f"{what}: generation {i} holds {v!r} where a finite number "
-                    "belongs"
+                    f"{what}: generation {i} holds {v!r} where a finite number belongs"
                 )
     return np.array(rows, dtype=np.float64).reshape(len(rows), -1)
 
@@ -456,7 +457,7 @@ class Store:
         """Generation `stats.gen` of a run in ONE transaction: its statistics,
         best genome, genomes (n, n_dof, ns, 2) and fitness (n,) (unless not
         `population`: a sweep's run), the checkpoint, a quality-diversity
-        run's archive step (stickles.elites), the run's time totals.
+        run's archive step (stickles.results.elites), the run's time totals.
         Writing the same generation again replaces it."""
         b_shape, b_blob = to_blob(genomes[stats.best_index])
         c_shape, c_blob = to_blob(checkpoint.population)
@@ -519,7 +520,7 @@ class Store:
 
     def record_provenance(self, run_id: str, from_gen: int, info: dict) -> None:
         """What produced a run's generations from `from_gen` on (a dict from
-        stickles.provenance.collect); the same session recorded again is
+        stickles.results.provenance.collect); the same session recorded again is
         replaced."""
         with self.transaction() as db:
             db.execute(
@@ -599,8 +600,10 @@ class Store:
         for name, v in zip(GenerationStats.__dataclass_fields__, row, strict=True):
             whole = name in ("gen", "best_index")
             kind = int if whole else int | float
-            if isinstance(v, bool) or not isinstance(v, kind) or (
-                not whole and not np.isfinite(v)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, kind)
+                or (not whole and not np.isfinite(v))
             ):
                 raise StickleError(
                     f"{self.path}: run {run_id!r}, generation {gen!r}: its "
@@ -757,7 +760,7 @@ class Store:
         return row[0], row[1], row[2], genome
 
     def elites(self, run_id: str, n_groups: int, genome: tuple) -> Elites:
-        """A quality-diversity run's archive (stickles.elites.read_elites)."""
+        """A quality-diversity run's archive (stickles.results.elites.read_elites)."""
         return elites.read_elites(self.db, self.path, run_id, n_groups, genome)
 
     def archive_stats(self, run_id: str) -> tuple[np.ndarray, ...]:
@@ -804,5 +807,5 @@ def store_path(path: str | Path) -> Path:
 
 def open_store(path: str | Path, write: bool = False) -> Store:
     """The store of a run folder (runs/NAME, holding run.db) or a .db file,
-    read-only unless `write` (a writer holds its stickles.writelock first)."""
+    read-only unless `write` (a writer holds its stickles.results.lock first)."""
     return Store(store_path(path), create=False, readonly=not write)
