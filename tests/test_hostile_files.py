@@ -354,7 +354,7 @@ def test_the_lock_never_writes_through_a_link_or_over_another_file(
 
 NO_FCNTL = (
     "import sys; sys.modules['fcntl'] = None\n"
-    "from stickles import writelock\n"
+    "from stickles.results import lock as writelock\n"
     "assert writelock.primitive() is writelock._lockf\n"
 )
 
