@@ -246,7 +246,7 @@ def test_show_and_record_read_a_file_holding_many_runs(tmp_path, capsys):
             )
             while not run.done:
                 g = run.ask()
-                run.tell(evaluate(g, setup.body, setup.world, "numpy").fitness, 0.0)
+                run.tell(evaluate(g, setup.body, setup.world, "numpy"), 0.0)
     code, text, _ = run_cli(capsys, "show", str(db))
     assert code in (0, None) and "2 runs" in text
     assert "seed1" in text and "seed2" in text and "sw" in text

@@ -10,6 +10,7 @@ from helpers import quiet
 
 from stickles import evolve as driver
 from stickles.config import load_experiment
+from stickles.engines.base import Evaluation
 from stickles.errors import StickleError
 from stickles.evolve import Run, engine_for, evolve, resume
 from stickles.results.store import Store, open_store
@@ -190,8 +191,8 @@ def test_runs_step_in_lockstep_with_one_engine_call(tmp_path):
             f = evaluate(
                 np.concatenate(genomes), setup.body, setup.world, engine="numpy"
             ).fitness
-            runs[0].tell(f[: len(genomes[0])], 0.0)
-            runs[1].tell(f[len(genomes[0]) :], 0.0)
+            runs[0].tell(Evaluation(f[: len(genomes[0])]), 0.0)
+            runs[1].tell(Evaluation(f[len(genomes[0]) :]), 0.0)
         assert all(r.done for r in runs)
         together = [store.generations(r.run_id) for r in runs]
     for s, gens in zip((5, 6), together, strict=True):

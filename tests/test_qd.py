@@ -12,6 +12,7 @@ from helpers import quiet, run_cli
 from test_strategies import fake_shares, scores, setup_of
 
 from stickles.config import Setup
+from stickles.engines.base import Evaluation
 from stickles.errors import StickleError
 from stickles.evolve import Run, evolve
 from stickles.limbs import GROUPS
@@ -78,7 +79,7 @@ def _told(strategy, n: int, seed: int = 2):
     state = strategy.init(seed)
     for _ in range(n):
         g = strategy.ask(state)
-        state = strategy.tell(state, scores(g) + 3.0, fake_shares(g))
+        state = strategy.tell(state, Evaluation(scores(g) + 3.0, shares=fake_shares(g)))
     return state
 
 
@@ -130,11 +131,11 @@ def test_shares_are_checked():
     state = strategy.init(0)
     f = np.zeros(8)
     with pytest.raises(StickleError, match="needs each stickle's shares"):
-        strategy.tell(state, f, None)
+        strategy.tell(state, Evaluation(f))
     with pytest.raises(StickleError, match=r"shares must have shape \(8, 8\)"):
-        strategy.tell(state, f, np.zeros((8, 3)))
+        strategy.tell(state, Evaluation(f, shares=np.zeros((8, 3))))
     with pytest.raises(StickleError, match=r"in \[0, 1\]"):
-        strategy.tell(state, f, np.full((8, 8), 1.5))
+        strategy.tell(state, Evaluation(f, shares=np.full((8, 8), 1.5)))
 
 
 def test_every_elite_is_the_furthest_stickle_of_its_cell_and_the_qd_score_sums_them():
@@ -151,7 +152,7 @@ def test_every_elite_is_the_furthest_stickle_of_its_cell_and_the_qd_score_sums_t
                 "y", si[GROUPS.index(qd.y)]
             )
             seen[c] = max(seen.get(c, -np.inf), fi)
-        state = strategy.tell(state, f, sh)
+        state = strategy.tell(state, Evaluation(f, shares=sh))
         step = strategy.archive_step(state)
         e = strategy.elites(state)
         assert sorted(seen) == e.cells.tolist() and step.cells == len(seen)
@@ -179,7 +180,7 @@ def test_the_stored_archive_is_the_strategys(tmp_path, name):
     _, stored, (gens, cells, score) = _stored(folder)
     with Store(folder / "run.db") as store:
         run = Run.open(store)
-    final = run.strategy.elites(run.state)
+    final = run.stepper.strategy.elites(run.stepper.state)
     for a, b in zip(
         dataclasses.astuple(stored), dataclasses.astuple(final), strict=True
     ):

@@ -12,13 +12,12 @@ from helpers import quiet, run_cli
 
 from stickles.config import Setup, load_experiment
 from stickles.engines import default_precision
-from stickles.engines.base import Job
+from stickles.engines.base import Evaluation, Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
 from stickles.limbs import GROUPS
 from stickles.results.store import open_store
-from stickles.strategies.base import QualityDiversity
 from stickles.strategies.budget import STRATEGY_NAMES, evaluations
 from stickles.strategies.openai_es import centred_ranks
 from stickles.strategies.registry import STRATEGIES, make_strategy
@@ -67,10 +66,10 @@ def fake_shares(genomes: np.ndarray) -> np.ndarray:
 
 
 def told(strategy, state, fitness: np.ndarray):
-    """`tell`, with a quality-diversity strategy's shares of the genomes."""
-    if isinstance(strategy, QualityDiversity):
-        return strategy.tell(state, fitness, fake_shares(strategy.ask(state)))
-    return strategy.tell(state, fitness)
+    """`tell` of the fitness with contact shares of the genomes (which a
+    quality-diversity strategy reads and the others leave)."""
+    shares = fake_shares(strategy.ask(state))
+    return strategy.tell(state, Evaluation(fitness, shares=shares))
 
 
 def test_the_registry_names_every_strategy_once():
@@ -144,7 +143,7 @@ def test_the_paper_strategy_breeds_as_the_paper_ga():
     for _ in range(4):
         f = scores(ga.ask(a))
         assert ga.ask(a).tobytes() == strategy.ask(b).tobytes()
-        a, b = ga.tell(a, f), strategy.tell(b, f)
+        a, b = ga.tell(a, f), strategy.tell(b, Evaluation(f))
     assert a.rng.bit_generator.state == b.rng.bit_generator.state
 
 
@@ -155,7 +154,7 @@ def test_evolution_strategies_climb_a_known_objective(name):
     state = strategy.init(0)
     first = scores(strategy.ask(state))
     for _ in range(60):
-        state = strategy.tell(state, scores(strategy.ask(state)))
+        state = strategy.tell(state, Evaluation(scores(strategy.ask(state))))
     last = scores(strategy.ask(state))
     # from about -9 at the random start to better than a fifth of that (the
     # samples keep their spread: OpenAI-ES's sigma is fixed)
@@ -599,7 +598,7 @@ def test_openai_es_with_sgd_takes_momentum_steps_up_the_gradient():
         g = ((r[:half] - r[half:])[:, None] * state.eps).sum(axis=0) / f.size
         m = 0.9 * m + 0.1 * g
         expected = state.mean + o.learning_rate * m
-        state = es.tell(state, f)
+        state = es.tell(state, Evaluation(f))
         np.testing.assert_allclose(state.mean, expected, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(state.m, m, rtol=1e-12, atol=1e-15)
         assert not state.v.any()

@@ -1,12 +1,13 @@
 """The driver: a run of a strategy (the paper's GA by default), stored
 generation by generation.
 
-`Run` is one run's generation step, separated from evaluation: `ask()` gives
-the genomes, the caller evaluates them (alone, or together with other runs'
-populations in one engine call), and `tell(fitness, eval_seconds)` tells the
-run's strategy (stickles.strategies) the scores and commits this generation
-to the store. `evolve` and `resume` loop
-that with one engine, a progress bar and a line per generation.
+`Run` is one stored run's generation step, separated from evaluation:
+`ask()` gives the genomes, the caller evaluates them (alone, or together with
+other runs' populations in one engine call), and `tell(evaluation,
+eval_seconds)` tells the run's strategy the engine's Evaluation (the step of
+stickles.strategies.stepper, which a sweep's runs take too) and commits this
+generation to the store. `evolve` and `resume` loop that with one engine, a
+progress bar and a line per generation.
 """
 
 import contextlib
@@ -24,8 +25,7 @@ from rich.console import Console
 from . import terminal
 from .config import Setup
 from .engines import Job, get_engine
-from .engines.base import TimedEngine
-from .engines.inputs import check_genomes
+from .engines.base import Evaluation, TimedEngine
 from .errors import StickleError
 from .figures.figure7 import plot_best_by_generation
 from .limits import check_setup
@@ -40,8 +40,9 @@ from .results.store import (
     open_store,
     store_path,
 )
-from .strategies.base import QualityDiversity, pickled_checkpoint
+from .strategies.base import pickled_checkpoint
 from .strategies.registry import make_strategy
+from .strategies.stepper import Stepper
 from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
 
 log = logging.getLogger(__name__)
@@ -51,21 +52,15 @@ PLOT_NAME = "best-by-generation.png"
 
 
 class Run:
-    """One run in a store: its setup, its strategy's state and its generation
-    step."""
+    """One run in a store: its setup and its generation step (a `Stepper`),
+    each generation committed to the store."""
 
-    def __init__(
-        self, store: Store, run_id: str, setup: Setup, strategy: Any, state: Any
-    ):
+    def __init__(self, store: Store, run_id: str, setup: Setup, stepper: Stepper):
         self.store = store
         self.run_id = run_id
         self.setup = setup
-        self.strategy = strategy  # make_strategy(setup)
-        self.state = state
+        self.stepper = stepper
         self.keep_populations = True  # False: each generation's best genome only
-        # told each stickle's contact shares (the engine is asked for them)
-        self.descriptors = isinstance(strategy, QualityDiversity)
-        self._pending: tuple[np.ndarray, float] | None = None
 
     @classmethod
     def create(
@@ -86,8 +81,7 @@ class Run:
         store.create_run(
             run_id, name, setup.to_json(), exp.seed, exp.engine, exp.precision, sweep_id
         )
-        strategy = make_strategy(setup)
-        return cls(store, run_id, setup, strategy, strategy.init(exp.seed))
+        return cls(store, run_id, setup, Stepper.start(setup))
 
     @classmethod
     def open(
@@ -117,66 +111,42 @@ class Run:
                 state = strategy.restore(cp)
         except StickleError as e:
             raise StickleError(f"{store.path}: run {info.run_id}: {e}") from None
-        return cls(store, info.run_id, setup, strategy, state)
+        total = setup.experiment.total_generations
+        return cls(
+            store, info.run_id, setup, Stepper(strategy, state, setup.body, total)
+        )
 
     @property
     def generation(self) -> int:
         """The generation that `ask` gives (= the number finished)."""
-        return self.state.generation
+        return self.stepper.generation
 
     @property
     def done(self) -> bool:
-        return self.generation >= self.setup.experiment.total_generations
+        return self.stepper.done
 
     def ask(self) -> np.ndarray:
         """The genomes of the current generation (population, n_dof, ns, 2)."""
         if self.done:
             raise StickleError(f"run {self.run_id} has finished all its generations")
-        t0 = time.perf_counter()
-        genomes = check_genomes(self.strategy.ask(self.state), self.setup.body)
-        self._pending = (genomes, time.perf_counter() - t0)
-        return genomes
+        return self.stepper.ask()
 
-    def tell(
-        self,
-        fitness: np.ndarray,
-        eval_seconds: float,
-        shares: np.ndarray | None = None,
-    ) -> GenerationStats:
-        """Score the asked genomes (fitness (population,); shares (population,
-        len(GROUPS)) too when `descriptors`), let the strategy make the next
-        generation and commit this one with its checkpoint (and archive
-        step) in one transaction (the strategy leaves the state it is told
-        unchanged, so a failed commit can be told again).
-
-        host_seconds of the generation: the time spent in `ask` and `tell`.
-        """
-        if self._pending is None:
-            raise StickleError("tell() needs a preceding ask()")
-        t0 = time.perf_counter()
-        genomes, ask_seconds = self._pending
-        fitness = np.asarray(fitness, dtype=np.float64)
-        archive = None
-        if self.descriptors:
-            nxt = self.strategy.tell(self.state, fitness, shares)
-            archive = self.strategy.archive_step(nxt)
-        else:
-            nxt = self.strategy.tell(self.state, fitness)
-        checkpoint = self.strategy.checkpoint(nxt)
-        host = ask_seconds + (time.perf_counter() - t0)
-        stats = GenerationStats.of(self.generation, fitness, eval_seconds, host)
+    def tell(self, evaluation: Evaluation, eval_seconds: float) -> GenerationStats:
+        """Tell the asked genomes' evaluation (`Stepper.tell`) and commit the
+        generation with its checkpoint (and archive step) in one transaction;
+        a failed commit leaves the run where it was, to be told again."""
+        step = self.stepper.tell(evaluation, eval_seconds)
         self.store.commit_generation(
             self.run_id,
-            stats,
-            genomes,
-            fitness,
-            checkpoint,
+            step.stats,
+            step.genomes,
+            step.fitness,
+            self.stepper.checkpoint(step),
             population=self.keep_populations,
-            archive=archive,
+            archive=step.archive,
         )
-        self.state = nxt
-        self._pending = None
-        return stats
+        self.stepper.advance(step)
+        return step.stats
 
 
 def _rebuilt(store: Store, run_id: str, strategy: Any, cp: Any, seed: int) -> Any:
@@ -288,11 +258,12 @@ def _drive(
             )
             while not run.done:
                 genomes = run.ask()
-                job = Job(genomes, setup.body, setup.world, descriptors=run.descriptors)
+                descriptors = run.stepper.descriptors
+                job = Job(genomes, setup.body, setup.world, descriptors=descriptors)
                 ev, seconds, built, in_kernel = _timed_evaluate(engine, job)
                 build, evaluated = build + built, evaluated + 1
                 kernel = None if in_kernel is None else (kernel or 0.0) + in_kernel
-                stats = run.tell(ev.fitness, seconds, ev.shares)
+                stats = run.tell(ev, seconds)
                 if stats.gen == start:
                     store.record_provenance(run.run_id, start, collect(engine))
                 line = _summary(stats, exp.total_generations, built)

@@ -14,7 +14,6 @@ BUDGET = {
     "taichi": 4_000_000,
 }
 MIN_FRAMES = 30
-PAPER_AMPLITUDE = 0.15  # paper: "initial diversity .15"
 SAMPLE = 256  # stickles recorded for the hull statistics
 # FMA units per core at the detected SIMD width, by CPU (an assumption).
 FMA_NOTES = {

@@ -13,8 +13,9 @@ import numpy as np
 from ..body import Body
 from ..engines.base import Engine, Job
 from ..errors import StickleError
+from ..strategies.options import GA
 from ..world import World
-from .common import BUDGET, ENGINES, MIN_FRAMES, PAPER_AMPLITUDE
+from .common import BUDGET, ENGINES, MIN_FRAMES
 
 FAST = "-fast"  # suffix of a name: the full-speed build (not bit-identical)
 # The CPU peers the bench knows and their builds ("" exact, FAST full speed):
@@ -210,9 +211,11 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
 
 def paper_genomes(batch: int, body: Body, ns: int, seed: int) -> np.ndarray:
     """(batch, n_dof, ns, 2) paper-like genomes: amplitudes uniform in
-    [-0.15, 0.15], phases uniform in [0, 1), from `default_rng(seed)`."""
+    [-d, d] (d: the paper's initial diversity, `GA.diversity`), phases
+    uniform in [0, 1), from `default_rng(seed)`."""
     rng = np.random.default_rng(seed)
-    a = rng.uniform(-PAPER_AMPLITUDE, PAPER_AMPLITUDE, (batch, body.n_dof, ns))
+    d = GA().diversity
+    a = rng.uniform(-d, d, (batch, body.n_dof, ns))
     phi = rng.uniform(0.0, 1.0, (batch, body.n_dof, ns))
     return np.stack([a, phi], axis=-1)
 

@@ -209,7 +209,7 @@ def scaling_tables(report: dict) -> list:
             str(h["batch"]),
             f"{h['wall_seconds']:.4f}",
             f"{h['kernel_seconds']:.4f}",
-            f"{h['ga_seconds']:.4f}" if h["ga"] else "no stickles.strategies.ga",
+            f"{h['ga_seconds']:.4f}",
             f"{h['engine_host_seconds']:.4f}",
             f"{100 * h['outside_kernel']:.1f}%",
         )

@@ -9,9 +9,10 @@ import numpy as np
 
 from ..body import Body, load_body, parse_body
 from ..engines.base import Job
-from ..strategies import ga
+from ..strategies.ga import PaperGA
+from ..strategies.options import GA
 from ..world import load_world
-from .common import PAPER_AMPLITUDE, SAMPLE, Progress
+from .common import SAMPLE, Progress
 from .engines import Bencher, make_bencher, paper_genomes
 from .flops import flop_model, hull_statistics, hull_summary
 from .machine import machine_info
@@ -135,47 +136,44 @@ def scaling_contacts(bencher, body, ns, batch, repeat, say) -> list[dict]:
 def host_overhead(bencher, body, world, ns, batch, generations, say) -> dict:
     """Share of a generation's wall time outside the kernel.
 
-    A generation evaluates `batch` stickles (populations of 32, the paper's
-    2 x 4^2 children) and selects, breeds and mutates each population for the
-    next with the paper's GA (stickles.strategies.ga).
+    A generation evaluates `batch` stickles in one engine call: runs of the
+    paper's GA (its defaults, stickles.strategies.options.GA: populations of
+    32, the 2 x 4^2 children), bred all at once by `PaperGA.tell_many`, the
+    step a sweep's flock takes, each run with its own generator. kernel
+    seconds: the kernel's (OpenCL profiling), or the whole evaluation's on
+    an engine that does not time its kernel.
     """
-    rng = np.random.default_rng(0)
-    genomes = paper_genomes(batch, body, ns, 0)
+    params = GA()
+    paper = PaperGA(params, body, ns)
+    runs = max(1, batch // params.children)
+    shape = (runs, params.children, body.n_dof, ns, 2)
+    populations = paper_genomes(runs * params.children, body, ns, 0).reshape(shape)
+    rngs = [np.random.default_rng(r) for r in range(runs)]
     walls, kernels, hosts = [], [], []
     for g in range(generations + 1):
         say(f"generation {g} of {batch}")
         t0 = time.perf_counter()
-        fitness = bencher.engine.evaluate(Job(genomes, body, world)).fitness
+        job = Job(populations.reshape(-1, *shape[2:]), body, world)
+        fitness = bencher.engine.evaluate(job).fitness.reshape(shape[:2])
         t1 = time.perf_counter()
-        genomes = _next_generation(genomes, fitness, body, rng)
+        populations = paper.tell_many(populations, fitness, rngs)
         t2 = time.perf_counter()
         if g:
             walls.append(t2 - t0)
-            kernels.append(bencher.engine.last_kernel_seconds)
+            timed = bencher.kind == "opencl"
+            kernels.append(bencher.engine.last_kernel_seconds if timed else t1 - t0)
             hosts.append(t2 - t1)
     wall, kernel, ga_s = (float(np.median(x)) for x in (walls, kernels, hosts))
     return {
-        "batch": batch,
+        "batch": runs * params.children,
+        "runs": runs,
         "generations": generations,
-        "ga": True,
         "wall_seconds": wall,
         "kernel_seconds": kernel,
         "ga_seconds": ga_s,
         "engine_host_seconds": wall - kernel - ga_s,
         "outside_kernel": (wall - kernel) / wall,
     }
-
-
-def _next_generation(genomes, fitness, body, rng, population=32, top_k=4):
-    """The paper's step for every population of 32: the best 4 breed 32
-    children, every child mutated by 0.15."""
-    out = np.empty_like(genomes)
-    for p0 in range(0, genomes.shape[0], population):
-        pop = genomes[p0 : p0 + population]
-        parents = pop[ga.select(fitness[p0 : p0 + population], top_k)]
-        children = ga.mutate(ga.breed(parents, body), rng, PAPER_AMPLITUDE)
-        out[p0 : p0 + population] = children[: pop.shape[0]]
-    return out
 
 
 def run_scaling(

@@ -11,4 +11,5 @@ options    every strategy's params (GA, CMAES, OpenAIES, QD), as frozen
            dataclasses an experiment file's tables build
 budget     populations and generations within a budget in evaluations
 registry   the strategies by name (`experiment.strategy`)
+stepper    one run's generation step, whatever its strategy (Stepper)
 """

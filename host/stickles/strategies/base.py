@@ -3,15 +3,18 @@
     strategy = make_strategy(setup)          # stickles.strategies.registry
     state = strategy.init(seed)              # generation 0, drawn from the seed
     genomes = strategy.ask(state)            # (population, n_dof, ns, 2)
-    state = strategy.tell(state, fitness)    # fitness (population,): the next
+    state = strategy.tell(state, evaluation) # the engine's Evaluation: the next
     checkpoint = strategy.checkpoint(state)  # a stickles.results.store.Checkpoint
     state = strategy.restore(checkpoint)     # the same future, bit for bit
 
-A quality-diversity strategy (`QualityDiversity`: MAP-Elites, CMA-ME) is
-told each stickle's contact shares too, `tell(state, fitness, shares)`, so
-its runs ask the engine for them (`Job.descriptors`), and its state holds an
-archive of elites (stickles.results.elites), a generation's change of which the run
-stores with the generation (`archive_step`).
+`tell` is given what the engine returns (stickles.engines.base.Evaluation):
+the fitness (population,), and the contact shares (population,
+len(GROUPS)) where the job asked for them. A quality-diversity strategy
+(`QualityDiversity`: MAP-Elites, CMA-ME) reads the shares too, so its runs
+ask the engine for them (`Job.descriptors`), and its state holds an archive
+of elites (stickles.results.elites), a generation's change of which the run
+stores with the generation (`archive_step`). One run's step, whatever its
+strategy, is stickles.strategies.stepper's.
 
 A state holds `population` (the genomes `ask` gives, not yet evaluated) and
 `generation`. `tell` leaves the state it is given unchanged, so a failed
@@ -27,6 +30,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from ..engines.base import Evaluation
 from ..errors import StickleError
 from ..results.blobs import finite_f8
 from ..results.elites import ArchiveStep, Elites
@@ -58,7 +62,7 @@ class Strategy(Protocol):
 
     def ask(self, state: Any) -> np.ndarray: ...
 
-    def tell(self, state: Any, fitness: np.ndarray) -> Any: ...
+    def tell(self, state: Any, evaluation: Evaluation) -> Any: ...
 
     def checkpoint(self, state: Any) -> Checkpoint: ...
 
@@ -67,15 +71,11 @@ class Strategy(Protocol):
 
 @runtime_checkable
 class QualityDiversity(Protocol):
-    """A strategy told every stickle's contact shares (population,
+    """A strategy that reads every stickle's contact shares (population,
     len(stickles.limbs.GROUPS)) with its fitness, keeping an archive."""
 
     name: str
     descriptors: bool
-
-    def tell(
-        self, state: Any, fitness: np.ndarray, shares: np.ndarray | None
-    ) -> Any: ...
 
     def elites(self, state: Any) -> Elites: ...
 

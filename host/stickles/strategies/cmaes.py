@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import cma
 import numpy as np
 
+from ..engines.base import Evaluation
 from ..errors import StickleError
 from ..results.store import Checkpoint
 from .base import (
@@ -105,8 +106,8 @@ class CMAStrategy:
     def ask(self, state: CMAState) -> np.ndarray:
         return state.population.copy()
 
-    def tell(self, state: CMAState, fitness: np.ndarray) -> CMAState:
-        f = checked_fitness(fitness, state.x.shape[0])
+    def tell(self, state: CMAState, evaluation: Evaluation) -> CMAState:
+        f = checked_fitness(evaluation.fitness, state.x.shape[0])
         es = copy.deepcopy(state.es)
         told = np.concatenate([state.told, f[None]])
         with one_blas_thread():
@@ -148,7 +149,7 @@ class CMAStrategy:
             raise StickleError("its CMA-ES checkpoint holds a non-finite fitness")
         state = self.init(seed)
         for f in told:
-            state = self.tell(state, f)
+            state = self.tell(state, Evaluation(f))
         got, want = (
             np.ascontiguousarray(a, "<f8") for a in (state.population, population)
         )

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engines.base import Evaluation
 from ..results.store import Checkpoint
 from .base import (
     array_json,
@@ -78,9 +79,9 @@ class OpenAIESStrategy:
     def ask(self, state: ESState) -> np.ndarray:
         return state.population.copy()
 
-    def tell(self, state: ESState, fitness: np.ndarray) -> ESState:
+    def tell(self, state: ESState, evaluation: Evaluation) -> ESState:
         s, o = state, self.options
-        r = centred_ranks(checked_fitness(fitness, s.population.shape[0]))
+        r = centred_ranks(checked_fitness(evaluation.fitness, s.population.shape[0]))
         half = s.eps.shape[0]
         w = (r[:half] - r[half:])[:, None]
         g = np.sum(w * s.eps, axis=0) / r.size  # row by row: no BLAS, same bits

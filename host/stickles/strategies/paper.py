@@ -9,6 +9,7 @@ import copy
 
 import numpy as np
 
+from ..engines.base import Evaluation
 from ..results.store import Checkpoint
 from .base import generator_state, state_of
 from .ga import GAState, PaperGA
@@ -27,9 +28,9 @@ class PaperStrategy:
     def ask(self, state: GAState) -> np.ndarray:
         return self.ga.ask(state)
 
-    def tell(self, state: GAState, fitness: np.ndarray) -> GAState:
+    def tell(self, state: GAState, evaluation: Evaluation) -> GAState:
         own = GAState(state.population, state.generation, copy.deepcopy(state.rng))
-        return self.ga.tell(own, fitness)
+        return self.ga.tell(own, evaluation.fitness)
 
     def checkpoint(self, state: GAState) -> Checkpoint:
         rng = generator_state(state.rng)

@@ -6,8 +6,8 @@ groups (stickles.strategies.options.QD): every cell holds the stickle that
 went furthest of those whose shares fall into it, so a run maps which gaits
 exist and how far the best of each goes, where the other strategies find one
 fastest gait. They need every stickle's shares (`descriptors = True`: the
-run's engine is asked for them, `Job.descriptors`) and are told them with
-the fitness.
+run's engine is asked for them, `Job.descriptors`) and read them from the
+Evaluation they are told.
 
 Generation 0 is the paper's: `emitters x batch_size` random genomes drawn
 from the run's generator as the GA draws them, added to the archive as they
@@ -55,6 +55,7 @@ try:  # the `qd` extra: pip install stickles[qd]
 except ImportError:
     ribs = None  # type: ignore[assignment]
 
+from ..engines.base import Evaluation
 from ..errors import StickleError
 from ..limbs import GROUPS
 from ..results.elites import ArchiveStep, Elites
@@ -174,14 +175,12 @@ class QDStrategy:
     def ask(self, state: QDState) -> np.ndarray:
         return state.population.copy()
 
-    def tell(
-        self, state: QDState, fitness: np.ndarray, shares: np.ndarray | None = None
-    ) -> QDState:
-        """The next generation; shares (population, len(GROUPS)): each
-        stickle's contact shares (`Evaluation.shares`)."""
+    def tell(self, state: QDState, evaluation: Evaluation) -> QDState:
+        """The next generation from each stickle's fitness and contact shares
+        (`Evaluation.shares`, (population, len(GROUPS)))."""
         n = state.x.shape[0]
-        f = checked_fitness(fitness, n)
-        s = checked_shares(shares, n)
+        f = checked_fitness(evaluation.fitness, n)
+        s = checked_shares(evaluation.shares, n)
         fields = {"gen": np.full(n, state.generation), "shares": s}
         with one_blas_thread():
             if state.scheduler is None:

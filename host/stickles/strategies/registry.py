@@ -23,6 +23,9 @@ class Entry:
     # keeps an archive of elites, told the contact shares: the class's own
     # `descriptors` (tests/test_strategies.py checks the two agree)
     descriptors: bool = False
+    # steps as a flock: a sweep breeds many runs of it as one array
+    # (stickles.sweep.flock); the others' runs step one by one (`Stepper`)
+    flock: bool = False
 
     def load(self) -> Callable[..., Strategy]:
         """The class (importing its module and the module's library)."""
@@ -33,7 +36,7 @@ class Entry:
 
 # in the order of stickles.strategies.budget.STRATEGY_NAMES; each takes a Setup
 STRATEGIES: dict[str, Entry] = {
-    "paper": Entry("paper", "PaperStrategy"),
+    "paper": Entry("paper", "PaperStrategy", flock=True),
     "cma-es": Entry("cmaes", "CMAStrategy"),
     "openai-es": Entry("openai_es", "OpenAIESStrategy"),
     "map-elites": Entry("qd", "MapElitesStrategy", descriptors=True),

@@ -1,15 +1,16 @@
 """Flocks: the runs of a shard that breed alike, stepped as whole arrays.
 
-A flock's runs share the GA's numbers, NS, the body's DOFs and groups (bodies
-may differ otherwise, and worlds may) and their number of generations, so
-their populations stack into one (runs, n, n_dof, ns, 2) array: selection,
-both crossovers, mutation and the statistics of all of them are a handful of
-numpy calls (`PaperGA.tell_many`), while each run keeps its own generator and
-breeds, bit for bit, the children a lone `stickles evolve` breeds. A run of
-another strategy (CMA-ES, OpenAI-ES) is a `SoloFlock`: the same interface,
-stepped by its strategy's own ask/tell, as `stickles.evolve.Run` steps it
-(a quality-diversity strategy's with each stickle's contact shares, and
-each generation's archive step).
+The runs of a strategy that steps as a flock (the paper's GA: its registry
+entry's `flock`) flock together when they share the GA's numbers, NS, the
+body's DOFs and groups (bodies may differ otherwise, and worlds may) and
+their number of generations, so their populations stack into one (runs, n,
+n_dof, ns, 2) array: selection, both crossovers, mutation and the statistics
+of all of them are a handful of numpy calls (`PaperGA.tell_many`), while each
+run keeps its own generator and breeds, bit for bit, the children a lone
+`stickles evolve` breeds. A run of another strategy (CMA-ES, OpenAI-ES,
+MAP-Elites, CMA-ME) is a flock of one, stepped by the `Stepper` that steps a
+lone run (stickles.strategies.stepper: a quality-diversity strategy told
+each stickle's contact shares, and each generation's archive step).
 
 A flock starts at generation 0 of its runs' seeds or from their checkpoints
 (all at one generation: the checkpoint `stickles.evolve.Run` commits, so a
@@ -25,12 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Setup
-from ..engines.inputs import check_genomes
+from ..engines.base import Evaluation
 from ..results.elites import ArchiveStep
 from ..results.store import Checkpoint, GenerationStats
-from ..strategies.base import QualityDiversity, generator_state
+from ..strategies.base import generator_state
 from ..strategies.ga import PaperGA, generator
-from ..strategies.registry import make_strategy
+from ..strategies.registry import STRATEGIES
+from ..strategies.stepper import Stepper
 
 
 @dataclass(frozen=True)
@@ -59,13 +61,12 @@ def flock_key(setup: Setup) -> tuple:
 
 
 class Flock:
-    """Runs of one `flock_key`, at generation 0 of their seeds, or at their
-    checkpoints (one per run, all of one `next_gen`).
+    """Runs of one `flock_key` of a strategy that steps as a flock, at
+    generation 0 of their seeds, or at their checkpoints (one per run, all
+    of one `next_gen`); or one run of any other strategy (its `stepper`).
 
     population: (runs, n, n_dof, ns, 2), the generation to evaluate next.
     """
-
-    descriptors = False  # whether its strategy is told the contact shares
 
     def __init__(
         self,
@@ -77,22 +78,36 @@ class Flock:
         exp = setups[0].experiment
         self.run_ids = run_ids
         self.setups = setups
-        self.ga = PaperGA(exp.ga, setups[0].body, exp.controller.ns)
-        if checkpoints is None:
-            states = [self.ga.init(s.experiment.seed) for s in setups]
-            self.population = np.stack([s.population for s in states])
-            self.rngs = [s.rng for s in states]
-            self.generation = 0
-        else:
-            self.population = np.stack([c.population for c in checkpoints])
-            self.rngs = [generator(c.rng) for c in checkpoints]
-            self.generation = checkpoints[0].next_gen
         self.generations = exp.total_generations
         self.keep = keep
         self._stats: list[list[GenerationStats]] = []
         self._best: list[np.ndarray] = []  # per generation (runs, n_dof, ns, 2)
         self._kept: list[tuple[np.ndarray, np.ndarray]] = []
         self._archives: list[ArchiveStep] = []
+        self.stepper: Stepper | None = None
+        if STRATEGIES[exp.strategy].flock:
+            self.ga = PaperGA(exp.ga, setups[0].body, exp.controller.ns)
+            if checkpoints is None:
+                states = [self.ga.init(s.experiment.seed) for s in setups]
+                self.population = np.stack([s.population for s in states])
+                self.rngs = [s.rng for s in states]
+                self.generation = 0
+            else:
+                self.population = np.stack([c.population for c in checkpoints])
+                self.rngs = [generator(c.rng) for c in checkpoints]
+                self.generation = checkpoints[0].next_gen
+        else:
+            [setup] = setups
+            start = None if checkpoints is None else checkpoints[0]
+            self.stepper = Stepper.start(setup, start)
+            self.generation = self.stepper.generation
+            if not self.done:
+                self.population = self.stepper.ask()[None]
+
+    @property
+    def descriptors(self) -> bool:
+        """Whether its strategy is told the contact shares."""
+        return self.stepper is not None and self.stepper.descriptors
 
     @property
     def size(self) -> int:
@@ -115,24 +130,35 @@ class Flock:
         seconds this took (each run's host_seconds is its share)."""
         t0 = time.perf_counter()
         fitness = np.asarray(fitness, dtype=np.float64)
-        nxt = self.ga.tell_many(self.population, fitness, self.rngs)
         runs = len(self.run_ids)
         best = np.argmax(fitness, axis=1)
         self._best.append(self.population[np.arange(runs), best])
         if self.keep:
             self._kept.append((self.population, fitness))
-        host = time.perf_counter() - t0
-        self._stats.append(
-            GenerationStats.many(
-                self.generation, fitness, eval_seconds, [host / runs] * runs
-            )
-        )
-        self.population = nxt
         self.generation += 1
-        return host
+        if self.stepper is None:
+            self.population = self.ga.tell_many(self.population, fitness, self.rngs)
+            host = time.perf_counter() - t0
+            self._stats.append(
+                GenerationStats.many(
+                    self.generation - 1, fitness, eval_seconds, [host / runs] * runs
+                )
+            )
+            return host
+        mine = None if shares is None else shares[0]
+        step = self.stepper.tell(Evaluation(fitness[0], shares=mine), eval_seconds[0])
+        self.stepper.advance(step)
+        self._stats.append([step.stats])
+        if step.archive is not None:
+            self._archives.append(step.archive)
+        if not self.done:
+            self.population = self.stepper.ask()[None]
+        return time.perf_counter() - t0
 
     def checkpoints(self) -> list[Checkpoint]:
         """Each run's checkpoint now, as `stickles.evolve.Run` commits it."""
+        if self.stepper is not None:
+            return [self.stepper.checkpoint()]
         return [
             Checkpoint(self.generation, self.population[r], generator_state(rng))
             for r, rng in enumerate(self.rngs)
@@ -151,77 +177,8 @@ class Flock:
             if self.keep:
                 pops = tuple((g[r], f[r]) for g, f in self._kept)
             stats = tuple(gen[r] for gen in self._stats)
-            archives = tuple(self._archives) if self.descriptors else ()
+            archives = tuple(self._archives)
             out.append(RunResult(run_id, stats, best[r], pops, cp, self.done, archives))
         self._stats, self._best, self._kept = [], [], []
         self._archives = []
         return out
-
-
-class SoloFlock(Flock):
-    """One run of any strategy, stepped by its strategy's ask/tell (the
-    genomes and states `stickles.evolve.Run` gives a lone run, bit for bit).
-
-    population: (1, n, n_dof, ns, 2), the generation to evaluate next.
-    """
-
-    def __init__(
-        self,
-        run_id: str,
-        setup: Setup,
-        keep: bool = False,
-        checkpoint: Checkpoint | None = None,
-    ):
-        exp = setup.experiment
-        self.run_ids = [run_id]
-        self.setups = [setup]
-        self.strategy = make_strategy(setup)
-        self.descriptors = isinstance(self.strategy, QualityDiversity)
-        if checkpoint is None:
-            self.state = self.strategy.init(exp.seed)
-        else:
-            self.state = self.strategy.restore(checkpoint)
-        self.generation = self.state.generation
-        self.generations = exp.total_generations
-        self.keep = keep
-        self._stats = []
-        self._best = []
-        self._kept = []
-        self._archives = []
-        if not self.done:
-            self.population = self._ask()
-
-    def checkpoints(self) -> list[Checkpoint]:
-        return [self.strategy.checkpoint(self.state)]
-
-    def _ask(self) -> np.ndarray:
-        return check_genomes(self.strategy.ask(self.state), self.setups[0].body)[None]
-
-    def tell(
-        self,
-        fitness: np.ndarray,
-        eval_seconds: Sequence[float],
-        shares: np.ndarray | None = None,
-    ) -> float:
-        """As `Flock.tell`, for the one run: fitness (1, n), shares (1, n,
-        len(GROUPS))."""
-        t0 = time.perf_counter()
-        fitness = np.asarray(fitness, dtype=np.float64)
-        qd = self.strategy
-        if isinstance(qd, QualityDiversity):
-            mine = None if shares is None else shares[0]
-            self.state = qd.tell(self.state, fitness[0], mine)
-            self._archives.append(qd.archive_step(self.state))
-        else:
-            self.state = self.strategy.tell(self.state, fitness[0])
-        self._best.append(self.population[:, int(np.argmax(fitness[0]))])
-        if self.keep:
-            self._kept.append((self.population, fitness))
-        self.generation += 1
-        if not self.done:
-            self.population = self._ask()
-        host = time.perf_counter() - t0
-        self._stats.append(
-            GenerationStats.many(self.generation - 1, fitness, eval_seconds, [host])
-        )
-        return host

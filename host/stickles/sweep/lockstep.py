@@ -2,7 +2,7 @@
 
 The shard's runs are grouped into flocks (runs of the paper's GA that breed
 alike, `stickles.sweep.flock`; a run of another strategy is a flock of its
-own, stepped by its strategy's ask/tell). Each generation every unfinished
+own, stepped as a lone run is). Each generation every unfinished
 flock's population
 is evaluated in ONE engine call (one kernel launch on the OpenCL engine, its
 layout reused from generation to generation, `stickles.sweep.packing`), and
@@ -36,7 +36,8 @@ from ..engines.base import TimedEngine
 from ..results.provenance import collect
 from ..results.store import Checkpoint
 from ..strategies.budget import steady_population
-from .flock import Flock, RunResult, SoloFlock, flock_key
+from ..strategies.registry import STRATEGIES
+from .flock import Flock, RunResult, flock_key
 from .packing import ShardEngine
 from .spec import RunPlan
 
@@ -125,24 +126,22 @@ class ShardResult:
 
 def _flocks(spec: ShardSpec) -> list[Flock]:
     """The shard's runs grouped into flocks, in order of their first run (the
-    paper GA's runs by `flock_key` and starting generation, any other
-    strategy's run alone); equal bodies and worlds are one object (the
-    layout packs each once)."""
+    runs of a strategy that steps as a flock by `flock_key` and starting
+    generation, any other strategy's run alone); equal bodies and worlds are
+    one object (the layout packs each once)."""
     cache: dict = {}
     groups: dict[tuple | str, tuple[list[str], list[Setup], list]] = {}
     for run_id, text, cp in zip(spec.run_ids, spec.configs, spec.starts(), strict=True):
         setup = Setup.from_json(text, f"shard {spec.shard_id}: run {run_id}", cache)
         start = 0 if cp is None else cp.next_gen
-        paper = setup.experiment.strategy == "paper"
-        key = (flock_key(setup), start) if paper else run_id
+        flock = STRATEGIES[setup.experiment.strategy].flock
+        key = (flock_key(setup), start) if flock else run_id
         ids, setups, cps = groups.setdefault(key, ([], [], []))
         ids.append(run_id)
         setups.append(setup)
         cps.append(cp)
     return [
         Flock(ids, setups, spec.populations, None if cps[0] is None else cps)
-        if setups[0].experiment.strategy == "paper"
-        else SoloFlock(ids[0], setups[0], spec.populations, cps[0])
         for ids, setups, cps in groups.values()
     ]
 
