@@ -2,7 +2,8 @@
 method (sample a Gaussian, keep the elite, refit) over the stickle's
 sum-of-sines genomes, every draw from one seeded numpy Generator. The
 evaluator scores a whole population in one call (on the OpenCL kernel, or
-`--engine numpy`).
+`--engine numpy`), and the optimiser is told what it returns, as a stickles
+strategy is (stickles.strategies.base).
 
     python examples/ask_tell_optimiser.py --generations 20
 """
@@ -13,11 +14,13 @@ import numpy as np
 
 from stickles.body import load_body
 from stickles.engines import evaluate
+from stickles.engines.base import Evaluation
 from stickles.world import load_world
 
 
 class CrossEntropy:
-    """ask() -> genomes (population, n_dof, ns, 2); tell(fitness)."""
+    """ask() -> genomes (population, n_dof, ns, 2); tell(evaluation): the
+    evaluator's Evaluation of them (its fitness (population,))."""
 
     def __init__(
         self,
@@ -36,8 +39,8 @@ class CrossEntropy:
         self.samples = self.mean + self.sd * noise
         return self.samples
 
-    def tell(self, fitness: np.ndarray) -> None:
-        best = self.samples[np.argsort(fitness)[::-1][: self.elite]]
+    def tell(self, evaluation: Evaluation) -> None:
+        best = self.samples[np.argsort(evaluation.fitness)[::-1][: self.elite]]
         self.mean = best.mean(axis=0)
         self.sd = best.std(axis=0) + 1e-3
 
@@ -61,8 +64,9 @@ def main() -> None:
     for generation in range(args.generations):
         genomes = optimiser.ask()
         genomes[..., 1] %= 1.0  # phases live in [0, 1)
-        fitness = evaluate(genomes, body, world, engine=args.engine).fitness
-        optimiser.tell(fitness)
+        evaluation = evaluate(genomes, body, world, engine=args.engine)
+        optimiser.tell(evaluation)
+        fitness = evaluation.fitness
         print(
             f"generation {generation}: best {fitness.max():.3f} m, "
             f"mean {fitness.mean():.3f} m"

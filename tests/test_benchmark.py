@@ -327,3 +327,39 @@ def test_sweep_bench_parts_add_up_on_a_fake_clock(monkeypatch, tmp_path):
     assert clock.spent["kernel"] > 0 and clock.spent["ga"] > 0  # the stubs ran
     assert {p: sample[p] for p in clock.spent} == clock.spent
     assert sample["wall"] == clock.now
+
+
+def test_host_overhead_times_the_paper_gas_own_step_on_a_fake_clock(monkeypatch):
+    """The generation's breeding is `PaperGA.tell_many` of every run at once
+    (the GA's defaults: 32 children a run), its seconds the GA's; a numpy
+    evaluation counts whole as the kernel's."""
+    from stickles.strategies.ga import PaperGA
+    from stickles.world import load_world
+
+    clock = _Clock()
+    monkeypatch.setattr(time, "perf_counter", clock)
+    body, world = load_body("stickle"), load_world("rotating").with_frames(3)
+    bencher = benchmark.engines.make_bencher("numpy", body, world, 2)
+    real_evaluate, real_tell = bencher.engine.evaluate, PaperGA.tell_many
+    told = []
+
+    def evaluate(job):
+        clock.spend("kernel", 1.0)
+        return real_evaluate(job)
+
+    def tell_many(self, populations, fitness, rngs):
+        told.append((populations.shape, fitness.shape, len(rngs)))
+        clock.spend("ga", 8.0)
+        return real_tell(self, populations, fitness, rngs)
+
+    monkeypatch.setattr(bencher.engine, "evaluate", evaluate)
+    monkeypatch.setattr(PaperGA, "tell_many", tell_many)
+    out = benchmark.host_overhead(bencher, body, world, 2, 64, 3, lambda m: None)
+    assert told == [((2, 32, body.n_dof, 2, 2), (2, 32), 2)] * 4
+    assert (out["batch"], out["runs"], out["generations"]) == (64, 2, 3)
+    assert (out["wall_seconds"], out["kernel_seconds"], out["ga_seconds"]) == (
+        9.0,
+        1.0,
+        8.0,
+    )
+    assert out["engine_host_seconds"] == 0.0 and out["outside_kernel"] == 8.0 / 9.0

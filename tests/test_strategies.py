@@ -97,6 +97,56 @@ def test_reading_commands_import_no_strategy_library():
     assert done.stdout.strip() == "[]"
 
 
+def test_only_the_paper_ga_steps_as_a_flock_and_a_shard_groups_by_the_entry():
+    """Runs of a strategy whose entry steps as a flock share one Flock (by
+    flock_key); any other strategy's run is a flock of one, on its Stepper."""
+    from stickles.sweep.lockstep import _flocks
+
+    assert [n for n, e in STRATEGIES.items() if e.flock] == ["paper"]
+    setups = [setup_of(n, seed=s) for s, n in enumerate(("paper", "cma-es"))]
+    setups += [setup_of(n, seed=2 + s) for s, n in enumerate(("paper", "cma-me"))]
+    ids = tuple(f"r{i}" for i in range(len(setups)))
+    configs = tuple(s.to_json() for s in setups)
+    flocks = _flocks(ShardSpec("groups", ids, configs, "numpy", "float64"))
+    assert [f.run_ids for f in flocks] == [["r0", "r2"], ["r1"], ["r3"]]
+    assert [f.stepper is None for f in flocks] == [True, False, False]
+    assert [f.descriptors for f in flocks] == [False, False, True]
+
+
+@pytest.mark.parametrize("name", STRATEGY_NAMES)
+def test_the_stepper_stays_where_it_was_until_it_advances(name):
+    """A step told twice is the same step (a failed commit tells it again);
+    its statistics, checkpoint and archive step are the strategy's own."""
+    from stickles.strategies.stepper import Stepper
+
+    setup = setup_of(name)
+    stepper = Stepper.start(setup)
+    strategy = make_strategy(setup)
+    state = strategy.init(setup.experiment.seed)
+    assert stepper.descriptors is STRATEGIES[name].descriptors
+    with pytest.raises(StickleError, match=r"tell\(\) needs a preceding ask\(\)"):
+        stepper.tell(Evaluation(np.zeros(8)), 0.0)
+    for gen in range(2):
+        genomes = stepper.ask()
+        assert genomes.tobytes() == strategy.ask(state).tobytes()
+        ev = Evaluation(scores(genomes), shares=fake_shares(genomes))
+        step, again = stepper.tell(ev, 0.5), stepper.tell(ev, 0.5)
+        assert stepper.generation == gen and step.stats.gen == gen
+        assert dataclasses.replace(step.stats, host_seconds=0) == dataclasses.replace(
+            again.stats, host_seconds=0
+        )
+        assert step.stats.best == ev.fitness.max() and step.stats.eval_seconds == 0.5
+        state = strategy.tell(state, ev)
+        for s in (step, again):
+            cp, want = stepper.checkpoint(s), strategy.checkpoint(state)
+            assert cp.population.tobytes() == want.population.tobytes()
+            assert json.dumps(cp.rng) == json.dumps(want.rng)
+        assert (step.archive is not None) is stepper.descriptors
+        stepper.advance(step)
+        assert stepper.generation == gen + 1
+        assert json.dumps(stepper.checkpoint().rng) == json.dumps(want.rng)
+
+
 def test_an_unknown_strategy_is_named_with_the_known_ones():
     setup = setup_of("paper")
     exp = dataclasses.replace(setup.experiment, strategy="nelder-mead")
