@@ -12,13 +12,12 @@ from helpers import quiet, run_cli
 
 from stickles.config import Setup, load_experiment
 from stickles.engines import default_precision
-from stickles.engines.base import Job
+from stickles.engines.base import Evaluation, Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
 from stickles.limbs import GROUPS
 from stickles.results.store import open_store
-from stickles.strategies.base import QualityDiversity
 from stickles.strategies.budget import STRATEGY_NAMES, evaluations
 from stickles.strategies.openai_es import centred_ranks
 from stickles.strategies.registry import STRATEGIES, make_strategy
@@ -67,10 +66,10 @@ def fake_shares(genomes: np.ndarray) -> np.ndarray:
 
 
 def told(strategy, state, fitness: np.ndarray):
-    """`tell`, with a quality-diversity strategy's shares of the genomes."""
-    if isinstance(strategy, QualityDiversity):
-        return strategy.tell(state, fitness, fake_shares(strategy.ask(state)))
-    return strategy.tell(state, fitness)
+    """`tell` of the fitness with contact shares of the genomes (which a
+    quality-diversity strategy reads and the others leave)."""
+    shares = fake_shares(strategy.ask(state))
+    return strategy.tell(state, Evaluation(fitness, shares=shares))
 
 
 def test_the_registry_names_every_strategy_once():
@@ -96,6 +95,56 @@ def test_reading_commands_import_no_strategy_library():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     )
     assert done.stdout.strip() == "[]"
+
+
+def test_only_the_paper_ga_steps_as_a_flock_and_a_shard_groups_by_the_entry():
+    """Runs of a strategy whose entry steps as a flock share one Flock (by
+    flock_key); any other strategy's run is a flock of one, on its Stepper."""
+    from stickles.sweep.lockstep import _flocks
+
+    assert [n for n, e in STRATEGIES.items() if e.flock] == ["paper"]
+    setups = [setup_of(n, seed=s) for s, n in enumerate(("paper", "cma-es"))]
+    setups += [setup_of(n, seed=2 + s) for s, n in enumerate(("paper", "cma-me"))]
+    ids = tuple(f"r{i}" for i in range(len(setups)))
+    configs = tuple(s.to_json() for s in setups)
+    flocks = _flocks(ShardSpec("groups", ids, configs, "numpy", "float64"))
+    assert [f.run_ids for f in flocks] == [["r0", "r2"], ["r1"], ["r3"]]
+    assert [f.stepper is None for f in flocks] == [True, False, False]
+    assert [f.descriptors for f in flocks] == [False, False, True]
+
+
+@pytest.mark.parametrize("name", STRATEGY_NAMES)
+def test_the_stepper_stays_where_it_was_until_it_advances(name):
+    """A step told twice is the same step (a failed commit tells it again);
+    its statistics, checkpoint and archive step are the strategy's own."""
+    from stickles.strategies.stepper import Stepper
+
+    setup = setup_of(name)
+    stepper = Stepper.start(setup)
+    strategy = make_strategy(setup)
+    state = strategy.init(setup.experiment.seed)
+    assert stepper.descriptors is STRATEGIES[name].descriptors
+    with pytest.raises(StickleError, match=r"tell\(\) needs a preceding ask\(\)"):
+        stepper.tell(Evaluation(np.zeros(8)), 0.0)
+    for gen in range(2):
+        genomes = stepper.ask()
+        assert genomes.tobytes() == strategy.ask(state).tobytes()
+        ev = Evaluation(scores(genomes), shares=fake_shares(genomes))
+        step, again = stepper.tell(ev, 0.5), stepper.tell(ev, 0.5)
+        assert stepper.generation == gen and step.stats.gen == gen
+        assert dataclasses.replace(step.stats, host_seconds=0) == dataclasses.replace(
+            again.stats, host_seconds=0
+        )
+        assert step.stats.best == ev.fitness.max() and step.stats.eval_seconds == 0.5
+        state = strategy.tell(state, ev)
+        for s in (step, again):
+            cp, want = stepper.checkpoint(s), strategy.checkpoint(state)
+            assert cp.population.tobytes() == want.population.tobytes()
+            assert json.dumps(cp.rng) == json.dumps(want.rng)
+        assert (step.archive is not None) is stepper.descriptors
+        stepper.advance(step)
+        assert stepper.generation == gen + 1
+        assert json.dumps(stepper.checkpoint().rng) == json.dumps(want.rng)
 
 
 def test_an_unknown_strategy_is_named_with_the_known_ones():
@@ -144,7 +193,7 @@ def test_the_paper_strategy_breeds_as_the_paper_ga():
     for _ in range(4):
         f = scores(ga.ask(a))
         assert ga.ask(a).tobytes() == strategy.ask(b).tobytes()
-        a, b = ga.tell(a, f), strategy.tell(b, f)
+        a, b = ga.tell(a, f), strategy.tell(b, Evaluation(f))
     assert a.rng.bit_generator.state == b.rng.bit_generator.state
 
 
@@ -155,7 +204,7 @@ def test_evolution_strategies_climb_a_known_objective(name):
     state = strategy.init(0)
     first = scores(strategy.ask(state))
     for _ in range(60):
-        state = strategy.tell(state, scores(strategy.ask(state)))
+        state = strategy.tell(state, Evaluation(scores(strategy.ask(state))))
     last = scores(strategy.ask(state))
     # from about -9 at the random start to better than a fifth of that (the
     # samples keep their spread: OpenAI-ES's sigma is fixed)
@@ -599,7 +648,7 @@ def test_openai_es_with_sgd_takes_momentum_steps_up_the_gradient():
         g = ((r[:half] - r[half:])[:, None] * state.eps).sum(axis=0) / f.size
         m = 0.9 * m + 0.1 * g
         expected = state.mean + o.learning_rate * m
-        state = es.tell(state, f)
+        state = es.tell(state, Evaluation(f))
         np.testing.assert_allclose(state.mean, expected, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(state.m, m, rtol=1e-12, atol=1e-15)
         assert not state.v.any()
