@@ -15,11 +15,23 @@ import sys
 from pathlib import Path
 
 from stickles.benchmark.runner import fastest_peers
+from stickles.grid import Column, Grid, markdown
 
-HEADER = (
-    "| engine | batch | frames timed | wall M sf/s | kernel M sf/s | per CPU-s "
-    "| x fastest peer (wall) | x fastest peer (CPU-s) | of peak |\n"
-    "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+COLUMNS = (
+    Column("engine", "left"),
+    *(
+        Column(name)
+        for name in (
+            "batch",
+            "frames timed",
+            "wall M sf/s",
+            "kernel M sf/s",
+            "per CPU-s",
+            "x fastest peer (wall)",
+            "x fastest peer (CPU-s)",
+            "of peak",
+        )
+    ),
 )
 
 
@@ -37,7 +49,7 @@ def table(report: dict) -> str:
     rows = report["results"]
     best = fastest_peers(rows, "cpu_msfps")
     peaks = _peaks(report)
-    lines = [HEADER]
+    cells = []
     for r in rows:
         kernel = r.get("kernel_msfps", {}).get("median")
         wall_peer = ""
@@ -48,14 +60,20 @@ def table(report: dict) -> str:
             name, cpu = best[r["batch"]]
             cpu_peer = f"{r['cpu_msfps']['median'] / cpu:.3g} ({name})"
         peak = peaks.get((r["engine"], r["batch"]))
-        lines.append(
-            f"| {r['engine']} | {r['batch']} | {r['frames_timed']} "
-            f"| {r['msfps']['median']:.3g} "
-            f"| {'' if kernel is None else f'{kernel:.3g}'} "
-            f"| {r['cpu_msfps']['median']:.3g} | {wall_peer} | {cpu_peer} "
-            f"| {'' if peak is None else f'{100 * peak:.1f}%'} |"
+        cells.append(
+            [
+                r["engine"],
+                str(r["batch"]),
+                str(r["frames_timed"]),
+                f"{r['msfps']['median']:.3g}",
+                "" if kernel is None else f"{kernel:.3g}",
+                f"{r['cpu_msfps']['median']:.3g}",
+                wall_peer,
+                cpu_peer,
+                "" if peak is None else f"{100 * peak:.1f}%",
+            ]
         )
-    return "\n".join(lines)
+    return markdown(Grid(COLUMNS, cells))
 
 
 if __name__ == "__main__":

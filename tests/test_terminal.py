@@ -9,16 +9,12 @@ from rich.console import Console
 
 from stickles import benchmark
 from stickles.benchmark.verify import CaseReport, verify_table
+from stickles.grid import Column, Grid, markdown, terminal_table, text_columns
+from stickles.report.cells import fmt_interval
 from stickles.report.show import show_run
 from stickles.results.store import Checkpoint, GenerationStats, Store
-from stickles.terminal import (
-    Column,
-    decimals_for,
-    fitted_table,
-    interval,
-    progress,
-    short_ids,
-)
+from stickles.stats import Interval
+from stickles.terminal import progress, short_ids
 
 WIDTHS = (80, 120)
 BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg")
@@ -132,12 +128,12 @@ def test_a_sweep_report_table_with_intervals(width):
         Column("half at gen", short="half", drop=2),
     )
     rows = [
-        (str(ns), w, b, "8/8", interval(74.61 + ns, 13.71), "7")
+        [str(ns), w, b, "8/8", fmt_interval(_interval(74.61 + ns, 13.71)), "7"]
         for ns in (2, 3, 4, 15)
         for w in WORLDS
         for b in BODIES
     ]
-    lines = render(fitted_table(columns, rows, width), width)
+    lines = render(terminal_table(Grid(columns, rows), width), width)
     assert_whole(lines, [[r[0], r[1], r[2], r[4]] for r in rows])
     assert len(lines) < 32 + 8  # one line a cell
 
@@ -149,19 +145,87 @@ def test_columns_go_in_the_order_of_their_value():
         Column("b", drop=2),
         Column("c"),
     )
-    rows = [("x" * 30, "a" * 20, "b" * 20, "c" * 5)]
+    grid = Grid(columns, [["x" * 30, "a" * 20, "b" * 20, "c" * 5]])
     widths = {
-        w: [c.header for c in fitted_table(columns, rows, w).columns]
-        for w in (100, 70, 50)
+        w: [c.header for c in terminal_table(grid, w).columns] for w in (100, 70, 50)
     }
     assert widths == {100: ["id", "a", "b", "c"], 70: ["id", "a", "c"], 50: ["id", "c"]}
 
 
+def test_short_headers_come_before_any_column_is_dropped():
+    columns = (
+        Column("id", key=True),
+        Column("a long header", short="a", drop=1),
+        Column("b"),
+    )
+    grid = Grid(columns, [["x" * 30, "1", "2"]])
+    headers = {
+        w: [c.header for c in terminal_table(grid, w).columns] for w in (60, 45, 38)
+    }
+    assert headers == {
+        60: ["id", "a long header", "b"],
+        45: ["id", "a", "b"],
+        38: ["id", "b"],
+    }
+
+
+def test_a_dropped_column_of_one_value_is_named_in_the_caption():
+    grid = Grid(
+        text_columns(["cell", "seeds", "best", "worst"]),
+        [["a" * 30, "8/8", "1.5", "0.5"], ["b" * 30, "8/8", "2.5", "0.7"]],
+        "t",
+        note="a note",
+        marked=frozenset({(1, 2)}),
+    ).dropping_fixed()
+    assert [c.drop for c in grid.columns] == [0, 1, 0, 0]
+    wide, narrow = (
+        terminal_table(grid, 80, rules=False),
+        terminal_table(grid, 45, rules=False),
+    )
+    assert [c.header for c in wide.columns] == ["cell", "seeds", "best", "worst"]
+    assert wide.caption == "a note"
+    assert [c.header for c in narrow.columns] == ["cell", "best", "worst"]
+    assert narrow.caption == "a note; seeds: 8/8 in every row"
+    lines = render(narrow, 45)
+    assert any("2.5*" in line for line in lines)
+    assert not any("1.5*" in line for line in lines)
+
+
+def test_a_grid_as_markdown():
+    grid = Grid(
+        (Column("engine", "left", key=True), Column("batch"), Column("x")),
+        [["numpy", "32", ""], ["opencl", "4096", "1.5"]],
+        "Speed:",
+        note="x: against numpy",
+        marked=frozenset({(1, 2)}),
+    )
+    assert markdown(grid) == (
+        "Speed:\n\n"
+        "| engine | batch | x |\n"
+        "| --- | ---: | ---: |\n"
+        "| numpy | 32 |  |\n"
+        "| opencl | 4096 | 1.5* |\n\n"
+        "x: against numpy"
+    )
+    assert markdown(Grid(grid.columns, [])).splitlines() == [
+        "| engine | batch | x |",
+        "| --- | ---: | ---: |",
+    ]
+
+
+def _interval(mean: float, half: float) -> Interval:
+    return Interval(8, mean, mean - half, mean + half)
+
+
 def test_intervals_are_rounded_to_their_precision():
-    assert interval(74.6123, 13.71) == "74.6 ± 13.7"
-    assert interval(3.14159, 0.01234) == "3.1416 ± 0.0123"
-    assert interval(1234.5, 151.0) == "1234 ± 151"
-    assert decimals_for(0.0) == 4 and decimals_for(2.5) == 2
+    assert fmt_interval(_interval(74.6123, 13.71)) == "74.6 ± 13.7"
+    assert fmt_interval(_interval(3.14159, 0.01234)) == "3.1416 ± 0.0123"
+    assert fmt_interval(_interval(1234.5, 151.0)) == "1234 ± 151"
+    assert fmt_interval(_interval(2.5, 1e-7)) == "2.5000 ± 0.0000"  # at most 4
+    assert fmt_interval(_interval(0.74612, 0.1371), 100.0) == "74.6 ± 13.7"
+    assert fmt_interval(_interval(74.6123, 0.0)) == "74.6 ± 0"
+    assert fmt_interval(Interval(1, 74.6123, None, None)) == "74.6"
+    assert fmt_interval(Interval(0, float("nan"), None, None)) == ""
 
 
 def test_short_ids_are_the_shortest_unique_prefixes():

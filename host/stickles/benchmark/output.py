@@ -7,8 +7,8 @@ from rich.console import Console
 
 from .. import terminal
 from ..body import load_body
+from ..grid import Column, Grid, terminal_table
 from ..limits import Work, check_work
-from ..terminal import Column, fitted_table
 from .common import BATCHES, ENGINES
 from .engines import peer_lines
 from .runner import run_bench
@@ -36,7 +36,7 @@ def bench_table(report: dict, width: int = 120):
         kernel = r.get("kernel_msfps", {}).get("median")
         loaded = cores and r.get("load_before_max", 0) > cores / 2
         rows.append(
-            (
+            [
                 r["engine"],
                 str(r["batch"]),
                 str(r["frames_timed"]),
@@ -46,14 +46,12 @@ def bench_table(report: dict, width: int = 120):
                 f"{r['cpu_msfps']['median']:.3g}",
                 f"{r['ratio_to_numpy']:.1f}" if "ratio_to_numpy" in r else "",
                 _peer_ratio(r),
-            )
+            ]
         )
-    return fitted_table(
-        columns,
-        rows,
-        width,
-        title="M stickle-frames/s (median over repeats; spread min-max)",
+    grid = Grid(
+        columns, rows, "M stickle-frames/s (median over repeats; spread min-max)"
     )
+    return terminal_table(grid, width)
 
 
 def load_warning(report: dict) -> str | None:
@@ -179,45 +177,50 @@ def main(
     return report
 
 
-def scaling_tables(report: dict) -> list:
-    """Rich tables of a `run_scaling` report."""
-    from rich.table import Table
+def scaling_tables(report: dict, width: int | None = None) -> list:
+    """Rich tables of a `run_scaling` report, fitted to `width` columns."""
 
-    def table(title, key, rows, extra=()):
-        t = Table(title=title)
-        for col in (key, "wall M/s", "kernel M/s", "per CPU-s", *extra):
-            t.add_column(col, justify="right")
-        for r in rows:
-            cells = [str(r[key])] + [
-                f"{r[k]:.3g}" for k in ("msfps", "kernel_msfps", "cpu_msfps")
-            ]
-            cells += [_cell(r, c) for c in extra]
-            t.add_row(*cells)
-        return t
+    def grid(title, key, rows, extra=(), note=""):
+        names = (key, "wall M/s", "kernel M/s", "per CPU-s", *extra)
+        cells = [
+            [str(r[key])]
+            + [f"{r[k]:.3g}" for k in ("msfps", "kernel_msfps", "cpu_msfps")]
+            + [_cell(r, c) for c in extra]
+            for r in rows
+        ]
+        return Grid(tuple(Column(n) for n in names), cells, title, note=note)
 
     fr = report["frames"]
-    frames = table("seconds against frames (batch 1024)", "frames", fr["rows"])
-    frames.caption = (
-        f"kernel: {1e3 * fr['seconds_per_frame']:.3f} ms per frame, "
-        f"intercept {1e3 * fr['intercept_seconds']:.1f} ms"
+    frames = grid(
+        "seconds against frames (batch 1024)",
+        "frames",
+        fr["rows"],
+        note=f"kernel: {1e3 * fr['seconds_per_frame']:.3f} ms per frame, "
+        f"intercept {1e3 * fr['intercept_seconds']:.1f} ms",
     )
-    host = Table(title="host overhead of a generation")
-    for col in ("batch", "wall s", "kernel s", "GA s", "engine host s", "outside"):
-        host.add_column(col, justify="right")
-    for h in report["host_overhead"]:
-        host.add_row(
-            str(h["batch"]),
-            f"{h['wall_seconds']:.4f}",
-            f"{h['kernel_seconds']:.4f}",
-            f"{h['ga_seconds']:.4f}" if h["ga"] else "no stickles.strategies.ga",
-            f"{h['engine_host_seconds']:.4f}",
-            f"{100 * h['outside_kernel']:.1f}%",
-        )
-    return [
-        table("throughput against batch size", "batch", report["batch"]),
+    host = Grid(
+        tuple(
+            Column(n)
+            for n in ("batch", "wall s", "kernel s", "GA s", "engine host s", "outside")
+        ),
+        [
+            [
+                str(h["batch"]),
+                f"{h['wall_seconds']:.4f}",
+                f"{h['kernel_seconds']:.4f}",
+                f"{h['ga_seconds']:.4f}" if h["ga"] else "no stickles.strategies.ga",
+                f"{h['engine_host_seconds']:.4f}",
+                f"{100 * h['outside_kernel']:.1f}%",
+            ]
+            for h in report["host_overhead"]
+        ],
+        "host overhead of a generation",
+    )
+    grids = [
+        grid("throughput against batch size", "batch", report["batch"]),
         frames,
-        table("against NS (batch 4096)", "ns", report["ns"], ("flops", "gflops")),
-        table(
+        grid("against NS (batch 4096)", "ns", report["ns"], ("flops", "gflops")),
+        grid(
             "against contacts (batch 4096)",
             "case",
             report["contacts"],
@@ -225,6 +228,7 @@ def scaling_tables(report: dict) -> list:
         ),
         host,
     ]
+    return [terminal_table(g, width) for g in grids]
 
 
 def _cell(row: dict, col: str) -> str:
@@ -247,6 +251,6 @@ def scaling_main(
     console = Console()
     progress = None if quiet else (lambda msg: console.log(msg))
     report = run_scaling(engine, body, ns, repeat, json_path, progress)
-    for t in scaling_tables(report):
+    for t in scaling_tables(report, console.width):
         console.print(t)
     return report

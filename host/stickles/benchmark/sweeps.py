@@ -159,8 +159,8 @@ def _machine() -> dict:
 def sweep_table(report: dict, width: int = 80):
     """The rich table of a `run_sweep_bench` report (medians over repeats),
     fitted to `width` columns: the host's parts go first, then the headers
-    shorten (stickles.terminal)."""
-    from ..terminal import Column, fitted_table
+    shorten (stickles.grid)."""
+    from ..grid import Column, Grid, terminal_table
 
     columns = [
         Column("sweep", "left", key=True),
@@ -183,12 +183,12 @@ def sweep_table(report: dict, width: int = 80):
         ]
         cells += [f"{r['host_parts'][p]['median']:.2f}" for p in PARTS]
         rows.append(cells)
-    return fitted_table(
-        columns,
+    grid = Grid(
+        tuple(columns),
         rows,
-        width,
-        title="sweeps start to end (median over repeats; host parts in s)",
+        "sweeps start to end (median over repeats; host parts in s)",
     )
+    return terminal_table(grid, width)
 
 
 def sweep_main(

@@ -193,7 +193,7 @@ def verify(
 
 def verify_table(reports: list[CaseReport], width: int):
     """The agreement table, fitted to `width` columns with every case whole."""
-    from ..terminal import Column, fitted_table
+    from ..grid import Column, Grid, terminal_table
 
     columns = (
         Column("body", "left", key=True),
@@ -206,7 +206,7 @@ def verify_table(reports: list[CaseReport], width: int):
         Column("max |fitness diff|", short="|Δ fitness|"),
     )
     rows = [
-        (
+        [
             r.body,
             r.world,
             str(r.ns),
@@ -215,10 +215,10 @@ def verify_table(reports: list[CaseReport], width: int):
             f"{r.shares_identical}/{r.n}",
             f"{r.step_identical}/{r.step_checks}",
             f"{r.max_fitness_difference:.3g}",
-        )
+        ]
         for r in reports
     ]
-    return fitted_table(columns, rows, width, title="kernel against reference")
+    return terminal_table(Grid(columns, rows, "kernel against reference"), width)
 
 
 SHIPPED_BODIES = ("stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs")

@@ -143,6 +143,12 @@ TESTS = {
 }
 
 
+def two_sided(o: Outcome) -> float:
+    """The two-sided p-value of a test's outcome: twice its smaller
+    one-sided p-value, at most 1."""
+    return min(1.0, 2 * min(o.p_for, o.p_against))
+
+
 def claim_test(name, where: str) -> ClaimTest:
     """The test called `name`; another name is one error at `where` naming
     the known tests."""

@@ -1,10 +1,12 @@
 """A claims file's verdicts on a sweep's per-run statistics (docs/claims.md):
 each claim tested per block (a combination of its `each` axes), the blocks
 combined (the claim must hold in every one), the p-values Holm-adjusted over
-the file, and one verdict per claim."""
+the file, and one verdict per claim; and a family of two-sided claims that
+two groups differ (`differences`, which `stickles compare-strategies` makes)."""
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -239,61 +241,29 @@ def evaluate_claims(
     return out
 
 
-def claim_rows(results: list[ClaimResult]) -> list[dict[str, Any]]:
-    """claims.csv: one row per claim (block "all") and one per block."""
-    rows = []
-    for r in results:
-        c = r.claim
-        base = {
-            "claim": c.name,
-            "text": c.text,
-            "statistic": c.statistic,
-            "test": c.test,
-            "direction": c.direction or "equivalent",
-        }
-        rows.append(
-            {
-                **base,
-                "block": "all",
-                "verdict": r.verdict,
-                "p_holm": r.p_holm,
-                "p_against_holm": r.p_against_holm,
-                "p": r.p_for,
-                "p_against": r.p_against,
-                "note": r.note,
-                **_group_columns(
-                    r.blocks[r.decisive] if r.decisive is not None else None
-                ),
-            }
-        )
-        for b in r.blocks:
-            rows.append(
-                {
-                    **base,
-                    "block": cell_label(b.block),
-                    "verdict": "",
-                    "p_holm": math.nan,
-                    "p_against_holm": math.nan,
-                    "p": b.outcome.p_for if b.outcome else math.nan,
-                    "p_against": b.outcome.p_against if b.outcome else math.nan,
-                    "note": b.note,
-                    **_group_columns(b),
-                }
+@dataclass(frozen=True)
+class Difference:
+    """A two-sided claim that group a's mean differs from group b's, by
+    Welch's t-test: its p-value, and the Holm-adjusted one over its family."""
+
+    p: float
+    p_holm: float
+
+
+def differences(
+    family: Sequence[tuple[Sequence[float], Sequence[float]]],
+) -> list[Difference]:
+    """A family of two-sided claims, one per pair of groups (a, b) of two or
+    more values each, evaluated together: Welch's two-sided p-values,
+    Holm-adjusted over the family."""
+    ps = [
+        inference.two_sided(
+            inference.welch(
+                np.asarray(a, dtype=np.float64),
+                np.asarray(b, dtype=np.float64),
+                "greater",
             )
-    return rows
-
-
-def _group_columns(block: BlockResult | None) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for i, key in enumerate(("a", "b")):
-        g = block.groups[i] if block is not None and i < len(block.groups) else None
-        out[f"{key}_label"] = g.label if g else ""
-        out[f"{key}_n"] = g.n if g else 0
-        out[f"{key}_mean"] = g.mean if g else math.nan
-        out[f"{key}_ci95_low"] = g.low if g and g.low is not None else math.nan
-        out[f"{key}_ci95_high"] = g.high if g and g.high is not None else math.nan
-    o = block.outcome if block is not None else None
-    out["effect_name"] = o.effect_name if o else ""
-    out["effect"] = o.effect if o else math.nan
-    out["decisive_block"] = cell_label(block.block) if block is not None else ""
-    return out
+        )
+        for a, b in family
+    ]
+    return [Difference(p, q) for p, q in zip(ps, holm(ps), strict=True)]

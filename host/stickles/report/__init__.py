@@ -16,11 +16,12 @@ It stands on the claims (`stickles.claims`) and the per-run measures
     budgets   runs read against their budget in stickle evaluations
     archives  quality-diversity runs' archives per cell: coverage, QD score,
               gait families, merged heatmaps, the strategies compared
-    cells     per-cell summaries over seeds (mean, 95% interval) and the grids
-    views     the terminal and Markdown tables of grids and verdicts
-    page      the report's self-contained index.html
-    export    cells/runs/generations as CSV (and Parquet with pyarrow), and
-              `stickles export`
+    cells     per-cell summaries over seeds (mean, 95% interval, the one
+              interval text) and their grids (stickles.grid)
+    views     the claims' verdicts as a grid and as text
+    page      the report's self-contained index.html (grids as HTML)
+    export    cells/runs/generations/claims as CSV (and Parquet with
+              pyarrow), and `stickles export`
     compare   `stickles compare-strategies`: strategies side by side
     plot      `stickles plot`: Figure 7 of many stored runs or a sweep
 """

@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 
 from ..config import Setup
 from ..figures.archive import archive_figure, progress_figure, save
+from ..grid import Grid, text_columns
 from ..labels import cell_label
 from ..measures import atlas
 from ..results.elites import Elites
@@ -31,7 +32,7 @@ from ..results.store import Store
 from ..stats import interval
 from ..strategies.options import QD
 from ..sweep.store import run_configs
-from .cells import Grid, fmt_interval
+from .cells import fmt_interval
 
 
 @dataclass(frozen=True)
@@ -125,10 +126,10 @@ def archive_grid(cells: list[ArchiveCell]) -> Grid:
             ]
         )
     return Grid(
+        text_columns(["cell", "seeds", "coverage %", "QD score", *atlas.FAMILIES]),
+        rows,
         "archives: coverage (% of cells), QD score (m), each gait family's best "
         "distance (m) over the seeds' archives (seeds holding one)",
-        ["cell", "seeds", "coverage %", "QD score", *atlas.FAMILIES],
-        rows,
         note="mean over seeds with a 95% t interval; families: stickles.measures.atlas",
     )
 
@@ -146,10 +147,10 @@ def family_grid(cells: list[ArchiveCell]) -> Grid:
         for c in cells
     ]
     return Grid(
+        text_columns(["cell", *atlas.FAMILIES]),
+        rows,
         "each seed's best distance (m) of each gait family: mean over the seeds "
         "whose archive holds one (their number)",
-        ["cell", *atlas.FAMILIES],
-        rows,
         note="mean with a 95% t interval",
     )
 
@@ -185,18 +186,20 @@ def comparison_grid(cells: list[ArchiveCell]) -> Grid | None:
     if not rows:
         return None
     return Grid(
-        "strategies compared at equal evaluations, seed by seed",
-        [
-            "cell",
-            "difference",
-            "seeds",
-            "coverage (points)",
-            "at least",
-            "QD score (m)",
-            "at least",
-        ],
+        text_columns(
+            [
+                "cell",
+                "difference",
+                "seeds",
+                "coverage (points)",
+                "at least",
+                "QD score (m)",
+                "at least",
+            ],
+            keys=2,
+        ),
         rows,
-        keys=2,
+        "strategies compared at equal evaluations, seed by seed",
         note="mean difference over the seeds both ran, with a 95% t interval; "
         "'at least': seeds in which the second is at least the first",
     )

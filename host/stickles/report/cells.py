@@ -3,20 +3,21 @@ report shows: the cells, their gait, and a pivot of line axis x column axis
 (NS x body) per value of the other axes (per world), the best of each
 column marked.
 
-Tables are `Grid`s (plain strings) so that the console and index.html show
-the same numbers. A mean with its 95% interval prints as `74.6 ± 13.7`,
+Tables are `Grid`s (stickles.grid: plain strings) so that the console and
+index.html show the same numbers. A mean with its 95% interval prints as `74.6 ± 13.7`,
 rounded to the interval's precision (three significant digits of its half
 width).
 """
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..figures.facets import facet_cells, line_axis
+from ..grid import Grid, text_columns
 from ..labels import short
 from ..measures.runstats import RUN_STATS, RunStats
 from ..stats import Interval, interval
@@ -42,20 +43,6 @@ class CellSummary:
     seeds: int
     planned: int
     stats: dict[str, Summary]
-
-
-@dataclass(frozen=True)
-class Grid:
-    """A table: title, column headers, rows of text; `marked` holds the
-    (row, column) positions to highlight; `note` explains the marks."""
-
-    title: str
-    columns: list[str]
-    rows: list[list[str]]
-    marked: set[tuple[int, int]] = field(default_factory=set)
-    note: str = ""
-    keys: int = 1  # leading columns that identify a row: never cut
-    wrap: tuple[str, ...] = ()  # columns of long text that may wrap
 
 
 def summarise(values: list[float]) -> Summary:
@@ -108,7 +95,7 @@ def cell_grid(spec: SweepSpec, cells: list[CellSummary], title: str) -> Grid:
         ]
         for c in cells
     ]
-    return Grid(title, columns, rows, keys=len(keys))
+    return Grid(text_columns(columns, keys=len(keys)), rows, title)
 
 
 GAIT_COLUMNS = (
@@ -148,10 +135,9 @@ def gait_grid(
             + ["" if top.n == 0 else f"{top.top:.2f}", _mean(s["mean_speed"])]
         )
     return Grid(
-        title,
-        columns,
+        text_columns(columns, keys=len(keys)),
         rows,
-        keys=len(keys),
+        title,
         note="knees ... head: % of frames in which the group touches the ground; "
         "step: the pelvis's move in one frame (m; max: the largest of any "
         "seed); m/s: score over duration",
@@ -191,11 +177,11 @@ def pivot_grids(spec: SweepSpec, cells: list[CellSummary], measure: str) -> list
         title = f"{MEASURES[measure]} (m){': ' + where if where else ''}"
         grids.append(
             Grid(
-                title,
-                [short(line)] + [str(v) for v in values[column]],
+                text_columns([short(line)] + [str(v) for v in values[column]]),
                 rows,
-                marked,
+                title,
                 note=f"marked: the best {short(line)} of each {column}",
+                marked=frozenset(marked),
             )
         )
     return grids

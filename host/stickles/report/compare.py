@@ -4,9 +4,9 @@ by default) compared cell by cell, and what the best crawl of each looks like.
 For every cell of the other axes and every value of the compared axis: the
 final best (the best score of a run's last generation, as the sweep report
 has it) as the mean over seeds with a 95% Student t interval
-(scipy.stats.t), and for every pair of values Welch's t-test
-(scipy.stats.ttest_ind, unequal variances), its p-values Holm-adjusted over
-all the sweep's pairs and cells together (stickles.stats).
+(stickles.stats), and for every pair of values a two-sided claim that they
+differ: one family over all the sweep's pairs and cells, evaluated by
+stickles.claims.verdicts.differences (Welch's t-test, Holm-adjusted).
 
 Gait of a value's best run (the highest final best over all its runs): its
 last generation's best stickle re-simulated with recording on, the share of
@@ -21,18 +21,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
+from ..claims.verdicts import differences
 from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
 from ..evolve import evolve
+from ..grid import Column, Grid, text_columns
+from ..grid import markdown as grid_markdown
 from ..labels import cell_label
 from ..measures.gait import group_masks
 from ..replay.from_run import replay_run
 from ..results.store import open_store
-from ..stats import Interval, holm, interval
+from ..stats import Interval, interval
 from ..sweep.store import done_runs, one_sweep
+from .cells import fmt_interval
 
 GROUPS = ("hands", "knees", "feet")  # body parts of stickles.measures.gait
 PELVIS = 0  # vertex 0: the root bone's start (docs/physics.md §1)
@@ -47,7 +50,8 @@ class Summary(Interval):
 
 @dataclass(frozen=True)
 class Test:
-    """Welch's t-test of value a against b in one cell (difference a - b)."""
+    """The two-sided claim that value a differs from b in one cell
+    (difference of means a - b; Welch's p, and Holm's over the family)."""
 
     cell: str
     a: Any
@@ -60,7 +64,7 @@ class Test:
 @dataclass(frozen=True)
 class Comparison:
     """A sweep's values of one axis compared: `cells` maps a cell label to
-    {value: Summary}; `tests` every Welch test; `runs` the finished runs."""
+    {value: Summary}; `tests` every pair's test; `runs` the finished runs."""
 
     record: Any
     axis: str
@@ -97,15 +101,17 @@ def compare(
             float(r.stats[-1, 0])
         )
     cells = {c: {v: _summary(f) for v, f in by.items()} for c, by in table.items()}
-    raw = []
-    for cell, by in table.items():
-        for a, b in itertools.combinations(values, 2):
-            if len(by.get(a, ())) > 1 and len(by.get(b, ())) > 1:
-                p = stats.ttest_ind(by[a], by[b], equal_var=False).pvalue
-                diff = float(np.mean(by[a]) - np.mean(by[b]))
-                raw.append((cell, a, b, diff, float(p)))
-    adjusted = holm([t[4] for t in raw]) if raw else []
-    tests = [Test(*t, float(q)) for t, q in zip(raw, adjusted, strict=True)]
+    pairs = [
+        (cell, a, b)
+        for cell, by in table.items()
+        for a, b in itertools.combinations(values, 2)
+        if len(by.get(a, ())) > 1 and len(by.get(b, ())) > 1
+    ]
+    family = differences([(table[c][a], table[c][b]) for c, a, b in pairs])
+    tests = [
+        Test(c, a, b, float(np.mean(table[c][a]) - np.mean(table[c][b])), d.p, d.p_holm)
+        for (c, a, b), d in zip(pairs, family, strict=True)
+    ]
     return Comparison(record, axis, values, cells, tests, runs)
 
 
@@ -160,69 +166,82 @@ def best_runs(db: str | Path, c: Comparison) -> dict[Any, dict]:
     return out
 
 
-def _ci(s: Summary | None) -> str:
-    if s is None:
-        return ""
-    if s.low is None:
-        return f"{s.mean:.3f} (n=1)"
-    return f"{s.mean:.3f} [{s.low:.3f}, {s.high:.3f}]"
+def grids(c: Comparison, best: dict[Any, dict]) -> list[Grid]:
+    """The comparison and the best runs (`best_runs`) as tables: final
+    bests, tests (Holm p < 0.05 marked), gaits."""
+    finals = Grid(
+        text_columns(["cell", *(str(v) for v in c.values)]),
+        [
+            [cell] + [fmt_interval(by[v]) if v in by else "" for v in c.values]
+            for cell, by in c.cells.items()
+        ],
+        "Final best (m in +x), mean over seeds with a 95% t interval, "
+        f"{len(c.runs)} runs of sweep `{c.record.name}`:",
+    )
+    tests = Grid(
+        (
+            Column("cell", "left", key=True),
+            Column("a - b", "left", key=True),
+            Column("difference"),
+            Column("p"),
+            Column("p (Holm)"),
+        ),
+        [
+            [
+                t.cell,
+                f"{t.a} - {t.b}",
+                f"{t.difference:+.3f}",
+                f"{t.p:.2g}",
+                f"{t.p_holm:.2g}",
+            ]
+            for t in c.tests
+        ],
+        "Welch's t-test per cell (two-sided), Holm-adjusted over all "
+        f"{len(c.tests)} tests (difference of means a - b, m):",
+        marked=frozenset((i, 4) for i, t in enumerate(c.tests) if t.p_holm < 0.05),
+    )
+    rows, moved = [], []
+    for value, b in best.items():
+        g = b["gait"]
+        rest = cell_label({k: v for k, v in b["cell"].items() if k != c.axis})
+        rows.append(
+            [
+                str(value),
+                f"{rest}, seed {b['seed']}",
+                f"{b['final']:.3f}",
+                *(f"{g[k]:.0%}" for k in ("hands", "knees", "feet", "other")),
+                f"{g['pelvis_median_mm']:.1f}",
+                f"{g['pelvis_max_mm']:.1f}",
+            ]
+        )
+        if g["fitness"] != b["final"]:
+            moved.append(f"{value}: re-simulated fitness {g['fitness']:.6f}")
+    gaits = Grid(
+        text_columns(
+            [
+                c.axis,
+                "cell, seed",
+                "final best",
+                "hands",
+                "knees",
+                "feet",
+                "other",
+                "pelvis median (mm)",
+                "pelvis max (mm)",
+            ],
+            keys=2,
+        ),
+        rows,
+        "The best run of each (its last generation's best stickle, re-simulated): "
+        "ground contacts by body part, pelvis movement per frame:",
+        note="; ".join(moved),
+    )
+    return [finals, tests, gaits]
 
 
 def markdown(c: Comparison, best: dict[Any, dict]) -> str:
-    """The comparison and the best runs (`best_runs`) as Markdown tables:
-    final bests, tests, gaits."""
-    record, axis, values, cells, tests, runs = (
-        c.record,
-        c.axis,
-        c.values,
-        c.cells,
-        c.tests,
-        c.runs,
-    )
-    lines = [
-        f"Final best (m in +x), mean over seeds [95% t-interval], "
-        f"{len(runs)} runs of sweep `{record.name}`:",
-        "",
-        "| cell | " + " | ".join(str(v) for v in values) + " |",
-        "|---|" + "---:|" * len(values),
-    ]
-    for cell, by in cells.items():
-        lines.append(f"| {cell} | " + " | ".join(_ci(by.get(v)) for v in values) + " |")
-    lines += [
-        "",
-        f"Welch's t-test per cell, Holm-adjusted over all {len(tests)} tests "
-        "(difference of means a - b, m):",
-        "",
-        "| cell | a - b | difference | p | p (Holm) |",
-        "|---|---|---:|---:|---:|",
-    ]
-    for t in tests:
-        mark = " *" if t.p_holm < 0.05 else ""
-        lines.append(
-            f"| {t.cell} | {t.a} - {t.b} | {t.difference:+.3f} | "
-            f"{t.p:.2g} | {t.p_holm:.2g}{mark} |"
-        )
-    lines += [
-        "",
-        "The best run of each (its last generation's best stickle, re-simulated): "
-        "ground contacts by body part, pelvis movement per frame:",
-        "",
-        f"| {axis} | cell, seed | final best | hands | knees | feet | other | "
-        "pelvis median (mm) | pelvis max (mm) |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for value, b in best.items():
-        g = b["gait"]
-        rest = cell_label({k: v for k, v in b["cell"].items() if k != axis})
-        lines.append(
-            f"| {value} | {rest}, seed {b['seed']} | {b['final']:.3f} | "
-            f"{g['hands']:.0%} | {g['knees']:.0%} | {g['feet']:.0%} | "
-            f"{g['other']:.0%} | {g['pelvis_median_mm']:.1f} | "
-            f"{g['pelvis_max_mm']:.1f} |"
-        )
-        if g["fitness"] != b["final"]:
-            lines.append(f"  (re-simulated fitness {g['fitness']:.6f})")
-    return "\n".join(lines)
+    """The comparison's tables (`grids`) as Markdown."""
+    return "\n\n".join(grid_markdown(g) for g in grids(c, best))
 
 
 def replay_best(best: dict[Any, dict], folder: str | Path, console=None) -> list[Path]:

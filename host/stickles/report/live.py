@@ -56,13 +56,13 @@ class LiveClaims:
             if n == 0:
                 out.append(rows[i])
                 continue
-            row = dict.fromkeys(grid.columns, "")
+            row = dict.fromkeys(grid.names, "")
             row.update(claim=f"{claim.name}: {claim.text}", test=claim.test)
             row["verdict"] = waiting_text(n)
             out.append(list(row.values()))
         return {
             "file": self.claims.path.name,
-            "columns": grid.columns,
+            "columns": grid.names,
             "rows": out,
             "rule": grid.note,
             "waiting": waiting,

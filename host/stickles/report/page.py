@@ -8,8 +8,8 @@ import html
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..grid import Grid
 from ..outputs import atomic
-from .cells import Grid
 
 CSS = """
 body { font: 14px/1.45 system-ui, sans-serif; margin: 1.5em auto; max-width: 1400px;
@@ -62,23 +62,23 @@ def grid_html(grid: Grid) -> str:
     """A Grid as an HTML table (the marked cells highlighted; a verdict cell
     coloured by its verdict)."""
     head = "".join(
-        f'<th class="key">{html.escape(c)}</th>'
-        if j < grid.keys
-        else f"<th>{html.escape(c)}</th>"
-        for j, c in enumerate(grid.columns)
+        f'<th class="key">{html.escape(c.name)}</th>'
+        if c.key
+        else f"<th>{html.escape(c.name)}</th>"
+        for c in grid.columns
     )
     body = []
     for i, row in enumerate(grid.rows):
         cells = []
-        for j, text in enumerate(row):
+        for j, (column, text) in enumerate(zip(grid.columns, row, strict=True)):
             classes = []
             if (i, j) in grid.marked:
                 classes.append("mark")
-            if grid.columns[j] == "verdict":
+            if column.name == "verdict":
                 classes.append(_verdict_class(text))
-            if grid.columns[j] in grid.wrap:
+            if column.wrap:
                 classes.append("text")
-            elif j < grid.keys:
+            elif column.key:
                 classes.append("key")
             attr = (
                 f' class="{" ".join(c for c in classes if c)}"' if any(classes) else ""
@@ -87,7 +87,7 @@ def grid_html(grid: Grid) -> str:
         body.append("<tr>" + "".join(cells) + "</tr>")
     note = f'<p class="note">{html.escape(grid.note)}</p>' if grid.note else ""
     return (
-        f"<div><table><caption>{html.escape(grid.title)}</caption>"
+        f"<div><table><caption>{html.escape(grid.title or '')}</caption>"
         f"<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
         f"{note}</div>"
     )

@@ -4,16 +4,16 @@ import re
 from pathlib import Path
 
 from rich.console import Console
-from rich.table import Table
 
 from ..config import Setup
 from ..errors import StickleError
 from ..figures.archive import archive_figure, save
+from ..grid import Column, Grid, terminal_table
 from ..measures import atlas
 from ..outputs import FIGURE, check_file
 from ..results.provenance import lines as provenance_lines
 from ..results.store import RunInfo, Store, open_store
-from ..terminal import Column, fitted_table, short_ids
+from ..terminal import short_ids
 
 
 def short_name(info: RunInfo) -> str:
@@ -26,9 +26,7 @@ def short_name(info: RunInfo) -> str:
     return re.sub(r"[\w-]+\.(?=[\w-]+=)", "", cell)
 
 
-def _runs_table(
-    store: Store, runs: list[RunInfo], width: int, damaged: list[str]
-) -> Table:
+def _runs_grid(store: Store, runs: list[RunInfo], damaged: list[str]) -> Grid:
     """The runs as a table; a damaged run's row says so, and its error goes
     to `damaged`."""
     short = short_ids([r.run_id for r in runs])
@@ -52,7 +50,7 @@ def _runs_table(
             gens, status = [], "damaged"
         best = max((g.best for g in gens), default=None)
         rows.append(
-            (
+            [
                 short[r.run_id],
                 sweeps.get(r.sweep_id or "", ""),
                 short_name(r),
@@ -60,18 +58,17 @@ def _runs_table(
                 str(r.seed),
                 str(len(gens)),
                 "" if best is None else f"{best:.3f}",
-            )
+            ]
         )
-    return fitted_table(
+    return Grid(
         columns,
         rows,
-        width,
-        title=f"{store.path}: {len(runs)} runs",
-        caption="--run-id takes any unique prefix of a run id",
+        f"{store.path}: {len(runs)} runs",
+        note="--run-id takes any unique prefix of a run id",
     )
 
 
-def _generations_table(store: Store, info: RunInfo, width: int) -> Table:
+def _generations_grid(store: Store, info: RunInfo) -> Grid:
     columns = (
         Column("gen", key=True),
         Column("best"),
@@ -83,7 +80,7 @@ def _generations_table(store: Store, info: RunInfo, width: int) -> Table:
         Column("host ms", drop=4),
     )
     rows = [
-        (
+        [
             str(g.gen),
             f"{g.best:.3f}",
             f"{g.mean:.3f}",
@@ -92,12 +89,10 @@ def _generations_table(store: Store, info: RunInfo, width: int) -> Table:
             str(g.best_index),
             f"{1e3 * g.eval_seconds:.1f}",
             f"{1e3 * g.host_seconds:.1f}",
-        )
+        ]
         for g in store.generations(info.run_id)
     ]
-    return fitted_table(
-        columns, rows, width, title="best by generation (m travelled in +x)"
-    )
+    return Grid(columns, rows, "best by generation (m travelled in +x)")
 
 
 def _strategy(exp) -> str:
@@ -208,7 +203,9 @@ def show_run(
         runs = store.runs()
         if run_id is None and len(runs) != 1:
             damaged: list[str] = []
-            console.print(_runs_table(store, runs, console.width, damaged))
+            console.print(
+                terminal_table(_runs_grid(store, runs, damaged), console.width)
+            )
             if damaged:
                 more = f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else ""
                 raise StickleError(damaged[0] + more)
@@ -239,7 +236,7 @@ def show_run(
         for line in _provenance(store, info, n):
             console.print(line, soft_wrap=True, markup=False)
         if n:
-            console.print(_generations_table(store, info, console.width))
+            console.print(terminal_table(_generations_grid(store, info), console.width))
             gen, index, best, _ = store.best(info.run_id)
             console.print(
                 f"best {best:.4f} m: generation {gen}, stickle {index}", soft_wrap=True

@@ -19,10 +19,11 @@ from typing import Any
 from rich.console import Console
 
 from ..claims.parse import load_claims
-from ..claims.verdicts import claim_rows, evaluate_claims
+from ..claims.verdicts import evaluate_claims
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
+from ..grid import terminal_table
 from ..measures.runstats import RunStats, run_stats
 from ..outputs import atomic, check_folder, make_parents
 from ..results.provenance import summary as provenance_summary
@@ -43,13 +44,14 @@ from .archives import (
 )
 from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
-from .export import write_tables
+from .export import claim_rows, write_tables
 from .page import Section, write_page
 from .results import cell_rows, generation_rows
-from .views import claims_grid, claims_text, grid_table
+from .views import claims_grid, claims_text
 
 # what a report writes in its folder
 REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
+GAIT_TITLE = "gait of the final bests (mean over seeds)"
 
 
 def _tables(
@@ -209,8 +211,8 @@ def sweep_report(
         )
     grids = [cell_grid(spec, cells, "cells: mean over seeds (m in +x)")]
     pivots = {m: pivot_grids(spec, cells, m) for m in ("last_best", "best_so_far")}
-    gait = gait_grid(spec, cells, "gait of the final bests (mean over seeds)")
-    narrow = gait_grid(spec, cells, gait.title, wide=False)
+    gait = gait_grid(spec, cells, GAIT_TITLE)
+    narrow = gait_grid(spec, cells, GAIT_TITLE, wide=False)
     claim_results = (
         evaluate_claims(claim_file, spec, stats) if claim_file is not None else None
     )
@@ -218,7 +220,7 @@ def sweep_report(
     compared = comparison_grid(archives)
     qd_grids += [compared] if compared is not None else []
     for g in [*grids, *pivots["last_best"], narrow, *qd_grids]:
-        console.print(grid_table(g, console.width))
+        console.print(terminal_table(g.dropping_fixed(), console.width, rules=False))
     tables = _tables(record, runs, stats, cells)
     sections = []
     if claim_file is not None and claim_results is not None:

@@ -1,16 +1,14 @@
-"""The report's tables and claim verdicts as text: rich tables for the
-console (narrow: no vertical rules), and the claims as a Grid for index.html
-or as one paragraph per claim for the console."""
+"""The claims' verdicts as text: a Grid (stickles.grid) for the report's
+tables and index.html, or one paragraph per claim for the console."""
 
 import math
 
-from rich import box
-from rich.table import Table
 from rich.text import Text
 
 from ..claims.verdicts import BlockResult, ClaimResult, Group
+from ..grid import Grid, text_columns
 from ..labels import block_label
-from .cells import Grid, fmt_interval
+from .cells import fmt_interval
 
 STYLE = {"reproduced": "green", "refuted": "red", "inconclusive": "yellow"}
 
@@ -103,11 +101,10 @@ def claims_grid(results: list[ClaimResult], alpha: float) -> Grid:
             ]
         )
     return Grid(
-        "claims (p: Holm-adjusted)",
-        columns,
+        text_columns(columns, wrap=("claim", "block", "a", "b", "note")),
         rows,
+        "claims (p: Holm-adjusted)",
         note=verdict_rule(alpha),
-        wrap=("claim", "block", "a", "b", "note"),
     )
 
 
@@ -137,48 +134,3 @@ def claims_text(results: list[ClaimResult], alpha: float, source: str) -> list[T
         out.append(line)
     out.append(Text(verdict_rule(alpha), style="dim"))
     return out
-
-
-def grid_table(grid: Grid, width: int | None = None) -> Table:
-    """A Grid for the console (a marked cell gets a trailing *). No cell of a
-    number column wraps: where the table is wider than `width`, value
-    columns that hold one value in every row go first (named in the caption)."""
-    keep = list(range(len(grid.columns)))
-    notes = [grid.note] if grid.note else []
-
-    def natural(j: int) -> int:
-        return max([len(grid.columns[j])] + [len(row[j]) + 1 for row in grid.rows])
-
-    def total() -> int:
-        return sum(natural(j) for j in keep) + 2 * len(keep)
-
-    for j in range(grid.keys, len(grid.columns)):
-        if width is None or total() <= width:
-            break
-        values = {row[j] for row in grid.rows}
-        if len(values) == 1 and grid.columns[j] not in grid.wrap:
-            keep.remove(j)
-            notes.append(f"{grid.columns[j]}: {values.pop()} in every row")
-    table = Table(
-        title=grid.title,
-        caption="; ".join(notes) or None,
-        box=box.SIMPLE_HEAD,
-        pad_edge=False,
-        collapse_padding=True,
-    )
-    for j in keep:
-        name = grid.columns[j]
-        if name in grid.wrap:
-            table.add_column(name)
-        else:
-            table.add_column(
-                name,
-                justify="left" if j < grid.keys else "right",
-                min_width=natural(j) - 1,
-                no_wrap=True,
-            )
-    for i, row in enumerate(grid.rows):
-        table.add_row(
-            *(f"{row[j]}*" if (i, j) in grid.marked else row[j] for j in keep)
-        )
-    return table
