@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 
 from stickles.claims.parse import load_claims, parse_claims
-from stickles.claims.verdicts import evaluate_claims
+from stickles.claims.verdicts import differences, evaluate_claims
 from stickles.errors import StickleError
 from stickles.measures.runstats import RUN_STATS, RunStats
 from stickles.sweep.spec import SweepSpec
@@ -363,3 +363,23 @@ def test_file_level_errors(tmp_path):
         claims(BINOMIAL + 'a = { body = "stickle" }\n')
     with pytest.raises(StickleError, match="unknown claim 'nope'"):
         load_claims("nope")
+
+
+def test_a_family_of_two_sided_differences_is_welch_and_holm():
+    """compare-strategies' family: each pair's two-sided Welch p, as scipy
+    gives it, and Holm's adjustment over the whole family."""
+    rng = np.random.default_rng(3)
+    family = [
+        (rng.normal(5.0, 1.0, 6), rng.normal(5.0 + shift, 2.0, 8))
+        for shift in (0.0, -0.5, 1.0, 3.0)
+    ]
+    got = differences(family)
+    p = [stats.ttest_ind(a, b, equal_var=False).pvalue for a, b in family]
+    assert [d.p for d in got] == [float(x) for x in p]  # to the last bit
+    order = np.argsort(p)
+    expected, running = [0.0] * 4, 0.0
+    for i, j in enumerate(order):
+        running = max(running, min(1.0, (4 - i) * p[j]))
+        expected[j] = running
+    assert [d.p_holm for d in got] == pytest.approx(expected)
+    assert differences([]) == []

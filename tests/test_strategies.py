@@ -517,13 +517,16 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
 def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
     capsys, tmp_path
 ):
-    """`stickles compare-strategies --replay`: the printed intervals and the
-    Welch test recomputed from each run's stored last generation (scipy),
+    """`stickles compare-strategies --replay`: the printed intervals (the
+    report's interval text) and the Welch test recomputed from each run's
+    stored last generation (scipy),
     and each strategy's replay page holding the sweep's best stickle, its
     trajectory a reference re-simulation of the stored genome."""
     from helpers import decode, page_data
     from scipy import stats
 
+    from stickles.report.cells import fmt_interval
+    from stickles.stats import Interval
     from stickles.sweep.driver import run_sweep
 
     table = {
@@ -555,7 +558,7 @@ def test_compare_strategies_prints_the_stored_finals_and_replays_the_best(
         return v.mean(), lo, hi
 
     ci = [
-        "{:.3f} [{:.3f}, {:.3f}]".format(*t_interval(finals[s]))
+        fmt_interval(Interval(len(finals[s]), *t_interval(finals[s])))
         for s in ("paper", "cma-es")
     ]
     assert f"| base | {ci[0]} | {ci[1]} |" in out.splitlines()
