@@ -158,8 +158,7 @@ def _machine() -> dict:
 
 def sweep_table(report: dict, width: int = 80):
     """The rich table of a `run_sweep_bench` report (medians over repeats),
-    fitted to `width` columns: the host's parts go first, then the headers
-    shorten (stickles.grid)."""
+    fitted to `width` columns (stickles.grid): the host's parts go first."""
     from ..grid import Column, Grid, terminal_table
 
     columns = [

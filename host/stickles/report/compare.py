@@ -27,7 +27,7 @@ from ..config import Setup
 from ..engines import evaluate
 from ..errors import StickleError
 from ..evolve import evolve
-from ..grid import Column, Grid, text_columns
+from ..grid import Grid, text_columns
 from ..grid import markdown as grid_markdown
 from ..labels import cell_label
 from ..measures.gait import group_masks
@@ -179,13 +179,7 @@ def grids(c: Comparison, best: dict[Any, dict]) -> list[Grid]:
         f"{len(c.runs)} runs of sweep `{c.record.name}`:",
     )
     tests = Grid(
-        (
-            Column("cell", "left", key=True),
-            Column("a - b", "left", key=True),
-            Column("difference"),
-            Column("p"),
-            Column("p (Holm)"),
-        ),
+        text_columns(["cell", "a - b", "difference", "p", "p (Holm)"], keys=2),
         [
             [
                 t.cell,
