@@ -58,13 +58,13 @@ def text_columns(
 
 @dataclass(frozen=True)
 class Grid:
-    """A table: columns, rows of text (one string per column), a title;
-    `marked` holds the (row, column) positions to highlight; `note`
-    explains the marks (the caption)."""
+    """A table: columns, rows of text (one string per column), a title
+    (empty: none); `marked` holds the (row, column) positions to highlight;
+    `note` explains the marks (the caption)."""
 
     columns: tuple[Column, ...]
     rows: list[list[str]]
-    title: str | None = None
+    title: str = ""
     note: str = ""
     marked: frozenset[tuple[int, int]] = field(default_factory=frozenset)
 
@@ -124,7 +124,7 @@ def terminal_table(grid: Grid, width: int | None = None, rules: bool = True) -> 
         if cols[j].fixed is not None:
             notes.append(f"{cols[j].name}: {cols[j].fixed} in every row")
     table = Table(
-        title=grid.title,
+        title=grid.title or None,
         caption="; ".join(notes) or None,
         box=box.HEAVY_HEAD if rules else box.SIMPLE_HEAD,
         pad_edge=rules,

@@ -87,7 +87,7 @@ def grid_html(grid: Grid) -> str:
         body.append("<tr>" + "".join(cells) + "</tr>")
     note = f'<p class="note">{html.escape(grid.note)}</p>' if grid.note else ""
     return (
-        f"<div><table><caption>{html.escape(grid.title or '')}</caption>"
+        f"<div><table><caption>{html.escape(grid.title)}</caption>"
         f"<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
         f"{note}</div>"
     )

@@ -51,7 +51,6 @@ from .views import claims_grid, claims_text
 
 # what a report writes in its folder
 REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
-GAIT_TITLE = "gait of the final bests (mean over seeds)"
 
 
 def _tables(
@@ -211,8 +210,8 @@ def sweep_report(
         )
     grids = [cell_grid(spec, cells, "cells: mean over seeds (m in +x)")]
     pivots = {m: pivot_grids(spec, cells, m) for m in ("last_best", "best_so_far")}
-    gait = gait_grid(spec, cells, GAIT_TITLE)
-    narrow = gait_grid(spec, cells, GAIT_TITLE, wide=False)
+    gait = gait_grid(spec, cells, "gait of the final bests (mean over seeds)")
+    narrow = gait_grid(spec, cells, gait.title, wide=False)
     claim_results = (
         evaluate_claims(claim_file, spec, stats) if claim_file is not None else None
     )
