@@ -60,6 +60,7 @@ nav:
   - Background:
       - Physics: physics.md
       - Results: results.md
+      - "Results: ablations": results-ablations.md
       - Performance: performance.md
       - Architecture: architecture.md
       - Trajectory files: record-format.md
@@ -71,3 +72,4 @@ nav:
       - Strategies: reference/strategies.md
       - Sweeps: reference/sweeps.md
       - Reports: reference/reports.md
+  - Measurement log: measurements.md

@@ -1,13 +1,25 @@
-"""The Markdown table of a `stickles bench --json` report, as
-docs/performance.md shows it: one row per engine and batch, wall and kernel
-throughput (M stickle-frames/s), per CPU-second, the ratio to the fastest
-peer at that batch (by wall and by CPU-second, naming it) and, for the
-OpenCL engines, the share of the nominal peak (`limit` in the report).
+"""The Markdown tables of the `stickles bench --json` reports in docs/bench,
+as the docs pages show them. A view names the table:
 
-    python bench/bench_table.py docs/bench/REPORT.json   # stickles installed
+* `engines` (the default): one row per engine and batch, wall and kernel
+  throughput (M stickle-frames/s), per CPU-second, the ratio to the fastest
+  peer at that batch (by wall and by CPU-second, naming it) and, for the
+  OpenCL engines, the share of the nominal peak (`limit` in the report);
+* `summary`: one row per batch, the wall throughput of each OpenCL build and
+  of the fastest peer, and the ratio of the first OpenCL build to that peer;
+* `machine`: the CPU, its nominal peak and the factors it is made of, the
+  OpenCL device, the Python packages;
+* `flops`: the kernel's flops per stickle-frame by section (the bench's flop
+  model at the report's contacts), float32 and float64;
+* `sweep`: one row per timed sweep (`--sweep`): wall, runs an hour,
+  throughput, the kernel's and the host's shares and the host's parts. A file
+  of several reports (`{"what": ..., "reports": [...]}`, each with its
+  `round` and `side`) gives one row per report; `sweep:SIDE` keeps one side.
+
+    python bench/bench_table.py docs/bench/REPORT.json [VIEW]   # stickles installed
 
 tests/test_docs.py regenerates every table that a page marks with
-`<!-- bench-table: bench/REPORT.json -->` and checks it is the page's.
+`<!-- bench-table: bench/REPORT.json [VIEW] -->` and checks it is the page's.
 """
 
 import json
@@ -21,6 +33,14 @@ HEADER = (
     "| x fastest peer (wall) | x fastest peer (CPU-s) | of peak |\n"
     "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
 )
+# the host's parts of a sweep, as the report names them and as the table does
+HOST_PARTS = {
+    "genes": "genes",
+    "store": "store",
+    "ga": "GA",
+    "launch": "launch",
+    "other": "other",
+}
 
 
 def _peaks(report: dict) -> dict[tuple[str, int], float]:
@@ -32,8 +52,8 @@ def _peaks(report: dict) -> dict[tuple[str, int], float]:
     return out
 
 
-def table(report: dict) -> str:
-    """The Markdown table (header and rows, no trailing newline)."""
+def engines(report: dict) -> str:
+    """Every engine at every batch."""
     rows = report["results"]
     best = fastest_peers(rows, "cpu_msfps")
     peaks = _peaks(report)
@@ -58,7 +78,120 @@ def table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def summary(report: dict) -> str:
+    """Wall M stickle-frames/s by batch: the OpenCL builds and the fastest peer."""
+    rows = report["results"]
+    opencl = list(dict.fromkeys(r["engine"] for r in rows if "kernel_msfps" in r))
+    wall = {(r["engine"], r["batch"]): r["msfps"]["median"] for r in rows}
+    best = fastest_peers(rows)
+    lines = [
+        "| batch | " + " | ".join(opencl) + " | fastest peer | its wall M sf/s "
+        f"| {opencl[0]} / fastest peer |",
+        "| ---: | " + " | ".join("---:" for _ in opencl) + " | --- | ---: | ---: |",
+    ]
+    for batch in sorted({r["batch"] for r in rows}):
+        cells = [f"{wall[e, batch]:.3g}" if (e, batch) in wall else "" for e in opencl]
+        peer, ratio = ["", ""], ""
+        if batch in best:
+            name, v = best[batch]
+            peer = [name, f"{v:.3g}"]
+            if (opencl[0], batch) in wall:
+                ratio = f"{wall[opencl[0], batch] / v:.3g}x"
+        lines.append(f"| {batch} | " + " | ".join([*cells, *peer, ratio]) + " |")
+    return "\n".join(lines)
+
+
+def machine(report: dict) -> str:
+    """The machine and the workload the report was measured on."""
+    m, peak, run = report["machine"], report["limit"]["peak"], report["settings"]
+    f = {k: v["value"] for k, v in peak["factors"].items()}
+    packages = ", ".join(
+        f"{k} {m[k]}" for k in ("python", "numpy", "pyopencl", "numba") if k in m
+    )
+    load = report["load_average"]
+    rows = {
+        "CPU": f"{peak['cpu']}, {f['cores']} cores, {f['ghz']:.3g} GHz, "
+        f"{f['simd_lanes_fp32']} fp32 lanes, {f['fma_units']} FMA pipes",
+        "nominal peak": f"{peak['gflops_fp32']:.1f} GFLOP/s fp32, "
+        f"{peak['gflops_fp64']:.1f} fp64",
+        "OpenCL": f"{m['platform_version']}, device `{m['device']}`",
+        "Python": packages,
+        "workload": f"`{run['body']}` body, `{run['world']}` world, NS {run['ns']}, "
+        f"{run['frames']} frames, {run['genomes']}; medians of {run['repeat']}",
+        "load average (1 min)": f"{load['before'][0]:.1f} before, "
+        f"{load['after'][0]:.1f} after",
+    }
+    lines = ["| | |", "| --- | --- |"]
+    lines += [f"| {k} | {v} |" for k, v in rows.items()]
+    return "\n".join(lines)
+
+
+def flops(report: dict) -> str:
+    """The flop model's sections, float32 and float64 (exact builds)."""
+    e = report["limit"]["engines"]
+    f32, f64 = e["opencl-f32"]["flops"], e["opencl-f64"]["flops"]
+    lines = [
+        "| section | flops a stickle-frame, float32 | float64 |",
+        "| --- | ---: | ---: |",
+    ]
+    for section, v in f32.items():
+        name = f"**{section}**" if section == "total" else section
+        lines.append(f"| {name} | {v:.0f} | {f64[section]:.0f} |")
+    return "\n".join(lines)
+
+
+def _sweep_row(label: list[str], r: dict) -> str:
+    wall = r["wall_seconds"]
+    spread = (
+        f" ({wall['min']:.1f}-{wall['max']:.1f})" if wall["min"] < wall["max"] else ""
+    )
+    parts = [f"{r['host_parts'][k]['median']:.2f} s" for k in HOST_PARTS]
+    cells = [
+        *label,
+        f"{r['runs']} x {r['generations']}",
+        f"{wall['median']:.1f} s{spread}",
+        f"{r['runs_per_hour']:,.0f}",
+        f"{r['msfps']:.3g}",
+        f"{100 * r['kernel_share']['median']:.1f}%",
+        f"{100 * r['host_share']['median']:.1f}%",
+        *parts,
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def sweep(report: dict, side: str | None = None) -> str:
+    """The timed sweeps of a `--sweep` report (or of a file of several)."""
+    several = "reports" in report
+    first = ["round, side", "sweep"] if several else ["sweep"]
+    lines = [
+        "| " + " | ".join(first) + " | runs x generations | wall | runs/h | M sf/s "
+        "| kernel | host | " + " | ".join(HOST_PARTS.values()) + " |",
+        "| "
+        + " | ".join("---" for _ in first)
+        + " | --- |"
+        + " ---: |" * (5 + len(HOST_PARTS)),
+    ]
+    for one in report["reports"] if several else [report]:
+        if side is not None and one["side"] != side:
+            continue
+        label = [f"{one['round']}, {one['side']}"] if several else []
+        for r in one["results"]:
+            lines.append(_sweep_row([*label, r["sweep"]], r))
+    return "\n".join(lines)
+
+
+def table(report: dict, view: str = "engines") -> str:
+    """The Markdown table of one view (header and rows, no trailing newline)."""
+    name, _, side = view.partition(":")
+    if name == "sweep":
+        return sweep(report, side or None)
+    views = {"engines": engines, "summary": summary, "machine": machine, "flops": flops}
+    if name not in views or side:
+        raise ValueError(f"no bench table view {view!r}")
+    return views[name](report)
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        sys.exit("usage: python bench/bench_table.py REPORT.json")
-    print(table(json.loads(Path(sys.argv[1]).read_text())))
+    if len(sys.argv) not in (2, 3):
+        sys.exit("usage: python bench/bench_table.py REPORT.json [VIEW]")
+    print(table(json.loads(Path(sys.argv[1]).read_text()), *sys.argv[2:]))

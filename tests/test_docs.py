@@ -2,6 +2,7 @@
 says how a block is marked, shrunk or skipped), and the facts they state are
 the code's."""
 
+import csv
 import importlib.util
 import json
 import os
@@ -72,14 +73,17 @@ def _bench_table_module():
 
 
 def test_bench_tables_are_made_from_their_reports():
-    """A table marked `<!-- bench-table: bench/X.json -->` is what
-    bench/bench_table.py makes of docs/bench/X.json, to the last digit."""
+    """A table marked `<!-- bench-table: bench/X.json [VIEW] -->` is what
+    bench/bench_table.py makes of docs/bench/X.json (in that view), to the
+    last digit."""
     made = _bench_table_module().table
     marked = 0
     for page in pages():
         lines = page.read_text().splitlines()
         for i, line in enumerate(lines):
-            found = re.fullmatch(r"<!--\s*bench-table:\s*(\S+)\s*-->", line.strip())
+            found = re.fullmatch(
+                r"<!--\s*bench-table:\s*(\S+)(?:\s+(\S+))?\s*-->", line.strip()
+            )
             if not found:
                 continue
             marked += 1
@@ -88,8 +92,84 @@ def test_bench_tables_are_made_from_their_reports():
                 (k for k, x in enumerate(rows) if not x.startswith("|")), len(rows)
             )
             report = json.loads((page.parent / found[1]).read_text())
-            assert "\n".join(rows[:end]) == made(report), f"{page.name}:{i + 1}"
+            view = found[2] or "engines"
+            assert "\n".join(rows[:end]) == made(report, view), f"{page.name}:{i + 1}"
     assert marked, "no page marks a bench table"
+
+
+def test_the_benchmarks_headline_is_the_newest_report():
+    """docs/benchmarks.md's figures are those of the reports that
+    docs/performance.md's tables are made from."""
+    bench = ROOT / "docs" / "bench"
+    report = json.loads((bench / "zen3-quiet-all-engines.json").read_text())
+    row = next(
+        r
+        for r in report["results"]
+        if r["engine"] == "opencl-f32" and r["batch"] == 4096
+    )
+    peak = report["limit"]["engines"]["opencl-f32"]["by_batch"]
+    of_peak = next(b["of_peak"] for b in peak if b["batch"] == 4096)
+    sweeps = json.loads((bench / "zen3-quiet-sweep-ab.json").read_text())
+    walls = [
+        one["results"][0]["wall_seconds"]["median"]
+        for one in sweeps["reports"]
+        if one["side"] == "after"
+    ]
+    stated = (
+        f"On a {report['machine']['cores']}-core AMD EPYC (Zen 3, AVX2) with PoCL "
+        "and nothing else running, the exact float32 kernel evaluates "
+        f"{row['msfps']['median']:.3g} M stickle-frames per second of wall time at "
+        f"batch 4096, {row['ratio_to_fastest_peer']:.3g}x the fastest CPU peer "
+        f"(`{row['fastest_peer']}`), its kernel time at {100 * of_peak:.1f}% of the "
+        "CPU's nominal fp32 peak; the paper's grid takes "
+        f"{min(walls):.1f} to {max(walls):.1f} s."
+    )
+    page = (ROOT / "docs" / "benchmarks.md").read_text()
+    assert stated in " ".join(page.split())
+
+
+def stored_claims(path: Path) -> dict[str, dict]:
+    """A sweep report's claims.csv: the row of each claim (block "all")."""
+    with open(path) as f:
+        return {r["claim"]: r for r in csv.DictReader(f) if r["block"] == "all"}
+
+
+def claim_cells(row: dict) -> list[str]:
+    """A claim's verdict, effect and Holm p (for the claim where reproduced,
+    against it where refuted, the smaller where inconclusive) as
+    docs/results.md shows them."""
+    p_for, p_against = float(row["p_holm"]), float(row["p_against_holm"])
+    p = {"reproduced": p_for, "refuted": p_against}.get(
+        row["verdict"], min(p_for, p_against)
+    )
+    return [
+        row["verdict"],
+        f"{row['effect_name']} = {float(row['effect']):.2f}",
+        "< 0.0001" if p < 1e-4 else f"{p:.2g}",
+    ]
+
+
+def test_the_results_claims_table_is_the_stored_reports():
+    """docs/results.md's table of every claim, marked `<!-- claims-table:
+    SHIPPED.csv LITERAL.csv -->`, has each claim of the two stored claims
+    reports (tests/test_paper_claims.py checks them against their runs), in
+    their order, with their verdicts, effects and p-values, and a reason."""
+    page = ROOT / "docs" / "results.md"
+    lines = page.read_text().splitlines()
+    marker = r"<!--\s*claims-table:\s*(\S+)\s+(\S+)\s*-->"
+    at = [i for i, x in enumerate(lines) if re.fullmatch(marker, x.strip())]
+    assert len(at) == 1
+    found = re.fullmatch(marker, lines[at[0]].strip())
+    shipped, literal = (stored_claims(page.parent / found[k]) for k in (1, 2))
+    rows = [x for x in lines[at[0] + 1 :] if x.strip()]
+    end = next(k for k, x in enumerate(rows) if not x.startswith("|"))
+    table = [[c.strip() for c in x.strip().strip("|").split("|")] for x in rows[2:end]]
+    assert [c[0].strip("`") for c in table] == list(shipped) == list(literal)
+    for cells in table:
+        name = cells[0].strip("`")
+        assert cells[1:4] == claim_cells(shipped[name]), name
+        assert cells[4:7] == claim_cells(literal[name]), name
+        assert len(cells) == 8 and cells[7], name
 
 
 def test_skipped_blocks_say_why():

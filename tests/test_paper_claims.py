@@ -13,6 +13,11 @@ early_gain column (drawn later, seed 17) has NS 2 gaining twice NS 15's
 
 The expected verdicts are rebuilt here from the stored numbers with scipy.stats
 and the rules of docs/claims.md, independently of stickles.sweep.verdicts.
+
+The same check runs on the two sweeps whose claims docs/results.md reports
+(`stickles sweep run paper` and `paper-unlimited`, 400 runs each): their
+reports' runs.csv and claims.csv are stored in docs/results/, and the claims
+recomputed from the runs are the stored report's, to the last digit printed.
 """
 
 import csv
@@ -29,9 +34,10 @@ from stickles.claims.parse import load_claims
 from stickles.claims.verdicts import evaluate_claims
 from stickles.measures.runstats import RUN_STATS, RunStats
 from stickles.resources import configs_dir
-from stickles.sweep.spec import SweepSpec
+from stickles.sweep.spec import SweepSpec, load_sweep
 
 DATA = Path(__file__).parent / "data" / "paper-claims-runs.csv"
+RESULTS = Path(__file__).parents[1] / "docs" / "results"
 AXES = {
     "controller.ns": (2, 3, 15),
     "world": ("rotating", "torso-locked"),
@@ -41,28 +47,22 @@ SPEC = SweepSpec(name="paper-claims", axes=tuple(AXES.items()), seeds=tuple(rang
 OPPOSITE = {"greater": "less", "less": "greater"}
 
 
-def stored_rows() -> list[dict]:
-    with open(DATA) as f:
+def stored_rows(path: Path = DATA) -> list[dict]:
+    with open(path) as f:
         rows = list(csv.DictReader(f))
     for r in rows:
         r["controller.ns"] = int(r["controller.ns"])
-        for k in (
-            "gen0_best",
-            "last_best",
-            "half_gen",
-            "contact.knees",
-            "contact.arms",
-            "early_gain",
-        ):
-            r[k] = float(r[k])
+        for k in RUN_STATS:
+            if k in r:
+                r[k] = float(r[k])
     return rows
 
 
-def as_runs(rows: list[dict]) -> list[RunStats]:
+def as_runs(rows: list[dict], axes: dict = AXES) -> list[RunStats]:
     runs = []
     for i, r in enumerate(rows):
         values = {k: float(r[k]) if k in r else math.nan for k in RUN_STATS}
-        cell = {k: r[k] for k in AXES}
+        cell = {k: r[k] for k in axes}
         runs.append(RunStats(f"run-{i}", cell, int(r["seed"]), values, 0.0))
     return runs
 
@@ -131,7 +131,9 @@ def holm(p: list[float]) -> list[float]:
     return adjusted
 
 
-def expected_verdicts(rows: list[dict]) -> dict[str, tuple[float, float, str]]:
+def expected_verdicts(
+    rows: list[dict], axes: dict = AXES
+) -> dict[str, tuple[float, float, str]]:
     table = tomllib.loads((configs_dir() / "claims" / "paper.toml").read_text())
     alpha, combined = table["alpha"], {}
     for claim in table["claim"]:
@@ -139,7 +141,7 @@ def expected_verdicts(rows: list[dict]) -> dict[str, tuple[float, float, str]]:
         each = claim.get("each", [])
         blocks = [
             dict(zip(each, combo, strict=True))
-            for combo in itertools.product(*(AXES[k] for k in each))
+            for combo in itertools.product(*(axes[k] for k in each))
         ]
         ps = [block_p(claim, select(scope, block)) for block in blocks]
         combined[claim["name"]] = (
@@ -204,3 +206,31 @@ def test_a_sweep_without_long_legs_leaves_the_equivalence_out_of_the_family():
     assert "body=long-legs (group b)" in gone.note
     family = sorted(results.values(), key=lambda r: r.p_for)
     assert family[0].p_holm == pytest.approx(min(1.0, 12 * family[0].p_for))
+
+
+@pytest.mark.parametrize("sweep", ["paper", "paper-unlimited"])
+def test_the_stored_sweeps_give_their_stored_claims_reports(sweep):
+    """docs/results/SWEEP-runs.csv and SWEEP-claims.csv are a report's runs.csv
+    and claims.csv: the claims of those runs, by stickles and by scipy, are the
+    report's."""
+    spec = load_sweep(sweep).spec
+    grid = {k: v for k, v in spec.axes if k in AXES}
+    rows = stored_rows(RESULTS / f"{sweep}-runs.csv")
+    assert len(rows) == len(spec.cells()) * len(spec.seeds)
+    with open(RESULTS / f"{sweep}-claims.csv") as f:
+        stored = {r["claim"]: r for r in csv.DictReader(f) if r["block"] == "all"}
+    results = evaluate_claims(load_claims("paper"), spec, as_runs(rows, grid))
+    expected = expected_verdicts(rows, grid)
+    assert [r.claim.name for r in results] == list(stored) == list(expected)
+    for r in results:
+        row, (p_for, p_against, verdict) = stored[r.claim.name], expected[r.claim.name]
+        assert r.verdict == row["verdict"] == verdict, r.claim.name
+        assert r.p_holm == pytest.approx(float(row["p_holm"]), rel=1e-9, abs=1e-300)
+        assert r.p_holm == pytest.approx(p_for, rel=1e-9, abs=1e-300)
+        assert r.p_against_holm == pytest.approx(
+            float(row["p_against_holm"]), rel=1e-9, abs=1e-300
+        )
+        assert r.p_against_holm == pytest.approx(p_against, rel=1e-9, abs=1e-300)
+        decisive = r.blocks[r.decisive].outcome
+        assert decisive.effect_name == row["effect_name"], r.claim.name
+        assert decisive.effect == pytest.approx(float(row["effect"]), rel=1e-12)
