@@ -162,7 +162,9 @@ def _sweep_row(label: list[str], r: dict) -> str:
 def sweep(report: dict, side: str | None = None) -> str:
     """The timed sweeps of a `--sweep` report (or of a file of several)."""
     several = "reports" in report
-    first = ["round, side", "sweep"] if several else ["sweep"]
+    first = ["sweep"]
+    if several:
+        first = ["round" if side else "round, side", "sweep"]
     lines = [
         "| " + " | ".join(first) + " | runs x generations | wall | runs/h | M sf/s "
         "| kernel | host | " + " | ".join(HOST_PARTS.values()) + " |",
@@ -174,7 +176,9 @@ def sweep(report: dict, side: str | None = None) -> str:
     for one in report["reports"] if several else [report]:
         if side is not None and one["side"] != side:
             continue
-        label = [f"{one['round']}, {one['side']}"] if several else []
+        label = []
+        if several:
+            label = [f"{one['round']}" + ("" if side else f", {one['side']}")]
         for r in one["results"]:
             lines.append(_sweep_row([*label, r["sweep"]], r))
     return "\n".join(lines)
