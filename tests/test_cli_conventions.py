@@ -12,7 +12,7 @@ from stickles.cli import EngineName, PrecisionName, StrategyName, app, config_te
 from stickles.config import Experiment, Setup, load_experiment
 from stickles.engines import ENGINES
 from stickles.results.store import Store
-from stickles.strategies.budget import STRATEGY_NAMES
+from stickles.strategies.registry import STRATEGIES
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.plan import NOMINAL_RATE, plan_lines, plan_sweep
 from stickles.sweep.spec import load_sweep
@@ -22,7 +22,7 @@ from stickles.verbosity import console
 
 def test_the_enum_options_are_the_registries():
     assert [e.value for e in EngineName] == list(ENGINES)
-    assert [s.value for s in StrategyName] == list(STRATEGY_NAMES)
+    assert [s.value for s in StrategyName] == list(STRATEGIES)
     assert {p.value for p in PrecisionName} == {"float32", "float64"}
 
 

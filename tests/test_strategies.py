@@ -19,8 +19,9 @@ from stickles.evolve import evolve, resume
 from stickles.limbs import GROUPS
 from stickles.results.store import open_store
 from stickles.strategies.base import QualityDiversity
-from stickles.strategies.budget import STRATEGY_NAMES, evaluations
+from stickles.strategies.budget import evaluations
 from stickles.strategies.openai_es import centred_ranks
+from stickles.strategies.options import GA
 from stickles.strategies.registry import STRATEGIES, make_strategy
 from stickles.sweep.lockstep import ShardSpec, fill_runs, run_shard
 from stickles.sweep.spec import parse_sweep
@@ -73,8 +74,20 @@ def told(strategy, state, fitness: np.ndarray):
     return strategy.tell(state, fitness)
 
 
-def test_the_registry_names_every_strategy_once():
-    assert tuple(STRATEGIES) == STRATEGY_NAMES == tuple(KNOWN.split(", "))
+def test_each_entry_holds_its_options_and_counts_its_generations():
+    """An entry's `key` names the experiment's table of its `options`, and its
+    `populations` are the stickles its strategy asks for: generation 0's,
+    then every later one's."""
+    for name, entry in STRATEGIES.items():
+        setup = setup_of(name, **{"ga.initial_population": 12})
+        assert isinstance(getattr(setup.experiment, entry.key), entry.options)
+        first, later = entry.populations(getattr(setup.experiment, entry.key))
+        strategy = make_strategy(setup)
+        state = strategy.init(3)
+        genomes = strategy.ask(state)
+        assert len(genomes) == first, name
+        assert len(strategy.ask(told(strategy, state, scores(genomes)))) == later
+    assert STRATEGIES["paper"].populations(GA(12, top_k=2)) == (12, 8)
 
 
 def test_each_entry_loads_the_strategy_it_names():
@@ -106,7 +119,7 @@ def test_an_unknown_strategy_is_named_with_the_known_ones():
     assert str(e.value) == (f"unknown strategy 'nelder-mead' (known: {KNOWN})")
 
 
-@pytest.mark.parametrize("name", STRATEGY_NAMES)
+@pytest.mark.parametrize("name", tuple(STRATEGIES))
 def test_ask_and_tell_shapes_and_determinism(name):
     setup = setup_of(name)
     strategy = make_strategy(setup)
@@ -163,7 +176,7 @@ def test_evolution_strategies_climb_a_known_objective(name):
     assert last.max() > 0.2 * first.max()
 
 
-@pytest.mark.parametrize("name", STRATEGY_NAMES)
+@pytest.mark.parametrize("name", tuple(STRATEGIES))
 def test_a_restored_checkpoint_has_the_same_future(name):
     strategy = make_strategy(setup_of(name))
     state = strategy.init(5)
@@ -214,7 +227,7 @@ def contents(folder):
         )
 
 
-@pytest.mark.parametrize("name", STRATEGY_NAMES)
+@pytest.mark.parametrize("name", tuple(STRATEGIES))
 def test_resume_after_ctrl_c_equals_the_uninterrupted_run(tmp_path, name):
     whole = evolve(setup_of(name), tmp_path / "whole", quiet())
 
@@ -260,7 +273,7 @@ def test_a_budget_stops_before_the_generation_that_would_exceed_it(tmp_path):
 def test_a_mixed_strategy_shard_equals_each_run_alone(tmp_path):
     setups = [
         setup_of(name, seed=s, generations=3)
-        for s, name in enumerate(STRATEGY_NAMES + ("cma-es",))
+        for s, name in enumerate(tuple(STRATEGIES) + ("cma-es",))
     ]
     setups = [
         dataclasses.replace(

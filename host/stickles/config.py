@@ -22,8 +22,9 @@ from .errors import StickleError
 from .ranges import problems
 from .resources import resolve_named
 from .results.store import json_object
-from .strategies.budget import STRATEGY_NAMES, first_population, planned_generations
+from .strategies.budget import first_population, planned_generations
 from .strategies.options import CMAES, GA, QD, OpenAIES
+from .strategies.registry import STRATEGIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world, world_table
 
@@ -49,11 +50,11 @@ class Experiment:
     seed: int = 0
     generations: int = 30
     evaluations: int | None = None  # a budget in stickles: replaces generations
-    strategy: str = "paper"  # paper, cma-es, openai-es, map-elites or cma-me
-    # (stickles.strategies)
+    strategy: str = "paper"  # a name of stickles.strategies.registry.STRATEGIES
     engine: str = DEFAULT_ENGINE
     precision: Precision | None = None  # None: the engine's default
     controller: Controller = field(default_factory=Controller)
+    # each strategy's options, under its registry entry's `key`
     ga: GA = field(default_factory=GA)
     cma_es: CMAES = field(default_factory=CMAES)
     openai_es: OpenAIES = field(default_factory=OpenAIES)
@@ -64,11 +65,11 @@ class Experiment:
         if not 0 <= self.seed < 2**63:
             out.append(("seed", f"must be in 0 .. 2**63 - 1, got {self.seed}"))
         out.extend(problems(self, ranges.EXPERIMENT))
-        if self.strategy not in STRATEGY_NAMES:
+        if self.strategy not in STRATEGIES:
             out.append(
                 (
                     "strategy",
-                    f"must be one of {', '.join(STRATEGY_NAMES)}, "
+                    f"must be one of {', '.join(STRATEGIES)}, "
                     f"got {self.strategy!r}",
                 )
             )

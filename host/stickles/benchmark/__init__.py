@@ -12,11 +12,13 @@
 * `run_sweep_bench`: whole sweeps (the paper's grid) start to end: wall time,
   runs per hour, kernel and host shares.
 
-Engine names: `opencl-f32`, `opencl-f64`, `numpy` (float64), `numpy-f32`,
-`numba` (float64), `numba-f32`, `numba-vec`, `numba-vec-f32`, `jax`, `jax-f32`;
-`-fast` after an opencl or peer name is its full-speed build (fast math, FMAs;
-not bit-identical; the Taichi peer has only `taichi-fast`, `taichi-f32-fast`),
-and `all` is every one of them (`EVERY_ENGINE`) that this machine has. The
+Engine names (`engines.names_text`, built from stickles.engines.ENGINES and
+`engines.PEERS`): each engine's, such as `opencl-f32` or `numpy` (its default
+precision) and `numpy-f32`, and each peer's, such as `numba` (float64) and
+`numba-f32`; `-fast` after the name of an engine that has a full-speed build
+or of a peer is that build (fast math, FMAs; not bit-identical; the Taichi
+peer has only `taichi-fast`, `taichi-f32-fast`), and `all` is every one of
+them (`EVERY_ENGINE`) that this machine has. The
 peers are a package of their own, bench/peers/ of a source checkout
 (`pip install './bench/peers[all]'`), found through the `stickles.peers`
 entry-point group (`engines.PEER_GROUP`, `engines.peer_status`); the wheel

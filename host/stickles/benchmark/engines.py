@@ -14,6 +14,7 @@ from ..body import Body
 from ..engines.base import Engine, Job
 from ..errors import StickleError
 from ..world import World
+from ..engines import ENGINES as ENGINE_ENTRIES
 from .common import BUDGET, ENGINES, MIN_FRAMES, PAPER_AMPLITUDE
 
 FAST = "-fast"  # suffix of a name: the full-speed build (not bit-identical)
@@ -27,17 +28,28 @@ PEERS = {
     "taichi": (FAST,),
 }
 PEER_GROUP = "stickles.peers"
+PEER_PRECISION = "float64"  # a peer's precision without -f32
 INSTALL_PEERS = "pip install './bench/peers[all]' in a source checkout"
-KINDS = ("opencl", "numpy", *sorted(PEERS, key=len, reverse=True))
+KINDS = (*ENGINE_ENTRIES, *sorted(PEERS, key=len, reverse=True))
+SHORT = {"float32": "f32", "float64": "f64"}  # a bench name's precision part
+
+
+def _engine_names(kind: str, fast: bool) -> list[str]:
+    """An engine's bench names: with a full-speed build, each precision named;
+    without one, the plain name (its default precision) and the other one."""
+    entry = ENGINE_ENTRIES[kind]
+    if entry.fast:
+        return [f"{kind}-{p}{FAST if fast else ''}" for p in SHORT.values()]
+    if fast:
+        return []
+    other = [p for q, p in SHORT.items() if q != entry.precision]
+    return [kind, *(f"{kind}-{p}" for p in other)]
+
+
 # `--engines all`: every engine, exact and fast, in both precisions
 ALL = "all"
 EVERY_ENGINE = (
-    "opencl-f32",
-    "opencl-f64",
-    "opencl-f32-fast",
-    "opencl-f64-fast",
-    "numpy",
-    "numpy-f32",
+    *(n for k in ENGINE_ENTRIES for f in (False, True) for n in _engine_names(k, f)),
     *(
         f"{k}{p}{f}"
         for k, builds in PEERS.items()
@@ -45,6 +57,23 @@ EVERY_ENGINE = (
         for p in ("", "-f32")
     ),
 )
+
+
+def names_text() -> str:
+    """The bench's engine names in words: the engines', the peers', and the
+    full-speed builds'."""
+    exact = [n for k in ENGINE_ENTRIES for n in _engine_names(k, False)]
+    each = [k for k, builds in PEERS.items() if "" in builds]
+    only_fast = [
+        f"{k}{p}{FAST}" for k, b in PEERS.items() if "" not in b for p in ("", "-f32")
+    ]
+    fast = [k for k, e in ENGINE_ENTRIES.items() if e.fast]
+    return (
+        f"{', '.join(exact)}, and the CPU peers {', '.join(each)}, each also -f32, "
+        f"and {', '.join(only_fast)} ({INSTALL_PEERS}); add {FAST} to "
+        f"{' or '.join(f'an {k}' for k in fast)} or peer name for its full-speed "
+        f"build (fast math, not bit-identical)"
+    )
 
 
 class Peer(Protocol):
@@ -62,14 +91,12 @@ def parse_engine(name: str) -> tuple[str, str]:
     `numba-vec-f32` (without a `-fast` suffix)."""
     kind = next((k for k in KINDS if name == k or name.startswith(k + "-")), "")
     suffix = name[len(kind) + 1 :] if kind else ""
-    default = "float32" if kind == "opencl" else "float64"
-    precision = {"": default, "f32": "float32", "f64": "float64"}.get(suffix)
+    entry = ENGINE_ENTRIES.get(kind)
+    default = PEER_PRECISION if entry is None else entry.precision
+    precision = {"": default, **{v: k for k, v in SHORT.items()}}.get(suffix)
     if not kind or precision is None:
         raise StickleError(
-            f"unknown bench engine {name!r}: use opencl-f32, opencl-f64, numpy, "
-            "numpy-f32, or a peer (numba, numba-vec, jax, each also -f32; "
-            f"taichi-fast, taichi-f32-fast); add {FAST} to an opencl or peer "
-            f"name for its full-speed build, or use {ALL}"
+            f"unknown bench engine {name!r}: use {names_text()}; or {ALL}"
         )
     return kind, precision
 
@@ -187,9 +214,11 @@ def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Ben
     `build_seconds`. options: OpenCL `vw`, `local_size`, `device`."""
     fast = name.endswith(FAST)  # the full-speed build: what exactness costs
     kind, precision = parse_engine(name.removesuffix(FAST) if fast else name)
-    if fast and kind == "numpy":
+    if fast and kind in ENGINE_ENTRIES and not ENGINE_ENTRIES[kind].fast:
+        have = [k for k, e in ENGINE_ENTRIES.items() if e.fast]
         raise StickleError(
-            f"{name!r}: only the opencl engines and the peers have a {FAST} build"
+            f"{name!r}: only the {', '.join(have)} engines and the peers have a "
+            f"{FAST} build"
         )
     engine: Engine
     if kind == "opencl":

@@ -7,10 +7,13 @@
     opencl     the OpenCL engine (kernels/stickleworld.cl)
     layout     jobs packed into the kernel's buffers, the gene lanes
 
-ENGINES: the engine classes by name, loaded when first asked for.
+ENGINES: each engine by name (`EngineEntry`: its class, loaded when first
+asked for, its default precision and its options); the command line's engine
+choices and the bench's engine names are built from it.
 """
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,16 +37,37 @@ def _numpy() -> type[Engine]:
     return ReferenceEngine
 
 
-ENGINES: dict[str, Callable[[], type[Engine]]] = {"opencl": _opencl, "numpy": _numpy}
-DEFAULT_ENGINE = "opencl"
+@dataclass(frozen=True)
+class EngineEntry:
+    """An engine: its class, loaded when first asked for (`load`); the
+    precision it runs in when given none; the options its class takes besides
+    the precision; whether it has a full-speed build (fast math, not
+    bit-identical: `stickles bench`'s `-fast` names)."""
+
+    load: Callable[[], type[Engine]]
+    precision: str
+    options: tuple[str, ...] = ()
+    fast: bool = False
+
+
+# the first is the default engine
+ENGINES: dict[str, EngineEntry] = {
+    "opencl": EngineEntry(_opencl, "float32", ("device",), fast=True),
+    "numpy": EngineEntry(_numpy, "float64"),
+}
+DEFAULT_ENGINE = next(iter(ENGINES))
+
+
+def _entry(name: str) -> EngineEntry:
+    if name not in ENGINES:
+        raise StickleError(f"unknown engine {name!r}: use one of {', '.join(ENGINES)}")
+    return ENGINES[name]
 
 
 def engine_class(name: str) -> type[Engine]:
     """The engine class called `name`; an unknown name fails listing the valid
     ones."""
-    if name not in ENGINES:
-        raise StickleError(f"unknown engine {name!r}: use one of {', '.join(ENGINES)}")
-    return ENGINES[name]()
+    return _entry(name).load()
 
 
 def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **options):
@@ -52,19 +76,22 @@ def get_engine(name: str = DEFAULT_ENGINE, precision: str | None = None, **optio
     options: engine-specific settings (the OpenCL engine takes `device`); an
     option given as None is left to the engine's default.
     """
-    make: Callable[..., Engine] = engine_class(name)  # (precision, **options)
+    entry = _entry(name)
     options = {k: v for k, v in options.items() if v is not None}
-    if name == "numpy" and options:
+    foreign = sorted(set(options) - set(entry.options))
+    if foreign:
+        owners = [n for n, e in ENGINES.items() if set(foreign) <= set(e.options)]
+        theirs = f"it is the {owners[0]} engine's" if owners else "no engine takes it"
         raise StickleError(
-            f"engine 'numpy' takes no {', '.join(sorted(options))} option: "
-            "it is the opencl engine's"
+            f"engine {name!r} takes no {', '.join(foreign)} option: {theirs}"
         )
-    return make(precision, **options)
+    make: Callable[..., Engine] = entry.load()  # (precision, **options)
+    return make(precision or entry.precision, **options)
 
 
 def default_precision(name: str) -> str:
     """The precision engine `name` uses when none is given (builds nothing)."""
-    return engine_class(name).default_precision
+    return _entry(name).precision
 
 
 def evaluate(
@@ -92,6 +119,7 @@ def evaluate(
 __all__ = [
     "ENGINES",
     "Engine",
+    "EngineEntry",
     "Evaluation",
     "Job",
     "State",

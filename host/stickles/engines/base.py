@@ -77,11 +77,10 @@ class Evaluation:
 @runtime_checkable
 class Engine(Protocol):
     """What every engine provides: its working precision ("float32" or
-    "float64"), the one it takes when given none, and `evaluate`, a job's
-    fitness (and recorded trajectories)."""
+    "float64"; the one it takes when given none is its ENGINES entry's) and
+    `evaluate`, a job's fitness (and recorded trajectories)."""
 
     precision: str
-    default_precision: str
 
     def evaluate(self, job: Job) -> Evaluation: ...
 

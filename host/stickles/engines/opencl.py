@@ -198,7 +198,7 @@ class _Program:
 class OpenCLEngine:
     """Kernel engine behind the same interface as the numpy reference.
 
-    precision: "float32" (default) or "float64" (needs cl_khr_fp64).
+    precision: "float32" or "float64" (needs cl_khr_fp64).
     device: 'P:D' or a name substring; vw: stickles per work-item (default from
     the device: its native SIMD width on CPUs, 1 on GPUs); local_size: work-items
     per work-group (default 1 on CPUs so that small batches use every core);
@@ -208,13 +208,12 @@ class OpenCLEngine:
     """
 
     name = "opencl"
-    default_precision = "float32"
     _contexts: dict = {}
     _programs: dict = {}
 
     def __init__(
         self,
-        precision: str | None = None,
+        precision: str,
         device: str | None = None,
         vw: int | None = None,
         local_size: int | None = None,
@@ -222,7 +221,7 @@ class OpenCLEngine:
         fast_math: bool = False,
     ):
         cl = _cl()
-        self.precision = precision or self.default_precision
+        self.precision = precision
         self.dtype = dtype_of(self.precision)
         self.device = select_device(device)
         if self.precision == "float64" and "cl_khr_fp64" not in self.device.extensions:

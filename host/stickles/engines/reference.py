@@ -268,13 +268,12 @@ class _Rollout:
 
 
 class ReferenceEngine:
-    """The numpy engine; float64 by default, float32 on request."""
+    """The numpy engine, in float64 or float32."""
 
     name = "numpy"
-    default_precision = "float64"
 
-    def __init__(self, precision: str | None = None):
-        self.precision = precision or self.default_precision
+    def __init__(self, precision: str):
+        self.precision = precision
         dtype_of(self.precision)
 
     def provenance(self) -> dict:

@@ -13,6 +13,7 @@ from ..measures import atlas
 from ..outputs import FIGURE, check_file
 from ..results.provenance import lines as provenance_lines
 from ..results.store import RunInfo, Store, open_store
+from ..strategies.registry import describe
 from ..terminal import Column, fitted_table, short_ids
 
 
@@ -103,32 +104,7 @@ def _generations_table(store: Store, info: RunInfo, width: int) -> Table:
 def _strategy(exp) -> str:
     """The run's strategy and its numbers, and its budget if it has one."""
     budget = "" if exp.evaluations is None else f", budget {exp.evaluations} stickles"
-    if exp.strategy == "cma-es":
-        o = exp.cma_es
-        return f"CMA-ES: population {o.population}, sigma0 {o.sigma0:g}{budget}"
-    if exp.strategy in atlas.QD_STRATEGIES:
-        return _qd(exp) + budget
-    if exp.strategy == "openai-es":
-        o = exp.openai_es
-        return (
-            f"OpenAI-ES: population {o.population}, sigma {o.sigma:g}, "
-            f"{o.optimizer} learning rate {o.learning_rate:g}{budget}"
-        )
-    ga = exp.ga
-    return (
-        f"population {ga.initial_population} then {ga.children}, top {ga.top_k}, "
-        f"mutation {ga.mutation:g}, diversity {ga.diversity:g}, elite {ga.elite}"
-        f"{budget}"
-    )
-
-
-def _qd(exp) -> str:
-    o = exp.qd
-    return (
-        f"{exp.strategy}: {o.emitters} emitters of {o.batch_size}, sigma "
-        f"{o.sigma:g}, grid {o.x} x {o.y} ({o.x_bins} x {o.y_bins} cells over "
-        f"[{o.x_min:g}, {o.x_max:g}] x [{o.y_min:g}, {o.y_max:g}])"
-    )
+    return describe(exp) + budget
 
 
 def archive_lines(store: Store, info: RunInfo, setup: Setup) -> list[str]:

@@ -4,33 +4,24 @@ evaluates, how many generations a budget allows, and the evaluations spent.
 A run with `evaluations` set (an experiment key) stops when its next
 generation would exceed the budget, whatever `generations` says; without it,
 after `generations` generations. Every strategy evaluates a fixed number of
-stickles each generation after the first, so the counts follow from the
-configuration: nothing more needs storing.
+stickles each generation after the first (its registry entry's
+`populations`), so the counts follow from the configuration: nothing more
+needs storing.
 """
 
 import numpy as np
 
-# (stickles of generation 0, of every later generation) of an `Experiment`,
-# by strategy name: the names a run may choose (stickles.strategies.registry
-# holds the same names' classes)
-POPULATIONS = {
-    "paper": lambda exp: (exp.ga.initial_population, exp.ga.children),
-    "cma-es": lambda exp: (exp.cma_es.population,) * 2,
-    "openai-es": lambda exp: (exp.openai_es.population,) * 2,
-    "map-elites": lambda exp: (exp.qd.population,) * 2,
-    "cma-me": lambda exp: (exp.qd.population,) * 2,
-}
-STRATEGY_NAMES = tuple(POPULATIONS)
+from .registry import STRATEGIES, strategy_options
 
 
 def first_population(exp) -> int:
     """Stickles of generation 0 of an `Experiment`."""
-    return POPULATIONS[exp.strategy](exp)[0]
+    return STRATEGIES[exp.strategy].populations(strategy_options(exp))[0]
 
 
 def steady_population(exp) -> int:
     """Stickles of every generation after the first."""
-    return POPULATIONS[exp.strategy](exp)[1]
+    return STRATEGIES[exp.strategy].populations(strategy_options(exp))[1]
 
 
 def planned_generations(exp) -> int:
