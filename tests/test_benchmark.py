@@ -8,6 +8,7 @@ import pytest
 
 from stickles import benchmark
 from stickles.body import load_body
+from stickles.engines import ENGINES
 from stickles.errors import StickleError
 
 pytest.importorskip("pyopencl")
@@ -94,6 +95,24 @@ def test_engine_names():
     assert benchmark.parse_engine("numpy") == ("numpy", "float64")
     with pytest.raises(StickleError, match="unknown bench engine"):
         benchmark.parse_engine("cuda-f16")
+
+
+def test_the_bench_names_every_engine_of_the_registry():
+    """Each engine of stickles.engines.ENGINES is benched by name in both
+    precisions, its plain name in its own default; a full-speed name only
+    where the engine has that build; and the help and errors name them."""
+    from stickles.benchmark.engines import names_text
+
+    for kind, entry in ENGINES.items():
+        names = [n for n in benchmark.EVERY_ENGINE if n.split("-")[0] == kind]
+        exact = [n for n in names if not n.endswith("-fast")]
+        assert {benchmark.parse_engine(n) for n in exact} == {
+            (kind, "float32"),
+            (kind, "float64"),
+        }
+        assert benchmark.parse_engine(kind) == (kind, entry.precision)
+        assert bool(set(names) - set(exact)) is entry.fast
+        assert all(n in names_text() for n in exact)
 
 
 TINY_BODY = """name = "tiny"

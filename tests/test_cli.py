@@ -148,6 +148,18 @@ def test_record_refuses_a_bad_index_or_generation(tmp_path, capsys, small):
     one_error(code, err, "--generation '9'", "0..2")
 
 
+def test_record_hands_its_device_to_the_runs_engine(tmp_path, capsys, small):
+    """`record --device` reaches the engine: the numpy run's engine refuses
+    it, as `evolve --engine numpy --device` does, and writes nothing."""
+    out = tmp_path / "run"
+    run_cli(capsys, "evolve", "--config", str(small), "--out", str(out))
+    npz = tmp_path / "t.npz"
+    args = ("record", str(out), "--generation", "0", "--index", "0")
+    code, _, err = run_cli(capsys, *args, "--out", str(npz), "--device", "0:0")
+    one_error(code, err, "engine 'numpy' takes no device option")
+    assert not npz.exists()
+
+
 def test_an_existing_run_folder_needs_resume(tmp_path, capsys, small):
     out = str(tmp_path / "run")
     run_cli(capsys, "evolve", "--config", str(small), "--out", out)
@@ -300,7 +312,7 @@ def test_verify_command_passes_and_refuses_bad_arguments(capsys):
     )
     assert code == 0 and "PASS: 4/4 stickles bit-identical" in out
     code, _, err = run_cli(capsys, "verify", "--n", "0")
-    one_error(code, err, "--n must be at least 1")
+    one_error(code, err, "--n must be >= 1 and <= 1e+07, got 0")
     code, _, err = run_cli(capsys, "verify", "--precision", "float16", "--n", "2")
     one_error(
         code, err, "'--precision'", "'float16' is not one of 'float32', 'float64'"

@@ -8,11 +8,11 @@ import pytest
 import typer
 from helpers import one_error, run_cli
 
-from stickles.cli import EngineName, PrecisionName, StrategyName, app, config_text
+from stickles.cli import app, config_text
 from stickles.config import Experiment, Setup, load_experiment
 from stickles.engines import ENGINES
 from stickles.results.store import Store
-from stickles.strategies.registry import STRATEGIES
+from stickles.strategies.registry import STRATEGIES, describe
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.plan import NOMINAL_RATE, plan_lines, plan_sweep
 from stickles.sweep.spec import load_sweep
@@ -20,10 +20,24 @@ from stickles.tomlio import build, dumps, parse_assignments, to_table
 from stickles.verbosity import console
 
 
-def test_the_enum_options_are_the_registries():
-    assert [e.value for e in EngineName] == list(ENGINES)
-    assert [s.value for s in StrategyName] == list(STRATEGIES)
-    assert {p.value for p in PrecisionName} == {"float32", "float64"}
+def test_every_registered_name_is_a_choice_of_the_command_line(capsys):
+    """Each strategy and engine of the registries is accepted by `--strategy`
+    and `--engine` (the options parse: the error is --resume's), an unknown
+    name is refused listing the registries' names, and `show` describes each
+    strategy in a line of its own."""
+    resumed = "--resume continues a run with its stored configuration"
+    for option, names in (("--strategy", STRATEGIES), ("--engine", ENGINES)):
+        for name in names:
+            code, _, err = run_cli(capsys, "evolve", option, name, "--resume", "x")
+            one_error(code, err, resumed)
+        code, _, err = run_cli(capsys, "evolve", option, "nelder-mead")
+        one_error(code, err, "'nelder-mead' is not one of", *map(repr, names))
+    for precision in ("float32", "float64"):
+        code, _, err = run_cli(capsys, "verify", "--precision", precision, "--n", "0")
+        one_error(code, err, "--n must be >= 1")
+    lines = {describe(Experiment(strategy=name)) for name in STRATEGIES}
+    assert len(lines) == len(STRATEGIES) and not any("\n" in t for t in lines)
+    assert describe(Experiment(strategy="cma-es")).startswith("CMA-ES: population 32")
 
 
 def test_evolve_help_lists_the_allowed_values(capsys, monkeypatch):

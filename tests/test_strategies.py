@@ -34,7 +34,7 @@ SMALL = {  # 8 stickles a generation for every strategy (the paper's: 8, then 8)
     "openai_es.population": 8,
     "qd.batch_size": 2,
 }
-KNOWN = "paper, cma-es, openai-es, map-elites, cma-me"
+KNOWN = ", ".join(STRATEGIES)  # as errors list the registry's names
 
 
 def setup_of(strategy: str, seed: int = 1, generations: int = 4, **more):

@@ -24,7 +24,7 @@ from .resources import resolve_named
 from .results.store import json_object
 from .strategies.budget import first_population, planned_generations
 from .strategies.options import CMAES, GA, QD, OpenAIES
-from .strategies.registry import STRATEGIES
+from .strategies.registry import DEFAULT_STRATEGY, STRATEGIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world, world_table
 
@@ -50,7 +50,7 @@ class Experiment:
     seed: int = 0
     generations: int = 30
     evaluations: int | None = None  # a budget in stickles: replaces generations
-    strategy: str = "paper"  # a name of stickles.strategies.registry.STRATEGIES
+    strategy: str = DEFAULT_STRATEGY  # a name of strategies.registry.STRATEGIES
     engine: str = DEFAULT_ENGINE
     precision: Precision | None = None  # None: the engine's default
     controller: Controller = field(default_factory=Controller)
@@ -69,8 +69,7 @@ class Experiment:
             out.append(
                 (
                     "strategy",
-                    f"must be one of {', '.join(STRATEGIES)}, "
-                    f"got {self.strategy!r}",
+                    f"must be one of {', '.join(STRATEGIES)}, got {self.strategy!r}",
                 )
             )
         elif self.evaluations is not None and planned_generations(self) < 1:

@@ -16,6 +16,7 @@ overflow in float32, and are generous for anything physically sensible:
             initial_population 1 .. 1e6        top_k    1 .. 1000
     controller ns        1 .. 1000
     experiment generations 1 .. 1e6            seed     0 .. 2**63 - 1
+    command line --frames 1 .. 1e9  --repeat 1 .. 1e4  --n 1 .. 1e7  --top 0 .. 1e6
 
 The memory and time an evaluation needs (frames x stickles x vertices) are
 checked separately, before it starts (stickles.limits).
@@ -94,3 +95,13 @@ def problems(obj: object, table: dict[str, Range]) -> list[tuple[str, str]]:
         if problem is not None:
             out.append((key, problem))
     return out
+
+
+# The command line's counts, by option (stickles bench, verify and replay;
+# --ns is CONTROLLER's): a frame count is capped apart (stickles.limits).
+CLI = {
+    "--frames": Range(1, 1e9),
+    "--repeat": Range(1, 10_000),
+    "--n": Range(1, 1e7),
+    "--top": Range(0, 1e6),
+}

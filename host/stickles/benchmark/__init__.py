@@ -28,7 +28,8 @@ the fastest peer, exact or full-speed, and that peer's name.
 Modules: common (shared settings), engines (an engine or peer by bench name),
 runner (`run_bench`), flops and machine (the arithmetic model and the CPU's
 peak), scaling (`run_scaling`), sweeps (`run_sweep_bench`), output (tables and
-the entry points), plotting (the throughput plot).
+the entry points), plotting (the throughput plot), verify (the kernel against
+the reference), cli (the commands `stickles bench`, `verify` and `devices`).
 """
 
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES

@@ -11,10 +11,10 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..body import Body
+from ..engines import ENGINES as ENGINE_ENTRIES
 from ..engines.base import Engine, Job
 from ..errors import StickleError
 from ..world import World
-from ..engines import ENGINES as ENGINE_ENTRIES
 from .common import BUDGET, ENGINES, MIN_FRAMES, PAPER_AMPLITUDE
 
 FAST = "-fast"  # suffix of a name: the full-speed build (not bit-identical)

@@ -7,6 +7,8 @@ page       the replay page (viewer.html, .css and .js inlined)
 codec      trajectories as small text for the page
 camera     the viewer's perspective camera (viewer.js draws with it)
 animation  a scene as an animated GIF or MP4
+record     one stickle re-simulated into a trajectory (.npz)
+cli        the commands `stickles replay` and `stickles record`
 """
 
 from .animation import render_gif

@@ -118,8 +118,6 @@ def run_scenes(
     memory check made before re-simulating. Returns the setup, the scenes
     and warnings (a re-simulated score that differs from the stored one).
     """
-    if top is not None and top < 0:
-        raise StickleError(f"--top must be at least 0 (0: all), got {top}")
     with open_store(path) as store:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")

@@ -43,12 +43,20 @@ def centre_of_mass(vertices: np.ndarray, body: Body) -> np.ndarray:
 
 
 def trajectory(
-    genome: np.ndarray, body: Body, world: World, engine: str, precision: str
+    genome: np.ndarray,
+    body: Body,
+    world: World,
+    engine: str,
+    precision: str,
+    device: str | None = None,
 ) -> dict[str, np.ndarray]:
-    """Re-simulate one genome (n_dof, ns, 2) and return the per-frame arrays
-    (see docs/record-format.md) plus its fitness."""
+    """Re-simulate one genome (n_dof, ns, 2) on `engine` (the OpenCL engine
+    on `device`) and return the per-frame arrays (see docs/record-format.md)
+    plus its fitness."""
     g = np.asarray(genome, dtype=np.float64)[None]
-    ev = get_engine(engine, precision).evaluate(Job(g, body, world, (0,)))
+    ev = get_engine(engine, precision, device=device).evaluate(
+        Job(g, body, world, (0,))
+    )
     vertices = np.asarray(ev.vertices[0], dtype=np.float64)
     return {
         "time": np.arange(world.frames + 1) / world.fps,
@@ -92,6 +100,7 @@ def record_run(
     out: str | Path,
     run_id: str | None = None,
     force: bool = False,
+    device: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Re-simulate stickle `index` of generation `generation` of a stored run
     with the run's engine and precision, and write it to `out` (.npz).
@@ -102,7 +111,8 @@ def record_run(
     number or 'best' (the generation's best stickle). A run stored without
     populations (a sweep's, by default) has only each generation's best
     stickle. out: checked before any work (stickles.outputs; force replaces
-    a file of another kind). Returns the arrays written.
+    a file of another kind). device: the OpenCL device of an opencl run.
+    Returns the arrays written.
     """
     from .from_run import parse_generations
 
@@ -121,7 +131,7 @@ def record_run(
     work = Work(1, setup.world.frames, genome.shape[1], body.n_dof, body.n_vertices, 1)
     check_work(work, f"record of run {info.run_id}")
     data: dict[str, Any] = trajectory(
-        genome, setup.body, setup.world, info.engine, info.precision
+        genome, setup.body, setup.world, info.engine, info.precision, device
     )
     data.update(body_arrays(setup.body))
     data.update(

@@ -2,8 +2,9 @@
 It stands on the claims (`stickles.claims`) and the per-run measures
 (`stickles.measures`).
 
-    cli       `stickles sweep status`, `stickles sweep serve` and
-              `stickles sweep report`
+    cli       the commands: `stickles show`, `plot`, `export`,
+              `compare-strategies`, `sweep status`, `sweep serve` and
+              `sweep report`
     status    a sweep's progress: runs, generations, rate, ETA, the live
               writer (the `--json` format)
     serve     the live page of a sweep (dashboard.html) and its routes
@@ -23,4 +24,5 @@ It stands on the claims (`stickles.claims`) and the per-run measures
               `stickles export`
     compare   `stickles compare-strategies`: strategies side by side
     plot      `stickles plot`: Figure 7 of many stored runs or a sweep
+    show      `stickles show`: a stored run in the terminal
 """

@@ -1,7 +1,7 @@
-"""The command line of reading sweeps: `stickles sweep status`, `stickles
-sweep serve` and `stickles sweep report` (registered on `stickles sweep` by
-stickles.cli). The report's modules load when a command runs, so that
-`stickles --help` stays quick."""
+"""The command line of reading results: `stickles show`, `plot`, `export` and
+`compare-strategies`, and `stickles sweep status`, `sweep serve` and `sweep
+report` (all registered by stickles.cli). The report's modules load when a
+command runs, so that `stickles --help` stays quick."""
 
 import json
 import time
@@ -9,12 +9,129 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Console
 
+from ..cliopts import QD_RUN, Device, Force, RunId, RunPath, SweepDb, SweepName
+from ..limits import check_results
 from ..verbosity import console as make_console
 
 
+def show(
+    run: RunPath,
+    run_id: RunId = None,
+    heatmap: Annotated[
+        Path | None,
+        typer.Option(help=f"{QD_RUN}: write its archive heatmap (PNG)."),
+    ] = None,
+) -> None:
+    """Summarise a stored run, its generations and any archive."""
+    from .show import show_run
+
+    show_run(run, run_id, make_console(), heatmap)
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def _default_plot(first: Path) -> Path:
+    """Where `plot` writes without --out: into the first run folder, or
+    beside the first results file."""
+    if first.is_dir():
+        return first / "figure7.png"
+    return first.with_name(f"{first.stem}-figure7.png")
+
+
+def plot(
+    runs: Annotated[list[Path], typer.Argument(help="Run folders or results files.")],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="The figure to write, .png, .pdf or .svg (default: figure7.png in "
+            "the first run folder, or NAME-figure7.png beside the first "
+            "results file)."
+        ),
+    ] = None,
+    force: Force = False,
+    x: Annotated[
+        str,
+        typer.Option(
+            "--x", help="generation, or evaluations (stickles evaluated so far)."
+        ),
+    ] = "generation",
+) -> None:
+    """Best score by generation of many runs (Figure 7).
+
+    Runs are labelled by what differs in their configurations; runs that
+    differ only by seed are drawn as their mean with the spread shaded. A
+    sweep's file alone is faceted as in `stickles sweep report`."""
+    from .plot import plot_runs
+
+    check_results(runs, "plot")
+    path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
+    lines = list(dict.fromkeys(labels))
+    shown = "; ".join(lines[:8]) + (
+        f"; ... {len(lines) - 8} more" if len(lines) > 8 else ""
+    )
+    make_console().print(
+        f"wrote {path}: {_plural(len(labels), 'run')} as "
+        f"{_plural(len(lines), 'line')} ({shown})",
+        soft_wrap=True,
+    )
+
+
+def export(
+    db: Annotated[
+        Path,
+        typer.Argument(
+            help="A results file: a sweep's, or a run's run.db (or its folder)."
+        ),
+    ],
+    table: Annotated[str, typer.Option(help="runs, generations or cells (a sweep's).")],
+    out: Annotated[Path, typer.Option(help="The file to write, .csv or .parquet.")],
+    sweep: SweepName = None,
+    force: Force = False,
+) -> None:
+    """Write one table of a results file, as it stands."""
+    from ..results.store import store_path
+    from .export import export_table
+
+    path, rows = export_table(store_path(db), table, out, sweep, force)
+    make_console().print(
+        f"wrote {path}: {_plural(rows, 'row')} of {table}", soft_wrap=True
+    )
+
+
+def compare_strategies(
+    db: SweepDb,
+    axis: Annotated[str, typer.Option(help="The axis to compare.")] = "strategy",
+    sweep: SweepName = None,
+    replay: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also run each value's best run alone into this folder and replay "
+            "its last best stickle."
+        ),
+    ] = None,
+) -> None:
+    """Compare a sweep's strategies (or an axis) as Markdown.
+
+    Final bests per cell with 95% intervals, Welch tests (Holm-adjusted)
+    between the axis's values, and the gait of each value's best run."""
+    from .compare import best_runs, compare, markdown, replay_best
+
+    console = make_console()
+    check_results([db], f"compare-strategies {db}")
+    comparison = compare(db, axis, sweep)
+    best = best_runs(db, comparison)
+    console.print(markdown(comparison, best), soft_wrap=True, markup=False)
+    if replay is not None:
+        for page in replay_best(best, replay, Console(quiet=True)):
+            console.print(f"wrote {page}", soft_wrap=True)
+
+
 def status(
-    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    db: SweepDb,
     json_out: Annotated[
         bool,
         typer.Option(
@@ -59,14 +176,12 @@ def status(
 
 
 def serve(
-    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    db: SweepDb,
     port: Annotated[int, typer.Option(help="The port (0: any free one).")] = 8765,
     host: Annotated[
         str, typer.Option(help="The address to listen on (this machine only).")
     ] = "127.0.0.1",
-    sweep: Annotated[
-        str | None, typer.Option(help="The sweep's name, for a file holding several.")
-    ] = None,
+    sweep: SweepName = None,
     claims: Annotated[
         str | None,
         typer.Option(
@@ -95,16 +210,14 @@ def serve(
 
 
 def report(
-    db: Annotated[Path, typer.Argument(help="A sweep's results file.")],
+    db: SweepDb,
     out: Annotated[
         Path | None,
         typer.Option(
             help="Folder for the plots and exports (default: DB-report beside DB)."
         ),
     ] = None,
-    sweep: Annotated[
-        str | None, typer.Option(help="The sweep's name, for a file holding several.")
-    ] = None,
+    sweep: SweepName = None,
     claims: Annotated[
         str | None,
         typer.Option(
@@ -112,10 +225,7 @@ def report(
             "verdicts (docs/claims.md)."
         ),
     ] = None,
-    device: Annotated[
-        str | None,
-        typer.Option(help="OpenCL device for the gait re-simulations."),
-    ] = None,
+    device: Device = None,
     where: Annotated[
         list[str] | None,
         typer.Option(
@@ -123,10 +233,7 @@ def report(
             "(repeatable), e.g. world.max_joint_speed=4."
         ),
     ] = None,
-    force: Annotated[
-        bool,
-        typer.Option(help="Replace files in --out that are not of the report's kinds."),
-    ] = False,
+    force: Force = False,
 ) -> None:
     """Tables, faceted Figure 7, claims' verdicts and index.html of a sweep:
     the last generation's best and the best so far, mean over seeds with 95%

@@ -107,6 +107,8 @@ STRATEGIES: dict[str, Entry] = {
     ),
 }
 
+DEFAULT_STRATEGY = next(iter(STRATEGIES))
+
 # the strategies that keep an archive of elites (told the contact shares)
 QD_STRATEGIES = tuple(n for n, e in STRATEGIES.items() if e.descriptors)
 

@@ -1,12 +1,13 @@
 """The command line of running sweeps: `stickles sweep run` and `stickles worker`
-(registered by stickles.cli; `sweep status` and `sweep report` are
-stickles.report.cli's)."""
+(registered by stickles.cli; `sweep status`, `sweep serve` and `sweep report`
+are stickles.report.cli's)."""
 
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from ..cliopts import Device
 from ..verbosity import console as make_console
 
 sweep_app = typer.Typer(
@@ -40,10 +41,7 @@ def run(
             help="Runs per shard (default: enough for 4096 stickles a launch)."
         ),
     ] = None,
-    device: Annotated[
-        str | None,
-        typer.Option(help="OpenCL device of a local sweep, 'P:D' or a name substring."),
-    ] = None,
+    device: Device = None,
     dry_run: Annotated[
         bool,
         typer.Option(
@@ -97,10 +95,7 @@ def run(
 
 def worker(
     scheduler: Annotated[str, typer.Option(help="Dask scheduler, tcp://HOST:8786.")],
-    device: Annotated[
-        str | None,
-        typer.Option(help="This worker's OpenCL device, 'P:D' or a name substring."),
-    ] = None,
+    device: Device = None,
     name: Annotated[str | None, typer.Option(help="The worker's name.")] = None,
 ) -> None:
     """A Dask worker that runs a sweep's shards.
