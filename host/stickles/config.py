@@ -60,10 +60,7 @@ class Experiment:
     qd: QD = field(default_factory=QD)
 
     def check(self) -> list[tuple[str, str]]:
-        out = []
-        if not 0 <= self.seed < 2**63:
-            out.append(("seed", f"must be in 0 .. 2**63 - 1, got {self.seed}"))
-        out.extend(problems(self, ranges.EXPERIMENT))
+        out = problems(self, ranges.EXPERIMENT)
         if self.strategy not in STRATEGY_NAMES:
             out.append(
                 (

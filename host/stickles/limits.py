@@ -21,6 +21,7 @@ import os
 from dataclasses import dataclass
 
 from .errors import StickleError
+from .ranges import ENV_COUNT, MAX_INT
 from .results.store import open_store
 from .strategies.budget import first_population, steady_population
 
@@ -42,8 +43,9 @@ def _env_int(name: str, default: int) -> int:
             f"environment variable {name}: a number (optionally with K, M, G "
             f"or T) is expected, got {os.environ[name]!r}"
         ) from None
-    if not 1 <= value < 2**63:
-        raise StickleError(f"environment variable {name}: must be >= 1, got {value:g}")
+    problem = ENV_COUNT.problem(value)
+    if problem is not None:
+        raise StickleError(f"environment variable {name}: {problem}")
     return int(value)
 
 
@@ -71,7 +73,7 @@ def available_memory() -> int:
     try:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (OSError, ValueError):
-        return 2**63 - 1
+        return MAX_INT
 
 
 def size(n: float) -> str:

@@ -14,8 +14,15 @@ overflow in float32, and are generous for anything physically sensible:
             max_joint_speed 0 .. 1e4 rad/s  max_joint_accel 0 .. 1e6 rad/s^2
     ga      mutation     0 .. 100              diversity 0 .. 100
             initial_population 1 .. 1e6        top_k    1 .. 1000
+    cma_es  population   at least 2            sigma0   > 0
+    openai_es population even, at least 2      sigma, learning_rate > 0
+    qd      x_bins, y_bins 1 .. 1000           emitters, batch_size 1 .. 10000
+            sigma        > 0
     controller ns        1 .. 1000
     experiment generations 1 .. 1e6            seed     0 .. 2**63 - 1
+    sweep   seeds        at least 1 (a count) or a list of seeds
+    claims  alpha, share in (0, 1)             margin > 0, ratio_margin > 1
+    options --top at least 0, --shard-runs at least 1 (and the CLI's counts)
 
 The memory and time an evaluation needs (frames x stickles x vertices) are
 checked separately, before it starts (stickles.limits).
@@ -24,26 +31,53 @@ checked separately, before it starts (stickles.limits).
 import math
 from dataclasses import dataclass
 
+from .errors import StickleError
+
+MAX_INT = 2**63 - 1  # SQLite's (and numpy's int64) largest integer
+
 
 @dataclass(frozen=True)
 class Range:
-    """lo <= value <= hi (lo < value where open_lo); unit for messages."""
+    """lo <= value <= hi (lo < value where open_lo, value < hi where open_hi);
+    unit for messages. Worded `>= lo and <= hi`, or `in lo .. hi` (an
+    integer's span; `in (lo, hi)` when open) where span; without hi, a count
+    is `at least lo` and an open lower bound `a finite number > lo`."""
 
-    lo: float
-    hi: float
+    lo: float = -math.inf
+    hi: float = math.inf
     unit: str = ""
     open_lo: bool = False
+    open_hi: bool = False
+    span: bool = False
+    even: bool = False  # an even integer (a population of antithetic pairs)
+
+    @property
+    def text(self) -> str:
+        """The range as a message words it: `>= 1e-06 and <= 1 m`."""
+        unit = f" {self.unit}" if self.unit else ""
+        lo, hi = _bound(self.lo), _bound(self.hi)
+        if self.span and self.open_lo and self.open_hi:
+            text = f"in ({lo}, {hi})"
+        elif self.span:
+            text = f"in {lo} .. {hi}"
+        elif math.isinf(self.hi) and math.isinf(self.lo):
+            text = "a finite number"
+        elif math.isinf(self.hi):
+            text = f"a finite number > {lo}" if self.open_lo else f"at least {lo}"
+        else:
+            text = f"{'>' if self.open_lo else '>='} {lo} and <= {hi}"
+        return ("even and " if self.even else "") + text + unit
 
     def problem(self, value: float) -> str | None:
         """Why `value` is out of range, or None when it is in range."""
         if isinstance(value, float) and not math.isfinite(value):
-            return f"must be a finite number, got {value}"
+            text = self.text if self.text.startswith("a finite") else "a finite number"
+            return f"must be {text}, got {value}"
         low_ok = value > self.lo if self.open_lo else value >= self.lo
-        if low_ok and value <= self.hi:
+        high_ok = value < self.hi if self.open_hi else value <= self.hi
+        if low_ok and high_ok and not (self.even and value % 2):
             return None
-        unit = f" {self.unit}" if self.unit else ""
-        low = f"> {self.lo:g}" if self.open_lo else f">= {self.lo:g}"
-        return f"must be {low} and <= {self.hi:g}{unit}, got {_short(value)}"
+        return f"must be {self.text}, got {_short(value)}"
 
 
 BONE = {
@@ -75,22 +109,68 @@ GA = {
     "diversity": Range(0.0, 100.0),
 }
 CONTROLLER = {"ns": Range(1, 1000)}
-EXPERIMENT = {"generations": Range(1, 1_000_000)}
+SEED = Range(0, MAX_INT, span=True)
+EXPERIMENT = {"seed": SEED, "generations": Range(1, 1_000_000)}
+
+POSITIVE = Range(0.0, open_lo=True)
+GA_ELITE = {"elite": Range(0)}  # and at most top_k
+CMA_ES = {"population": Range(2), "sigma0": POSITIVE}
+OPENAI_ES = {
+    "population": Range(2, even=True),
+    "sigma": POSITIVE,
+    "learning_rate": POSITIVE,
+}
+QD = {
+    "x_bins": Range(1, 1000, span=True),
+    "y_bins": Range(1, 1000, span=True),
+    "emitters": Range(1, 10_000, span=True),
+    "batch_size": Range(1, 10_000, span=True),
+    "sigma": POSITIVE,
+}
+SWEEP_SEEDS = Range(1)  # `seeds = N`: seeds 0 .. N - 1
+SHARE = Range(0.0, 1.0, open_lo=True, open_hi=True, span=True)
+CLAIMS = {"alpha": SHARE}
+CLAIM = {
+    "margin": POSITIVE,
+    "ratio_margin": Range(1.0, open_lo=True),
+    "at_least": Range(),
+    "at_most": Range(),
+    "share": SHARE,
+}
+ENV_COUNT = Range(1, MAX_INT)  # a STICKLES_MAX_* environment variable
+TOP = Range(0)  # --top: each generation's N best (0: all)
+SHARD_RUNS = Range(1)  # --shard-runs
+FRAME_STEP = Range(1)  # an animation's simulation frames per image
+
+
+def _bound(bound: float) -> str:
+    """A range's bound as %g; MAX_INT as 2**63 - 1."""
+    return "2**63 - 1" if bound == MAX_INT else f"{bound:g}"
 
 
 def _short(value: float) -> str:
-    """`value` as %g, or an integer too big for a float in scientific form."""
+    """`value` as Python writes it, or an integer too big for a float in
+    scientific form."""
     if isinstance(value, int) and abs(value) >= 10**16:
         return f"{'-' if value < 0 else ''}about 1e{len(str(abs(value))) - 1}"
-    return f"{value:g}"
+    return repr(value)
 
 
 def problems(obj: object, table: dict[str, Range]) -> list[tuple[str, str]]:
     """(key, problem) for each attribute of `obj` named in `table` that is out
-    of its range."""
+    of its range (None, an optional value left out, is in range)."""
     out = []
     for key, rng in table.items():
-        problem = rng.problem(getattr(obj, key))
+        value = getattr(obj, key)
+        problem = None if value is None else rng.problem(value)
         if problem is not None:
             out.append((key, problem))
     return out
+
+
+def check_option(option: str, value: float | None, allowed: Range) -> None:
+    """Refuse a command-line value out of range in one line naming the
+    option (`--top must be at least 0, got -1`); None (not given) passes."""
+    problem = None if value is None else allowed.problem(value)
+    if problem is not None:
+        raise StickleError(f"{option} {problem}")

@@ -12,9 +12,11 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from .. import ranges
 from ..body import Body
 from ..errors import StickleError
 from ..outputs import atomic
+from ..ranges import check_option
 from ..world import World
 from .camera import Camera, clip_segments, label_row, lead_camera, lead_track
 from .page import floor_bounds, head_segment
@@ -303,8 +305,7 @@ def render_gif(
             ) from None
         if size[0] % 2 or size[1] % 2:
             raise StickleError(f"{path}: an .mp4 needs an even width and height")
-    if every < 1:
-        raise StickleError(f"every must be >= 1, got {every}")
+    check_option("every", every, ranges.FRAME_STEP)
     scene.check(body)
     if follow is not None and not 0 <= follow < scene.n_stickles:
         raise StickleError(f"follow {follow} outside 0..{scene.n_stickles - 1}")

@@ -12,12 +12,13 @@ from pathlib import Path
 import numpy as np
 from rich.console import Console
 
-from .. import terminal
+from .. import ranges, terminal
 from ..config import Setup
 from ..engines import Job, get_engine
 from ..errors import StickleError
 from ..limits import Work, check_work
 from ..outputs import ANIMATION, PAGE, check_file, make_parents
+from ..ranges import check_option
 from ..results.store import Store, open_store
 from .animation import EVERY, frame_indices, render_gif
 from .elites import elite_scene
@@ -118,8 +119,7 @@ def run_scenes(
     memory check made before re-simulating. Returns the setup, the scenes
     and warnings (a re-simulated score that differs from the stored one).
     """
-    if top is not None and top < 0:
-        raise StickleError(f"--top must be at least 0 (0: all), got {top}")
+    check_option("--top", top, ranges.TOP)
     with open_store(path) as store:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")

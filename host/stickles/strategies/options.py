@@ -23,15 +23,6 @@ PAPER_MUTATION_SD = 0.15 / math.sqrt(3.0)  # sd of the paper's uniform [-.15, .1
 PAPER_CHILDREN = 32  # the paper's 2 * 4^2 children a generation
 
 
-def _positive(obj, keys: tuple[str, ...]) -> list[tuple[str, str]]:
-    out = []
-    for key in keys:
-        value = getattr(obj, key)
-        if not 0 < value < float("inf"):
-            out.append((key, f"must be a finite number > 0, got {value}"))
-    return out
-
-
 @dataclass(frozen=True)
 class GA:
     """The paper's genetic algorithm: breed the best, mutate every child."""
@@ -43,7 +34,7 @@ class GA:
     elite: int = 0  # paper: none; the best `elite` parents survive unmutated
 
     def check(self) -> list[tuple[str, str]]:
-        out = problems(self, ranges.GA)
+        out = problems(self, ranges.GA) + problems(self, ranges.GA_ELITE)
         if out:
             return out
         if self.top_k > self.initial_population:
@@ -54,9 +45,7 @@ class GA:
                     f"({self.initial_population}), got {self.top_k}",
                 )
             )
-        if self.elite < 0:
-            out.append(("elite", f"must be >= 0, got {self.elite}"))
-        elif self.elite > self.top_k:
+        if self.elite > self.top_k:
             out.append(("elite", f"must be <= top_k ({self.top_k}), got {self.elite}"))
         return out
 
@@ -83,10 +72,7 @@ class CMAES:
     # x0 +- 3 sigma0; 3 x 0.0866 = 0.26 is a quarter of the phase's period
 
     def check(self) -> list[tuple[str, str]]:
-        out = []
-        if self.population < 2:
-            out.append(("population", f"must be >= 2, got {self.population}"))
-        return out + _positive(self, ("sigma0",))
+        return problems(self, ranges.CMA_ES)
 
 
 @dataclass(frozen=True)
@@ -105,10 +91,7 @@ class OpenAIES:
     # eps 1e-8 (Kingma and Ba 2015, as Salimans et al.'s code); SGD: momentum 0.9
 
     def check(self) -> list[tuple[str, str]]:
-        out = []
-        if self.population < 2 or self.population % 2:
-            out.append(("population", f"must be even and >= 2, got {self.population}"))
-        return out + _positive(self, ("sigma", "learning_rate"))
+        return problems(self, ranges.OPENAI_ES)
 
 
 @dataclass(frozen=True)
@@ -146,9 +129,6 @@ class QD:
                 )
         if not out and self.x == self.y:
             out.append(("y", f"must differ from x ({self.x!r})"))
-        for key in ("x_bins", "y_bins"):
-            if not 1 <= getattr(self, key) <= 1000:
-                out.append((key, f"must be in 1 .. 1000, got {getattr(self, key)}"))
         for axis in ("x", "y"):
             low, high = getattr(self, f"{axis}_min"), getattr(self, f"{axis}_max")
             if not (math.isfinite(low) and math.isfinite(high) and low < high):
@@ -158,10 +138,7 @@ class QD:
                         f"must be finite and > {axis}_min ({low}), got {high}",
                     )
                 )
-        for key in ("emitters", "batch_size"):
-            if not 1 <= getattr(self, key) <= 10_000:
-                out.append((key, f"must be in 1 .. 10000, got {getattr(self, key)}"))
-        return out + _positive(self, ("sigma",))
+        return out + problems(self, ranges.QD)
 
     @property
     def descriptors(self) -> tuple[str, str]:

@@ -57,6 +57,7 @@ except ImportError:
 
 from ..errors import StickleError
 from ..limbs import GROUPS
+from ..ranges import MAX_INT
 from ..results.elites import ArchiveStep, Elites
 from ..results.store import Checkpoint
 from .base import (
@@ -71,7 +72,6 @@ from .ga import checked_fitness, random_genomes
 from .ribsstate import from_plain, to_plain
 
 FORMAT = 1
-MAX_SEED = 2**63 - 1
 
 
 @dataclass(frozen=True)
@@ -167,7 +167,7 @@ class QDStrategy:
         rng = np.random.default_rng(seed)
         n = self.options.population
         g = random_genomes(rng, n, self.n_dof, self.ns, self.diversity)
-        drawn = rng.integers(MAX_SEED, size=1 + self.options.emitters)
+        drawn = rng.integers(MAX_INT, size=1 + self.options.emitters)
         seeds = tuple(int(s) for s in drawn)
         return self._state(g.reshape(n, -1), 0, seeds, None)
 
@@ -241,7 +241,7 @@ class QDStrategy:
                 f"its checkpoint's 'seeds' must be a list of "
                 f"{1 + self.options.emitters} integers"
             )
-        seeds = tuple(checked_int({"seed": s}, "seed", 0, MAX_SEED) for s in seeds)
+        seeds = tuple(checked_int({"seed": s}, "seed", 0, MAX_INT) for s in seeds)
         x = json_array(d, "x", (self.options.population, self.dim))
         scheduler = None
         if checkpoint.next_gen > 0:

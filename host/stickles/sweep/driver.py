@@ -26,10 +26,11 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import Progress
 
-from .. import terminal
+from .. import ranges, terminal
 from ..errors import StickleError
 from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
+from ..ranges import check_option
 from ..results.lock import WriterLock
 from ..results.store import OnGeneration, Store
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
@@ -165,8 +166,7 @@ def run_sweep(
     sweep's longest wait between writes; slice_seconds: a cluster task's
     share of a shard (the bounds on the work a kill loses, see the module).
     """
-    if shard_runs is not None and shard_runs < 1:
-        raise StickleError(f"--shard-runs must be at least 1, got {shard_runs}")
+    check_option("--shard-runs", shard_runs, ranges.SHARD_RUNS)
     if scheduler is not None and device is not None:
         raise StickleError(
             "--device is for a local sweep: give each worker its "

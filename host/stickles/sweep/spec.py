@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
 
+from .. import ranges
 from ..config import Experiment, Precision, Setup, resolve, with_overrides
 from ..engines import default_precision
 from ..errors import StickleError
@@ -41,7 +42,6 @@ from ..tomlio import build, dotted_items, read_toml, to_table
 from ..world import World
 
 TOP_KEYS = ("name", "base", "axes", "seeds", "generations", "frames", "populations")
-MAX_SEED = 2**63
 
 
 @dataclass(frozen=True)
@@ -154,8 +154,9 @@ def _base(value: Any, where: str) -> Experiment:
 
 def _seeds(value: Any, where: str) -> tuple[int, ...]:
     if _int(value):
-        if value < 1:
-            raise StickleError(f"{where}: key 'seeds' must be >= 1, got {value}")
+        problem = ranges.SWEEP_SEEDS.problem(value)
+        if problem is not None:
+            raise StickleError(f"{where}: key 'seeds' {problem}")
         return tuple(range(value))
     if not isinstance(value, list) or not value:
         raise StickleError(
@@ -163,10 +164,10 @@ def _seeds(value: Any, where: str) -> tuple[int, ...]:
             f"list of seeds, got {value!r}"
         )
     for s in value:
-        if not _int(s) or not 0 <= s < MAX_SEED:
+        if not _int(s) or ranges.SEED.problem(s) is not None:
             raise StickleError(
                 f"{where}: key 'seeds': {s!r} is not a seed "
-                "(an integer in 0 .. 2**63 - 1)"
+                f"(an integer {ranges.SEED.text})"
             )
     if len(set(value)) != len(value):
         raise StickleError(f"{where}: key 'seeds' lists a seed twice")
