@@ -25,27 +25,12 @@
 #include "stickle_types.h"
 #include "stickle_sincos.h"
 
-#define CH_IBODY 0
-#define CH_RBODY 1
-#define CH_WORLD 2
-#define CH_NS 3
-#define CH_COEF 4
-#define CH_REC 5
-#define CH_NS_STRIDE 6
-#define CH_ROTATION 7
-#define CH_FRAMES 8
-#define CH_INTS 9
-
-#define B_PARENT 0
-#define B_START 1
-#define B_END 2
-#define B_BASE 3
-#define B_HAS_OFFSET 4
-#define B_DOF_FIRST 5
-#define B_DOF_COUNT 6
-#define B_INTS 7
-#define B_REALS 7
-#define D_REALS 6
+/* The chunk's and a body's layout come from the host's build options
+ * (host/stickles/engines/layout.py, layout_defines): CH_<field> and CH_INTS,
+ * B_<field> and B_INTS, B_REALS and D_REALS. */
+#if !defined(CH_INTS) || !defined(B_INTS) || !defined(B_REALS) || !defined(D_REALS)
+#error "build with the layout's -D options (stickles.engines.layout.layout_defines)"
+#endif
 
 #define ST_P 0
 #define ST_R 3

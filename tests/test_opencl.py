@@ -2,6 +2,7 @@
 
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -14,11 +15,11 @@ from stickles.body import load_body
 from stickles.engines.base import Job
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
-from stickles.resources import configs_dir
+from stickles.resources import configs_dir, kernels_dir
 from stickles.world import load_world
 
 cl = pytest.importorskip("pyopencl")
-from stickles.engines import opencl  # noqa: E402
+from stickles.engines import layout, opencl  # noqa: E402
 
 SHIPPED = ("stickle", "long-limbs", "short-limbs", "asym-leg", "long-legs")
 SHIPPED_WORLDS = sorted(p.stem for p in (configs_dir() / "worlds").glob("*.toml"))
@@ -304,6 +305,20 @@ def test_build_failure_names_log_and_options(tmp_path, monkeypatch):
         eng.evaluate(job)
     msg = str(e.value)
     assert "failed" in msg and "-DVW=2" in msg and "error" in msg.lower()
+
+
+def test_the_kernel_takes_its_chunk_layout_from_the_host():
+    """The kernel defines none of the chunk's and a body's layout itself, and
+    every CH_, B_ and D_ name it reads is one of the host's -D options: a field
+    added, removed or moved on one side alone fails here or in the build."""
+    source = (kernels_dir() / opencl.KERNEL_FILE).read_text()
+    passed = {o[2:].partition("=")[0] for o in layout.layout_defines()}
+    used = set(re.findall(r"\b((?:CH|B|D)_[A-Z_]+)\b", source))
+    defined = set(re.findall(r"#define\s+((?:CH|B|D)_[A-Z_]+)", source))
+    assert used and used <= passed and not defined
+    options = opencl.build_options("float32", 4, 20, 16, 24)
+    assert set(layout.layout_defines()) <= set(options)
+    assert layout.CH_INTS == len(layout.CHUNK_FIELDS) == 9
 
 
 def test_unknown_device_lists_devices():

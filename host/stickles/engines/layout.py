@@ -3,6 +3,10 @@
 Stickles go into chunks of VW lanes (one work-item each). A chunk holds
 stickles of one job only, so its lanes share a body, a world and NS; padding
 lanes carry a zero genome and are dropped on the way out.
+
+The field order of a chunk's ints, a bone's ints and the per bone and per DOF
+reals is written here only: `layout_defines` hands it to the kernel's build as
+-D CH_*, B_*, B_REALS and D_REALS.
 """
 
 from dataclasses import dataclass
@@ -17,10 +21,49 @@ from ..rows import over_rows
 from .base import Job, State
 from .inputs import actuator, body_tables, gene_terms, gene_terms32, sine_table
 
-CH_INTS = 9
-CH_COEF = 4  # the chunk int holding its first coef vector (CH_COEF in the kernel)
-B_INTS = 7
-B_REALS = 7
+# a chunk's ints: its body's ints and reals (offsets into itab and rtab), its
+# world's reals, NS, its first coef vector, its first rec vector (-1: none),
+# the sine table's NS, the world's rotation and frames
+CHUNK_FIELDS = (
+    "IBODY",
+    "RBODY",
+    "WORLD",
+    "NS",
+    "COEF",
+    "REC",
+    "NS_STRIDE",
+    "ROTATION",
+    "FRAMES",
+)
+CH_INTS = len(CHUNK_FIELDS)
+CH_COEF = CHUNK_FIELDS.index("COEF")
+BONE_FIELDS = (  # a bone's ints in itab
+    "PARENT",
+    "START",
+    "END",
+    "BASE",
+    "HAS_OFFSET",
+    "DOF_FIRST",
+    "DOF_COUNT",
+)
+B_INTS = len(BONE_FIELDS)
+BONE_REALS = (("offset", 3), ("ldir", 3), ("weight", 1))  # a bone's reals in rtab
+B_REALS = sum(n for _, n in BONE_REALS)
+DOF_REALS = ("neutral", "up", "down", "lo", "hi", "lim")  # a DOF's reals in rtab
+
+
+def layout_defines() -> list[str]:
+    """The layout as the kernel's -D build options: CH_<field> and CH_INTS,
+    B_<field> and B_INTS, B_REALS and D_REALS."""
+    fields = [(f"CH_{f}", i) for i, f in enumerate(CHUNK_FIELDS)]
+    fields += [(f"B_{f}", i) for i, f in enumerate(BONE_FIELDS)]
+    fields += [
+        ("CH_INTS", CH_INTS),
+        ("B_INTS", B_INTS),
+        ("B_REALS", B_REALS),
+        ("D_REALS", len(DOF_REALS)),
+    ]
+    return [f"-D{name}={value}" for name, value in fields]
 
 
 def descriptor_counts(
@@ -73,21 +116,21 @@ def vertex_group_bits(body: Body) -> np.ndarray:
 
 
 def _body_arrays(job_body, world, precision):
-    """The body's ints (n_bones, n_v, per bone B_INTS, per vertex its group
-    bits, per DOF its axis), and its reals under `world`'s actuator: per bone
-    offset, ldir, weight; per DOF neutral, up, down, lo, hi, lim."""
+    """The body's ints (n_bones, n_v, per bone BONE_FIELDS, per vertex its
+    group bits, per DOF its axis), and its reals under `world`'s actuator: per
+    bone BONE_REALS, per DOF DOF_REALS."""
     t = body_tables(job_body, precision)
     act = actuator(job_body, world, precision)
     nb = len(t.parent)
-    ints = np.stack(
-        [t.parent, t.start, t.end, t.base, t.has_offset, t.dof_first, t.dof_count],
-        axis=1,
-    )
+    ints = np.stack([getattr(t, f.lower()) for f in BONE_FIELDS], axis=1)
     head = [nb, t.n_vertices]
     groups = vertex_group_bits(job_body)
     itab = np.concatenate([head, ints.ravel(), groups, t.axis]).astype(np.int32)
-    reals = np.concatenate([t.offset, t.ldir, t.weight[:, None]], axis=1)
-    dofs = np.stack([t.neutral, t.up, t.down, act.lo, act.hi, act.lim], axis=1)
+    columns = {"weight": t.weight[:, None], "offset": t.offset, "ldir": t.ldir}
+    reals = np.concatenate([columns[name] for name, _ in BONE_REALS], axis=1)
+    per_dof = {"neutral": t.neutral, "up": t.up, "down": t.down}
+    per_dof.update(lo=act.lo, hi=act.hi, lim=act.lim)
+    dofs = np.stack([per_dof[name] for name in DOF_REALS], axis=1)
     return itab, np.concatenate([reals.ravel(), dofs.ravel()])
 
 
@@ -136,25 +179,23 @@ def pack(jobs: list[Job], precision: str, vw: int, genes: bool = True) -> Packed
         recorded = sorted({i // vw for i in job.record})
         frames = job.world.frames
         slot_of = {}
+        fields = {
+            "IBODY": bodies[key],
+            "RBODY": body_reals[rkey],
+            "WORLD": worlds[wkey][0],
+            "NS": ns,
+            "NS_STRIDE": worlds[wkey][1],
+            "ROTATION": int(job.world.rotation),
+            "FRAMES": frames,
+        }
         for c in range(n_chunks):
             rec = -1
             if c in recorded:
                 rec = n_rec
                 slot_of[c] = rec
                 n_rec += (frames + 1) * 4 * job.body.n_vertices
-            chunks.append(
-                [
-                    bodies[key],
-                    body_reals[rkey],
-                    worlds[wkey][0],
-                    ns,
-                    n_coef + c * per_chunk,
-                    rec,
-                    worlds[wkey][1],
-                    int(job.world.rotation),
-                    frames,
-                ]
-            )
+            fields["COEF"], fields["REC"] = n_coef + c * per_chunk, rec
+            chunks.append([fields[f] for f in CHUNK_FIELDS])
         rec_slots.append([(slot_of[i // vw], i % vw) for i in job.record])
         coef.append(g.ravel())
         n_coef += n_chunks * per_chunk

@@ -26,6 +26,7 @@ from .layout import (
     Packed,
     descriptor_counts,
     lanes_to_state,
+    layout_defines,
     pack,
     state_len,
     state_to_lanes,
@@ -163,6 +164,7 @@ def build_options(
         f"-DMAX_BONES={max_bones}",
         f"-DMAX_DOF={max_dof}",
         f"-DSTICKLE_SOURCE={_source_hash()}",
+        *layout_defines(),
     ]
     if precision == "float64":
         opts.append("-DUSE_FP64")
