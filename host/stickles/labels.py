@@ -16,7 +16,7 @@ status lines print it.
 from typing import Any
 
 SHORT = {"controller.ns": "NS"}
-BY_NAME = ("world", "body")  # keys whose value alone names them
+BY_NAME = ("world", "body")  # keys whose value names a file: shown alone, matched
 
 
 def short(key: str) -> str:

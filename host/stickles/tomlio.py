@@ -72,6 +72,17 @@ def _type_ok(value: Any, hint: Any) -> bool:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         return any(_type_ok(value, h) for h in typing.get_args(hint))
+    if hint is Any:
+        return True
+    if origin is dict:
+        return isinstance(value, dict)
+    if origin in (list, tuple):
+        if not isinstance(value, list):
+            return False
+        args = typing.get_args(hint)
+        if origin is tuple and args[-1] is not Ellipsis:  # a vector
+            return len(value) == len(args) and all(map(_type_ok, value, args))
+        return all(_type_ok(v, args[0]) for v in value)
     if hint is type(None):
         return value is None
     if hint is float:
@@ -84,10 +95,17 @@ def _type_ok(value: Any, hint: Any) -> bool:
 
 
 def _describe(hint: Any) -> str:
-    if typing.get_origin(hint) is typing.Literal:
-        return "one of " + ", ".join(repr(a) for a in typing.get_args(hint))
-    if typing.get_origin(hint) in (typing.Union, types.UnionType):
-        return " or ".join(_describe(h) for h in typing.get_args(hint))
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(h) for h in args)
+    if origin is tuple and args[-1] is not Ellipsis:
+        return f"a list of {len(args)} {_plural(args[0])}"
+    if origin in (list, tuple):
+        return f"a list of {_plural(args[0])}" if args[0] is not Any else "a list"
+    if origin is dict:
+        return "a table"
     return {
         float: "a number",
         int: "an integer",
@@ -97,22 +115,51 @@ def _describe(hint: Any) -> str:
     }.get(hint, str(hint))
 
 
+def _plural(hint: Any) -> str:
+    return {float: "numbers", int: "integers", str: "strings"}.get(hint, str(hint))
+
+
+def _converted(value: Any, hint: Any) -> Any:
+    """A TOML value as the field holds it: an int as a float where the hint
+    is float, a list as a tuple where it is a tuple."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        hint = next(h for h in typing.get_args(hint) if _type_ok(value, h))
+        origin = typing.get_origin(hint)
+    if hint is float:
+        return float(value)
+    if origin is tuple:
+        args = typing.get_args(hint)
+        hints = args if args[-1] is not Ellipsis else [args[0]] * len(value)
+        return tuple(map(_converted, value, hints))
+    return value
+
+
 @functools.cache
-def _fields(cls: type) -> tuple[dict[str, Any], frozenset[str]]:
-    """The type hints and the init field names of a dataclass."""
-    names = frozenset(f.name for f in dataclasses.fields(cls) if f.init)
-    return typing.get_type_hints(cls), names
+def _fields(cls: type) -> tuple[dict[str, Any], frozenset[str], tuple[str, ...]]:
+    """The type hints, the init field names and the required ones (without a
+    default) of a dataclass."""
+    fields = [f for f in dataclasses.fields(cls) if f.init]
+    required = tuple(
+        f.name
+        for f in fields
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    )
+    return typing.get_type_hints(cls), frozenset(f.name for f in fields), required
 
 
 def build(cls: type, table: dict[str, Any], where: str) -> Any:
     """Build the frozen dataclass `cls` from `table`; `where` prefixes errors.
 
-    Nested dataclass fields take sub-tables. After construction the class's
-    `check()` (if any) returns a list of `(key, problem)` for values out of range.
+    Nested dataclass fields take sub-tables; a field without a default must
+    be given; a tuple field takes a list (`tuple[float, float, float]`: a
+    vector). After construction the class's `check()` (if any) returns a list
+    of `(key, problem)` for values out of range (or keys that do not go
+    together); the first is the error, `where: key 'k' problem`.
     """
     if not isinstance(table, dict):
         raise StickleError(f"{where}: expected a table, got {table!r}")
-    hints, names = _fields(cls)
+    hints, names, required = _fields(cls)
     unknown = sorted(set(table) - names)
     if unknown:
         raise StickleError(
@@ -128,7 +175,10 @@ def build(cls: type, table: dict[str, Any], where: str) -> Any:
             raise StickleError(
                 f"{where}: key {key!r} must be {_describe(hint)}, got {value!r}"
             )
-        kwargs[key] = float(value) if hint is float else value
+        kwargs[key] = _converted(value, hint)
+    missing = [key for key in required if key not in table]
+    if missing:
+        raise StickleError(f"{where}: key {missing[0]!r} missing")
     obj = cls(**kwargs)
     problems = obj.check() if hasattr(obj, "check") else []
     if problems:

@@ -19,45 +19,30 @@ Every error is one line naming the file, the claim and the key.
 """
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .. import ranges
 from ..config import Experiment, with_overrides
 from ..errors import StickleError
+from ..labels import BY_NAME
 from ..measures.runstats import RUN_STATS
+from ..ranges import problems
 from ..resources import resolve_named
-from ..tomlio import dotted_items, read_toml
+from ..tomlio import build, dotted_items, read_toml
 from . import inference
 
-TOP_KEYS = ("alpha", "claim")
-CLAIM_KEYS = (
-    "name",
-    "text",
-    "statistic",
-    "test",
-    "direction",
-    "baseline",
-    "a",
-    "b",
-    "where",
-    "each",
-    "margin",
-    "ratio_margin",
-    "at_least",
-    "at_most",
-    "share",
-)
 _MISSING = object()
-NAME_KEYS = ("body", "world")  # values that name files: matched, not resolved
 
 Selector = dict[str, tuple[Any, ...]]
 
 
 @dataclass(frozen=True)
 class Claim:
-    """One validated claim (see the module docstring)."""
+    """One validated claim (see the module docstring), built from its
+    [[claim]] table by tomlio.build; a, b and where as written until
+    `parse_claim` resolves them."""
 
     name: str
     text: str
@@ -75,6 +60,23 @@ class Claim:
     at_most: float | None = None
     share: float | None = None
 
+    def check(self) -> list[tuple[str, str]]:
+        return problems(self, ranges.CLAIM)
+
+
+@dataclass(frozen=True)
+class ClaimsTable:
+    """A claims file's top level as written (its [[claim]] tables not yet
+    built)."""
+
+    alpha: float = 0.05
+    claim: list[Any] | None = None
+
+    def check(self) -> list[tuple[str, str]]:
+        if not self.claim:
+            return [("claim", "missing: give [[claim]] tables")]
+        return problems(self, ranges.CLAIMS)
+
 
 @dataclass(frozen=True)
 class ClaimsFile:
@@ -83,13 +85,9 @@ class ClaimsFile:
     claims: tuple[Claim, ...]
 
 
-def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
 def _check_value(key: str, value: Any, where: str) -> None:
     """A value a cell could have for `key`; one line if not."""
-    if key in NAME_KEYS:
+    if key in BY_NAME:
         if not isinstance(value, str) or not value:
             raise StickleError(
                 f"{where}: unknown cell value {value!r} (a {key} name or file)"
@@ -116,11 +114,7 @@ def _check_key(key: str, where: str) -> None:
         )
 
 
-def _selector(value: Any, where: str) -> Selector:
-    if not isinstance(value, dict):
-        raise StickleError(
-            f"{where}: must be a table of axis = value(s), got {value!r}"
-        )
+def _selector(value: dict[str, Any], where: str) -> Selector:
     out = {}
     for key, values in dotted_items(value):
         _check_key(key, where)
@@ -133,176 +127,114 @@ def _selector(value: Any, where: str) -> Selector:
     return out
 
 
-def _statistic(value: Any, where: str) -> str:
-    if value not in RUN_STATS:
-        raise StickleError(
-            f"{where}: unknown statistic {value!r} (known: {', '.join(RUN_STATS)})"
-        )
-    return value
-
-
-def _optional_number(table, key, where, check, problem) -> float | None:
-    if key not in table:
-        return None
-    value = table[key]
-    if not _number(value) or not check(value):
-        raise StickleError(f"{where}: key {key!r} {problem}, got {value!r}")
-    return float(value)
+def _rules(c: Claim) -> list[tuple[bool, str, str]]:
+    """(broken, key, what follows the key) for each rule between a claim's
+    keys, in the order they are checked."""
+    compares = inference.TESTS[c.test].compares
+    two, paired = compares == inference.TWO_GROUP, compares == inference.PAIRED
+    tost, binomial = c.test == "tost", c.test == "binomial"
+    groups = f"(test {c.test!r} compares groups a and b)"
+    return [
+        (
+            tost and c.direction is not None,
+            "direction",
+            ": an equivalence test has none",
+        ),
+        (
+            not tost and c.direction not in ("greater", "less"),
+            "direction",
+            f" must be 'greater' or 'less', got {c.direction!r}",
+        ),
+        (two and not c.a, "a", f": empty group {groups}"),
+        (two and not c.b, "b", f": empty group {groups}"),
+        (two and c.a == c.b, "b", ": the same group as 'a'"),
+        (
+            not two and bool(c.a),
+            "a",
+            f": test {c.test!r} takes one group, given by 'where'",
+        ),
+        (
+            not two and bool(c.b),
+            "b",
+            f": test {c.test!r} takes one group, given by 'where'",
+        ),
+        (
+            paired and c.baseline is None,
+            "baseline",
+            f" missing (test {c.test!r} compares each run's statistic with "
+            "its baseline)",
+        ),
+        (paired and c.baseline == c.statistic, "baseline", ": the same as 'statistic'"),
+        (
+            not paired and c.baseline is not None,
+            "baseline",
+            ": only a paired test has one",
+        ),
+        (
+            tost and (c.margin is None) == (c.ratio_margin is None),
+            "margin",
+            ": an equivalence test needs one of 'margin' and 'ratio_margin'",
+        ),
+        (
+            not tost and (c.margin, c.ratio_margin) != (None, None),
+            "margin",
+            ": only test 'tost' has one",
+        ),
+        (
+            binomial and (c.at_least is None) == (c.at_most is None),
+            "at_least",
+            ": a binomial test needs one of 'at_least' and 'at_most' (when a "
+            "run counts)",
+        ),
+        (binomial and c.share is None, "share", " missing (the claimed share of runs)"),
+        (
+            not binomial and (c.at_least, c.at_most, c.share) != (None, None, None),
+            "share",
+            ": only test 'binomial' has at_least, at_most and share",
+        ),
+    ]
 
 
 def parse_claim(table: Any, where: str) -> Claim:
-    """One [[claim]] table, validated."""
+    """One [[claim]] table: built by tomlio.build, its test, statistics and
+    groups resolved, the rules between its keys checked."""
     if not isinstance(table, dict):
         raise StickleError(f"{where}: each [[claim]] must be a table")
     name = table.get("name")
     if not isinstance(name, str) or not name:
         raise StickleError(f"{where}: key 'name' missing or not a string")
     where = f"{where}: claim {name!r}"
-    unknown = sorted(set(table) - set(CLAIM_KEYS))
-    if unknown:
-        raise StickleError(
-            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(CLAIM_KEYS)})"
-        )
-    for key in ("statistic", "test"):
-        if key not in table:
-            raise StickleError(f"{where}: key {key!r} missing")
-    test = table["test"]
-    compares = inference.claim_test(test, f"{where}: key 'test'").compares
-    statistic = _statistic(table["statistic"], f"{where}: key 'statistic'")
-    text = table.get("text", name)
-    if not isinstance(text, str):
-        raise StickleError(f"{where}: key 'text' must be a string")
-    groups = {
-        k: _selector(table[k], f"{where}: key {k!r}")
-        for k in ("a", "b", "where")
-        if k in table
-    }
-    each = table.get("each", [])
-    if not isinstance(each, list) or not all(isinstance(k, str) for k in each):
-        raise StickleError(f"{where}: key 'each' must be a list of axis names")
-    for k in each:
+    if "test" in table:  # before its type: an error naming the known tests
+        inference.claim_test(table["test"], f"{where}: key 'test'")
+    claim = build(Claim, {"text": name, **table}, where)
+    for key in ("statistic", "baseline"):
+        value = getattr(claim, key)
+        if value is not None and value not in RUN_STATS:
+            raise StickleError(
+                f"{where}: key {key!r}: unknown statistic {value!r} "
+                f"(known: {', '.join(RUN_STATS)})"
+            )
+    for k in claim.each:
         _check_key(k, f"{where}: key 'each'")
-    direction = table.get("direction")
-    if test == "tost":
-        if direction is not None:
-            raise StickleError(
-                f"{where}: key 'direction': an equivalence test has none"
-            )
-    elif direction not in ("greater", "less"):
-        raise StickleError(
-            f"{where}: key 'direction' must be 'greater' or 'less', got {direction!r}"
-        )
-    if compares == inference.TWO_GROUP:
-        for k in ("a", "b"):
-            if k not in groups:
-                raise StickleError(
-                    f"{where}: key {k!r}: empty group (test "
-                    f"{test!r} compares groups a and b)"
-                )
-        if groups["a"] == groups["b"]:
-            raise StickleError(f"{where}: key 'b': the same group as 'a'")
-    else:
-        for k in ("a", "b"):
-            if k in groups:
-                raise StickleError(
-                    f"{where}: key {k!r}: test {test!r} takes one "
-                    "group, given by 'where'"
-                )
-    baseline = None
-    if compares == inference.PAIRED:
-        if "baseline" not in table:
-            raise StickleError(
-                f"{where}: key 'baseline' missing (test {test!r} "
-                "compares each run's statistic with its baseline)"
-            )
-        baseline = _statistic(table["baseline"], f"{where}: key 'baseline'")
-        if baseline == statistic:
-            raise StickleError(f"{where}: key 'baseline': the same as 'statistic'")
-    elif "baseline" in table:
-        raise StickleError(f"{where}: key 'baseline': only a paired test has one")
-    margin = _optional_number(
-        table,
-        "margin",
-        where,
-        lambda v: 0 < v < math.inf,
-        "must be a finite number > 0",
-    )
-    ratio = _optional_number(
-        table,
-        "ratio_margin",
-        where,
-        lambda v: 1 < v < math.inf,
-        "must be a finite number > 1",
-    )
-    if test == "tost" and (margin is None) == (ratio is None):
-        raise StickleError(
-            f"{where}: key 'margin': an equivalence test needs "
-            "one of 'margin' and 'ratio_margin'"
-        )
-    if test != "tost" and (margin is not None or ratio is not None):
-        raise StickleError(f"{where}: key 'margin': only test 'tost' has one")
-    at_least = _optional_number(
-        table, "at_least", where, math.isfinite, "must be a finite number"
-    )
-    at_most = _optional_number(
-        table, "at_most", where, math.isfinite, "must be a finite number"
-    )
-    share = _optional_number(
-        table, "share", where, lambda v: 0 < v < 1, "must be in (0, 1)"
-    )
-    if test == "binomial":
-        if (at_least is None) == (at_most is None):
-            raise StickleError(
-                f"{where}: key 'at_least': a binomial test needs "
-                "one of 'at_least' and 'at_most' (when a run counts)"
-            )
-        if share is None:
-            raise StickleError(
-                f"{where}: key 'share' missing (the claimed share of runs)"
-            )
-    elif at_least is not None or at_most is not None or share is not None:
-        raise StickleError(
-            f"{where}: key 'share': only test 'binomial' has "
-            "at_least, at_most and share"
-        )
-    return Claim(
-        name,
-        text,
-        statistic,
-        test,
-        direction,
-        baseline,
-        groups.get("a", {}),
-        groups.get("b", {}),
-        groups.get("where", {}),
-        tuple(each),
-        margin,
-        ratio,
-        at_least,
-        at_most,
-        share,
-    )
+    groups = {
+        k: _selector(getattr(claim, k), f"{where}: key {k!r}")
+        for k in ("a", "b", "where")
+    }
+    claim = dataclasses.replace(claim, **groups)
+    for broken, key, problem in _rules(claim):
+        if broken:
+            raise StickleError(f"{where}: key {key!r}{problem}")
+    return claim
 
 
 def parse_claims(table: dict[str, Any], path: Path) -> ClaimsFile:
-    where = str(path)
-    unknown = sorted(set(table) - set(TOP_KEYS))
-    if unknown:
-        raise StickleError(
-            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(TOP_KEYS)})"
-        )
-    alpha = table.get("alpha", 0.05)
-    if not _number(alpha) or not 0 < alpha < 1:
-        raise StickleError(f"{where}: key 'alpha' must be in (0, 1), got {alpha!r}")
-    raw = table.get("claim")
-    if not isinstance(raw, list) or not raw:
-        raise StickleError(f"{where}: key 'claim' missing: give [[claim]] tables")
-    claims = tuple(parse_claim(c, where) for c in raw)
+    top = build(ClaimsTable, table, str(path))
+    claims = tuple(parse_claim(c, str(path)) for c in top.claim or ())
     names = [c.name for c in claims]
     for n in names:
         if names.count(n) > 1:
-            raise StickleError(f"{where}: claim {n!r}: the name appears twice")
-    return ClaimsFile(path, float(alpha), claims)
+            raise StickleError(f"{path}: claim {n!r}: the name appears twice")
+    return ClaimsFile(path, top.alpha, claims)
 
 
 def load_claims(name_or_path: str | Path) -> ClaimsFile:
