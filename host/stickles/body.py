@@ -6,31 +6,104 @@ ranges of lengths, masses, offsets and directions are in stickles.ranges.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, Literal
 
 import numpy as np
 
 from .errors import StickleError
-from .ranges import BONE, MAX_BONES, MIN_DIRECTION_NORM, Range
+from .ranges import BONE, DOF, MAX_BONES, MIN_DIRECTION_NORM, problems
 from .resources import resolve_named
-from .tomlio import read_toml
+from .tomlio import Keyed, build, read_toml
 
 GROUPS = ("head", "left_arm", "right_arm", "left_leg", "right_leg")
 AXES = {"x": 0, "y": 1, "z": 2}
-_BONE_KEYS = {
-    "name",
-    "parent",
-    "length",
-    "mass",
-    "attach",
-    "offset",
-    "direction",
-    "dof",
-}
-_ROOT_KEYS = {"name", "length", "mass", "direction"}
-_DOF_KEYS = {"name", "axis", "lo", "neutral", "hi", "group"}
+Vector = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class DofTable:
+    """A [[bone.dof]] table as written (angles in degrees)."""
+
+    name: str
+    axis: Literal["x", "y", "z"]
+    lo: float
+    neutral: float
+    hi: float
+    group: str
+
+    def check(self) -> list[tuple[str, str]]:
+        out = problems(self, DOF)
+        if self.group not in GROUPS:
+            problem = f"must be one of {', '.join(GROUPS)}, got {self.group!r}"
+            out.append(("group", problem))
+        order = (
+            ("lo", -180 <= self.lo),
+            ("lo", self.lo <= self.neutral),
+            ("hi", self.neutral <= self.hi),
+            ("hi", self.hi <= 180),
+        )
+        bad = next((key for key, ok in order if not ok), None)
+        if bad is not None:
+            out.append(
+                (
+                    bad,
+                    f"needs -180 <= lo <= neutral <= hi <= 180, got lo={self.lo:g}, "
+                    f"neutral={self.neutral:g}, hi={self.hi:g}",
+                )
+            )
+        return out
+
+
+@dataclass(frozen=True)
+class RootTable:
+    """The root bone's [[bone]] table as written (no parent)."""
+
+    name: str
+    length: float  # m
+    mass: float  # kg
+    direction: Vector  # in the world's frame; normalised by the body
+
+    def check(self) -> list[tuple[str, str]]:
+        out = problems(self, {k: r for k, r in BONE.items() if k in vars(self)})
+        norm = math.sqrt(sum(x * x for x in self.direction))
+        if not out and norm < MIN_DIRECTION_NORM:
+            problem = f"must have a length of at least {MIN_DIRECTION_NORM:g}"
+            out.append(("direction", f"{problem}, got {norm:g}"))
+        return out
+
+
+@dataclass(frozen=True)
+class BoneTable(RootTable):
+    """A jointed bone's [[bone]] table as written: its [[bone.dof]] tables
+    are built one by one, each named by its dof."""
+
+    parent: str
+    attach: Literal["start", "end"] = "end"
+    offset: Vector = (0.0, 0.0, 0.0)
+    dof: list[Any] = field(default_factory=list)
+
+    def check(self) -> list[tuple[str, str]]:
+        out = super().check()
+        if not self.dof:
+            out.append(("dof", "missing: a joint needs at least one dof"))
+        return out
+
+
+@dataclass(frozen=True)
+class BodyTable:
+    """A body file's top level as written."""
+
+    bone: list[Any] | None = None
+    name: str | None = None  # None: the file's stem
+
+    def check(self) -> list[tuple[str, str]]:
+        if not self.bone:
+            return [("bone", "missing: a body needs [[bone]] tables")]
+        if len(self.bone) > MAX_BONES:
+            return [("bone", f"at most {MAX_BONES} bones, got {len(self.bone)}")]
+        return []
 
 
 @dataclass(frozen=True)
@@ -93,116 +166,36 @@ class Body:
         return np.array([d.group in groups for d in self.dofs], dtype=bool)
 
 
-def _fail(path: Path, bone: str | None, key: str | None, problem: str) -> NoReturn:
-    where = str(path)
-    if bone is not None:
-        where += f": bone {bone!r}"
-    if key is not None:
-        where += f": key {key!r}"
-    raise StickleError(f"{where}: {problem}")
+def _fail(path: Path, bone: str | None, key: str, problem: str):
+    """The one-line error of a body file's `key` (of bone `bone`)."""
+    place = str(path) if bone is None else f"{path}: bone {bone!r}"
+    return Keyed(place).error(key, problem)
 
 
-def _number(path, bone, key, value, allowed: Range | None = None) -> float:
-    """A finite number, within `allowed` (stickles.ranges) if given."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        _fail(path, bone, key, f"must be a number, got {value!r}")
-    if allowed is None:
-        allowed = Range(-math.inf, math.inf)
-    problem = allowed.problem(float(value) if isinstance(value, float) else value)
-    if problem is not None:
-        _fail(path, bone, key, problem)
-    return float(value)
-
-
-def _vector(path, bone, key, value, unit=False) -> tuple[float, float, float]:
-    if not isinstance(value, list) or len(value) != 3:
-        _fail(path, bone, key, f"must be a list of 3 numbers, got {value!r}")
-    v = tuple(_number(path, bone, key, x, BONE[key]) for x in value)
-    if unit:
-        n = math.sqrt(sum(x * x for x in v))
-        if n < MIN_DIRECTION_NORM:
-            _fail(
-                path,
-                bone,
-                key,
-                f"must have a length of at least {MIN_DIRECTION_NORM:g}, got {n:g}",
-            )
-        v = tuple(x / n for x in v)
-    return v  # type: ignore[return-value]  # three, checked above
-
-
-def _check_keys(path, bone, table, allowed, required, what="") -> None:
-    for key in table:
-        if key not in allowed:
-            _fail(
-                path,
-                bone,
-                key,
-                f"unknown key{what} (known: {', '.join(sorted(allowed))})",
-            )
-    for key in sorted(required):
-        if key not in table:
-            _fail(path, bone, key, f"missing{what}")
-
-
-def _parse_dof(path, bone_name, bone_index, table) -> Dof:
+def _dof(path: Path, bone_name: str, bone_index: int, table: Any) -> Dof:
     if not isinstance(table, dict):
-        _fail(path, bone_name, "dof", f"each dof must be a table, got {table!r}")
-    _check_keys(path, bone_name, table, _DOF_KEYS, _DOF_KEYS, " in a dof")
-    name = table["name"]
-    if not isinstance(name, str):
-        _fail(path, bone_name, "dof.name", f"must be a string, got {name!r}")
-    axis = table["axis"]
-    if not isinstance(axis, str) or axis not in AXES:
-        _fail(
-            path, bone_name, f"dof {name!r}: axis", f"must be x, y or z, got {axis!r}"
-        )
-    group = table["group"]
-    if group not in GROUPS:
-        _fail(
-            path,
-            bone_name,
-            f"dof {name!r}: group",
-            f"must be one of {', '.join(GROUPS)}, got {group!r}",
-        )
-    lo, neutral, hi = (
-        _number(path, bone_name, f"dof {name!r}: {k}", table[k])
-        for k in ("lo", "neutral", "hi")
-    )
-    order = (
-        ("lo", -180 <= lo),
-        ("lo", lo <= neutral),
-        ("hi", neutral <= hi),
-        ("hi", hi <= 180),
-    )
-    bad = next((key for key, ok in order if not ok), None)
-    if bad is not None:
-        _fail(
-            path,
-            bone_name,
-            f"dof {name!r}: {bad}",
-            f"needs -180 <= lo <= neutral <= hi <= 180, got lo={lo:g}, "
-            f"neutral={neutral:g}, hi={hi:g}",
-        )
-    return Dof(name, bone_index, AXES[axis], lo, neutral, hi, group)
+        raise _fail(path, bone_name, "dof", f"each dof must be a table, got {table!r}")
+    name = table.get("name")
+    prefix = f"dof {name!r}: " if isinstance(name, str) else ""
+    where = Keyed(f"{path}: bone {bone_name!r}", prefix, " in a dof")
+    d = build(DofTable, table, where)
+    return Dof(d.name, bone_index, AXES[d.axis], d.lo, d.neutral, d.hi, d.group)
 
 
 def _parent_first(path: Path, raw: list[dict[str, Any]]) -> list[dict[str, Any]]:
     names = [b["name"] for b in raw]
     for name in names:
         if names.count(name) > 1:
-            _fail(path, name, "name", "appears more than once")
+            raise _fail(path, name, "name", "appears more than once")
     roots = [b["name"] for b in raw if "parent" not in b]
     if len(roots) != 1:
-        _fail(
-            path,
-            None,
-            None,
-            f"needs exactly one root bone (without a parent), found {roots or 'none'}",
+        raise StickleError(
+            f"{path}: needs exactly one root bone (without a parent), "
+            f"found {roots or 'none'}"
         )
     for b in raw:
         if "parent" in b and b["parent"] not in names:
-            _fail(path, b["name"], "parent", f"unknown bone {b['parent']!r}")
+            raise _fail(path, b["name"], "parent", f"unknown bone {b['parent']!r}")
     order: list[dict[str, Any]] = []
     placed = set()
     while len(order) < len(raw):
@@ -213,91 +206,62 @@ def _parent_first(path: Path, raw: list[dict[str, Any]]) -> list[dict[str, Any]]
         ]
         if not ready:
             stuck = [b["name"] for b in raw if b["name"] not in placed]
-            _fail(
-                path,
-                stuck[0],
-                "parent",
-                f"the parents form a cycle among {', '.join(stuck)}",
-            )
+            cycle = f"the parents form a cycle among {', '.join(stuck)}"
+            raise _fail(path, stuck[0], "parent", cycle)
         order.append(ready[0])
         placed.add(ready[0]["name"])
     return order
 
 
 def parse_body(table: dict[str, Any], path: Path) -> Body:
-    """Validate a parsed body file and derive its vertex table."""
-    for key in table:
-        if key not in ("name", "bone"):
-            _fail(path, None, key, "unknown key (known: bone, name)")
-    raw = table.get("bone")
-    if not isinstance(raw, list) or not raw:
-        _fail(path, None, "bone", "missing: a body needs [[bone]] tables")
-    if len(raw) > MAX_BONES:
-        _fail(path, None, "bone", f"at most {MAX_BONES} bones, got {len(raw)}")
-    for i, b in enumerate(raw):
+    """Build a parsed body file's tables (tomlio.build) and derive its
+    vertex table."""
+    top = build(BodyTable, table, Keyed(str(path)))
+    for i, b in enumerate(top.bone):
         if not isinstance(b, dict):
-            _fail(path, None, "bone", f"entry {i} is not a table")
+            raise _fail(path, None, "bone", f"entry {i} is not a table")
         if not isinstance(b.get("name"), str):
-            _fail(path, f"#{i + 1}", "name", "missing or not a string")
+            raise _fail(path, f"#{i + 1}", "name", "missing or not a string")
     bones: list[Bone] = []
     dofs: list[Dof] = []
     vertex_names = []
     index: dict[str, int] = {}
-    for b in _parent_first(path, raw):
-        name = b["name"]
-        root = "parent" not in b
-        if root:
-            _check_keys(
-                path, name, b, _ROOT_KEYS, _ROOT_KEYS - {"name"}, " for the root bone"
-            )
-        else:
-            _check_keys(
-                path, name, b, _BONE_KEYS, {"parent", "length", "mass", "direction"}
-            )
-        length = _number(path, name, "length", b["length"], BONE["length"])
-        mass = _number(path, name, "mass", b["mass"], BONE["mass"])
-        direction = _vector(path, name, "direction", b["direction"], unit=True)
+    for raw in _parent_first(path, top.bone):
+        name, root = raw["name"], "parent" not in raw
+        where = Keyed(f"{path}: bone {name!r}", table=" for the root bone" * root)
+        b = build(RootTable if root else BoneTable, raw, where)
+        norm = math.sqrt(sum(x * x for x in b.direction))
+        direction = tuple(x / norm for x in b.direction)
         bi = len(bones)
-        if root:
-            vertex_names.append(f"{name}.start")
-            parent, attach, offset, base, start = -1, "start", (0.0, 0.0, 0.0), -1, 0
-        else:
-            parent = index[b["parent"]]
-            attach = b.get("attach", "end")
-            if attach not in ("start", "end"):
-                _fail(path, name, "attach", f"must be 'start' or 'end', got {attach!r}")
-            offset = _vector(path, name, "offset", b.get("offset", [0, 0, 0]))
-            pb = bones[parent]
-            base = pb.start if attach == "start" else pb.end
+        if isinstance(b, BoneTable):
+            parent, attach, offset = index[b.parent], b.attach, b.offset
+            base = bones[parent].start if attach == "start" else bones[parent].end
             if any(offset):
                 vertex_names.append(f"{name}.start")
-                start = len(vertex_names) - 1
-            else:
-                start = base
-        raw_dofs = b.get("dof", [])
-        if not isinstance(raw_dofs, list):
-            _fail(path, name, "dof", "must be [[bone.dof]] tables")
-        if not root and not raw_dofs:
-            _fail(path, name, "dof", "missing: a joint needs at least one dof")
-        dofs.extend(_parse_dof(path, name, bi, d) for d in raw_dofs)
+            start = len(vertex_names) - 1 if any(offset) else base
+            dofs.extend(_dof(path, name, bi, d) for d in b.dof)
+        else:
+            vertex_names.append(f"{name}.start")
+            parent, attach, offset, base, start = -1, "start", (0.0, 0.0, 0.0), -1, 0
         vertex_names.append(f"{name}.end")
+        end = len(vertex_names) - 1
         bones.append(
             Bone(
                 name,
                 parent,
-                length,
-                mass,
+                b.length,
+                b.mass,
                 attach,
                 offset,
                 direction,
                 start,
-                len(vertex_names) - 1,
+                end,
                 base,
             )
         )
         index[name] = bi
     if not dofs:
-        _fail(
+        raise _fail(
             path,
             None,
             "bone",
@@ -307,10 +271,9 @@ def parse_body(table: dict[str, Any], path: Path) -> Body:
     dof_names = [d.name for d in dofs]
     for d in dofs:
         if dof_names.count(d.name) > 1:
-            _fail(path, bones[d.bone].name, f"dof {d.name!r}", "name appears twice")
-    name = table.get("name", path.stem)
-    if not isinstance(name, str):
-        _fail(path, None, "name", f"must be a string, got {name!r}")
+            bone = bones[d.bone].name
+            raise _fail(path, bone, f"dof {d.name!r}", "name appears twice")
+    name = path.stem if top.name is None else top.name
     return Body(name, tuple(bones), tuple(dofs), tuple(vertex_names))
 
 

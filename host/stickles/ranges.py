@@ -87,6 +87,7 @@ BONE = {
     "direction": Range(-1e3, 1e3),
 }
 MIN_DIRECTION_NORM = 1e-6
+DOF = {"lo": Range(), "neutral": Range(), "hi": Range()}  # and -180 .. 180 in order
 MAX_BONES = 1000
 
 # One entry per numeric World field; a new field gets its line here.
@@ -158,11 +159,14 @@ def _short(value: float) -> str:
 
 def problems(obj: object, table: dict[str, Range]) -> list[tuple[str, str]]:
     """(key, problem) for each attribute of `obj` named in `table` that is out
-    of its range (None, an optional value left out, is in range)."""
+    of its range (each number of a vector; None, an optional value left out,
+    is in range)."""
     out = []
     for key, rng in table.items():
         value = getattr(obj, key)
-        problem = None if value is None else rng.problem(value)
+        values = value if isinstance(value, tuple) else (value,)  # a vector: each
+        found = (rng.problem(v) for v in values if v is not None)
+        problem = next((p for p in found if p is not None), None)
         if problem is not None:
             out.append((key, problem))
     return out

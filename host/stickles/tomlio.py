@@ -8,6 +8,7 @@ import functools
 import tomllib
 import types
 import typing
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -148,23 +149,61 @@ def _fields(cls: type) -> tuple[dict[str, Any], frozenset[str], tuple[str, ...]]
     return typing.get_type_hints(cls), frozenset(f.name for f in fields), required
 
 
-def build(cls: type, table: dict[str, Any], where: str) -> Any:
-    """Build the frozen dataclass `cls` from `table`; `where` prefixes errors.
+@dataclass(frozen=True)
+class Keyed:
+    """Where a table is, for errors that name the key first, as a body file's
+    do: `place: key 'k': problem`. prefix names a value's key in the table
+    (`dof 'knee': ` gives `key "dof 'knee': lo"`); table follows "unknown key"
+    and "missing" (` in a dof`)."""
+
+    place: str
+    prefix: str = ""
+    table: str = ""
+
+    def error(self, key: str, problem: str) -> StickleError:
+        """The one-line error of `key` (named as it is, without prefix)."""
+        return StickleError(f"{self.place}: key {key!r}: {problem}")
+
+
+def _unknown(where: str | Keyed, key: str, names: frozenset[str]) -> StickleError:
+    known = f"(known: {', '.join(sorted(names))})"
+    if isinstance(where, Keyed):
+        return where.error(key, f"unknown key{where.table} {known}")
+    return StickleError(f"{where}: unknown key {key!r} {known}")
+
+
+def _missing(where: str | Keyed, key: str) -> StickleError:
+    if isinstance(where, Keyed):
+        return where.error(key, f"missing{where.table}")
+    return StickleError(f"{where}: key {key!r} missing")
+
+
+def _bad(where: str | Keyed, key: str, problem: str) -> StickleError:
+    if isinstance(where, Keyed):
+        return where.error(where.prefix + key, problem)
+    return StickleError(f"{where}: key {key!r} {problem}")
+
+
+def build(cls: type, table: dict[str, Any], where: str | Keyed) -> Any:
+    """Build the frozen dataclass `cls` from `table`; `where` prefixes errors
+    (`where: unknown key 'k'`, `where: key 'k' missing`, `where: key 'k'
+    must be ...`), or a `Keyed` names the key first.
 
     Nested dataclass fields take sub-tables; a field without a default must
     be given; a tuple field takes a list (`tuple[float, float, float]`: a
     vector). After construction the class's `check()` (if any) returns a list
     of `(key, problem)` for values out of range (or keys that do not go
-    together); the first is the error, `where: key 'k' problem`.
+    together); the first is the error.
     """
     if not isinstance(table, dict):
         raise StickleError(f"{where}: expected a table, got {table!r}")
     hints, names, required = _fields(cls)
     unknown = sorted(set(table) - names)
     if unknown:
-        raise StickleError(
-            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(names))})"
-        )
+        raise _unknown(where, unknown[0], names)
+    missing = [key for key in required if key not in table]
+    if missing:
+        raise _missing(where, missing[0])
     kwargs = {}
     for key, value in table.items():
         hint = hints[key]
@@ -172,18 +211,12 @@ def build(cls: type, table: dict[str, Any], where: str) -> Any:
             kwargs[key] = build(hint, value, f"{where}: [{key}]")
             continue
         if not _type_ok(value, hint):
-            raise StickleError(
-                f"{where}: key {key!r} must be {_describe(hint)}, got {value!r}"
-            )
+            raise _bad(where, key, f"must be {_describe(hint)}, got {value!r}")
         kwargs[key] = _converted(value, hint)
-    missing = [key for key in required if key not in table]
-    if missing:
-        raise StickleError(f"{where}: key {missing[0]!r} missing")
     obj = cls(**kwargs)
     problems = obj.check() if hasattr(obj, "check") else []
     if problems:
-        key, problem = problems[0]
-        raise StickleError(f"{where}: key {key!r} {problem}")
+        raise _bad(where, *problems[0])
     return obj
 
 
