@@ -1,8 +1,9 @@
 """The stickle's geometry, read from a body file (docs/physics.md §1).
 
-A body file lists bones; `load_body` validates it and derives the vertex table
-that both engines use. Every error names the file, the bone and the key; the
-ranges of lengths, masses, offsets and directions are in stickles.ranges.
+A body file lists bones; `load_body` builds its tables (tomlio.build: a
+dataclass per table, unknown and missing keys refused) and derives the vertex
+table that both engines use. Every error names the file, the bone and the key;
+the ranges of lengths, masses, offsets and directions are in stickles.ranges.
 """
 
 import math
@@ -166,7 +167,7 @@ class Body:
         return np.array([d.group in groups for d in self.dofs], dtype=bool)
 
 
-def _fail(path: Path, bone: str | None, key: str, problem: str):
+def _fail(path: Path, bone: str | None, key: str, problem: str) -> StickleError:
     """The one-line error of a body file's `key` (of bone `bone`)."""
     place = str(path) if bone is None else f"{path}: bone {bone!r}"
     return Keyed(place).error(key, problem)

@@ -1,4 +1,4 @@
-"""The documented range of every number in a body, world, experiment or sweep file.
+"""The documented range of every number in a file read and on the command line.
 
 A value outside its range (NaN and infinities included) is refused where the
 file is read, in one line naming the file and the key. The ranges keep every
@@ -14,6 +14,7 @@ overflow in float32, and are generous for anything physically sensible:
             max_joint_speed 0 .. 1e4 rad/s  max_joint_accel 0 .. 1e6 rad/s^2
     ga      mutation     0 .. 100              diversity 0 .. 100
             initial_population 1 .. 1e6        top_k    1 .. 1000
+            elite        at least 0 (at most top_k)
     cma_es  population   at least 2            sigma0   > 0
     openai_es population even, at least 2      sigma, learning_rate > 0
     qd      x_bins, y_bins 1 .. 1000           emitters, batch_size 1 .. 10000
@@ -108,13 +109,13 @@ GA = {
     "top_k": Range(1, 1000),
     "mutation": Range(0.0, 100.0),
     "diversity": Range(0.0, 100.0),
+    "elite": Range(0),  # and at most top_k
 }
 CONTROLLER = {"ns": Range(1, 1000)}
 SEED = Range(0, MAX_INT, span=True)
 EXPERIMENT = {"seed": SEED, "generations": Range(1, 1_000_000)}
 
 POSITIVE = Range(0.0, open_lo=True)
-GA_ELITE = {"elite": Range(0)}  # and at most top_k
 CMA_ES = {"population": Range(2), "sigma0": POSITIVE}
 OPENAI_ES = {
     "population": Range(2, even=True),

@@ -34,7 +34,7 @@ class GA:
     elite: int = 0  # paper: none; the best `elite` parents survive unmutated
 
     def check(self) -> list[tuple[str, str]]:
-        out = problems(self, ranges.GA) + problems(self, ranges.GA_ELITE)
+        out = problems(self, ranges.GA)
         if out:
             return out
         if self.top_k > self.initial_population:
