@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 
 import pytest
 
@@ -13,8 +14,10 @@ from stickles.config import (
     with_overrides,
 )
 from stickles.errors import StickleError
+from stickles.ranges import MAX_INT, Range, problems
 from stickles.resources import configs_dir
 from stickles.strategies.options import GA
+from stickles.tomlio import Keyed, build
 
 
 def write(tmp_path, text: str):
@@ -170,3 +173,73 @@ def test_a_toml_file_is_read_anew_when_it_changes_and_each_read_is_a_copy(tmp_pa
     path.write_text("a = [\n")
     with pytest.raises(StickleError, match="not valid TOML"):
         read_toml(path)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Table:
+    """A table with a required key, a vector and a list, for tomlio.build."""
+
+    name: str
+    at: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tags: tuple[str, ...] = ()
+
+    def check(self) -> list[tuple[str, str]]:
+        return problems(self, {"at": Range(-1.0, 1.0, "m")})
+
+
+@pytest.mark.parametrize(
+    "table, where, message",
+    [
+        ({}, "f", "f: key 'name' missing"),
+        ({"name": "a", "at": [0, 1]}, "f", "f: key 'at' must be a list of 3 numbers"),
+        ({"name": "a", "at": [0, 0, 2]}, "f", "f: key 'at' must be >= -1 and <= 1 m"),
+        ({"name": "a", "tags": [1]}, "f", "f: key 'tags' must be a list of strings"),
+        ({"name": "a", "x": 1}, "f", "f: unknown key 'x' (known: at, name, tags)"),
+        (
+            {},
+            Keyed("f: bone 'b'", table=" in a bone"),
+            "f: bone 'b': key 'name': missing in a bone",
+        ),
+        (
+            {"name": "a", "x": 1},
+            Keyed("f", table=" here"),
+            "f: key 'x': unknown key here (known:",
+        ),
+        (
+            {"name": "a", "at": [0, 0, 2]},
+            Keyed("f", "t 'a': "),
+            "f: key \"t 'a': at\": must be >= -1",
+        ),
+    ],
+)
+def test_build_refuses_missing_keys_bad_vectors_and_lists_naming_the_key(
+    table, where, message
+):
+    with pytest.raises(StickleError) as e:
+        build(_Table, table, where)
+    assert str(e.value).startswith(message)
+
+
+def test_build_gives_vectors_and_lists_as_tuples_of_their_type():
+    got = build(_Table, {"name": "a", "at": [0, 1, 0], "tags": ["x"]}, "f")
+    assert got == _Table("a", (0.0, 1.0, 0.0), ("x",))
+    assert all(isinstance(v, float) for v in got.at)
+
+
+@pytest.mark.parametrize(
+    "allowed, value, problem",
+    [
+        (Range(1, 1000, span=True), 0, "must be in 1 .. 1000, got 0"),
+        (Range(0, MAX_INT, span=True), -1, "must be in 0 .. 2**63 - 1, got -1"),
+        (Range(2), 1, "must be at least 2, got 1"),
+        (Range(2, even=True), 3, "must be even and at least 2, got 3"),
+        (Range(0.0, open_lo=True), 0.0, "must be a finite number > 0, got 0.0"),
+        (Range(0.0, open_lo=True), math.inf, "must be a finite number > 0, got inf"),
+        (Range(0, 1, open_lo=True, open_hi=True, span=True), 1, "must be in (0, 1)"),
+        (Range(1e-3, 100.0, "m"), math.nan, "must be a finite number, got nan"),
+        (Range(0, 1, open_lo=True), 0, "must be > 0 and <= 1, got 0"),
+    ],
+)
+def test_a_range_words_its_bounds_as_the_messages_do(allowed, value, problem):
+    assert allowed.problem(value).startswith(problem)
+    assert allowed.problem(4 if math.isinf(allowed.hi) else allowed.hi / 2) is None

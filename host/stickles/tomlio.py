@@ -1,4 +1,5 @@
-"""Strict TOML tables into frozen dataclasses: unknown keys and wrong types fail.
+"""Strict TOML tables into frozen dataclasses: unknown and missing keys and
+wrong types fail.
 
 Each error names the file and the key, in one line, as a `StickleError`.
 """
@@ -106,7 +107,7 @@ def _describe(hint: Any) -> str:
     if origin in (list, tuple):
         return f"a list of {_plural(args[0])}" if args[0] is not Any else "a list"
     if origin is dict:
-        return "a table"
+        return "a table of key = value(s)"
     return {
         float: "a number",
         int: "an integer",
