@@ -25,10 +25,11 @@
 #include "stickle_types.h"
 #include "stickle_sincos.h"
 
-/* The chunk's and a body's layout come from the host's build options
- * (host/stickles/engines/layout.py, layout_defines): CH_<field> and CH_INTS,
- * B_<field> and B_INTS, B_REALS and D_REALS. */
-#if !defined(CH_INTS) || !defined(B_INTS) || !defined(B_REALS) || !defined(D_REALS)
+/* The layout of the chunks, bodies and worlds comes from the host's build
+ * options (host/stickles/engines/layout.py, layout_defines): CH_<field> and
+ * CH_INTS, B_<field> and B_INTS, BR_<real> and B_REALS, D_<real> and D_REALS,
+ * W_<real> and W_REALS. */
+#if !defined(CH_INTS) || !defined(B_INTS) || !defined(D_REALS) || !defined(W_REALS)
 #error "build with the layout's -D options (stickles.engines.layout.layout_defines)"
 #endif
 
@@ -98,9 +99,9 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
             const realv Fp = MAXV(F, ZERO);
             const realv Fn = MAXV(-F, ZERO);
             __global const REAL *D = b->dr + D_REALS * j;
-            const realv tgt = ((realv)(D[0]) + Fp * (realv)(D[1]))
-                              - Fn * (realv)(D[2]);
-            const realv lv = (realv)(D[5]);
+            const realv tgt = ((realv)(D[D_NEUTRAL]) + Fp * (realv)(D[D_UP]))
+                              - Fn * (realv)(D[D_DOWN]);
+            const realv lv = (realv)(D[D_LIM]);
             const realv d = tgt - th[j];
             if (first) {
                 th[j] = tgt;
@@ -119,7 +120,7 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
                 const realv w1 = (e > av) ? om[j] + av
                                           : ((e < -av) ? om[j] - av : u);
                 const realv t1 = th[j] + w1;
-                const realv lo = (realv)(D[3]), hi = (realv)(D[4]);
+                const realv lo = (realv)(D[D_LO]), hi = (realv)(D[D_HI]);
                 const maskv above = t1 > hi, below = t1 < lo;
                 th[j] = above ? hi : (below ? lo : t1);
                 om[j] = (above | below) ? ZERO : w1;
@@ -148,7 +149,8 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
                 c[k] = fr[parent][k];
             if (I[B_HAS_OFFSET]) {
                 const int s = I[B_START], base = I[B_BASE];
-                const REAL o0 = Q[0], o1 = Q[1], o2 = Q[2];
+                const REAL o0 = Q[BR_OFFSET], o1 = Q[BR_OFFSET + 1],
+                           o2 = Q[BR_OFFSET + 2];
                 rx[s] = rx[base] + ((c[0] * o0 + c[3] * o1) + c[6] * o2);
                 ry[s] = ry[base] + ((c[1] * o0 + c[4] * o1) + c[7] * o2);
                 rz[s] = rz[base] + ((c[2] * o0 + c[5] * o1) + c[8] * o2);
@@ -171,7 +173,7 @@ INLINE void pose(const body_t *b, __global const REAL *coef, int ns,
         for (int k = 0; k < 9; k++)
             fr[bi][k] = c[k];
         const int s = I[B_START], e = I[B_END];
-        const REAL l0 = Q[3], l1 = Q[4], l2 = Q[5];
+        const REAL l0 = Q[BR_LDIR], l1 = Q[BR_LDIR + 1], l2 = Q[BR_LDIR + 2];
         rx[e] = rx[s] + ((c[0] * l0 + c[3] * l1) + c[6] * l2);
         ry[e] = ry[s] + ((c[1] * l0 + c[4] * l1) + c[7] * l2);
         rz[e] = rz[s] + ((c[2] * l0 + c[5] * l1) + c[8] * l2);
@@ -205,7 +207,7 @@ INLINE void com(const body_t *b, const realv rx[MAX_V], const realv ry[MAX_V],
     UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
         const int s = b->bi[B_INTS * bi + B_START], e = b->bi[B_INTS * bi + B_END];
-        const realv m = (realv)(b->br[B_REALS * bi + 6]);
+        const realv m = (realv)(b->br[B_REALS * bi + BR_WEIGHT]);
         G[0] = G[0] + m * (rx[s] + rx[e]);
         G[1] = G[1] + m * (ry[s] + ry[e]);
         G[2] = G[2] + m * (rz[s] + rz[e]);
@@ -218,7 +220,7 @@ INLINE realv com_x(const body_t *b, const realv wx[MAX_V])
     UNROLL
     for (int bi = 0; bi < b->nb; bi++) {
         const int s = b->bi[B_INTS * bi + B_START], e = b->bi[B_INTS * bi + B_END];
-        X = X + (realv)(b->br[B_REALS * bi + 6]) * (wx[s] + wx[e]);
+        X = X + (realv)(b->br[B_REALS * bi + BR_WEIGHT]) * (wx[s] + wx[e]);
     }
     return X;
 }
@@ -415,9 +417,9 @@ __kernel void stickleworld(__global const int *chunks, __global const int *itab,
     b.br = rtab + ch[CH_RBODY];
     b.dr = b.br + B_REALS * b.nb;
     __global const REAL *wt = rtab + ch[CH_WORLD];
-    const REAL cushion = wt[0], gravity = wt[1], dt = wt[2];
-    const REAL acc = wt[3], acc2 = wt[4];
-    __global const REAL *tab = wt + 5;
+    const REAL cushion = wt[W_CUSHION], gravity = wt[W_GRAVITY], dt = wt[W_DT];
+    const REAL acc = wt[W_ACC], acc2 = wt[W_ACC2];
+    __global const REAL *tab = wt + W_REALS;
 #if defined(SPEC_NS)
     const int ns = SPEC_NS, ns_stride = SPEC_NS;
 #else

@@ -308,17 +308,20 @@ def test_build_failure_names_log_and_options(tmp_path, monkeypatch):
 
 
 def test_the_kernel_takes_its_chunk_layout_from_the_host():
-    """The kernel defines none of the chunk's and a body's layout itself, and
-    every CH_, B_ and D_ name it reads is one of the host's -D options: a field
-    added, removed or moved on one side alone fails here or in the build."""
+    """The kernel defines none of the layout of its chunks, bodies and worlds
+    itself, and every CH_, B_, BR_, D_ and W_ name it reads is one of the
+    host's -D options: a field added, removed or moved on one side alone fails
+    here or in the build."""
     source = (kernels_dir() / opencl.KERNEL_FILE).read_text()
     passed = {o[2:].partition("=")[0] for o in layout.layout_defines()}
-    used = set(re.findall(r"\b((?:CH|B|D)_[A-Z_]+)\b", source))
-    defined = set(re.findall(r"#define\s+((?:CH|B|D)_[A-Z_]+)", source))
-    assert used and used <= passed and not defined
+    name = r"((?:CH|B|BR|D|W)_[A-Z0-9_]+)"
+    used = set(re.findall(rf"\b{name}\b", source))
+    defined = set(re.findall(rf"#define\s+{name}", source))
+    assert used == passed and not defined
     options = opencl.build_options("float32", 4, 20, 16, 24)
     assert set(layout.layout_defines()) <= set(options)
-    assert layout.CH_INTS == len(layout.CHUNK_FIELDS) == 9
+    want = {"CH_INTS": 9, "B_INTS": 7, "B_REALS": 7, "D_REALS": 6, "W_REALS": 5}
+    assert all(f"-D{k}={v}" in options for k, v in want.items())
 
 
 def test_unknown_device_lists_devices():

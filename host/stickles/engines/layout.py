@@ -50,18 +50,27 @@ B_INTS = len(BONE_FIELDS)
 BONE_REALS = (("offset", 3), ("ldir", 3), ("weight", 1))  # a bone's reals in rtab
 B_REALS = sum(n for _, n in BONE_REALS)
 DOF_REALS = ("neutral", "up", "down", "lo", "hi", "lim")  # a DOF's reals in rtab
+# a world's reals in rtab, before its sine table: acc and acc2 the actuator's
+# acceleration step and its double (World.accel_steps)
+WORLD_REALS = ("cushion", "gravity", "dt", "acc", "acc2")
 
 
 def layout_defines() -> list[str]:
     """The layout as the kernel's -D build options: CH_<field> and CH_INTS,
-    B_<field> and B_INTS, B_REALS and D_REALS."""
+    B_<field> and B_INTS, BR_<real> (where a bone's reals start) and
+    B_REALS, D_<real> and D_REALS, W_<real> and W_REALS."""
+    bone_reals = [n for n, size in BONE_REALS for _ in range(size)]
     fields = [(f"CH_{f}", i) for i, f in enumerate(CHUNK_FIELDS)]
     fields += [(f"B_{f}", i) for i, f in enumerate(BONE_FIELDS)]
+    fields += [(f"BR_{n.upper()}", bone_reals.index(n)) for n, _ in BONE_REALS]
+    fields += [(f"D_{n.upper()}", i) for i, n in enumerate(DOF_REALS)]
+    fields += [(f"W_{n.upper()}", i) for i, n in enumerate(WORLD_REALS)]
     fields += [
         ("CH_INTS", CH_INTS),
         ("B_INTS", B_INTS),
         ("B_REALS", B_REALS),
         ("D_REALS", len(DOF_REALS)),
+        ("W_REALS", len(WORLD_REALS)),
     ]
     return [f"-D{name}={value}" for name, value in fields]
 
@@ -164,7 +173,10 @@ def pack(jobs: list[Job], precision: str, vw: int, genes: bool = True) -> Packed
         if wkey not in worlds:
             S, C = sine_table(job.world, ns, precision)
             w = job.world
-            head = np.array([w.cushion, w.gravity, w.dt, *w.accel_steps]).astype(dt)
+            acc, acc2 = w.accel_steps
+            reals = {"cushion": w.cushion, "gravity": w.gravity, "dt": w.dt}
+            reals.update(acc=acc, acc2=acc2)
+            head = np.array([reals[n] for n in WORLD_REALS]).astype(dt)
             table = np.stack([S, C], axis=2).ravel()
             worlds[wkey] = (n_real, ns)
             rtab.append(np.concatenate([head, table]))
