@@ -39,10 +39,11 @@ MAX_INT = 2**63 - 1  # SQLite's (and numpy's int64) largest integer
 
 @dataclass(frozen=True)
 class Range:
-    """lo <= value <= hi (lo < value where open_lo, value < hi where open_hi);
-    unit for messages. Worded `>= lo and <= hi`, or `in lo .. hi` (an
-    integer's span; `in (lo, hi)` when open) where span; without hi, a count
-    is `at least lo` and an open lower bound `a finite number > lo`."""
+    """lo <= value <= hi (lo < value where open_lo, value < hi where open_hi).
+
+    Worded `>= lo and <= hi`, or `in lo .. hi` (an integer's span; `in (lo,
+    hi)` when open) where span; without hi, a count is `at least lo` and an
+    open lower bound `a finite number > lo`. unit (or a note) follows."""
 
     lo: float = -math.inf
     hi: float = math.inf
@@ -140,7 +141,7 @@ CLAIM = {
     "share": SHARE,
 }
 ENV_COUNT = Range(1, MAX_INT)  # a STICKLES_MAX_* environment variable
-TOP = Range(0)  # --top: each generation's N best (0: all)
+TOP = Range(0, unit="(0: all)")  # --top: each generation's N best
 SHARD_RUNS = Range(1)  # --shard-runs
 FRAME_STEP = Range(1)  # an animation's simulation frames per image
 
