@@ -1,7 +1,7 @@
 """The command line's shared pieces, written once for every folder's cli.py:
 the options several commands take (`Annotated` types), the choices built from
-the registries (strategies, engines, precisions), the help panels, and the
-check of a count option against its range (stickles.ranges.CLI).
+the registries (strategies, engines, precisions) and the help panels (a
+count option's range is stickles.ranges.CLI's, checked by its check_option).
 """
 
 from enum import StrEnum
@@ -12,8 +12,6 @@ import typer
 
 from .config import Precision
 from .engines import ENGINES
-from .errors import StickleError
-from .ranges import CLI
 from .strategies.registry import QD_STRATEGIES, STRATEGIES
 
 RUNS, SWEEPS, CHECKS = "Runs", "Sweeps", "Checks and speed"
@@ -55,11 +53,3 @@ Device = Annotated[
 Force = Annotated[
     bool, typer.Option(help="Replace an existing output of another kind.")
 ]
-
-
-def check_count(value: int, option: str) -> None:
-    """A count option (`--frames`, `--repeat`, `--n`, `--top`) within its
-    range, or one error naming the option."""
-    problem = CLI[option].problem(value)
-    if problem is not None:
-        raise StickleError(f"{option} {problem}")

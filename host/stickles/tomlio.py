@@ -1,4 +1,5 @@
-"""Strict TOML tables into frozen dataclasses: unknown keys and wrong types fail.
+"""Strict TOML tables into frozen dataclasses: unknown and missing keys and
+wrong types fail.
 
 Each error names the file and the key, in one line, as a `StickleError`.
 """
@@ -8,6 +9,7 @@ import functools
 import tomllib
 import types
 import typing
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +74,17 @@ def _type_ok(value: Any, hint: Any) -> bool:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         return any(_type_ok(value, h) for h in typing.get_args(hint))
+    if hint is Any:
+        return True
+    if origin is dict:
+        return isinstance(value, dict)
+    if origin in (list, tuple):
+        if not isinstance(value, list):
+            return False
+        args = typing.get_args(hint)
+        if origin is tuple and args[-1] is not Ellipsis:  # a vector
+            return len(value) == len(args) and all(map(_type_ok, value, args))
+        return all(_type_ok(v, args[0]) for v in value)
     if hint is type(None):
         return value is None
     if hint is float:
@@ -84,10 +97,17 @@ def _type_ok(value: Any, hint: Any) -> bool:
 
 
 def _describe(hint: Any) -> str:
-    if typing.get_origin(hint) is typing.Literal:
-        return "one of " + ", ".join(repr(a) for a in typing.get_args(hint))
-    if typing.get_origin(hint) in (typing.Union, types.UnionType):
-        return " or ".join(_describe(h) for h in typing.get_args(hint))
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(h) for h in args)
+    if origin is tuple and args[-1] is not Ellipsis:
+        return f"a list of {len(args)} {_plural(args[0])}"
+    if origin in (list, tuple):
+        return f"a list of {_plural(args[0])}" if args[0] is not Any else "a list"
+    if origin is dict:
+        return "a table of key = value(s)"
     return {
         float: "a number",
         int: "an integer",
@@ -97,27 +117,94 @@ def _describe(hint: Any) -> str:
     }.get(hint, str(hint))
 
 
+def _plural(hint: Any) -> str:
+    return {float: "numbers", int: "integers", str: "strings"}.get(hint, str(hint))
+
+
+def _converted(value: Any, hint: Any) -> Any:
+    """A TOML value as the field holds it: an int as a float where the hint
+    is float, a list as a tuple where it is a tuple."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        hint = next(h for h in typing.get_args(hint) if _type_ok(value, h))
+        origin = typing.get_origin(hint)
+    if hint is float:
+        return float(value)
+    if origin is tuple:
+        args = typing.get_args(hint)
+        hints = args if args[-1] is not Ellipsis else [args[0]] * len(value)
+        return tuple(map(_converted, value, hints))
+    return value
+
+
 @functools.cache
-def _fields(cls: type) -> tuple[dict[str, Any], frozenset[str]]:
-    """The type hints and the init field names of a dataclass."""
-    names = frozenset(f.name for f in dataclasses.fields(cls) if f.init)
-    return typing.get_type_hints(cls), names
+def _fields(cls: type) -> tuple[dict[str, Any], frozenset[str], tuple[str, ...]]:
+    """The type hints, the init field names and the required ones (without a
+    default) of a dataclass."""
+    fields = [f for f in dataclasses.fields(cls) if f.init]
+    required = tuple(
+        f.name
+        for f in fields
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    )
+    return typing.get_type_hints(cls), frozenset(f.name for f in fields), required
 
 
-def build(cls: type, table: dict[str, Any], where: str) -> Any:
-    """Build the frozen dataclass `cls` from `table`; `where` prefixes errors.
+@dataclass(frozen=True)
+class Keyed:
+    """Where a table is, for errors that name the key first, as a body file's
+    do: `place: key 'k': problem`. prefix names a value's key in the table
+    (`dof 'knee': ` gives `key "dof 'knee': lo"`); table follows "unknown key"
+    and "missing" (` in a dof`)."""
 
-    Nested dataclass fields take sub-tables. After construction the class's
-    `check()` (if any) returns a list of `(key, problem)` for values out of range.
+    place: str
+    prefix: str = ""
+    table: str = ""
+
+    def error(self, key: str, problem: str) -> StickleError:
+        """The one-line error of `key` (named as it is, without prefix)."""
+        return StickleError(f"{self.place}: key {key!r}: {problem}")
+
+
+def _unknown(where: str | Keyed, key: str, names: frozenset[str]) -> StickleError:
+    known = f"(known: {', '.join(sorted(names))})"
+    if isinstance(where, Keyed):
+        return where.error(key, f"unknown key{where.table} {known}")
+    return StickleError(f"{where}: unknown key {key!r} {known}")
+
+
+def _missing(where: str | Keyed, key: str) -> StickleError:
+    if isinstance(where, Keyed):
+        return where.error(key, f"missing{where.table}")
+    return StickleError(f"{where}: key {key!r} missing")
+
+
+def _bad(where: str | Keyed, key: str, problem: str) -> StickleError:
+    if isinstance(where, Keyed):
+        return where.error(where.prefix + key, problem)
+    return StickleError(f"{where}: key {key!r} {problem}")
+
+
+def build(cls: type, table: dict[str, Any], where: str | Keyed) -> Any:
+    """Build the frozen dataclass `cls` from `table`; `where` prefixes errors
+    (`where: unknown key 'k'`, `where: key 'k' missing`, `where: key 'k'
+    must be ...`), or a `Keyed` names the key first.
+
+    Nested dataclass fields take sub-tables; a field without a default must
+    be given; a tuple field takes a list (`tuple[float, float, float]`: a
+    vector). After construction the class's `check()` (if any) returns a list
+    of `(key, problem)` for values out of range (or keys that do not go
+    together); the first is the error.
     """
     if not isinstance(table, dict):
         raise StickleError(f"{where}: expected a table, got {table!r}")
-    hints, names = _fields(cls)
+    hints, names, required = _fields(cls)
     unknown = sorted(set(table) - names)
     if unknown:
-        raise StickleError(
-            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(names))})"
-        )
+        raise _unknown(where, unknown[0], names)
+    missing = [key for key in required if key not in table]
+    if missing:
+        raise _missing(where, missing[0])
     kwargs = {}
     for key, value in table.items():
         hint = hints[key]
@@ -125,15 +212,12 @@ def build(cls: type, table: dict[str, Any], where: str) -> Any:
             kwargs[key] = build(hint, value, f"{where}: [{key}]")
             continue
         if not _type_ok(value, hint):
-            raise StickleError(
-                f"{where}: key {key!r} must be {_describe(hint)}, got {value!r}"
-            )
-        kwargs[key] = float(value) if hint is float else value
+            raise _bad(where, key, f"must be {_describe(hint)}, got {value!r}")
+        kwargs[key] = _converted(value, hint)
     obj = cls(**kwargs)
     problems = obj.check() if hasattr(obj, "check") else []
     if problems:
-        key, problem = problems[0]
-        raise StickleError(f"{where}: key {key!r} {problem}")
+        raise _bad(where, *problems[0])
     return obj
 
 

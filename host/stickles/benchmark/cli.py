@@ -7,11 +7,11 @@ from typing import Annotated
 
 import typer
 
-from ..cliopts import Device, PrecisionName, check_count
+from ..cliopts import Device, PrecisionName
 from ..errors import StickleError
 from ..limits import check_frames
 from ..outputs import FIGURE, REPORT, check_file
-from ..ranges import CONTROLLER
+from ..ranges import CONTROLLER, check_option
 from ..verbosity import console as make_console
 from .common import ENGINES
 from .engines import ALL, names_text
@@ -73,8 +73,8 @@ def bench(
     In stickle-frames per second (batch x frames / seconds)."""
     from . import main, scaling_main, sweep_main
 
-    check_count(frames, "--frames")
-    check_count(repeat, "--repeat")
+    check_option("--frames", frames)
+    check_option("--repeat", repeat)
     check_frames(frames, "--frames")
     too_many = CONTROLLER["ns"].problem(ns)
     if too_many is not None:
@@ -135,9 +135,9 @@ def verify(
     """
     from .verify import run_verify
 
-    check_count(n, "--n")
+    check_option("--n", n)
     if frames is not None:
-        check_count(frames, "--frames")
+        check_option("--frames", frames)
         check_frames(frames, "--frames")
     code = run_verify(
         n=n,

@@ -7,7 +7,8 @@ from typing import Annotated
 
 import typer
 
-from ..cliopts import QD_RUN, Device, Force, RunId, RunPath, check_count
+from ..cliopts import QD_RUN, Device, Force, RunId, RunPath
+from ..ranges import check_option
 from ..verbosity import console as make_console
 
 
@@ -70,7 +71,7 @@ def replay(
     those (with --together, side by side)."""
     from .from_run import replay_run
 
-    check_count(top, "--top")
+    check_option("--top", top)
     replay_run(
         run,
         generation,
