@@ -50,7 +50,7 @@ def contents(folder):
             pops,
             cp.next_gen,
             cp.population.tobytes(),
-            cp.rng,
+            cp.strategy_state,
         )
 
 

@@ -14,7 +14,7 @@ from stickles.config import load_experiment
 from stickles.engines import Job, get_engine
 from stickles.engines.layout import coef_lanes, pack, write_genes
 from stickles.errors import StickleError
-from stickles.results.store import GenerationStats
+from stickles.results.records import GenerationStats
 from stickles.rows import over_rows
 from stickles.strategies.ga import (
     LEFT_FROM_A,

@@ -20,7 +20,8 @@ from stickles.engines import Job, opencl
 from stickles.engines.layout import pack
 from stickles.errors import StickleError
 from stickles.evolve import evolve, resume
-from stickles.results.store import SCHEMA_VERSION, open_store
+from stickles.results.schema import SCHEMA_VERSION
+from stickles.results.store import open_store
 
 OLD = Path(__file__).parent / "data" / "pre-speed-limit"
 
@@ -128,7 +129,7 @@ def test_provenance_that_is_not_a_json_object_is_one_error(small, tmp_path, caps
     code, _, err = run_cli(capsys, "show", str(out))
     assert code == 2
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
-    assert "provenance from generation 0 is not a JSON object" in err
+    assert "provenance from generation 0 is not valid JSON" in err
     with open_store(out, write=True) as s:
         s.db.execute("UPDATE provenance SET info = ?", (json.dumps([1]),))
     with open_store(out) as s, pytest.raises(StickleError, match="not a JSON obj"):

@@ -19,7 +19,8 @@ from stickles.limbs import GROUPS
 from stickles.measures import atlas
 from stickles.replay.elites import choose
 from stickles.results.elites import Elites
-from stickles.results.store import SCHEMA_VERSION, Store, open_store
+from stickles.results.schema import SCHEMA_VERSION
+from stickles.results.store import Store, open_store
 from stickles.strategies.options import QD
 from stickles.strategies.qd import qd_score
 from stickles.strategies.registry import QD_STRATEGIES, make_strategy
@@ -111,7 +112,7 @@ def test_a_damaged_scheduler_state_is_one_error(damage, needle):
     strategy = make_strategy(setup_of("cma-me"))
     state = _told(strategy, 2)
     cp = strategy.checkpoint(state)
-    rng = json.loads(json.dumps(cp.rng))
+    rng = json.loads(json.dumps(cp.strategy_state))
     damage(rng["scheduler"])
     with pytest.raises(StickleError, match="ribs 0.12") as e:
         strategy.restore(dataclasses.replace(cp, rng=rng))

@@ -26,10 +26,11 @@ from stickles.measures.gait import (
 )
 from stickles.measures.runstats import progress_stats, run_stats
 from stickles.results.store import open_store
+from stickles.results.sweeps import done_runs
 from stickles.stats import Interval
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.sweep.store import done_runs, one_sweep
+from stickles.sweep.store import one_sweep
 
 WORLD = """fps = 60
 duration = 0.25
@@ -469,7 +470,8 @@ def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):
 
 def test_where_restricts_the_report_to_one_value_of_an_axis():
     from stickles.errors import StickleError
-    from stickles.report.sweep import DoneRun, parse_where, restrict
+    from stickles.report.sweep import parse_where, restrict
+    from stickles.results.records import RunInfo, StoredRun
     from stickles.sweep.spec import SweepSpec
     from stickles.sweep.store import SweepRecord
 
@@ -478,8 +480,12 @@ def test_where_restricts_the_report_to_one_value_of_an_axis():
         axes=(("world.max_joint_speed", (0, 4.0)), ("world", ("rotating", "red"))),
     )
     record = SweepRecord("s-1", "s", spec, "now")
+
+    def info(run_id: str) -> RunInfo:
+        return RunInfo(run_id, "s-1", run_id, "{}", 0, "done", "", "", "", "", "", 0, 0)
+
     runs = [
-        DoneRun(f"r{i}", {"world.max_joint_speed": sp, "world": w}, 0, None)
+        StoredRun(info(f"r{i}"), {"world.max_joint_speed": sp, "world": w}, None)
         for i, (sp, w) in enumerate(
             [(0, "rotating"), (0, "red"), (4.0, "rotating"), (4.0, "red")]
         )
@@ -561,7 +567,7 @@ def test_run_statistics_take_the_engines_shares_with_the_same_values(sweep_db):
         for r in runs:
             info = store.run(r.run_id)
             setup = Setup.from_json(info.config, "run")
-            genome, _, _ = store.best_genome(r.run_id, len(r.stats) - 1)
+            genome, _, _ = store.best_genome(r.run_id, r.generations - 1)
             ev = evaluate(
                 genome[None],
                 setup.body,

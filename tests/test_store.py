@@ -6,14 +6,10 @@ import numpy as np
 import pytest
 
 from stickles.errors import StickleError
-from stickles.results.blobs import from_blob, to_blob
-from stickles.results.store import (
-    SCHEMA_VERSION,
-    Checkpoint,
-    GenerationStats,
-    Store,
-    open_store,
-)
+from stickles.results.records import Checkpoint, GenerationStats
+from stickles.results.schema import SCHEMA_VERSION
+from stickles.results.store import Store, open_store
+from stickles.results.values import from_blob, to_blob
 
 RNG = {
     "bit_generator": "PCG64",
@@ -83,7 +79,7 @@ def test_a_generation_reads_back_bit_for_bit(store):
     assert stats == GenerationStats.of(0, fitness, 1.0, 0.5)
     assert stats.best == fitness.max() and stats.best_index == fitness.argmax()
     cp = store.checkpoint("r1")
-    assert cp.next_gen == 1 and cp.rng == RNG
+    assert cp.next_gen == 1 and cp.strategy_state == RNG
     assert (cp.population == population(100)[0]).all()
 
 
@@ -138,16 +134,22 @@ class InterruptAfter:
             raise KeyboardInterrupt
         return self.db.execute(*args)
 
+    def executemany(self, *args):
+        self.n -= 1
+        if self.n == -1:
+            raise KeyboardInterrupt
+        return self.db.executemany(*args)
+
     @property
     def in_transaction(self) -> bool:
         return self.db.in_transaction
 
 
-@pytest.mark.parametrize("statements", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("statements", range(1, 8))
 def test_ctrl_c_inside_a_generation_rolls_it_back(store, statements):
     commit(store, "r1", 0)
     real = store.db
-    store.db = InterruptAfter(real, statements)  # BEGIN, 4 writes, COMMIT
+    store.db = InterruptAfter(real, statements)  # BEGIN, 6 writes, COMMIT
     with pytest.raises(KeyboardInterrupt):
         commit(store, "r1", 1)
     store.db = real

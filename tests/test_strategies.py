@@ -153,7 +153,7 @@ def test_the_stepper_stays_where_it_was_until_it_advances(name):
         for s in (step, again):
             cp, want = stepper.checkpoint(s), strategy.checkpoint(state)
             assert cp.population.tobytes() == want.population.tobytes()
-            assert json.dumps(cp.rng) == json.dumps(want.rng)
+            assert json.dumps(cp.strategy_state) == json.dumps(want.strategy_state)
         assert (step.archive is not None) is stepper.descriptors
         stepper.advance(step)
         assert stepper.generation == gen + 1
@@ -187,7 +187,9 @@ def test_ask_and_tell_shapes_and_determinism(name):
         assert strategy.ask(a).tobytes() == ga.tobytes()
         again = told(strategy, a, scores(ga))
         assert strategy.ask(again).tobytes() == strategy.ask(nxt).tobytes()
-        assert json.dumps(strategy.checkpoint(a).rng) == json.dumps(before.rng)
+        assert json.dumps(strategy.checkpoint(a).strategy_state) == json.dumps(
+            before.strategy_state
+        )
         a, b = nxt, told(strategy, b, scores(gb))
         other = told(strategy, other, scores(strategy.ask(other)))
     with pytest.raises(StickleError, match=r"fitness must have shape \(8,\)"):
@@ -232,13 +234,16 @@ def test_a_restored_checkpoint_has_the_same_future(name):
     for _ in range(2):
         state = told(strategy, state, scores(strategy.ask(state)))
     cp = strategy.checkpoint(state)
-    cp = dataclasses.replace(cp, rng=json.loads(json.dumps(cp.rng)))  # as stored
+    stored = json.loads(json.dumps(cp.strategy_state))  # as the file holds it
+    cp = dataclasses.replace(cp, strategy_state=stored)
     restored = strategy.restore(cp)
     for _ in range(3):
         assert strategy.ask(restored).tobytes() == strategy.ask(state).tobytes()
         f = scores(strategy.ask(state))
         state, restored = told(strategy, state, f), told(strategy, restored, f)
-    after = (json.dumps(strategy.checkpoint(s).rng) for s in (state, restored))
+    after = (
+        json.dumps(strategy.checkpoint(s).strategy_state) for s in (state, restored)
+    )
     assert next(after) == next(after)
 
 
@@ -272,7 +277,7 @@ def contents(folder):
             [store.population(info.run_id, g.gen)[0].tobytes() for g in gens],
             cp.next_gen,
             cp.population.tobytes(),
-            json.dumps(cp.rng, sort_keys=True),
+            json.dumps(cp.strategy_state, sort_keys=True),
         )
 
 
@@ -532,7 +537,7 @@ def test_the_comparison_of_a_sweeps_strategies(tmp_path):
     assert set(c.cells) == {"controller.ns=2", "controller.ns=3"}
     finals = {(r.cell["controller.ns"], r.cell["strategy"]): [] for r in c.runs}
     for r in c.runs:
-        finals[r.cell["controller.ns"], r.cell["strategy"]].append(r.stats[-1, 0])
+        finals[r.cell["controller.ns"], r.cell["strategy"]].append(r.best[-1])
     for (ns, strategy), f in finals.items():
         got = c.cells[f"controller.ns={ns}"][strategy]
         want = interval(f)

@@ -18,11 +18,11 @@ from helpers import quiet
 from stickles.cli import main
 from stickles.errors import StickleError
 from stickles.evolve import resume, write_plot
+from stickles.results import write as results_write
 from stickles.results.lock import WriterLock, live_holder
 from stickles.results.store import open_store
 from stickles.stats import Interval, holm, interval
 from stickles.sweep import driver as sweep_driver
-from stickles.sweep import store as sweep_store
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
 
@@ -294,7 +294,7 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
     """Ctrl-C while the second shard's runs are written: the transaction
     takes back the generations it had written, so its runs are all
     'interrupted' with nothing, and the next call finishes them."""
-    real_blob, real_write = sweep_store.to_blob, sweep_driver.write_slice
+    real_blob, real_write = results_write.to_blob, sweep_driver.write_slice
     shards, blobs = [], []
 
     def writing(*args):
@@ -309,7 +309,7 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
         return real_blob(a)
 
     monkeypatch.setattr(sweep_driver, "write_slice", writing)
-    monkeypatch.setattr(sweep_store, "to_blob", interrupting)
+    monkeypatch.setattr(results_write, "to_blob", interrupting)
     db = str(tmp_path / "cut.db")
     sweep = str(files["sweep"])
     code, out, _ = run_cli(
@@ -322,7 +322,7 @@ def test_an_interrupted_sweep_finishes_to_the_same_store(
     assert statuses == ["done"] * 3 + ["interrupted"] * 3  # shard 3 not started
     code, out, _ = run_cli(capsys, "sweep", "status", db)
     assert "8 runs: 3 done, 0 running, 5 left (3 of them interrupted)" in out
-    monkeypatch.setattr(sweep_store, "to_blob", real_blob)
+    monkeypatch.setattr(results_write, "to_blob", real_blob)
     code, out, _ = run_cli(
         capsys, "sweep", "run", sweep, "--db", db, "--shard-runs", "3"
     )

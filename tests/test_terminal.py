@@ -12,7 +12,8 @@ from stickles.benchmark.verify import CaseReport, verify_table
 from stickles.grid import Column, Grid, markdown, terminal_table, text_columns
 from stickles.report.cells import fmt_interval
 from stickles.report.show import show_run
-from stickles.results.store import Checkpoint, GenerationStats, Store
+from stickles.results.records import Checkpoint, GenerationStats
+from stickles.results.store import Store
 from stickles.stats import Interval
 from stickles.terminal import progress, short_ids
 

@@ -21,7 +21,7 @@ from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
 from .ranges import problems
 from .resources import resolve_named
-from .results.store import json_object
+from .results.values import json_object
 from .strategies.budget import first_population, planned_generations
 from .strategies.options import CMAES, GA, QD, OpenAIES
 from .strategies.registry import DEFAULT_STRATEGY, STRATEGIES

@@ -32,14 +32,8 @@ from .limits import check_setup
 from .outputs import FIGURE, check_file, check_folder, check_store
 from .results.lock import WriterLock, lock_path
 from .results.provenance import collect
-from .results.store import (
-    DB_NAME,
-    GenerationStats,
-    OnGeneration,
-    Store,
-    open_store,
-    store_path,
-)
+from .results.records import GenerationStats, OnGeneration
+from .results.store import DB_NAME, Store, open_store, store_path
 from .strategies.base import pickled_checkpoint
 from .strategies.registry import make_strategy
 from .strategies.stepper import Stepper

@@ -141,18 +141,18 @@ def run_stats(
     device: str | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[RunStats]:
-    """Statistics of finished runs (stickles.report.sweep.DoneRun), in the
+    """Statistics of finished runs (stickles.results.records.StoredRun), in the
     order of `runs`. progress: called with the number of runs about to be
     re-simulated."""
     cache: dict = {}
-    todo = [_todo(store, r.run_id, len(r.stats) - 1, cache) for r in runs]
+    todo = [_todo(store, r.run_id, r.generations - 1, cache) for r in runs]
     if todo and progress is not None:
         progress(len(todo))
     found = simulate_gaits(todo, device) if todo else {}
     out = []
     for r in runs:
         fitness, gait = found[r.run_id]
-        values = {**progress_stats(r.stats[:, 0]), **gait}
+        values = {**progress_stats(r.best), **gait}
         values = {k: float(values.get(k, np.nan)) for k in RUN_STATS}
         out.append(RunStats(r.run_id, r.cell, r.seed, values, fitness))
     return out

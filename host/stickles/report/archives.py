@@ -29,9 +29,9 @@ from ..labels import cell_label
 from ..measures import atlas
 from ..results.elites import Elites
 from ..results.store import Store
+from ..results.sweeps import run_configs
 from ..stats import interval
 from ..strategies.options import QD
-from ..sweep.store import run_configs
 from .cells import fmt_interval
 
 
@@ -63,7 +63,7 @@ class ArchiveCell:
 
 def archive_cells(store: Store, sweep_id: str, runs: Sequence) -> list[ArchiveCell]:
     """The quality-diversity cells of a sweep's runs (each with run_id, cell
-    and seed: a DoneRun or a StoredRun), in the order of their runs."""
+    and seed: stickles.results.records.StoredRun), in the order of their runs."""
     configs = run_configs(store, sweep_id)
     by_cell: dict[str, list[tuple[Any, Setup]]] = {}
     for r in runs:

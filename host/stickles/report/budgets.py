@@ -8,8 +8,8 @@ import numpy as np
 
 from ..config import Experiment, loads_config
 from ..figures.evaluations import plot_best_by_evaluations
+from ..results.sweeps import run_configs
 from ..strategies.budget import evaluations
-from ..sweep.store import run_configs
 from ..tomlio import build
 
 
@@ -26,9 +26,9 @@ def sweep_figures(store, record, runs, folder: Path, slug) -> list[Path]:
     (best-by-KEY-evaluations.png), when the sweep sets a budget or its runs
     evaluate different numbers of stickles a generation; else none.
 
-    runs: the report's finished runs (stickles.report.sweep.DoneRun)."""
+    runs: the report's finished runs (stickles.results.records.StoredRun)."""
     configs = run_configs(store, record.sweep_id)
-    evals = {r.run_id: run_evaluations(configs[r.run_id], len(r.stats)) for r in runs}
+    evals = {r.run_id: run_evaluations(configs[r.run_id], r.generations) for r in runs}
     budgets = {
         loads_config(configs[r.run_id])["experiment"].get("evaluations") for r in runs
     }
@@ -41,7 +41,7 @@ def sweep_figures(store, record, runs, folder: Path, slug) -> list[Path]:
             (
                 "all runs" if key is None else f"{key.split('.')[-1]} = {r.cell[key]}",
                 evals[r.run_id],
-                r.stats[:, 0],
+                r.best,
             )
             for value in values
             for r in runs

@@ -33,8 +33,9 @@ from ..labels import cell_label
 from ..measures.gait import group_masks
 from ..replay.from_run import replay_run
 from ..results.store import open_store
+from ..results.sweeps import done_runs
 from ..stats import Interval, interval
-from ..sweep.store import done_runs, one_sweep
+from ..sweep.store import one_sweep
 from .cells import fmt_interval
 
 GROUPS = ("hands", "knees", "feet")  # body parts of stickles.measures.gait
@@ -98,7 +99,7 @@ def compare(
     for r in runs:
         rest = {k: v for k, v in r.cell.items() if k != axis}
         table.setdefault(cell_label(rest), {}).setdefault(r.cell[axis], []).append(
-            float(r.stats[-1, 0])
+            float(r.best[-1])
         )
     cells = {c: {v: _summary(f) for v, f in by.items()} for c, by in table.items()}
     pairs = [
@@ -149,7 +150,7 @@ def best_runs(db: str | Path, c: Comparison) -> dict[Any, dict]:
             mine = [r for r in c.runs if r.cell[c.axis] == value]
             if not mine:
                 continue
-            best = max(mine, key=lambda r: r.stats[-1, 0])
+            best = max(mine, key=lambda r: r.best[-1])
             info = store.run(best.run_id)
             setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
             last = store.generations(best.run_id)[-1]
@@ -158,7 +159,7 @@ def best_runs(db: str | Path, c: Comparison) -> dict[Any, dict]:
                 "run_id": best.run_id,
                 "cell": best.cell,
                 "seed": best.seed,
-                "final": float(best.stats[-1, 0]),
+                "final": float(best.best[-1]),
                 "generation": last.gen,
                 "setup": setup,
                 "gait": gait(setup, genome),

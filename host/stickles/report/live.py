@@ -16,7 +16,8 @@ from ..claims.parse import ClaimsFile
 from ..claims.verdicts import claim_cells, evaluate_claims
 from ..measures.runstats import RunStats, run_stats
 from ..results.store import Store
-from ..sweep.store import SweepRecord, done_runs
+from ..results.sweeps import done_runs
+from ..sweep.store import SweepRecord
 from .views import claims_grid
 
 
@@ -38,7 +39,7 @@ class LiveClaims:
 
     def view(self, store: Store, record: SweepRecord, runs: list) -> dict[str, Any]:
         """The claims table of the sweep `record` of `store` (runs: its
-        stickles.report.results.StoredRun): the report's columns, one row per
+        stickles.results.records.StoredRun): the report's columns, one row per
         claim (a waiting claim's verdict says for how many runs), the
         verdict rule and the runs each claim waits for."""
         with self._lock:

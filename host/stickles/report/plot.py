@@ -19,7 +19,8 @@ from ..figures.figure7 import plot_best_by_generation
 from ..labels import cell_label, part
 from ..outputs import FIGURE, atomic, check_file, make_parents
 from ..results.store import Store, open_store
-from ..sweep.store import done_runs, sweeps
+from ..results.sweeps import done_runs
+from ..sweep.store import sweeps
 from ..tomlio import dotted_items
 from .budgets import run_evaluations
 
@@ -97,7 +98,7 @@ def _plot_sweep(store: Store, out: Path) -> tuple[Path, list[str]] | None:
     runs = done_runs(store, record.sweep_id)
     if not runs:
         raise StickleError(f"{store.path}: sweep {record.name!r} has no finished run")
-    curves = [(r.cell, r.stats[:, 0]) for r in runs]
+    curves = [(r.cell, r.best) for r in runs]
     fig = facet_figure(record.spec.axes, curves, "best", f"{record.name}: ")
     make_parents(out)
     with atomic(out) as tmp:

@@ -21,7 +21,6 @@ A run still running or interrupted is in `runs` and `generations` with the
 generations it has written; `cells` summarises the finished runs only.
 """
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,34 +29,16 @@ import numpy as np
 from ..errors import StickleError
 from ..labels import cell_label
 from ..measures.runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
-from ..results.store import RunInfo, Store, open_store
+from ..results.records import StoredRun
+from ..results.store import Store, open_store
+from ..results.sweeps import written_cells
 from ..sweep.spec import SweepSpec, expand
-from ..sweep.store import SweepRecord, one_sweep, sweeps, written_cells
+from ..sweep.store import SweepRecord, one_sweep, sweeps
 from .cells import CellSummary, cell_summaries
 
 TABLES = ("runs", "generations", "cells")
 STATS = ("best", "mean", "median", "worst")
-
-
-@dataclass(frozen=True)
-class StoredRun:
-    """A run as the file holds it: its row, cell ({} outside a sweep), seed
-    and (G, 4) statistics (best, mean, median, worst of each generation
-    written), with the generations' other columns (G, 3): best_index,
-    eval_seconds, host_seconds."""
-
-    info: RunInfo
-    cell: dict[str, Any]
-    stats: np.ndarray
-    extra: np.ndarray
-
-    @property
-    def run_id(self) -> str:
-        return self.info.run_id
-
-    @property
-    def seed(self) -> int:
-        return self.info.seed
+TIMES = ("best_index", "eval_seconds", "host_seconds")  # the generations' other columns
 
 
 def _sweep(store: Store, name: str | None) -> SweepRecord | None:
@@ -79,35 +60,28 @@ def _cells(store: Store, record: SweepRecord) -> dict[str, dict[str, Any]]:
 
 def stored_runs(store: Store, record: SweepRecord | None) -> list[StoredRun]:
     """The runs of a sweep (None: every run of the file), oldest first."""
-    infos = store.runs(None if record is None else record.sweep_id)
+    sweep_id = None if record is None else record.sweep_id
     cells = _cells(store, record) if record is not None else {}
-    gens: dict[str, list[list]] = {i.run_id: [] for i in infos}
-    for run_id, *values in store.generation_rows():
-        if run_id in gens:
-            gens[run_id].append(values)
-    out = []
-    for info in infos:
-        rows = np.array(gens[info.run_id], dtype=np.float64).reshape(-1, 7)
-        cell = cells.get(info.run_id, {})
-        out.append(StoredRun(info, cell, rows[:, :4], rows[:, 4:]))
-    return out
+    table = store.generation_table(sweep_id)
+    return [
+        StoredRun.of(info, cells.get(info.run_id, {}), table)
+        for info in store.runs(sweep_id)
+    ]
 
 
-def generation_rows(runs: list) -> list[dict[str, Any]]:
-    """One row per generation of runs with run_id, cell, seed and (G, 4)
-    stats (a StoredRun's extra columns too, where given)."""
+def generation_rows(runs: list[StoredRun], times: bool) -> list[dict[str, Any]]:
+    """One row per generation of runs: run_id, cell, seed, gen, STATS and
+    best_so_far (and, if `times`, best_index, eval_seconds and
+    host_seconds)."""
     out = []
+    names = STATS + ("best_so_far",) + (TIMES if times else ())
     for r in runs:
-        so_far = np.maximum.accumulate(r.stats[:, 0])
-        extra = getattr(r, "extra", None)
-        for g in range(len(r.stats)):
+        columns = {k: getattr(r, k).tolist() for k in STATS + TIMES}
+        columns["best_so_far"] = np.maximum.accumulate(r.best).tolist()
+        columns["best_index"] = [int(i) for i in columns["best_index"]]
+        for g in range(r.generations):
             row = {"run_id": r.run_id, **r.cell, "seed": r.seed, "gen": g}
-            row.update(zip(STATS, (float(x) for x in r.stats[g]), strict=True))
-            row["best_so_far"] = float(so_far[g])
-            if extra is not None:
-                row["best_index"] = int(extra[g, 0])
-                row["eval_seconds"] = float(extra[g, 1])
-                row["host_seconds"] = float(extra[g, 2])
+            row.update((k, columns[k][g]) for k in names)
             out.append(row)
     return out
 
@@ -135,9 +109,9 @@ def cell_rows(
 
 def progress_of(r: StoredRun) -> dict[str, float]:
     """PROGRESS_STATS of a run from its generations written (NaN: none)."""
-    if not len(r.stats):
+    if not r.generations:
         return dict.fromkeys(PROGRESS_STATS, np.nan)
-    return progress_stats(r.stats[:, 0])
+    return progress_stats(r.best)
 
 
 def run_rows(runs: list[StoredRun]) -> list[dict[str, Any]]:
@@ -147,7 +121,7 @@ def run_rows(runs: list[StoredRun]) -> list[dict[str, Any]]:
         i = r.info
         row = {"run_id": i.run_id, "name": i.name, "status": i.status, **r.cell}
         row.update(seed=i.seed, engine=i.engine, precision=i.precision, host=i.host)
-        row["generations"] = len(r.stats)
+        row["generations"] = r.generations
         row.update(progress_of(r))
         row.update(
             kernel_seconds=i.kernel_seconds,
@@ -171,7 +145,7 @@ def table_rows(
     if table == "runs":
         return run_rows(runs)
     if table == "generations":
-        return generation_rows(runs)
+        return generation_rows(runs, times=True)
     if record is None:
         raise StickleError(
             f"{db}: holds no sweep, so no cells (its runs and generations are "

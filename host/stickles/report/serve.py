@@ -70,12 +70,12 @@ def _cells(record: SweepRecord, runs: list) -> list[dict[str, Any]]:
             "generation": None,
         }
         for r in mine:
-            if len(r.stats) and (
-                row["best_so_far"] is None or r.stats[:, 0].max() > row["best_so_far"]
+            if r.generations and (
+                row["best_so_far"] is None or r.best.max() > row["best_so_far"]
             ):
-                gen = int(r.stats[:, 0].argmax())
+                gen = int(r.best.argmax())
                 row.update(
-                    best_so_far=float(r.stats[gen, 0]), run_id=r.run_id, generation=gen
+                    best_so_far=float(r.best[gen]), run_id=r.run_id, generation=gen
                 )
         out.append(row)
     return out
@@ -144,7 +144,7 @@ class Dashboard:
                 return cached[1]
             title = f"{record.name}: "
             if name == "figure7":
-                curves = [(r.cell, r.stats[:, 0]) for r in runs]
+                curves = [(r.cell, r.best) for r in runs]
                 fig = facet_figure(record.spec.axes, curves, "best", title)
             elif name == "qd":
                 fig = progress(qd)

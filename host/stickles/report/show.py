@@ -12,7 +12,8 @@ from ..grid import Column, Grid, terminal_table
 from ..measures import atlas
 from ..outputs import FIGURE, check_file
 from ..results.provenance import lines as provenance_lines
-from ..results.store import RunInfo, Store, open_store
+from ..results.records import RunInfo
+from ..results.store import Store, open_store
 from ..strategies.registry import describe
 from ..terminal import short_ids
 

@@ -38,15 +38,10 @@ from typing import Any
 from ..labels import duration
 from ..results.lock import live_holder
 from ..results.store import Store, open_store
+from ..results.sweeps import generations_written, run_statuses, run_work
 from ..strategies.budget import evaluations
 from ..sweep.spec import RunPlan, expand
-from ..sweep.store import (
-    SweepRecord,
-    generations_written,
-    run_statuses,
-    run_work,
-    sweeps,
-)
+from ..sweep.store import SweepRecord, sweeps
 
 FORMAT = 1
 

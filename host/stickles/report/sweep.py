@@ -27,13 +27,10 @@ from ..grid import terminal_table
 from ..measures.runstats import RunStats, run_stats
 from ..outputs import atomic, check_folder, make_parents
 from ..results.provenance import summary as provenance_summary
+from ..results.records import StoredRun
 from ..results.store import Store, open_store
-from ..sweep.store import (
-    DoneRun,
-    SweepRecord,
-    done_runs,
-    one_sweep,
-)
+from ..results.sweeps import done_runs
+from ..sweep.store import SweepRecord, one_sweep
 from ..tomlio import parse_assignments
 from .archives import (
     archive_cells,
@@ -55,7 +52,7 @@ REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
 
 def _tables(
     record: SweepRecord,
-    runs: list[DoneRun],
+    runs: list[StoredRun],
     stats: list[RunStats],
     cells: list[CellSummary],
 ) -> dict[str, list[dict[str, Any]]]:
@@ -72,7 +69,7 @@ def _tables(
     return {
         "cells": cell_rows(record.spec, cells),
         "runs": run_rows,
-        "generations": generation_rows(runs),
+        "generations": generation_rows(runs, times=False),
     }
 
 
@@ -82,7 +79,7 @@ def _slug(text: str) -> str:
 
 def _figures(record, runs, cells, folder) -> list[tuple[Path, str]]:
     spec, title = record.spec, f"{record.name}: "
-    curves = [(r.cell, r.stats[:, 0]) for r in runs]
+    curves = [(r.cell, r.best) for r in runs]
     out = []
     for measure, stem, caption in (
         (
@@ -119,8 +116,8 @@ def parse_where(items: list[str]) -> dict[str, Any]:
 
 
 def restrict(
-    record: SweepRecord, runs: list[DoneRun], where: dict[str, Any]
-) -> tuple[SweepRecord, list[DoneRun]]:
+    record: SweepRecord, runs: list[StoredRun], where: dict[str, Any]
+) -> tuple[SweepRecord, list[StoredRun]]:
     """The sub-grid where each axis `key` of `where` holds its value: that
     axis keeps only the value, and only its runs remain (e.g. one joint speed
     of an ablation, so that claims compare cells of one physics)."""

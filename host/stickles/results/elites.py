@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StickleError
-from .blobs import f8_bytes, from_blob
+from .values import f8_bytes, from_blob
 
 SCHEMA = """
 CREATE TABLE elites (

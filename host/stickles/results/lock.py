@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import StickleError
-from .store import now
+from .values import now
 
 try:
     import fcntl

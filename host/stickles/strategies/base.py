@@ -4,7 +4,7 @@
     state = strategy.init(seed)              # generation 0, drawn from the seed
     genomes = strategy.ask(state)            # (population, n_dof, ns, 2)
     state = strategy.tell(state, evaluation) # the engine's Evaluation: the next
-    checkpoint = strategy.checkpoint(state)  # a stickles.results.store.Checkpoint
+    checkpoint = strategy.checkpoint(state)  # a stickles.results.records.Checkpoint
     state = strategy.restore(checkpoint)     # the same future, bit for bit
 
 `tell` is given what the engine returns (stickles.engines.base.Evaluation):
@@ -19,7 +19,7 @@ strategy, is stickles.strategies.stepper's.
 A state holds `population` (the genomes `ask` gives, not yet evaluated) and
 `generation`. `tell` leaves the state it is given unchanged, so a failed
 commit can tell again. All randomness comes from one numpy Generator seeded
-with the run's seed. A checkpoint's JSON part (`Checkpoint.rng`) is, for the
+with the run's seed. A checkpoint's JSON part (`Checkpoint.strategy_state`) is, for the
 paper's GA, its generator's state (as ever), and for the other strategies a
 self-describing object {"strategy": NAME, "format": N, ...}.
 """
@@ -32,9 +32,9 @@ from threadpoolctl import ThreadpoolController
 
 from ..engines.base import Evaluation
 from ..errors import StickleError
-from ..results.blobs import finite_f8
 from ..results.elites import ArchiveStep, Elites
-from ..results.store import Checkpoint
+from ..results.records import Checkpoint
+from ..results.values import from_blob
 from .ga import wrap_phases
 
 _THREADS: list[ThreadpoolController] = []  # one, made at the first use
@@ -44,7 +44,7 @@ PICKLED_CMA = 1  # the CMA-ES checkpoint format that held a pickle: never loaded
 def pickled_checkpoint(checkpoint: Checkpoint) -> bool:
     """Whether a checkpoint is an older stickles' pickled CMA-ES state (told
     apart here, without importing cma)."""
-    d = checkpoint.rng
+    d = checkpoint.strategy_state
     return d.get("strategy") == "cma-es" and d.get("format") == PICKLED_CMA
 
 
@@ -107,12 +107,9 @@ def json_array(d: dict, key: str, shape: tuple[int, ...]) -> np.ndarray:
         raw = base64.b64decode(a["f8"], validate=True)
     except ValueError:
         raise StickleError(f"{where} is not base64") from None
-    if a.get("shape") != list(shape) or len(raw) != 8 * int(np.prod(shape)):
-        raise StickleError(
-            f"{where} has shape {a.get('shape')} and {len(raw)} bytes, not "
-            f"shape {list(shape)} ({8 * int(np.prod(shape))} bytes)"
-        )
-    return finite_f8(raw, shape, where)
+    if a.get("shape") != list(shape):
+        raise StickleError(f"{where} has shape {a.get('shape')}, not {list(shape)}")
+    return from_blob(list(shape), raw, where)
 
 
 def checked_int(d: dict, key: str, low: int, high: int) -> int:
@@ -134,7 +131,7 @@ def generator_state(rng: np.random.Generator) -> dict:
 def state_of(checkpoint: Checkpoint, name: str, version: int | None) -> dict:
     """A checkpoint's strategy object, checked to be `name`'s format `version`
     (None: a state without a format, the paper GA's)."""
-    d = checkpoint.rng
+    d = checkpoint.strategy_state
     if not isinstance(d, dict):
         raise StickleError("the run's checkpoint state is not a JSON object")
     found = d.get("strategy", "paper")

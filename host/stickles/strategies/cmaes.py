@@ -33,7 +33,7 @@ import numpy as np
 
 from ..engines.base import Evaluation
 from ..errors import StickleError
-from ..results.store import Checkpoint
+from ..results.records import Checkpoint
 from .base import (
     array_json,
     checked_int,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..engines.base import Evaluation
-from ..results.store import Checkpoint
+from ..results.records import Checkpoint
 from .base import (
     array_json,
     checked_int,

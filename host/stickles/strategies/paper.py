@@ -10,7 +10,7 @@ import copy
 import numpy as np
 
 from ..engines.base import Evaluation
-from ..results.store import Checkpoint
+from ..results.records import Checkpoint
 from .base import generator_state, state_of
 from .ga import GAState, PaperGA
 
@@ -40,5 +40,9 @@ class PaperStrategy:
         cp = checkpoint
         state_of(cp, self.name, None)  # another strategy's: refused, naming it
         return GAState.from_state(
-            {"population": cp.population, "generation": cp.next_gen, "rng": cp.rng}
+            {
+                "population": cp.population,
+                "generation": cp.next_gen,
+                "rng": cp.strategy_state,
+            }
         )

@@ -60,7 +60,7 @@ from ..errors import StickleError
 from ..limbs import GROUPS
 from ..ranges import MAX_INT
 from ..results.elites import ArchiveStep, Elites
-from ..results.store import Checkpoint
+from ..results.records import Checkpoint
 from .base import (
     array_json,
     checked_int,

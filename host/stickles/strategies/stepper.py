@@ -26,7 +26,7 @@ from ..engines.base import Evaluation
 from ..engines.inputs import check_genomes
 from ..errors import StickleError
 from ..results.elites import ArchiveStep
-from ..results.store import Checkpoint, GenerationStats
+from ..results.records import Checkpoint, GenerationStats
 from .base import QualityDiversity, Strategy
 from .registry import make_strategy
 

@@ -32,11 +32,12 @@ from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
 from ..ranges import check_option
 from ..results.lock import WriterLock
-from ..results.store import OnGeneration, Store
+from ..results.records import OnGeneration
+from ..results.store import Store
+from ..results.sweeps import done_ids
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import RunPlan, Sweep
 from .store import (
-    done_ids,
     mark_interrupted,
     mark_running,
     register,
@@ -179,9 +180,7 @@ def run_sweep(
     make_parents(db, "--db")
     spec = sweep.spec
     with WriterLock(db), Store(db) as store:
-        # WAL without a sync a commit: a killed process loses nothing
-        # committed (the OS has it), a power cut at most the last commits
-        store.db.execute("PRAGMA synchronous = NORMAL")
+        store.sync_less()
         register(store, sweep)
         done = done_ids(store, sweep.sweep_id)
         todo = [p for p in sweep.runs if p.run_id not in done]

@@ -28,7 +28,7 @@ import numpy as np
 from ..config import Setup
 from ..engines.base import Evaluation
 from ..results.elites import ArchiveStep
-from ..results.store import Checkpoint, GenerationStats
+from ..results.records import Checkpoint, GenerationStats
 from ..strategies.base import generator_state
 from ..strategies.ga import PaperGA, generator
 from ..strategies.registry import STRATEGIES
@@ -94,7 +94,7 @@ class Flock:
                 self.generation = 0
             else:
                 self.population = np.stack([c.population for c in checkpoints])
-                self.rngs = [generator(c.rng) for c in checkpoints]
+                self.rngs = [generator(c.strategy_state) for c in checkpoints]
                 self.generation = checkpoints[0].next_gen
         else:
             [setup] = setups

@@ -34,7 +34,7 @@ from ..config import Setup
 from ..engines import default_precision, get_engine
 from ..engines.base import TimedEngine
 from ..results.provenance import collect
-from ..results.store import Checkpoint
+from ..results.records import Checkpoint
 from ..strategies.budget import steady_population
 from ..strategies.registry import STRATEGIES
 from .flock import Flock, RunResult, flock_key

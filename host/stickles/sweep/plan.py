@@ -11,10 +11,10 @@ from pathlib import Path
 
 from ..labels import cell_label, duration
 from ..results.store import open_store
+from ..results.sweeps import done_ids, pace_totals
 from ..strategies.budget import evaluations
 from .lockstep import make_shards
 from .spec import RunPlan, Sweep
-from .store import done_ids, pace_totals
 
 # stickle-frames a second: opencl-f32 at batch 4096 on two cores of an AMD EPYC
 # (docs/performance.md); a machine's own pace replaces it once runs are done
