@@ -307,6 +307,42 @@ def test_a_damaged_run_is_one_line_and_the_other_stays_readable(
     assert sha(db) == before
 
 
+@pytest.mark.parametrize(
+    "damage, needle",
+    [
+        ("best = 'abc'", "its best is 'abc', not a finite number"),
+        ("mean = 9e999", "its mean is inf, not a finite number"),
+        ("best_index = 2.5", "its best_index is 2.5, not a whole number"),
+        ("eval_seconds = x'00'", "its eval_seconds is b'\\x00'"),
+    ],
+)
+def test_export_of_a_damaged_generation_is_one_line_naming_the_run(
+    two_runs, tmp_path, capsys, damage, needle
+):
+    """`stickles export` and the DataFrames read a generation row through
+    the check `show` uses: one line naming the file, the run and the
+    generation, and nothing written."""
+    db, (bad, _) = tmp_path / "two.db", two_runs[1]
+    db.write_bytes(two_runs[0].read_bytes())
+    with sqlite3.connect(db) as c:
+        c.execute(
+            f"UPDATE generations SET {damage} WHERE run_id = ? AND gen = 1", (bad,)
+        )
+    before = sha(db)
+    for table in ("runs", "generations"):
+        out = tmp_path / f"{table}.csv"
+        code, _, err = run_cli(capsys, "export", db, "--table", table, "--out", out)
+        line = one_error(code, err, str(db), f"run {bad!r}, generation 1", needle)
+        assert not out.exists()
+    code, _, err = run_cli(capsys, "show", db, "--run-id", bad)
+    assert one_error(code, err) == line  # the same check, the same words
+    from stickles.report.results import generations
+
+    with pytest.raises(StickleError, match=f"run '{bad}', generation 1"):
+        generations(db)
+    assert sha(db) == before
+
+
 # -- the writer lock ---------------------------------------------------------
 
 

@@ -5,10 +5,11 @@ index.html in a real browser."""
 import csv
 import io
 import json
+import sqlite3
 
 import numpy as np
 import pytest
-from helpers import run_cli
+from helpers import one_error, run_cli
 from PIL import Image
 from rich.console import Console
 from scipy import stats
@@ -287,6 +288,27 @@ def sweep_db(tmp_path_factory):
 def read_csv(path):
     with open(path) as f:
         return list(csv.DictReader(f))
+
+
+def test_a_damaged_generation_is_one_line_in_the_report_and_the_live_page(
+    sweep_db, tmp_path, capsys
+):
+    """The sweep report and the live page's data read a generation row
+    through the one check: the file, the run, the generation and the value."""
+    from stickles.report.serve import Dashboard
+
+    db = tmp_path / "damaged.db"
+    db.write_bytes(sweep_db["db"].read_bytes())
+    with sqlite3.connect(db) as c:
+        (bad,) = c.execute("SELECT run_id FROM runs ORDER BY rowid").fetchone()
+        c.execute(
+            "UPDATE generations SET worst = 'x' WHERE run_id = ? AND gen = 1", (bad,)
+        )
+    needles = (str(db), f"run {bad!r}, generation 1", "its worst is 'x'")
+    code, _, err = run_cli(capsys, "sweep", "report", db, "--out", tmp_path / "r")
+    one_error(code, err, *needles)
+    error = Dashboard(db).data()["error"]
+    assert all(n in error for n in needles), error
 
 
 def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):

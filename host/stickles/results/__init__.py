@@ -1,7 +1,10 @@
 """The results file: one SQLite file per run folder or sweep.
 
-Modules: `store` (the schema, the `Store` with its reads and the lone run's
-writes), `elites` (a quality-diversity run's archive tables), `blobs` (float64
-arrays as checked blobs), `lock` (one writer per file) and `provenance` (what
-produced each run: versions, platform, device).
+Modules: `records` (the rows as Python values, without SQLite), `schema`
+(the tables and version upgrades), `write` (the one writer of the tables),
+`store` (the `Store`: open, transactions and the reads), `sweeps` (the sweep
+tables read back), `elites` (a quality-diversity run's archive tables),
+`values` (float64 arrays as checked blobs, JSON objects, the generation-row
+check, time stamps), `lock` (one writing process per file) and `provenance`
+(what produced each run: versions, platform, device).
 """

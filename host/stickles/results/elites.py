@@ -1,6 +1,6 @@
 """A quality-diversity run's archive in the results file: its elites, cell by
 cell, and its size and QD score after every generation (schema version 4,
-stickles.results.store).
+stickles.results.schema).
 
     elites         (run_id, cell): the generation that found the cell's
                    elite, its distance, its contact shares (len(GROUPS),)

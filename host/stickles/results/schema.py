@@ -132,7 +132,34 @@ _UPGRADES_TEMP = {
 }
 
 
-def connect_readonly(path: Path) -> sqlite3.Connection:
+def connect(path: Path, readonly: bool) -> sqlite3.Connection:
+    """A connection to the results file `path`, its schema checked: read-only
+    (`check_readable`: nothing written), or for writing (`upgrade`, foreign
+    keys on, WAL mode); a file that is not one is one StickleError."""
+    db: sqlite3.Connection | None = None
+    try:
+        if readonly:
+            db = _connect_readonly(path)
+            check_readable(db, path)
+        else:
+            db = sqlite3.connect(path, isolation_level=None)
+            db.execute("PRAGMA foreign_keys = ON")
+            db.execute("BEGIN IMMEDIATE")
+            upgrade(db, path)
+            db.execute("COMMIT")
+            db.execute("PRAGMA journal_mode = WAL")
+        return db
+    except BaseException as e:
+        if db is not None:
+            db.close()
+        if not isinstance(e, sqlite3.DatabaseError):
+            raise
+        if isinstance(e, sqlite3.OperationalError):  # a full disk, say
+            raise StickleError(f"{path}: cannot open it ({e})") from None
+        raise StickleError(f"{path}: not a stickles run database ({e})") from None
+
+
+def _connect_readonly(path: Path) -> sqlite3.Connection:
     """A read-only connection that creates no file: `mode=ro`, and
     `immutable` for a WAL-mode file without its -wal file (no writer is
     active then, and a read-only folder could not take the -shm file)."""

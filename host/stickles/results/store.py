@@ -48,32 +48,7 @@ class Store:
         self.readonly = readonly
         if (readonly or not create) and not self.path.is_file():
             raise StickleError(f"{self.path}: no such run database")
-        db: sqlite3.Connection | None = None
-        try:
-            if readonly:
-                self.db = db = schema.connect_readonly(self.path)
-                schema.check_readable(db, self.path)
-            else:
-                self.db = db = sqlite3.connect(self.path, isolation_level=None)
-                db.execute("PRAGMA foreign_keys = ON")
-                with self.transaction():
-                    schema.upgrade(db, self.path)
-                db.execute("PRAGMA journal_mode = WAL")
-        except (sqlite3.DatabaseError, StickleError) as e:
-            if db is not None:
-                db.close()
-            cause = e.__cause__ if isinstance(e, StickleError) else e
-            if not isinstance(cause, sqlite3.DatabaseError):
-                raise
-            if isinstance(cause, sqlite3.OperationalError):  # a full disk, say
-                raise StickleError(f"{self.path}: cannot open it ({cause})") from None
-            raise StickleError(
-                f"{self.path}: not a stickles run database ({cause})"
-            ) from None
-        except BaseException:
-            if db is not None:
-                db.close()
-            raise
+        self.db = schema.connect(self.path, readonly)
 
     def close(self) -> None:
         """Close; a writer first leaves the file in rollback-journal mode (no
@@ -115,7 +90,7 @@ class Store:
     def writing(self) -> Iterator[Writer]:
         """The file's writer (stickles.results.write) inside one transaction."""
         with self.transaction() as db:
-            yield Writer(db)
+            yield Writer(db, self.path)
 
     def sync_less(self) -> None:
         """Commit without waiting for the disk (WAL mode keeps the file whole
@@ -133,15 +108,8 @@ class Store:
         sweep_id: str | None = None,
     ) -> None:
         """A new run in status 'running'; an existing run_id is refused."""
-        try:
-            with self.writing() as w:
-                w.add_run(run_id, name, config, seed, engine, precision, sweep_id)
-        except StickleError as e:
-            if isinstance(e.__cause__, sqlite3.IntegrityError):
-                raise StickleError(
-                    f"{self.path}: run {run_id!r} already exists"
-                ) from None
-            raise
+        with self.writing() as w:
+            w.add_run(run_id, name, config, seed, engine, precision, sweep_id)
 
     def commit_generation(
         self,
@@ -178,8 +146,6 @@ class Store:
 
     def set_status(self, run_id: str, status: str) -> None:
         """Mark a run 'running', 'done' or 'interrupted'."""
-        if status not in schema.STATUSES:
-            raise StickleError(f"unknown run status {status!r}")
         with self.writing() as w:
             w.set_status([run_id], status)
 
@@ -228,16 +194,14 @@ class Store:
             f"start with it ({few(ids)}); give more of it"
         )
 
-    def generations(self, run_id: str) -> list[GenerationStats]:
-        """The finished generations of a run, in order."""
+    def generations(self, run_id: str, gen: int | None = None) -> list[GenerationStats]:
+        """The finished generations of a run, in order (only `gen`, if given)."""
+        sql = f"SELECT {_GENERATION} FROM generations g WHERE run_id = ?"
+        args: tuple = (run_id,) if gen is None else (run_id, gen)
         rows = self.db.execute(
-            f"SELECT {_GENERATION} FROM generations g WHERE run_id = ? ORDER BY gen",
-            (run_id,),
-        ).fetchall()
-        what = f"{self.path}: run {run_id!r}"
-        for row in rows:
-            checked_generation(row, what)
-        return [GenerationStats(*row) for row in rows]
+            sql + ("" if gen is None else " AND gen = ?") + " ORDER BY gen", args
+        )
+        return [checked_generation(row, f"{self.path}: run {run_id!r}") for row in rows]
 
     def generation_table(self, sweep_id: str | None = None) -> dict[str, np.ndarray]:
         """Every run's generations (of one sweep's runs, if given), checked,
@@ -279,16 +243,10 @@ class Store:
         )
 
     def _stats(self, run_id: str, gen: int) -> GenerationStats:
-        if not 0 <= gen < 2**63:  # beyond an SQLite integer
+        found = self.generations(run_id, gen) if 0 <= gen < 2**63 else []
+        if not found:  # (beyond an SQLite integer: none)
             raise self._no_generation(run_id, gen)
-        row = self.db.execute(
-            f"SELECT {_GENERATION} FROM generations g WHERE run_id = ? AND gen = ?",
-            (run_id, gen),
-        ).fetchone()
-        if row is None:
-            raise self._no_generation(run_id, gen)
-        checked_generation(row, f"{self.path}: run {run_id!r}")
-        return GenerationStats(*row)
+        return found[0]
 
     def has_populations(self, run_id: str) -> bool:
         """Whether the run's full populations are stored (a sweep's, by
@@ -302,19 +260,14 @@ class Store:
 
     def population(self, run_id: str, gen: int) -> tuple[np.ndarray, np.ndarray]:
         """Genomes (n, n_dof, ns, 2) and fitness (n,) of generation `gen`."""
-        self._stats(run_id, gen)
+        stats = self._stats(run_id, gen)
         row = self.db.execute(
             "SELECT shape, genomes, fitness FROM populations"
             " WHERE run_id = ? AND gen = ?",
             (run_id, gen),
         ).fetchone()
         if row is None:
-            stats = self._stats(run_id, gen)
-            raise StickleError(
-                f"{self.path}: run {run_id!r} stored no populations, only the best "
-                f"genome of each generation (generation {gen}: stickle "
-                f"{stats.best_index})"
-            )
+            raise self._only_best(run_id, stats, "")
         what = f"{self.path}: run {run_id!r}, generation {gen}: its population"
         genomes = genome_blob(row[0], row[1], what, batch=True)
         fitness = from_blob([genomes.shape[0]], row[2], what + "'s fitness")
@@ -333,35 +286,36 @@ class Store:
                     f"not {index}"
                 )
             return genomes[index], float(fitness[index])
+        genome = self._best_genome(run_id, gen)
+        if genome is None or index != stats.best_index:
+            raise self._only_best(run_id, stats, f", not stickle {index}")
+        return genome, stats.best
+
+    def _only_best(self, run_id: str, stats: GenerationStats, more: str):
+        return StickleError(
+            f"{self.path}: run {run_id!r} stored no populations, only the best "
+            f"genome of each generation (generation {stats.gen}: stickle "
+            f"{stats.best_index}){more}"
+        )
+
+    def _best_genome(self, run_id: str, gen: int) -> np.ndarray | None:
+        """The stored best genome (n_dof, ns, 2) of generation `gen`, if any."""
         row = self.db.execute(
             "SELECT shape, genome FROM best_genomes WHERE run_id = ? AND gen = ?",
             (run_id, gen),
         ).fetchone()
-        if row is None or index != stats.best_index:
-            raise StickleError(
-                f"{self.path}: run {run_id!r} stored no populations, only the best "
-                f"genome of each generation (generation {gen}: stickle "
-                f"{stats.best_index}), not stickle {index}"
-            )
-        genome = genome_blob(row[0], row[1], self._best_what(run_id, gen), batch=False)
-        return genome, stats.best
-
-    def _best_what(self, run_id: str, gen: int) -> str:
-        return f"{self.path}: run {run_id!r}, generation {gen}: its best genome"
+        what = f"{self.path}: run {run_id!r}, generation {gen}: its best genome"
+        return None if row is None else genome_blob(row[0], row[1], what, batch=False)
 
     def best_genome(self, run_id: str, gen: int) -> tuple[np.ndarray, float, int]:
         """Generation `gen`'s best stickle: genome (n_dof, ns, 2), its stored
         fitness and its index (kept for every run, with or without
         populations)."""
         stats = self._stats(run_id, gen)
-        row = self.db.execute(
-            "SELECT shape, genome FROM best_genomes WHERE run_id = ? AND gen = ?",
-            (run_id, gen),
-        ).fetchone()
-        if row is None:
+        genome = self._best_genome(run_id, gen)
+        if genome is None:
             genome, fitness = self.genome(run_id, gen, stats.best_index)
             return genome, fitness, stats.best_index
-        genome = genome_blob(row[0], row[1], self._best_what(run_id, gen), batch=False)
         return genome, stats.best, stats.best_index
 
     def best(self, run_id: str) -> tuple[int, int, float, np.ndarray]:

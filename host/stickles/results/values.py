@@ -32,7 +32,7 @@ def json_object(text: str, what: str) -> dict:
     return data
 
 
-def checked_generation(row: Sequence, what: str) -> None:
+def checked_generation(row: Sequence, what: str) -> GenerationStats:
     """A stored `generations` row (gen, best, mean, median, worst, best_index,
     eval_seconds, host_seconds), checked: whole numbers for gen and
     best_index (not negative), finite numbers for the scores and times; else
@@ -55,6 +55,7 @@ def checked_generation(row: Sequence, what: str) -> None:
             f"{what}, generation {gen}: its best_index is {row[5]} (the file is "
             "damaged)"
         )
+    return GenerationStats(*row)
 
 
 def f8_bytes(a: np.ndarray) -> bytes:

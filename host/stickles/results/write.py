@@ -15,12 +15,15 @@ import socket
 import sqlite3
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from ..errors import StickleError
 from . import elites
 from .elites import ArchiveStep
 from .records import Checkpoint, GenerationStats
+from .schema import STATUSES
 from .values import now, to_blob
 
 
@@ -41,10 +44,11 @@ class RunSlice:
 
 
 class Writer:
-    """Writes into the results file's tables inside one open transaction."""
+    """Writes into the results file `path`'s tables inside one open
+    transaction of its connection `db`."""
 
-    def __init__(self, db: sqlite3.Connection):
-        self.db = db
+    def __init__(self, db: sqlite3.Connection, path: Path):
+        self.db, self.path = db, path
 
     def add_run(
         self,
@@ -58,32 +62,23 @@ class Writer:
         again: bool = False,
     ) -> None:
         """A new run in status 'running' on this host; an existing run_id is
-        refused (sqlite3.IntegrityError), or, if `again`, marked 'running'
-        unless it is done."""
-        stamp = now()
-        self.db.execute(
+        refused, or, if `again`, marked 'running' unless it is done."""
+        stamp, host = now(), socket.gethostname()
+        sql = (
             "INSERT INTO runs (run_id, sweep_id, name, config, seed, status,"
             " created, updated, host, engine, precision)"
             " VALUES (?, ?, ?, ?, ?, 'running', ?, ?, ?, ?, ?)"
-            + (
+        )
+        if again:
+            sql += (
                 " ON CONFLICT (run_id) DO UPDATE SET status = 'running',"
                 " updated = excluded.updated WHERE status != 'done'"
-                if again
-                else ""
-            ),
-            (
-                run_id,
-                sweep_id,
-                name,
-                config,
-                seed,
-                stamp,
-                stamp,
-                socket.gethostname(),
-                engine,
-                precision,
-            ),
-        )
+            )
+        row = (run_id, sweep_id, name, config, seed, stamp, stamp, host)
+        try:
+            self.db.execute(sql, row + (engine, precision))
+        except sqlite3.IntegrityError:
+            raise StickleError(f"{self.path}: run {run_id!r} already exists") from None
 
     def restart(self, run_id: str, next_gen: int) -> None:
         """Drop a run's generations and provenance from `next_gen` on (at 0,
@@ -201,6 +196,8 @@ class Writer:
     ) -> None:
         """Mark runs 'running', 'done' or 'interrupted' (if `if_running`,
         only those now 'running')."""
+        if status not in STATUSES:
+            raise StickleError(f"unknown run status {status!r}")
         self.db.executemany(
             "UPDATE runs SET status = ?, updated = ? WHERE run_id = ?"
             + (" AND status = 'running'" if if_running else ""),

@@ -10,7 +10,8 @@
     packing   a flock's genomes packed into one launch
     dask      the Dask worker side: a shard's slices
     preload   warms a Dask worker's imports
-    store     the sweep's rows in a results file
+    store     a sweep's runs written into its results file (through
+              stickles.results.write), its sweeps read back as specs
     resumed   a sweep's run finished by `stickles evolve --resume`
     cli       `stickles sweep run` and `stickles worker`
 
