@@ -70,12 +70,14 @@ def sha(path: Path) -> str:
 
 def set_checkpoint(db: Path, rng: dict) -> None:
     with sqlite3.connect(db) as c:
-        c.execute("UPDATE checkpoints SET rng = ?", (json.dumps(rng),))
+        c.execute("UPDATE checkpoints SET strategy_state = ?", (json.dumps(rng),))
 
 
 def checkpoint_json(db: Path) -> dict:
     with sqlite3.connect(db) as c:
-        return json.loads(c.execute("SELECT rng FROM checkpoints").fetchone()[0])
+        return json.loads(
+            c.execute("SELECT strategy_state FROM checkpoints").fetchone()[0]
+        )
 
 
 class Plant:

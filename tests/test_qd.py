@@ -115,7 +115,7 @@ def test_a_damaged_scheduler_state_is_one_error(damage, needle):
     rng = json.loads(json.dumps(cp.strategy_state))
     damage(rng["scheduler"])
     with pytest.raises(StickleError, match="ribs 0.12") as e:
-        strategy.restore(dataclasses.replace(cp, rng=rng))
+        strategy.restore(dataclasses.replace(cp, strategy_state=rng))
     assert needle in str(e.value)
 
 

@@ -1,6 +1,8 @@
 """The results store: schema, many runs per file, all-or-nothing generations."""
 
+import shutil
 import sqlite3
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +12,8 @@ from stickles.results.records import Checkpoint, GenerationStats
 from stickles.results.schema import SCHEMA_VERSION
 from stickles.results.store import Store, open_store
 from stickles.results.values import from_blob, to_blob
+
+DATA = Path(__file__).parent / "data"
 
 RNG = {
     "bit_generator": "PCG64",
@@ -281,3 +285,25 @@ def test_without_populations_only_the_best_genome_is_there(store):
         store.population("r1", 0)
     with pytest.raises(StickleError, match="no generation 3"):
         store.genome("r1", 3, 0)
+
+
+def test_an_older_files_checkpoint_reads_alike_before_and_after_its_upgrade(
+    tmp_path,
+):
+    """A file before schema version 5 calls a checkpoint's strategy state
+    `rng`: a reader sees it under its new name and writes nothing; a writer
+    renames the column, and the checkpoint reads back the same."""
+    path = tmp_path / "old.db"
+    shutil.copy(DATA / "pre-accel-limit" / "numpy.db", path)
+    before = path.read_bytes()
+    with open_store(path) as s:
+        assert s.db.execute("PRAGMA user_version").fetchone()[0] == 2
+        cp = s.checkpoint(s.run().run_id)
+    assert path.read_bytes() == before
+    assert cp.next_gen == 2 and "bit_generator" in cp.strategy_state
+    with open_store(path, write=True) as s:
+        columns = [c[1] for c in s.db.execute("PRAGMA table_info(checkpoints)")]
+        assert columns[-1] == "strategy_state" and "rng" not in columns
+        again = s.checkpoint(s.run().run_id)
+    assert again.strategy_state == cp.strategy_state and again.next_gen == 2
+    assert again.population.tobytes() == cp.population.tobytes()

@@ -5,9 +5,11 @@ Schema version 2 added the tables `best_genomes`, `sweeps` and `sweep_runs`,
 version 3 the table `provenance` (what produced each run:
 stickles.results.provenance, one row per session of a run, from the
 generation it started at), version 4 the tables `elites` and
-`archive_stats` (a quality-diversity run's archive: stickles.results.elites).
-An older file gets the newer tables (empty) when it is opened for writing
-(`upgrade`), and a read-only open sees them as empty temporary tables
+`archive_stats` (a quality-diversity run's archive: stickles.results.elites),
+and version 5 named the checkpoints' JSON column for what it holds,
+`strategy_state` (it was `rng`). An older file gets the newer tables (empty)
+and the column's name when it is opened for writing (`upgrade`), and a
+read-only open sees them as empty temporary tables and a temporary view
 (`check_readable`).
 """
 
@@ -19,7 +21,7 @@ from pathlib import Path
 from ..errors import StickleError
 from . import elites
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 STATUSES = ("running", "done", "interrupted")
 
 _SCHEMA = """
@@ -66,7 +68,7 @@ CREATE TABLE checkpoints (
     next_gen INTEGER NOT NULL,
     shape TEXT NOT NULL,
     population BLOB NOT NULL,
-    rng TEXT NOT NULL
+    strategy_state TEXT NOT NULL
 );
 """
 
@@ -124,12 +126,26 @@ CREATE TEMP TABLE sweep_runs (run_id TEXT, sweep_id TEXT, cell TEXT, worker TEXT
 
 # what brings a file of version N to SCHEMA_VERSION (for writing; read-only)
 _V4, _V4_TEMP = elites.SCHEMA, elites.SCHEMA_TEMP
-_UPGRADES = {1: _SCHEMA_V2 + _SCHEMA_V3 + _V4, 2: _SCHEMA_V3 + _V4, 3: _V4}
+_UPGRADES = {1: _SCHEMA_V2 + _SCHEMA_V3 + _V4, 2: _SCHEMA_V3 + _V4, 3: _V4, 4: ""}
 _UPGRADES_TEMP = {
     1: _SCHEMA_V2_TEMP + _SCHEMA_V3_TEMP + _V4_TEMP,
     2: _SCHEMA_V3_TEMP + _V4_TEMP,
     3: _V4_TEMP,
+    4: "",
 }
+# version 5's name of the checkpoints' column: given to an older file when
+# written, seen through a view when read
+_RENAME_STATE = "ALTER TABLE checkpoints RENAME COLUMN rng TO strategy_state"
+_STATE_VIEW = (
+    "CREATE TEMP VIEW checkpoints AS SELECT run_id, next_gen, shape, population,"
+    " rng AS strategy_state FROM main.checkpoints"
+)
+
+
+def _old_state_column(db: sqlite3.Connection) -> bool:
+    """Whether `checkpoints` calls its strategy state `rng` (before version 5)."""
+    columns = db.execute("PRAGMA main.table_info(checkpoints)").fetchall()
+    return any(c[1] == "rng" for c in columns)
 
 
 def connect(path: Path, readonly: bool) -> sqlite3.Connection:
@@ -199,20 +215,23 @@ def _refused(path: Path, version: int) -> StickleError:
 
 def check_readable(db: sqlite3.Connection, path: Path) -> None:
     """Refuse an empty, foreign or newer file without writing to it; give an
-    older one the newer tables, empty and temporary."""
+    older one the newer tables, empty and temporary, and the newer column
+    name through a temporary view."""
     version = _version(db)
     if version is None:
         raise StickleError(f"{path}: an empty file, not a stickles run database")
     if version in _UPGRADES_TEMP:
         _execute_script(db, _UPGRADES_TEMP[version])
+        if _old_state_column(db):
+            db.execute(_STATE_VIEW)
     elif version != SCHEMA_VERSION:
         raise _refused(path, version)
 
 
 def upgrade(db: sqlite3.Connection, path: Path) -> None:
     """Inside the caller's transaction: create the schema in a new file, add
-    the newer versions' tables to an older one; refuse a foreign or newer
-    one."""
+    the newer versions' tables and column name to an older one; refuse a
+    foreign or newer one."""
     version = _version(db)
     if version == SCHEMA_VERSION:
         return
@@ -220,6 +239,8 @@ def upgrade(db: sqlite3.Connection, path: Path) -> None:
         _execute_script(db, _SCHEMA + _UPGRADES[1])
     elif version in _UPGRADES:
         _execute_script(db, _UPGRADES[version])
+        if _old_state_column(db):
+            db.execute(_RENAME_STATE)
     else:
         raise _refused(path, version)
     db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")

@@ -351,7 +351,8 @@ class Store:
     def checkpoint(self, run_id: str) -> Checkpoint | None:
         """The state to resume `run_id` from, or None before generation 0."""
         row = self.db.execute(
-            "SELECT next_gen, shape, population, rng FROM checkpoints WHERE run_id = ?",
+            "SELECT next_gen, shape, population, strategy_state FROM checkpoints"
+            " WHERE run_id = ?",
             (run_id,),
         ).fetchone()
         if row is None:

@@ -143,10 +143,11 @@ class Writer:
                 for g, step in zip(s.generations, s.archives, strict=True):
                     elites.write_step(self.db, s.run_id, g.gen, step)
         self.db.executemany(
-            "INSERT INTO checkpoints (run_id, next_gen, shape, population, rng)"
-            " VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id) DO UPDATE SET"
-            " next_gen = excluded.next_gen, shape = excluded.shape,"
-            " population = excluded.population, rng = excluded.rng",
+            "INSERT INTO checkpoints (run_id, next_gen, shape, population,"
+            " strategy_state) VALUES (?, ?, ?, ?, ?) ON CONFLICT (run_id) DO UPDATE"
+            " SET next_gen = excluded.next_gen, shape = excluded.shape,"
+            " population = excluded.population,"
+            " strategy_state = excluded.strategy_state",
             [
                 (
                     s.run_id,
