@@ -157,7 +157,9 @@ def test_the_stepper_stays_where_it_was_until_it_advances(name):
         assert (step.archive is not None) is stepper.descriptors
         stepper.advance(step)
         assert stepper.generation == gen + 1
-        assert json.dumps(stepper.checkpoint().rng) == json.dumps(want.rng)
+        assert json.dumps(stepper.checkpoint().strategy_state) == json.dumps(
+            want.strategy_state
+        )
 
 
 def test_an_unknown_strategy_is_named_with_the_known_ones():
