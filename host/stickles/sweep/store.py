@@ -119,15 +119,9 @@ def write_slice(
             host=shard.host,
         )
         w.set_status([r.run_id for r in runs if not r.done], "running")
-        starts = [
-            r.run_id for r in runs if r.generations and sessions.get(r.run_id) != info
-        ]
-        w.provenance(
-            (r.run_id, r.generations[0].gen, shard.provenance)
-            for r in runs
-            if r.run_id in starts
-        )
-        sessions.update((r, info) for r in starts)
+        new = [r for r in runs if r.generations and sessions.get(r.run_id) != info]
+        w.provenance((r.run_id, r.generations[0].gen, shard.provenance) for r in new)
+        sessions.update((r.run_id, info) for r in new)
         finished = [r.run_id for r in runs if r.done]
         w.set_status(finished, "done")
         w.add_sweep_runs(
