@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StickleError
+from ..ranges import MAX_INT
 from ..terminal import few, short_ids
 from . import elites, schema
 from .elites import ArchiveStep, Elites
@@ -243,7 +244,7 @@ class Store:
         )
 
     def _stats(self, run_id: str, gen: int) -> GenerationStats:
-        found = self.generations(run_id, gen) if 0 <= gen < 2**63 else []
+        found = self.generations(run_id, gen) if 0 <= gen <= MAX_INT else []
         if not found:  # (beyond an SQLite integer: none)
             raise self._no_generation(run_id, gen)
         return found[0]
