@@ -312,7 +312,7 @@ def test_verify_command_passes_and_refuses_bad_arguments(capsys):
     )
     assert code == 0 and "PASS: 4/4 stickles bit-identical" in out
     code, _, err = run_cli(capsys, "verify", "--n", "0")
-    one_error(code, err, "--n must be >= 1 and <= 1e+07, got 0")
+    one_error(code, err, "--n must be at least 1, got 0")
     code, _, err = run_cli(capsys, "verify", "--precision", "float16", "--n", "2")
     one_error(
         code, err, "'--precision'", "'float16' is not one of 'float32', 'float64'"

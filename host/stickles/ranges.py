@@ -23,7 +23,7 @@ overflow in float32, and are generous for anything physically sensible:
     experiment generations 1 .. 1e6            seed     0 .. 2**63 - 1
     sweep   seeds        at least 1 (a count) or a list of seeds
     claims  alpha, share in (0, 1)             margin > 0, ratio_margin > 1
-    command line --frames 1 .. 1e9  --repeat 1 .. 1e4  --n 1 .. 1e7
+    command line --frames 1 .. 1e9  --repeat 1 .. 1e4  --n at least 1
              --top at least 0, --shard-runs at least 1
 
 The memory and time an evaluation needs (frames x stickles x vertices) are
@@ -181,7 +181,7 @@ def problems(obj: object, table: dict[str, Range]) -> list[tuple[str, str]]:
 CLI = {
     "--frames": Range(1, 1e9),
     "--repeat": Range(1, 10_000),
-    "--n": Range(1, 1e7),
+    "--n": Range(1),  # its memory is checked apart (stickles.limits)
     "--top": TOP,
     "--shard-runs": SHARD_RUNS,
 }
