@@ -34,7 +34,7 @@ def test_every_registered_name_is_a_choice_of_the_command_line(capsys):
         one_error(code, err, "'nelder-mead' is not one of", *map(repr, names))
     for precision in ("float32", "float64"):
         code, _, err = run_cli(capsys, "verify", "--precision", precision, "--n", "0")
-        one_error(code, err, "--n must be >= 1")
+        one_error(code, err, "--n must be at least 1")
     lines = {describe(Experiment(strategy=name)) for name in STRATEGIES}
     assert len(lines) == len(STRATEGIES) and not any("\n" in t for t in lines)
     assert describe(Experiment(strategy="cma-es")).startswith("CMA-ES: population 32")
@@ -182,3 +182,28 @@ def test_the_plan_counts_the_work_and_then_uses_the_measured_pace(tmp_path):
     after = plan_sweep(sweep, db)
     assert after.done == 8 and after.stickle_frames == 0 and after.seconds == 0
     assert "from " + str(db) in plan_lines(sweep, after)[-1]
+
+
+def test_every_command_that_runs_the_engine_takes_one_device_option():
+    """`--device` means one thing wherever the engine runs: each such command
+    takes it, with the one help text (cliopts.Device)."""
+    from stickles.cliopts import Device
+
+    wording = Device.__metadata__[0].help
+    root = typer.main.get_command(app)
+    runs_engine = [
+        ("evolve",),
+        ("replay",),
+        ("record",),
+        ("verify",),
+        ("compare-strategies",),
+        ("sweep", "run"),
+        ("sweep", "report"),
+        ("worker",),
+    ]
+    for path in runs_engine:
+        command = root
+        for name in path:
+            command = command.commands[name]
+        helps = {p.help for p in command.params if "--device" in p.opts}
+        assert helps == {wording}, path

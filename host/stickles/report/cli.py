@@ -113,6 +113,7 @@ def compare_strategies(
             "its last best stickle."
         ),
     ] = None,
+    device: Device = None,
 ) -> None:
     """Compare a sweep's strategies (or an axis) as Markdown.
 
@@ -126,7 +127,7 @@ def compare_strategies(
     best = best_runs(db, comparison)
     console.print(markdown(comparison, best), soft_wrap=True, markup=False)
     if replay is not None:
-        for page in replay_best(best, replay, Console(quiet=True)):
+        for page in replay_best(best, replay, Console(quiet=True), device):
             console.print(f"wrote {page}", soft_wrap=True)
 
 

@@ -239,16 +239,21 @@ def markdown(c: Comparison, best: dict[Any, dict]) -> str:
     return "\n\n".join(grid_markdown(g) for g in grids(c, best))
 
 
-def replay_best(best: dict[Any, dict], folder: str | Path, console=None) -> list[Path]:
+def replay_best(
+    best: dict[Any, dict],
+    folder: str | Path,
+    console=None,
+    device: str | None = None,
+) -> list[Path]:
     """Run each value's best run alone from its stored configuration into
     FOLDER/best-VALUE (a sweep keeps no populations; a lone run gives the
     sweep's bits), check that its last best equals the sweep's, and replay
     that generation's best stickle into FOLDER/best-VALUE/replay.html.
-    best: `best_runs`."""
+    best: `best_runs`; device: the OpenCL device of the runs and replays."""
     pages = []
     for value, b in best.items():
         run = Path(folder) / f"best-{value}"
-        evolve(b["setup"], run, console)
+        evolve(b["setup"], run, console, device=device)
         with open_store(run) as store:
             last = store.generations(store.run().run_id)[-1]
         if last.best != b["final"]:
@@ -256,5 +261,5 @@ def replay_best(best: dict[Any, dict], folder: str | Path, console=None) -> list
                 f"{run}: the lone run's last best {last.best} is not the "
                 f"sweep's {b['final']}"
             )
-        pages += replay_run(run, "last", 1, console=console)
+        pages += replay_run(run, "last", 1, device=device, console=console)
     return pages
