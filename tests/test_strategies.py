@@ -270,6 +270,7 @@ def contents(folder):
             info.run_id,
             len(GROUPS),
             (setup.body.n_dof, setup.experiment.controller.ns, 2),
+            setup.experiment.qd.cells,
         )
         return (
             [a.tobytes() for a in dataclasses.astuple(elites)],

@@ -134,9 +134,11 @@ def is_qd(setup: Setup) -> bool:
 
 
 def run_archive(store: Store, run_id: str, setup: Setup) -> Elites:
-    """A stored run's archive (its last generation's)."""
-    shape = (setup.body.n_dof, setup.experiment.controller.ns, 2)
-    return store.elites(run_id, len(GROUPS), shape)
+    """A stored run's archive (its last generation's), its cells checked
+    within the run's `[qd]` grid."""
+    exp = setup.experiment
+    shape = (setup.body.n_dof, exp.controller.ns, 2)
+    return store.elites(run_id, len(GROUPS), shape, exp.qd.cells)
 
 
 def run_progress(store: Store, run_id: str, setup: Setup):

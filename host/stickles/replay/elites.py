@@ -94,7 +94,7 @@ def elite_scene(
                 f"no archive (strategies that do: {', '.join(QD_STRATEGIES)})"
             )
         shape = (setup.body.n_dof, exp.controller.ns, 2)
-        elites = store.elites(info.run_id, len(GROUPS), shape)
+        elites = store.elites(info.run_id, len(GROUPS), shape, exp.qd.cells)
     chosen = [i for spec in specs for i in choose(spec, elites, exp.qd)]
     body = setup.body
     work = Work(

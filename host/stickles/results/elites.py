@@ -137,10 +137,16 @@ def write_step(db: sqlite3.Connection, run_id: str, gen: int, step: ArchiveStep)
 
 
 def read_elites(
-    db: sqlite3.Connection, path: Path, run_id: str, n_groups: int, genome: tuple
+    db: sqlite3.Connection,
+    path: Path,
+    run_id: str,
+    n_groups: int,
+    genome: tuple,
+    size: int,
 ) -> Elites:
     """A run's archive (its last generation's), by cell; every value checked
-    (genome: the run's (n_dof, ns, 2))."""
+    (genome: the run's (n_dof, ns, 2); size: its grid's cells, which every
+    cell lies within)."""
     rows = db.execute(
         "SELECT cell, gen, distance, shares, shape, genome FROM elites"
         " WHERE run_id = ? ORDER BY cell",
@@ -157,6 +163,11 @@ def read_elites(
             for v in (cell, gen)
         ):
             raise StickleError(f"{what} has cell or generation {gen!r}, not >= 0")
+        if cell >= size:
+            raise StickleError(
+                f"{what} lies beyond the run's grid of {size} cells (the file is "
+                "damaged)"
+            )
         if isinstance(d, bool) or not isinstance(d, int | float) or not np.isfinite(d):
             raise StickleError(f"{what} has distance {d!r}, not a finite number")
         if shape != json.dumps(list(genome)):

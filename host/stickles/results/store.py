@@ -332,9 +332,10 @@ class Store:
         genome, _, _ = self.best_genome(run_id, row[0])
         return row[0], row[1], row[2], genome
 
-    def elites(self, run_id: str, n_groups: int, genome: tuple) -> Elites:
-        """A quality-diversity run's archive (stickles.results.elites.read_elites)."""
-        return elites.read_elites(self.db, self.path, run_id, n_groups, genome)
+    def elites(self, run_id: str, n_groups: int, genome: tuple, size: int) -> Elites:
+        """A quality-diversity run's archive, its cells within a grid of
+        `size` (stickles.results.elites.read_elites)."""
+        return elites.read_elites(self.db, self.path, run_id, n_groups, genome, size)
 
     def archive_stats(self, run_id: str) -> tuple[np.ndarray, ...]:
         """(gens, cells, QD scores) of a run's archive (elites.read_stats)."""
