@@ -24,7 +24,8 @@ overflow in float32, and are generous for anything physically sensible:
     sweep   seeds        at least 1 (a count) or a list of seeds
     claims  alpha, share in (0, 1)             margin > 0, ratio_margin > 1
     command line --frames 1 .. 1e9  --repeat 1 .. 1e4  --n at least 1
-             --top at least 0, --shard-runs at least 1
+             --top at least 0, --shard-runs at least 1, --port 0 .. 65535,
+             --every a finite number of seconds > 0
 
 The memory and time an evaluation needs (frames x stickles x vertices) are
 checked separately, before it starts (stickles.limits).
@@ -175,15 +176,17 @@ def problems(obj: object, table: dict[str, Range]) -> list[tuple[str, str]]:
     return out
 
 
-# The command line's counts, by option (stickles bench, verify, replay and
-# sweep run; --ns is CONTROLLER's): a frame count is capped apart
-# (stickles.limits).
+# The command line's numbers, by option (stickles bench, verify, replay,
+# sweep run, status and serve; --ns is CONTROLLER's): a frame count is capped
+# apart (stickles.limits).
 CLI = {
     "--frames": Range(1, 1e9),
     "--repeat": Range(1, 10_000),
     "--n": Range(1),  # its memory is checked apart (stickles.limits)
     "--top": TOP,
     "--shard-runs": SHARD_RUNS,
+    "--port": Range(0, 65_535, "(0: any free one)", span=True),
+    "--every": Range(0.0, unit="s", open_lo=True),
 }
 
 

@@ -151,11 +151,10 @@ def status(
 ) -> None:
     """Progress of the sweeps in a results file: runs done, running,
     interrupted and left, generations, the rate and the ETA."""
-    from ..errors import StickleError
+    from ..ranges import check_option
     from .status import status_lines, status_of
 
-    if not every > 0:
-        raise StickleError(f"--every must be above 0 s, got {every}")
+    check_option("--every", every)
     console = make_console()
     cache: dict = {}
     try:
@@ -179,8 +178,20 @@ def serve(
     db: SweepDb,
     port: Annotated[int, typer.Option(help="The port (0: any free one).")] = 8765,
     host: Annotated[
-        str, typer.Option(help="The address to listen on (this machine only).")
+        str,
+        typer.Option(
+            help="The address to listen on: this machine only (127.0.0.1, ::1, "
+            "localhost) unless --allow-remote."
+        ),
     ] = "127.0.0.1",
+    allow_remote: Annotated[
+        bool,
+        typer.Option(
+            help="Let --host be an address other machines reach: anyone who "
+            "reaches it reads the page, and each replay link re-simulates a "
+            "generation on this machine."
+        ),
+    ] = False,
     sweep: SweepName = None,
     claims: Annotated[
         str | None,
@@ -195,10 +206,11 @@ def serve(
     Ctrl-C stops it."""
     from .serve import make_server
 
-    server = make_server(db, host, port, sweep, claims)
+    server = make_server(db, host, port, sweep, claims, allow_remote)
     bound = server.server_address[1]
+    shown = f"[{host}]" if ":" in host else host
     make_console().print(
-        f"serving {db} on http://{host}:{bound}/ (read-only; Ctrl-C stops)",
+        f"serving {db} on http://{shown}:{bound}/ (read-only; Ctrl-C stops)",
         soft_wrap=True,
     )
     try:

@@ -1,5 +1,7 @@
 """`stickles sweep serve DB`: a live page of a sweep, read from its results
-file while the sweep runs (or after), on 127.0.0.1 by default.
+file while the sweep runs (or after), on 127.0.0.1 by default; another
+address than loopback only with `allow_remote` (anyone reaching it reads the
+page, and each replay route re-simulates a generation on this machine).
 
 Routes, and nothing else (GET and HEAD only; no file is served by path):
 
@@ -21,12 +23,18 @@ Routes, and nothing else (GET and HEAD only; no file is served by path):
 Every request opens the file read-only anew, so the page follows the sweep
 to its end and on to another sweep's file put in its place; a file that is
 not (or no longer) a results file is an error line on the page. The figures
-are drawn once per number of finished runs.
+are drawn once per number of finished runs. Every request is answered: what
+cannot be shown is a 404 with one `error:` line as its body, and a failure
+while building an answer a 500 with one such line (also written on stderr),
+never a dropped connection.
 """
 
 import http.server
+import ipaddress
 import json
 import re
+import socket
+import sys
 import threading
 import urllib.parse
 from io import BytesIO
@@ -38,6 +46,7 @@ from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..labels import cell_label
+from ..ranges import check_option
 from ..replay.from_run import run_scenes
 from ..replay.page import page_html
 from ..results.store import Store, open_store
@@ -52,6 +61,7 @@ REPLAY = re.compile(r"/replay/([0-9a-f]{1,64})/([0-9]{1,9})")
 ARCHIVE = re.compile(r"/archive/([0-9]{1,4})\.png")
 HOST = "127.0.0.1"
 PORT = 8765
+LOOPBACK_NAMES = ("localhost",)
 
 
 def _cells(record: SweepRecord, runs: list) -> list[dict[str, Any]]:
@@ -147,6 +157,11 @@ class Dashboard:
                 curves = [(r.cell, r.best) for r in runs]
                 fig = facet_figure(record.spec.axes, curves, "best", title)
             elif name == "qd":
+                if not qd:
+                    raise StickleError(
+                        f"sweep {record.name}: no finished quality-diversity run, "
+                        "so no archive to draw"
+                    )
                 fig = progress(qd)
             elif name.startswith("archive-"):
                 i = int(name.split("-")[1])
@@ -180,6 +195,33 @@ CSP = (
 )
 
 
+TEXT = "text/plain; charset=utf-8"
+
+
+def one_line(text: str) -> bytes:
+    """An error's text as one line of UTF-8 (its line breaks as spaces)."""
+    return " ".join(text.splitlines()).encode()
+
+
+def answer(board: Dashboard, path: str) -> tuple[int, str, bytes]:
+    """(status, content type, body) of a GET of `path`; a StickleError when
+    what it names cannot be shown."""
+    if path == "/favicon.ico":
+        return 204, "image/x-icon", b""
+    if path == "/":
+        return 200, "text/html; charset=utf-8", PAGE.read_bytes()
+    if path == "/data.json":
+        return 200, "application/json", json.dumps(board.data()).encode()
+    if path in ("/figure7.png", "/summary.png", "/qd.png"):
+        return 200, "image/png", board.figure(path[1:-4])
+    if m := ARCHIVE.fullmatch(path):
+        return 200, "image/png", board.figure(f"archive-{int(m.group(1))}")
+    if m := REPLAY.fullmatch(path):
+        html = board.replay(m.group(1), int(m.group(2)))
+        return 200, "text/html; charset=utf-8", html.encode()
+    return 404, TEXT, one_line(f"no such page: {path}")
+
+
 def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:
     class Handler(http.server.BaseHTTPRequestHandler):
         server_version = "stickles"
@@ -201,36 +243,36 @@ def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:
                 except (BrokenPipeError, ConnectionResetError):
                     pass  # the browser went on (a figure replaced, a tab closed)
 
-        def _text(self, code: int, text: str) -> None:
-            self._send(code, "text/plain; charset=utf-8", text.encode())
-
         def do_HEAD(self) -> None:
             self.do_GET()
 
         def do_GET(self) -> None:
             path = urllib.parse.urlsplit(self.path).path
             try:
-                if path == "/favicon.ico":
-                    self._send(204, "image/x-icon", b"")
-                elif path == "/":
-                    self._send(200, "text/html; charset=utf-8", PAGE.read_bytes())
-                elif path == "/data.json":
-                    body = json.dumps(board.data()).encode()
-                    self._send(200, "application/json", body)
-                elif path in ("/figure7.png", "/summary.png", "/qd.png"):
-                    self._send(200, "image/png", board.figure(path[1:-4]))
-                elif m := ARCHIVE.fullmatch(path):
-                    png = board.figure(f"archive-{int(m.group(1))}")
-                    self._send(200, "image/png", png)
-                elif m := REPLAY.fullmatch(path):
-                    html = board.replay(m.group(1), int(m.group(2)))
-                    self._send(200, "text/html; charset=utf-8", html.encode())
-                else:
-                    self._text(404, f"no such page: {path}")
+                code, kind, body = answer(board, path)
             except StickleError as e:
-                self._text(404, f"error: {e}")
+                code, kind, body = 404, TEXT, one_line(f"error: {e}")
+            except Exception as e:  # a failure of its own: said, not dropped
+                line = one_line(f"error: {path}: {type(e).__name__}: {e}")
+                print(line.decode(), file=sys.stderr, flush=True)
+                code, kind, body = 500, TEXT, line
+            self._send(code, kind, body)
 
     return Handler
+
+
+def is_loopback(host: str) -> bool:
+    """Whether `host` names this machine only (127.0.0.0/8, ::1, localhost)."""
+    if host.lower() in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+class _Server6(http.server.ThreadingHTTPServer):
+    address_family = socket.AF_INET6
 
 
 def make_server(
@@ -239,14 +281,27 @@ def make_server(
     port: int = PORT,
     sweep: str | None = None,
     claims: str | Path | None = None,
+    allow_remote: bool = False,
 ) -> http.server.ThreadingHTTPServer:
     """The dashboard's server (not yet serving); refuses, with one line, a
-    file that is not a sweep's results file, a bad claims file (a path or a
-    shipped name) or an address it cannot take."""
+    port outside 0..65535, a host other than loopback unless
+    `allow_remote`, a file that is not a sweep's results file, a bad claims
+    file (a path or a shipped name) or an address it cannot take."""
+    check_option("--port", port)
+    if not allow_remote and not is_loopback(host):
+        raise StickleError(
+            f"--host {host!r} is not this machine's loopback: anyone reaching it "
+            "would read the page, and each replay link re-simulates a run on "
+            "this machine; give --allow-remote to serve it there"
+        )
     board = Dashboard(db, sweep, claims)
+    kind = _Server6 if ":" in host else http.server.ThreadingHTTPServer
     try:
-        server = http.server.ThreadingHTTPServer((host, port), handler(board))
+        server = kind((host, port), handler(board))
     except OSError as e:
-        raise StickleError(f"cannot serve on {host}:{port}: {e.strerror}") from None
+        why = e.strerror or str(e)
+        raise StickleError(f"cannot serve on {host}:{port}: {why}") from None
+    except (ValueError, OverflowError) as e:
+        raise StickleError(f"cannot serve on {host!r}:{port}: {e}") from None
     server.daemon_threads = True
     return server
