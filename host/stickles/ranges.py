@@ -27,16 +27,28 @@ overflow in float32, and are generous for anything physically sensible:
              --top at least 0, --shard-runs at least 1, --port 0 .. 65535,
              --every a finite number of seconds > 0
 
+A whole number typed by a user (`--elite 12`, `--generation 3-7`, `--index
+5`) is ASCII digits, read by `typed_whole` alone: `str.isdigit` also takes
+superscripts and other scripts' digits.
+
 The memory and time an evaluation needs (frames x stickles x vertices) are
 checked separately, before it starts (stickles.limits).
 """
 
 import math
+import re
 from dataclasses import dataclass
 
 from .errors import StickleError
 
 MAX_INT = 2**63 - 1  # SQLite's (and numpy's int64) largest integer
+DIGITS = re.compile(r"[0-9]{1,19}")  # a whole number as typed, up to MAX_INT's
+
+
+def typed_whole(text: str) -> int | None:
+    """`text` (spaces around it aside) as a whole number >= 0 if it is 1 to
+    19 ASCII digits, else None."""
+    return int(text) if DIGITS.fullmatch(text.strip()) else None
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from ..engines import Job, get_engine
 from ..errors import StickleError
 from ..limbs import GROUPS
 from ..limits import Work, check_work
+from ..ranges import typed_whole
 from ..results.elites import Elites
 from ..results.store import open_store
 from ..strategies.options import QD
@@ -52,8 +53,12 @@ def choose(spec: str, elites: Elites, qd: QD) -> list[int]:
     spec = spec.strip()
     if not len(elites):
         raise StickleError("the run's archive is empty: no elite to replay")
-    if spec.isdigit():
-        cell = int(spec)
+    cell = typed_whole(spec)
+    if cell is not None and cell >= qd.cells:
+        raise StickleError(
+            f"--elite {spec}: the run's grid has cells 0..{qd.cells - 1} only"
+        )
+    if cell is not None:
         found = np.flatnonzero(elites.cells == cell)
         if not found.size:
             raise StickleError(

@@ -18,6 +18,7 @@ from ..engines import Job, get_engine
 from ..errors import StickleError
 from ..limits import Work, check_work
 from ..outputs import ANIMATION, PAGE, check_file, make_parents
+from ..ranges import typed_whole
 from ..results.store import Store, open_store
 from .animation import EVERY, frame_indices, render_gif
 from .elites import elite_scene
@@ -31,9 +32,9 @@ ANIMATION_SIZE = (640, 360)  # render_gif's default image size
 def _range(part: str, last: int) -> list[int] | None:
     """'3-7' -> [3, ..., 7] within 0..last, else None."""
     lo, sep, hi = part.partition("-")
-    if not (sep and lo.isdigit() and hi.isdigit()):
+    a, b = typed_whole(lo), typed_whole(hi)
+    if not sep or a is None or b is None:
         return None
-    a, b = int(lo), int(hi)
     return list(range(a, b + 1)) if a <= b <= last else None
 
 
@@ -55,8 +56,8 @@ def parse_generations(spec: str, stats: list) -> list[int]:
             out.append(max(stats, key=lambda g: g.best).gen)
         elif part == "all":
             out.extend(g.gen for g in stats)
-        elif part.isdigit() and int(part) <= last:
-            out.append(int(part))
+        elif (number := typed_whole(part)) is not None and number <= last:
+            out.append(number)
         elif (span := _range(part, last)) is not None:
             out.extend(span)
         else:

@@ -16,6 +16,7 @@ from ..engines.inputs import joint_angles
 from ..errors import StickleError
 from ..limits import Work, check_work
 from ..outputs import TRAJECTORY, atomic, check_file, make_parents
+from ..ranges import typed_whole
 from ..results.store import open_store
 from ..world import World, world_table
 
@@ -88,8 +89,9 @@ def _index(text: int | str, best: int) -> int:
         return text
     if text.strip() == "best":
         return best
-    if text.strip().isdigit():
-        return int(text)
+    number = typed_whole(text)
+    if number is not None:
+        return number
     raise StickleError(f"--index takes a stickle number or 'best', got {text!r}")
 
 

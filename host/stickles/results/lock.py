@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import StickleError
+from ..ranges import typed_whole
 from .values import now
 
 try:
@@ -143,12 +144,13 @@ def live_holder(store: str | Path) -> str | None:
     lock file only."""
     text = _line(lock_path(Path(store)))
     words = text.split()
-    if len(words) < 5 or words[0] != "pid" or not words[1].isdigit():
+    pid = typed_whole(words[1]) if len(words) >= 5 and words[0] == "pid" else None
+    if pid is None:
         return text or None  # a holder that has just locked writes its line
     if words[4] != socket.gethostname():
         return text
     try:
-        os.kill(int(words[1]), 0)
+        os.kill(pid, 0)
     except ProcessLookupError:
         return None
     except PermissionError:  # alive, another user's
