@@ -8,7 +8,8 @@
     flock     runs bred together as whole arrays, from generation 0 or
               their checkpoints
     packing   a flock's genomes packed into one launch
-    dask      the Dask worker side: a shard's slices
+    dask      the Dask client and worker sides: a shard's slices
+    address   a Dask scheduler's address, checked before anything connects
     preload   warms a Dask worker's imports
     store     a sweep's runs written into its results file (through
               stickles.results.write), its sweeps read back as specs

@@ -9,6 +9,7 @@ import typer
 
 from ..cliopts import Device
 from ..verbosity import console as make_console
+from .address import CONNECT_TIMEOUT
 
 sweep_app = typer.Typer(
     no_args_is_help=True,
@@ -33,7 +34,10 @@ def run(
     ] = None,
     scheduler: Annotated[
         str | None,
-        typer.Option(help="Dask scheduler, tcp://HOST:8786 (default: run here)."),
+        typer.Option(
+            help="Dask scheduler, tcp://HOST:PORT (default: run here); given up "
+            f"after {CONNECT_TIMEOUT} s unreached."
+        ),
     ] = None,
     shard_runs: Annotated[
         int | None,
@@ -50,12 +54,18 @@ def run(
     ] = False,
 ) -> None:
     """Run a sweep's unfinished runs: here, or on a Dask cluster."""
-    from .driver import run_sweep
+    from .driver import check_options, run_sweep
     from .plan import plan_lines, plan_sweep
     from .spec import load_sweep
 
     sweep = load_sweep(file)
-    db = db or Path("runs") / f"{sweep.spec.name}.db"
+    db = check_options(
+        sweep,
+        db or Path("runs") / f"{sweep.spec.name}.db",
+        shard_runs,
+        scheduler,
+        device,
+    )
     console = make_console()
     if dry_run:
         for line in plan_lines(sweep, plan_sweep(sweep, db, shard_runs)):
@@ -94,7 +104,13 @@ def run(
 
 
 def worker(
-    scheduler: Annotated[str, typer.Option(help="Dask scheduler, tcp://HOST:8786.")],
+    scheduler: Annotated[
+        str,
+        typer.Option(
+            help=f"Dask scheduler, tcp://HOST:PORT; given up after {CONNECT_TIMEOUT} "
+            "s unreached."
+        ),
+    ],
     device: Device = None,
     name: Annotated[str | None, typer.Option(help="The worker's name.")] = None,
 ) -> None:

@@ -35,6 +35,7 @@ from ..results.lock import WriterLock
 from ..results.records import OnGeneration
 from ..results.store import Store
 from ..results.sweeps import done_ids
+from .address import check_address
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import RunPlan, Sweep
 from .store import (
@@ -142,6 +143,30 @@ def _check_shards(sweep: Sweep, shard_runs: int | None) -> None:
         check_memory(need, f"shard {shard.shard_id} ({runs} runs a launch)")
 
 
+def check_options(
+    sweep: Sweep,
+    db: str | Path,
+    shard_runs: int | None = None,
+    scheduler: str | None = None,
+    device: str | None = None,
+) -> Path:
+    """What `run_sweep` refuses before anything is made, the same for a dry
+    run: --shard-runs out of range, --device with --scheduler, a malformed
+    scheduler address, a --db name it would not write, a shard beyond the
+    available memory; returns the results file's path."""
+    check_option("--shard-runs", shard_runs)
+    if scheduler is not None and device is not None:
+        raise StickleError(
+            "--device is for a local sweep: give each worker its "
+            "device with `stickles worker --device`"
+        )
+    if scheduler is not None:
+        check_address(scheduler)
+    path = check_store(db, "--db")
+    _check_shards(sweep, shard_runs)
+    return path
+
+
 def run_sweep(
     sweep: Sweep,
     db: str | Path,
@@ -167,16 +192,9 @@ def run_sweep(
     sweep's longest wait between writes; slice_seconds: a cluster task's
     share of a shard (the bounds on the work a kill loses, see the module).
     """
-    check_option("--shard-runs", shard_runs)
-    if scheduler is not None and device is not None:
-        raise StickleError(
-            "--device is for a local sweep: give each worker its "
-            "device with `stickles worker --device`"
-        )
+    db = check_options(sweep, db, shard_runs, scheduler, device)
     console = console or Console()
     t0 = time.perf_counter()
-    db = check_store(db, "--db")
-    _check_shards(sweep, shard_runs)
     make_parents(db, "--db")
     spec = sweep.spec
     with WriterLock(db), Store(db) as store:
