@@ -14,6 +14,11 @@ its last written checkpoint.
 Workers: `stickles worker --scheduler tcp://HOST:8786 [--device D]`, or
 `dask worker tcp://HOST:8786 --nthreads 1 --preload stickles.sweep.preload`;
 either builds the kernel before taking a task.
+
+The address is checked (stickles.sweep.address) before a client or a worker
+is made; one that cannot be reached within CONNECT_TIMEOUT is one
+StickleError, the client it half made closed at once. distributed's own log
+follows the command line's verbosity (silent by default, shown under -v).
 """
 
 import asyncio
@@ -28,10 +33,11 @@ import numpy as np
 from ..config import load_experiment
 from ..engines import Job, get_engine
 from ..errors import StickleError
+from ..verbosity import route_library_log
+from .address import CONNECT_TIMEOUT, check_address
 from .lockstep import ShardResult, ShardSpec, run_shard
 
 RETRIES = 2  # reruns of a shard whose task raised (a lost worker is not one)
-CONNECT_TIMEOUT = 30  # s to reach the scheduler, for a client or a worker
 STARTED = "stickles-slice-started"  # the workers' event topic: a shard's id
 POLL = 0.05  # s between the client's looks at its events and results
 
@@ -44,7 +50,29 @@ def _distributed():
             "a sweep on a cluster needs Dask's 'distributed' "
             "package: pip install 'stickles[sweep]'"
         ) from None
+    route_library_log("distributed")  # after its import, which sets its own
     return distributed
+
+
+def _client(address: str):
+    """A client of the scheduler at `address`; one that fails to start is
+    closed at once (not left to time out at exit) and raises."""
+    distributed = _distributed()
+
+    class Client(distributed.Client):
+        def start(self, **kwargs) -> None:
+            try:
+                super().start(**kwargs)
+            except BaseException:
+                self.close(timeout=CONNECT_TIMEOUT)
+                raise
+
+    try:
+        return Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as e:
+        raise StickleError(
+            f"cannot reach the Dask scheduler at {address}: {e}"
+        ) from None
 
 
 def shard_task(spec: ShardSpec) -> ShardResult:
@@ -62,15 +90,7 @@ class DaskCluster:
     """A client of the scheduler at `address` ('tcp://HOST:8786')."""
 
     def __init__(self, address: str):
-        distributed = _distributed()
-        try:
-            self.client = distributed.Client(
-                address, timeout=CONNECT_TIMEOUT, set_as_default=False
-            )
-        except (OSError, TimeoutError, ValueError) as e:
-            raise StickleError(
-                f"cannot reach the Dask scheduler at {address}: {e}"
-            ) from None
+        self.client = _client(check_address(address))
         self.futures: dict = {}  # future -> its shard
 
     def workers(self) -> int:
@@ -157,7 +177,7 @@ async def _serve(address: str, name: str | None) -> None:
             address, nthreads=1, name=name, death_timeout=CONNECT_TIMEOUT
         ) as worker:
             await worker.finished()
-    except (OSError, TimeoutError) as e:
+    except (OSError, TimeoutError, ValueError) as e:
         raise StickleError(
             f"cannot reach the Dask scheduler at {address}: {e}"
         ) from None
@@ -174,6 +194,7 @@ def serve_worker(
 
     ready(device name), if given, is called once the kernel is built.
     """
+    check_address(address)
     _distributed()
     if device is not None:
         os.environ["PYOPENCL_CTX"] = device
