@@ -178,6 +178,12 @@ def show_run(
         heatmap = check_file(heatmap, FIGURE, "--heatmap")
     with open_store(path) as store:
         runs = store.runs()
+        if heatmap is not None and run_id is None and len(runs) != 1:
+            raise StickleError(
+                f"--heatmap: {store.path} holds {len(runs)} runs: give --run-id, "
+                f"one of its quality-diversity runs (`stickles show {store.path}` "
+                "lists them)"
+            )
         if run_id is None and len(runs) != 1:
             damaged: list[str] = []
             console.print(
