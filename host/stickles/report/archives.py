@@ -82,8 +82,9 @@ def archive_cells(store: Store, sweep_id: str, runs: Sequence) -> list[ArchiveCe
                 found[name] += best is not None
                 bests[name].append(np.nan if best is None else best.distance)
         lengths = {len(c[0]) for c in curves}
-        if len(lengths) != 1:
-            continue  # runs of one cell share a budget; a damaged file may not
+        if len(lengths) != 1 or 0 in lengths:
+            continue  # runs of one cell share a budget; a damaged file may not,
+            # and an older file's runs hold no archive's progress
         setup = group[0][1]
         coverage = np.stack([c[1] for c in curves])
         score = np.stack([c[2] for c in curves])
@@ -221,6 +222,8 @@ def heatmap(c: ArchiveCell) -> Figure:
 def short_labels(cells: list[ArchiveCell]) -> list[str]:
     """Each cell's values of the axes whose values differ between the cells
     (`strategy=cma-me, world=rotating` -> `cma-me, rotating`)."""
+    if not cells:
+        return []
     keys = [k for k in cells[0].cell if len({str(c.cell.get(k)) for c in cells}) > 1]
     return [", ".join(str(c.cell[k]) for k in keys) or c.label for c in cells]
 

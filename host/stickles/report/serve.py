@@ -147,6 +147,14 @@ class Dashboard:
                 if name in ("figure7", "summary")
                 else archive_cells(store, record.sweep_id, runs)
             )
+        i = int(name.split("-")[1]) if name.startswith("archive-") else 0
+        if name == "qd" and not qd:
+            raise StickleError(
+                f"sweep {record.name}: no finished quality-diversity run, so no "
+                "archive to draw"
+            )
+        if name.startswith("archive-") and i >= len(qd):
+            raise StickleError(f"no archive {i}: the finished runs have {len(qd)}")
         key = (record.sweep_id, tuple(r.run_id for r in runs))
         with self._lock:
             cached = self._figures.get(name)
@@ -157,18 +165,8 @@ class Dashboard:
                 curves = [(r.cell, r.best) for r in runs]
                 fig = facet_figure(record.spec.axes, curves, "best", title)
             elif name == "qd":
-                if not qd:
-                    raise StickleError(
-                        f"sweep {record.name}: no finished quality-diversity run, "
-                        "so no archive to draw"
-                    )
                 fig = progress(qd)
             elif name.startswith("archive-"):
-                i = int(name.split("-")[1])
-                if i >= len(qd):
-                    raise StickleError(
-                        f"no archive {i}: the finished runs have {len(qd)}"
-                    )
                 fig = heatmap(qd[i])
             else:
                 cells = progress_cells(record, runs)

@@ -60,14 +60,17 @@ class SweepSpec:
         return json.dumps(dataclasses.asdict(self), sort_keys=True)
 
     @classmethod
-    def from_json(cls, text: str) -> "SweepSpec":
-        """The inverse of `to_json`; damaged text is one StickleError."""
+    def from_json(cls, text: str, what: str) -> "SweepSpec":
+        """The inverse of `to_json`; damaged text is one StickleError naming
+        `what` (the file and the sweep)."""
         try:
             d = json.loads(text)
             axes = tuple((str(key), tuple(values)) for key, values in d.pop("axes"))
             return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
         except (ValueError, KeyError, TypeError, AttributeError, RecursionError):
-            raise StickleError("its stored sweep specification is damaged") from None
+            raise StickleError(
+                f"{what}: its stored sweep specification is damaged"
+            ) from None
 
     @functools.cached_property
     def sweep_id(self) -> str:

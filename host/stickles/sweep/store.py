@@ -148,7 +148,8 @@ class SweepRecord:
 def sweeps(store: Store) -> list[SweepRecord]:
     """The file's sweeps, oldest first."""
     return [
-        SweepRecord(i, n, SweepSpec.from_json(s), c) for i, n, s, c in sweep_rows(store)
+        SweepRecord(i, n, SweepSpec.from_json(s, f"{store.path}: sweep {n!r}"), c)
+        for i, n, s, c in sweep_rows(store)
     ]
 
 
@@ -170,7 +171,8 @@ def one_sweep(store: Store, name: str | None = None) -> SweepRecord:
 def sweep_spec(store: Store, sweep_id: str) -> SweepSpec | None:
     """The spec of sweep `sweep_id`, or None when the file does not hold it."""
     text = spec_text(store, sweep_id)
-    return None if text is None else SweepSpec.from_json(text)
+    what = f"{store.path}: sweep {sweep_id}"
+    return None if text is None else SweepSpec.from_json(text, what)
 
 
 def add_resumed_run(
