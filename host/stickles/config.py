@@ -23,8 +23,8 @@ from .ranges import problems
 from .resources import resolve_named
 from .results.values import json_object
 from .strategies.budget import first_population, planned_generations
-from .strategies.options import CMAES, GA, QD, OpenAIES
-from .strategies.registry import DEFAULT_STRATEGY, STRATEGIES
+from .strategies.options import CMAES, GA, QD, External, OpenAIES
+from .strategies.registry import DEFAULT_STRATEGY, EXTERNAL, STRATEGIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world, world_table
 
@@ -51,6 +51,7 @@ class Experiment:
     generations: int = 30
     evaluations: int | None = None  # a budget in stickles: replaces generations
     strategy: str = DEFAULT_STRATEGY  # a name of strategies.registry.STRATEGIES
+    # (or EXTERNAL: a stored run that an outside optimiser drove)
     engine: str = DEFAULT_ENGINE
     precision: Precision | None = None  # None: the engine's default
     controller: Controller = field(default_factory=Controller)
@@ -59,10 +60,12 @@ class Experiment:
     cma_es: CMAES = field(default_factory=CMAES)
     openai_es: OpenAIES = field(default_factory=OpenAIES)
     qd: QD = field(default_factory=QD)
+    # an outside optimiser's run (strategy "external", stickles.Recorder)
+    external: External = field(default_factory=External)
 
     def check(self) -> list[tuple[str, str]]:
         out = problems(self, ranges.EXPERIMENT)
-        if self.strategy not in STRATEGIES:
+        if self.strategy not in STRATEGIES and self.strategy != EXTERNAL:
             out.append(
                 (
                     "strategy",

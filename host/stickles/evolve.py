@@ -86,8 +86,8 @@ class Run:
         the run's stored scores (without it, it is refused)."""
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
-        strategy = make_strategy(setup)
         try:
+            strategy = make_strategy(setup)
             cp = store.checkpoint(info.run_id)
             if cp is None:
                 state = strategy.init(setup.experiment.seed)

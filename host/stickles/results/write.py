@@ -80,6 +80,11 @@ class Writer:
         except sqlite3.IntegrityError:
             raise StickleError(f"{self.path}: run {run_id!r} already exists") from None
 
+    def set_config(self, run_id: str, config: str) -> None:
+        """Replace a run's stored configuration (an outside optimiser's run
+        records its generations and population as they are told)."""
+        self.db.execute("UPDATE runs SET config = ? WHERE run_id = ?", (config, run_id))
+
     def restart(self, run_id: str, next_gen: int) -> None:
         """Drop a run's generations and provenance from `next_gen` on (at 0,
         its checkpoint too: it starts afresh)."""

@@ -11,17 +11,17 @@ needs storing.
 
 import numpy as np
 
-from .registry import STRATEGIES, strategy_options
+from .registry import entry, strategy_options
 
 
 def first_population(exp) -> int:
     """Stickles of generation 0 of an `Experiment`."""
-    return STRATEGIES[exp.strategy].populations(strategy_options(exp))[0]
+    return entry(exp.strategy).populations(strategy_options(exp))[0]
 
 
 def steady_population(exp) -> int:
     """Stickles of every generation after the first."""
-    return STRATEGIES[exp.strategy].populations(strategy_options(exp))[1]
+    return entry(exp.strategy).populations(strategy_options(exp))[1]
 
 
 def planned_generations(exp) -> int:

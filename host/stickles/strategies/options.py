@@ -1,6 +1,7 @@
 """The options of every strategy, as frozen dataclasses that an experiment
 file's `[ga]`, `[cma_es]`, `[openai_es]` and `[qd]` tables build
-(unknown keys and values out of range fail naming the key).
+(unknown keys and values out of range fail naming the key), and what a run
+that an outside optimiser drove records of it (`[external]`).
 
 Genome units: an amplitude is the sine's amplitude, a phase a fraction of the
 period (docs/physics.md §2). The paper mutates every gene by uniform [-0.15,
@@ -10,8 +11,8 @@ perturbs a gene as much as the paper's mutation does.
 """
 
 import math
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
 
@@ -174,3 +175,22 @@ class QD:
         wx = (self.x_max - self.x_min) / self.x_bins
         wy = (self.y_max - self.y_min) / self.y_bins
         return self.x_min + (ix + 0.5) * wx, self.y_min + (iy + 0.5) * wy
+
+
+@dataclass(frozen=True)
+class External:
+    """An outside optimiser's run (strategy "external", stored by
+    stickles.Recorder): the optimiser's name and settings as its script gave
+    them (JSON-able), and the stickles of its largest generation. stickles
+    reads such a run as its own strategies' and never runs or resumes it."""
+
+    optimiser: str = "external"
+    population: int = 1
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.population < 1:
+            return [("population", f"must be >= 1, got {self.population}")]
+        if not self.optimiser.strip():
+            return [("optimiser", "must name the optimiser, got an empty name")]
+        return []

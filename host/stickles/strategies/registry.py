@@ -18,7 +18,7 @@ from typing import Any
 
 from ..errors import StickleError
 from .base import Strategy
-from .options import CMAES, GA, QD, OpenAIES
+from .options import CMAES, GA, QD, External, OpenAIES
 
 
 @dataclass(frozen=True)
@@ -113,24 +113,52 @@ STRATEGIES: dict[str, Entry] = {
 
 DEFAULT_STRATEGY = next(iter(STRATEGIES))
 
+
+def _external(o: External) -> str:
+    settings = ", ".join(f"{k}={v}" for k, v in o.settings.items())
+    return f"{o.optimiser} (an outside optimiser): population {o.population}" + (
+        f", {settings}" if settings else ""
+    )
+
+
+# a run that an outside optimiser drove, stored by stickles.Recorder: read as
+# a strategy's run is, never run or resumed here (its optimiser's state is its
+# own), so it is not among the strategies a run may name
+EXTERNAL = "external"
+EXTERNAL_ENTRY = Entry(
+    "", "", "external", External, lambda o: (o.population, o.population), _external
+)
+
 # the strategies that keep an archive of elites (told the contact shares)
 QD_STRATEGIES = tuple(n for n, e in STRATEGIES.items() if e.descriptors)
 
 
+def entry(name: str) -> Entry:
+    """The entry of a strategy's name, or of an outside optimiser's run
+    (`EXTERNAL`)."""
+    return EXTERNAL_ENTRY if name == EXTERNAL else STRATEGIES[name]
+
+
 def strategy_options(exp) -> Any:
     """The options of an `Experiment`'s strategy (its table, e.g. `exp.ga`)."""
-    return getattr(exp, STRATEGIES[exp.strategy].key)
+    return getattr(exp, entry(exp.strategy).key)
 
 
 def describe(exp) -> str:
     """An `Experiment`'s strategy and its numbers, in one line."""
-    return STRATEGIES[exp.strategy].describe(strategy_options(exp))
+    return entry(exp.strategy).describe(strategy_options(exp))
 
 
 def make_strategy(setup) -> Strategy:
     """The strategy of a `Setup`, for its body and controller size; an
     unknown name is one error naming the known ones."""
     name = setup.experiment.strategy
+    if name == EXTERNAL:
+        raise StickleError(
+            f"its strategy is {EXTERNAL!r}: {setup.experiment.external.optimiser} "
+            "drove it outside stickles (stickles.Recorder stored it), and stickles "
+            "cannot continue another optimiser's search"
+        )
     if name not in STRATEGIES:
         raise StickleError(
             f"unknown strategy {name!r} (known: {', '.join(STRATEGIES)})"
