@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from stickles.results.store import open_store
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
@@ -23,7 +25,14 @@ def _run(name: str, *args: str, cwd: Path) -> str:
 
 
 def test_every_example_is_tested():
-    tested = {"own_body.py", "ask_tell_optimiser.py", "own_claim.py"}
+    tested = {
+        "own_body.py",
+        "ask_tell_optimiser.py",
+        "own_claim.py",
+        "pycma_optimiser.py",
+        "nevergrad_optimiser.py",
+        "optuna_tuning.py",
+    }
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -72,3 +81,48 @@ def test_own_claim_gets_a_verdict(tmp_path):
         rows = list(csv.DictReader(f))
     assert rows[0]["claim"] == "more-mutation-goes-further"
     assert rows[0]["verdict"] in ("reproduced", "refuted", "inconclusive")
+
+
+def _small(engine: str) -> tuple[str, ...]:
+    return (
+        "--generations",
+        "2",
+        "--population",
+        "8",
+        "--frames",
+        "30",
+        "--engine",
+        engine,
+    )
+
+
+@pytest.mark.parametrize("name", ["pycma_optimiser.py", "nevergrad_optimiser.py"])
+@pytest.mark.parametrize("engine", ["numpy", "opencl"])
+def test_an_outside_optimiser_runs_and_is_stored(tmp_path, name, engine):
+    out = _run(name, "--out", "run", *_small(engine), cwd=tmp_path)
+    lines = out.splitlines()
+    assert [s.split(":")[0] for s in lines] == [
+        "generation 0",
+        "generation 1",
+        "wrote run",
+    ]
+    seen = max(float(s.split("best ")[1].split(" m")[0]) for s in lines[:2])
+    with open_store(tmp_path / "run") as store:
+        info = store.run()
+        assert info.status == "done" and info.engine == engine
+        assert len(store.generations(info.run_id)) == 2
+        assert round(store.best(info.run_id)[2], 3) == seen
+
+
+def test_optuna_tunes_the_papers_ga(tmp_path):
+    out = _run(
+        "optuna_tuning.py",
+        *("--trials", "3", "--batch", "2", "--generations", "2"),
+        *("--frames", "30", "--engine", "numpy"),
+        cwd=tmp_path,
+    )
+    lines = out.splitlines()
+    assert lines[0].startswith(
+        "trial 0: {'top_k': 4, 'mutation': 0.15, 'diversity': 0.15} -> best"
+    )
+    assert [s.split(":")[0] for s in lines] == ["trial 0", "trial 1", "trial 2", "best"]
