@@ -11,6 +11,8 @@ from helpers import one_error, run_cli
 from stickles.cli import app, config_text
 from stickles.config import Experiment, Setup, load_experiment
 from stickles.engines import ENGINES
+from stickles.labels import TABLES
+from stickles.resources import shipped_names
 from stickles.results.store import Store
 from stickles.strategies.registry import STRATEGIES, describe
 from stickles.sweep.driver import run_sweep
@@ -154,6 +156,93 @@ def test_quiet_prints_errors_only_and_verbose_logs(tmp_path, capsys, small):
     one_error(code, err, "key 'seed'")
     run_cli(capsys, "config", "show")
     assert not console().quiet
+
+
+def test_quiet_and_verbose_after_the_command_name(tmp_path, capsys, small):
+    """`stickles evolve -q` as `stickles -q evolve`, on every command; a
+    command's own defaults keep what the group's -q set; "1 generation"."""
+    args = ["--config", small, "--generations", 1]
+    code, out, err = run_cli(capsys, "evolve", *args, "--out", tmp_path / "a", "-q")
+    assert code == 0 and out == "" and err == ""
+    code, out, _ = run_cli(capsys, "evolve", *args, "--out", tmp_path / "b")
+    assert code == 0 and ", 1 generation on numpy" in out
+    code, _, err = run_cli(capsys, "evolve", *args, "--out", tmp_path / "c", "-v")
+    assert code == 0 and "engine numpy (float64)" in err
+    code, _, err = run_cli(capsys, "config", "show", "-q", "-v")
+    one_error(code, err, "--quiet and --verbose contradict each other")
+    code, out, _ = run_cli(capsys, "-q", "config", "show")
+    assert code == 0 and out == ""
+    code, out, _ = run_cli(capsys, "config", "show")
+    assert code == 0 and out
+    for path, command in _commands(typer.main.get_command(app)):
+        if not hasattr(command, "commands"):
+            names = {o for p in command.params for o in p.opts}
+            assert {"-q", "--quiet", "-v", "--verbose"} <= names, path
+
+
+def _commands(group, words=()):
+    for name, sub in group.commands.items():
+        yield (*words, name), sub
+        if hasattr(sub, "commands"):
+            yield from _commands(sub, (*words, name))
+
+
+def _completions(words: list[str], option: str, typed: str) -> list[str]:
+    """What the shell is offered for `stickles WORDS option TYPED`."""
+    command = typer.main.get_command(app)
+    for word in words:
+        command = command.commands[word]
+    ctx = command.make_context(words[-1], [], resilient_parsing=True)
+    param = next(p for p in command.params if option in (*p.opts, p.name))
+    return [c.value for c in param.shell_complete(ctx, typed)]
+
+
+def test_the_shipped_names_and_fixed_values_show_and_complete(capsys):
+    """--table, --x and the shipped sweep, world, body, experiment and
+    claims names: the help lists them and the shell completes them."""
+    assert _completions(["export"], "--table", "ge") == ["generations"]
+    assert _completions(["export"], "--table", "") == list(TABLES)
+    assert _completions(["plot"], "--x", "ev") == ["evaluations"]
+    assert _completions(["evolve"], "--world", "torso-locked-t") == [
+        "torso-locked-torque"
+    ]
+    assert _completions(["evolve"], "--body", "") == shipped_names("bodies")
+    assert "stickle" in shipped_names("bodies")
+    assert _completions(["evolve"], "--config", "p") == ["paper"]
+    assert _completions(["sweep", "run"], "file", "speed") == ["speed-ablation"]
+    assert _completions(["sweep", "report"], "--claims", "") == ["paper"]
+    for words, needles in (
+        (["export"], ["runs, generations or cells"]),
+        (["plot"], ["generation or evaluations"]),
+        (["evolve"], shipped_names("worlds") + shipped_names("bodies")),
+        (["sweep", "run"], shipped_names("sweeps")),
+    ):
+        code, out, _ = run_cli(capsys, *words, "--help")
+        flat = "".join(out.split())  # wrapped lines may break at a hyphen
+        assert code == 0, words
+        assert all("".join(n.split()) in flat for n in needles), (words, needles)
+
+
+def test_help_fits_80_columns_without_type_words_on_flags(capsys, monkeypatch):
+    """Plain help, no boxes: `evolve --help` at 80 columns is under 50 lines,
+    no flag shows a `<bool>`, and `--host` says 0.0.0.0 reaches beyond."""
+    monkeypatch.setenv("COLUMNS", "80")
+    code, out, _ = run_cli(capsys, "evolve", "--help")
+    assert code == 0 and len(out.splitlines()) < 50
+    assert "<bool>" not in out and "--set KEY=VALUE" in out
+    assert max(map(len, out.splitlines())) <= 80
+    assert not set(out) & {"\u2502", "\u256d", "\u2500"}
+    code, out, _ = run_cli(capsys, "sweep", "serve", "--help")
+    flat = " ".join(out.split())
+    assert "127.0.0.1 this machine only, 0.0.0.0 every interface" in flat
+
+
+def test_a_mistyped_set_key_is_answered_with_the_nearest(capsys):
+    code, _, err = run_cli(capsys, "config", "show", "--set", "ga.mutaton=0.2")
+    one_error(code, err, "unknown key 'ga.mutaton' (did you mean 'ga.mutation'?)")
+    assert "ga.top_k" not in err
+    code, _, err = run_cli(capsys, "config", "show", "--set", "zzz=1")
+    one_error(code, err, "unknown key 'zzz' (known: body, world,", "ga.top_k")
 
 
 def test_dry_run_lists_cells_and_writes_nothing(tmp_path, capsys):

@@ -227,3 +227,23 @@ def test_the_paper_experiment_is_stated_as_it_is():
     )
     assert ga.mutation == ga.diversity
     assert stated in readme
+
+
+def test_the_cli_page_is_markdown_without_boxes():
+    """The command-line page is made from the command tree as Markdown: every
+    command has its section and every option its item, and no rich box
+    character (U+2500-U+257F) is left to clip in the page's column."""
+    spec = importlib.util.spec_from_file_location(
+        "cli_reference", ROOT / "docs" / "hooks" / "cli_reference.py"
+    )
+    hook = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hook)
+    page = hook.on_page_markdown((ROOT / "docs" / "cli.md").read_text())
+    assert hook.MARKER not in page
+    assert not re.search("[\u2500-\u257f]", page)
+    for words, command in hook.command_paths():
+        assert f"## `{' '.join(['stickles', *words])}`" in page, words
+        for param in command.params:
+            for name in param.opts:
+                if name.startswith("-"):
+                    assert f"`{name}" in page or f", {name}" in page, (words, name)

@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import run_cli
+from helpers import one_error, run_cli
 from PIL import Image
 from rich.console import Console
 from scipy import stats
@@ -25,6 +25,8 @@ from stickles.measures.gait import (
     vertex_groups,
 )
 from stickles.measures.runstats import progress_stats, run_stats
+from stickles.report import export
+from stickles.report.results import INSTALL_ANALYSIS
 from stickles.results.store import open_store
 from stickles.stats import Interval
 from stickles.sweep.driver import run_sweep
@@ -426,6 +428,26 @@ def test_plot_of_a_sweep_is_faceted(sweep_db, capsys, tmp_path):
     assert "12 runs as 4 lines" in out
     with Image.open(png) as im:
         assert im.size[0] > im.size[1]  # two panels side by side
+
+
+def test_without_pyarrow_the_report_and_export_give_the_same_hint(
+    sweep_db, capsys, tmp_path, monkeypatch
+):
+    """Both name the one install command (INSTALL_ANALYSIS): the report
+    writes CSV only and says how to get Parquet; export refuses a .parquet."""
+    monkeypatch.setattr(export, "pyarrow_module", lambda: None)
+    db = str(sweep_db["db"])
+    code, out, err = run_cli(capsys, "sweep", "report", db, "--out", tmp_path / "r")
+    assert code in (0, None), err
+    assert f"wrote CSV only ({INSTALL_ANALYSIS} for Parquet)" in out
+    assert INSTALL_ANALYSIS == "pip install 'stickles[analysis]'"
+    assert not list((tmp_path / "r").glob("*.parquet"))
+    code, _, err = run_cli(
+        capsys, "export", db, "--table", "runs", "--out", tmp_path / "r.parquet"
+    )
+    one_error(code, err, f"writing Parquet needs pyarrow: {INSTALL_ANALYSIS}")
+    page = (tmp_path / "r" / "index.html").read_text()
+    assert "Best by stickle evaluations" not in page  # no budget: no section
 
 
 def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):

@@ -504,10 +504,13 @@ def test_plot_and_the_sweep_report_draw_against_evaluations(tmp_path, capsys):
         "best-by-strategy-evaluations.png",
         "best-by-evaluations-evaluations.png",
     } <= names
+    section = "Best by stickle evaluations"
+    assert section in (tmp_path / "report" / "index.html").read_text()
     plain = parse_sweep({**table, "axes": {"controller.ns": [2, 3]}}, "test", "ns")
     run_sweep(plain, tmp_path / "ns.db", console=quiet())
     files = sweep_report(tmp_path / "ns.db", tmp_path / "ns", console=quiet())
     assert not [f for f in files if "evaluations" in f.name]
+    assert section not in (tmp_path / "ns" / "index.html").read_text()
 
 
 def test_the_comparison_of_a_sweeps_strategies(tmp_path):

@@ -6,7 +6,8 @@ config show` and `--version` here; the options they share are
 stickles.cliopts's.
 
 Shell completion: `stickles --install-completion`. `-q` prints errors only,
-`-v`/`-vv` the library's log (stickles.verbosity).
+`-v`/`-vv` the library's log (stickles.verbosity), before the command's name
+or after it.
 
 Every `StickleError` (a bad config, an unknown engine, a missing run folder)
 ends the command with one red line `error: ...` on stderr and exit status 2.
@@ -14,9 +15,10 @@ ends the command with one red line `error: ...` on stderr and exit status 2.
 
 import dataclasses
 import sys
+from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, cast
+from typing import Annotated, Any, cast
 
 import numpy as np
 import typer
@@ -35,13 +37,18 @@ from rich.text import Text
 from ._version import __version__
 from .benchmark import cli as checks
 from .cliopts import (
-    CHECKS,
-    RUNS,
-    SWEEPS,
+    EXPERIMENT_HELP,
+    Body,
     Device,
     EngineName,
     PrecisionName,
+    Quiet,
     StrategyName,
+    Verbose,
+    World,
+    apply_verbosity,
+    complete_experiment,
+    with_verbosity,
 )
 from .config import Experiment, Precision, load_experiment
 from .engines import DEFAULT_ENGINE, default_precision
@@ -53,14 +60,17 @@ from .strategies.registry import DEFAULT_STRATEGY
 from .sweep.cli import sweep_app, worker
 from .tomlio import dumps, parse_assignments, to_table
 from .verbosity import console as _console
-from .verbosity import set_verbosity
 
+# plain help (no rich boxes): it fits 80 columns and pastes into a page
 app = typer.Typer(
     no_args_is_help=True,
     help="Evolve crawling stick figures in Stickleworld.",
+    rich_markup_mode=None,
 )
 config_app = typer.Typer(
-    no_args_is_help=True, help="The experiment a command would run, as TOML."
+    no_args_is_help=True,
+    help="The experiment a command would run, as TOML.",
+    rich_markup_mode=None,
 )
 
 
@@ -107,32 +117,31 @@ def _options(
             "platforms', and exit.",
         ),
     ] = False,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="Print errors only.")
-    ] = False,
-    verbose: Annotated[
-        int,
-        typer.Option("--verbose", "-v", count=True, help="Also the log (-vv: debug)."),
-    ] = 0,
+    quiet: Quiet = False,
+    verbose: Verbose = 0,
 ) -> None:
     """Evolve crawling stick figures in Stickleworld."""
-    if quiet and verbose:
-        raise StickleError("--quiet and --verbose contradict each other")
-    set_verbosity(-1 if quiet else verbose)
+    apply_verbosity(quiet, verbose)
 
 
-EXPERIMENT_HELP = "Experiment file or shipped name (default: the paper's numbers)."
 SET_HELP = (
-    "KEY=VALUE: any experiment key, dotted (ga.mutation=0.2, "
-    "cma_es.sigma0=0.3); repeatable; see `stickles config show`."
+    "Any experiment key, dotted (ga.mutation=0.2, cma_es.sigma0=0.3); "
+    "repeatable; see `stickles config show`."
 )
+Assignments = Annotated[
+    list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help=SET_HELP)
+]
 
 
-@app.command(rich_help_panel=RUNS)
+@app.command()
+@with_verbosity
 def evolve(
-    config: Annotated[str | None, typer.Option(help=EXPERIMENT_HELP)] = None,
-    body: Annotated[str | None, typer.Option(help="Body name or .toml file.")] = None,
-    world: Annotated[str | None, typer.Option(help="World name or .toml file.")] = None,
+    config: Annotated[
+        str | None,
+        typer.Option(help=EXPERIMENT_HELP, autocompletion=complete_experiment),
+    ] = None,
+    body: Body = None,
+    world: World = None,
     ns: Annotated[int | None, typer.Option(help="Sines per joint (NS).")] = None,
     generations: Annotated[int | None, typer.Option(help="Generations to run.")] = None,
     evaluations: Annotated[
@@ -175,7 +184,7 @@ def evolve(
             "never loaded) from the run's stored scores."
         ),
     ] = False,
-    set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
+    set_: Assignments = None,
 ) -> None:
     """Run an experiment, storing each generation.
 
@@ -230,9 +239,13 @@ def evolve(
 
 
 @config_app.command("show")
+@with_verbosity
 def config_show(
-    experiment: Annotated[str | None, typer.Argument(help=EXPERIMENT_HELP)] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
+    experiment: Annotated[
+        str | None,
+        typer.Argument(help=EXPERIMENT_HELP, autocompletion=complete_experiment),
+    ] = None,
+    set_: Assignments = None,
 ) -> None:
     """Print the resolved experiment as TOML (an experiment file)."""
     _console().print(
@@ -253,21 +266,25 @@ def config_text(experiment: str | None, assignments: list[str]) -> str:
     return dumps(to_table(exp))
 
 
-app.command(rich_help_panel=RUNS)(reading.show)
-app.command(rich_help_panel=RUNS)(watching.replay)
-app.command(rich_help_panel=RUNS)(watching.record)
-app.command(rich_help_panel=RUNS)(reading.plot)
-app.command(rich_help_panel=RUNS)(reading.export)
-app.command("compare-strategies", rich_help_panel=SWEEPS)(reading.compare_strategies)
-app.command(rich_help_panel=CHECKS)(checks.bench)
-app.command(rich_help_panel=CHECKS)(checks.verify)
-app.command(rich_help_panel=CHECKS)(checks.devices)
-sweep_app.command()(reading.status)
-sweep_app.command()(reading.serve)
-sweep_app.command()(reading.report)
-app.add_typer(sweep_app, name="sweep", rich_help_panel=SWEEPS)
-app.command(rich_help_panel=SWEEPS)(worker)
-app.add_typer(config_app, name="config", rich_help_panel="Configuration")
+COMMANDS: list[tuple[typer.Typer, str | None, Callable[..., Any]]] = [
+    (app, None, reading.show),
+    (app, None, watching.replay),
+    (app, None, watching.record),
+    (app, None, reading.plot),
+    (app, None, reading.export),
+    (app, "compare-strategies", reading.compare_strategies),
+    (app, None, checks.bench),
+    (app, None, checks.verify),
+    (app, None, checks.devices),
+    (sweep_app, None, reading.status),
+    (sweep_app, None, reading.serve),
+    (sweep_app, None, reading.report),
+]
+for group, name, command in COMMANDS:
+    group.command(name)(with_verbosity(command))
+app.add_typer(sweep_app, name="sweep")
+app.command()(with_verbosity(worker))
+app.add_typer(config_app, name="config")
 
 
 def error_line(message: str) -> None:

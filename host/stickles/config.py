@@ -9,6 +9,7 @@ a bad name fails before any work starts.
 
 import copy
 import dataclasses
+import difflib
 import functools
 import json
 from dataclasses import dataclass, field
@@ -212,9 +213,11 @@ def _apply(exp: Experiment, overrides: dict[str, Any], where: str) -> Experiment
     known = _known_keys(Experiment)
     for key, value in overrides.items():
         if key not in known:
-            raise StickleError(
-                f"{where}: unknown key {key!r} (known: {', '.join(known)})"
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = (
+                f"did you mean {close[0]!r}?" if close else f"known: {', '.join(known)}"
             )
+            raise StickleError(f"{where}: unknown key {key!r} ({hint})")
         *parents, leaf = key.split(".")
         sub = table
         for p in parents:

@@ -28,6 +28,7 @@ from .engines import Job, get_engine
 from .engines.base import Evaluation, TimedEngine
 from .errors import StickleError
 from .figures.figure7 import plot_best_by_generation
+from .labels import plural
 from .limits import check_setup
 from .outputs import FIGURE, check_file, check_folder, check_store
 from .results.lock import WriterLock, lock_path
@@ -350,8 +351,8 @@ def evolve(
             console.print(
                 f"run {folder}: {setup.body.name} in {setup.world.name}, "
                 f"NS={exp.controller.ns}, seed {exp.seed}, {exp.strategy} "
-                f"strategy, {exp.total_generations} generations on {exp.engine} "
-                f"({exp.precision})",
+                f"strategy, {plural(exp.total_generations, 'generation')} on "
+                f"{exp.engine} ({exp.precision})",
                 soft_wrap=True,
             )
             _drive(run, engine, folder / PLOT_NAME, console, on_generation)

@@ -11,12 +11,22 @@ status lines print it.
     cell_label   a cell's full key, `controller.ns=2,world=rotating`, as the
                  CSVs and the verdicts write it
     duration     a time span, `42 s`, `12.5 min`, `3.1 h`
+    plural       a count and its noun, `1 run`, `3 runs`
+    TABLES       the tables of a results file (`stickles export --table`)
+    X_AXES       what `stickles plot --x` draws against
 """
 
 from typing import Any
 
 SHORT = {"controller.ns": "NS"}
+TABLES = ("runs", "generations", "cells")
+X_AXES = ("generation", "evaluations")
 BY_NAME = ("world", "body")  # keys whose value names a file: shown alone, matched
+
+
+def plural(n: int, word: str) -> str:
+    """`1 run`, `3 runs`: the count with its noun, in every message."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def short(key: str) -> str:

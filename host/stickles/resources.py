@@ -22,6 +22,12 @@ def kernels_dir() -> Path:
     return _data_dir("kernels")
 
 
+def shipped_names(kind: str) -> list[str]:
+    """The names of the shipped configs of `kind` (a sub-folder of `configs/`:
+    `"bodies"`, `"worlds"`, `"experiments"`, `"sweeps"`, `"claims"`), sorted."""
+    return sorted(p.stem for p in (configs_dir() / kind).glob("*.toml"))
+
+
 def resolve_named(kind: str, name_or_path: str | Path) -> Path:
     """A shipped config by name (`"stickle"`) or a file path (`"my.toml"`).
 
@@ -38,7 +44,7 @@ def resolve_named(kind: str, name_or_path: str | Path) -> Path:
     shipped = configs_dir() / kind / f"{text}.toml"
     if shipped.is_file():
         return shipped
-    known = sorted(p.stem for p in (configs_dir() / kind).glob("*.toml"))
+    known = shipped_names(kind)
     label = {"bodies": "body"}.get(kind, kind.rstrip("s"))
     raise StickleError(
         f"unknown {label} {text!r}: give a .toml file or one of {', '.join(known)}"

@@ -11,7 +11,19 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from ..cliopts import QD_RUN, Device, Force, RunId, RunPath, SweepDb, SweepName
+from ..cliopts import (
+    CLAIMS_HELP,
+    QD_RUN,
+    Device,
+    Force,
+    RunId,
+    RunPath,
+    SweepDb,
+    SweepName,
+    complete_claims,
+    completer,
+)
+from ..labels import TABLES, X_AXES, plural
 from ..limits import check_results
 from ..verbosity import console as make_console
 
@@ -24,14 +36,10 @@ def show(
         typer.Option(help=f"{QD_RUN}: write its archive heatmap (PNG)."),
     ] = None,
 ) -> None:
-    """Summarise a stored run, its generations and any archive."""
+    """Summarise a stored run, its generations and archive."""
     from .show import show_run
 
     show_run(run, run_id, make_console(), heatmap)
-
-
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def _default_plot(first: Path) -> Path:
@@ -56,7 +64,9 @@ def plot(
     x: Annotated[
         str,
         typer.Option(
-            "--x", help="generation, or evaluations (stickles evaluated so far)."
+            "--x",
+            help=f"{' or '.join(X_AXES)} (stickles evaluated so far).",
+            autocompletion=completer(X_AXES),
         ),
     ] = "generation",
 ) -> None:
@@ -74,8 +84,8 @@ def plot(
         f"; ... {len(lines) - 8} more" if len(lines) > 8 else ""
     )
     make_console().print(
-        f"wrote {path}: {_plural(len(labels), 'run')} as "
-        f"{_plural(len(lines), 'line')} ({shown})",
+        f"wrote {path}: {plural(len(labels), 'run')} as "
+        f"{plural(len(lines), 'line')} ({shown})",
         soft_wrap=True,
     )
 
@@ -87,7 +97,13 @@ def export(
             help="A results file: a sweep's, or a run's run.db (or its folder)."
         ),
     ],
-    table: Annotated[str, typer.Option(help="runs, generations or cells (a sweep's).")],
+    table: Annotated[
+        str,
+        typer.Option(
+            help=f"{', '.join(TABLES[:-1])} or {TABLES[-1]} (a sweep's).",
+            autocompletion=completer(TABLES),
+        ),
+    ],
     out: Annotated[Path, typer.Option(help="The file to write, .csv or .parquet.")],
     sweep: SweepName = None,
     force: Force = False,
@@ -98,7 +114,7 @@ def export(
 
     path, rows = export_table(store_path(db), table, out, sweep, force)
     make_console().print(
-        f"wrote {path}: {_plural(rows, 'row')} of {table}", soft_wrap=True
+        f"wrote {path}: {plural(rows, 'row')} of {table}", soft_wrap=True
     )
 
 
@@ -179,14 +195,19 @@ def serve(
     db: SweepDb,
     port: Annotated[int, typer.Option(help="The port (0: any free one).")] = 8765,
     host: Annotated[
-        str, typer.Option(help="The address to listen on (this machine only).")
+        str,
+        typer.Option(
+            help="The address to listen on: 127.0.0.1 this machine only, 0.0.0.0 "
+            "every interface (anyone who can reach it may read the page)."
+        ),
     ] = "127.0.0.1",
     sweep: SweepName = None,
     claims: Annotated[
         str | None,
         typer.Option(
-            help="Claims file or shipped name (paper): show each claim's verdict "
-            "once its cells' runs are done (docs/claims.md)."
+            help=f"{CLAIMS_HELP}: show each claim's verdict once its cells' runs "
+            "are done.",
+            autocompletion=complete_claims,
         ),
     ] = None,
 ) -> None:
@@ -221,8 +242,8 @@ def report(
     claims: Annotated[
         str | None,
         typer.Option(
-            help="Claims file or shipped name (paper): print and write their "
-            "verdicts (docs/claims.md)."
+            help=f"{CLAIMS_HELP}: print and write their verdicts.",
+            autocompletion=complete_claims,
         ),
     ] = None,
     device: Device = None,

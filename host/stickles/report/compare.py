@@ -29,7 +29,7 @@ from ..errors import StickleError
 from ..evolve import evolve
 from ..grid import Grid, text_columns
 from ..grid import markdown as grid_markdown
-from ..labels import cell_label
+from ..labels import cell_label, plural
 from ..measures.gait import group_masks
 from ..replay.from_run import replay_run
 from ..results.store import open_store
@@ -176,7 +176,7 @@ def grids(c: Comparison, best: dict[Any, dict]) -> list[Grid]:
             for cell, by in c.cells.items()
         ],
         "Final best (m in +x), mean over seeds with a 95% t interval, "
-        f"{len(c.runs)} runs of sweep `{c.record.name}`:",
+        f"{plural(len(c.runs), 'run')} of sweep `{c.record.name}`:",
     )
     tests = Grid(
         text_columns(["cell", "a - b", "difference", "p", "p (Holm)"], keys=2),

@@ -12,7 +12,7 @@ from ..claims.verdicts import BlockResult, ClaimResult
 from ..errors import StickleError
 from ..labels import cell_label
 from ..outputs import atomic, check_file, make_parents
-from .results import table_rows
+from .results import INSTALL_ANALYSIS, table_rows
 
 TABLE_FILES = (".csv", ".parquet")
 
@@ -74,8 +74,8 @@ def export_table(
     pyarrow = pyarrow_module() if parquet else None
     if parquet and pyarrow is None:
         raise StickleError(
-            f"--out {out}: writing Parquet needs pyarrow: pip install "
-            "'stickles[analysis]' (or give a .csv name)"
+            f"--out {out}: writing Parquet needs pyarrow: {INSTALL_ANALYSIS} "
+            "(or give a .csv name)"
         )
     rows = table_rows(db, table, sweep)
     make_parents(out)

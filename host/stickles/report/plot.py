@@ -16,7 +16,7 @@ from ..errors import StickleError
 from ..figures.evaluations import plot_best_by_evaluations
 from ..figures.facets import facet_figure
 from ..figures.figure7 import plot_best_by_generation
-from ..labels import cell_label, part
+from ..labels import X_AXES, cell_label, part
 from ..outputs import FIGURE, atomic, check_file, make_parents
 from ..results.store import Store, open_store
 from ..sweep.store import done_runs, sweeps
@@ -52,8 +52,8 @@ def plot_runs(
     of every run in `paths` (run folders or results files) into `out` (a .png,
     .pdf or .svg; force: replace a file of another kind); a sweep's file
     alone is faceted. Returns the path and the label of each run."""
-    if x not in ("generation", "evaluations"):
-        raise StickleError(f"--x must be generation or evaluations, got {x!r}")
+    if x not in X_AXES:
+        raise StickleError(f"--x must be {' or '.join(X_AXES)}, got {x!r}")
     if not paths:
         raise StickleError("give at least one run folder or results file")
     target = check_file(out, FIGURE, "--out", force)

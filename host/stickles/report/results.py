@@ -28,14 +28,15 @@ from typing import Any
 import numpy as np
 
 from ..errors import StickleError
-from ..labels import cell_label
+from ..labels import TABLES, cell_label
 from ..measures.runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
 from ..results.store import RunInfo, Store, open_store
 from ..sweep.spec import SweepSpec, expand
 from ..sweep.store import SweepRecord, one_sweep, sweeps, written_cells
 from .cells import CellSummary, cell_summaries
 
-TABLES = ("runs", "generations", "cells")
+# how to get pandas and pyarrow, in every message that needs them
+INSTALL_ANALYSIS = "pip install 'stickles[analysis]'"
 STATS = ("best", "mean", "median", "worst")
 
 
@@ -195,9 +196,7 @@ def _pandas():
     try:
         import pandas
     except ImportError:
-        raise StickleError(
-            "DataFrames need pandas: pip install 'stickles[analysis]'"
-        ) from None
+        raise StickleError(f"DataFrames need pandas: {INSTALL_ANALYSIS}") from None
     return pandas
 
 

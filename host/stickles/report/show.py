@@ -9,6 +9,7 @@ from ..config import Setup
 from ..errors import StickleError
 from ..figures.archive import archive_figure, save
 from ..grid import Column, Grid, terminal_table
+from ..labels import plural
 from ..measures import atlas
 from ..outputs import FIGURE, check_file
 from ..results.provenance import lines as provenance_lines
@@ -64,7 +65,7 @@ def _runs_grid(store: Store, runs: list[RunInfo], damaged: list[str]) -> Grid:
     return Grid(
         columns,
         rows,
-        f"{store.path}: {len(runs)} runs",
+        f"{store.path}: {plural(len(runs), 'run')}",
         note="--run-id takes any unique prefix of a run id",
     )
 

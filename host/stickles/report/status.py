@@ -35,7 +35,7 @@ is null; "resume" is null when no run is interrupted.
 from pathlib import Path
 from typing import Any
 
-from ..labels import duration
+from ..labels import duration, plural
 from ..results.lock import live_holder
 from ..results.store import Store, open_store
 from ..strategies.budget import evaluations
@@ -190,7 +190,7 @@ def status_lines(status: dict[str, Any]) -> list[str]:
             if len(sw["rate"]["hosts"]) > 1:
                 lines.append(
                     f"    {h['host']} ({h['engine']}, {h['precision']}): "
-                    f"{h['runs']} runs, {_rate(h)}"
+                    f"{plural(h['runs'], 'run')}, {_rate(h)}"
                 )
         if sw["interrupted"]:
             few = ", ".join(r[:8] for r in sw["interrupted"][:4])

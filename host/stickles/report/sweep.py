@@ -24,6 +24,7 @@ from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..grid import terminal_table
+from ..labels import plural
 from ..measures.runstats import RunStats, run_stats
 from ..outputs import atomic, check_folder, make_parents
 from ..results.provenance import summary as provenance_summary
@@ -46,7 +47,7 @@ from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .export import claim_rows, write_tables
 from .page import Section, write_page
-from .results import cell_rows, generation_rows
+from .results import INSTALL_ANALYSIS, cell_rows, generation_rows
 from .views import claims_grid, claims_text
 
 # what a report writes in its folder
@@ -180,7 +181,8 @@ def sweep_report(
 
         def note(n: int) -> None:
             console.print(
-                f"re-simulating the final best of {n} runs for their gait statistics",
+                f"re-simulating the final best of {plural(n, 'run')} for their gait "
+                "statistics",
                 soft_wrap=True,
             )
 
@@ -191,7 +193,8 @@ def sweep_report(
     spec = record.spec
     cells = cell_summaries(spec, stats)
     lead = (
-        f"{record.name} ({record.sweep_id}): {len(runs)} of {spec.n_runs} runs "
+        f"{record.name} ({record.sweep_id}): {len(runs)} of "
+        f"{plural(spec.n_runs, 'run')} "
         "done. last best: the last generation's best score; best so far: the "
         "best of all generations (the GA keeps no elite); mean over seeds "
         "with a 95% t interval; metres travelled in +x."
@@ -238,9 +241,10 @@ def sweep_report(
     data_files, parquet = write_tables(folder, tables)
     if not parquet:
         console.print(
-            "pyarrow is not installed: wrote CSV only (pip install "
-            "pyarrow for Parquet)",
+            f"pyarrow is not installed: wrote CSV only ({INSTALL_ANALYSIS} "
+            "for Parquet)",
             soft_wrap=True,
+            markup=False,
         )
     sections += [
         Section("Figure 7 by cell", figures=tuple(figures[:2])),
@@ -249,16 +253,22 @@ def sweep_report(
             figures=tuple(figures[2:]),
             grids=tuple(pivots["last_best"] + pivots["best_so_far"]),
         ),
-        Section(
-            "Best by stickle evaluations",
-            figures=tuple(
-                (
-                    f,
-                    "Best score against stickles evaluated, mean with one standard "
-                    "deviation, per value of an axis.",
+        *(
+            [
+                Section(
+                    "Best by stickle evaluations",
+                    figures=tuple(
+                        (
+                            f,
+                            "Best score against stickles evaluated, mean with one "
+                            "standard deviation, per value of an axis.",
+                        )
+                        for f in by_evaluations
+                    ),
                 )
-                for f in by_evaluations
-            ),
+            ]
+            if by_evaluations
+            else []
         ),
         Section("Cells", grids=tuple(grids)),
         *(

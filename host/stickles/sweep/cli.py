@@ -7,12 +7,14 @@ from typing import Annotated
 
 import typer
 
-from ..cliopts import Device
+from ..cliopts import Device, SweepFile, with_verbosity
+from ..labels import plural
 from ..verbosity import console as make_console
 
 sweep_app = typer.Typer(
     no_args_is_help=True,
     help="Parameter sweeps: many runs into one results file.",
+    rich_markup_mode=None,
 )
 
 
@@ -21,10 +23,9 @@ def _share(part: float, whole: float) -> str:
 
 
 @sweep_app.command("run")
+@with_verbosity
 def run(
-    file: Annotated[
-        str, typer.Argument(help="Sweep file or shipped name (paper, smoke).")
-    ],
+    file: SweepFile,
     db: Annotated[
         Path | None,
         typer.Option(
@@ -74,10 +75,9 @@ def run(
     t = out.timings
     host = t.wall - t.kernel
     console.print(
-        f"{out.written} runs written in {out.wall_seconds:.1f} s "
+        f"{plural(out.written, 'run')} written in {out.wall_seconds:.1f} s "
         f"({out.skipped} were done, {out.resumed} continued from their last "
-        f"written generation, {out.total} in all), {out.shards} "
-        f"shard{'s' if out.shards != 1 else ''}",
+        f"written generation, {out.total} in all), {plural(out.shards, 'shard')}",
         soft_wrap=True,
     )
     if out.shards:

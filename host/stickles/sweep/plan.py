@@ -9,7 +9,7 @@ left by NOMINAL_RATE.
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..labels import cell_label, duration
+from ..labels import cell_label, duration, plural
 from ..results.store import open_store
 from ..strategies.budget import evaluations
 from .lockstep import make_shards
@@ -99,15 +99,17 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
 
 def plan_lines(sweep: Sweep, plan: SweepPlan) -> list[str]:
     """The plan as the lines `--dry-run` prints."""
-    lines = [f"sweep {sweep.spec.name} ({sweep.sweep_id}): {len(plan.cells)} cells"]
+    cells = plural(len(plan.cells), "cell")
+    lines = [f"sweep {sweep.spec.name} ({sweep.sweep_id}): {cells}"]
     for c in plan.cells:
         lines.append(
-            f"  {c.label}: {c.runs} runs x {c.generations} generations x "
+            f"  {c.label}: {plural(c.runs, 'run')} x "
+            f"{plural(c.generations, 'generation')} x "
             f"{c.frames} frames, {_count(c.stickle_frames)} stickle-frames"
         )
     lines.append(
-        f"{plan.runs} runs ({plan.done} done, {plan.runs - plan.done} to run) in "
-        f"{plan.shards} shard{'s' if plan.shards != 1 else ''}: "
+        f"{plural(plan.runs, 'run')} ({plan.done} done, {plan.runs - plan.done} to "
+        f"run) in {plural(plan.shards, 'shard')}: "
         f"{_count(plan.stickle_frames)} stickle-frames, about "
         f"{duration(plan.seconds)} ({plan.basis})"
     )
