@@ -18,12 +18,21 @@ plugins:
         python:
           paths: [host]
           options:
-            docstring_style: null
+            docstring_style: google
+            docstring_section_style: list
+            show_signature_annotations: true
+            separate_signature: true
+            signature_crossrefs: true
+            show_if_no_docstring: true
+            merge_init_into_class: true
             show_source: false
             show_root_heading: true
+            show_root_full_path: true
+            show_symbol_type_heading: true
+            show_symbol_type_toc: true
             show_submodules: false
             members_order: source
-            filters: ["!^_"]
+            filters: public
 hooks:
   - docs/hooks/cli_reference.py
 markdown_extensions:
@@ -65,7 +74,9 @@ nav:
       - Architecture: architecture.md
       - Trajectory files: record-format.md
   - Reference:
+      - The public API: public-api.md
       - Command line: cli.md
+      - The package: reference/package.md
       - Engines: reference/engines.md
       - Bodies and worlds: reference/model.md
       - Experiments and runs: reference/runs.md
@@ -73,3 +84,4 @@ nav:
       - Sweeps: reference/sweeps.md
       - Reports: reference/reports.md
   - Measurement log: measurements.md
+  - Developing: developing.md

@@ -227,6 +227,9 @@ def test_the_paper_experiment_is_stated_as_it_is():
     )
     assert ga.mutation == ga.diversity
     assert stated in readme
+    assert stated in " ".join(
+        (ROOT / "docs" / "getting-started.md").read_text().split()
+    )
 
 
 def test_the_cli_page_is_markdown_without_boxes():
