@@ -163,7 +163,11 @@ class Body:
         return out
 
     def group_mask(self, groups: tuple[str, ...]) -> np.ndarray:
-        """Boolean (n_dof,) mask of the DOFs that belong to `groups`."""
+        """Boolean (n_dof,) mask of the DOFs that belong to `groups`.
+
+        Args:
+            groups: Joint group names (`"left_leg"`, ...).
+        """
         return np.array([d.group in groups for d in self.dofs], dtype=bool)
 
 
@@ -216,7 +220,15 @@ def _parent_first(path: Path, raw: list[dict[str, Any]]) -> list[dict[str, Any]]
 
 def parse_body(table: dict[str, Any], path: Path) -> Body:
     """Build a parsed body file's tables (tomlio.build) and derive its
-    vertex table."""
+    vertex table.
+
+    Args:
+        table: The body file as `tomllib` reads it.
+        path: Where it came from, for the errors.
+
+    Returns:
+        The body, checked (a bad table raises `StickleError` naming the key).
+    """
     top = build(BodyTable, table, Keyed(str(path)))
     for i, b in enumerate(top.bone):
         if not isinstance(b, dict):
@@ -279,6 +291,13 @@ def parse_body(table: dict[str, Any], path: Path) -> Body:
 
 
 def load_body(name_or_path: str | Path) -> Body:
-    """A shipped body by name (`stickle`, `long-limbs`, ...) or a TOML file."""
+    """A shipped body by name (`stickle`, `long-limbs`, ...) or a TOML file.
+
+    Args:
+        name_or_path: A shipped body's name, or the path of a `.toml` body file.
+
+    Returns:
+        The body, checked (a bad file raises `StickleError` naming the key).
+    """
     path = resolve_named("bodies", name_or_path)
     return parse_body(read_toml(path), path)

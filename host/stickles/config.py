@@ -246,8 +246,14 @@ def with_overrides(
 def load_experiment(
     path: str | Path | None = None, overrides: dict[str, Any] | None = None
 ) -> Setup:
-    """An experiment file (a shipped name or a .toml path; None: the defaults)
-    with dotted-key overrides applied, resolved to a `Setup`."""
+    """An experiment file with dotted-key overrides applied, resolved to a
+    `Setup` (its body and world loaded).
+
+    Args:
+        path: A shipped name (`paper`), a `.toml` path, or None: the defaults.
+        overrides: Dotted keys and values, e.g. `{"controller.ns": 4, "world":
+            "torso-locked"}`; an unknown key is refused, naming the nearest.
+    """
     if path is None:
         exp, where = Experiment(), "defaults"
     else:

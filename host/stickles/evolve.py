@@ -54,7 +54,14 @@ PLOT_NAME = "best-by-generation.png"
 
 class Run:
     """One run in a store: its setup and its generation step (a `Stepper`),
-    each generation committed to the store."""
+    each generation committed to the store.
+
+    Args:
+        store: The results file, open for writing.
+        run_id: The run's id in it.
+        setup: The run's experiment, body and world.
+        stepper: The run's generation step.
+    """
 
     def __init__(self, store: Store, run_id: str, setup: Setup, stepper: Stepper):
         self.store = store
@@ -135,7 +142,12 @@ class Run:
     def tell(self, evaluation: Evaluation, eval_seconds: float) -> GenerationStats:
         """Tell the asked genomes' evaluation (`Stepper.tell`) and commit the
         generation with its checkpoint (and archive step) in one transaction;
-        a failed commit leaves the run where it was, to be told again."""
+        a failed commit leaves the run where it was, to be told again.
+
+        Args:
+            evaluation: What the engine returned for `ask`'s genomes.
+            eval_seconds: The run's seconds of the engine call.
+        """
         step = self.stepper.tell(evaluation, eval_seconds)
         self.store.commit_generation(
             self.run_id,
@@ -326,12 +338,20 @@ def evolve(
     """Run an experiment into a new folder (default runs/<default_name>).
 
     An existing non-empty folder is refused (`RunFolderExists`; resume it
-    instead), and so is a folder another process is writing. console: where
-    the progress bar and a line per generation go (None: nowhere).
-    on_generation(run_id, generation, stats), if given, is called once each
-    generation is committed (a logger's hook: TensorBoard, W&B, MLflow;
-    docs/results.md has an example; what it raises stops the run, resumable). Returns
-    the run folder, holding run.db and best-by-generation.png.
+    instead), and so is a folder another process is writing.
+
+    Args:
+        setup: What `stickles.config.load_experiment` returns.
+        out: The run folder (None: runs/ and `default_name(setup)`).
+        console: Where the progress bar and a line per generation go (None:
+            nowhere).
+        on_generation: Called as on_generation(run_id, generation, stats) once
+            each generation is committed (a logger's hook: TensorBoard, W&B,
+            MLflow); what it raises stops the run, resumable.
+        device: The OpenCL device, 'P:D' or a name substring (opencl only).
+
+    Returns:
+        The run folder, holding run.db and best-by-generation.png.
     """
     console = console or Console(quiet=True)
     folder = Path(out) if out is not None else RUNS_DIR / default_name(setup)
@@ -368,13 +388,21 @@ def resume(
     rebuild: bool = False,
 ) -> Path:
     """Continue a run from its last finished generation; the result is the one
-    an uninterrupted run gives. rebuild: as for `Run.open`.
+    an uninterrupted run gives. A run folder's plot is redrawn.
 
-    folder: a run folder or a results file; run_id (or a unique prefix of it)
-    names the run in a file holding several, a sweep's runs included (a
-    sweep's run keeps no populations unless its sweep does, and gets its
-    sweep_runs row when it finishes). A run folder's plot is redrawn.
-    console, on_generation: as for `evolve`.
+    Args:
+        folder: A run folder or a results file.
+        console: As for `evolve`.
+        on_generation: As for `evolve`.
+        device: As for `evolve`.
+        run_id: The run (or a unique prefix of its id) in a file holding
+            several, a sweep's runs included (a sweep's run keeps no populations
+            unless its sweep does, and gets its sweep_runs row when it finishes).
+        rebuild: Rebuild an older CMA-ES checkpoint from the stored scores (as
+            for `Run.open`).
+
+    Returns:
+        `folder`, as a Path.
     """
     console = console or Console(quiet=True)
     db = store_path(folder)

@@ -79,5 +79,10 @@ def group_matrix(body: Body) -> np.ndarray:
 def shares(counts: np.ndarray, frames: int) -> np.ndarray:
     """Contact shares (batch, len(GROUPS)) float64 from integer frame counts:
     count / frames, the same bits as the mean over frames 1..N of a
-    per-frame bool."""
+    per-frame bool.
+
+    Args:
+        counts: Integer (batch, len(GROUPS)) frames in contact, per group.
+        frames: The frames counted (N).
+    """
     return np.asarray(counts, dtype=np.int64) / np.float64(frames)

@@ -54,7 +54,11 @@ class World:
 
     def joint_speed(self, dof_name: str) -> float:
         """The speed limit (rad/s; 0: unlimited) of the DOF called `dof_name`:
-        its joint group's under joint_speeds = "human", else max_joint_speed."""
+        its joint group's under joint_speeds = "human", else max_joint_speed.
+
+        Args:
+            dof_name: A DOF's name in the body file (`left_knee`, ...).
+        """
         if self.joint_speeds == "human":
             for word in dof_name.split("_"):
                 if word in HUMAN_JOINT_SPEEDS:
@@ -62,7 +66,11 @@ class World:
         return self.max_joint_speed
 
     def joint_step(self, dof_name: str) -> float:
-        """The most that DOF turns in one frame (rad, float64); inf: unlimited."""
+        """The most that DOF turns in one frame (rad, float64); inf: unlimited.
+
+        Args:
+            dof_name: A DOF's name in the body file (`left_knee`, ...).
+        """
         speed = self.joint_speed(dof_name)
         if speed == 0:
             return float("inf")
@@ -76,7 +84,11 @@ class World:
         return a * self.dt * self.dt, 2.0 * a * self.dt * self.dt
 
     def with_frames(self, frames: int) -> "World":
-        """The same world, run for `frames` frames (for short tests and benches)."""
+        """The same world, run for `frames` frames (for short tests and benches).
+
+        Args:
+            frames: Frames to simulate (the duration becomes frames / fps).
+        """
         return dataclasses.replace(self, duration=frames / self.fps)
 
 
@@ -98,7 +110,14 @@ def world_table(world: World) -> dict:
 
 def load_world(name_or_path: str | Path) -> World:
     """A shipped world by name (`rotating`, `torso-locked`, and each with
-    `-unlimited`, `-torque` or `-human`) or a TOML file."""
+    `-unlimited`, `-torque` or `-human`) or a TOML file.
+
+    Args:
+        name_or_path: A shipped world's name, or the path of a `.toml` world file.
+
+    Returns:
+        The world, checked (a bad file raises `StickleError` naming the key).
+    """
     path = resolve_named("worlds", name_or_path)
     table = read_toml(path)
     table.setdefault("name", path.stem)

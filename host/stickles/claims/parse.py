@@ -238,6 +238,10 @@ def parse_claims(table: dict[str, Any], path: Path) -> ClaimsFile:
 
 
 def load_claims(name_or_path: str | Path) -> ClaimsFile:
-    """A claims file by path or shipped name (`paper`)."""
+    """A claims file by path or shipped name (`paper`).
+
+    Args:
+        name_or_path: The shipped `paper`, or the path of a `.toml` claims file.
+    """
     path = resolve_named("claims", name_or_path)
     return parse_claims(read_toml(path), path)

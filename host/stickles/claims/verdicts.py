@@ -195,7 +195,13 @@ def _evaluate_block(claim: Claim, block, runs, spec) -> BlockResult:
 def evaluate_claims(
     claims: ClaimsFile, spec: SweepSpec, runs: list[RunStats]
 ) -> list[ClaimResult]:
-    """Every claim's verdict on a sweep's finished runs (see docs/claims.md)."""
+    """Every claim's verdict on a sweep's finished runs (see the claims page).
+
+    Args:
+        claims: What `load_claims` returns.
+        spec: The sweep's grid.
+        runs: The finished runs' statistics (one RunStats each).
+    """
     partial: list[
         tuple[Claim, tuple[BlockResult, ...], float, float, str, int | None]
     ] = []

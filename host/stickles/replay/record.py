@@ -105,14 +105,21 @@ def record_run(
     """Re-simulate stickle `index` of generation `generation` of a stored run
     with the run's engine and precision, and write it to `out` (.npz).
 
-    path: a run folder or a results file (name the run with run_id, or a
-    unique prefix of it, if the file holds several). generation: a number,
-    'last' or 'best' (the generation of the run's best score); index: a
-    number or 'best' (the generation's best stickle). A run stored without
-    populations (a sweep's, by default) has only each generation's best
-    stickle. out: checked before any work (stickles.outputs; force replaces
-    a file of another kind). device: the OpenCL device of an opencl run.
-    Returns the arrays written.
+    A run stored without populations (a sweep's, by default) has only each
+    generation's best stickle.
+
+    Args:
+        path: A run folder or a results file.
+        generation: A number, 'last' or 'best' (the generation of the run's
+            best score).
+        index: A number or 'best' (the generation's best stickle).
+        out: The .npz file, checked before any work.
+        run_id: The run (or a unique prefix of its id) in a file holding several.
+        force: Replace a file of another kind at `out`.
+        device: The OpenCL device of an opencl run.
+
+    Returns:
+        The arrays written (the trajectory file's format).
     """
     from .from_run import parse_generations
 

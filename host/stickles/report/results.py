@@ -79,7 +79,12 @@ def _cells(store: Store, record: SweepRecord) -> dict[str, dict[str, Any]]:
 
 
 def stored_runs(store: Store, record: SweepRecord | None) -> list[StoredRun]:
-    """The runs of a sweep (None: every run of the file), oldest first."""
+    """The runs of a sweep (None: every run of the file), oldest first.
+
+    Args:
+        store: An open results file (`stickles.results.store.open_store`).
+        record: The sweep, or None for every run of the file.
+    """
     infos = store.runs(None if record is None else record.sweep_id)
     cells = _cells(store, record) if record is not None else {}
     gens: dict[str, list[list]] = {i.run_id: [] for i in infos}
@@ -163,7 +168,16 @@ def run_rows(runs: list[StoredRun]) -> list[dict[str, Any]]:
 def table_rows(
     db: str | Path, table: str, sweep: str | None = None
 ) -> list[dict[str, Any]]:
-    """The rows of one of TABLES of a results file (see the module's doc)."""
+    """The rows of one of TABLES of a results file (see the module's doc).
+
+    Args:
+        db: A results file (a sweep's, or a run's run.db), or a run folder.
+        table: `runs`, `generations` or `cells` (a sweep's only).
+        sweep: The sweep's name, for a file holding several.
+
+    Returns:
+        One dict a row, the columns as the module's doc lists them.
+    """
     if table not in TABLES:
         raise StickleError(f"unknown table {table!r}: use one of {', '.join(TABLES)}")
     with open_store(db) as store:
@@ -201,15 +215,30 @@ def _pandas():
 
 
 def runs(db: str | Path, sweep: str | None = None):
-    """The `runs` table of a results file as a pandas DataFrame."""
+    """The `runs` table of a results file as a pandas DataFrame.
+
+    Args:
+        db: A results file (a sweep's, or a run's run.db), or a run folder.
+        sweep: The sweep's name, for a file holding several.
+    """
     return _pandas().DataFrame(table_rows(db, "runs", sweep))
 
 
 def generations(db: str | Path, sweep: str | None = None):
-    """The `generations` table of a results file as a pandas DataFrame."""
+    """The `generations` table of a results file as a pandas DataFrame.
+
+    Args:
+        db: A results file (a sweep's, or a run's run.db), or a run folder.
+        sweep: The sweep's name, for a file holding several.
+    """
     return _pandas().DataFrame(table_rows(db, "generations", sweep))
 
 
 def cells(db: str | Path, sweep: str | None = None):
-    """The `cells` table of a sweep's results file as a pandas DataFrame."""
+    """The `cells` table of a sweep's results file as a pandas DataFrame.
+
+    Args:
+        db: A sweep's results file.
+        sweep: The sweep's name, for a file holding several.
+    """
     return _pandas().DataFrame(table_rows(db, "cells", sweep))

@@ -139,8 +139,13 @@ def _sweep(
 
 
 def status_of(db: str | Path, cache: dict | None = None) -> dict[str, Any]:
-    """The `--json` object of a results file (see the module's doc); cache:
-    the sweeps' expanded runs, kept between calls of a watch."""
+    """The `--json` object of a results file (see the module's doc).
+
+    Args:
+        db: A results file, a sweep's or a run's.
+        cache: The sweeps' expanded runs, kept between calls of a watch (pass
+            the same dict each time; None: expand them anew).
+    """
     cache = {} if cache is None else cache
     with open_store(db) as store:
         holder = live_holder(store.path)
@@ -162,7 +167,11 @@ def _rate(h: dict) -> str:
 
 
 def status_lines(status: dict[str, Any]) -> list[str]:
-    """The text of `stickles sweep status`: a few lines per sweep."""
+    """The text of `stickles sweep status`: a few lines per sweep.
+
+    Args:
+        status: What `status_of` returns.
+    """
     if not status["sweeps"]:
         return [f"{status['file']}: holds no sweep"]
     writer = status["writer"]["holder"]

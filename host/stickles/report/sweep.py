@@ -161,12 +161,25 @@ def sweep_report(
 ) -> list[Path]:
     """Print the sweep's tables (and the claims' verdicts, given a claims
     file), and write figures, cells/runs/generations(/claims).csv (and
-    .parquet with pyarrow) and index.html into `out` (default: DB's folder /
-    DB-NAME-report). Gait statistics are re-simulated where the file holds
-    none yet (see stickles.measures.runstats). where: report only the sub-grid
-    of `restrict`. The folder is checked before any work (stickles.outputs:
-    files of the report's kinds in it are replaced, others only with
-    `force`). Returns the files written."""
+    .parquet with pyarrow) and index.html into `out`.
+
+    Gait statistics are re-simulated where the file holds none yet (see
+    stickles.measures.runstats). The folder is checked before any work.
+
+    Args:
+        db: A sweep's results file.
+        out: The report's folder (default: DB-report beside DB).
+        name: The sweep's name, for a file holding several.
+        console: Where the tables go (None: a new rich Console, stdout).
+        claims: A claims file or shipped name (`paper`).
+        device: The OpenCL device of the re-simulations.
+        where: Report only the sub-grid where each axis key holds its value.
+        force: Replace files of other kinds in `out` (files of the report's
+            kinds are always replaced).
+
+    Returns:
+        The files written.
+    """
     console = console or Console()
     db = Path(db)
     claim_file = load_claims(claims) if claims is not None else None

@@ -56,17 +56,54 @@ def one_blas_thread():
 
 
 class Strategy(Protocol):
+    """A search strategy, driven by ask and tell (see the module's doc).
+
+    Attributes:
+        name: The strategy's name in the registry (`paper`, `cma-es`, ...).
+    """
+
     name: str
 
-    def init(self, seed: int) -> Any: ...
+    def init(self, seed: int) -> Any:
+        """Generation 0's state, every draw from a generator of `seed`.
 
-    def ask(self, state: Any) -> np.ndarray: ...
+        Args:
+            seed: The run's seed.
+        """
+        ...
 
-    def tell(self, state: Any, evaluation: Evaluation) -> Any: ...
+    def ask(self, state: Any) -> np.ndarray:
+        """The genomes to evaluate, (population, n_dof, ns, 2).
 
-    def checkpoint(self, state: Any) -> Checkpoint: ...
+        Args:
+            state: The strategy's state (from `init`, `tell` or `restore`).
+        """
+        ...
 
-    def restore(self, checkpoint: Checkpoint) -> Any: ...
+    def tell(self, state: Any, evaluation: Evaluation) -> Any:
+        """The next state, from the engine's evaluation of `ask`'s genomes.
+
+        Args:
+            state: The state `ask` was given; left unchanged.
+            evaluation: What the engine returned for those genomes.
+        """
+        ...
+
+    def checkpoint(self, state: Any) -> Checkpoint:
+        """What `restore` needs to go on from `state`, bit for bit.
+
+        Args:
+            state: The strategy's state.
+        """
+        ...
+
+    def restore(self, checkpoint: Checkpoint) -> Any:
+        """The state a checkpoint was made from.
+
+        Args:
+            checkpoint: What `checkpoint` returned (or a stored run's).
+        """
+        ...
 
 
 @runtime_checkable
@@ -77,9 +114,21 @@ class QualityDiversity(Protocol):
     name: str
     descriptors: bool
 
-    def elites(self, state: Any) -> Elites: ...
+    def elites(self, state: Any) -> Elites:
+        """The archive's elites now.
 
-    def archive_step(self, state: Any) -> ArchiveStep: ...
+        Args:
+            state: The strategy's state.
+        """
+        ...
+
+    def archive_step(self, state: Any) -> ArchiveStep:
+        """The archive's change in the generation `state` was told.
+
+        Args:
+            state: The state `tell` returned.
+        """
+        ...
 
 
 def to_genomes(x: np.ndarray, n_dof: int, ns: int) -> np.ndarray:

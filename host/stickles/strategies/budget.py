@@ -26,7 +26,11 @@ def steady_population(exp) -> int:
 
 def planned_generations(exp) -> int:
     """The generations a run makes: `generations`, or as many as fit the
-    `evaluations` budget (0 when not even generation 0 fits)."""
+    `evaluations` budget (0 when not even generation 0 fits).
+
+    Args:
+        exp (stickles.config.Experiment): The experiment (`Setup.experiment`).
+    """
     if exp.evaluations is None:
         return exp.generations
     first, later = first_population(exp), steady_population(exp)
@@ -36,7 +40,12 @@ def planned_generations(exp) -> int:
 
 
 def evaluations(exp, generations: int) -> np.ndarray:
-    """Cumulative stickle evaluations (generations,) after each generation."""
+    """Cumulative stickle evaluations (generations,) after each generation.
+
+    Args:
+        exp (stickles.config.Experiment): The experiment (`Setup.experiment`).
+        generations: How many generations to count.
+    """
     sizes = np.full(generations, steady_population(exp), dtype=np.int64)
     if generations:
         sizes[0] = first_population(exp)

@@ -208,7 +208,13 @@ class GAState:
 
 
 class PaperGA:
-    """The paper's GA for one body and controller size (see the module doc)."""
+    """The paper's GA for one body and controller size (see the module doc).
+
+    Args:
+        params: The GA's numbers (population, top_k, mutation, diversity, elite).
+        body: The body whose DOFs the genomes drive.
+        ns: Sines per joint (NS).
+    """
 
     def __init__(self, params: GA, body: Body, ns: int):
         self.params = params
@@ -217,7 +223,11 @@ class PaperGA:
         self.sources = child_sources(params.top_k, body)  # (children, n_dof)
 
     def init(self, seed: int) -> GAState:
-        """Generation 0 drawn from `np.random.default_rng(seed)`."""
+        """Generation 0 drawn from `np.random.default_rng(seed)`.
+
+        Args:
+            seed: The run's seed.
+        """
         rng = np.random.default_rng(seed)
         p = self.params
         pop = random_genomes(
@@ -226,7 +236,11 @@ class PaperGA:
         return GAState(pop, 0, rng)
 
     def ask(self, state: GAState) -> np.ndarray:
-        """The genomes to evaluate (population, n_dof, ns, 2) (a copy)."""
+        """The genomes to evaluate (population, n_dof, ns, 2) (a copy).
+
+        Args:
+            state: The GA's state.
+        """
         return state.population.copy()
 
     def tell(self, state: GAState, fitness: np.ndarray) -> GAState:
@@ -235,6 +249,10 @@ class PaperGA:
         Children: 2 top_k^2 mutated children, then the best `elite` parents
         unmutated. The given state is not changed except for its generator,
         which the new state shares.
+
+        Args:
+            state: The state `ask` was given.
+            fitness: The scores (population,) of `ask`'s genomes.
         """
         f = checked_fitness(fitness, state.population.shape[0])
         nxt = self.tell_many(state.population[None], f[None], (state.rng,))
@@ -248,9 +266,13 @@ class PaperGA:
     ) -> np.ndarray:
         """`tell` of many runs of this strategy at once, bit for bit the same.
 
-        populations (runs, n, n_dof, ns, 2) and their scores (runs, n); run r
-        breeds with rngs[r]. Returns the next populations (runs, children,
-        n_dof, ns, 2), a new array.
+        Args:
+            populations: The runs' populations (runs, n, n_dof, ns, 2).
+            fitness: Their scores (runs, n).
+            rngs: One generator a run: run r breeds with rngs[r].
+
+        Returns:
+            The next populations (runs, children, n_dof, ns, 2), a new array.
         """
         f = np.asarray(fitness, dtype=np.float64)
         if f.shape != populations.shape[:2]:

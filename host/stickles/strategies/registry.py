@@ -123,13 +123,21 @@ def strategy_options(exp) -> Any:
 
 
 def describe(exp) -> str:
-    """An `Experiment`'s strategy and its numbers, in one line."""
+    """An `Experiment`'s strategy and its numbers, in one line.
+
+    Args:
+        exp (stickles.config.Experiment): The experiment (`Setup.experiment`).
+    """
     return STRATEGIES[exp.strategy].describe(strategy_options(exp))
 
 
 def make_strategy(setup) -> Strategy:
     """The strategy of a `Setup`, for its body and controller size; an
-    unknown name is one error naming the known ones."""
+    unknown name is one error naming the known ones.
+
+    Args:
+        setup (stickles.config.Setup): What `load_experiment` returns.
+    """
     name = setup.experiment.strategy
     if name not in STRATEGIES:
         raise StickleError(

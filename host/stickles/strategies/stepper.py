@@ -46,7 +46,14 @@ class Step:
 
 class Stepper:
     """One run of `generations` generations of a strategy, for a body, at a
-    state of that strategy."""
+    state of that strategy.
+
+    Args:
+        strategy: The run's strategy (`make_strategy`).
+        state: Where the run is (`strategy.init(seed)`, or a restored state).
+        body: The run's body (its genomes are checked against it).
+        generations: The generations the run makes in all.
+    """
 
     def __init__(self, strategy: Strategy, state: Any, body: Body, generations: int):
         self.strategy = strategy
@@ -87,12 +94,14 @@ class Stepper:
         return genomes
 
     def tell(self, evaluation: Evaluation, eval_seconds: float) -> Step:
-        """The asked genomes' generation told its evaluation (fitness
-        (population,), shares (population, len(GROUPS)) where `descriptors`);
-        eval_seconds: the run's seconds of the engine call. The stepper is
-        unchanged (`advance` moves it on).
+        """The asked genomes' generation told its evaluation. The stepper is
+        unchanged (`advance` moves it on); host_seconds of the generation: the
+        time spent in `ask` and `tell`.
 
-        host_seconds of the generation: the time spent in `ask` and `tell`.
+        Args:
+            evaluation: The engine's fitness (population,), and shares (population,
+                len(GROUPS)) where `descriptors`.
+            eval_seconds: The run's seconds of the engine call.
         """
         if self._pending is None:
             raise StickleError("tell() needs a preceding ask()")
@@ -106,10 +115,18 @@ class Stepper:
         return Step(stats, genomes, fitness, nxt, archive)
 
     def checkpoint(self, step: Step | None = None) -> Checkpoint:
-        """What resumes the run after `step` (None: where the stepper is)."""
+        """What resumes the run after `step`.
+
+        Args:
+            step: A `tell`'s step (None: where the stepper is).
+        """
         return self.strategy.checkpoint(self.state if step is None else step.state)
 
     def advance(self, step: Step) -> None:
-        """On to the generation after `step` (this stepper's last `tell`)."""
+        """On to the generation after `step`.
+
+        Args:
+            step: This stepper's last `tell`.
+        """
         self.state = step.state
         self._pending = None

@@ -155,16 +155,26 @@ def run_sweep(
     """Run the sweep's unfinished runs into the results file `db`, each
     interrupted one from its last written generation.
 
-    shard_runs: runs a shard (None: enough for one full launch, and on a
-    cluster no more than spreads the runs over every worker). scheduler: a
-    Dask scheduler's address (None: run here). device: the OpenCL device of
-    a local sweep (a cluster's workers each use their own). One process
-    writes a results file at a time: a second is refused at once, naming the
-    first (stickles.results.lock). on_generation(run_id, generation, stats), if
-    given, is called for each generation of each run once it is written
-    (a logger's hook: TensorBoard, W&B, MLflow). flush_seconds: a local
-    sweep's longest wait between writes; slice_seconds: a cluster task's
-    share of a shard (the bounds on the work a kill loses, see the module).
+    One process writes a results file at a time: a second is refused at once,
+    naming the first.
+
+    Args:
+        sweep: What `stickles.sweep.spec.load_sweep` returns.
+        db: The results file (created if missing; run again to finish it).
+        shard_runs: Runs a shard (None: enough for one full launch, and on a
+            cluster no more than spreads the runs over every worker).
+        scheduler: A Dask scheduler's address (None: run here).
+        device: The OpenCL device of a local sweep (a cluster's workers each
+            use their own).
+        console: Where the progress goes (None: nowhere).
+        on_generation: Called as on_generation(run_id, generation, stats) for
+            each generation of each run once it is written (a logger's hook).
+        flush_seconds: A local sweep's longest wait between writes.
+        slice_seconds: A cluster task's share of a shard (with flush_seconds,
+            the bound on the work a kill loses).
+
+    Returns:
+        What was run, skipped and written, and the time it took.
     """
     check_option("--shard-runs", shard_runs)
     if scheduler is not None and device is not None:

@@ -62,7 +62,13 @@ def _finished(db: Path, sweep: Sweep) -> tuple[set[str], float | None, int]:
 
 
 def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPlan:
-    """The plan of `sweep` into the results file `db` (read, never written)."""
+    """The plan of `sweep` into the results file `db` (read, never written).
+
+    Args:
+        sweep: What `stickles.sweep.spec.load_sweep` returns.
+        db: The results file (need not exist).
+        shard_runs: Runs a shard, as for `run_sweep`.
+    """
     done, pace, workers = _finished(db, sweep)
     by_cell: dict[str, list[RunPlan]] = {}
     for p in sweep.runs:

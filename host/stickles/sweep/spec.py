@@ -258,7 +258,10 @@ def parse_sweep(table: dict[str, Any], where: str, name: str) -> Sweep:
     """A sweep from a parsed sweep file; every error is one line naming
     `where` and the key, or the axis and value, or the grid cell.
 
-    name: the sweep's name unless the table gives one.
+    Args:
+        table: The sweep file as `tomllib` reads it.
+        where: Where it came from, for the errors.
+        name: The sweep's name unless the table gives one.
     """
     unknown = sorted(set(table) - set(TOP_KEYS))
     if unknown:
@@ -341,7 +344,11 @@ def expand(
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    """A sweep file by path or shipped name (`paper`, `smoke`)."""
+    """A sweep file by path or shipped name (`paper`, `smoke`, ...).
+
+    Args:
+        path: A shipped sweep's name or the path of a `.toml` sweep file.
+    """
     file = resolve_named("sweeps", path)
     table = read_toml(file)
     return parse_sweep(table, str(file), file.stem)
