@@ -9,6 +9,7 @@ a bad name fails before any work starts.
 
 import copy
 import dataclasses
+import difflib
 import functools
 import json
 from dataclasses import dataclass, field
@@ -215,9 +216,11 @@ def _apply(exp: Experiment, overrides: dict[str, Any], where: str) -> Experiment
     known = _known_keys(Experiment)
     for key, value in overrides.items():
         if key not in known:
-            raise StickleError(
-                f"{where}: unknown key {key!r} (known: {', '.join(known)})"
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = (
+                f"did you mean {close[0]!r}?" if close else f"known: {', '.join(known)}"
             )
+            raise StickleError(f"{where}: unknown key {key!r} ({hint})")
         *parents, leaf = key.split(".")
         sub = table
         for p in parents:
@@ -246,8 +249,14 @@ def with_overrides(
 def load_experiment(
     path: str | Path | None = None, overrides: dict[str, Any] | None = None
 ) -> Setup:
-    """An experiment file (a shipped name or a .toml path; None: the defaults)
-    with dotted-key overrides applied, resolved to a `Setup`."""
+    """An experiment file with dotted-key overrides applied, resolved to a
+    `Setup` (its body and world loaded).
+
+    Args:
+        path: A shipped name (`paper`), a `.toml` path, or None: the defaults.
+        overrides: Dotted keys and values, e.g. `{"controller.ns": 4, "world":
+            "torso-locked"}`; an unknown key is refused, naming the nearest.
+    """
     if path is None:
         exp, where = Experiment(), "defaults"
     else:

@@ -24,6 +24,7 @@ from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
 from ..grid import terminal_table
+from ..labels import plural
 from ..measures.runstats import RunStats, run_stats
 from ..outputs import atomic, check_folder, make_parents
 from ..results.provenance import summary as provenance_summary
@@ -43,7 +44,7 @@ from .budgets import sweep_figures
 from .cells import CellSummary, cell_grid, cell_summaries, gait_grid, pivot_grids
 from .export import claim_rows, write_tables
 from .page import Section, write_page
-from .results import cell_rows, generation_rows
+from .results import INSTALL_ANALYSIS, cell_rows, generation_rows
 from .views import claims_grid, claims_text
 
 # what a report writes in its folder
@@ -157,12 +158,25 @@ def sweep_report(
 ) -> list[Path]:
     """Print the sweep's tables (and the claims' verdicts, given a claims
     file), and write figures, cells/runs/generations(/claims).csv (and
-    .parquet with pyarrow) and index.html into `out` (default: DB's folder /
-    DB-NAME-report). Gait statistics are re-simulated where the file holds
-    none yet (see stickles.measures.runstats). where: report only the sub-grid
-    of `restrict`. The folder is checked before any work (stickles.outputs:
-    files of the report's kinds in it are replaced, others only with
-    `force`). Returns the files written."""
+    .parquet with pyarrow) and index.html into `out`.
+
+    Gait statistics are re-simulated where the file holds none yet (see
+    stickles.measures.runstats). The folder is checked before any work.
+
+    Args:
+        db: A sweep's results file.
+        out: The report's folder (default: DB-report beside DB).
+        name: The sweep's name, for a file holding several.
+        console: Where the tables go (None: a new rich Console, stdout).
+        claims: A claims file or shipped name (`paper`).
+        device: The OpenCL device of the re-simulations.
+        where: Report only the sub-grid where each axis key holds its value.
+        force: Replace files of other kinds in `out` (files of the report's
+            kinds are always replaced).
+
+    Returns:
+        The files written.
+    """
     console = console or Console()
     db = Path(db)
     claim_file = load_claims(claims) if claims is not None else None
@@ -177,7 +191,8 @@ def sweep_report(
 
         def note(n: int) -> None:
             console.print(
-                f"re-simulating the final best of {n} runs for their gait statistics",
+                f"re-simulating the final best of {plural(n, 'run')} for their gait "
+                "statistics",
                 soft_wrap=True,
             )
 
@@ -188,7 +203,8 @@ def sweep_report(
     spec = record.spec
     cells = cell_summaries(spec, stats)
     lead = (
-        f"{record.name} ({record.sweep_id}): {len(runs)} of {spec.n_runs} runs "
+        f"{record.name} ({record.sweep_id}): {len(runs)} of "
+        f"{plural(spec.n_runs, 'run')} "
         "done. last best: the last generation's best score; best so far: the "
         "best of all generations (the GA keeps no elite); mean over seeds "
         "with a 95% t interval; metres travelled in +x."
@@ -235,9 +251,10 @@ def sweep_report(
     data_files, parquet = write_tables(folder, tables)
     if not parquet:
         console.print(
-            "pyarrow is not installed: wrote CSV only (pip install "
-            "pyarrow for Parquet)",
+            f"pyarrow is not installed: wrote CSV only ({INSTALL_ANALYSIS} "
+            "for Parquet)",
             soft_wrap=True,
+            markup=False,
         )
     sections += [
         Section("Figure 7 by cell", figures=tuple(figures[:2])),
@@ -246,16 +263,22 @@ def sweep_report(
             figures=tuple(figures[2:]),
             grids=tuple(pivots["last_best"] + pivots["best_so_far"]),
         ),
-        Section(
-            "Best by stickle evaluations",
-            figures=tuple(
-                (
-                    f,
-                    "Best score against stickles evaluated, mean with one standard "
-                    "deviation, per value of an axis.",
+        *(
+            [
+                Section(
+                    "Best by stickle evaluations",
+                    figures=tuple(
+                        (
+                            f,
+                            "Best score against stickles evaluated, mean with one "
+                            "standard deviation, per value of an axis.",
+                        )
+                        for f in by_evaluations
+                    ),
                 )
-                for f in by_evaluations
-            ),
+            ]
+            if by_evaluations
+            else []
         ),
         Section("Cells", grids=tuple(grids)),
         *(
