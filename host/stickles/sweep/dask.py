@@ -59,7 +59,7 @@ def _client(address: str):
     closed at once (not left to time out at exit) and raises."""
     distributed = _distributed()
 
-    class Client(distributed.Client):
+    class Client(distributed.Client):  # type: ignore[name-defined]
         def start(self, **kwargs) -> None:
             try:
                 super().start(**kwargs)
