@@ -3,7 +3,7 @@ file while the sweep runs (or after), on 127.0.0.1 by default; another
 address than loopback only with `allow_remote` (anyone reaching it reads the
 page, and each replay route re-simulates a generation on this machine).
 
-Routes, and nothing else (GET and HEAD only; no file is served by path):
+Routes (ROUTES), and nothing else (GET and HEAD only; no file is served by path):
 
     /                        the page (dashboard.html: script and style inline,
                              no network beyond these routes)
@@ -37,6 +37,7 @@ import socket
 import sys
 import threading
 import urllib.parse
+from collections.abc import Callable
 from io import BytesIO
 from pathlib import Path
 from typing import Any
@@ -57,8 +58,6 @@ from .results import progress_cells, stored_runs
 from .status import status_of
 
 PAGE = Path(__file__).with_name("dashboard.html")
-REPLAY = re.compile(r"/replay/([0-9a-f]{1,64})/([0-9]{1,9})")
-ARCHIVE = re.compile(r"/archive/([0-9]{1,4})\.png")
 HOST = "127.0.0.1"
 PORT = 8765
 LOOPBACK_NAMES = ("localhost",)
@@ -201,23 +200,48 @@ def one_line(text: str) -> bytes:
     return " ".join(text.splitlines()).encode()
 
 
-def answer(board: Dashboard, path: str) -> tuple[int, str, bytes]:
-    """(status, content type, body) of a GET of `path`; a StickleError when
-    what it names cannot be shown."""
-    if path == "/favicon.ico":
-        return 204, "image/x-icon", b""
-    if path == "/":
-        return 200, "text/html; charset=utf-8", PAGE.read_bytes()
-    if path == "/data.json":
-        return 200, "application/json", json.dumps(board.data()).encode()
-    if path in ("/figure7.png", "/summary.png", "/qd.png"):
-        return 200, "image/png", board.figure(path[1:-4])
-    if m := ARCHIVE.fullmatch(path):
-        return 200, "image/png", board.figure(f"archive-{int(m.group(1))}")
-    if m := REPLAY.fullmatch(path):
-        html = board.replay(m.group(1), int(m.group(2)))
-        return 200, "text/html; charset=utf-8", html.encode()
-    return 404, TEXT, one_line(f"no such page: {path}")
+HTML = "text/html; charset=utf-8"
+PNG = "image/png"
+Answer = tuple[int, str, bytes]  # (status, content type, body)
+FIELDS = {"n": "[0-9]{1,4}", "run": "[0-9a-f]{1,64}", "gen": "[0-9]{1,9}"}
+ROUTES: dict[str, Callable[..., Answer]] = {
+    "/": lambda b: (200, HTML, PAGE.read_bytes()),
+    "/data.json": lambda b: (200, "application/json", json.dumps(b.data()).encode()),
+    "/figure7.png": lambda b: (200, PNG, b.figure("figure7")),
+    "/summary.png": lambda b: (200, PNG, b.figure("summary")),
+    "/qd.png": lambda b: (200, PNG, b.figure("qd")),
+    "/archive/{n}.png": lambda b, n: (200, PNG, b.figure(f"archive-{int(n)}")),
+    "/replay/{run}/{gen}": lambda b, run, gen: (
+        200,
+        HTML,
+        b.replay(run, int(gen)).encode(),
+    ),
+    "/favicon.ico": lambda b: (204, "image/x-icon", b""),
+}
+
+
+def route_pattern(route: str) -> re.Pattern:
+    """The paths a key of ROUTES answers: each {FIELD} one of FIELDS."""
+    return re.compile(
+        re.sub(
+            r"\\\{(\w+)\\\}",
+            lambda m: f"(?P<{m[1]}>{FIELDS[m[1]]})",
+            re.escape(route),
+        )
+    )
+
+
+PATTERNS = {route: route_pattern(route) for route in ROUTES}
+
+
+def answer(board: Dashboard, path: str) -> Answer:
+    """(status, content type, body) of a GET of `path` (a route of ROUTES,
+    its fields given to its function as text); a StickleError when what it
+    names cannot be shown."""
+    for route, pattern in PATTERNS.items():
+        if m := pattern.fullmatch(path):
+            return ROUTES[route](board, **m.groupdict())
+    return 404, TEXT, one_line(f"error: no such page: {path}")
 
 
 def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:

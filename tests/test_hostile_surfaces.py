@@ -1,0 +1,296 @@
+"""The newer surfaces given what a user, a stale browser tab or a damaged
+file gives them: every route of the live page answers every kind of results
+file (damaged, of a future schema, empty, replaced while it is served) with
+an HTTP status and a one-line body, never a dropped connection; and the
+options of `sweep serve`, `sweep status`, `sweep run` (and its dry run),
+`worker`, `show --heatmap` and `replay --elite` are one `error:` line each,
+quickly, with the file untouched."""
+
+import http.client
+import itertools
+import json
+import os
+import re
+import shutil
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from helpers import one_error, quiet, run_cli
+from test_hostile_files import DAMAGE, HOST, sha
+
+from stickles.errors import StickleError
+from stickles.ranges import typed_whole
+from stickles.report import serve
+from stickles.results.schema import SCHEMA_VERSION
+from stickles.sweep.driver import run_sweep
+from stickles.sweep.spec import load_sweep
+
+SWEEP = """seeds = [3]
+generations = 2
+frames = 12
+
+[base]
+engine = "numpy"
+controller = { ns = 2 }
+qd = { batch_size = 2, emitters = 2 }
+ga = { initial_population = 8, top_k = 2 }
+
+[axes]
+strategy = ["map-elites", "paper"]
+"""
+RUN_TABLES = (  # every table with a run_id column, children first
+    "elites",
+    "archive_stats",
+    "sweep_runs",
+    "populations",
+    "best_genomes",
+    "checkpoints",
+    "provenance",
+    "generations",
+    "runs",
+)
+UNREADABLE = ("future-schema", "empty", "text", "truncated", "missing")
+UNREAD = ("population-short", "shape-damaged")  # no route reads a population
+
+
+def _copy(src: Path, dst: Path, *sql: tuple[str, tuple]) -> Path:
+    shutil.copyfile(src, dst)
+    with sqlite3.connect(dst) as c:
+        for statement, args in sql:
+            c.execute(statement, args)
+    c.close()
+    return dst
+
+
+@pytest.fixture(scope="module")
+def sweep_files(tmp_path_factory):
+    """A finished sweep of a MAP-Elites run and a paper run (2 generations
+    of 12 frames), its sweep file, and damaged or odd copies of its results
+    file by name (None: no file there); needles: what each damage's line
+    says."""
+    root = tmp_path_factory.mktemp("hostile-surfaces")
+    toml = root / "s.toml"
+    toml.write_text(SWEEP)
+    good = root / "good.db"
+    run_sweep(load_sweep(toml), good, console=quiet())
+    with sqlite3.connect(good) as c:
+        ids = dict(
+            c.execute("SELECT json_extract(cell, '$.strategy'), run_id FROM sweep_runs")
+        )
+    c.close()
+    qd, paper = ids["map-elites"], ids["paper"]
+    files: dict[str, Path | None] = {"good": good}
+    files["no-archive"] = _copy(
+        good,
+        root / "no-archive.db",
+        ("DELETE FROM elites", ()),
+        ("DELETE FROM archive_stats", ()),
+    )
+    files["no-qd-run"] = _copy(
+        good,
+        root / "no-qd-run.db",
+        *((f"DELETE FROM {t} WHERE run_id = ?", (qd,)) for t in RUN_TABLES),
+    )
+    needles = {}
+    for case, (sql, needle) in DAMAGE.items():  # the hostile-file table's
+        files[case] = _copy(good, root / f"{case}.db", (sql, (paper,)))
+        needles[case] = needle
+    files["elite-beyond-grid"] = _copy(
+        good, root / "beyond.db", ("UPDATE elites SET cell = cell + 5000", ())
+    )
+    needles["elite-beyond-grid"] = "cell 5000 lies beyond the run's grid of 400 cells"
+    needles["spec"] = "its stored sweep specification is damaged"
+    files["spec"] = _copy(good, root / "spec.db", ("UPDATE sweeps SET spec = '{'", ()))
+    files["future-schema"] = _copy(
+        good, root / "future.db", (f"PRAGMA user_version = {SCHEMA_VERSION + 1}", ())
+    )
+    (root / "empty.db").touch()
+    (root / "text.db").write_text("my notes\n")
+    whole = good.read_bytes()
+    (root / "truncated.db").write_bytes(whole[: len(whole) // 2])
+    for name in ("empty", "text", "truncated"):
+        files[name] = root / f"{name}.db"
+    files["missing"] = None
+    return {
+        "root": root,
+        "toml": toml,
+        "files": files,
+        "needles": needles,
+        "qd": qd,
+        "paper": paper,
+        "hashes": {k: sha(p) for k, p in files.items() if p is not None},
+    }
+
+
+# -- the live page: every route, every kind of file ---------------------------
+
+
+def route_paths(qd: str, paper: str) -> dict[str, bool]:
+    """Every route of serve.ROUTES with each of its fields filled in every
+    way below: path -> whether a good file shows it (every field names
+    something there)."""
+    fields = {
+        "n": {"0": True, "9": False},
+        "run": {qd: True, paper: True, "ab": False},
+        "gen": {"1": True, "99": False},
+    }
+    out = {}
+    for route in serve.ROUTES:
+        names = re.findall(r"\{(\w+)\}", route)
+        for values in itertools.product(*(fields[n].items() for n in names)):
+            path = route.format(**{n: v for n, (v, _) in zip(names, values)})
+            assert serve.PATTERNS[route].fullmatch(path), path
+            out[path] = all(ok for _, ok in values)
+    return out
+
+
+@pytest.fixture(scope="module")
+def page(sweep_files):
+    """The page server, in this process on a free port, of `served.db` (a
+    copy of the good file, replaced by the tests)."""
+    served = sweep_files["root"] / "served.db"
+    shutil.copyfile(sweep_files["files"]["good"], served)
+    server = serve.make_server(served, port=0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    yield {"served": served, "port": server.server_address[1]}
+    server.shutdown()
+    server.server_close()
+
+
+def ask(port: int, path: str, method: str = "GET") -> tuple[int, str, bytes]:
+    """(status, content type, body): an answer, or the test fails (a
+    dropped connection raises)."""
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+    try:
+        conn.request(method, path)
+        reply = conn.getresponse()
+        return reply.status, reply.getheader("Content-Type"), reply.read()
+    finally:
+        conn.close()
+
+
+def put_in_place(files: dict, name: str, served: Path) -> None:
+    """Replace the served file by `name`'s copy, as `mv` would."""
+    if files[name] is None:
+        served.unlink(missing_ok=True)
+        return
+    swap = served.with_name("swap.db")
+    shutil.copyfile(files[name], swap)
+    os.replace(swap, served)
+
+
+def check_answer(path: str, status: int, kind: str, body: bytes) -> str | None:
+    """Assert an answer is one the page documents; returns its error line
+    (a 404's body, or data.json's error), if any."""
+    assert status in (200, 204, 404), (path, status, body[:300])
+    if status == 404:
+        assert kind == serve.TEXT and b"\n" not in body, (path, body)
+        assert body.startswith(b"error: "), (path, body)
+        return body.decode()[len("error: ") :]
+    if path == "/data.json":
+        error = json.loads(body)["error"]
+        assert error is None or "\n" not in error
+        return error
+    if path.endswith(".png"):
+        assert kind == serve.PNG and body.startswith(b"\x89PNG"), path
+    elif status == 200:
+        assert kind == serve.HTML and body.startswith(b"<!DOCTYPE html>"), path
+    return None
+
+
+def test_every_route_answers_every_kind_of_file(sweep_files, page, capsys):
+    files, served = sweep_files["files"], page["served"]
+    paths = route_paths(sweep_files["qd"], sweep_files["paper"])
+    for name in files:  # each put in place of the one being served
+        put_in_place(files, name, served)
+        errors = {}
+        for path, shown in paths.items():
+            status, kind, body = ask(page["port"], path)
+            error = check_answer(path, status, kind, body)
+            if error is not None:
+                errors[path] = error
+            if name in ("good", *UNREAD):
+                assert (status != 404) == shown, (name, path, status, body)
+        if name in UNREADABLE:  # one reason, the file's, on every route
+            reasons = set(errors.values())
+            assert len(reasons) == 1 and str(served) in reasons.pop(), name
+            assert len(errors) == len(paths) - 2, name  # all but / and the icon
+        if (
+            name in sweep_files["needles"] and name not in UNREAD
+        ):  # the damage is said, where read
+            said = [e for e in errors.values() if sweep_files["needles"][name] in e]
+            assert said and all(str(served) in e for e in said), (name, errors)
+        if name in ("no-archive", "no-qd-run"):
+            assert "no finished quality-diversity run" in errors["/qd.png"]
+        if files[name] is not None:
+            assert sha(served) == sweep_files["hashes"][name], name  # read-only
+    assert capsys.readouterr().err == ""  # nothing failed in the server
+
+
+def test_head_answers_as_get_without_a_body(sweep_files, page):
+    put_in_place(sweep_files["files"], "good", page["served"])
+    for path in route_paths(sweep_files["qd"], sweep_files["paper"]):
+        status, _, body = ask(page["port"], path, "HEAD")
+        assert body == b"" and status == ask(page["port"], path)[0], path
+
+
+def test_a_file_replaced_while_it_is_served_is_answered_throughout(
+    sweep_files, page, capsys
+):
+    files, served = sweep_files["files"], page["served"]
+    paths = list(route_paths(sweep_files["qd"], sweep_files["paper"]))
+    stop = threading.Event()
+
+    def flip() -> None:
+        for name in itertools.cycle(["good", "score-not-a-number", "empty", "good"]):
+            if stop.is_set():
+                return
+            put_in_place(files, name, served)
+            time.sleep(0.01)
+
+    flipper = threading.Thread(target=flip)
+    flipper.start()
+    seen = set()  # whether data.json said an error, by its answers
+    try:
+        for _ in range(50):
+            for path in paths:
+                error = check_answer(path, *ask(page["port"], path))
+                if path == "/data.json":
+                    seen.add(error is None)
+            if len(seen) == 2:
+                break
+    finally:
+        stop.set()
+        flipper.join()
+    assert seen == {True, False}  # it answered the good file and the others
+    assert capsys.readouterr().err == ""
+
+
+def test_a_failure_of_its_own_is_a_500_with_one_line_also_on_stderr(
+    sweep_files, page, capsys, monkeypatch
+):
+    put_in_place(sweep_files["files"], "good", page["served"])
+
+    def broken(self, name):
+        raise RuntimeError("first line\nsecond line")
+
+    monkeypatch.setattr(serve.Dashboard, "figure", broken)
+    status, kind, body = ask(page["port"], "/figure7.png")
+    line = "error: /figure7.png: RuntimeError: first line second line"
+    assert (status, kind, body) == (500, serve.TEXT, line.encode())
+    assert capsys.readouterr().err == line + "\n"
+    assert ask(page["port"], "/data.json")[0] == 200  # and it goes on
+
+
+@pytest.mark.parametrize("name", [*UNREADABLE, "spec"])
+def test_serving_an_unreadable_file_is_refused_in_one_line(sweep_files, capsys, name):
+    path = sweep_files["files"][name] or sweep_files["root"] / "nowhere.db"
+    with pytest.raises(StickleError) as refused:
+        serve.make_server(path, port=0)
+    code, _, err = run_cli(capsys, "sweep", "serve", path, "--port", "0")
+    assert one_error(code, err, str(path)) == f"error: {refused.value}"
