@@ -294,3 +294,267 @@ def test_serving_an_unreadable_file_is_refused_in_one_line(sweep_files, capsys, 
         serve.make_server(path, port=0)
     code, _, err = run_cli(capsys, "sweep", "serve", path, "--port", "0")
     assert one_error(code, err, str(path)) == f"error: {refused.value}"
+
+
+# -- options: one line each, quickly, the file untouched -----------------------
+
+
+def refused(capsys, args: list, file: Path, *needles: str, seconds: float = 10):
+    """Run `stickles ARGS`: one `error:` line holding every needle, within
+    `seconds`, `file` unchanged; returns the line."""
+    before = sha(file)
+    start = time.monotonic()
+    code, _, err = run_cli(capsys, *args)
+    assert time.monotonic() - start < seconds, args
+    line = one_error(code, err, *needles)
+    assert sha(file) == before, args
+    return line
+
+
+@pytest.mark.parametrize(
+    "options, needles",
+    [
+        (["--port", "70000"], ["--port", "70000"]),
+        (["--port", "65536"], ["--port", "65536"]),
+        (["--port", "-1"], ["--port", "-1"]),
+        (["--host", "0.0.0.0"], ["--host '0.0.0.0'", "--allow-remote"]),
+        (["--host", "::"], ["--host '::'", "--allow-remote"]),
+        (["--host", "example.org"], ["--host 'example.org'", "--allow-remote"]),
+    ],
+)
+def test_serve_refuses_a_port_out_of_range_and_a_remote_host_unasked(
+    sweep_files, capsys, options, needles
+):
+    good = sweep_files["files"]["good"]
+    refused(capsys, ["sweep", "serve", good, *options], good, *needles)
+
+
+def test_a_remote_host_is_served_when_asked_and_loopback_needs_no_asking(
+    sweep_files,
+):
+    server = serve.make_server(
+        sweep_files["files"]["good"], "0.0.0.0", 0, allow_remote=True
+    )
+    try:
+        assert server.server_address[0] == "0.0.0.0"
+    finally:
+        server.server_close()
+    for host in ("127.0.0.1", "127.8.0.1", "localhost", "LOCALHOST", "::1"):
+        assert serve.is_loopback(host), host
+    for host in ("0.0.0.0", "::", "10.0.0.5", "localhost.example.org", ""):
+        assert not serve.is_loopback(host), host
+
+
+@pytest.mark.parametrize("every", ["inf", "-inf", "nan", "1e999", "0", "-1"])
+def test_status_watch_every_is_a_finite_number_of_seconds(sweep_files, capsys, every):
+    good = sweep_files["files"]["good"]
+    args = ["sweep", "status", good, "--watch", "--every", every]
+    refused(capsys, args, good, "--every", seconds=5)
+
+
+@pytest.mark.parametrize(
+    "options, needles",
+    [
+        (["--shard-runs", "-2"], ["--shard-runs", "-2"]),
+        (["--shard-runs", "0"], ["--shard-runs", "0"]),
+        (["--db", "{tmp}/s.txt"], ["--db", "s.txt"]),
+        (["--scheduler", ""], ["--scheduler is empty"]),
+        (["--scheduler", "not an address"], ["'not an address' is not a scheduler"]),
+        (["--scheduler", "foo://bar"], ["'foo://bar' is not a scheduler's address"]),
+        (["--scheduler", "tcp://h:70000"], ["the port must be in 1 .. 65535"]),
+        (["--scheduler", "tcp://[zz]:1"], ["is not a scheduler's address"]),
+        (["--scheduler", "tcp://h:1", "--device", "0:0"], ["--device is for a local"]),
+    ],
+)
+def test_a_dry_run_refuses_exactly_what_the_run_refuses(
+    sweep_files, tmp_path, capsys, options, needles
+):
+    """The same line, with or without --dry-run, before a client, a worker
+    or the results file is made."""
+    options = [o.replace("{tmp}", str(tmp_path)) for o in options]
+    db = ["--db", tmp_path / "s.db"] if "--db" not in options else []
+    args = ["sweep", "run", sweep_files["toml"], *db, *options]
+    toml = sweep_files["toml"]
+    run = refused(capsys, args, toml, *needles, seconds=5)
+    assert refused(capsys, [*args, "--dry-run"], toml, seconds=5) == run
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_dry_run_plans_what_the_run_accepts(sweep_files, tmp_path, capsys):
+    args = ["sweep", "run", sweep_files["toml"], "--db", tmp_path / "s.db"]
+    code, out, err = run_cli(capsys, *args, "--shard-runs", "1", "--dry-run")
+    assert code == 0 and "2 runs (0 done, 2 to run) in 2 shards" in out, out + err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "address, needle",
+    [
+        ("", "--scheduler is empty"),
+        ("not an address", "is not a scheduler's address"),
+        ("foo://bar", "is not a scheduler's address"),
+        ("tcp://127.0.0.1:0", "the port must be in 1 .. 65535"),
+    ],
+)
+def test_a_worker_refuses_a_malformed_address_before_starting(
+    capsys, tmp_path, address, needle
+):
+    (tmp_path / "nothing").touch()
+    args = ["worker", "--scheduler", address]
+    refused(capsys, args, tmp_path / "nothing", needle, seconds=5)
+
+
+PATIENCE = 2  # s: CONNECT_TIMEOUT for the unreachable scheduler below
+SHORT_TIMEOUT = (
+    "import sys; import stickles.sweep.dask as d; d.CONNECT_TIMEOUT = "
+    f"{PATIENCE}; from stickles.cli import main; main(sys.argv[1:])"
+)
+
+
+def test_an_unreachable_scheduler_is_one_line_within_the_timeout(sweep_files, tmp_path):
+    """A worker and a sweep's client give up after the timeout (made short
+    here) with one line, and no log line from distributed unless -v; no
+    half-made client is left to time out at exit."""
+    env = {**os.environ, "PYTHONPATH": str(HOST)}
+    unreachable = "tcp://127.0.0.1:1"
+    commands = {
+        "worker": ["worker", "--scheduler", unreachable],
+        "worker -v": ["-v", "worker", "--scheduler", unreachable],
+        "sweep run": [
+            "sweep",
+            "run",
+            str(sweep_files["toml"]),
+            "--db",
+            str(tmp_path / "s.db"),
+            "--scheduler",
+            unreachable,
+        ],
+    }
+    start = time.monotonic()
+    procs = {
+        name: subprocess.Popen(
+            [sys.executable, "-c", SHORT_TIMEOUT, *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for name, args in commands.items()
+    }
+    done = {name: p.communicate(timeout=120) for name, p in procs.items()}
+    # imports and the worker's kernel first, then the timeout; not 30 s more
+    assert time.monotonic() - start < PATIENCE + 25
+    for name, proc in procs.items():
+        err = done[name][1]
+        assert proc.returncode == 2, (name, err)
+        last = err.strip().splitlines()[-1]
+        assert last.startswith(
+            f"error: cannot reach the Dask scheduler at {unreachable}"
+        )
+        assert "Traceback" not in err and "Exception ignored" not in err, err
+        if name != "worker -v":
+            assert err.strip().splitlines() == [last], (name, err)
+    assert "distributed.worker - INFO" in done["worker -v"][1]
+
+
+def test_show_heatmap_of_a_file_of_several_runs_needs_a_run_id(
+    sweep_files, tmp_path, capsys
+):
+    good, heat = sweep_files["files"]["good"], tmp_path / "heat.png"
+    refused(capsys, ["show", good, "--heatmap", heat], good, "--run-id", "2 runs")
+    assert not heat.exists()
+    args = ["show", good, "--heatmap", heat, "--run-id", sweep_files["qd"]]
+    code, _, err = run_cli(capsys, *args)
+    assert code == 0 and heat.read_bytes()[:4] == b"\x89PNG", err
+
+
+@pytest.mark.parametrize(
+    "text, value",
+    [
+        ("12", 12),
+        (" 7 ", 7),
+        ("0", 0),
+        ("9" * 19, int("9" * 19)),
+        ("9" * 20, None),
+        ("１２", None),
+        ("０", None),
+        ("٣", None),
+        ("²", None),
+        ("-1", None),
+        ("+1", None),
+        ("1_000", None),
+        ("0x1", None),
+        ("", None),
+    ],
+)
+def test_a_typed_whole_number_is_ascii_digits(text, value):
+    assert typed_whole(text) == value
+
+
+@pytest.mark.parametrize("typed", ["²", "１２", "０", "٣"])
+def test_replay_and_record_refuse_other_scripts_digits(
+    sweep_files, tmp_path, capsys, typed
+):
+    good, qd, paper = (sweep_files[k] for k in ("files", "qd", "paper"))
+    good = good["good"]
+    for args, needle in (
+        (["replay", good, "--run-id", qd, "--elite", typed], "--elite"),
+        (["replay", good, "--run-id", paper, "--generation", typed], "--generation"),
+        (
+            ["record", good, "--run-id", paper, "--generation", "1", "--index", typed],
+            "--index",
+        ),
+    ):
+        out = tmp_path / "out.html" if args[0] == "replay" else tmp_path / "out.npz"
+        refused(capsys, [*args, "--out", out], good, needle, repr(typed)[1:-1])
+        assert not out.exists()
+
+
+def test_replay_elite_beyond_the_grid_is_one_line(sweep_files, tmp_path, capsys):
+    good, out = sweep_files["files"]["good"], tmp_path / "e.html"
+    args = ["replay", good, "--run-id", sweep_files["qd"], "--out", out]
+    refused(capsys, [*args, "--elite", "5000"], good, "grid has cells 0..399 only")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "name, command",
+    [
+        ("elite-beyond-grid", ["show", "{db}", "--run-id", "{qd}"]),
+        (
+            "elite-beyond-grid",
+            ["show", "{db}", "--run-id", "{qd}", "--heatmap", "{out}.png"],
+        ),
+        ("elite-beyond-grid", ["replay", "{db}", "--run-id", "{qd}", "--elite", "0"]),
+        (
+            "elite-beyond-grid",
+            ["replay", "{db}", "--run-id", "{qd}", "--elite", "knees=0.5"],
+        ),
+        ("elite-beyond-grid", ["sweep", "report", "{db}", "--out", "{out}"]),
+        ("score-not-a-number", ["sweep", "report", "{db}", "--out", "{out}"]),
+        (
+            "score-not-a-number",
+            ["export", "{db}", "--table", "runs", "--out", "{out}.csv"],
+        ),
+        (
+            "score-not-a-number",
+            ["export", "{db}", "--table", "cells", "--out", "{out}.csv"],
+        ),
+        ("score-not-a-number", ["plot", "{db}", "--out", "{out}.png"]),
+    ],
+)
+def test_readers_of_a_damaged_value_say_it_in_one_line(
+    sweep_files, tmp_path, capsys, name, command
+):
+    """The elite beyond the grid and the damaged score, as the page says
+    them: one line naming the file and the run, nothing written."""
+    db = tmp_path / "damaged.db"
+    shutil.copyfile(sweep_files["files"][name], db)
+    out = tmp_path / "out"
+    run_id = sweep_files["qd"] if name == "elite-beyond-grid" else sweep_files["paper"]
+    args = [a.format(db=db, qd=sweep_files["qd"], out=out) for a in command]
+    if args[0] == "replay":
+        args += ["--out", f"{out}.html"]
+    needle = sweep_files["needles"][name]
+    refused(capsys, args, db, str(db), run_id, needle, seconds=30)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["damaged.db"]

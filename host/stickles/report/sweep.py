@@ -161,7 +161,7 @@ def sweep_report(
     .parquet with pyarrow) and index.html into `out`.
 
     Gait statistics are re-simulated where the file holds none yet (see
-    stickles.measures.runstats). The folder is checked before any work.
+    stickles.measures.runstats). The folder is checked before any work, and made once the file is read.
 
     Args:
         db: A sweep's results file.
@@ -182,12 +182,12 @@ def sweep_report(
     claim_file = load_claims(claims) if claims is not None else None
     folder = Path(out) if out is not None else db.parent / f"{db.stem}-report"
     check_folder(folder, "--out", REPLACED, force)
-    make_parents(folder / "cells.csv")
     with open_store(db) as store:
         record = one_sweep(store, name)
         runs = done_runs(store, record.sweep_id)
         if where:
             record, runs = restrict(record, runs, where)
+        archives = archive_cells(store, record.sweep_id, runs)
 
         def note(n: int) -> None:
             console.print(
@@ -198,8 +198,8 @@ def sweep_report(
 
         stats = run_stats(store, runs, device, note)
         provenance = provenance_summary([_first(store, r.run_id) for r in runs])
+        make_parents(folder / "cells.csv")  # all read: the folder now
         by_evaluations = sweep_figures(store, record, runs, folder, _slug)
-        archives = archive_cells(store, record.sweep_id, runs)
     spec = record.spec
     cells = cell_summaries(spec, stats)
     lead = (
