@@ -41,6 +41,7 @@ BROKEN_NUMBERS = [
     2**63,
 ]
 BROKEN_OTHERS = ["text", "", True, [1, 2], {"a": 1}]
+SECONDS = ["inf", "nan", "-inf", "1e999", "0.001"]  # --every, as typed
 COUNTER = itertools.count()
 
 
@@ -311,6 +312,7 @@ def command(draw, area: dict) -> list[str]:
                 "sweep run",
                 "sweep status",
                 "sweep report",
+                "export",
             ]
         )
     )
@@ -366,11 +368,28 @@ def command(draw, area: dict) -> list[str]:
         args = ["sweep", "run", made["sweep"], "--db", db]
         if draw(st.booleans()):
             args += ["--shard-runs", draw(number)]
+        if draw(st.booleans()):  # malformed only: a real one is waited for
+            args += ["--scheduler", draw(st.sampled_from(["", "x y", "tcp://h:0"]))]
+        if draw(st.booleans()):
+            args.append("--dry-run")
     elif name == "sweep status":
         args = ["sweep", "status", draw(store)]
+        if draw(st.booleans()):
+            args += ["--watch", "--every", draw(number | st.sampled_from(SECONDS))]
+    elif name == "export":
+        args = [
+            "export",
+            draw(store),
+            "--table",
+            draw(st.sampled_from(["runs", "generations", "cells", "x"])),
+            "--out",
+            draw(paths(area, folder, draw(st.sampled_from([".csv", ".parquet"])))),
+        ]
     else:
         args = ["sweep", "report", draw(store), "--out", draw(paths(area, folder, ""))]
-    if name in ("record", "replay", "plot", "sweep report") and draw(st.booleans()):
+    if name in ("record", "replay", "plot", "sweep report", "export") and draw(
+        st.booleans()
+    ):
         args.append("--force")
     return [str(a) for a in args]
 
