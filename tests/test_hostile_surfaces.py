@@ -143,7 +143,9 @@ def route_paths(qd: str, paper: str) -> dict[str, bool]:
     for route in serve.ROUTES:
         names = re.findall(r"\{(\w+)\}", route)
         for values in itertools.product(*(fields[n].items() for n in names)):
-            path = route.format(**{n: v for n, (v, _) in zip(names, values)})
+            path = route.format(
+                **{n: v for n, (v, _) in zip(names, values, strict=True)}
+            )
             assert serve.PATTERNS[route].fullmatch(path), path
             out[path] = all(ok for _, ok in values)
     return out

@@ -161,7 +161,8 @@ def sweep_report(
     .parquet with pyarrow) and index.html into `out`.
 
     Gait statistics are re-simulated where the file holds none yet (see
-    stickles.measures.runstats). The folder is checked before any work, and made once the file is read.
+    stickles.measures.runstats). The folder is checked before any work and
+    made once the file is read.
 
     Args:
         db: A sweep's results file.
