@@ -417,20 +417,15 @@ def test_an_unreachable_scheduler_is_one_line_within_the_timeout(sweep_files, tm
     """A worker and a sweep's client give up after the timeout (made short
     here) with one line, and no log line from distributed unless -v; no
     half-made client is left to time out at exit."""
+    pytest.importorskip("distributed")
     env = {**os.environ, "PYTHONPATH": str(HOST)}
     unreachable = "tcp://127.0.0.1:1"
+    sweep = ["sweep", "run", str(sweep_files["toml"]), "--db", str(tmp_path / "s.db")]
     commands = {
         "worker": ["worker", "--scheduler", unreachable],
         "worker -v": ["-v", "worker", "--scheduler", unreachable],
-        "sweep run": [
-            "sweep",
-            "run",
-            str(sweep_files["toml"]),
-            "--db",
-            str(tmp_path / "s.db"),
-            "--scheduler",
-            unreachable,
-        ],
+        "sweep run": [*sweep, "--scheduler", unreachable],
+        "sweep run, unset": [*sweep, "--scheduler", ""],  # no client made at all
     }
     start = time.monotonic()
     procs = {
@@ -451,8 +446,10 @@ def test_an_unreachable_scheduler_is_one_line_within_the_timeout(sweep_files, tm
         assert proc.returncode == 2, (name, err)
         last = err.strip().splitlines()[-1]
         assert last.startswith(
-            f"error: cannot reach the Dask scheduler at {unreachable}"
-        )
+            "error: --scheduler is empty"
+            if name.endswith("unset")
+            else f"error: cannot reach the Dask scheduler at {unreachable}"
+        ), (name, err)
         assert "Traceback" not in err and "Exception ignored" not in err, err
         if name != "worker -v":
             assert err.strip().splitlines() == [last], (name, err)
