@@ -222,15 +222,20 @@ def test_every_route_answers_every_kind_of_file(sweep_files, page, capsys):
             reasons = set(errors.values())
             assert len(reasons) == 1 and str(served) in reasons.pop(), name
             assert len(errors) == len(paths) - 2, name  # all but / and the icon
-        if (
-            name in sweep_files["needles"] and name not in UNREAD
-        ):  # the damage is said, where read
+        if name in sweep_files["needles"] and name not in UNREAD:
+            # the damage is said, by every route that reads it
             said = [e for e in errors.values() if sweep_files["needles"][name] in e]
             assert said and all(str(served) in e for e in said), (name, errors)
         if name in ("no-archive", "no-qd-run"):
             assert "no finished quality-diversity run" in errors["/qd.png"]
         if files[name] is not None:
             assert sha(served) == sweep_files["hashes"][name], name  # read-only
+    for path in ("/nowhere", "/archive/x.png", "/replay/AB/1", "/data.json/"):
+        assert ask(page["port"], path) == (
+            404,
+            serve.TEXT,
+            f"error: no such page: {path}".encode(),
+        )
     assert capsys.readouterr().err == ""  # nothing failed in the server
 
 
@@ -292,10 +297,10 @@ def test_a_failure_of_its_own_is_a_500_with_one_line_also_on_stderr(
 @pytest.mark.parametrize("name", [*UNREADABLE, "spec"])
 def test_serving_an_unreadable_file_is_refused_in_one_line(sweep_files, capsys, name):
     path = sweep_files["files"][name] or sweep_files["root"] / "nowhere.db"
-    with pytest.raises(StickleError) as refused:
+    with pytest.raises(StickleError) as why:
         serve.make_server(path, port=0)
     code, _, err = run_cli(capsys, "sweep", "serve", path, "--port", "0")
-    assert one_error(code, err, str(path)) == f"error: {refused.value}"
+    assert one_error(code, err, str(path)) == f"error: {why.value}"
 
 
 # -- options: one line each, quickly, the file untouched -----------------------
