@@ -225,7 +225,8 @@ def test_the_shipped_names_and_fixed_values_show_and_complete(capsys):
 
 def test_help_fits_80_columns_without_type_words_on_flags(capsys, monkeypatch):
     """Plain help, no boxes: `evolve --help` at 80 columns is under 50 lines,
-    no flag shows a `<bool>`, and `--host` says 0.0.0.0 reaches beyond."""
+    no flag shows a `<bool>`, and `--host` says that another address needs
+    --allow-remote."""
     monkeypatch.setenv("COLUMNS", "80")
     code, out, _ = run_cli(capsys, "evolve", "--help")
     assert code == 0 and len(out.splitlines()) < 50
@@ -234,7 +235,7 @@ def test_help_fits_80_columns_without_type_words_on_flags(capsys, monkeypatch):
     assert not set(out) & {"\u2502", "\u256d", "\u2500"}
     code, out, _ = run_cli(capsys, "sweep", "serve", "--help")
     flat = " ".join(out.split())
-    assert "127.0.0.1 this machine only, 0.0.0.0 every interface" in flat
+    assert "any other address needs --allow-remote" in flat
 
 
 def test_a_mistyped_set_key_is_answered_with_the_nearest(capsys):
