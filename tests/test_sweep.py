@@ -583,7 +583,7 @@ def test_the_dashboard_shows_each_claims_verdict_once_its_cells_are_done(
         capsys, local_db, claims_file, tmp_path / "r2"
     )
     bad = tmp_path / "bad.toml"
-    bad.write_text("alpha = 2\n")
+    bad.write_text(CLAIMS.replace("alpha = 0.05", "alpha = 2"))
     code, _, err = run_cli(
         capsys, "sweep", "serve", str(local_db), "--port", "0", "--claims", str(bad)
     )
