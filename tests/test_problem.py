@@ -163,15 +163,16 @@ def test_a_recorded_run_reads_as_ours(problem, tmp_path, capsys):
     assert code == 0, err
     assert "random (an outside optimiser): population 8" in out
     assert "3 of 3 generations" in out and f"best {best:.4f} m" in out
-    code, out, err = run_cli(capsys, "replay", run, "--out", tmp_path / "r.html")
-    assert code == 0 and (tmp_path / "r.html").stat().st_size > 0, err
-    code, out, err = run_cli(capsys, "plot", run, "--out", tmp_path / "p.png")
-    assert code == 0 and (tmp_path / "p.png").stat().st_size > 0, err
-    csv_path = tmp_path / "g.csv"
-    code, out, err = run_cli(
-        capsys, "export", run, "--table", "generations", "--out", csv_path
-    )
-    assert code == 0, err
+    # the commands as a user types them: each writes into the run's folder
+    for command, written in (
+        (("replay", run), "replay.html"),
+        (("plot", run), "figure7.png"),
+        (("export", run, "--table", "generations"), "generations.csv"),
+    ):
+        code, out, err = run_cli(capsys, *command)
+        assert code == 0 and f"wrote {run / written}" in out, err
+        assert (run / written).stat().st_size > 0
+    csv_path = run / "generations.csv"
     with open(csv_path) as f:
         rows = list(csv.DictReader(f))
     assert [int(r["gen"]) for r in rows] == [0, 1, 2]
@@ -220,6 +221,9 @@ def _hostile(problem, rec):
         ((X[:, :-1], f), "must have shape (n, 72)"),
         ((X, f.astype(complex)), "dtype complex128"),
         ((X, f[:, None]), "got shape (4, 1)"),
+        ((np.where(X == X[1, 5], np.nan, X), f), "X must be finite: row 1"),
+        ((X.astype(str), f), "dtype <U"),
+        ((problem.genomes(X)[:, :-1], f), "genomes must have shape (n, 18, 2, 2)"),
     ]
 
 

@@ -131,15 +131,20 @@ class Problem:
         n_dof, ns, _ = self.shape
         return to_genomes(self.checked(X), n_dof, ns)
 
-    def flat(self, genomes: Any) -> np.ndarray:
-        """Genomes (n, n_dof, ns, 2) as rows (n, dim): `genomes`'s inverse."""
-        g = np.asarray(genomes, dtype=np.float64)
-        if g.shape[1:] != self.shape or g.ndim != 4:
+    def flat(self, genomes: Any, what: str = "genomes") -> np.ndarray:
+        """Genomes (n, n_dof, ns, 2) as rows (n, dim): `genomes`'s inverse;
+        another shape or a dtype that is not a real number is one error
+        naming the expected shape."""
+        g = np.asarray(genomes)
+        expected = f"(n, {', '.join(map(str, self.shape))})"
+        if g.dtype.kind not in "fiu":
             raise StickleError(
-                f"genomes must have shape (n, {', '.join(map(str, self.shape))}), "
-                f"got {g.shape}"
+                f"{what} must be an array of real numbers of shape {expected}, "
+                f"got dtype {g.dtype}"
             )
-        return g.reshape(g.shape[0], self.dim).copy()
+        if g.ndim != 4 or g.shape[1:] != self.shape:
+            raise StickleError(f"{what} must have shape {expected}, got {g.shape}")
+        return g.astype(np.float64).reshape(g.shape[0], self.dim)
 
     def x0(self, seed: int = 0) -> np.ndarray:
         """A start point (dim,) drawn as the paper's generation 0 draws a
@@ -294,8 +299,8 @@ class Recorder:
             raise StickleError("Recorder.generation: use the recorder in a `with`")
         p = self.problem
         a = np.asarray(X)
-        if a.ndim == 4 and a.dtype.kind in "fiu":
-            a = p.flat(a)
+        if a.ndim == 4:
+            a = p.flat(a, "Recorder.generation: genomes")
         n_dof, ns, _ = p.shape
         genomes = to_genomes(p.checked(a, "Recorder.generation: X"), n_dof, ns)
         f = np.asarray(fitness)

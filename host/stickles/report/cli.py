@@ -42,12 +42,12 @@ def show(
     show_run(run, run_id, make_console(), heatmap)
 
 
-def _default_plot(first: Path) -> Path:
-    """Where `plot` writes without --out: into the first run folder, or
-    beside the first results file."""
+def _beside(first: Path, name: str) -> Path:
+    """Where `plot` and `export` write without --out: NAME in the run
+    folder, or STEM-NAME beside the results file."""
     if first.is_dir():
-        return first / "figure7.png"
-    return first.with_name(f"{first.stem}-figure7.png")
+        return first / name
+    return first.with_name(f"{first.stem}-{name}")
 
 
 def plot(
@@ -78,7 +78,7 @@ def plot(
     from .plot import plot_runs
 
     check_results(runs, "plot")
-    path, labels = plot_runs(list(runs), out or _default_plot(runs[0]), force, x)
+    path, labels = plot_runs(list(runs), out or _beside(runs[0], "figure7.png"), force, x)
     lines = list(dict.fromkeys(labels))
     shown = "; ".join(lines[:8]) + (
         f"; ... {len(lines) - 8} more" if len(lines) > 8 else ""
@@ -104,7 +104,13 @@ def export(
             autocompletion=completer(TABLES),
         ),
     ],
-    out: Annotated[Path, typer.Option(help="The file to write, .csv or .parquet.")],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="The file to write, .csv or .parquet (default: TABLE.csv in the "
+            "run folder, or NAME-TABLE.csv beside the results file)."
+        ),
+    ] = None,
     sweep: SweepName = None,
     force: Force = False,
 ) -> None:
@@ -112,6 +118,7 @@ def export(
     from ..results.store import store_path
     from .export import export_table
 
+    out = out or _beside(db, f"{table}.csv")
     path, rows = export_table(store_path(db), table, out, sweep, force)
     make_console().print(
         f"wrote {path}: {plural(rows, 'row')} of {table}", soft_wrap=True
