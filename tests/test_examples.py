@@ -32,6 +32,7 @@ def test_every_example_is_tested():
         "pycma_optimiser.py",
         "nevergrad_optimiser.py",
         "optuna_tuning.py",
+        "pycma_cell.py",  # a sweep's cell: tests/test_outside_sweep.py
     }
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 

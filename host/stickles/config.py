@@ -165,6 +165,17 @@ def loads_config(text: str, where: str = "stored config") -> dict[str, Any]:
     return data
 
 
+def optimiser_of(text: str, where: str = "stored config") -> str:
+    """Who made a stored run, from its configuration's JSON text: its
+    strategy's name, or its outside optimiser's (strategy "external");
+    damaged text is one StickleError naming `where`."""
+    exp = loads_config(text, where)["experiment"]
+    if exp.get("strategy") != EXTERNAL:
+        return str(exp.get("strategy", DEFAULT_STRATEGY))
+    ext = exp.get("external")
+    return str(ext.get("optimiser", EXTERNAL)) if isinstance(ext, dict) else EXTERNAL
+
+
 def _load_body(name: str) -> tuple[Body, dict[str, Any]]:
     path = resolve_named("bodies", name)
     table = read_toml(path)

@@ -34,7 +34,7 @@ from .limits import Work, check_frames, check_work
 from .outputs import check_folder, check_store
 from .results.lock import WriterLock, lock_path
 from .results.provenance import collect
-from .results.records import GenerationStats
+from .results.records import GenerationStats, OnGeneration
 from .results.store import DB_NAME, Store
 from .results.write import RunSlice
 from .strategies.base import to_genomes
@@ -82,11 +82,29 @@ class Problem:
         if frames is not None:
             check_frames(frames, "Problem")
             setup = dataclasses.replace(setup, world=setup.world.with_frames(frames))
+        self._start(setup, device)
+
+    @classmethod
+    def of(cls, setup: Setup, device: str | None = None) -> "Problem":
+        """The problem of a resolved configuration (a sweep's cell): its
+        body, world, NS, engine and precision.
+
+        Args:
+            setup: What `stickles.config.load_experiment` returns.
+            device: The OpenCL device, as `stickles evolve` takes it.
+        """
+        problem = cls.__new__(cls)
+        problem._start(setup, device)
+        return problem
+
+    def _start(self, setup: Setup, device: str | None) -> None:
+        exp = setup.experiment
         self.engine = get_engine(exp.engine, exp.precision, device=device)
         exp = dataclasses.replace(exp, precision=self.engine.precision)
         self.setup = dataclasses.replace(setup, experiment=exp)
-        self.body, self.world, self.ns = setup.body, setup.world, ns
-        self.shape = (self.body.n_dof, ns, 2)  # one genome
+        self.body, self.world = setup.body, setup.world
+        self.ns = exp.controller.ns
+        self.shape = (self.body.n_dof, self.ns, 2)  # one genome
         self.dim = math.prod(self.shape)
         self.sigma0 = PAPER_MUTATION_SD
         self.eval_seconds = 0.0  # spent in the engine, over every call
@@ -193,6 +211,11 @@ class Recorder:
     (None: as many as are told). Each generation is committed on its own,
     so an exception or Ctrl-C keeps those told before it (the run is then
     'interrupted'; 'done' after a clean exit).
+
+    What an optimiser's code may read: `seed`, `planned` (the generations
+    planned, or None), `settings`, `population` (the stickles a generation:
+    a sweep's cell plans it; else the largest told so far) and `generations`
+    (told so far).
     """
 
     def __init__(
@@ -205,14 +228,12 @@ class Recorder:
         seed: int = 0,
         name: str | None = None,
     ):
-        self.problem = problem
-        self.settings = dict(settings or {})
+        settings = dict(settings or {})
         try:
-            json.dumps(self.settings, allow_nan=False)
+            json.dumps(settings, allow_nan=False)
         except (TypeError, ValueError) as e:
             raise StickleError(f"Recorder: settings must be JSON data ({e})") from None
-        self.planned = generations
-        self.optimiser, self.seed = str(optimiser), seed
+        self._begin(problem, str(optimiser), settings, generations, seed)
         self._check_config(1, generations or 1)
         path = Path(path)
         if path.suffix.lower() == ".db":
@@ -229,14 +250,61 @@ class Recorder:
             self.db = path / DB_NAME
         self.name = name or (path.stem if path.suffix.lower() == ".db" else path.name)
         self.run_id = uuid.uuid4().hex
+        self._fixed: Setup | None = None
+
+    @classmethod
+    def into(
+        cls,
+        store: Store,
+        run_id: str,
+        problem: Problem,
+        on_generation: OnGeneration | None = None,
+    ) -> "Recorder":
+        """A recorder of run `run_id` that the open `store` (its writer's lock
+        held) holds already, with the configuration of `problem.setup`: a
+        sweep's cell (stickles.sweep.outside). Every generation must have
+        the configuration's population, and no more than its generations
+        are told; the recorder neither opens nor closes the store, nor sets
+        the run's status.
+
+        Args:
+            store: The open results file.
+            run_id: The run's id in it.
+            problem: The run's problem (`Problem.of` its configuration).
+            on_generation: Called as on_generation(run_id, generation,
+                stats) once each generation is written.
+        """
+        setup = problem.setup
+        exp = setup.experiment
+        ext = exp.external
+        rec = cls.__new__(cls)
+        rec._begin(problem, ext.optimiser, ext.settings, exp.total_generations, exp.seed)
+        rec.db, rec.name, rec.run_id = store.path, run_id, run_id
+        rec.population = ext.population
+        rec._fixed, rec._store, rec._on_generation = setup, store, on_generation
+        return rec
+
+    def _begin(
+        self,
+        problem: Problem,
+        optimiser: str,
+        settings: dict[str, Any],
+        planned: int | None,
+        seed: int,
+    ) -> None:
+        self.problem, self.settings = problem, settings
+        self.optimiser, self.planned, self.seed = optimiser, planned, seed
         self.generations = 0  # told so far
         self.population = 1
         self._lock: WriterLock | None = None
         self._store: Store | None = None
-        self._clock = 0.0
-        self._eval_mark = 0.0
+        self._on_generation: OnGeneration | None = None
+        self._clock = time.perf_counter()
+        self._eval_mark = problem.eval_seconds
 
     def _config(self, population: int, generations: int) -> Setup:
+        if self._fixed is not None:
+            return self._fixed
         setup = self.problem.setup
         exp = dataclasses.replace(
             setup.experiment,
@@ -253,6 +321,8 @@ class Recorder:
         return setup
 
     def __enter__(self) -> "Recorder":
+        if self._fixed is not None:
+            return self
         self.db.parent.mkdir(parents=True, exist_ok=True)
         self._lock = WriterLock(self.db).acquire()
         try:
@@ -274,6 +344,8 @@ class Recorder:
         return self
 
     def __exit__(self, kind, *rest) -> None:
+        if self._fixed is not None:
+            return
         try:
             if self._store is not None:
                 status = "done" if kind is None else "interrupted"
@@ -290,13 +362,9 @@ class Recorder:
             self._lock.release()
             self._lock = None
 
-    def generation(self, X: Any, fitness: Any) -> GenerationStats:
-        """Store one generation: X (n, dim) the candidates the optimiser was
-        handed (or genomes (n, n_dof, ns, 2)), fitness (n,) their metres (as
-        `Problem.evaluate` gave them: to maximise). Returns its statistics;
-        a bad input is one error and stores nothing."""
-        if self._store is None:
-            raise StickleError("Recorder.generation: use the recorder in a `with`")
+    def _checked(self, X: Any, fitness: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The genomes (n, n_dof, ns, 2) and fitness (n,) of a generation, or
+        one error naming what is wrong."""
         p = self.problem
         a = np.asarray(X)
         if a.ndim == 4:
@@ -316,6 +384,28 @@ class Recorder:
                 "Recorder.generation: fitness must be finite: entry "
                 f"{int(np.argmax(~np.isfinite(f)))} is {f[~np.isfinite(f)][0]}"
             )
+        if self._fixed is not None and n != self.population:
+            raise StickleError(
+                f"Recorder.generation: the sweep's cell plans {self.population} "
+                f"stickles a generation (external.population), got {n}"
+            )
+        if self._fixed is not None and self.generations >= (self.planned or 0):
+            raise StickleError(
+                f"Recorder.generation: the sweep's cell plans {self.planned} "
+                "generations, all told already"
+            )
+        return genomes, f
+
+    def generation(self, X: Any, fitness: Any) -> GenerationStats:
+        """Store one generation: X (n, dim) the candidates the optimiser was
+        handed (or genomes (n, n_dof, ns, 2)), fitness (n,) their metres (as
+        `Problem.evaluate` gave them: to maximise). Returns its statistics;
+        a bad input is one error and stores nothing."""
+        if self._store is None:
+            raise StickleError("Recorder.generation: use the recorder in a `with`")
+        genomes, f = self._checked(X, fitness)
+        p = self.problem
+        n = genomes.shape[0]
         now = time.perf_counter()
         eval_seconds = min(p.eval_seconds - self._eval_mark, now - self._clock)
         gen = self.generations
@@ -329,9 +419,12 @@ class Recorder:
         one = RunSlice(self.run_id, (stats,), best, ((genomes, f),), (), None)
         with self._store.writing() as w:
             w.write([one])
-            w.set_config(self.run_id, setup.to_json())
+            if self._fixed is None:
+                w.set_config(self.run_id, setup.to_json())
             if gen == 0:
                 w.provenance([(self.run_id, 0, collect(p.engine))])
         self.generations, self.population = told, population
         self._clock, self._eval_mark = time.perf_counter(), p.eval_seconds
+        if self._on_generation is not None:
+            self._on_generation(self.run_id, gen, stats)
         return stats

@@ -6,7 +6,8 @@ Any results file: a sweep's (its axes become columns, one per axis, and
 `sweep` names a sweep in a file holding several) or a single run's
 `run.db` (no axes; `cells` needs a sweep). Columns:
 
-    runs         run_id, name, status, AXES..., seed, engine, precision,
+    runs         run_id, name, status, AXES..., optimiser (the strategy, or
+                 the outside optimiser's name), seed, engine, precision,
                  host, generations (written so far), the PROGRESS_STATS of
                  stickles.measures.runstats (gen0_best, last_best, best_so_far,
                  half_gen, ...), and kernel_seconds, host_seconds, created,
@@ -26,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..config import optimiser_of
 from ..errors import StickleError
 from ..labels import TABLES, cell_label
 from ..measures.runstats import PROGRESS_STATS, RUN_STATS, RunStats, progress_stats
@@ -126,6 +128,7 @@ def run_rows(runs: list[StoredRun]) -> list[dict[str, Any]]:
     for r in runs:
         i = r.info
         row = {"run_id": i.run_id, "name": i.name, "status": i.status, **r.cell}
+        row["optimiser"] = optimiser_of(i.config, f"run {i.run_id}")
         row.update(seed=i.seed, engine=i.engine, precision=i.precision, host=i.host)
         row["generations"] = r.generations
         row.update(progress_of(r))

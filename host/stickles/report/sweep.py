@@ -20,6 +20,7 @@ from rich.console import Console
 
 from ..claims.parse import load_claims
 from ..claims.verdicts import evaluate_claims
+from ..config import optimiser_of
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
@@ -57,10 +58,14 @@ def _tables(
     stats: list[RunStats],
     cells: list[CellSummary],
 ) -> dict[str, list[dict[str, Any]]]:
+    made_by = {
+        r.run_id: optimiser_of(r.info.config, f"run {r.run_id}") for r in runs
+    }
     run_rows = [
         {
             "run_id": s.run_id,
             **s.cell,
+            "optimiser": made_by[s.run_id],
             "seed": s.seed,
             **s.values,
             "resimulated_fitness": s.resim_fitness,

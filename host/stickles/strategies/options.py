@@ -181,16 +181,28 @@ class QD:
 class External:
     """An outside optimiser's run (strategy "external", stored by
     stickles.Recorder): the optimiser's name and settings as its script gave
-    them (JSON-able), and the stickles of its largest generation. stickles
-    reads such a run as its own strategies' and never runs or resumes it."""
+    them (JSON-able), and the stickles of its largest generation (a sweep's
+    cell: of every generation). stickles reads such a run as its own
+    strategies' and never resumes it; a sweep's cell runs it by `entry`,
+    "module:function" or "file.py:function" (stickles.sweep.outside)."""
 
     optimiser: str = "external"
     population: int = 1
     settings: dict[str, Any] = field(default_factory=dict)
+    entry: str = ""  # what runs a sweep's cell ("": none, the run is stored)
 
     def check(self) -> list[tuple[str, str]]:
         if self.population < 1:
             return [("population", f"must be >= 1, got {self.population}")]
         if not self.optimiser.strip():
             return [("optimiser", "must name the optimiser, got an empty name")]
+        where, _, name = self.entry.rpartition(":")
+        if self.entry and not (where.strip() and name.isidentifier()):
+            return [
+                (
+                    "entry",
+                    'must be "module:function" or "file.py:function", '
+                    f"got {self.entry!r}",
+                )
+            ]
         return []

@@ -32,11 +32,12 @@ from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
 from ..ranges import check_option
 from ..results.lock import WriterLock
-from ..results.records import OnGeneration
+from ..results.records import GenerationStats, OnGeneration
 from ..results.store import Store
 from ..results.sweeps import done_ids
 from .address import check_address
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
+from .outside import entry_point, is_outside, run_outside
 from .spec import RunPlan, Sweep
 from .store import (
     mark_interrupted,
@@ -133,11 +134,34 @@ class _Writer:
             )
 
 
+    def outside(self, plan: RunPlan, device: str | None) -> None:
+        """Run an outside optimiser's run, its generations counted as they
+        are written."""
+
+        def told(run_id: str, gen: int, stats: GenerationStats) -> None:
+            self.progress.advance(self.gens, 1)
+            if self.on_generation is not None:
+                self.on_generation(run_id, gen, stats)
+
+        wall = run_outside(self.store, self.sweep.sweep_id, plan, device, told)
+        self.finished.add(plan.run_id)
+        self.progress.advance(self.runs_bar, 1)
+        optimiser = plan.setup.experiment.external.optimiser
+        self.progress.console.print(
+            f"run {plan.name}: {optimiser} in {wall:.1f} s", soft_wrap=True
+        )
+
+
 def _check_shards(sweep: Sweep, shard_runs: int | None) -> None:
     """Each shard's launch (all its runs' largest generations at once) within
-    the available memory, before anything is written."""
+    the available memory, and each outside run's entry point found, before
+    anything is written."""
     plans = {p.run_id: p for p in sweep.runs}
-    for shard in make_shards(list(sweep.runs), shard_runs):
+    for plan in sweep.runs:
+        if is_outside(plan):
+            entry_point(plan)
+    ours = [p for p in sweep.runs if not is_outside(p)]
+    for shard in make_shards(ours, shard_runs):
         need = sum(setup_work(plans[r].setup).bytes() for r in shard.run_ids)
         runs = len(shard.run_ids)
         check_memory(need, f"shard {shard.shard_id} ({runs} runs a launch)")
@@ -179,7 +203,9 @@ def run_sweep(
     slice_seconds: float = SLICE_SECONDS,
 ) -> SweepOutcome:
     """Run the sweep's unfinished runs into the results file `db`, each
-    interrupted one from its last written generation.
+    interrupted one from its last written generation (an outside
+    optimiser's, stickles.sweep.outside, here after the shards, from
+    generation 0).
 
     One process writes a results file at a time: a second is refused at once,
     naming the first.
@@ -225,6 +251,8 @@ def run_sweep(
                 len(sweep.runs), skipped, 0, 0, Timings(), 0.0, time.perf_counter() - t0
             )
         plans = {p.run_id: p for p in todo}
+        outside = [p for p in todo if is_outside(p)]
+        ours = [p for p in todo if not is_outside(p)]
         started: set[str] = set()
         finished: set[str] = set()
         cluster = None
@@ -238,26 +266,29 @@ def run_sweep(
                     started.update(shard.run_ids)
                     writer.started(shard, starts)
 
-                if scheduler is None:
+                if ours and scheduler is None:
                     shards = make_shards(
-                        todo, shard_runs, spec.populations, device, starts
+                        ours, shard_runs, spec.populations, device, starts
                     )
                     for shard in shards:
                         starting(shard)
                         writer.take(run_shard(shard, writer.take, flush_seconds))
-                else:
+                elif ours and scheduler is not None:
                     from .dask import DaskCluster
 
                     cluster = DaskCluster(scheduler)
                     size = shard_runs
                     if size is None:
-                        spread = math.ceil(len(todo) / max(1, cluster.workers()))
-                        size = min(fill_runs(todo[0]), spread)
+                        spread = math.ceil(len(ours) / max(1, cluster.workers()))
+                        size = min(fill_runs(ours[0]), spread)
                     shards = make_shards(
-                        todo, size, spec.populations, None, starts, slice_seconds
+                        ours, size, spec.populations, None, starts, slice_seconds
                     )
                     for result in cluster.results(shards, starting):
                         writer.take(result)
+                for plan in outside:
+                    started.add(plan.run_id)
+                    writer.outside(plan, device)
         except BaseException:
             # the first failure is the one to report: on a full disk this
             # may fail too (the runs then stay 'running': either continues)

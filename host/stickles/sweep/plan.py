@@ -14,6 +14,7 @@ from ..results.store import open_store
 from ..results.sweeps import done_ids, pace_totals
 from ..strategies.budget import evaluations
 from .lockstep import make_shards
+from .outside import is_outside
 from .spec import RunPlan, Sweep
 
 # stickle-frames a second: opencl-f32 at batch 4096 on two cores of an AMD EPYC
@@ -91,7 +92,8 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
     else:
         seconds = work / NOMINAL_RATE
         basis = f"{NOMINAL_RATE / 1e6:.0f} M stickle-frames/s, nominal"
-    shards = len(make_shards(todo, shard_runs, sweep.spec.populations))
+    ours = [p for p in todo if not is_outside(p)]
+    shards = len(make_shards(ours, shard_runs, sweep.spec.populations))
     return SweepPlan(
         cells,
         len(sweep.runs),
