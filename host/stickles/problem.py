@@ -250,7 +250,6 @@ class Recorder:
             self.db = path / DB_NAME
         self.name = name or (path.stem if path.suffix.lower() == ".db" else path.name)
         self.run_id = uuid.uuid4().hex
-        self._fixed: Setup | None = None
 
     @classmethod
     def into(
@@ -299,6 +298,7 @@ class Recorder:
         self._lock: WriterLock | None = None
         self._store: Store | None = None
         self._on_generation: OnGeneration | None = None
+        self._fixed: Setup | None = None  # a sweep's cell: its configuration
         self._clock = time.perf_counter()
         self._eval_mark = problem.eval_seconds
 
