@@ -5,8 +5,8 @@ A fenced block may be preceded by HTML comments (invisible on the page):
     <!-- skip: WHY -->            not run (a cluster on other hosts, minutes of
                                   timing); WHY is required
     <!-- replace: OLD => NEW -->  run with OLD replaced by NEW (small sizes)
-    <!-- file: NAME -->           a toml block written to NAME for the blocks
-                                  after it
+    <!-- file: NAME -->           a toml or python block written to NAME for
+                                  the blocks after it (a python block runs too)
 
 `sh` and `python` blocks run, in page order, in one folder per page; `toml`
 blocks are parsed (and written where a `file` directive names them).

@@ -57,6 +57,8 @@ def test_every_runnable_block_runs(page, tmp_path, monkeypatch):
                 (tmp_path / block.file).write_text(block.code())
             assert table is not None
         elif block.lang in ("sh", "python") and block.skip is None:
+            if block.file is not None:
+                (tmp_path / block.file).write_text(block.code())
             if block.lang == "sh":
                 _run_sh(block, tmp_path)
             else:
