@@ -41,7 +41,9 @@ def main() -> None:
     wholes, ones = [], []
     for _ in range(args.repeats):  # interleaved: both sizes see the same load
         wholes.append(_timed(lambda: problem.evaluate(X)))
-        ones.extend(_timed(lambda i=i: problem.evaluate(X[i : i + 1])) for i in range(b))
+        ones.extend(
+            _timed(lambda i=i: problem.evaluate(X[i : i + 1])) for i in range(b)
+        )
     whole, one = statistics.median(wholes), statistics.median(ones)
     print(
         f"{args.engine} ({problem.setup.experiment.precision}), "

@@ -277,7 +277,9 @@ class Recorder:
         exp = setup.experiment
         ext = exp.external
         rec = cls.__new__(cls)
-        rec._begin(problem, ext.optimiser, ext.settings, exp.total_generations, exp.seed)
+        rec._begin(
+            problem, ext.optimiser, ext.settings, exp.total_generations, exp.seed
+        )
         rec.db, rec.name, rec.run_id = store.path, run_id, run_id
         rec.population = ext.population
         rec._fixed, rec._store, rec._on_generation = setup, store, on_generation

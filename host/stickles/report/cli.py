@@ -78,7 +78,9 @@ def plot(
     from .plot import plot_runs
 
     check_results(runs, "plot")
-    path, labels = plot_runs(list(runs), out or _beside(runs[0], "figure7.png"), force, x)
+    path, labels = plot_runs(
+        list(runs), out or _beside(runs[0], "figure7.png"), force, x
+    )
     lines = list(dict.fromkeys(labels))
     shown = "; ".join(lines[:8]) + (
         f"; ... {len(lines) - 8} more" if len(lines) > 8 else ""

@@ -58,9 +58,7 @@ def _tables(
     stats: list[RunStats],
     cells: list[CellSummary],
 ) -> dict[str, list[dict[str, Any]]]:
-    made_by = {
-        r.run_id: optimiser_of(r.info.config, f"run {r.run_id}") for r in runs
-    }
+    made_by = {r.run_id: optimiser_of(r.info.config, f"run {r.run_id}") for r in runs}
     run_rows = [
         {
             "run_id": s.run_id,

@@ -133,7 +133,6 @@ class _Writer:
                 soft_wrap=True,
             )
 
-
     def outside(self, plan: RunPlan, device: str | None) -> None:
         """Run an outside optimiser's run, its generations counted as they
         are written."""
