@@ -176,3 +176,16 @@ def test_a_bad_entry_is_one_error_before_any_work(tmp_path, capsys, entry, needl
     code, _, err = run_cli(capsys, "sweep", "run", sweep, "--db", db)
     one_error(code, err, needle)
     assert not db.exists()
+
+
+def test_the_dry_run_counts_the_outside_runs_apart(tmp_path, capsys):
+    sweep = _sweep(tmp_path)
+    code, out, err = run_cli(
+        capsys, "sweep", "run", sweep, "--db", tmp_path / "d.db", "--dry-run"
+    )
+    assert code == 0, err
+    assert "4 runs (0 done, 4 to run) in 1 shard and 2 outside runs" in out
+    code, _, err = run_cli(
+        capsys, "sweep", "run", _sweep(tmp_path, "x.py:run"), "--dry-run"
+    )
+    one_error(code, err, "no file x.py")

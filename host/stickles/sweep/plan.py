@@ -44,6 +44,7 @@ class SweepPlan:
     stickle_frames: int  # of the runs left
     seconds: float  # estimated, for the runs left
     basis: str  # how `seconds` was estimated
+    outside: int = 0  # of the runs left, those an outside optimiser runs
 
 
 def _stickle_frames(plan: RunPlan) -> int:
@@ -102,6 +103,7 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
         work,
         seconds,
         basis,
+        len(todo) - len(ours),
     )
 
 
@@ -115,9 +117,10 @@ def plan_lines(sweep: Sweep, plan: SweepPlan) -> list[str]:
             f"{plural(c.generations, 'generation')} x "
             f"{c.frames} frames, {_count(c.stickle_frames)} stickle-frames"
         )
+    outside = f" and {plural(plan.outside, 'outside run')}" if plan.outside else ""
     lines.append(
         f"{plural(plan.runs, 'run')} ({plan.done} done, {plan.runs - plan.done} to "
-        f"run) in {plural(plan.shards, 'shard')}: "
+        f"run) in {plural(plan.shards, 'shard')}{outside}: "
         f"{_count(plan.stickle_frames)} stickle-frames, about "
         f"{duration(plan.seconds)} ({plan.basis})"
     )
