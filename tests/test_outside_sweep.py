@@ -13,6 +13,7 @@ import pytest
 from helpers import one_error, quiet, run_cli
 
 from stickles.config import Setup
+from stickles.errors import StickleError
 from stickles.results.store import open_store
 from stickles.strategies.budget import evaluations
 from stickles.sweep.driver import run_sweep
@@ -79,9 +80,11 @@ def test_an_outside_cell_runs_beside_the_ga_at_equal_evaluations(whole, capsys):
         for r in runs:
             exp = Setup.from_json(r.config).experiment
             spent[exp.strategy, r.seed] = evaluations(exp, len(s.generations(r.run_id)))
-            if exp.strategy == "external":
-                genomes, fitness = s.population(r.run_id, 2)
-                assert genomes.shape[0] == 16 and s.checkpoint(r.run_id) is None
+            if exp.strategy == "external":  # as a sweep keeps ours: no populations
+                with pytest.raises(StickleError, match="not kept|only"):
+                    s.population(r.run_id, 2)
+                assert s.checkpoint(r.run_id) is None
+                assert s.best(r.run_id)[3].shape == (18, 3, 2)
         assert {int(e[-1]) for e in spent.values()} == {48}
         assert len(spent[("external", 0)]) == 3 and len(spent[("paper", 0)]) == 3
         shards = dict(s.db.execute("SELECT run_id, shard_id FROM sweep_runs"))

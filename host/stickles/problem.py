@@ -258,6 +258,7 @@ class Recorder:
         run_id: str,
         problem: Problem,
         on_generation: OnGeneration | None = None,
+        populations: bool = True,
     ) -> "Recorder":
         """A recorder of run `run_id` that the open `store` (its writer's lock
         held) holds already, with the configuration of `problem.setup`: a
@@ -272,6 +273,8 @@ class Recorder:
             problem: The run's problem (`Problem.of` its configuration).
             on_generation: Called as on_generation(run_id, generation,
                 stats) once each generation is written.
+            populations: Keep each generation's population (False: its
+                best genome only, as a sweep keeps its runs').
         """
         setup = problem.setup
         exp = setup.experiment
@@ -283,6 +286,7 @@ class Recorder:
         rec.db, rec.name, rec.run_id = store.path, run_id, run_id
         rec.population = ext.population
         rec._fixed, rec._store, rec._on_generation = setup, store, on_generation
+        rec._populations = populations
         return rec
 
     def _begin(
@@ -301,6 +305,7 @@ class Recorder:
         self._store: Store | None = None
         self._on_generation: OnGeneration | None = None
         self._fixed: Setup | None = None  # a sweep's cell: its configuration
+        self._populations = True  # each generation's population kept
         self._clock = time.perf_counter()
         self._eval_mark = problem.eval_seconds
 
@@ -418,7 +423,8 @@ class Recorder:
         told = gen + 1
         setup = self._config(population, max(told, self.planned or 0))
         best = (genomes[stats.best_index],)
-        one = RunSlice(self.run_id, (stats,), best, ((genomes, f),), (), None)
+        kept = ((genomes, f),) if self._populations else None
+        one = RunSlice(self.run_id, (stats,), best, kept, (), None)
         with self._store.writing() as w:
             w.write([one])
             if self._fixed is None:

@@ -142,7 +142,8 @@ class _Writer:
             if self.on_generation is not None:
                 self.on_generation(run_id, gen, stats)
 
-        wall = run_outside(self.store, self.sweep.sweep_id, plan, device, told)
+        keep = self.sweep.spec.populations
+        wall = run_outside(self.store, self.sweep.sweep_id, plan, device, told, keep)
         self.finished.add(plan.run_id)
         self.progress.advance(self.runs_bar, 1)
         optimiser = plan.setup.experiment.external.optimiser

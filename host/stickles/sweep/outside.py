@@ -80,6 +80,7 @@ def run_outside(
     plan: RunPlan,
     device: str | None = None,
     on_generation: OnGeneration | None = None,
+    populations: bool = False,
 ) -> float:
     """Run one outside run of a sweep into its open results file (its lock
     held), from generation 0; returns its wall seconds.
@@ -90,12 +91,14 @@ def run_outside(
         plan: The run (`is_outside`).
         device: The OpenCL device.
         on_generation: Called for each generation once it is written.
+        populations: Keep every generation's population (the sweep's
+            `populations`; else each generation's best genome).
     """
     run = entry_point(plan)
     t0 = time.perf_counter()
     problem = Problem.of(plan.setup, device)
     mark_running(store, sweep_id, [plan])
-    recorder = Recorder.into(store, plan.run_id, problem, on_generation)
+    recorder = Recorder.into(store, plan.run_id, problem, on_generation, populations)
     run(problem, recorder)
     if recorder.generations != recorder.planned:
         raise StickleError(
