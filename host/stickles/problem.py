@@ -14,6 +14,8 @@ a results file through its one writer (stickles.results.write): each
 population and fitness, so `stickles show`, `replay`, `plot` and `export`
 read it as they read a strategy's run. Its stored strategy is "external"
 (stickles.strategies.registry.EXTERNAL): `evolve --resume` refuses it.
+`Recorder.into` records a sweep's run that its driver has made (a cell run
+by an outside optimiser, stickles.sweep.outside) into the sweep's file.
 """
 
 import contextlib
