@@ -14,7 +14,8 @@ with the cell's `stickles.Problem` (its body, world, NS, engine) and a
 has told them all, the run is 'done' with its `sweep_runs` row.
 
 Such a run runs in the sweep's own process, after the shards of its other
-runs. An outside optimiser's state is its own, so a run cut short (a kill,
+runs, its BLAS calls (numpy's linear algebra) on one thread, as our CMA-ES's
+are, so that they do not contend with the engine's threads. An outside optimiser's state is its own, so a run cut short (a kill,
 a failure) starts again from generation 0 when the sweep is run again: with
 its draws from its seed it makes the generations it would have made.
 """
@@ -30,6 +31,7 @@ from ..errors import StickleError
 from ..problem import Problem, Recorder
 from ..results.records import OnGeneration
 from ..results.store import Store
+from ..strategies.base import one_blas_thread
 from ..strategies.registry import EXTERNAL
 from .spec import RunPlan
 from .store import mark_running
@@ -99,7 +101,8 @@ def run_outside(
     problem = Problem.of(plan.setup, device)
     mark_running(store, sweep_id, [plan])
     recorder = Recorder.into(store, plan.run_id, problem, on_generation, populations)
-    run(problem, recorder)
+    with one_blas_thread():  # the engine's threads have the cores
+        run(problem, recorder)
     if recorder.generations != recorder.planned:
         raise StickleError(
             f"sweep cell {plan.name}: {recorder.optimiser} told "
