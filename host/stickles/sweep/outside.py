@@ -15,9 +15,10 @@ has told them all, the run is 'done' with its `sweep_runs` row.
 
 Such a run runs in the sweep's own process, after the shards of its other
 runs, its BLAS calls (numpy's linear algebra) on one thread, as our CMA-ES's
-are, so that they do not contend with the engine's threads. An outside optimiser's state is its own, so a run cut short (a kill,
-a failure) starts again from generation 0 when the sweep is run again: with
-its draws from its seed it makes the generations it would have made.
+are, so that they do not contend with the engine's threads. An outside
+optimiser's state is its own, so a run cut short (a kill, a failure) starts
+again from generation 0 when the sweep is run again: with its draws from its
+seed it makes the generations it would have made.
 """
 
 import importlib
