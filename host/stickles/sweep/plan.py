@@ -14,6 +14,7 @@ from ..results.store import open_store
 from ..results.sweeps import done_ids, pace_totals
 from ..strategies.budget import evaluations
 from .lockstep import make_shards
+from .outside import is_outside
 from .spec import RunPlan, Sweep
 
 # stickle-frames a second: opencl-f32 at batch 4096 on two cores of an AMD EPYC
@@ -43,6 +44,7 @@ class SweepPlan:
     stickle_frames: int  # of the runs left
     seconds: float  # estimated, for the runs left
     basis: str  # how `seconds` was estimated
+    outside: int = 0  # of the runs left, those an outside optimiser runs
 
 
 def _stickle_frames(plan: RunPlan) -> int:
@@ -91,7 +93,8 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
     else:
         seconds = work / NOMINAL_RATE
         basis = f"{NOMINAL_RATE / 1e6:.0f} M stickle-frames/s, nominal"
-    shards = len(make_shards(todo, shard_runs, sweep.spec.populations))
+    ours = [p for p in todo if not is_outside(p)]
+    shards = len(make_shards(ours, shard_runs, sweep.spec.populations))
     return SweepPlan(
         cells,
         len(sweep.runs),
@@ -100,6 +103,7 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
         work,
         seconds,
         basis,
+        len(todo) - len(ours),
     )
 
 
@@ -113,9 +117,10 @@ def plan_lines(sweep: Sweep, plan: SweepPlan) -> list[str]:
             f"{plural(c.generations, 'generation')} x "
             f"{c.frames} frames, {_count(c.stickle_frames)} stickle-frames"
         )
+    outside = f" and {plural(plan.outside, 'outside run')}" if plan.outside else ""
     lines.append(
         f"{plural(plan.runs, 'run')} ({plan.done} done, {plan.runs - plan.done} to "
-        f"run) in {plural(plan.shards, 'shard')}: "
+        f"run) in {plural(plan.shards, 'shard')}{outside}: "
         f"{_count(plan.stickle_frames)} stickle-frames, about "
         f"{duration(plan.seconds)} ({plan.basis})"
     )
