@@ -1,6 +1,6 @@
 """The `stickles` command line: the app, assembled from each folder's
-commands (its `cli` module: report/ show, plot, export, compare-strategies and
-`sweep status|serve|report`; replay/ replay and record; benchmark/ bench,
+commands (its `cli` module: report/ show, plot, export, compare-strategies,
+serve and `sweep status|serve|report`; replay/ replay and record; benchmark/ bench,
 verify and devices; sweep/ `sweep run` and worker), with `evolve`, `stickles
 config show` and `--version` here; the options they share are
 stickles.cliopts's.
@@ -272,6 +272,7 @@ COMMANDS: list[tuple[typer.Typer, str | None, Callable[..., Any]]] = [
     (app, None, watching.record),
     (app, None, reading.plot),
     (app, None, reading.export),
+    (app, None, reading.serve),
     (app, "compare-strategies", reading.compare_strategies),
     (app, None, checks.bench),
     (app, None, checks.verify),

@@ -46,6 +46,13 @@ RunId = Annotated[
     typer.Option(help="Run id or a unique prefix, for a file holding several runs."),
 ]
 SweepDb = Annotated[Path, typer.Argument(help="A sweep's results file.")]
+ResultsFile = Annotated[
+    Path,
+    typer.Argument(
+        help="A results file: a sweep's, one holding several, a run's run.db (or "
+        "its run folder)."
+    ),
+]
 SweepName = Annotated[
     str | None, typer.Option(help="The sweep's name, for a file holding several.")
 ]

@@ -219,6 +219,22 @@ def heatmap(c: ArchiveCell) -> Figure:
     )
 
 
+def run_heatmap(store: Store, run_id: str, setup: Setup) -> Figure:
+    """A quality-diversity run's archive heatmap, its gait families' best
+    marked."""
+    qd = setup.experiment.qd
+    elites = atlas.run_archive(store, run_id, setup)
+    return archive_figure(
+        atlas.grid(elites, qd),
+        (qd.x_min, qd.x_max),
+        (qd.y_min, qd.y_max),
+        qd.descriptors,
+        atlas.marks(elites, qd),
+        f"{setup.experiment.strategy}, {setup.world.name}: {len(elites)} of "
+        f"{qd.cells} cells",
+    )
+
+
 def short_labels(cells: list[ArchiveCell]) -> list[str]:
     """Each cell's values of the axes whose values differ between the cells
     (`strategy=cma-me, world=rotating` -> `cma-me, rotating`)."""

@@ -1,7 +1,8 @@
 """The command line of reading results: `stickles show`, `plot`, `export` and
-`compare-strategies`, and `stickles sweep status`, `sweep serve` and `sweep
-report` (all registered by stickles.cli). The report's modules load when a
-command runs, so that `stickles --help` stays quick."""
+`compare-strategies`, `stickles serve` (also `sweep serve`), and `stickles
+sweep status` and `sweep report` (all registered by stickles.cli). The
+report's modules load when a command runs, so that `stickles --help` stays
+quick."""
 
 import json
 import time
@@ -16,6 +17,7 @@ from ..cliopts import (
     QD_RUN,
     Device,
     Force,
+    ResultsFile,
     RunId,
     RunPath,
     SweepDb,
@@ -192,7 +194,7 @@ def status(
 
 
 def serve(
-    db: SweepDb,
+    db: ResultsFile,
     port: Annotated[int, typer.Option(help="The port (0: any free one).")] = 8765,
     host: Annotated[
         str,
@@ -209,7 +211,10 @@ def serve(
             "generation on this machine."
         ),
     ] = False,
-    sweep: SweepName = None,
+    sweep: Annotated[
+        str | None,
+        typer.Option(help="The sweep the page opens, for a file holding several."),
+    ] = None,
     claims: Annotated[
         str | None,
         typer.Option(
@@ -219,9 +224,9 @@ def serve(
         ),
     ] = None,
 ) -> None:
-    """A live page of the sweep (progress, ETA, cells' best so far with their
-    replays, Figure 7, summary, claims' verdicts), read-only, updating itself;
-    Ctrl-C stops it."""
+    """A live page of a results file, read-only, updating itself: a sweep's
+    progress, curves, runs and claims; a lone run's curve and generations; a
+    list of the sweeps of a file holding several. Ctrl-C stops it."""
     from .serve import make_server
 
     server = make_server(db, host, port, sweep, claims, allow_remote)

@@ -41,7 +41,8 @@ class LiveClaims:
         """The claims table of the sweep `record` of `store` (runs: its
         stickles.results.records.StoredRun): the report's columns, one row per
         claim (a waiting claim's verdict says for how many runs), the
-        verdict rule and the runs each claim waits for."""
+        verdict rule, the runs each claim waits for and the cells it reads
+        (their indices in record.spec.cells())."""
         with self._lock:
             if record.sweep_id != self._sweep_id:
                 self._sweep_id, self._stats, self._rows = record.sweep_id, {}, None
@@ -67,6 +68,7 @@ class LiveClaims:
             "rows": out,
             "rule": grid.note,
             "waiting": waiting,
+            "cells": [list(c) for c in self._cells],
         }
 
     def _report_rows(self, store: Store, record: SweepRecord) -> list[list[str]]:

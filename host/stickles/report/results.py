@@ -50,24 +50,36 @@ def _sweep(store: Store, name: str | None) -> SweepRecord | None:
     return one_sweep(store, name)
 
 
-def _cells(store: Store, record: SweepRecord) -> dict[str, dict[str, Any]]:
-    """Every run's cell: the written one of a finished run, else its plan's."""
+def _cells(
+    store: Store, record: SweepRecord, planned: dict | None
+) -> dict[str, dict[str, Any]]:
+    """Every run's cell: the written one of a finished run, else its plan's
+    (the plans' cells kept in `planned` by sweep id, where given)."""
     cells = written_cells(store, record.sweep_id)
     if len(cells) < record.spec.n_runs:
-        for plan in expand(record.spec, f"sweep {record.name}"):
-            cells.setdefault(plan.run_id, plan.cell)
+        planned = {} if planned is None else planned
+        if record.sweep_id not in planned:
+            plans = expand(record.spec, f"sweep {record.name}")
+            planned[record.sweep_id] = {p.run_id: p.cell for p in plans}
+        for run_id, cell in planned[record.sweep_id].items():
+            cells.setdefault(run_id, cell)
     return cells
 
 
-def stored_runs(store: Store, record: SweepRecord | None) -> list[StoredRun]:
+def stored_runs(
+    store: Store, record: SweepRecord | None, planned: dict | None = None
+) -> list[StoredRun]:
     """The runs of a sweep (None: every run of the file), oldest first.
 
     Args:
         store: An open results file (`stickles.results.store.open_store`).
         record: The sweep, or None for every run of the file.
+        planned: Where to keep each sweep's planned cells by run id, by
+            sweep id, from one call to the next (a reader that reads the
+            file again and again).
     """
     sweep_id = None if record is None else record.sweep_id
-    cells = _cells(store, record) if record is not None else {}
+    cells = _cells(store, record, planned) if record is not None else {}
     table = store.generation_table(sweep_id)
     return [
         StoredRun.of(info, cells.get(info.run_id, {}), table)

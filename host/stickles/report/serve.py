@@ -1,64 +1,100 @@
-"""`stickles sweep serve DB`: a live page of a sweep, read from its results
-file while the sweep runs (or after), on 127.0.0.1 by default; another
-address than loopback only with `allow_remote` (anyone reaching it reads the
-page, and each replay route re-simulates a generation on this machine).
+"""`stickles serve PATH` (and `stickles sweep serve`): a live page of a
+results file, read while it is written (or after), on 127.0.0.1 by default;
+another address than loopback only with `allow_remote` (anyone reaching it
+reads the page, and each replay route re-simulates a generation on this
+machine). The page shows a file holding several sweeps (or sweeps and runs
+outside them) as a list, each sweep's page and each run's page from it; a
+file of one sweep opens on its page, a lone run's `run.db` on the run's.
 
 Routes, and nothing else (GET and HEAD only; no file is served by path):
 
-    /                        the page (dashboard.html: script and style inline,
-                             no network beyond these routes)
-    /data.json               `stickles sweep status --json`'s object, the
-                             cells' best so far, the figures' version and,
-                             given a claims file, the claims' table
-                             (stickles.report.live)
+    /                        the page (dashboard.html: its script, which draws
+                             the figures as SVG, and style inline; no network
+                             beyond these routes)
+    /index.json              the file's sweeps and its runs outside any
+                             (stickles.report.board.file_index)
+    /data.json?sweep=S&since=C
+                             sweep S's page: `stickles sweep status --json`'s
+                             object, the cells' best so far, the cells' mean
+                             best by generation with its 95% interval (those
+                             with a run updated since the cursor C), Figure
+                             7's panels, where the time went, the figures'
+                             version and, given a claims file, the claims'
+                             table (stickles.report.live)
+    /runs.json?sweep=S&since=C&after=K&limit=N
+                             a page of the runs updated since C, with their
+                             best by generation (stickles.report.board)
+    /run.json?run=RUN&from=G one run: its row, its generations from G on
     /figure7.png             the faceted Figure 7 of the finished runs
     /summary.png             the summary figure of the finished runs
     /qd.png                  coverage and QD score by evaluations of the
                              finished quality-diversity runs, every cell's
     /archive/N.png           the N-th such cell's archive heatmap (all its
                              seeds merged; data.json's `archives` names them)
+    /run-archive/RUN.png     a quality-diversity run's archive heatmap
     /replay/RUN/GEN          the replay page of run RUN's generation GEN best
     /favicon.ico             nothing (204), for the browsers that ask
 
-Every request opens the file read-only anew, so the page follows the sweep
-to its end and on to another sweep's file put in its place; a file that is
-not (or no longer) a results file is an error line on the page. The figures
-are drawn once per number of finished runs. Every request is answered: what
-cannot be shown is a 404 with one `error:` line as its body, and a failure
-while building an answer a 500 with one such line (also written on stderr),
-never a dropped connection.
+(`sweep=S` may be left out where the file holds one sweep, or the server
+was given one; the figures' routes take it too.) Every request opens the
+file read-only anew, so the page follows the file to its end and on to
+another file put in its place (data.json's `file` changes, and the page
+says so); a file that is not (or no longer) a results file is an error line
+on the page. The figures are drawn once per number of finished runs. Every
+request is answered: what cannot be shown is a 404 with one `error:` line
+as its body, and a failure while building an answer a 500 with one such
+line (also written on stderr), never a dropped connection.
 """
 
 import http.server
 import ipaddress
 import json
+import os
 import re
 import socket
 import sys
 import threading
 import urllib.parse
+from dataclasses import astuple
 from io import BytesIO
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..claims.parse import load_claims
+from ..config import Setup
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
-from ..labels import cell_label
+from ..labels import cell_label, cell_title
+from ..measures import atlas
 from ..ranges import check_option
 from ..replay.from_run import run_scenes
 from ..replay.page import page_html
-from ..results.store import Store, open_store
-from ..sweep.store import SweepRecord, one_sweep
-from .archives import archive_cells, heatmap, progress
+from ..results.records import StoredRun
+from ..results.store import Store, open_store, store_path
+from ..sweep.store import SweepRecord, one_sweep, sweeps
+from .archives import archive_cells, heatmap, progress, run_heatmap
+from .board import (
+    PAGE,
+    cell_bands,
+    cursor,
+    figure7_layout,
+    file_index,
+    run_view,
+    runs_page,
+    time_split,
+)
 from .live import LiveClaims
 from .results import progress_cells, stored_runs
 from .status import status_of
 
-PAGE = Path(__file__).with_name("dashboard.html")
+HTML = Path(__file__).with_name("dashboard.html")
 REPLAY = re.compile(r"/replay/([0-9a-f]{1,64})/([0-9]{1,9})")
 ARCHIVE = re.compile(r"/archive/([0-9]{1,4})\.png")
+RUN_ARCHIVE = re.compile(r"/run-archive/([0-9a-f]{1,64})\.png")
+RUN_ID = re.compile(r"[0-9a-f]{1,64}")
 HOST = "127.0.0.1"
 PORT = 8765
 LOOPBACK_NAMES = ("localhost",)
@@ -73,6 +109,7 @@ def _cells(record: SweepRecord, runs: list) -> list[dict[str, Any]]:
         done = [r for r in mine if r.info.status == "done"]
         row: dict[str, Any] = {
             "cell": cell_label(cell),
+            "title": cell_title(cell),
             "seeds_done": len(done),
             "seeds": len(record.spec.seeds),
             "best_so_far": None,
@@ -91,9 +128,24 @@ def _cells(record: SweepRecord, runs: list) -> list[dict[str, Any]]:
     return out
 
 
+def _one(query: dict[str, str], name: str, default: str = "") -> str:
+    """A query parameter's value (its last), `default` where not given."""
+    return query.get(name, default)
+
+
+def _count(query: dict[str, str], name: str, default: int) -> int:
+    text = query.get(name)
+    if text is None:
+        return default
+    if not text.isdigit() or len(text) > 9:
+        raise StickleError(f"{name}={text!r}: give a whole number")
+    return int(text)
+
+
 class Dashboard:
-    """What the routes show of results file `db` (sweep: a name, for a file
-    holding several; claims: a claims file, whose verdicts the page shows)."""
+    """What the routes show of results file `db` (sweep: the sweep the page
+    opens, for a file holding several; claims: a claims file, whose verdicts
+    the page shows)."""
 
     def __init__(
         self, db: Path, sweep: str | None = None, claims: str | Path | None = None
@@ -103,43 +155,130 @@ class Dashboard:
         self._figures: dict[str, tuple[tuple, bytes]] = {}
         self._lock = threading.Lock()
         self._cache: dict = {}
+        self._planned: dict = {}  # each sweep's planned cells (results.stored_runs)
+        self._archives: tuple[tuple, list] = ((), [])
         with open_store(db) as store:  # refused now, with one line, if not one
-            one_sweep(store, sweep)
+            if sweep is not None:
+                one_sweep(store, sweep)
 
-    def _open(self) -> tuple[Store, SweepRecord]:
+    def _open(self, sweep: str | None = None) -> tuple[Store, SweepRecord]:
         store = open_store(self.db)
         try:
-            return store, one_sweep(store, self.sweep)
+            return store, one_sweep(store, sweep or self.sweep)
         except BaseException:
             store.close()
             raise
 
-    def data(self) -> dict[str, Any]:
+    def _file(self) -> str:
+        """The file's identity (device and inode): another once it is replaced."""
         try:
+            st = os.stat(store_path(self.db))
+        except OSError as e:
+            raise StickleError(f"{self.db}: {e.strerror or e}") from None
+        return f"{st.st_dev}:{st.st_ino}"
+
+    def index(self) -> dict[str, Any]:
+        """The file's sweeps and its runs outside any sweep
+        (stickles.report.board.file_index), the sweep to open first and the
+        writer."""
+        try:
+            file = self._file()
+            with open_store(self.db) as store:
+                out = file_index(store, stored_runs(store, None))
+            writer = status_of(self.db, self._cache)["writer"]
+        except StickleError as e:
+            return {"error": str(e)}
+        return {"error": None, "file": file, "open": self.sweep, "writer": writer} | out
+
+    def data(self, query: dict[str, str] | None = None) -> dict[str, Any]:
+        """A sweep's page (query: `sweep`, its name; `since`, the previous
+        poll's cursor, for the cells' bands changed since)."""
+        query = query or {}
+        since = _one(query, "since")
+        try:
+            file = self._file()
             status = status_of(self.db, self._cache)
-            store, record = self._open()
+            store, record = self._open(query.get("sweep"))
             with store:
-                runs = stored_runs(store, record)
+                runs = stored_runs(store, record, self._planned)
                 finished = [r for r in runs if r.info.status == "done"]
-                archives = archive_cells(store, record.sweep_id, finished)
+                archives = self._archive_cells(store, record, finished)
                 live = self.claims
                 claims = live.view(store, record, runs) if live is not None else None
         except StickleError as e:
             return {"error": str(e)}
         return {
             "error": None,
+            "file": file,
             "status": status,
             "sweep": record.name,
+            "sweep_id": record.sweep_id,
+            "cursor": cursor(runs),
             "cells": _cells(record, runs),
+            "bands": cell_bands(record, runs, since),
+            "figure7": figure7_layout(record),
+            "time": time_split(runs),
             "figures": f"{record.sweep_id}-{len(finished)}",
             "archives": [c.label for c in archives],
             "claims": claims,
         }
 
-    def figure(self, name: str) -> bytes:
-        """figure7, summary, qd or archive-N as PNG bytes, drawn again only
-        when the finished runs change."""
-        store, record = self._open()
+    def _archive_cells(self, store: Store, record: SweepRecord, done: list) -> list:
+        """archives.archive_cells of the finished runs, read again only when
+        they change."""
+        key = (record.sweep_id, tuple(r.run_id for r in done))
+        with self._lock:
+            if self._archives[0] != key:
+                self._archives = key, archive_cells(store, record.sweep_id, done)
+            return self._archives[1]
+
+    def runs(self, query: dict[str, str]) -> dict[str, Any]:
+        """A page of runs (board.runs_page) of the sweep `sweep` (every run,
+        for a file with no sweep)."""
+        limit = _count(query, "limit", PAGE)
+        with open_store(self.db) as store:
+            name = query.get("sweep") or self.sweep
+            some = name is not None or bool(sweeps(store))
+            record = one_sweep(store, name) if some else None
+            runs = stored_runs(store, record, self._planned)
+        return runs_page(runs, _one(query, "since"), _one(query, "after"), limit)
+
+    def run(self, query: dict[str, str]) -> dict[str, Any]:
+        """One run's page (board.run_view): `run`, its id; `from`, the first
+        generation to send."""
+        run_id = _one(query, "run")
+        if not RUN_ID.fullmatch(run_id):
+            raise StickleError(f"run={run_id!r}: give a run's id")
+        with open_store(self.db) as store:
+            if not store.has_run(run_id):
+                raise StickleError(f"{self.db}: no run {run_id!r}")
+            info = store.run(run_id)
+            rows = [astuple(g)[1:] for g in store.generations(run_id)]
+            table = {run_id: np.array(rows, dtype=np.float64)} if rows else {}
+            view = run_view(
+                store, StoredRun.of(info, {}, table), _count(query, "from", 0)
+            )
+        return {"error": None, "file": self._file()} | view
+
+    def run_heatmap(self, run_id: str) -> bytes:
+        """A quality-diversity run's archive heatmap as PNG bytes."""
+        with open_store(self.db) as store:
+            if not store.has_run(run_id):
+                raise StickleError(f"{self.db}: no run {run_id!r}")
+            info = store.run(run_id)
+            setup = Setup.from_json(info.config, f"{store.path}: run {run_id}")
+            if not atlas.is_qd(setup):
+                raise StickleError(f"run {run_id} keeps no archive")
+            fig = run_heatmap(store, run_id, setup)
+        buf = BytesIO()
+        fig.savefig(buf, format="png")
+        return buf.getvalue()
+
+    def figure(self, name: str, sweep: str | None = None) -> bytes:
+        """figure7, summary, qd or archive-N of sweep `sweep` (the one the
+        page opens: None) as PNG bytes, drawn again only when the finished
+        runs change."""
+        store, record = self._open(sweep)
         with store:
             runs = [r for r in stored_runs(store, record) if r.info.status == "done"]
             qd = (
@@ -156,8 +295,9 @@ class Dashboard:
         if name.startswith("archive-") and i >= len(qd):
             raise StickleError(f"no archive {i}: the finished runs have {len(qd)}")
         key = (record.sweep_id, tuple(r.run_id for r in runs))
+        slot = f"{name}@{record.sweep_id}"
         with self._lock:
-            cached = self._figures.get(name)
+            cached = self._figures.get(slot)
             if cached is not None and cached[0] == key:
                 return cached[1]
             title = f"{record.name}: "
@@ -175,8 +315,8 @@ class Dashboard:
                 )
             buf = BytesIO()
             fig.savefig(buf, format="png")
-            self._figures[name] = (key, buf.getvalue())
-            return self._figures[name][1]
+            self._figures[slot] = (key, buf.getvalue())
+            return self._figures[slot][1]
 
     def replay(self, run_id: str, gen: int) -> str:
         with open_store(self.db) as store:
@@ -201,23 +341,48 @@ def one_line(text: str) -> bytes:
     return " ".join(text.splitlines()).encode()
 
 
-def answer(board: Dashboard, path: str) -> tuple[int, str, bytes]:
-    """(status, content type, body) of a GET of `path`; a StickleError when
-    what it names cannot be shown."""
+def _json(value: dict[str, Any]) -> tuple[int, str, bytes]:
+    return 200, "application/json", json.dumps(value, allow_nan=False).encode()
+
+
+def answer(
+    board: Dashboard, path: str, query: dict[str, str] | None = None
+) -> tuple[int, str, bytes]:
+    """(status, content type, body) of a GET of `path` with the query's
+    parameters (the last value of each); a StickleError when what it names
+    cannot be shown."""
+    query = query or {}
+    sweep = query.get("sweep")
     if path == "/favicon.ico":
         return 204, "image/x-icon", b""
     if path == "/":
-        return 200, "text/html; charset=utf-8", PAGE.read_bytes()
+        return 200, "text/html; charset=utf-8", HTML.read_bytes()
+    if path == "/index.json":
+        return _json(board.index())
     if path == "/data.json":
-        return 200, "application/json", json.dumps(board.data()).encode()
+        return _json(board.data(query))
+    if path == "/runs.json":
+        return _json(board.runs(query))
+    if path == "/run.json":
+        return _json(board.run(query))
     if path in ("/figure7.png", "/summary.png", "/qd.png"):
-        return 200, "image/png", board.figure(path[1:-4])
+        return 200, "image/png", board.figure(path[1:-4], sweep)
     if m := ARCHIVE.fullmatch(path):
-        return 200, "image/png", board.figure(f"archive-{int(m.group(1))}")
+        return 200, "image/png", board.figure(f"archive-{int(m.group(1))}", sweep)
+    if m := RUN_ARCHIVE.fullmatch(path):
+        return 200, "image/png", board.run_heatmap(m.group(1))
     if m := REPLAY.fullmatch(path):
         html = board.replay(m.group(1), int(m.group(2)))
         return 200, "text/html; charset=utf-8", html.encode()
     return 404, TEXT, one_line(f"no such page: {path}")
+
+
+def parameters(text: str) -> dict[str, str]:
+    """A query string's parameters, the last value of each (blank ones
+    kept); one too long is refused."""
+    if len(text) > 2000:
+        raise StickleError("the query is too long")
+    return dict(urllib.parse.parse_qsl(text, keep_blank_values=True))
 
 
 def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:
@@ -245,9 +410,10 @@ def handler(board: Dashboard) -> type[http.server.BaseHTTPRequestHandler]:
             self.do_GET()
 
         def do_GET(self) -> None:
-            path = urllib.parse.urlsplit(self.path).path
+            parts = urllib.parse.urlsplit(self.path)
+            path = parts.path
             try:
-                code, kind, body = answer(board, path)
+                code, kind, body = answer(board, path, parameters(parts.query))
             except StickleError as e:
                 code, kind, body = 404, TEXT, one_line(f"error: {e}")
             except Exception as e:  # a failure of its own: said, not dropped

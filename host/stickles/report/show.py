@@ -7,7 +7,7 @@ from rich.console import Console
 
 from ..config import Setup
 from ..errors import StickleError
-from ..figures.archive import archive_figure, save
+from ..figures.archive import save
 from ..grid import Column, Grid, terminal_table
 from ..labels import plural
 from ..measures import atlas
@@ -17,6 +17,7 @@ from ..results.records import RunInfo
 from ..results.store import Store, open_store
 from ..strategies.registry import describe
 from ..terminal import short_ids
+from .archives import run_heatmap
 
 
 def short_name(info: RunInfo) -> str:
@@ -135,18 +136,7 @@ def archive_lines(store: Store, info: RunInfo, setup: Setup) -> list[str]:
 
 def write_heatmap(store: Store, info: RunInfo, setup: Setup, path: Path) -> Path:
     """The run's archive heatmap, its gait families' best marked."""
-    qd = setup.experiment.qd
-    elites = atlas.run_archive(store, info.run_id, setup)
-    fig = archive_figure(
-        atlas.grid(elites, qd),
-        (qd.x_min, qd.x_max),
-        (qd.y_min, qd.y_max),
-        qd.descriptors,
-        atlas.marks(elites, qd),
-        f"{setup.experiment.strategy}, {setup.world.name}: {len(elites)} of "
-        f"{qd.cells} cells",
-    )
-    return save(fig, path)
+    return save(run_heatmap(store, info.run_id, setup), path)
 
 
 def _provenance(store: Store, info: RunInfo, n: int) -> list[str]:
