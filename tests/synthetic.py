@@ -28,7 +28,7 @@ class SyntheticSweep:
     def __init__(self, db: Path, sweep: Sweep, seed: int = 0):
         self.sweep = sweep
         self.rng = np.random.default_rng(seed)
-        self.lock = WriterLock(db).acquire()
+        self.lock: WriterLock | None = WriterLock(db).acquire()
         self.store = Store(db)
         register(self.store, sweep)
         self.written = {p.run_id: 0 for p in sweep.runs}
@@ -71,5 +71,8 @@ class SyntheticSweep:
             )
 
     def close(self) -> None:
-        self.store.close()
-        self.lock.release()
+        """Close the file and let go of its lock (again: nothing)."""
+        if self.lock is not None:
+            self.store.close()
+            self.lock.release()
+            self.lock = None

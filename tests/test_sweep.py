@@ -638,9 +638,9 @@ def test_the_dashboard_shows_a_sweep_advancing_in_another_process(
             120,
         )
         page.wait_for(
-            "!document.getElementById('figure7').hidden"
-            " && document.getElementById('figure7').complete"
-            " && document.getElementById('figure7').naturalWidth > 0",
+            "document.querySelectorAll('#figure7 path.series').length > 0"
+            " && !document.getElementById('summary').hidden"
+            " && document.getElementById('summary').naturalWidth > 0",
             60,
         )
         page.wait_for(
