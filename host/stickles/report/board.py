@@ -6,7 +6,7 @@ the layout of Figure 7's panels, the runs a page at a time, one run's
 generations, and where the time went, per host.
 
 A poll sends what changed only: `since` is the `cursor` of the previous
-poll (the latest `updated` of the file's runs then), and the runs updated
+poll (a few seconds before it read the file), and the runs updated
 at or after it come a page at a time, keyed by (updated, run id) after
 `after`, at most PAGE to a page; a cell's band is sent again when one of
 its runs was updated.
@@ -26,11 +26,13 @@ from ..labels import cell_title, short
 from ..measures import atlas
 from ..results.records import StoredRun
 from ..results.store import Store
+from ..results.values import now
 from ..sweep.store import SweepRecord, sweeps
 from .results import run_rows
 
 PAGE = 100  # runs a page of /runs.json holds at most
 RATE_BINS = 40  # spans of the rate over time
+CURSOR_SLACK = 3.0  # seconds a poll's cursor lies behind its reading
 ROW_KEYS = (
     "run_id",
     "name",
@@ -48,18 +50,34 @@ ROW_KEYS = (
     "created",
     "updated",
 )
+# what a page of runs holds of each (the runs table's columns)
+PAGE_KEYS = (
+    "run_id",
+    "cell",
+    "seed",
+    "status",
+    "engine",
+    "host",
+    "generations",
+    "last_best",
+    "best_so_far",
+    "kernel_seconds",
+    "host_seconds",
+    "best_gen",
+    "best",
+)
 GENERATION_KEYS = ("best", "mean", "median", "worst", "eval_seconds", "host_seconds")
 
 
 def _value(x: Any) -> Any:
-    """x for JSON: a float rounded to 5 decimals, NaN as None."""
+    """x for JSON: a float rounded to 4 decimals (0.1 mm), NaN as None."""
     if isinstance(x, float | np.floating):
-        return None if math.isnan(x) else round(float(x), 5)
+        return None if math.isnan(x) else round(float(x), 4)
     return x
 
 
 def numbers(values: np.ndarray) -> list[float | None]:
-    """(G,) floats for JSON, rounded to 5 decimals (NaN: None)."""
+    """(G,) floats for JSON, rounded to 4 decimals (NaN: None)."""
     return [_value(float(v)) for v in values]
 
 
@@ -80,9 +98,13 @@ def run_row(r: StoredRun) -> dict[str, Any]:
     return row
 
 
-def cursor(runs: list[StoredRun]) -> str:
-    """The latest `updated` of the runs ("" for none)."""
-    return max((r.info.updated for r in runs), default="")
+def cursor() -> str:
+    """The `since` of the next poll: CURSOR_SLACK seconds before now, as the
+    file's time stamps go (a run written after this poll read the file has
+    a later `updated`, and the slack covers a writer's clock behind ours;
+    the page reads everything again should its runs' generations fall
+    short of the status's count)."""
+    return now(CURSOR_SLACK)
 
 
 def file_index(store: Store, runs: list[StoredRun]) -> dict[str, Any]:
@@ -111,7 +133,7 @@ def file_index(store: Store, runs: list[StoredRun]) -> dict[str, Any]:
 def runs_page(
     runs: list[StoredRun], since: str, after: str, limit: int = PAGE
 ) -> dict[str, Any]:
-    """The rows (with their curves) of the runs updated at or after `since`
+    """The rows (PAGE_KEYS of run_row) of the runs updated at or after `since`
     whose key "UPDATED|RUN_ID" comes after `after` ("" before all), at most
     `limit`, oldest first; `after`: this page's last key, `more`: whether
     more follow."""
@@ -130,7 +152,7 @@ def runs_page(
     page = chosen[:limit]
     last = f"{page[-1].info.updated}|{page[-1].run_id}" if page else after
     return {
-        "rows": [run_row(r) for r in page],
+        "rows": [{k: v for k, v in run_row(r).items() if k in PAGE_KEYS} for r in page],
         "after": last,
         "more": len(chosen) > limit,
     }

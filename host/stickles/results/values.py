@@ -7,7 +7,7 @@ time stamps written. Bytes are data: they are never unpickled or evaluated.
 
 import json
 from collections.abc import Sequence
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 
 import numpy as np
 
@@ -15,9 +15,10 @@ from ..errors import StickleError
 from .records import GenerationStats
 
 
-def now() -> str:
-    """The time stamp the file's rows are written with (UTC, seconds)."""
-    return datetime.now(UTC).isoformat(timespec="seconds")
+def now(ago: float = 0.0) -> str:
+    """The time stamp the file's rows are written with (UTC, seconds), of
+    now or of `ago` seconds back."""
+    return (datetime.now(UTC) - timedelta(seconds=ago)).isoformat(timespec="seconds")
 
 
 def json_object(text: str, what: str) -> dict:
