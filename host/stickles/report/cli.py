@@ -224,9 +224,11 @@ def serve(
         ),
     ] = None,
 ) -> None:
-    """A live page of a results file, read-only, updating itself: a sweep's
-    progress, curves, runs and claims; a lone run's curve and generations; a
-    list of the sweeps of a file holding several. Ctrl-C stops it."""
+    """A live page of a sweep, a run or any results file.
+
+    Read-only, updating itself: a sweep's progress, curves, runs and claims;
+    a lone run's curves and generations; a list of the sweeps of a file
+    holding several. Ctrl-C stops it."""
     from .serve import make_server
 
     server = make_server(db, host, port, sweep, claims, allow_remote)
