@@ -75,8 +75,14 @@ def test_a_sweep_mid_way_its_running_curves_grow_and_its_runs_sort(
     writer.grow(runs[:2], total)  # two done
     writer.grow(runs[2:4], 2)  # two running
     running = runs[2].run_id
+    claims = tmp_path / "claims.toml"
+    claims.write_text(
+        '[[claim]]\nname = "ns2"\ntext = "NS 2 learns"\nstatistic = "last_best"\n'
+        'baseline = "gen0_best"\ntest = "paired-t"\ndirection = "greater"\n'
+        'where = { "controller.ns" = 2 }\n'
+    )
     try:
-        with serving(db) as base:
+        with serving(db, claims=str(claims)) as base:
             page = browser.open(base, (1200, 900))
             page.wait_for("document.querySelectorAll('#runsbody tr').length === 4")
             page.wait_for(f"{curve('runplot', running)} === 2")
@@ -88,6 +94,9 @@ def test_a_sweep_mid_way_its_running_curves_grow_and_its_runs_sort(
                 "document.querySelectorAll('#figure7 path.series').length"
             )
             assert panels == 2  # one panel, NS 2 and NS 3
+            page.evaluate("document.querySelector('#claims a').click()")  # its cells
+            shown = "[...document.querySelectorAll('#cellplot path.series')]"
+            assert page.evaluate(f"{shown}.map(p => p.dataset.key)") == ["NS=2"]
             page.evaluate(
                 "document.querySelector('#runshead th[data-key=\"best_so_far\"]')"
                 ".click()"
@@ -184,6 +193,12 @@ def test_the_data_routes_page_their_rows_and_refuse_bad_parameters(tiny, tmp_pat
     assert sorted(seen) == sorted(r.run_id for r in runs)
     _, data = get("/data.json")
     assert len(data["bands"]) == 2 and len(data["bands"][0]["mean"]) == 3
+    [host] = data["time"]["hosts"]  # 18 generations of 0.05 s kernel, 0.01 s host
+    assert (host["runs"], host["generations"]) == (6, 18)
+    assert host["kernel"] == pytest.approx(0.9) and host["other"] == pytest.approx(0.18)
+    rate = data["time"]["rate"]
+    width = rate["start"][1] - rate["start"][0]
+    assert sum(rate["hosts"][host["host"]]) * width == pytest.approx(18, rel=1e-3)
     later = "9999-01-01T00:00:00+00:00"
     _, quiet = get("/data.json", since=later)
     assert quiet["bands"] == [] and get("/runs.json", since=later)[1]["rows"] == []

@@ -22,7 +22,7 @@ from ..config import Setup
 from ..errors import StickleError
 from ..figures.colours import colour
 from ..figures.facets import band, facet_cells, in_cell, line_axis, line_values
-from ..labels import cell_title, short
+from ..labels import cell_label, cell_title, short
 from ..measures import atlas
 from ..results.records import StoredRun
 from ..results.store import Store
@@ -179,6 +179,34 @@ def figure7_layout(record: SweepRecord) -> dict[str, Any]:
     return {"panels": panels}
 
 
+def best_cells(record: SweepRecord, runs: list[StoredRun]) -> list[dict[str, Any]]:
+    """Each grid cell's label and title, its seeds done, and its best so far
+    (any run, finished or not) with the run and generation that reached it."""
+    out = []
+    for cell in record.spec.cells():
+        mine = [r for r in runs if r.cell == cell]
+        done = [r for r in mine if r.info.status == "done"]
+        row: dict[str, Any] = {
+            "cell": cell_label(cell),
+            "title": cell_title(cell),
+            "seeds_done": len(done),
+            "seeds": len(record.spec.seeds),
+            "best_so_far": None,
+            "run_id": None,
+            "generation": None,
+        }
+        for r in mine:
+            if r.generations and (
+                row["best_so_far"] is None or r.best.max() > row["best_so_far"]
+            ):
+                gen = int(r.best.argmax())
+                row.update(
+                    best_so_far=float(r.best[gen]), run_id=r.run_id, generation=gen
+                )
+        out.append(row)
+    return out
+
+
 def cell_bands(
     record: SweepRecord, runs: list[StoredRun], since: str
 ) -> list[dict[str, Any]]:
@@ -227,15 +255,20 @@ def run_view(store: Store, r: StoredRun, start: int) -> dict[str, Any]:
     }
 
 
-def _seconds(stamp: str) -> float:
-    return datetime.fromisoformat(stamp).timestamp()
+def _seconds(stamp: str) -> float | None:
+    """A stored time stamp as POSIX seconds (None: not a time stamp)."""
+    try:
+        return datetime.fromisoformat(stamp).timestamp()
+    except (TypeError, ValueError):
+        return None
 
 
 def time_split(runs: list[StoredRun]) -> dict[str, Any]:
     """Per host: its runs, generations, kernel and host seconds; and each
     host's generations written per second over RATE_BINS spans of the
     runs' time, each run's generations spread evenly from its `created`
-    to its `updated` (start: seconds since the first run's creation)."""
+    to its `updated` (start: seconds since the first run's creation; a run
+    whose time stamps are not is left out of the rate)."""
     hosts: dict[str, dict[str, Any]] = {}
     for r in runs:
         h = hosts.setdefault(
@@ -252,11 +285,11 @@ def time_split(runs: list[StoredRun]) -> dict[str, Any]:
         h["generations"] += r.generations
         h["kernel"] += r.info.kernel_seconds
         h["other"] += r.info.host_seconds
-    spans = [
-        (r.info.host, _seconds(r.info.created), _seconds(r.info.updated), r.generations)
-        for r in runs
-        if r.generations
-    ]
+    spans = []
+    for r in runs:
+        a, b = _seconds(r.info.created), _seconds(r.info.updated)
+        if r.generations and a is not None and b is not None:
+            spans.append((r.info.host, a, b, r.generations))
     rate: dict[str, Any] = {"start": [], "hosts": {}}
     if spans:
         t0 = min(s[1] for s in spans)

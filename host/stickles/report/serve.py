@@ -67,7 +67,6 @@ from ..config import Setup
 from ..errors import StickleError
 from ..figures.facets import facet_figure
 from ..figures.summary import summary_figure
-from ..labels import cell_label, cell_title
 from ..measures import atlas
 from ..ranges import check_option
 from ..replay.from_run import run_scenes
@@ -78,6 +77,7 @@ from ..sweep.store import SweepRecord, one_sweep, sweeps
 from .archives import archive_cells, heatmap, progress, run_heatmap
 from .board import (
     PAGE,
+    best_cells,
     cell_bands,
     cursor,
     figure7_layout,
@@ -98,39 +98,6 @@ RUN_ID = re.compile(r"[0-9a-f]{1,64}")
 HOST = "127.0.0.1"
 PORT = 8765
 LOOPBACK_NAMES = ("localhost",)
-
-
-def _cells(record: SweepRecord, runs: list) -> list[dict[str, Any]]:
-    """Each cell's seeds done, and its best so far (any run, finished or
-    not) with the run and generation that reached it."""
-    out = []
-    for cell in record.spec.cells():
-        mine = [r for r in runs if r.cell == cell]
-        done = [r for r in mine if r.info.status == "done"]
-        row: dict[str, Any] = {
-            "cell": cell_label(cell),
-            "title": cell_title(cell),
-            "seeds_done": len(done),
-            "seeds": len(record.spec.seeds),
-            "best_so_far": None,
-            "run_id": None,
-            "generation": None,
-        }
-        for r in mine:
-            if r.generations and (
-                row["best_so_far"] is None or r.best.max() > row["best_so_far"]
-            ):
-                gen = int(r.best.argmax())
-                row.update(
-                    best_so_far=float(r.best[gen]), run_id=r.run_id, generation=gen
-                )
-        out.append(row)
-    return out
-
-
-def _one(query: dict[str, str], name: str, default: str = "") -> str:
-    """A query parameter's value (its last), `default` where not given."""
-    return query.get(name, default)
 
 
 def _count(query: dict[str, str], name: str, default: int) -> int:
@@ -194,7 +161,7 @@ class Dashboard:
         """A sweep's page (query: `sweep`, its name; `since`, the previous
         poll's cursor, for the cells' bands changed since)."""
         query = query or {}
-        since = _one(query, "since")
+        since = query.get("since", "")
         try:
             file = self._file()
             status = status_of(self.db, self._cache)
@@ -214,7 +181,7 @@ class Dashboard:
             "sweep": record.name,
             "sweep_id": record.sweep_id,
             "cursor": cursor(),
-            "cells": _cells(record, runs),
+            "cells": best_cells(record, runs),
             "bands": cell_bands(record, runs, since),
             "figure7": None if since else figure7_layout(record),
             "time": time_split(runs),
@@ -241,12 +208,12 @@ class Dashboard:
             some = name is not None or bool(sweeps(store))
             record = one_sweep(store, name) if some else None
             runs = stored_runs(store, record, self._planned)
-        return runs_page(runs, _one(query, "since"), _one(query, "after"), limit)
+        return runs_page(runs, query.get("since", ""), query.get("after", ""), limit)
 
     def run(self, query: dict[str, str]) -> dict[str, Any]:
         """One run's page (board.run_view): `run`, its id; `from`, the first
         generation to send."""
-        run_id = _one(query, "run")
+        run_id = query.get("run", "")
         if not RUN_ID.fullmatch(run_id):
             raise StickleError(f"run={run_id!r}: give a run's id")
         with open_store(self.db) as store:
