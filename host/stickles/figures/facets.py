@@ -78,7 +78,9 @@ def band(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return mean, low, high
 
 
-def _grid(facet_keys: list[str], axes: Axes, count: int) -> tuple[int, int]:
+def panel_grid(facet_keys: list[str], axes: Axes, count: int) -> tuple[int, int]:
+    """The (rows, columns) of `count` panels: the first facet axis's values
+    by the second's with two facet axes, else up to 4 a row."""
     values = dict(axes)
     if len(facet_keys) == 2:
         return len(values[facet_keys[0]]), len(values[facet_keys[1]])
@@ -94,7 +96,7 @@ def facet_figure(
     facet-cell order; in each, one line per line-axis value with runs."""
     line = line_axis(axes)
     facet_keys, cells = facet_cells(axes)
-    rows, cols = _grid(facet_keys, axes, len(cells))
+    rows, cols = panel_grid(facet_keys, axes, len(cells))
     fig = Figure(figsize=(3.3 * cols, 2.6 * rows + 0.9), dpi=100)
     FigureCanvasAgg(fig)
     grid = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey="row")

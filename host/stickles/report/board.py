@@ -21,7 +21,14 @@ import numpy as np
 from ..config import Setup
 from ..errors import StickleError
 from ..figures.colours import colour
-from ..figures.facets import band, facet_cells, in_cell, line_axis, line_values
+from ..figures.facets import (
+    band,
+    facet_cells,
+    in_cell,
+    line_axis,
+    line_values,
+    panel_grid,
+)
 from ..labels import cell_label, cell_title, short
 from ..measures import atlas
 from ..results.records import StoredRun
@@ -67,6 +74,18 @@ PAGE_KEYS = (
     "best",
 )
 GENERATION_KEYS = ("best", "mean", "median", "worst", "eval_seconds", "host_seconds")
+
+
+def plain(value: Any) -> Any:
+    """A JSON-ready value with every float that is not finite as None (JSON
+    has no NaN), through dicts, lists and tuples."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    return value
 
 
 def _value(x: Any) -> Any:
@@ -159,14 +178,15 @@ def runs_page(
 
 
 def figure7_layout(record: SweepRecord) -> dict[str, Any]:
-    """Figure 7's panels: per facet cell its title and, per value of the
-    line axis, the label, colour and index of its grid cell (in
-    record.spec.cells() order)."""
+    """Figure 7's panels, in rows of `columns` as the report draws them: per
+    facet cell its title and, per value of the line axis, the label, colour
+    and index of its grid cell (in record.spec.cells() order)."""
     axes = record.spec.axes
     line = line_axis(axes)
     cells = record.spec.cells()
     panels = []
-    for facet in facet_cells(axes)[1]:
+    keys, facets = facet_cells(axes)
+    for facet in facets:
         lines = []
         for j, value in enumerate(line_values(axes)):
             index = next(
@@ -176,7 +196,7 @@ def figure7_layout(record: SweepRecord) -> dict[str, Any]:
                 label = "all runs" if line is None else f"{short(line)} = {value}"
                 lines.append({"label": label, "colour": hex_colour(j), "cell": index})
         panels.append({"title": cell_title(facet, sep=" = "), "lines": lines})
-    return {"panels": panels}
+    return {"panels": panels, "columns": panel_grid(keys, axes, len(facets))[1]}
 
 
 def best_cells(record: SweepRecord, runs: list[StoredRun]) -> list[dict[str, Any]]:

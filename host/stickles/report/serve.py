@@ -82,6 +82,7 @@ from .board import (
     cursor,
     figure7_layout,
     file_index,
+    plain,
     run_view,
     runs_page,
     time_split,
@@ -309,7 +310,8 @@ def one_line(text: str) -> bytes:
 
 
 def _json(value: dict[str, Any]) -> tuple[int, str, bytes]:
-    return 200, "application/json", json.dumps(value, allow_nan=False).encode()
+    body = json.dumps(plain(value), allow_nan=False)
+    return 200, "application/json", body.encode()
 
 
 def answer(
