@@ -94,6 +94,28 @@ def test_a_sweep_mid_way_its_running_curves_grow_and_its_runs_sort(
                 "document.querySelectorAll('#figure7 path.series').length"
             )
             assert panels == 2  # one panel, NS 2 and NS 3
+            hover = page.evaluate(
+                "(() => { const s = document.querySelector('#cellplot svg');"
+                " const r = s.getBoundingClientRect();"
+                " const at = (type, x) => s.dispatchEvent(new MouseEvent(type,"
+                " {clientX: r.left + x * r.width, clientY: r.top + r.height / 2,"
+                " bubbles: true}));"
+                " at('mousemove', 0.5);"
+                " const tip = document.querySelector('#cellplot .tip').textContent;"
+                " at('mousedown', 0.1); at('mousemove', 0.4); at('mouseup', 0.4);"
+                " const ticks = [...s.querySelectorAll('text')].map(t => t.textContent);"
+                " return [tip, ticks]; })()"
+            )
+            assert hover[0].startswith("generation ") and "NS=2 (n=3)" in hover[0]
+            assert str(total - 1) not in hover[1]  # zoomed into the first gens
+            page.evaluate("document.querySelector('#cellplot .legend span').click()")
+            assert (
+                page.evaluate(
+                    "document.querySelectorAll('#cellplot path.series').length"
+                )
+                == 1
+            )
+            page.evaluate("document.querySelector('#cellplot .legend span').click()")
             page.evaluate("document.querySelector('#claims a').click()")  # its cells
             shown = "[...document.querySelectorAll('#cellplot path.series')]"
             assert page.evaluate(f"{shown}.map(p => p.dataset.key)") == ["NS=2"]
