@@ -103,7 +103,8 @@ def test_a_sweep_mid_way_its_running_curves_grow_and_its_runs_sort(
                 " at('mousemove', 0.5);"
                 " const tip = document.querySelector('#cellplot .tip').textContent;"
                 " at('mousedown', 0.1); at('mousemove', 0.4); at('mouseup', 0.4);"
-                " const ticks = [...s.querySelectorAll('text')].map(t => t.textContent);"
+                " const ticks = [...s.querySelectorAll('text')]"
+                ".map(t => t.textContent);"
                 " return [tip, ticks]; })()"
             )
             assert hover[0].startswith("generation ") and "NS=2 (n=3)" in hover[0]

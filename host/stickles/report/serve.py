@@ -71,6 +71,7 @@ from ..measures import atlas
 from ..ranges import check_option
 from ..replay.from_run import run_scenes
 from ..replay.page import page_html
+from ..results.lock import live_holder
 from ..results.records import StoredRun
 from ..results.store import Store, open_store, store_path
 from ..sweep.store import SweepRecord, one_sweep, sweeps
@@ -212,8 +213,8 @@ class Dashboard:
         return runs_page(runs, query.get("since", ""), query.get("after", ""), limit)
 
     def run(self, query: dict[str, str]) -> dict[str, Any]:
-        """One run's page (board.run_view): `run`, its id; `from`, the first
-        generation to send."""
+        """One run's page (board.run_view) and the file's writer (None:
+        none): `run`, its id; `from`, the first generation to send."""
         run_id = query.get("run", "")
         if not RUN_ID.fullmatch(run_id):
             raise StickleError(f"run={run_id!r}: give a run's id")
@@ -226,7 +227,8 @@ class Dashboard:
             view = run_view(
                 store, StoredRun.of(info, {}, table), _count(query, "from", 0)
             )
-        return {"error": None, "file": self._file()} | view
+        holder = live_holder(store_path(self.db))
+        return {"error": None, "file": self._file(), "writer": holder} | view
 
     def run_heatmap(self, run_id: str) -> bytes:
         """A quality-diversity run's archive heatmap as PNG bytes."""
