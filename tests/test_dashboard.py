@@ -231,8 +231,8 @@ def test_the_data_routes_page_their_rows_and_refuse_bad_parameters(tiny, tmp_pat
         for path in (
             "/runs.json?limit=0",
             "/runs.json?limit=x",
-            "/run.json?run=zz",
-            "/run.json?run=ab",
+            "/run/zz.json",
+            "/run/ab.json",
             "/runs.json?sweep=nope",
             "/data.json/x",
         ):

@@ -37,7 +37,7 @@ from ..results.values import now
 from ..sweep.store import SweepRecord, sweeps
 from .results import run_rows
 
-PAGE = 100  # runs a page of /runs.json holds at most
+PAGE_ROWS = 100  # runs a page of /runs.json holds at most
 RATE_BINS = 40  # spans of the rate over time
 CURSOR_SLACK = 3.0  # seconds a poll's cursor lies behind its reading
 ROW_KEYS = (
@@ -150,14 +150,14 @@ def file_index(store: Store, runs: list[StoredRun]) -> dict[str, Any]:
 
 
 def runs_page(
-    runs: list[StoredRun], since: str, after: str, limit: int = PAGE
+    runs: list[StoredRun], since: str, after: str, limit: int = PAGE_ROWS
 ) -> dict[str, Any]:
     """The rows (PAGE_KEYS of run_row) of the runs updated at or after `since`
     whose key "UPDATED|RUN_ID" comes after `after` ("" before all), at most
     `limit`, oldest first; `after`: this page's last key, `more`: whether
     more follow."""
-    if not 1 <= limit <= PAGE:
-        raise StickleError(f"limit={limit}: give 1 to {PAGE} rows a page")
+    if not 1 <= limit <= PAGE_ROWS:
+        raise StickleError(f"limit={limit}: give 1 to {PAGE_ROWS} rows a page")
     key = after.split("|", 1) if after else ["", ""]
     start = (key[0], key[1] if len(key) > 1 else "")
     chosen = sorted(

@@ -6,7 +6,8 @@ machine). The page shows a file holding several sweeps (or sweeps and runs
 outside them) as a list, each sweep's page and each run's page from it; a
 file of one sweep opens on its page, a lone run's `run.db` on the run's.
 
-Routes, and nothing else (GET and HEAD only; no file is served by path):
+Routes (ROUTES), and nothing else (GET and HEAD only; no file is served by
+path):
 
     /                        the page (dashboard.html: its script, which draws
                              the figures as SVG, and style inline; no network
@@ -24,7 +25,7 @@ Routes, and nothing else (GET and HEAD only; no file is served by path):
     /runs.json?sweep=S&since=C&after=K&limit=N
                              a page of the runs updated since C, with their
                              best by generation (stickles.report.board)
-    /run.json?run=RUN&from=G one run: its row, its generations from G on
+    /run/RUN.json?from=G     one run: its row, its generations from G on
     /figure7.png             the faceted Figure 7 of the finished runs
     /summary.png             the summary figure of the finished runs
     /qd.png                  coverage and QD score by evaluations of the
@@ -55,6 +56,7 @@ import socket
 import sys
 import threading
 import urllib.parse
+from collections.abc import Callable
 from dataclasses import astuple
 from io import BytesIO
 from pathlib import Path
@@ -77,7 +79,7 @@ from ..results.store import Store, open_store, store_path
 from ..sweep.store import SweepRecord, one_sweep, sweeps
 from .archives import archive_cells, heatmap, progress, run_heatmap
 from .board import (
-    PAGE,
+    PAGE_ROWS,
     best_cells,
     cell_bands,
     cursor,
@@ -92,11 +94,7 @@ from .live import LiveClaims
 from .results import progress_cells, stored_runs
 from .status import status_of
 
-HTML = Path(__file__).with_name("dashboard.html")
-REPLAY = re.compile(r"/replay/([0-9a-f]{1,64})/([0-9]{1,9})")
-ARCHIVE = re.compile(r"/archive/([0-9]{1,4})\.png")
-RUN_ARCHIVE = re.compile(r"/run-archive/([0-9a-f]{1,64})\.png")
-RUN_ID = re.compile(r"[0-9a-f]{1,64}")
+PAGE = Path(__file__).with_name("dashboard.html")
 HOST = "127.0.0.1"
 PORT = 8765
 LOOPBACK_NAMES = ("localhost",)
@@ -127,6 +125,7 @@ class Dashboard:
         self._planned: dict = {}  # each sweep's planned cells (results.stored_runs)
         self._archives: tuple[tuple, list] = ((), [])
         with open_store(db) as store:  # refused now, with one line, if not one
+            sweeps(store)  # nor one whose sweeps cannot be read
             if sweep is not None:
                 one_sweep(store, sweep)
 
@@ -139,11 +138,12 @@ class Dashboard:
             raise
 
     def _file(self) -> str:
-        """The file's identity (device and inode): another once it is replaced."""
+        """The file's identity (device and inode): another once it is
+        replaced ("" while there is none; reading it then says why)."""
         try:
             st = os.stat(store_path(self.db))
-        except OSError as e:
-            raise StickleError(f"{self.db}: {e.strerror or e}") from None
+        except (OSError, StickleError):
+            return ""
         return f"{st.st_dev}:{st.st_ino}"
 
     def index(self) -> dict[str, Any]:
@@ -204,7 +204,7 @@ class Dashboard:
     def runs(self, query: dict[str, str]) -> dict[str, Any]:
         """A page of runs (board.runs_page) of the sweep `sweep` (every run,
         for a file with no sweep)."""
-        limit = _count(query, "limit", PAGE)
+        limit = _count(query, "limit", PAGE_ROWS)
         with open_store(self.db) as store:
             name = query.get("sweep") or self.sweep
             some = name is not None or bool(sweeps(store))
@@ -212,12 +212,9 @@ class Dashboard:
             runs = stored_runs(store, record, self._planned)
         return runs_page(runs, query.get("since", ""), query.get("after", ""), limit)
 
-    def run(self, query: dict[str, str]) -> dict[str, Any]:
-        """One run's page (board.run_view) and the file's writer (None:
-        none): `run`, its id; `from`, the first generation to send."""
-        run_id = query.get("run", "")
-        if not RUN_ID.fullmatch(run_id):
-            raise StickleError(f"run={run_id!r}: give a run's id")
+    def run(self, run_id: str, query: dict[str, str]) -> dict[str, Any]:
+        """Run `run_id`'s page (board.run_view) and the file's writer (None:
+        none); the query's `from`: the first generation to send."""
         with open_store(self.db) as store:
             if not store.has_run(run_id):
                 raise StickleError(f"{self.db}: no run {run_id!r}")
@@ -311,41 +308,70 @@ def one_line(text: str) -> bytes:
     return " ".join(text.splitlines()).encode()
 
 
-def _json(value: dict[str, Any]) -> tuple[int, str, bytes]:
-    body = json.dumps(plain(value), allow_nan=False)
-    return 200, "application/json", body.encode()
+HTML = "text/html; charset=utf-8"
+PNG = "image/png"
+JSON = "application/json"
+Answer = tuple[int, str, bytes]  # (status, content type, body)
+Query = dict[str, str]  # a query string's parameters, the last value of each
+FIELDS = {
+    "n": "[0-9]{1,4}",
+    "run": "[0-9a-f]{1,64}",
+    "qdrun": "[0-9a-f]{1,64}",  # a quality-diversity run's
+    "gen": "[0-9]{1,9}",
+}
 
 
-def answer(
-    board: Dashboard, path: str, query: dict[str, str] | None = None
-) -> tuple[int, str, bytes]:
-    """(status, content type, body) of a GET of `path` with the query's
-    parameters (the last value of each); a StickleError when what it names
-    cannot be shown."""
-    query = query or {}
-    sweep = query.get("sweep")
-    if path == "/favicon.ico":
-        return 204, "image/x-icon", b""
-    if path == "/":
-        return 200, "text/html; charset=utf-8", HTML.read_bytes()
-    if path == "/index.json":
-        return _json(board.index())
-    if path == "/data.json":
-        return _json(board.data(query))
-    if path == "/runs.json":
-        return _json(board.runs(query))
-    if path == "/run.json":
-        return _json(board.run(query))
-    if path in ("/figure7.png", "/summary.png", "/qd.png"):
-        return 200, "image/png", board.figure(path[1:-4], sweep)
-    if m := ARCHIVE.fullmatch(path):
-        return 200, "image/png", board.figure(f"archive-{int(m.group(1))}", sweep)
-    if m := RUN_ARCHIVE.fullmatch(path):
-        return 200, "image/png", board.run_heatmap(m.group(1))
-    if m := REPLAY.fullmatch(path):
-        html = board.replay(m.group(1), int(m.group(2)))
-        return 200, "text/html; charset=utf-8", html.encode()
-    return 404, TEXT, one_line(f"no such page: {path}")
+def _json(value: dict[str, Any]) -> Answer:
+    return 200, JSON, json.dumps(plain(value), allow_nan=False).encode()
+
+
+def _figure(name: str) -> Callable[..., Answer]:
+    """The route of figure `name` of the sweep the query names."""
+    return lambda b, q: (200, PNG, b.figure(name, sweep=q.get("sweep")))
+
+
+ROUTES: dict[str, Callable[..., Answer]] = {
+    "/": lambda b, q: (200, HTML, PAGE.read_bytes()),
+    "/index.json": lambda b, q: _json(b.index()),
+    "/data.json": lambda b, q: _json(b.data(q)),
+    "/runs.json": lambda b, q: _json(b.runs(q)),
+    "/run/{run}.json": lambda b, q, run: _json(b.run(run, q)),
+    "/figure7.png": _figure("figure7"),
+    "/summary.png": _figure("summary"),
+    "/qd.png": _figure("qd"),
+    "/archive/{n}.png": lambda b, q, n: _figure(f"archive-{int(n)}")(b, q),
+    "/run-archive/{qdrun}.png": lambda b, q, qdrun: (200, PNG, b.run_heatmap(qdrun)),
+    "/replay/{run}/{gen}": lambda b, q, run, gen: (
+        200,
+        HTML,
+        b.replay(run, int(gen)).encode(),
+    ),
+    "/favicon.ico": lambda b, q: (204, "image/x-icon", b""),
+}
+
+
+def route_pattern(route: str) -> re.Pattern:
+    """The paths a key of ROUTES answers: each {FIELD} one of FIELDS."""
+    return re.compile(
+        re.sub(
+            r"\\\{(\w+)\\\}",
+            lambda m: f"(?P<{m[1]}>{FIELDS[m[1]]})",
+            re.escape(route),
+        )
+    )
+
+
+PATTERNS = {route: route_pattern(route) for route in ROUTES}
+
+
+def answer(board: Dashboard, path: str, query: Query | None = None) -> Answer:
+    """(status, content type, body) of a GET of `path` (a route of ROUTES,
+    its fields given to its function as text, with the query's parameters);
+    a StickleError when what it names cannot be shown."""
+    for route, pattern in PATTERNS.items():
+        if m := pattern.fullmatch(path):
+            return ROUTES[route](board, query or {}, **m.groupdict())
+    return 404, TEXT, one_line(f"error: no such page: {path}")
 
 
 def parameters(text: str) -> dict[str, str]:
