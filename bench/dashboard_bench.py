@@ -9,7 +9,8 @@ best a seeded random walk, nothing simulated) half way: 200 runs done, 128
 running at generation 12, 72 not started. Serves it (`stickles serve`'s
 server, in this process) and prints the bytes of the page's first poll
 (data.json and every page of runs.json) and of a steady poll after the 128
-running runs wrote one generation more, then opens the page in headless
+running runs wrote one generation more (and of one after all 400 runs,
+running in lockstep at generation 15, wrote one more), then opens the page in headless
 Chromium (tests/cdp.py) and prints the time the page took to draw
 everything (its `drawn in` figure) after each. With --screenshot, saves a
 PNG of the page's top after the second poll.
@@ -84,6 +85,21 @@ def main() -> None:
         writer.grow(runs[200:328], 1)
         steady, n, _ = poll(base, cursor)
         print(f"steady poll, 128 runs one generation on: {steady / 1e3:.0f} kB in {n}")
+        lockstep = Path(tmp) / "lockstep.db"
+        every = SyntheticSweep(lockstep, sweep, seed=2)
+        every.start(runs)
+        every.grow(runs, 15)
+        other = make_server(lockstep, port=0)
+        threading.Thread(target=other.serve_forever, daemon=True).start()
+        there = f"http://127.0.0.1:{other.server_address[1]}/"
+        time.sleep(CURSOR_SLACK + 1)
+        _, _, cursor = poll(there, "")
+        every.grow(runs, 1)
+        steady, n, _ = poll(there, cursor)
+        print(f"steady poll, all 400 running in lockstep: {steady / 1e3:.0f} kB in {n}")
+        other.shutdown()
+        other.server_close()
+        every.close()
         exe = find_chromium()
         if exe is None:
             sys.exit("no Chromium: apt-get install chromium")
