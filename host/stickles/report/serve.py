@@ -163,7 +163,7 @@ class Dashboard:
         """A sweep's page (query: `sweep`, its name; `since`, the previous
         poll's cursor, for the cells' bands changed since)."""
         query = query or {}
-        since = query.get("since", "")
+        since, mark = query.get("since", ""), cursor()  # before it reads
         try:
             file = self._file()
             status = status_of(self.db, self._cache)
@@ -182,7 +182,7 @@ class Dashboard:
             "status": status,
             "sweep": record.name,
             "sweep_id": record.sweep_id,
-            "cursor": cursor(),
+            "cursor": mark,
             "cells": best_cells(record, runs),
             "bands": cell_bands(record, runs, since),
             "figure7": None if since else figure7_layout(record),
