@@ -137,6 +137,7 @@ def route_paths(qd: str, paper: str) -> dict[str, bool]:
     fields = {
         "n": {"0": True, "9": False},
         "run": {qd: True, paper: True, "ab": False},
+        "qdrun": {qd: True, paper: False, "ab": False},
         "gen": {"1": True, "99": False},
     }
     out = {}
@@ -188,14 +189,15 @@ def put_in_place(files: dict, name: str, served: Path) -> None:
 
 def check_answer(path: str, status: int, kind: str, body: bytes) -> str | None:
     """Assert an answer is one the page documents; returns its error line
-    (a 404's body, or data.json's error), if any."""
+    (a 404's body, or a JSON answer's error), if any."""
     assert status in (200, 204, 404), (path, status, body[:300])
     if status == 404:
         assert kind == serve.TEXT and b"\n" not in body, (path, body)
         assert body.startswith(b"error: "), (path, body)
         return body.decode()[len("error: ") :]
-    if path == "/data.json":
-        error = json.loads(body)["error"]
+    if path.endswith(".json"):
+        assert kind == serve.JSON, path
+        error = json.loads(body).get("error")  # the page's data says its own
         assert error is None or "\n" not in error
         return error
     if path.endswith(".png"):
@@ -283,7 +285,7 @@ def test_a_failure_of_its_own_is_a_500_with_one_line_also_on_stderr(
 ):
     put_in_place(sweep_files["files"], "good", page["served"])
 
-    def broken(self, name):
+    def broken(self, *args, **kwargs):
         raise RuntimeError("first line\nsecond line")
 
     monkeypatch.setattr(serve.Dashboard, "figure", broken)
