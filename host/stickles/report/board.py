@@ -14,6 +14,7 @@ its runs was updated.
 
 import math
 from datetime import datetime
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -105,11 +106,11 @@ def hex_colour(i: int) -> str:
     return "#" + "".join(f"{round(255 * c):02x}" for c in colour(i))
 
 
-def run_row(r: StoredRun) -> dict[str, Any]:
+def run_row(r: StoredRun, path: str | Path) -> dict[str, Any]:
     """A run's row of the page's runs table (the `runs` table's columns of
     ROW_KEYS, its cell's title, the generation of its best) and its best
     score by generation (G,)."""
-    full = run_rows([r])[0]
+    full = run_rows([r], path)[0]
     row = {k: _value(full[k]) for k in ROW_KEYS}
     row["cell"] = cell_title(r.cell)
     row["best_gen"] = int(r.best.argmax()) if r.generations else None
@@ -145,14 +146,21 @@ def file_index(store: Store, runs: list[StoredRun]) -> dict[str, Any]:
             }
         )
     lone = [r for r in runs if r.info.sweep_id not in ids]
-    rows = [{k: v for k, v in run_row(r).items() if k != "best"} for r in lone]
+    rows = [
+        {k: v for k, v in run_row(r, store.path).items() if k != "best"} for r in lone
+    ]
     return {"sweeps": out, "runs": rows}
 
 
 def runs_page(
-    runs: list[StoredRun], since: str, after: str, limit: int = PAGE_ROWS
+    runs: list[StoredRun],
+    path: str | Path,
+    since: str,
+    after: str,
+    limit: int = PAGE_ROWS,
 ) -> dict[str, Any]:
-    """The rows (PAGE_KEYS of run_row) of the runs updated at or after `since`
+    """The rows (PAGE_KEYS of run_row) of the runs of the results file `path`
+    updated at or after `since`
     whose key "UPDATED|RUN_ID" comes after `after` ("" before all), at most
     `limit`, oldest first; `after`: this page's last key, `more`: whether
     more follow."""
@@ -171,7 +179,9 @@ def runs_page(
     page = chosen[:limit]
     last = f"{page[-1].info.updated}|{page[-1].run_id}" if page else after
     return {
-        "rows": [{k: v for k, v in run_row(r).items() if k in PAGE_KEYS} for r in page],
+        "rows": [
+            {k: v for k, v in run_row(r, path).items() if k in PAGE_KEYS} for r in page
+        ],
         "after": last,
         "more": len(chosen) > limit,
     }
@@ -259,7 +269,7 @@ def run_view(store: Store, r: StoredRun, start: int) -> dict[str, Any]:
     generations its experiment plans, and whether it keeps an archive."""
     setup = Setup.from_json(r.info.config, f"{store.path}: run {r.run_id}")
     exp = setup.experiment
-    row = {k: v for k, v in run_row(r).items() if k != "best"}
+    row = {k: v for k, v in run_row(r, store.path).items() if k != "best"}
     columns = {k: numbers(getattr(r, k)[start:]) for k in GENERATION_KEYS}
     best = np.maximum.accumulate(r.best) if r.generations else r.best
     columns["best_so_far"] = numbers(best[start:])

@@ -134,13 +134,13 @@ def progress_of(r: StoredRun) -> dict[str, float]:
     return progress_stats(r.best)
 
 
-def run_rows(runs: list[StoredRun]) -> list[dict[str, Any]]:
-    """One row per run (the `runs` table)."""
+def run_rows(runs: list[StoredRun], path: str | Path) -> list[dict[str, Any]]:
+    """One row per run (the `runs` table) of the results file `path`."""
     out = []
     for r in runs:
         i = r.info
         row = {"run_id": i.run_id, "name": i.name, "status": i.status, **r.cell}
-        row["optimiser"] = optimiser_of(i.config, f"run {i.run_id}")
+        row["optimiser"] = optimiser_of(i.config, f"{path}: run {i.run_id}")
         row.update(seed=i.seed, engine=i.engine, precision=i.precision, host=i.host)
         row["generations"] = r.generations
         row.update(progress_of(r))
@@ -173,7 +173,7 @@ def table_rows(
         record = _sweep(store, sweep)
         runs = stored_runs(store, record)
     if table == "runs":
-        return run_rows(runs)
+        return run_rows(runs, store.path)
     if table == "generations":
         return generation_rows(runs, times=True)
     if record is None:

@@ -210,7 +210,8 @@ class Dashboard:
             some = name is not None or bool(sweeps(store))
             record = one_sweep(store, name) if some else None
             runs = stored_runs(store, record, self._planned)
-        return runs_page(runs, query.get("since", ""), query.get("after", ""), limit)
+        since, after = query.get("since", ""), query.get("after", "")
+        return runs_page(runs, store.path, since, after, limit)
 
     def run(self, run_id: str, query: dict[str, str]) -> dict[str, Any]:
         """Run `run_id`'s page (board.run_view) and the file's writer (None:

@@ -53,12 +53,15 @@ REPLACED = ("*.png", "*.csv", "*.parquet", "*.html")
 
 
 def _tables(
+    path: Path,
     record: SweepRecord,
     runs: list[StoredRun],
     stats: list[RunStats],
     cells: list[CellSummary],
 ) -> dict[str, list[dict[str, Any]]]:
-    made_by = {r.run_id: optimiser_of(r.info.config, f"run {r.run_id}") for r in runs}
+    made_by = {
+        r.run_id: optimiser_of(r.info.config, f"{path}: run {r.run_id}") for r in runs
+    }
     run_rows = [
         {
             "run_id": s.run_id,
@@ -237,7 +240,7 @@ def sweep_report(
     qd_grids += [compared] if compared is not None else []
     for g in [*grids, *pivots["last_best"], narrow, *qd_grids]:
         console.print(terminal_table(g.dropping_fixed(), console.width, rules=False))
-    tables = _tables(record, runs, stats, cells)
+    tables = _tables(db, record, runs, stats, cells)
     sections = []
     if claim_file is not None and claim_results is not None:
         for text in claims_text(claim_results, claim_file.alpha, claim_file.path.name):
