@@ -8,6 +8,8 @@ import pyopencl as cl
 import pytest
 from helpers import run_cli
 
+from stickles.engines import icd
+
 
 def test_devices_lists_every_opencl_device_as_platform_colon_device(capsys):
     code, out, err = run_cli(capsys, "devices")
@@ -16,7 +18,7 @@ def test_devices_lists_every_opencl_device_as_platform_colon_device(capsys):
         f"{p}:{d}  {dev.name} ({plat.name})"
         for p, plat in enumerate(cl.get_platforms())
         for d, dev in enumerate(plat.get_devices())
-    ]
+    ] + [f"not loaded: {why}" for why in icd.problems()]
     assert expected and out.splitlines() == expected
 
 

@@ -348,3 +348,82 @@ def test_float64_refused_without_fp64(monkeypatch):
     monkeypatch.setattr(opencl, "select_device", lambda spec: NoFp64())
     with pytest.raises(StickleError, match="has no float64.*--engine numpy"):
         opencl.OpenCLEngine("float64")
+
+
+class FakePlatform:
+    def __init__(self, name: str):
+        self.name = name
+
+
+class FakeDevice:
+    """What select_device and launch_config read of a device."""
+
+    def __init__(self, name, platform, kind=None, extensions="", **attrs):
+        self.name, self.platform = name, FakePlatform(platform)
+        self.type = kind if kind is not None else cl.device_type.CPU
+        self.extensions = extensions
+        self.native_vector_width_float = self.native_vector_width_double = 4
+        self.max_work_group_size = 1024
+        self.__dict__.update(attrs)
+
+
+@pytest.mark.parametrize("spec", ["pocl", "PoCL", "intel", "nvidia"])
+def test_a_platform_name_picks_that_platforms_first_device(spec, monkeypatch):
+    found = [
+        ("0:0", FakeDevice("Intel(R) Xeon(R)", "Portable Computing Language")),
+        ("1:0", FakeDevice("Intel(R) Xeon(R)", "Intel(R) OpenCL")),
+        ("2:0", FakeDevice("H100", "NVIDIA CUDA", cl.device_type.GPU)),
+        ("2:1", FakeDevice("A100", "NVIDIA CUDA", cl.device_type.GPU)),
+    ]
+    monkeypatch.setattr(opencl, "_devices", lambda: found)
+    want = {"pocl": "0:0", "intel": "1:0", "nvidia": "2:0"}[spec.lower()]
+    # "intel" is Intel's platform, not PoCL's device on an Intel CPU
+    assert opencl.select_device(spec) is dict(found)[want]
+
+
+def test_a_platform_that_is_not_here_says_what_is_and_how_to_get_it(monkeypatch):
+    monkeypatch.setattr(opencl, "_devices", lambda: [("0:0", FakeDevice("cpu", "X"))])
+    monkeypatch.setattr(opencl, "list_platforms", lambda: ["X (OpenCL 3.0)"])
+    with pytest.raises(StickleError) as info:
+        opencl.select_device("oclgrind")
+    assert str(info.value) == (
+        "no oclgrind OpenCL platform here (platforms: X (OpenCL 3.0)); "
+        "to get it: pip install 'stickles[oclgrind]'"
+    )
+
+
+def test_the_platform_names_work_on_the_real_platforms():
+    platform = opencl.select_device("pocl").platform.name
+    assert platform == "Portable Computing Language"
+    assert opencl.select_device("POCL").platform.name == platform
+
+
+@pytest.mark.parametrize(
+    "extensions, attrs, limit, want",
+    [
+        ("cl_nv_device_attribute_query", {"warp_size_nv": 32}, 1024, (1, 64)),
+        ("cl_amd_device_attribute_query", {"wavefront_width_amd": 64}, 256, (1, 128)),
+        ("", {}, 1024, (1, 64)),  # no extension to ask: 32 assumed, never asked
+        ("", {}, 32, (1, 32)),
+    ],
+)
+def test_a_gpu_launch_is_vw_1_and_a_multiple_of_its_warp(extensions, attrs, limit, want):
+    gpu = FakeDevice(
+        "gpu", "P", cl.device_type.GPU, extensions, max_work_group_size=limit, **attrs
+    )
+    vw, size, why = opencl.launch_config(gpu, "float32")
+    assert (vw, size) == want and why.startswith("GPU: VW 1")
+
+
+def test_a_cpu_launch_is_its_native_width_and_one_chunk_a_group():
+    cpu = FakeDevice("cpu", "P", native_vector_width_float=8)
+    assert opencl.launch_config(cpu, "float32")[:2] == (8, 1)
+    assert opencl.launch_config(cpu, "float64")[:2] == (4, 1)
+
+
+def test_the_launch_is_in_the_provenance_and_a_forced_width_says_so():
+    auto = opencl.OpenCLEngine("float32").provenance()
+    vw, size, why = opencl.launch_config(opencl.select_device(None), "float32")
+    assert (auto["vw"], auto["local_size"], auto["launch"]) == (vw, size, why)
+    forced = opencl.OpenCLEngine("float32", vw=2).provenance()
+    assert forced["vw"] == 2 and forced["launch"] == f"{why}; VW given"

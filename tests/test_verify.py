@@ -5,6 +5,7 @@ import io
 
 import numpy as np
 import pytest
+from helpers import cannot_run_here, run_cli
 from rich.console import Console
 
 from stickles.benchmark.verify import check_case, run_verify
@@ -133,7 +134,7 @@ def test_run_verify_exit_code_follows_the_bar(monkeypatch):
     monkeypatch.setattr(
         opencl,
         "OpenCLEngine",
-        lambda precision, device=None: OpenCLEngine(precision, fast_math=True),
+        lambda precision, device=None, vw=None: OpenCLEngine(precision, fast_math=True),
     )
     _, _, ref, fast = fast_math_case()
     same = int(
@@ -157,3 +158,31 @@ def test_run_verify_exit_code_follows_the_bar(monkeypatch):
     assert f"FAIL: {same}/8 stickles bit-identical" in text.getvalue()
     assert "parts at frame" in text.getvalue()
     assert run_verify(**args, bar=same / 8, console=Console(file=io.StringIO())) == 0
+
+
+@pytest.mark.parametrize("vw", [1, 16])
+def test_run_verify_builds_the_vector_width_it_is_given(vw):
+    text = io.StringIO()
+    args = dict(n=3, frames=20, bodies=("asym-leg",), worlds=("rotating",), ns=(3,))
+    assert run_verify(**args, vw=vw, console=Console(file=text, width=200)) == 0
+    assert f"(VW={vw})" in text.getvalue()
+    assert "PASS: 3/3 stickles bit-identical" in text.getvalue()
+
+
+def test_verify_refuses_a_vector_width_the_kernel_does_not_build(capsys):
+    code, _, err = run_cli(capsys, "verify", "--n", "2", "--frames", "5", "--vw", "3")
+    assert code == 2
+    assert "vector width must be 1, 2, 4, 8 or 16, got 3" in err
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_bit_identical_on_intels_runtime(precision):
+    """The exactness recipe carries to a second vendor's compiler (the intel
+    extra, which the test extra brings)."""
+    if not any(p.startswith("Intel(R) OpenCL") for p in opencl.list_platforms()):
+        cannot_run_here("no Intel OpenCL runtime: pip install 'stickles[intel]'")
+    text = io.StringIO()
+    args = dict(n=4, frames=30, bodies=("stickle",), worlds=("torso-locked",), ns=(3,))
+    console = Console(file=text, width=200)
+    assert run_verify(**args, precision=precision, device="intel", console=console) == 0
+    assert "PASS: 4/4 stickles bit-identical" in text.getvalue()

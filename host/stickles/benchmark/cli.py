@@ -127,6 +127,13 @@ def verify(
         int | None, typer.Option(help="Shorten each world to this many frames.")
     ] = None,
     device: Device = None,
+    vw: Annotated[
+        int | None,
+        typer.Option(
+            help="The kernel's vector width, 1, 2, 4, 8 or 16 (default: the "
+            "device's; every width builds other code)."
+        ),
+    ] = None,
 ) -> None:
     """Check the OpenCL kernel against the numpy reference.
 
@@ -149,12 +156,15 @@ def verify(
         frames=frames,
         device=device,
         console=make_console(),
+        vw=vw,
     )
     raise typer.Exit(code)
 
 
 def devices() -> None:
-    """List the OpenCL devices (for --device 'P:D')."""
+    """List the OpenCL devices (for --device 'P:D' or a platform's name), then
+    one line for each runtime of this environment that cannot load."""
+    from ..engines import icd
     from ..engines.opencl import NO_PLATFORM, list_devices
 
     found = list_devices()
@@ -163,3 +173,5 @@ def devices() -> None:
     console = make_console()
     for spec, name in found:
         console.print(f"{spec}  {name}", soft_wrap=True)
+    for problem in icd.problems():
+        console.print(f"not loaded: {problem}", soft_wrap=True, highlight=False)

@@ -247,11 +247,13 @@ def run_verify(
     device: str | None = None,
     bar: float = BAR,
     console=None,
+    vw: int | None = None,
 ) -> int:
     """`stickles verify`: print the agreement table; 0 when it meets `bar`.
 
     bodies, worlds: names or files (default: every shipped one); ns: NS values
-    (default 2, 3, 15); frames: shorten the worlds (default: their own length).
+    (default 2, 3, 15); frames: shorten the worlds (default: their own length);
+    vw: the kernel's vector width (default: the device's, `launch_config`).
     """
     from rich.console import Console
 
@@ -269,7 +271,7 @@ def run_verify(
         (b, w, k) for b in body_list for w in world_list for k in (ns or DEFAULT_NS)
     ]
     check_cases(cases, n)
-    kernel = OpenCLEngine(precision, device=device)
+    kernel = OpenCLEngine(precision, device=device, vw=vw)
     console.print(
         f"verify: {n} stickles over {len(cases)} cases, {precision}, "
         f"numpy reference against {kernel.device_name} (VW={kernel.vw})"

@@ -1,7 +1,11 @@
 """The OpenCL engine: kernels/stickleworld.cl, one launch per generation.
 
 Runs on PoCL's CPU device (pocl-binary-distribution) by default, on another
-device with `device=` or PYOPENCL_CTX. The context and program are built once
+device with `device=` (a platform's name among PLATFORMS, 'P:D' or a name
+substring) or PYOPENCL_CTX; the runtimes the Python environment holds are
+registered first (stickles.engines.icd). The launch (vector width, work-group
+size) follows the device: its native SIMD width and one stickle chunk a
+work-group on a CPU, VW 1 and a multiple of the warp on a GPU. The context and program are built once
 per process and cached; the compiled binary is cached across processes by the
 ICD (PoCL's kernel cache) or by pyopencl's own cache for other drivers.
 """
@@ -21,6 +25,7 @@ from ..errors import StickleError
 from ..limbs import GROUPS, shares
 from ..numerics import constants, dtype_of, hex_literal
 from ..resources import kernels_dir
+from . import icd
 from .base import Evaluation, Job, State
 from .layout import (
     Packed,
@@ -38,9 +43,18 @@ NO_PLATFORM = (
     "install an OpenCL driver (PoCL's CPU device on x86-64 Linux: pip install "
     "pocl-binary-distribution)"
 )
+# a platform's short name for --device: (the platform name holds, how to get it)
+PLATFORMS = {
+    "pocl": ("portable computing language", "pip install pocl-binary-distribution"),
+    "intel": ("intel(r) opencl", "pip install 'stickles[intel]'"),
+    "oclgrind": ("oclgrind", "pip install 'stickles[oclgrind]'"),
+    "nvidia": ("nvidia", "NVIDIA's driver"),
+}
+VECTOR_WIDTHS = (1, 2, 4, 8, 16)
 
 
 def _cl():
+    icd.register()
     try:
         import pyopencl as cl
     except ImportError as e:
@@ -82,14 +96,33 @@ def list_devices() -> list[tuple[str, str]]:
     ]
 
 
+def _platform_device(name: str, devices: list[tuple[str, Any]]):
+    """The first device of the platform PLATFORMS[name] names, or an error
+    saying what is there, why an installed runtime cannot load, how to get it."""
+    holds, how = PLATFORMS[name]
+    for _, d in devices:
+        if holds in d.platform.name.lower():
+            return d
+    known = "; ".join(list_platforms())
+    why = "; ".join(icd.problems())
+    raise StickleError(
+        f"no {name} OpenCL platform here (platforms: {known}"
+        + (f"; {why}" if why else "")
+        + f"); to get it: {how}"
+    )
+
+
 def select_device(spec: str | None = None):
-    """An OpenCL device: `spec` ('P:D' indices, 'P' for a platform's first
-    device, or a name substring), else PYOPENCL_CTX, else PoCL's CPU device,
-    else the first device."""
+    """An OpenCL device: `spec` (a platform name among PLATFORMS for its first
+    device, 'P:D' indices, 'P' for a platform's first device, or a name
+    substring), else PYOPENCL_CTX, else PoCL's CPU device, else the first
+    device."""
     devices = _devices()
     if not devices:
         raise StickleError(NO_PLATFORM)
     spec = spec if spec is not None else os.environ.get("PYOPENCL_CTX")
+    if spec and spec.lower() in PLATFORMS:
+        return _platform_device(spec.lower(), devices)
     if spec:
         for index, d in devices:
             if spec in (index, index.removesuffix(":0")):
@@ -107,16 +140,37 @@ def select_device(spec: str | None = None):
     return devices[0][1]
 
 
-def _default_vw(device, precision: str) -> int:
-    cl = _cl()
-    if not device.type & cl.device_type.CPU:
-        return 1
+def is_gpu(device) -> bool:
+    return bool(device.type & _cl().device_type.GPU)
+
+
+def _warp(device) -> int:
+    """The device's SIMD group (NVIDIA's warp, AMD's wavefront; 32 where the
+    device does not say), asked only where its extension answers."""
+    ext = device.extensions
+    if "cl_nv_device_attribute_query" in ext:
+        return int(device.warp_size_nv)
+    if "cl_amd_device_attribute_query" in ext:
+        return int(device.wavefront_width_amd)
+    return 32
+
+
+def launch_config(device, precision: str) -> tuple[int, int, str]:
+    """(vw, local_size, why) from the device: on a GPU one stickle a lane
+    and two warps a work-group (within its limit); elsewhere the native SIMD
+    width of the precision and one chunk a work-group, so that small batches
+    use every core."""
+    if is_gpu(device):
+        warp = _warp(device)
+        size = max(warp, min(2 * warp, int(device.max_work_group_size)) // warp * warp)
+        return 1, size, f"GPU: VW 1, work-group {size} (warp {warp})"
     width = (
         device.native_vector_width_float
         if precision == "float32"
         else device.native_vector_width_double
     )
-    return max(1, min(16, int(width)))
+    vw = max(1, min(16, int(width)))
+    return vw, 1, f"native {precision} vector width {vw}, work-group 1"
 
 
 def _source_hash() -> str:
@@ -201,9 +255,9 @@ class OpenCLEngine:
     """Kernel engine behind the same interface as the numpy reference.
 
     precision: "float32" or "float64" (needs cl_khr_fp64).
-    device: 'P:D' or a name substring; vw: stickles per work-item (default from
-    the device: its native SIMD width on CPUs, 1 on GPUs); local_size: work-items
-    per work-group (default 1 on CPUs so that small batches use every core);
+    device: a platform name, 'P:D' or a name substring; vw: stickles per
+    work-item and local_size: work-items per work-group (default for each:
+    `launch_config`'s, from the device);
     specialise: build the body topology into the program when a launch has one
     (False: always the generic, table-driven kernel); fast_math: see
     `build_options` (off by default: the default build is exact).
@@ -233,11 +287,13 @@ class OpenCLEngine:
             )
         self.specialise = specialise
         self.fast_math = fast_math
-        self.vw = vw or _default_vw(self.device, self.precision)
-        if self.vw not in (1, 2, 4, 8, 16):
+        auto_vw, auto_ls, why = launch_config(self.device, self.precision)
+        self.vw = vw or auto_vw
+        if self.vw not in VECTOR_WIDTHS:
             raise StickleError(f"vector width must be 1, 2, 4, 8 or 16, got {self.vw}")
-        is_cpu = bool(self.device.type & cl.device_type.CPU)
-        self.local_size = local_size or (1 if is_cpu else 64)
+        self.local_size = local_size or auto_ls
+        given = [f"{k} given" for k, v in (("VW", vw), ("work-group", local_size)) if v]
+        self.launch = "; ".join([why, *given])
         key = self.device.int_ptr
         if key not in self._contexts:
             ctx = cl.Context([self.device])
@@ -269,6 +325,7 @@ class OpenCLEngine:
             "driver_version": d.driver_version.strip(),
             "vw": self.vw,
             "local_size": self.local_size,
+            "launch": self.launch,
             "fast_math": self.fast_math,
             "build_options": [" ".join(o) for o in self._used_options],
         }

@@ -1,0 +1,134 @@
+"""The kernel on the other OpenCL implementations the package index holds
+(the `intel` and `oclgrind` extras), sized to add about two minutes to CI on
+a 2-core machine:
+
+* `stickles verify` in both precisions on Intel's CPU runtime: every shipped
+  body, world and NS (120 cases), one stickle a case over 20 frames; the bar
+  is bit-identity, as on PoCL.
+* a reduced verify under Oclgrind, the simulator that checks every memory
+  access, with its API and data-race checks on, at every vector width the
+  kernel builds (--vw), and its uninitialised-read check at VW 1 (Oclgrind
+  21.10's uninitialised-value plugin crashes the simulator, a segmentation
+  fault, on the kernel's vector builds), in float32 and, at VW 1 and 4,
+  float64; the check fails on any error
+  Oclgrind prints, as well as on a verify that does not pass.
+
+pyopencl asks every device for NVIDIA's compute capability
+(`pyopencl.characterize.nv_compute_capability`, from its build cache and its
+kernel-argument check), an attribute of the cl_nv_device_attribute_query
+extension that Oclgrind, an OpenCL 1.2 device without it, reports as an
+invalid clGetDeviceInfo; the Oclgrind runs answer that question as pyopencl
+would (None: not an NVIDIA device) without asking, so that every API error
+left is one of stickles' own queries.
+
+    python .ci/opencl_checks.py [--only intel|oclgrind]
+
+Prints each run's verdict and exits 1 on the first failing one.
+"""
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import time
+
+# vector widths the kernel builds (stickles.engines.opencl.VECTOR_WIDTHS)
+WIDTHS = (1, 2, 4, 8, 16)
+INTEL = ["--n", "120", "--frames", "20"]
+# two bodies (one asymmetric), a world of each kind of joint limit, two NS:
+# 8 cases, 4 stickles each (lanes beyond a batch are padding, also checked)
+OCLGRIND = [
+    "--n", "32", "--frames", "12",
+    "--body", "stickle", "--body", "asym-leg",
+    "--world", "rotating", "--world", "torso-locked-human",
+    "--ns", "2", "--ns", "15",
+]  # fmt: skip
+CHECKS = {"OCLGRIND_CHECK_API": "1", "OCLGRIND_DATA_RACES": "1"}
+SCALAR_CHECKS = {**CHECKS, "OCLGRIND_UNINITIALIZED": "1"}  # VW 1 only
+# what Oclgrind prints for an error it finds (its API check's header, an
+# out-of-bounds access, a race, a read of an uninitialised value)
+OCLGRIND_ERROR = re.compile(
+    r"Oclgrind - |Invalid (read|write)|data race|[Uu]ninitiali[sz]ed|"
+    r"Oclgrind: .*(error|fail)"
+)
+NOT_NVIDIA = (
+    "import pyopencl.characterize as c; c.nv_compute_capability = lambda d: None; "
+    "from stickles.cli import main; main()"
+)
+
+
+def run(label: str, args: list[str], env: dict[str, str], prelude: str) -> bool:
+    """One `stickles verify`; True when it passes and Oclgrind said nothing.
+    The first error Oclgrind prints ends the run (a broken index would print
+    one for every access)."""
+    cmd = [sys.executable, "-c", prelude, "verify", *args]
+    t0 = time.perf_counter()
+    child = subprocess.Popen(
+        cmd,
+        env={**os.environ, **env},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    assert child.stdout is not None
+    lines: list[str] = []
+    error = None
+    for line in child.stdout:
+        lines.append(line.rstrip("\n"))
+        if OCLGRIND_ERROR.search(line):
+            error = lines[-1]
+            child.kill()
+            break
+    code = child.wait()
+    tail = [*lines[-12:], *child.stdout.read().splitlines()[:12]]
+    verdict = [line for line in lines if line.startswith(("PASS", "FAIL"))]
+    seconds = time.perf_counter() - t0
+    said = f"Oclgrind: {error.strip()}" if error else " ".join(verdict) or "no verdict"
+    print(f"{label}: {said} ({seconds:.0f} s)", flush=True)
+    if error is None and code != 0:
+        print("\n".join(tail), flush=True)
+    return error is None and code == 0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=("intel", "oclgrind"))
+    only = parser.parse_args().only
+    plain = "from stickles.cli import main; main()"
+    runs = []
+    if only in (None, "intel"):
+        runs += [
+            (f"intel {p}", ["--device", "intel", "--precision", p, *INTEL], {}, plain)
+            for p in ("float32", "float64")
+        ]
+    if only in (None, "oclgrind"):
+        runs += [
+            (
+                f"oclgrind float32 VW={vw}",
+                ["--device", "oclgrind", "--precision", "float32", "--vw", str(vw)]
+                + OCLGRIND,
+                SCALAR_CHECKS if vw == 1 else CHECKS,
+                NOT_NVIDIA,
+            )
+            for vw in WIDTHS
+        ]
+        runs += [
+            (
+                f"oclgrind float64 VW={vw}",
+                ["--device", "oclgrind", "--precision", "float64", "--vw", str(vw)]
+                + OCLGRIND,
+                SCALAR_CHECKS if vw == 1 else CHECKS,
+                NOT_NVIDIA,
+            )
+            for vw in (1, 4)
+        ]
+    for label, args, env, prelude in runs:
+        if not run(label, args, env, prelude):
+            print(f"{label}: failed", file=sys.stderr)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
