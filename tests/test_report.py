@@ -5,10 +5,11 @@ index.html in a real browser."""
 import csv
 import io
 import json
+import sqlite3
 
 import numpy as np
 import pytest
-from helpers import run_cli
+from helpers import one_error, run_cli
 from PIL import Image
 from rich.console import Console
 from scipy import stats
@@ -25,11 +26,14 @@ from stickles.measures.gait import (
     vertex_groups,
 )
 from stickles.measures.runstats import progress_stats, run_stats
+from stickles.report import export
+from stickles.report.results import INSTALL_ANALYSIS
 from stickles.results.store import open_store
+from stickles.results.sweeps import done_runs
 from stickles.stats import Interval
 from stickles.sweep.driver import run_sweep
 from stickles.sweep.spec import load_sweep
-from stickles.sweep.store import done_runs, one_sweep
+from stickles.sweep.store import one_sweep
 
 WORLD = """fps = 60
 duration = 0.25
@@ -288,6 +292,27 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
+def test_a_damaged_generation_is_one_line_in_the_report_and_the_live_page(
+    sweep_db, tmp_path, capsys
+):
+    """The sweep report and the live page's data read a generation row
+    through the one check: the file, the run, the generation and the value."""
+    from stickles.report.serve import Dashboard
+
+    db = tmp_path / "damaged.db"
+    db.write_bytes(sweep_db["db"].read_bytes())
+    with sqlite3.connect(db) as c:
+        (bad,) = c.execute("SELECT run_id FROM runs ORDER BY rowid").fetchone()
+        c.execute(
+            "UPDATE generations SET worst = 'x' WHERE run_id = ? AND gen = 1", (bad,)
+        )
+    needles = (str(db), f"run {bad!r}, generation 1", "its worst is 'x'")
+    code, _, err = run_cli(capsys, "sweep", "report", db, "--out", tmp_path / "r")
+    one_error(code, err, *needles)
+    error = Dashboard(db).data()["error"]
+    assert all(n in error for n in needles), error
+
+
 def test_the_report_writes_page_tables_and_caches_the_gait(sweep_db, capsys):
     db, out = sweep_db["db"], sweep_db["folder"] / "out"
     code, text, err = run_cli(
@@ -428,6 +453,26 @@ def test_plot_of_a_sweep_is_faceted(sweep_db, capsys, tmp_path):
         assert im.size[0] > im.size[1]  # two panels side by side
 
 
+def test_without_pyarrow_the_report_and_export_give_the_same_hint(
+    sweep_db, capsys, tmp_path, monkeypatch
+):
+    """Both name the one install command (INSTALL_ANALYSIS): the report
+    writes CSV only and says how to get Parquet; export refuses a .parquet."""
+    monkeypatch.setattr(export, "pyarrow_module", lambda: None)
+    db = str(sweep_db["db"])
+    code, out, err = run_cli(capsys, "sweep", "report", db, "--out", tmp_path / "r")
+    assert code in (0, None), err
+    assert f"wrote CSV only ({INSTALL_ANALYSIS} for Parquet)" in out
+    assert INSTALL_ANALYSIS == "pip install 'stickles[analysis]'"
+    assert not list((tmp_path / "r").glob("*.parquet"))
+    code, _, err = run_cli(
+        capsys, "export", db, "--table", "runs", "--out", tmp_path / "r.parquet"
+    )
+    one_error(code, err, f"writing Parquet needs pyarrow: {INSTALL_ANALYSIS}")
+    page = (tmp_path / "r" / "index.html").read_text()
+    assert "Best by stickle evaluations" not in page  # no budget: no section
+
+
 def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):
     out = tmp_path / "page"
     code, _, err = run_cli(
@@ -469,7 +514,8 @@ def test_the_report_page_in_a_browser(sweep_db, browser, tmp_path, capsys):
 
 def test_where_restricts_the_report_to_one_value_of_an_axis():
     from stickles.errors import StickleError
-    from stickles.report.sweep import DoneRun, parse_where, restrict
+    from stickles.report.sweep import parse_where, restrict
+    from stickles.results.records import RunInfo, StoredRun
     from stickles.sweep.spec import SweepSpec
     from stickles.sweep.store import SweepRecord
 
@@ -478,8 +524,12 @@ def test_where_restricts_the_report_to_one_value_of_an_axis():
         axes=(("world.max_joint_speed", (0, 4.0)), ("world", ("rotating", "red"))),
     )
     record = SweepRecord("s-1", "s", spec, "now")
+
+    def info(run_id: str) -> RunInfo:
+        return RunInfo(run_id, "s-1", run_id, "{}", 0, "done", "", "", "", "", "", 0, 0)
+
     runs = [
-        DoneRun(f"r{i}", {"world.max_joint_speed": sp, "world": w}, 0, None)
+        StoredRun(info(f"r{i}"), {"world.max_joint_speed": sp, "world": w}, None)
         for i, (sp, w) in enumerate(
             [(0, "rotating"), (0, "red"), (4.0, "rotating"), (4.0, "red")]
         )
@@ -561,7 +611,7 @@ def test_run_statistics_take_the_engines_shares_with_the_same_values(sweep_db):
         for r in runs:
             info = store.run(r.run_id)
             setup = Setup.from_json(info.config, "run")
-            genome, _, _ = store.best_genome(r.run_id, len(r.stats) - 1)
+            genome, _, _ = store.best_genome(r.run_id, r.generations - 1)
             ev = evaluate(
                 genome[None],
                 setup.body,

@@ -9,6 +9,7 @@ a bad name fails before any work starts.
 
 import copy
 import dataclasses
+import difflib
 import functools
 import json
 from dataclasses import dataclass, field
@@ -21,10 +22,10 @@ from .engines import DEFAULT_ENGINE, ENGINES
 from .errors import StickleError
 from .ranges import problems
 from .resources import resolve_named
-from .results.store import json_object
+from .results.values import json_object
 from .strategies.budget import first_population, planned_generations
-from .strategies.options import CMAES, GA, QD, OpenAIES
-from .strategies.registry import DEFAULT_STRATEGY, STRATEGIES
+from .strategies.options import CMAES, GA, QD, External, OpenAIES
+from .strategies.registry import DEFAULT_STRATEGY, EXTERNAL, STRATEGIES
 from .tomlio import build, read_toml, to_table
 from .world import World, load_world, world_table
 
@@ -51,6 +52,7 @@ class Experiment:
     generations: int = 30
     evaluations: int | None = None  # a budget in stickles: replaces generations
     strategy: str = DEFAULT_STRATEGY  # a name of strategies.registry.STRATEGIES
+    # (or EXTERNAL: a stored run that an outside optimiser drove)
     engine: str = DEFAULT_ENGINE
     precision: Precision | None = None  # None: the engine's default
     controller: Controller = field(default_factory=Controller)
@@ -59,10 +61,12 @@ class Experiment:
     cma_es: CMAES = field(default_factory=CMAES)
     openai_es: OpenAIES = field(default_factory=OpenAIES)
     qd: QD = field(default_factory=QD)
+    # an outside optimiser's run (strategy "external", stickles.Recorder)
+    external: External = field(default_factory=External)
 
     def check(self) -> list[tuple[str, str]]:
         out = problems(self, ranges.EXPERIMENT)
-        if self.strategy not in STRATEGIES:
+        if self.strategy not in STRATEGIES and self.strategy != EXTERNAL:
             out.append(
                 (
                     "strategy",
@@ -212,9 +216,11 @@ def _apply(exp: Experiment, overrides: dict[str, Any], where: str) -> Experiment
     known = _known_keys(Experiment)
     for key, value in overrides.items():
         if key not in known:
-            raise StickleError(
-                f"{where}: unknown key {key!r} (known: {', '.join(known)})"
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = (
+                f"did you mean {close[0]!r}?" if close else f"known: {', '.join(known)}"
             )
+            raise StickleError(f"{where}: unknown key {key!r} ({hint})")
         *parents, leaf = key.split(".")
         sub = table
         for p in parents:
@@ -243,8 +249,14 @@ def with_overrides(
 def load_experiment(
     path: str | Path | None = None, overrides: dict[str, Any] | None = None
 ) -> Setup:
-    """An experiment file (a shipped name or a .toml path; None: the defaults)
-    with dotted-key overrides applied, resolved to a `Setup`."""
+    """An experiment file with dotted-key overrides applied, resolved to a
+    `Setup` (its body and world loaded).
+
+    Args:
+        path: A shipped name (`paper`), a `.toml` path, or None: the defaults.
+        overrides: Dotted keys and values, e.g. `{"controller.ns": 4, "world":
+            "torso-locked"}`; an unknown key is refused, naming the nearest.
+    """
     if path is None:
         exp, where = Experiment(), "defaults"
     else:

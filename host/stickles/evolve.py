@@ -28,18 +28,13 @@ from .engines import Job, get_engine
 from .engines.base import Evaluation, TimedEngine
 from .errors import StickleError
 from .figures.figure7 import plot_best_by_generation
+from .labels import plural
 from .limits import check_setup
 from .outputs import FIGURE, check_file, check_folder, check_store
 from .results.lock import WriterLock, lock_path
 from .results.provenance import collect
-from .results.store import (
-    DB_NAME,
-    GenerationStats,
-    OnGeneration,
-    Store,
-    open_store,
-    store_path,
-)
+from .results.records import GenerationStats, OnGeneration
+from .results.store import DB_NAME, Store, open_store, store_path
 from .strategies.base import pickled_checkpoint
 from .strategies.registry import make_strategy
 from .strategies.stepper import Stepper
@@ -53,7 +48,14 @@ PLOT_NAME = "best-by-generation.png"
 
 class Run:
     """One run in a store: its setup and its generation step (a `Stepper`),
-    each generation committed to the store."""
+    each generation committed to the store.
+
+    Args:
+        store: The results file, open for writing.
+        run_id: The run's id in it.
+        setup: The run's experiment, body and world.
+        stepper: The run's generation step.
+    """
 
     def __init__(self, store: Store, run_id: str, setup: Setup, stepper: Stepper):
         self.store = store
@@ -92,8 +94,8 @@ class Run:
         the run's stored scores (without it, it is refused)."""
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
-        strategy = make_strategy(setup)
         try:
+            strategy = make_strategy(setup)
             cp = store.checkpoint(info.run_id)
             if cp is None:
                 state = strategy.init(setup.experiment.seed)
@@ -134,7 +136,12 @@ class Run:
     def tell(self, evaluation: Evaluation, eval_seconds: float) -> GenerationStats:
         """Tell the asked genomes' evaluation (`Stepper.tell`) and commit the
         generation with its checkpoint (and archive step) in one transaction;
-        a failed commit leaves the run where it was, to be told again."""
+        a failed commit leaves the run where it was, to be told again.
+
+        Args:
+            evaluation: What the engine returned for `ask`'s genomes.
+            eval_seconds: The run's seconds of the engine call.
+        """
         step = self.stepper.tell(evaluation, eval_seconds)
         self.store.commit_generation(
             self.run_id,
@@ -325,12 +332,20 @@ def evolve(
     """Run an experiment into a new folder (default runs/<default_name>).
 
     An existing non-empty folder is refused (`RunFolderExists`; resume it
-    instead), and so is a folder another process is writing. console: where
-    the progress bar and a line per generation go (None: nowhere).
-    on_generation(run_id, generation, stats), if given, is called once each
-    generation is committed (a logger's hook: TensorBoard, W&B, MLflow;
-    docs/results.md has an example; what it raises stops the run, resumable). Returns
-    the run folder, holding run.db and best-by-generation.png.
+    instead), and so is a folder another process is writing.
+
+    Args:
+        setup: What `stickles.config.load_experiment` returns.
+        out: The run folder (None: runs/ and `default_name(setup)`).
+        console: Where the progress bar and a line per generation go (None:
+            nowhere).
+        on_generation: Called as on_generation(run_id, generation, stats) once
+            each generation is committed (a logger's hook: TensorBoard, W&B,
+            MLflow); what it raises stops the run, resumable.
+        device: The OpenCL device, 'P:D' or a name substring (opencl only).
+
+    Returns:
+        The run folder, holding run.db and best-by-generation.png.
     """
     console = console or Console(quiet=True)
     folder = Path(out) if out is not None else RUNS_DIR / default_name(setup)
@@ -350,8 +365,8 @@ def evolve(
             console.print(
                 f"run {folder}: {setup.body.name} in {setup.world.name}, "
                 f"NS={exp.controller.ns}, seed {exp.seed}, {exp.strategy} "
-                f"strategy, {exp.total_generations} generations on {exp.engine} "
-                f"({exp.precision})",
+                f"strategy, {plural(exp.total_generations, 'generation')} on "
+                f"{exp.engine} ({exp.precision})",
                 soft_wrap=True,
             )
             _drive(run, engine, folder / PLOT_NAME, console, on_generation)
@@ -367,13 +382,21 @@ def resume(
     rebuild: bool = False,
 ) -> Path:
     """Continue a run from its last finished generation; the result is the one
-    an uninterrupted run gives. rebuild: as for `Run.open`.
+    an uninterrupted run gives. A run folder's plot is redrawn.
 
-    folder: a run folder or a results file; run_id (or a unique prefix of it)
-    names the run in a file holding several, a sweep's runs included (a
-    sweep's run keeps no populations unless its sweep does, and gets its
-    sweep_runs row when it finishes). A run folder's plot is redrawn.
-    console, on_generation: as for `evolve`.
+    Args:
+        folder: A run folder or a results file.
+        console: As for `evolve`.
+        on_generation: As for `evolve`.
+        device: As for `evolve`.
+        run_id: The run (or a unique prefix of its id) in a file holding
+            several, a sweep's runs included (a sweep's run keeps no populations
+            unless its sweep does, and gets its sweep_runs row when it finishes).
+        rebuild: Rebuild an older CMA-ES checkpoint from the stored scores (as
+            for `Run.open`).
+
+    Returns:
+        `folder`, as a Path.
     """
     console = console or Console(quiet=True)
     db = store_path(folder)

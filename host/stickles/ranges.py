@@ -23,19 +23,32 @@ overflow in float32, and are generous for anything physically sensible:
     experiment generations 1 .. 1e6            seed     0 .. 2**63 - 1
     sweep   seeds        at least 1 (a count) or a list of seeds
     claims  alpha, share in (0, 1)             margin > 0, ratio_margin > 1
-    command line --frames 1 .. 1e9  --repeat 1 .. 1e4  --n 1 .. 1e7
-             --top at least 0, --shard-runs at least 1
+    command line --frames 1 .. 1e9  --repeat 1 .. 1e4  --n at least 1
+             --top at least 0, --shard-runs at least 1, --port 0 .. 65535,
+             --every a finite number of seconds > 0
+
+A whole number typed by a user (`--elite 12`, `--generation 3-7`, `--index
+5`) is ASCII digits, read by `typed_whole` alone: `str.isdigit` also takes
+superscripts and other scripts' digits.
 
 The memory and time an evaluation needs (frames x stickles x vertices) are
 checked separately, before it starts (stickles.limits).
 """
 
 import math
+import re
 from dataclasses import dataclass
 
 from .errors import StickleError
 
 MAX_INT = 2**63 - 1  # SQLite's (and numpy's int64) largest integer
+DIGITS = re.compile(r"[0-9]{1,19}")  # a whole number as typed, up to MAX_INT's
+
+
+def typed_whole(text: str) -> int | None:
+    """`text` (spaces around it aside) as a whole number >= 0 if it is 1 to
+    19 ASCII digits, else None."""
+    return int(text) if DIGITS.fullmatch(text.strip()) else None
 
 
 @dataclass(frozen=True)
@@ -175,15 +188,17 @@ def problems(obj: object, table: dict[str, Range]) -> list[tuple[str, str]]:
     return out
 
 
-# The command line's counts, by option (stickles bench, verify, replay and
-# sweep run; --ns is CONTROLLER's): a frame count is capped apart
-# (stickles.limits).
+# The command line's numbers, by option (stickles bench, verify, replay,
+# sweep run, status and serve; --ns is CONTROLLER's): a frame count is capped
+# apart (stickles.limits).
 CLI = {
     "--frames": Range(1, 1e9),
     "--repeat": Range(1, 10_000),
-    "--n": Range(1, 1e7),
+    "--n": Range(1),  # its memory is checked apart (stickles.limits)
     "--top": TOP,
     "--shard-runs": SHARD_RUNS,
+    "--port": Range(0, 65_535, "(0: any free one)", span=True),
+    "--every": Range(0.0, unit="s", open_lo=True),
 }
 
 

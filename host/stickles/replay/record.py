@@ -16,6 +16,7 @@ from ..engines.inputs import joint_angles
 from ..errors import StickleError
 from ..limits import Work, check_work
 from ..outputs import TRAJECTORY, atomic, check_file, make_parents
+from ..ranges import typed_whole
 from ..results.store import open_store
 from ..world import World, world_table
 
@@ -88,8 +89,9 @@ def _index(text: int | str, best: int) -> int:
         return text
     if text.strip() == "best":
         return best
-    if text.strip().isdigit():
-        return int(text)
+    number = typed_whole(text)
+    if number is not None:
+        return number
     raise StickleError(f"--index takes a stickle number or 'best', got {text!r}")
 
 
@@ -105,14 +107,21 @@ def record_run(
     """Re-simulate stickle `index` of generation `generation` of a stored run
     with the run's engine and precision, and write it to `out` (.npz).
 
-    path: a run folder or a results file (name the run with run_id, or a
-    unique prefix of it, if the file holds several). generation: a number,
-    'last' or 'best' (the generation of the run's best score); index: a
-    number or 'best' (the generation's best stickle). A run stored without
-    populations (a sweep's, by default) has only each generation's best
-    stickle. out: checked before any work (stickles.outputs; force replaces
-    a file of another kind). device: the OpenCL device of an opencl run.
-    Returns the arrays written.
+    A run stored without populations (a sweep's, by default) has only each
+    generation's best stickle.
+
+    Args:
+        path: A run folder or a results file.
+        generation: A number, 'last' or 'best' (the generation of the run's
+            best score).
+        index: A number or 'best' (the generation's best stickle).
+        out: The .npz file, checked before any work.
+        run_id: The run (or a unique prefix of its id) in a file holding several.
+        force: Replace a file of another kind at `out`.
+        device: The OpenCL device of an opencl run.
+
+    Returns:
+        The arrays written (the trajectory file's format).
     """
     from .from_run import parse_generations
 

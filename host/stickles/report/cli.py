@@ -11,7 +11,19 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from ..cliopts import QD_RUN, Device, Force, RunId, RunPath, SweepDb, SweepName
+from ..cliopts import (
+    CLAIMS_HELP,
+    QD_RUN,
+    Device,
+    Force,
+    RunId,
+    RunPath,
+    SweepDb,
+    SweepName,
+    complete_claims,
+    completer,
+)
+from ..labels import TABLES, X_AXES, plural
 from ..limits import check_results
 from ..verbosity import console as make_console
 
@@ -24,14 +36,10 @@ def show(
         typer.Option(help=f"{QD_RUN}: write its archive heatmap (PNG)."),
     ] = None,
 ) -> None:
-    """Summarise a stored run, its generations and any archive."""
+    """Summarise a stored run, its generations and archive."""
     from .show import show_run
 
     show_run(run, run_id, make_console(), heatmap)
-
-
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def _default_plot(first: Path) -> Path:
@@ -56,7 +64,9 @@ def plot(
     x: Annotated[
         str,
         typer.Option(
-            "--x", help="generation, or evaluations (stickles evaluated so far)."
+            "--x",
+            help=f"{' or '.join(X_AXES)} (stickles evaluated so far).",
+            autocompletion=completer(X_AXES),
         ),
     ] = "generation",
 ) -> None:
@@ -74,8 +84,8 @@ def plot(
         f"; ... {len(lines) - 8} more" if len(lines) > 8 else ""
     )
     make_console().print(
-        f"wrote {path}: {_plural(len(labels), 'run')} as "
-        f"{_plural(len(lines), 'line')} ({shown})",
+        f"wrote {path}: {plural(len(labels), 'run')} as "
+        f"{plural(len(lines), 'line')} ({shown})",
         soft_wrap=True,
     )
 
@@ -87,7 +97,13 @@ def export(
             help="A results file: a sweep's, or a run's run.db (or its folder)."
         ),
     ],
-    table: Annotated[str, typer.Option(help="runs, generations or cells (a sweep's).")],
+    table: Annotated[
+        str,
+        typer.Option(
+            help=f"{', '.join(TABLES[:-1])} or {TABLES[-1]} (a sweep's).",
+            autocompletion=completer(TABLES),
+        ),
+    ],
     out: Annotated[Path, typer.Option(help="The file to write, .csv or .parquet.")],
     sweep: SweepName = None,
     force: Force = False,
@@ -98,7 +114,7 @@ def export(
 
     path, rows = export_table(store_path(db), table, out, sweep, force)
     make_console().print(
-        f"wrote {path}: {_plural(rows, 'row')} of {table}", soft_wrap=True
+        f"wrote {path}: {plural(rows, 'row')} of {table}", soft_wrap=True
     )
 
 
@@ -113,6 +129,7 @@ def compare_strategies(
             "its last best stickle."
         ),
     ] = None,
+    device: Device = None,
 ) -> None:
     """Compare a sweep's strategies (or an axis) as Markdown.
 
@@ -126,7 +143,7 @@ def compare_strategies(
     best = best_runs(db, comparison)
     console.print(markdown(comparison, best), soft_wrap=True, markup=False)
     if replay is not None:
-        for page in replay_best(best, replay, Console(quiet=True)):
+        for page in replay_best(best, replay, Console(quiet=True), device):
             console.print(f"wrote {page}", soft_wrap=True)
 
 
@@ -151,11 +168,10 @@ def status(
 ) -> None:
     """Progress of the sweeps in a results file: runs done, running,
     interrupted and left, generations, the rate and the ETA."""
-    from ..errors import StickleError
+    from ..ranges import check_option
     from .status import status_lines, status_of
 
-    if not every > 0:
-        raise StickleError(f"--every must be above 0 s, got {every}")
+    check_option("--every", every)
     console = make_console()
     cache: dict = {}
     try:
@@ -179,14 +195,27 @@ def serve(
     db: SweepDb,
     port: Annotated[int, typer.Option(help="The port (0: any free one).")] = 8765,
     host: Annotated[
-        str, typer.Option(help="The address to listen on (this machine only).")
+        str,
+        typer.Option(
+            help="The address to listen on: 127.0.0.1 (this machine only) by "
+            "default; any other address needs --allow-remote."
+        ),
     ] = "127.0.0.1",
+    allow_remote: Annotated[
+        bool,
+        typer.Option(
+            help="Let --host be an address other machines reach: anyone who "
+            "reaches it reads the page, and each replay link re-simulates a "
+            "generation on this machine."
+        ),
+    ] = False,
     sweep: SweepName = None,
     claims: Annotated[
         str | None,
         typer.Option(
-            help="Claims file or shipped name (paper): show each claim's verdict "
-            "once its cells' runs are done (docs/claims.md)."
+            help=f"{CLAIMS_HELP}: show each claim's verdict once its cells' runs "
+            "are done.",
+            autocompletion=complete_claims,
         ),
     ] = None,
 ) -> None:
@@ -195,10 +224,11 @@ def serve(
     Ctrl-C stops it."""
     from .serve import make_server
 
-    server = make_server(db, host, port, sweep, claims)
+    server = make_server(db, host, port, sweep, claims, allow_remote)
     bound = server.server_address[1]
+    shown = f"[{host}]" if ":" in host else host
     make_console().print(
-        f"serving {db} on http://{host}:{bound}/ (read-only; Ctrl-C stops)",
+        f"serving {db} on http://{shown}:{bound}/ (read-only; Ctrl-C stops)",
         soft_wrap=True,
     )
     try:
@@ -221,8 +251,8 @@ def report(
     claims: Annotated[
         str | None,
         typer.Option(
-            help="Claims file or shipped name (paper): print and write their "
-            "verdicts (docs/claims.md)."
+            help=f"{CLAIMS_HELP}: print and write their verdicts.",
+            autocompletion=complete_claims,
         ),
     ] = None,
     device: Device = None,

@@ -29,12 +29,13 @@ from ..errors import StickleError
 from ..evolve import evolve
 from ..grid import Grid, text_columns
 from ..grid import markdown as grid_markdown
-from ..labels import cell_label
+from ..labels import cell_label, plural
 from ..measures.gait import group_masks
 from ..replay.from_run import replay_run
 from ..results.store import open_store
+from ..results.sweeps import done_runs
 from ..stats import Interval, interval
-from ..sweep.store import done_runs, one_sweep
+from ..sweep.store import one_sweep
 from .cells import fmt_interval
 
 GROUPS = ("hands", "knees", "feet")  # body parts of stickles.measures.gait
@@ -98,7 +99,7 @@ def compare(
     for r in runs:
         rest = {k: v for k, v in r.cell.items() if k != axis}
         table.setdefault(cell_label(rest), {}).setdefault(r.cell[axis], []).append(
-            float(r.stats[-1, 0])
+            float(r.best[-1])
         )
     cells = {c: {v: _summary(f) for v, f in by.items()} for c, by in table.items()}
     pairs = [
@@ -149,7 +150,7 @@ def best_runs(db: str | Path, c: Comparison) -> dict[Any, dict]:
             mine = [r for r in c.runs if r.cell[c.axis] == value]
             if not mine:
                 continue
-            best = max(mine, key=lambda r: r.stats[-1, 0])
+            best = max(mine, key=lambda r: r.best[-1])
             info = store.run(best.run_id)
             setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
             last = store.generations(best.run_id)[-1]
@@ -158,7 +159,7 @@ def best_runs(db: str | Path, c: Comparison) -> dict[Any, dict]:
                 "run_id": best.run_id,
                 "cell": best.cell,
                 "seed": best.seed,
-                "final": float(best.stats[-1, 0]),
+                "final": float(best.best[-1]),
                 "generation": last.gen,
                 "setup": setup,
                 "gait": gait(setup, genome),
@@ -176,7 +177,7 @@ def grids(c: Comparison, best: dict[Any, dict]) -> list[Grid]:
             for cell, by in c.cells.items()
         ],
         "Final best (m in +x), mean over seeds with a 95% t interval, "
-        f"{len(c.runs)} runs of sweep `{c.record.name}`:",
+        f"{plural(len(c.runs), 'run')} of sweep `{c.record.name}`:",
     )
     tests = Grid(
         text_columns(["cell", "a - b", "difference", "p", "p (Holm)"], keys=2),
@@ -238,16 +239,21 @@ def markdown(c: Comparison, best: dict[Any, dict]) -> str:
     return "\n\n".join(grid_markdown(g) for g in grids(c, best))
 
 
-def replay_best(best: dict[Any, dict], folder: str | Path, console=None) -> list[Path]:
+def replay_best(
+    best: dict[Any, dict],
+    folder: str | Path,
+    console=None,
+    device: str | None = None,
+) -> list[Path]:
     """Run each value's best run alone from its stored configuration into
     FOLDER/best-VALUE (a sweep keeps no populations; a lone run gives the
     sweep's bits), check that its last best equals the sweep's, and replay
     that generation's best stickle into FOLDER/best-VALUE/replay.html.
-    best: `best_runs`."""
+    best: `best_runs`; device: the OpenCL device of the runs and replays."""
     pages = []
     for value, b in best.items():
         run = Path(folder) / f"best-{value}"
-        evolve(b["setup"], run, console)
+        evolve(b["setup"], run, console, device=device)
         with open_store(run) as store:
             last = store.generations(store.run().run_id)[-1]
         if last.best != b["final"]:
@@ -255,5 +261,5 @@ def replay_best(best: dict[Any, dict], folder: str | Path, console=None) -> list
                 f"{run}: the lone run's last best {last.best} is not the "
                 f"sweep's {b['final']}"
             )
-        pages += replay_run(run, "last", 1, console=console)
+        pages += replay_run(run, "last", 1, device=device, console=console)
     return pages

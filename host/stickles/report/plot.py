@@ -16,10 +16,11 @@ from ..errors import StickleError
 from ..figures.evaluations import plot_best_by_evaluations
 from ..figures.facets import facet_figure
 from ..figures.figure7 import plot_best_by_generation
-from ..labels import cell_label, part
+from ..labels import X_AXES, cell_label, part
 from ..outputs import FIGURE, atomic, check_file, make_parents
 from ..results.store import Store, open_store
-from ..sweep.store import done_runs, sweeps
+from ..results.sweeps import done_runs
+from ..sweep.store import sweeps
 from ..tomlio import dotted_items
 from .budgets import run_evaluations
 
@@ -52,8 +53,8 @@ def plot_runs(
     of every run in `paths` (run folders or results files) into `out` (a .png,
     .pdf or .svg; force: replace a file of another kind); a sweep's file
     alone is faceted. Returns the path and the label of each run."""
-    if x not in ("generation", "evaluations"):
-        raise StickleError(f"--x must be generation or evaluations, got {x!r}")
+    if x not in X_AXES:
+        raise StickleError(f"--x must be {' or '.join(X_AXES)}, got {x!r}")
     if not paths:
         raise StickleError("give at least one run folder or results file")
     target = check_file(out, FIGURE, "--out", force)
@@ -97,7 +98,7 @@ def _plot_sweep(store: Store, out: Path) -> tuple[Path, list[str]] | None:
     runs = done_runs(store, record.sweep_id)
     if not runs:
         raise StickleError(f"{store.path}: sweep {record.name!r} has no finished run")
-    curves = [(r.cell, r.stats[:, 0]) for r in runs]
+    curves = [(r.cell, r.best) for r in runs]
     fig = facet_figure(record.spec.axes, curves, "best", f"{record.name}: ")
     make_parents(out)
     with atomic(out) as tmp:

@@ -9,10 +9,12 @@ from ..config import Setup
 from ..errors import StickleError
 from ..figures.archive import archive_figure, save
 from ..grid import Column, Grid, terminal_table
+from ..labels import plural
 from ..measures import atlas
 from ..outputs import FIGURE, check_file
 from ..results.provenance import lines as provenance_lines
-from ..results.store import RunInfo, Store, open_store
+from ..results.records import RunInfo
+from ..results.store import Store, open_store
 from ..strategies.registry import describe
 from ..terminal import short_ids
 
@@ -64,7 +66,7 @@ def _runs_grid(store: Store, runs: list[RunInfo], damaged: list[str]) -> Grid:
     return Grid(
         columns,
         rows,
-        f"{store.path}: {len(runs)} runs",
+        f"{store.path}: {plural(len(runs), 'run')}",
         note="--run-id takes any unique prefix of a run id",
     )
 
@@ -177,6 +179,12 @@ def show_run(
         heatmap = check_file(heatmap, FIGURE, "--heatmap")
     with open_store(path) as store:
         runs = store.runs()
+        if heatmap is not None and run_id is None and len(runs) != 1:
+            raise StickleError(
+                f"--heatmap: {store.path} holds {len(runs)} runs: give --run-id, "
+                f"one of its quality-diversity runs (`stickles show {store.path}` "
+                "lists them)"
+            )
         if run_id is None and len(runs) != 1:
             damaged: list[str] = []
             console.print(

@@ -35,18 +35,13 @@ is null; "resume" is null when no run is interrupted.
 from pathlib import Path
 from typing import Any
 
-from ..labels import duration
+from ..labels import duration, plural
 from ..results.lock import live_holder
 from ..results.store import Store, open_store
+from ..results.sweeps import generations_written, run_statuses, run_work
 from ..strategies.budget import evaluations
 from ..sweep.spec import RunPlan, expand
-from ..sweep.store import (
-    SweepRecord,
-    generations_written,
-    run_statuses,
-    run_work,
-    sweeps,
-)
+from ..sweep.store import SweepRecord, sweeps
 
 FORMAT = 1
 
@@ -139,8 +134,13 @@ def _sweep(
 
 
 def status_of(db: str | Path, cache: dict | None = None) -> dict[str, Any]:
-    """The `--json` object of a results file (see the module's doc); cache:
-    the sweeps' expanded runs, kept between calls of a watch."""
+    """The `--json` object of a results file (see the module's doc).
+
+    Args:
+        db: A results file, a sweep's or a run's.
+        cache: The sweeps' expanded runs, kept between calls of a watch (pass
+            the same dict each time; None: expand them anew).
+    """
     cache = {} if cache is None else cache
     with open_store(db) as store:
         holder = live_holder(store.path)
@@ -162,7 +162,11 @@ def _rate(h: dict) -> str:
 
 
 def status_lines(status: dict[str, Any]) -> list[str]:
-    """The text of `stickles sweep status`: a few lines per sweep."""
+    """The text of `stickles sweep status`: a few lines per sweep.
+
+    Args:
+        status: What `status_of` returns.
+    """
     if not status["sweeps"]:
         return [f"{status['file']}: holds no sweep"]
     writer = status["writer"]["holder"]
@@ -190,7 +194,7 @@ def status_lines(status: dict[str, Any]) -> list[str]:
             if len(sw["rate"]["hosts"]) > 1:
                 lines.append(
                     f"    {h['host']} ({h['engine']}, {h['precision']}): "
-                    f"{h['runs']} runs, {_rate(h)}"
+                    f"{plural(h['runs'], 'run')}, {_rate(h)}"
                 )
         if sw["interrupted"]:
             few = ", ".join(r[:8] for r in sw["interrupted"][:4])

@@ -8,9 +8,11 @@
     flock     runs bred together as whole arrays, from generation 0 or
               their checkpoints
     packing   a flock's genomes packed into one launch
-    dask      the Dask worker side: a shard's slices
+    dask      the Dask client and worker sides: a shard's slices
+    address   a Dask scheduler's address, checked before anything connects
     preload   warms a Dask worker's imports
-    store     the sweep's rows in a results file
+    store     a sweep's runs written into its results file (through
+              stickles.results.write), its sweeps read back as specs
     resumed   a sweep's run finished by `stickles evolve --resume`
     cli       `stickles sweep run` and `stickles worker`
 

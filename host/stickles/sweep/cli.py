@@ -7,12 +7,15 @@ from typing import Annotated
 
 import typer
 
-from ..cliopts import Device
+from ..cliopts import Device, SweepFile, with_verbosity
+from ..labels import plural
 from ..verbosity import console as make_console
+from .address import CONNECT_TIMEOUT
 
 sweep_app = typer.Typer(
     no_args_is_help=True,
     help="Parameter sweeps: many runs into one results file.",
+    rich_markup_mode=None,
 )
 
 
@@ -21,10 +24,9 @@ def _share(part: float, whole: float) -> str:
 
 
 @sweep_app.command("run")
+@with_verbosity
 def run(
-    file: Annotated[
-        str, typer.Argument(help="Sweep file or shipped name (paper, smoke).")
-    ],
+    file: SweepFile,
     db: Annotated[
         Path | None,
         typer.Option(
@@ -33,7 +35,10 @@ def run(
     ] = None,
     scheduler: Annotated[
         str | None,
-        typer.Option(help="Dask scheduler, tcp://HOST:8786 (default: run here)."),
+        typer.Option(
+            help="Dask scheduler, tcp://HOST:PORT (default: run here); given up "
+            f"after {CONNECT_TIMEOUT} s unreached."
+        ),
     ] = None,
     shard_runs: Annotated[
         int | None,
@@ -50,12 +55,18 @@ def run(
     ] = False,
 ) -> None:
     """Run a sweep's unfinished runs: here, or on a Dask cluster."""
-    from .driver import run_sweep
+    from .driver import check_options, run_sweep
     from .plan import plan_lines, plan_sweep
     from .spec import load_sweep
 
     sweep = load_sweep(file)
-    db = db or Path("runs") / f"{sweep.spec.name}.db"
+    db = check_options(
+        sweep,
+        db or Path("runs") / f"{sweep.spec.name}.db",
+        shard_runs,
+        scheduler,
+        device,
+    )
     console = make_console()
     if dry_run:
         for line in plan_lines(sweep, plan_sweep(sweep, db, shard_runs)):
@@ -74,10 +85,9 @@ def run(
     t = out.timings
     host = t.wall - t.kernel
     console.print(
-        f"{out.written} runs written in {out.wall_seconds:.1f} s "
+        f"{plural(out.written, 'run')} written in {out.wall_seconds:.1f} s "
         f"({out.skipped} were done, {out.resumed} continued from their last "
-        f"written generation, {out.total} in all), {out.shards} "
-        f"shard{'s' if out.shards != 1 else ''}",
+        f"written generation, {out.total} in all), {plural(out.shards, 'shard')}",
         soft_wrap=True,
     )
     if out.shards:
@@ -94,7 +104,13 @@ def run(
 
 
 def worker(
-    scheduler: Annotated[str, typer.Option(help="Dask scheduler, tcp://HOST:8786.")],
+    scheduler: Annotated[
+        str,
+        typer.Option(
+            help=f"Dask scheduler, tcp://HOST:PORT; given up after {CONNECT_TIMEOUT} "
+            "s unreached."
+        ),
+    ],
     device: Device = None,
     name: Annotated[str | None, typer.Option(help="The worker's name.")] = None,
 ) -> None:

@@ -32,11 +32,13 @@ from ..limits import check_memory, setup_work
 from ..outputs import check_store, make_parents
 from ..ranges import check_option
 from ..results.lock import WriterLock
-from ..results.store import OnGeneration, Store
+from ..results.records import OnGeneration
+from ..results.store import Store
+from ..results.sweeps import done_ids
+from .address import check_address
 from .lockstep import ShardResult, ShardSpec, Timings, fill_runs, make_shards, run_shard
 from .spec import RunPlan, Sweep
 from .store import (
-    done_ids,
     mark_interrupted,
     mark_running,
     register,
@@ -141,6 +143,30 @@ def _check_shards(sweep: Sweep, shard_runs: int | None) -> None:
         check_memory(need, f"shard {shard.shard_id} ({runs} runs a launch)")
 
 
+def check_options(
+    sweep: Sweep,
+    db: str | Path,
+    shard_runs: int | None = None,
+    scheduler: str | None = None,
+    device: str | None = None,
+) -> Path:
+    """What `run_sweep` refuses before anything is made, the same for a dry
+    run: --shard-runs out of range, --device with --scheduler, a malformed
+    scheduler address, a --db name it would not write, a shard beyond the
+    available memory; returns the results file's path."""
+    check_option("--shard-runs", shard_runs)
+    if scheduler is not None and device is not None:
+        raise StickleError(
+            "--device is for a local sweep: give each worker its "
+            "device with `stickles worker --device`"
+        )
+    if scheduler is not None:
+        check_address(scheduler)
+    path = check_store(db, "--db")
+    _check_shards(sweep, shard_runs)
+    return path
+
+
 def run_sweep(
     sweep: Sweep,
     db: str | Path,
@@ -155,33 +181,34 @@ def run_sweep(
     """Run the sweep's unfinished runs into the results file `db`, each
     interrupted one from its last written generation.
 
-    shard_runs: runs a shard (None: enough for one full launch, and on a
-    cluster no more than spreads the runs over every worker). scheduler: a
-    Dask scheduler's address (None: run here). device: the OpenCL device of
-    a local sweep (a cluster's workers each use their own). One process
-    writes a results file at a time: a second is refused at once, naming the
-    first (stickles.results.lock). on_generation(run_id, generation, stats), if
-    given, is called for each generation of each run once it is written
-    (a logger's hook: TensorBoard, W&B, MLflow). flush_seconds: a local
-    sweep's longest wait between writes; slice_seconds: a cluster task's
-    share of a shard (the bounds on the work a kill loses, see the module).
+    One process writes a results file at a time: a second is refused at once,
+    naming the first.
+
+    Args:
+        sweep: What `stickles.sweep.spec.load_sweep` returns.
+        db: The results file (created if missing; run again to finish it).
+        shard_runs: Runs a shard (None: enough for one full launch, and on a
+            cluster no more than spreads the runs over every worker).
+        scheduler: A Dask scheduler's address (None: run here).
+        device: The OpenCL device of a local sweep (a cluster's workers each
+            use their own).
+        console: Where the progress goes (None: nowhere).
+        on_generation: Called as on_generation(run_id, generation, stats) for
+            each generation of each run once it is written (a logger's hook).
+        flush_seconds: A local sweep's longest wait between writes.
+        slice_seconds: A cluster task's share of a shard (with flush_seconds,
+            the bound on the work a kill loses).
+
+    Returns:
+        What was run, skipped and written, and the time it took.
     """
-    check_option("--shard-runs", shard_runs)
-    if scheduler is not None and device is not None:
-        raise StickleError(
-            "--device is for a local sweep: give each worker its "
-            "device with `stickles worker --device`"
-        )
+    db = check_options(sweep, db, shard_runs, scheduler, device)
     console = console or Console()
     t0 = time.perf_counter()
-    db = check_store(db, "--db")
-    _check_shards(sweep, shard_runs)
     make_parents(db, "--db")
     spec = sweep.spec
     with WriterLock(db), Store(db) as store:
-        # WAL without a sync a commit: a killed process loses nothing
-        # committed (the OS has it), a power cut at most the last commits
-        store.db.execute("PRAGMA synchronous = NORMAL")
+        store.sync_less()
         register(store, sweep)
         done = done_ids(store, sweep.sweep_id)
         todo = [p for p in sweep.runs if p.run_id not in done]

@@ -9,12 +9,12 @@ left by NOMINAL_RATE.
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..labels import cell_label, duration
+from ..labels import cell_label, duration, plural
 from ..results.store import open_store
+from ..results.sweeps import done_ids, pace_totals
 from ..strategies.budget import evaluations
 from .lockstep import make_shards
 from .spec import RunPlan, Sweep
-from .store import done_ids, pace_totals
 
 # stickle-frames a second: opencl-f32 at batch 4096 on two cores of an AMD EPYC
 # (docs/performance.md); a machine's own pace replaces it once runs are done
@@ -62,7 +62,13 @@ def _finished(db: Path, sweep: Sweep) -> tuple[set[str], float | None, int]:
 
 
 def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPlan:
-    """The plan of `sweep` into the results file `db` (read, never written)."""
+    """The plan of `sweep` into the results file `db` (read, never written).
+
+    Args:
+        sweep: What `stickles.sweep.spec.load_sweep` returns.
+        db: The results file (need not exist).
+        shard_runs: Runs a shard, as for `run_sweep`.
+    """
     done, pace, workers = _finished(db, sweep)
     by_cell: dict[str, list[RunPlan]] = {}
     for p in sweep.runs:
@@ -99,15 +105,17 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
 
 def plan_lines(sweep: Sweep, plan: SweepPlan) -> list[str]:
     """The plan as the lines `--dry-run` prints."""
-    lines = [f"sweep {sweep.spec.name} ({sweep.sweep_id}): {len(plan.cells)} cells"]
+    cells = plural(len(plan.cells), "cell")
+    lines = [f"sweep {sweep.spec.name} ({sweep.sweep_id}): {cells}"]
     for c in plan.cells:
         lines.append(
-            f"  {c.label}: {c.runs} runs x {c.generations} generations x "
+            f"  {c.label}: {plural(c.runs, 'run')} x "
+            f"{plural(c.generations, 'generation')} x "
             f"{c.frames} frames, {_count(c.stickle_frames)} stickle-frames"
         )
     lines.append(
-        f"{plan.runs} runs ({plan.done} done, {plan.runs - plan.done} to run) in "
-        f"{plan.shards} shard{'s' if plan.shards != 1 else ''}: "
+        f"{plural(plan.runs, 'run')} ({plan.done} done, {plan.runs - plan.done} to "
+        f"run) in {plural(plan.shards, 'shard')}: "
         f"{_count(plan.stickle_frames)} stickle-frames, about "
         f"{duration(plan.seconds)} ({plan.basis})"
     )

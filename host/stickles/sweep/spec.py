@@ -60,14 +60,17 @@ class SweepSpec:
         return json.dumps(dataclasses.asdict(self), sort_keys=True)
 
     @classmethod
-    def from_json(cls, text: str) -> "SweepSpec":
-        """The inverse of `to_json`; damaged text is one StickleError."""
+    def from_json(cls, text: str, what: str) -> "SweepSpec":
+        """The inverse of `to_json`; damaged text is one StickleError naming
+        `what` (the file and the sweep)."""
         try:
             d = json.loads(text)
             axes = tuple((str(key), tuple(values)) for key, values in d.pop("axes"))
             return cls(axes=axes, seeds=tuple(d.pop("seeds")), **d)
         except (ValueError, KeyError, TypeError, AttributeError, RecursionError):
-            raise StickleError("its stored sweep specification is damaged") from None
+            raise StickleError(
+                f"{what}: its stored sweep specification is damaged"
+            ) from None
 
     @functools.cached_property
     def sweep_id(self) -> str:
@@ -258,7 +261,10 @@ def parse_sweep(table: dict[str, Any], where: str, name: str) -> Sweep:
     """A sweep from a parsed sweep file; every error is one line naming
     `where` and the key, or the axis and value, or the grid cell.
 
-    name: the sweep's name unless the table gives one.
+    Args:
+        table: The sweep file as `tomllib` reads it.
+        where: Where it came from, for the errors.
+        name: The sweep's name unless the table gives one.
     """
     unknown = sorted(set(table) - set(TOP_KEYS))
     if unknown:
@@ -341,7 +347,11 @@ def expand(
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    """A sweep file by path or shipped name (`paper`, `smoke`)."""
+    """A sweep file by path or shipped name (`paper`, `smoke`, ...).
+
+    Args:
+        path: A shipped sweep's name or the path of a `.toml` sweep file.
+    """
     file = resolve_named("sweeps", path)
     table = read_toml(file)
     return parse_sweep(table, str(file), file.stem)
