@@ -1,6 +1,6 @@
 """The kernel on the other OpenCL implementations the package index holds
-(the `intel` and `oclgrind` extras), sized to add about two minutes to CI on
-a 2-core machine:
+(the `intel` and `oclgrind` extras), sized to add about a minute and a half
+to CI on a 2-core machine:
 
 * `stickles verify` in both precisions on Intel's CPU runtime: every shipped
   body, world and NS (120 cases), one stickle a case over 20 frames; the bar
@@ -10,16 +10,8 @@ a 2-core machine:
   kernel builds (--vw), and its uninitialised-read check at VW 1 (Oclgrind
   21.10's uninitialised-value plugin crashes the simulator, a segmentation
   fault, on the kernel's vector builds), in float32 and, at VW 1 and 4,
-  float64; the check fails on any error
-  Oclgrind prints, as well as on a verify that does not pass.
-
-pyopencl asks every device for NVIDIA's compute capability
-(`pyopencl.characterize.nv_compute_capability`, from its build cache and its
-kernel-argument check), an attribute of the cl_nv_device_attribute_query
-extension that Oclgrind, an OpenCL 1.2 device without it, reports as an
-invalid clGetDeviceInfo; the Oclgrind runs answer that question as pyopencl
-would (None: not an NVIDIA device) without asking, so that every API error
-left is one of stickles' own queries.
+  float64 (about 30 s in all); the check fails on any error Oclgrind
+  prints, as well as on a verify that does not pass.
 
     python .ci/opencl_checks.py [--only intel|oclgrind]
 
@@ -33,8 +25,8 @@ import subprocess
 import sys
 import time
 
-# vector widths the kernel builds (stickles.engines.opencl.VECTOR_WIDTHS)
-WIDTHS = (1, 2, 4, 8, 16)
+from stickles.engines.opencl import VECTOR_WIDTHS
+
 INTEL = ["--n", "120", "--frames", "20"]
 # two bodies (one asymmetric), a world of each kind of joint limit, two NS:
 # 8 cases, 4 stickles each (lanes beyond a batch are padding, also checked)
@@ -52,17 +44,13 @@ OCLGRIND_ERROR = re.compile(
     r"Oclgrind - |Invalid (read|write)|data race|[Uu]ninitiali[sz]ed|"
     r"Oclgrind: .*(error|fail)"
 )
-NOT_NVIDIA = (
-    "import pyopencl.characterize as c; c.nv_compute_capability = lambda d: None; "
-    "from stickles.cli import main; main()"
-)
 
 
-def run(label: str, args: list[str], env: dict[str, str], prelude: str) -> bool:
+def run(label: str, args: list[str], env: dict[str, str]) -> bool:
     """One `stickles verify`; True when it passes and Oclgrind said nothing.
     The first error Oclgrind prints ends the run (a broken index would print
     one for every access)."""
-    cmd = [sys.executable, "-c", prelude, "verify", *args]
+    cmd = [sys.executable, "-m", "stickles", "verify", *args]
     t0 = time.perf_counter()
     child = subprocess.Popen(
         cmd,
@@ -95,11 +83,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=("intel", "oclgrind"))
     only = parser.parse_args().only
-    plain = "from stickles.cli import main; main()"
     runs = []
     if only in (None, "intel"):
         runs += [
-            (f"intel {p}", ["--device", "intel", "--precision", p, *INTEL], {}, plain)
+            (f"intel {p}", ["--device", "intel", "--precision", p, *INTEL], {})
             for p in ("float32", "float64")
         ]
     if only in (None, "oclgrind"):
@@ -109,9 +96,8 @@ def main() -> int:
                 ["--device", "oclgrind", "--precision", "float32", "--vw", str(vw)]
                 + OCLGRIND,
                 SCALAR_CHECKS if vw == 1 else CHECKS,
-                NOT_NVIDIA,
             )
-            for vw in WIDTHS
+            for vw in VECTOR_WIDTHS
         ]
         runs += [
             (
@@ -119,12 +105,11 @@ def main() -> int:
                 ["--device", "oclgrind", "--precision", "float64", "--vw", str(vw)]
                 + OCLGRIND,
                 SCALAR_CHECKS if vw == 1 else CHECKS,
-                NOT_NVIDIA,
             )
             for vw in (1, 4)
         ]
-    for label, args, env, prelude in runs:
-        if not run(label, args, env, prelude):
+    for label, args, env in runs:
+        if not run(label, args, env):
             print(f"{label}: failed", file=sys.stderr)
             return 1
     return 0

@@ -407,7 +407,9 @@ def test_the_platform_names_work_on_the_real_platforms():
         ("", {}, 32, (1, 32)),
     ],
 )
-def test_a_gpu_launch_is_vw_1_and_a_multiple_of_its_warp(extensions, attrs, limit, want):
+def test_a_gpu_launch_is_vw_1_and_a_multiple_of_its_warp(
+    extensions, attrs, limit, want
+):
     gpu = FakeDevice(
         "gpu", "P", cl.device_type.GPU, extensions, max_work_group_size=limit, **attrs
     )

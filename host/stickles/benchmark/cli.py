@@ -44,6 +44,15 @@ def bench(
             "lacks is left out and listed, with why."
         ),
     ] = ",".join(ENGINES),
+    devices: Annotated[
+        str | None,
+        typer.Option(
+            help="Comma separated --device values that each opencl engine runs "
+            f"on, side by side (e.g. pocl,intel); '{ALL}' for every platform here "
+            "but the Oclgrind simulator (default: PYOPENCL_CTX, else PoCL's CPU "
+            "device)."
+        ),
+    ] = None,
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,
     world: Annotated[str, typer.Option(help="World name or file.")] = "rotating",
@@ -105,6 +114,7 @@ def bench(
         body,
         json,
         plot,
+        devices=(devices or "").split(","),
     )
 
 

@@ -33,6 +33,7 @@ PEER_PRECISION = "float64"  # a peer's precision without -f32
 INSTALL_PEERS = "pip install './bench/peers[all]' in a source checkout"
 KINDS = (*ENGINE_ENTRIES, *sorted(PEERS, key=len, reverse=True))
 SHORT = {"float32": "f32", "float64": "f64"}  # a bench name's precision part
+AT = "@"  # between an OpenCL bench name and its device: opencl-f32@intel
 
 
 def _engine_names(kind: str, fast: bool) -> list[str]:
@@ -89,7 +90,9 @@ class Peer(Protocol):
 
 def parse_engine(name: str) -> tuple[str, str]:
     """(kind, precision) of an engine name such as `opencl-f32`, `numba` or
-    `numba-vec-f32` (without a `-fast` suffix)."""
+    `numba-vec-f32` (without a `-fast` suffix; an `@device` after it is
+    left out)."""
+    name = name.partition(AT)[0]
     kind = next((k for k in KINDS if name == k or name.startswith(k + "-")), "")
     suffix = name[len(kind) + 1 :] if kind else ""
     entry = ENGINE_ENTRIES.get(kind)
@@ -100,6 +103,24 @@ def parse_engine(name: str) -> tuple[str, str]:
             f"unknown bench engine {name!r}: use {names_text()}; or {ALL}"
         )
     return kind, precision
+
+
+def on_devices(names: Iterable[str], devices: Iterable[str]) -> list[str]:
+    """Each OpenCL engine of `names` once on each of `devices` (--device
+    values; `all`: every platform present but the simulators,
+    `opencl.platform_names`), as `name@device`; every other engine once; no
+    devices: `names` as they are."""
+    wanted = [d.strip() for d in devices if d.strip()]
+    if ALL in wanted:
+        from ..engines.opencl import platform_names
+
+        present = platform_names(simulators=False)
+        wanted = present + [d for d in wanted if d != ALL and d not in present]
+    out = []
+    for name in names:
+        opencl = AT not in name and name.partition("-")[0] == "opencl"
+        out += [f"{name}{AT}{d}" for d in wanted] if opencl and wanted else [name]
+    return out
 
 
 def engine_names(engines: Iterable[str]) -> tuple[list[str], bool]:
@@ -212,9 +233,15 @@ def cpu_seconds() -> float:
 
 def make_bencher(name: str, body: Body, world: World, ns: int, **options) -> Bencher:
     """An engine by bench name, built (compiled) on a tiny job whose time is
-    `build_seconds`. options: OpenCL `vw`, `local_size`, `device`."""
-    fast = name.endswith(FAST)  # the full-speed build: what exactness costs
-    kind, precision = parse_engine(name.removesuffix(FAST) if fast else name)
+    `build_seconds`. options: OpenCL `vw`, `local_size`, `device` (or the
+    name's `@device`)."""
+    base, _, device = name.partition(AT)
+    fast = base.endswith(FAST)  # the full-speed build: what exactness costs
+    kind, precision = parse_engine(base.removesuffix(FAST) if fast else base)
+    if device and kind != "opencl":
+        raise StickleError(f"{name!r}: only an opencl engine runs on a device")
+    if device:
+        options["device"] = device
     if fast and kind in ENGINE_ENTRIES and not ENGINE_ENTRIES[kind].fast:
         have = [k for k, e in ENGINE_ENTRIES.items() if e.fast]
         raise StickleError(

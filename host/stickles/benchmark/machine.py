@@ -100,7 +100,9 @@ def nominal_peak(
 
 
 def machine_info(benchers: list[Bencher]) -> dict:
-    """Device, driver, PoCL and library versions, CPU model (JSON-able)."""
+    """Device, driver, PoCL and library versions, CPU model (JSON-able); the
+    top-level device is the first OpenCL engine's, "opencl" holds each
+    OpenCL engine's device, platform and launch."""
     out = {
         "cpu": cpu_info()["model"],
         "cores": _cores()[0],
@@ -114,11 +116,17 @@ def machine_info(benchers: list[Bencher]) -> dict:
     for e in benchers:
         if e.kind == "opencl":
             dev = e.engine.device
-            out["device"] = dev.name.strip()
-            out["driver_version"] = dev.driver_version
-            out["platform_version"] = dev.platform.version
+            if "device" not in out:  # the first OpenCL engine's
+                out["device"] = dev.name.strip()
+                out["driver_version"] = dev.driver_version
+                out["platform_version"] = dev.platform.version
             out.setdefault("opencl", {})[e.name] = {
+                "device": dev.name.strip(),
+                "platform": dev.platform.name.strip(),
+                "platform_version": dev.platform.version.strip(),
+                "driver_version": dev.driver_version.strip(),
                 "vw": e.engine.vw,
                 "local_size": e.engine.local_size,
+                "launch": e.engine.launch,
             }
     return out

@@ -54,6 +54,16 @@ def bench_table(report: dict, width: int = 120):
     return terminal_table(grid, width)
 
 
+def devices_text(machine: dict) -> str:
+    """The OpenCL devices a report's engines ran on, each with its platform
+    and version, in the order of first use."""
+    seen = [
+        f"{o['device']} ({o['platform']}, {o['platform_version']})"
+        for o in machine.get("opencl", {}).values()
+    ]
+    return ", ".join(dict.fromkeys(seen)) or "no OpenCL device"
+
+
 def load_warning(report: dict) -> str | None:
     """A warning when the load average before some timed run exceeded half
     the cores (other work shared the CPU: those figures read low)."""
@@ -119,10 +129,12 @@ def main(
     plot_path: str | Path | None = None,
     quiet: bool = False,
     peak: dict | None = None,
+    devices: Iterable[str] = (),
 ) -> dict:
     """`stickles bench`: run_bench with progress, then the table and limit.
 
-    peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0}."""
+    peak: overrides of the nominal peak's factors, e.g. {"ghz": 3.0};
+    devices: see `run_bench`."""
     b = load_body(body)
     check_work(
         Work(max(batches), frames, ns, b.n_dof, b.n_vertices),
@@ -148,11 +160,11 @@ def main(
             plot_path,
             step,
             peak=peak,
+            devices=devices,
         )
     m = report["machine"]
     console.print(
-        f"{m['cpu']} ({m['cores']} cores); {m.get('device', 'no OpenCL device')} "
-        f"{m.get('platform_version', '')}; load average before "
+        f"{m['cpu']} ({m['cores']} cores); {devices_text(m)}; load average before "
         f"{report['load_average']['before'][0]:.2f}, after "
         f"{report['load_average']['after'][0]:.2f}"
     )

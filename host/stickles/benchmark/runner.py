@@ -14,12 +14,14 @@ from ..errors import StickleError
 from ..world import load_world
 from .common import BATCHES, BUDGET, ENGINES, MIN_FRAMES, Steps
 from .engines import (
+    AT,
     FAST,
     PEERS,
     Bencher,
     engine_names,
     frames_timed,
     make_bencher,
+    on_devices,
     paper_genomes,
     parse_engine,
     peer_status,
@@ -124,7 +126,7 @@ def fastest_peers(results: list[dict], metric: str = "msfps") -> dict[int, tuple
     of PEERS, exact or full-speed `-fast`, either precision."""
     fastest: dict[int, tuple[str, float]] = {}
     for r in results:
-        kind = parse_engine(r["engine"].removesuffix(FAST))[0]
+        kind = parse_engine(r["engine"].partition(AT)[0].removesuffix(FAST))[0]
         v = r[metric]["median"]
         if kind in PEERS and v > fastest.get(r["batch"], ("", 0.0))[1]:
             fastest[r["batch"]] = (r["engine"], v)
@@ -160,6 +162,7 @@ def run_bench(
     progress: Steps = None,
     seed: int = 0,
     peak: dict | None = None,
+    devices: Iterable[str] = (),
 ) -> dict:
     """Throughput of every engine at every batch size; returns the report.
 
@@ -173,10 +176,16 @@ def run_bench(
     before one of its timed runs. engines may name `all`: every engine and
     peer (`EVERY_ENGINE`); those this machine lacks (with `all` or the
     default engines) are left out and listed with the reason under the
-    report's "missing"; "peers" says which peers this Python has.
+    report's "missing"; "peers" says which peers this Python has. devices:
+    --device values (or `all`, every platform present but the simulators)
+    that each OpenCL engine runs on, named `engine@device` (`on_devices`),
+    interleaved with the others; an engine on a device not present is one
+    this machine lacks.
     """
     batches = [int(b) for b in batches]
+    devices = list(devices)
     engines, everything = engine_names(engines)
+    engines = on_devices(engines, devices)
     total = steps_of(batches, engines, repeat)
 
     def step(message: str, done: int) -> None:
@@ -201,6 +210,7 @@ def run_bench(
             "batches": batches,
             "frames": frames,
             "engines": engines,
+            "devices": devices,
             "repeat": repeat,
             "ns": ns,
             "world": world,

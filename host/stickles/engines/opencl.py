@@ -4,10 +4,15 @@ Runs on PoCL's CPU device (pocl-binary-distribution) by default, on another
 device with `device=` (a platform's name among PLATFORMS, 'P:D' or a name
 substring) or PYOPENCL_CTX; the runtimes the Python environment holds are
 registered first (stickles.engines.icd). The launch (vector width, work-group
-size) follows the device: its native SIMD width and one stickle chunk a
-work-group on a CPU, VW 1 and a multiple of the warp on a GPU. The context and program are built once
-per process and cached; the compiled binary is cached across processes by the
-ICD (PoCL's kernel cache) or by pyopencl's own cache for other drivers.
+size) follows the device (`launch_config`): its native SIMD width and one
+stickle chunk a work-group on a CPU, VW 1 and a multiple of the warp on a GPU.
+The context and program are built once per process and cached; the compiled
+binary is cached across processes by the ICD (PoCL's kernel cache) or by
+pyopencl's own cache for other drivers. Every device query is one the device
+answers: pyopencl's question whether a device is NVIDIA's (its compute
+capability, an attribute of cl_nv_device_attribute_query that an OpenCL 1.2
+device such as Oclgrind's reports as an invalid query) is asked only of a
+device with that extension (`_ask_nvidia_only`).
 """
 
 import functools
@@ -50,7 +55,12 @@ PLATFORMS = {
     "oclgrind": ("oclgrind", "pip install 'stickles[oclgrind]'"),
     "nvidia": ("nvidia", "NVIDIA's driver"),
 }
+# platforms left out of `platform_names(simulators=False)`: checks, not speed
+SIMULATORS = ("oclgrind",)
 VECTOR_WIDTHS = (1, 2, 4, 8, 16)
+
+
+NV_QUERY = "cl_nv_device_attribute_query"
 
 
 def _cl():
@@ -61,7 +71,23 @@ def _cl():
         raise StickleError(
             f"pyopencl is not importable ({e}); use --engine numpy"
         ) from None
+    _ask_nvidia_only()
     return cl
+
+
+@functools.cache
+def _ask_nvidia_only() -> None:
+    """Make pyopencl's `characterize.nv_compute_capability` (asked by its
+    build cache and its kernel-argument check) answer None for a device
+    without NV_QUERY without asking the device; its answer is the same."""
+    import pyopencl.characterize as characterize
+
+    asks = characterize.nv_compute_capability
+
+    def nv_compute_capability(device):
+        return asks(device) if NV_QUERY in device.extensions else None
+
+    characterize.nv_compute_capability = nv_compute_capability
 
 
 def _devices() -> list[tuple[str, Any]]:
@@ -86,6 +112,25 @@ def list_platforms() -> list[str]:
     except cl.Error:
         return []
     return [f"{p.name.strip()} ({p.version.strip()})" for p in found]
+
+
+def platform_names(simulators: bool = True) -> list[str]:
+    """A --device name for each OpenCL platform present, in the loader's
+    order: its short name among PLATFORMS, else its index 'P' (with
+    `simulators` False, SIMULATORS left out); empty without a platform."""
+    cl = _cl()
+    try:
+        found = cl.get_platforms()
+    except cl.Error:
+        return []
+    names = []
+    for i, p in enumerate(found):
+        platform = p.name.lower()
+        short = [k for k, (holds, _) in PLATFORMS.items() if holds in platform]
+        name = short[0] if short else str(i)
+        if simulators or name not in SIMULATORS:
+            names.append(name)
+    return names
 
 
 def list_devices() -> list[tuple[str, str]]:
@@ -141,6 +186,7 @@ def select_device(spec: str | None = None):
 
 
 def is_gpu(device) -> bool:
+    """Whether `device` is a GPU (its launch: `launch_config`)."""
     return bool(device.type & _cl().device_type.GPU)
 
 
@@ -148,7 +194,7 @@ def _warp(device) -> int:
     """The device's SIMD group (NVIDIA's warp, AMD's wavefront; 32 where the
     device does not say), asked only where its extension answers."""
     ext = device.extensions
-    if "cl_nv_device_attribute_query" in ext:
+    if NV_QUERY in ext:
         return int(device.warp_size_nv)
     if "cl_amd_device_attribute_query" in ext:
         return int(device.wavefront_width_amd)
