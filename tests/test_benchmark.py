@@ -382,3 +382,68 @@ def test_host_overhead_times_the_paper_gas_own_step_on_a_fake_clock(monkeypatch)
         8.0,
     )
     assert out["engine_host_seconds"] == 0.0 and out["outside_kernel"] == 8.0 / 9.0
+
+
+def test_each_opencl_engine_runs_on_each_device_and_the_others_once(monkeypatch):
+    from stickles.engines import opencl
+
+    names = ["opencl-f32", "opencl-f64-fast", "numpy", "numba-f32"]
+    on = benchmark.engines.on_devices
+    assert on(names, []) == names
+    assert on(names, ["pocl", " intel"]) == [
+        "opencl-f32@pocl",
+        "opencl-f32@intel",
+        "opencl-f64-fast@pocl",
+        "opencl-f64-fast@intel",
+        "numpy",
+        "numba-f32",
+    ]
+    # all: the platforms present but the simulators, then any named besides
+    monkeypatch.setattr(opencl, "platform_names", lambda simulators: ["intel", "pocl"])
+    assert on(["opencl-f32", "numpy"], ["all", "1"]) == [
+        "opencl-f32@intel",
+        "opencl-f32@pocl",
+        "opencl-f32@1",
+        "numpy",
+    ]
+
+
+def test_the_platforms_present_by_their_device_names():
+    from stickles.engines import opencl
+
+    every = opencl.platform_names()
+    assert "pocl" in every
+    assert opencl.platform_names(simulators=False) == [
+        p for p in every if p not in opencl.SIMULATORS
+    ]
+    for name in every:
+        assert opencl.select_device(name) is not None
+
+
+def test_a_bench_on_two_devices_is_one_report_with_each_device(tmp_path):
+    report = benchmark.run_bench(
+        batches=(8,),
+        frames=4,
+        engines=("opencl-f32", "numpy"),
+        repeat=1,
+        devices=("pocl", "Portable"),  # a platform's name, a name substring
+    )
+    names = [r["engine"] for r in report["results"]]
+    assert names == ["opencl-f32@pocl", "opencl-f32@Portable", "numpy"]
+    assert report["settings"]["devices"] == ["pocl", "Portable"]
+    seen = report["machine"]["opencl"]
+    assert seen["opencl-f32@pocl"]["platform"] == "Portable Computing Language"
+    assert seen["opencl-f32@Portable"] == seen["opencl-f32@pocl"]
+    assert seen["opencl-f32@pocl"]["launch"].startswith("native float32")
+    # the same device twice is named once
+    shown = benchmark.output.devices_text(report["machine"])
+    assert shown.count(seen["opencl-f32@pocl"]["device"]) == 1
+    assert list(report["limit"]["engines"]) == names[:2]
+
+
+def test_only_an_opencl_engine_takes_a_device():
+    from stickles.world import load_world
+
+    body, world = load_body("stickle"), load_world("rotating")
+    with pytest.raises(StickleError, match="only an opencl engine runs on a device"):
+        benchmark.engines.make_bencher("numpy@pocl", body, world, 2)

@@ -429,3 +429,27 @@ def test_the_launch_is_in_the_provenance_and_a_forced_width_says_so():
     assert (auto["vw"], auto["local_size"], auto["launch"]) == (vw, size, why)
     forced = opencl.OpenCLEngine("float32", vw=2).provenance()
     assert forced["vw"] == 2 and forced["launch"] == f"{why}; VW given"
+
+
+class Counted:
+    """A device that counts the reads of its NVIDIA compute capability."""
+
+    def __init__(self, extensions: str):
+        self.extensions = extensions
+        self.asked = 0
+        self.compute_capability_minor_nv = 0
+
+    @property
+    def compute_capability_major_nv(self):
+        self.asked += 1
+        return 9
+
+
+def test_pyopencl_asks_only_an_nvidia_device_whether_it_is_one():
+    import pyopencl.characterize as characterize
+
+    opencl._cl()
+    other, nvidia = Counted("cl_khr_fp64"), Counted("cl_nv_device_attribute_query")
+    assert characterize.nv_compute_capability(other) is None
+    assert characterize.nv_compute_capability(nvidia) == (9, 0)
+    assert (other.asked, nvidia.asked) == (0, 1)
