@@ -2,9 +2,9 @@
 (the `intel` and `oclgrind` extras), sized to add about a minute and a half
 to CI on a 2-core machine:
 
-* `stickles verify` in both precisions on Intel's CPU runtime: every shipped
-  body, world and NS (120 cases), one stickle a case over 20 frames; the bar
-  is bit-identity, as on PoCL.
+* `stickles verify` in both precisions on PoCL and on Intel's CPU runtime:
+  every shipped body, world and NS (120 cases), one stickle a case over 20
+  frames (about 15 s a run); the bar is bit-identity.
 * a reduced verify under Oclgrind, the simulator that checks every memory
   access, with its API and data-race checks on, at every vector width the
   kernel builds (--vw), and its uninitialised-read check at VW 1 (Oclgrind
@@ -13,7 +13,7 @@ to CI on a 2-core machine:
   float64 (about 30 s in all); the check fails on any error Oclgrind
   prints, as well as on a verify that does not pass.
 
-    python .ci/opencl_checks.py [--only intel|oclgrind]
+    python .ci/opencl_checks.py [--only pocl|intel|oclgrind]
 
 Prints each run's verdict and exits 1 on the first failing one.
 """
@@ -27,7 +27,8 @@ import time
 
 from stickles.engines.opencl import VECTOR_WIDTHS
 
-INTEL = ["--n", "120", "--frames", "20"]
+RUNTIMES = ("pocl", "intel")
+EVERY_CASE = ["--n", "120", "--frames", "20"]
 # two bodies (one asymmetric), a world of each kind of joint limit, two NS:
 # 8 cases, 4 stickles each (lanes beyond a batch are padding, also checked)
 OCLGRIND = [
@@ -81,14 +82,14 @@ def run(label: str, args: list[str], env: dict[str, str]) -> bool:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", choices=("intel", "oclgrind"))
+    parser.add_argument("--only", choices=(*RUNTIMES, "oclgrind"))
     only = parser.parse_args().only
-    runs = []
-    if only in (None, "intel"):
-        runs += [
-            (f"intel {p}", ["--device", "intel", "--precision", p, *INTEL], {})
-            for p in ("float32", "float64")
-        ]
+    runs = [
+        (f"{d} {p}", ["--device", d, "--precision", p, *EVERY_CASE], {})
+        for d in RUNTIMES
+        if only in (None, d)
+        for p in ("float32", "float64")
+    ]
     if only in (None, "oclgrind"):
         runs += [
             (

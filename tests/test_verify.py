@@ -5,7 +5,7 @@ import io
 
 import numpy as np
 import pytest
-from helpers import cannot_run_here, run_cli
+from helpers import run_cli
 from rich.console import Console
 
 from stickles.benchmark.verify import check_case, run_verify
@@ -173,16 +173,3 @@ def test_verify_refuses_a_vector_width_the_kernel_does_not_build(capsys):
     code, _, err = run_cli(capsys, "verify", "--n", "2", "--frames", "5", "--vw", "3")
     assert code == 2
     assert "vector width must be 1, 2, 4, 8 or 16, got 3" in err
-
-
-@pytest.mark.parametrize("precision", ["float32", "float64"])
-def test_bit_identical_on_intels_runtime(precision):
-    """The exactness recipe carries to a second vendor's compiler (the intel
-    extra, which the test extra brings)."""
-    if not any(p.startswith("Intel(R) OpenCL") for p in opencl.list_platforms()):
-        cannot_run_here("no Intel OpenCL runtime: pip install 'stickles[intel]'")
-    text = io.StringIO()
-    args = dict(n=4, frames=30, bodies=("stickle",), worlds=("torso-locked",), ns=(3,))
-    console = Console(file=text, width=200)
-    assert run_verify(**args, precision=precision, device="intel", console=console) == 0
-    assert "PASS: 4/4 stickles bit-identical" in text.getvalue()
