@@ -11,12 +11,14 @@ from helpers import one_error, run_cli
 from stickles.cli import app, config_text
 from stickles.config import Experiment, Setup, load_experiment
 from stickles.engines import ENGINES
+from stickles.engines.opencl import select_device
 from stickles.labels import TABLES
 from stickles.resources import shipped_names
 from stickles.results.store import Store
 from stickles.strategies.registry import STRATEGIES, describe
+from stickles.sweep.calibrate import Pace, calibrate
 from stickles.sweep.driver import run_sweep
-from stickles.sweep.plan import NOMINAL_RATE, plan_lines, plan_sweep
+from stickles.sweep.plan import plan_lines, plan_sweep
 from stickles.sweep.spec import load_sweep
 from stickles.tomlio import build, dumps, parse_assignments, to_table
 from stickles.verbosity import console
@@ -261,15 +263,28 @@ def test_dry_run_lists_cells_and_writes_nothing(tmp_path, capsys):
 def test_the_plan_counts_the_work_and_then_uses_the_measured_pace(tmp_path):
     sweep = load_sweep("smoke")
     db = tmp_path / "smoke.db"
-    plan = plan_sweep(sweep, db)
+    asked = []
+
+    def measure(plan, batch, device):
+        asked.append((plan.run_id, batch, device))
+        return Pace(1e5, 2.0, batch, "a device")
+
+    plan = plan_sweep(sweep, db, device="pocl", measure=measure)
     exp = sweep.runs[0].setup.experiment
     per_run = (exp.ga.initial_population + exp.ga.children * 2) * 30
     assert plan.stickle_frames == 8 * per_run
-    assert plan.seconds == pytest.approx(8 * per_run / NOMINAL_RATE)
+    # one launch of the shard's 8 runs of 18 children; two NS: one more build
+    assert asked == [(sweep.runs[0].run_id, 8 * exp.ga.children, "pocl")]
+    assert plan.seconds == pytest.approx(8 * per_run / 1e5 + 2.0)
+    assert (
+        "measured on a device: 0.1 M stickle-frames/s at batch 144"
+        in (plan_lines(sweep, plan)[-1])
+    )
     assert plan.shards == 1 and len(plan.cells) == 4
     run_sweep(sweep, db, shard_runs=4, console=console())
-    after = plan_sweep(sweep, db)
+    after = plan_sweep(sweep, db, measure=measure)
     assert after.done == 8 and after.stickle_frames == 0 and after.seconds == 0
+    assert len(asked) == 1  # a finished run's pace, not a calibration
     assert "from " + str(db) in plan_lines(sweep, after)[-1]
 
 
@@ -296,3 +311,10 @@ def test_every_command_that_runs_the_engine_takes_one_device_option():
             command = command.commands[name]
         helps = {p.help for p in command.params if "--device" in p.opts}
         assert helps == {wording}, path
+
+
+def test_a_calibration_times_one_launch_of_the_first_runs_genomes():
+    run = load_sweep("smoke").runs[0]
+    pace = calibrate(run, 64)
+    assert pace.batch == 64 and pace.rate > 0 and pace.build_seconds >= 0
+    assert pace.device == select_device(None).name.strip()

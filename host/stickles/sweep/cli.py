@@ -50,7 +50,9 @@ def run(
     dry_run: Annotated[
         bool,
         typer.Option(
-            help="List the cells, runs and shards and estimate the time; run nothing."
+            help="List the cells, runs and shards and estimate the time (from the "
+            "results file's finished runs, else a calibration of about a second "
+            "on this device); run no sweep."
         ),
     ] = False,
 ) -> None:
@@ -69,7 +71,7 @@ def run(
     )
     console = make_console()
     if dry_run:
-        for line in plan_lines(sweep, plan_sweep(sweep, db, shard_runs)):
+        for line in plan_lines(sweep, plan_sweep(sweep, db, shard_runs, device)):
             console.print(line, soft_wrap=True, markup=False)
         return
     try:

@@ -2,23 +2,24 @@
 cells, runs, shards, the stickle-frames they evaluate and an estimated time.
 
 The estimate divides the runs left by the pace of the results file's finished
-runs when it has some (as `stickles sweep status` does), else the stickle-frames
-left by NOMINAL_RATE.
+runs when it has some (as `stickles sweep status` does), else it measures this
+device's pace (`stickles.sweep.calibrate`): the stickle-frames left at the rate
+of a launch as the sweep's fill it, plus one kernel build, as long as the
+calibration's, for each further program the runs left need (engine,
+precision, body and NS; the calibration's own build is cached by then).
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..labels import cell_label, duration, plural
 from ..results.store import open_store
 from ..results.sweeps import done_ids, pace_totals
-from ..strategies.budget import evaluations
-from .lockstep import make_shards
+from ..strategies.budget import evaluations, steady_population
+from .calibrate import Pace, calibrate
+from .lockstep import LAUNCH_STICKLES, make_shards
 from .spec import RunPlan, Sweep
-
-# stickle-frames a second: opencl-f32 at batch 4096 on two cores of an AMD EPYC
-# (docs/performance.md); a machine's own pace replaces it once runs are done
-NOMINAL_RATE = 10e6
 
 
 @dataclass(frozen=True)
@@ -61,13 +62,33 @@ def _finished(db: Path, sweep: Sweep) -> tuple[set[str], float | None, int]:
     return done, pace, workers or 0
 
 
-def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPlan:
+def _programs(plans: list[RunPlan]) -> int:
+    """Kernel programs the runs build: one per engine, precision, body, NS."""
+    return len(
+        {
+            (p.setup.experiment.engine, p.setup.experiment.precision)
+            + (p.setup.body.name, p.setup.experiment.controller.ns)
+            for p in plans
+        }
+    )
+
+
+def plan_sweep(
+    sweep: Sweep,
+    db: Path,
+    shard_runs: int | None = None,
+    device: str | None = None,
+    measure: Callable[[RunPlan, int, str | None], Pace] = calibrate,
+) -> SweepPlan:
     """The plan of `sweep` into the results file `db` (read, never written).
 
     Args:
         sweep: What `stickles.sweep.spec.load_sweep` returns.
         db: The results file (need not exist).
         shard_runs: Runs a shard, as for `run_sweep`.
+        device: The OpenCL device the runs would use.
+        measure: How this device's pace is measured when `db` has no finished
+            run: (first run left, stickles a launch, device) to a `Pace`.
     """
     done, pace, workers = _finished(db, sweep)
     by_cell: dict[str, list[RunPlan]] = {}
@@ -85,13 +106,26 @@ def plan_sweep(sweep: Sweep, db: Path, shard_runs: int | None = None) -> SweepPl
     )
     todo = [p for p in sweep.runs if p.run_id not in done]
     work = sum(_stickle_frames(p) for p in todo)
+    shard_list = make_shards(todo, shard_runs, sweep.spec.populations)
     if pace is not None and workers:
         seconds = len(todo) * pace / workers
         basis = f"{pace:.2f} s a run on {workers} worker(s), from {db}"
+    elif not todo:
+        seconds, basis = 0.0, "nothing left to run"
     else:
-        seconds = work / NOMINAL_RATE
-        basis = f"{NOMINAL_RATE / 1e6:.0f} M stickle-frames/s, nominal"
-    shards = len(make_shards(todo, shard_runs, sweep.spec.populations))
+        runs = len(shard_list[0].run_ids)
+        batch = min(LAUNCH_STICKLES, runs * steady_population(todo[0].setup.experiment))
+        measured = measure(todo[0], batch, device)
+        # the calibration built (and the driver's cache keeps) the first
+        builds = _programs(todo) - 1
+        seconds = work / measured.rate + builds * measured.build_seconds
+        basis = (
+            f"measured on {measured.device}: {measured.rate / 1e6:.3g} M "
+            f"stickle-frames/s at batch {measured.batch}, and "
+            f"{plural(builds, 'more kernel build')} of "
+            f"{measured.build_seconds:.1f} s"
+        )
+    shards = len(shard_list)
     return SweepPlan(
         cells,
         len(sweep.runs),
