@@ -9,6 +9,9 @@ as the docs pages show them. A view names the table:
   of the fastest peer, and the ratio of the first OpenCL build to that peer;
 * `machine`: the CPU, its nominal peak and the factors it is made of, the
   OpenCL device, the Python packages;
+* `devices`: one row per OpenCL engine (without its `@device`) and batch of a
+  `--devices` report, the wall and kernel throughput on each device side by
+  side, and the ratio of each later device's wall figure to the first's;
 * `flops`: the kernel's flops per stickle-frame by section (the bench's flop
   model at the report's contacts), float32 and float64;
 * `sweep`: one row per timed sweep (`--sweep`): wall, runs an hour,
@@ -26,6 +29,7 @@ import json
 import sys
 from pathlib import Path
 
+from stickles.benchmark.engines import AT
 from stickles.benchmark.runner import fastest_peers
 from stickles.grid import Column, Grid, markdown
 
@@ -135,7 +139,7 @@ def machine(report: dict) -> str:
         f"{f['simd_lanes_fp32']} fp32 lanes, {f['fma_units']} FMA pipes",
         "nominal peak": f"{peak['gflops_fp32']:.1f} GFLOP/s fp32, "
         f"{peak['gflops_fp64']:.1f} fp64",
-        "OpenCL": f"{m['platform_version']}, device `{m['device']}`",
+        "OpenCL": _opencl(m),
         "Python": packages,
         "workload": f"`{run['body']}` body, `{run['world']}` world, NS {run['ns']}, "
         f"{run['frames']} frames, {run['genomes']}; medians of {run['repeat']}",
@@ -144,6 +148,50 @@ def machine(report: dict) -> str:
     }
     columns = (Column("", "left"), Column("", "left"))
     return markdown(Grid(columns, [[k, v] for k, v in rows.items()]))
+
+
+def _opencl(m: dict) -> str:
+    """The report's OpenCL device, or each device its engines ran on (a
+    `--devices` report) with its platform's version."""
+    seen = {
+        f"{o['platform']}: {o['platform_version']}, driver {o['driver_version']}, "
+        f"device `{o['device']}`": None
+        for o in m.get("opencl", {}).values()
+        if "platform" in o
+    }
+    if len(seen) < 2:
+        return f"{m['platform_version']}, device `{m['device']}`"
+    return "; ".join(seen)
+
+
+def devices(report: dict) -> str:
+    """The OpenCL engines of a `--devices` report, each device side by side."""
+    rows = [r for r in report["results"] if AT in r["engine"]]
+    on = list(dict.fromkeys(r["engine"].partition(AT)[2] for r in rows))
+    by = {(*r["engine"].split(AT), r["batch"]): r for r in rows}
+    engines = list(dict.fromkeys(r["engine"].partition(AT)[0] for r in rows))
+    columns = (
+        Column("engine", "left"),
+        Column("batch"),
+        *(Column(f"{d} {what}") for d in on for what in ("wall", "kernel")),
+        *(Column(f"{d} / {on[0]} (wall)") for d in on[1:]),
+    )
+    cells = []
+    for e in engines:
+        for batch in sorted({b for (x, _, b) in by if x == e}):
+            here = [by.get((e, d, batch)) for d in on]
+            figures = [
+                f"{r[k]['median']:.3g}" if r else ""
+                for r in here
+                for k in ("msfps", "kernel_msfps")
+            ]
+            first = here[0]["msfps"]["median"] if here[0] else None
+            ratios = [
+                f"{r['msfps']['median'] / first:.2f}x" if r and first else ""
+                for r in here[1:]
+            ]
+            cells.append([e, str(batch), *figures, *ratios])
+    return markdown(Grid(columns, cells))
 
 
 def flops(report: dict) -> str:
@@ -213,11 +261,19 @@ def sweep(report: dict, side: str | None = None) -> str:
 
 
 def table(report: dict, view: str = "engines") -> str:
-    """The Markdown table of one view (header and rows, no trailing newline)."""
+    """The Markdown table of one view (header and rows, no trailing newline);
+    of a bench/gpu_check.sh report, the view of its bench."""
+    report = report.get("bench") or report
     name, _, side = view.partition(":")
     if name == "sweep":
         return sweep(report, side or None)
-    views = {"engines": engines, "summary": summary, "machine": machine, "flops": flops}
+    views = {
+        "engines": engines,
+        "summary": summary,
+        "machine": machine,
+        "devices": devices,
+        "flops": flops,
+    }
     if name not in views or side:
         raise ValueError(f"no bench table view {view!r}")
     return views[name](report)

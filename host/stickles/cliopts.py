@@ -52,8 +52,9 @@ SweepName = Annotated[
 Device = Annotated[
     str | None,
     typer.Option(
-        help="OpenCL device, 'P:D' or a name substring (see `stickles devices`; "
-        "default: PYOPENCL_CTX, else PoCL's CPU device)."
+        help="OpenCL device: a platform's name (pocl, intel, oclgrind, nvidia), "
+        "'P:D' or a name substring (see `stickles devices`; default: "
+        "PYOPENCL_CTX, else PoCL's CPU device)."
     ),
 ]
 Force = Annotated[

@@ -4,8 +4,8 @@ finished run.
 
 One kernel build of the first run's program (as the sweep pays it: nothing
 much where the compiled kernel is cached), then its generation 0 genomes,
-tiled to one launch, over more and more frames until a launch takes a
-quarter of a second.
+tiled to one launch, over more and more frames until a launch takes
+half a second.
 """
 
 import time
@@ -18,7 +18,7 @@ from ..engines.base import Job
 from ..strategies.registry import make_strategy
 from .spec import RunPlan
 
-LONG_ENOUGH = 0.25  # seconds of the timed launch
+LONG_ENOUGH = 0.5  # seconds of the timed launch
 FIRST_FRAMES = 30
 
 
