@@ -1,10 +1,11 @@
-"""The kernel on the other OpenCL implementations the package index holds
-(the `intel` and `oclgrind` extras), sized to add about a minute and a half
-to CI on a 2-core machine:
+"""The kernel on each OpenCL implementation the package index holds (PoCL,
+and the `intel` and `oclgrind` extras), sized to add about three minutes to CI
+on a 2-core machine:
 
 * `stickles verify` in both precisions on PoCL and on Intel's CPU runtime:
   every shipped body, world and NS (120 cases), one stickle a case over 20
-  frames (about 15 s a run); the bar is bit-identity.
+  frames (about 15 s a run where the compiled kernels are cached, a minute
+  where Intel's compiler builds them); the bar is bit-identity.
 * a reduced verify under Oclgrind, the simulator that checks every memory
   access, with its API and data-race checks on, at every vector width the
   kernel builds (--vw), and its uninitialised-read check at VW 1 (Oclgrind
