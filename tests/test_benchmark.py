@@ -5,6 +5,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers import one_error, run_cli
 
 from stickles import benchmark
 from stickles.body import load_body
@@ -447,3 +448,9 @@ def test_only_an_opencl_engine_takes_a_device():
     body, world = load_body("stickle"), load_world("rotating")
     with pytest.raises(StickleError, match="only an opencl engine runs on a device"):
         benchmark.engines.make_bencher("numpy@pocl", body, world, 2)
+
+
+def test_devices_are_refused_beside_a_sweep_or_scaling_bench(capsys):
+    for other in (["--sweep", "smoke"], ["--scaling", "s.json"]):
+        code, _, err = run_cli(capsys, "bench", "--devices", "pocl", *other)
+        one_error(code, err, "--devices is for the throughput bench, not --sweep")

@@ -95,6 +95,10 @@ def bench(
     ):
         if path is not None:
             check_file(path, kinds, option)
+    if devices is not None and (sweep is not None or scaling is not None):
+        raise StickleError(
+            "--devices is for the throughput bench, not --sweep or --scaling"
+        )
     if sweep is not None:
         names = [n.strip() for n in sweep.split(",") if n.strip()]
         if not names:
