@@ -5,7 +5,9 @@ on a 2-core machine:
 * `stickles verify` in both precisions on PoCL and on Intel's CPU runtime:
   every shipped body, world and NS (120 cases), one stickle a case over 20
   frames (about 15 s a run where the compiled kernels are cached, a minute
-  where Intel's compiler builds them); the bar is bit-identity.
+  where Intel's compiler builds them); the bar is bit-identity, but for a
+  device without float64 (cl_khr_fp64; Intel's runtime on some CPUs), whose
+  float64 run the engine refuses and the check reports as not run.
 * a reduced verify under Oclgrind, the simulator that checks every memory
   access, with its API and data-race checks on, at every vector width the
   kernel builds (--vw), and its uninitialised-read check at VW 1 (Oclgrind
@@ -38,6 +40,7 @@ OCLGRIND = [
     "--world", "rotating", "--world", "torso-locked-human",
     "--ns", "2", "--ns", "15",
 ]  # fmt: skip
+NO_FP64 = "has no float64"  # the engine's refusal (stickles.engines.opencl)
 CHECKS = {"OCLGRIND_CHECK_API": "1", "OCLGRIND_DATA_RACES": "1"}
 SCALAR_CHECKS = {**CHECKS, "OCLGRIND_UNINITIALIZED": "1"}  # VW 1 only
 # what Oclgrind prints for an error it finds (its API check's header, an
@@ -75,6 +78,10 @@ def run(label: str, args: list[str], env: dict[str, str]) -> bool:
     verdict = [line for line in lines if line.startswith(("PASS", "FAIL"))]
     seconds = time.perf_counter() - t0
     said = f"Oclgrind: {error.strip()}" if error else " ".join(verdict) or "no verdict"
+    if error is None and code != 0 and any(NO_FP64 in line for line in lines):
+        # the one exception to bit-identity: no float64 to be identical in
+        print(f"{label}: not run, the device has no float64 (cl_khr_fp64)")
+        return True
     print(f"{label}: {said} ({seconds:.0f} s)", flush=True)
     if error is None and code != 0:
         print("\n".join(tail), flush=True)
