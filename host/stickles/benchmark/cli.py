@@ -176,8 +176,11 @@ def verify(
 
 
 def devices() -> None:
-    """List the OpenCL devices (for --device 'P:D' or a platform's name), then
-    one line for each runtime of this environment that cannot load."""
+    """List OpenCL devices, and runtimes that cannot load.
+
+    Each device as 'P:D', its name and its platform's (--device takes either,
+    or a platform's short name); then a line for each OpenCL runtime this
+    Python environment holds that cannot load, with why."""
     from ..engines import icd
     from ..engines.opencl import NO_PLATFORM, list_devices
 
