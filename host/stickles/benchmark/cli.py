@@ -44,6 +44,15 @@ def bench(
             "lacks is left out and listed, with why."
         ),
     ] = ",".join(ENGINES),
+    devices: Annotated[
+        str | None,
+        typer.Option(
+            help="Comma separated --device values that each opencl engine runs "
+            f"on, side by side (e.g. pocl,intel); '{ALL}' for every platform here "
+            "but the Oclgrind simulator (default: PYOPENCL_CTX, else PoCL's CPU "
+            "device)."
+        ),
+    ] = None,
     repeat: Annotated[int, typer.Option(help="Timed runs per figure.")] = 5,
     ns: Annotated[int, typer.Option(help="Sines per joint.")] = 3,
     world: Annotated[str, typer.Option(help="World name or file.")] = "rotating",
@@ -86,6 +95,10 @@ def bench(
     ):
         if path is not None:
             check_file(path, kinds, option)
+    if devices is not None and (sweep is not None or scaling is not None):
+        raise StickleError(
+            "--devices is for the throughput bench, not --sweep or --scaling"
+        )
     if sweep is not None:
         names = [n.strip() for n in sweep.split(",") if n.strip()]
         if not names:
@@ -105,6 +118,7 @@ def bench(
         body,
         json,
         plot,
+        devices=(devices or "").split(","),
     )
 
 
@@ -127,6 +141,13 @@ def verify(
         int | None, typer.Option(help="Shorten each world to this many frames.")
     ] = None,
     device: Device = None,
+    vw: Annotated[
+        int | None,
+        typer.Option(
+            help="The kernel's vector width, 1, 2, 4, 8 or 16 (default: the "
+            "device's; every width builds other code)."
+        ),
+    ] = None,
 ) -> None:
     """Check the OpenCL kernel against the numpy reference.
 
@@ -149,12 +170,18 @@ def verify(
         frames=frames,
         device=device,
         console=make_console(),
+        vw=vw,
     )
     raise typer.Exit(code)
 
 
 def devices() -> None:
-    """List the OpenCL devices (for --device 'P:D')."""
+    """List OpenCL devices, and runtimes that cannot load.
+
+    Each device as 'P:D', its name and its platform's (--device takes either,
+    or a platform's short name); then a line for each OpenCL runtime this
+    Python environment holds that cannot load, with why."""
+    from ..engines import icd
     from ..engines.opencl import NO_PLATFORM, list_devices
 
     found = list_devices()
@@ -163,3 +190,5 @@ def devices() -> None:
     console = make_console()
     for spec, name in found:
         console.print(f"{spec}  {name}", soft_wrap=True)
+    for problem in icd.problems():
+        console.print(f"not loaded: {problem}", soft_wrap=True, highlight=False)
