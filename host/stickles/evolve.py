@@ -31,12 +31,13 @@ from .figures.figure7 import plot_best_by_generation
 from .labels import plural
 from .limits import check_setup
 from .outputs import FIGURE, check_file, check_folder, check_store
+from .problem import resume_hint
 from .results.lock import WriterLock, lock_path
 from .results.provenance import collect
 from .results.records import GenerationStats, OnGeneration
 from .results.store import DB_NAME, Store, open_store, store_path
 from .strategies.base import pickled_checkpoint
-from .strategies.registry import make_strategy
+from .strategies.registry import EXTERNAL, make_strategy
 from .strategies.stepper import Stepper
 from .sweep.resumed import finish_sweep_run, sweep_keeps_populations
 
@@ -95,6 +96,9 @@ class Run:
         info = store.run(run_id)
         setup = Setup.from_json(info.config, f"{store.path}: run {info.run_id}")
         try:
+            exp = setup.experiment
+            if exp.strategy == EXTERNAL and info.sweep_id is None:
+                raise StickleError(resume_hint(store.path, exp.external.optimiser))
             strategy = make_strategy(setup)
             cp = store.checkpoint(info.run_id)
             if cp is None:

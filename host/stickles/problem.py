@@ -13,7 +13,12 @@ a results file through its one writer (stickles.results.write): each
 `generation(X, fitness)` is one transaction, its statistics, best genome,
 population and fitness, so `stickles show`, `replay`, `plot` and `export`
 read it as they read a strategy's run. Its stored strategy is "external"
-(stickles.strategies.registry.EXTERNAL): `evolve --resume` refuses it.
+(stickles.strategies.registry.EXTERNAL): `evolve --resume` refuses it
+(`resume_hint`), since stickles cannot run another library's optimiser.
+A generation may carry the optimiser's state as plain data
+(stickles.results.plain), kept in the run's checkpoint; `Recorder(path,
+problem, optimiser, resume=True)` reopens the run, its `state` the last one
+handed, so the optimiser's own script continues it.
 `Recorder.into` records a sweep's run that its driver has made (a cell run
 by an outside optimiser, stickles.sweep.outside) into the sweep's file.
 """
@@ -35,11 +40,12 @@ from .errors import StickleError
 from .limits import Work, check_frames, check_work
 from .outputs import check_folder, check_store
 from .results.lock import WriterLock, lock_path
+from .results.plain import from_plain, to_plain
 from .results.provenance import collect
-from .results.records import GenerationStats, OnGeneration
-from .results.store import DB_NAME, Store
+from .results.records import Checkpoint, GenerationStats, OnGeneration, RunInfo
+from .results.store import DB_NAME, Store, open_store, store_path
 from .results.write import RunSlice
-from .strategies.base import to_genomes
+from .strategies.base import state_of, to_genomes
 from .strategies.ga import random_genomes
 from .strategies.options import PAPER_MUTATION_SD, External
 from .strategies.registry import EXTERNAL
@@ -216,8 +222,17 @@ class Recorder:
 
     What an optimiser's code may read: `seed`, `planned` (the generations
     planned, or None), `settings`, `population` (the stickles a generation:
-    a sweep's cell plans it; else the largest told so far) and `generations`
-    (told so far).
+    a sweep's cell plans it; else the largest told so far), `generations`
+    (told so far, those stored before included) and `state` (the state the
+    last generation was told with, as stored: see `generation`; or None).
+
+    resume=True reopens the outside run stored at `path` (a run folder or a
+    results file; in a file of several runs, the one called `name`) to tell
+    it further generations: it must be an outside run of this `optimiser`,
+    recorded with this problem's body, world (its frames too), NS, engine
+    and precision, and with `settings` and `seed` where they are given (else
+    the stored ones are kept); anything else is one error. Its `state` and
+    `generations` say where the optimiser's script goes on from.
     """
 
     def __init__(
@@ -227,14 +242,18 @@ class Recorder:
         optimiser: str,
         settings: dict[str, Any] | None = None,
         generations: int | None = None,
-        seed: int = 0,
+        seed: int | None = None,
         name: str | None = None,
+        resume: bool = False,
     ):
-        settings = dict(settings or {})
-        try:
-            json.dumps(settings, allow_nan=False)
-        except (TypeError, ValueError) as e:
-            raise StickleError(f"Recorder: settings must be JSON data ({e})") from None
+        given = None if settings is None else _json_settings(settings)
+        if resume:
+            self._reopen(
+                Path(path), problem, str(optimiser), given, generations, seed, name
+            )
+            return
+        settings = given or {}
+        seed = 0 if seed is None else seed
         self._begin(problem, str(optimiser), settings, generations, seed)
         self._check_config(1, generations or 1)
         path = Path(path)
@@ -252,6 +271,57 @@ class Recorder:
             self.db = path / DB_NAME
         self.name = name or (path.stem if path.suffix.lower() == ".db" else path.name)
         self.run_id = uuid.uuid4().hex
+
+    def _reopen(
+        self,
+        path: Path,
+        problem: Problem,
+        optimiser: str,
+        settings: dict[str, Any] | None,
+        generations: int | None,
+        seed: int | None,
+        name: str | None,
+    ) -> None:
+        """The stored outside run at `path`, checked to be one this recorder
+        may continue (see the class's doc), at its last stored generation."""
+        where = f"Recorder {path}: cannot resume it"
+        self.db = store_path(path)
+        with open_store(self.db) as store:
+            info = _the_run(store, name, where)
+            setup = Setup.from_json(info.config, f"{self.db}: run {info.run_id}")
+            told = len(store.generations(info.run_id))
+            cp = store.checkpoint(info.run_id)
+        exp = setup.experiment
+        ext = exp.external
+        if exp.strategy != EXTERNAL:
+            raise StickleError(
+                f"{where}: its run is strategy {exp.strategy!r}'s, not an outside "
+                f"optimiser's (continue it with `stickles evolve --resume {path}`)"
+            )
+        if info.sweep_id is not None:
+            raise StickleError(
+                f"{where}: its run is a sweep's cell (running the sweep again "
+                "runs it again)"
+            )
+        mismatch = _mismatch(setup, problem)
+        if ext.optimiser != optimiser:
+            mismatch = f"optimiser {ext.optimiser!r}, not {optimiser!r}"
+        elif settings is not None and settings != ext.settings:
+            mismatch = f"settings {ext.settings}, not {settings}"
+        elif seed is not None and seed != info.seed:
+            mismatch = f"seed {info.seed}, not {seed}"
+        elif generations is not None and generations < told:
+            mismatch = f"{told} generations already, more than {generations}"
+        if mismatch:
+            raise StickleError(f"{where}: it was recorded with {mismatch}")
+        planned = generations
+        if planned is None and exp.total_generations > told:
+            planned = exp.total_generations
+        self._begin(problem, optimiser, ext.settings, planned, info.seed)
+        self.name, self.run_id = info.name, info.run_id
+        self.population, self.generations = ext.population, told
+        self._first, self._resumed = told, True
+        self.state = _stored_state(cp, told, f"{self.db}: run {info.run_id}")
 
     @classmethod
     def into(
@@ -303,6 +373,9 @@ class Recorder:
         self.optimiser, self.planned, self.seed = optimiser, planned, seed
         self.generations = 0  # told so far
         self.population = 1
+        self.state: Any = None  # the last generation's state, as stored
+        self._first = 0  # the first generation this session tells
+        self._resumed = False  # a stored run reopened (resume=True)
         self._lock: WriterLock | None = None
         self._store: Store | None = None
         self._on_generation: OnGeneration | None = None
@@ -336,15 +409,23 @@ class Recorder:
         self._lock = WriterLock(self.db).acquire()
         try:
             self._store = Store(self.db)
-            exp = self._config(1, self.planned or 1)
-            self._store.create_run(
-                self.run_id,
-                self.name,
-                exp.to_json(),
-                self.seed,
-                exp.experiment.engine,
-                str(exp.experiment.precision),
-            )
+            if self._resumed:
+                if len(self._store.generations(self.run_id)) != self.generations:
+                    raise StickleError(
+                        f"Recorder {self.db}: its run {self.name!r} was written "
+                        "to since it was reopened: reopen it"
+                    )
+                self._store.set_status(self.run_id, "running")
+            else:
+                exp = self._config(1, self.planned or 1)
+                self._store.create_run(
+                    self.run_id,
+                    self.name,
+                    exp.to_json(),
+                    self.seed,
+                    exp.experiment.engine,
+                    str(exp.experiment.precision),
+                )
         except BaseException:
             self._close()
             raise
@@ -371,9 +452,11 @@ class Recorder:
             self._lock.release()
             self._lock = None
 
-    def _checked(self, X: Any, fitness: Any) -> tuple[np.ndarray, np.ndarray]:
-        """The genomes (n, n_dof, ns, 2) and fitness (n,) of a generation, or
-        one error naming what is wrong."""
+    def _checked(
+        self, X: Any, fitness: Any, state: Any
+    ) -> tuple[np.ndarray, np.ndarray, Any]:
+        """The genomes (n, n_dof, ns, 2), fitness (n,) and state (as plain
+        data, or None) of a generation, or one error naming what is wrong."""
         p = self.problem
         a = np.asarray(X)
         if a.ndim == 4:
@@ -403,16 +486,30 @@ class Recorder:
                 f"Recorder.generation: the sweep's cell plans {self.planned} "
                 "generations, all told already"
             )
-        return genomes, f
+        if state is None:
+            return genomes, f, None
+        if self._fixed is not None:
+            raise StickleError(
+                "Recorder.generation: a sweep's cell keeps no optimiser state (a "
+                "cell cut short runs again from generation 0): tell it no state"
+            )
+        return genomes, f, to_plain(state, "Recorder.generation: state")
 
-    def generation(self, X: Any, fitness: Any) -> GenerationStats:
+    def generation(self, X: Any, fitness: Any, state: Any = None) -> GenerationStats:
         """Store one generation: X (n, dim) the candidates the optimiser was
         handed (or genomes (n, n_dof, ns, 2)), fitness (n,) their metres (as
         `Problem.evaluate` gave them: to maximise). Returns its statistics;
-        a bad input is one error and stores nothing."""
+        a bad input is one error and stores nothing.
+
+        state: the optimiser's state after this generation, as data (dicts,
+        lists, numbers, strings, numpy arrays: stickles.results.plain says
+        exactly what), kept in the run's checkpoint (replacing the one
+        before) for `Recorder(..., resume=True)` to give back as `state`;
+        None keeps none (a resumed run then gets `state` None). Never
+        pickled: an object that is not such data is one error."""
         if self._store is None:
             raise StickleError("Recorder.generation: use the recorder in a `with`")
-        genomes, f = self._checked(X, fitness)
+        genomes, f, plain = self._checked(X, fitness, state)
         p = self.problem
         n = genomes.shape[0]
         now = time.perf_counter()
@@ -426,15 +523,105 @@ class Recorder:
         setup = self._config(population, max(told, self.planned or 0))
         best = (genomes[stats.best_index],)
         kept = ((genomes, f),) if self._populations else None
-        one = RunSlice(self.run_id, (stats,), best, kept, (), None)
+        cp = None
+        if plain is not None:
+            held = {"optimiser": self.optimiser, "state": plain}
+            cp = Checkpoint(told, genomes, {"strategy": EXTERNAL, **FORMAT, **held})
+        one = RunSlice(self.run_id, (stats,), best, kept, (), cp)
         with self._store.writing() as w:
             w.write([one])
             if self._fixed is None:
                 w.set_config(self.run_id, setup.to_json())
-            if gen == 0:
-                w.provenance([(self.run_id, 0, collect(p.engine))])
+            if gen == self._first:
+                w.provenance([(self.run_id, gen, collect(p.engine))])
         self.generations, self.population = told, population
+        self.state = None if plain is None else from_plain(plain, "state")
         self._clock, self._eval_mark = time.perf_counter(), p.eval_seconds
         if self._on_generation is not None:
             self._on_generation(self.run_id, gen, stats)
         return stats
+
+
+# an outside run's checkpoint: {"strategy": EXTERNAL, "format": 1, "optimiser":
+# its name, "state": the state as plain data}, its population the genomes of
+# the generation it follows (the optimiser's state is what resumes it)
+FORMAT = {"format": 1}
+
+
+def resume_hint(path: Path, optimiser: str) -> str:
+    """How a stored outside run is continued (for `evolve --resume`'s error):
+    from the optimiser's own script, which stickles cannot run."""
+    folder = path.parent if path.name == DB_NAME else path
+    return (
+        f"its strategy is {EXTERNAL!r}: {optimiser} drove it outside stickles, "
+        "which cannot continue another optimiser's search; continue it from "
+        f"the script that drove it, with stickles.Recorder({str(folder)!r}, "
+        f"problem, optimiser={optimiser!r}, resume=True)"
+    )
+
+
+def _json_settings(settings: Any) -> dict[str, Any]:
+    """An optimiser's settings as they read back from the file (a dict of
+    JSON data), or one error."""
+    try:
+        return json.loads(json.dumps(dict(settings), allow_nan=False))
+    except (TypeError, ValueError) as e:
+        raise StickleError(f"Recorder: settings must be JSON data ({e})") from None
+
+
+def _the_run(store: Store, name: str | None, where: str) -> RunInfo:
+    """The file's only run, or its run called `name`; else one error."""
+    runs = store.runs()
+    named = [r for r in runs if name is None or r.name == name]
+    if len(named) == 1:
+        return named[0]
+    names = ", ".join(repr(r.name) for r in runs[:5]) + (
+        ", ..." if len(runs) > 5 else ""
+    )
+    if not named:
+        raise StickleError(f"{where}: it holds no run called {name!r} ({names})")
+    raise StickleError(
+        f"{where}: it holds {len(named)} runs"
+        + (f" called {name!r}" if name else f" ({names}): name one with name=")
+    )
+
+
+def _mismatch(stored: Setup, problem: Problem) -> str:
+    """How a stored run's problem differs from `problem` ("" where it does
+    not): body, world (frames too), NS, engine, precision."""
+    was, now = json.loads(stored.to_json()), json.loads(problem.setup.to_json())
+    a, b = stored.experiment, problem.setup.experiment
+    body = f"body {stored.body.name!r} ({stored.body.n_dof} joints)"
+    other = f"body {problem.body.name!r} ({problem.body.n_dof} joints)"
+    world = f"world {stored.world.name!r} ({stored.world.frames} frames)"
+    w2 = f"world {problem.world.name!r} ({problem.world.frames} frames)"
+    dim = stored.body.n_dof * a.controller.ns * 2
+    for differ, it, this in (
+        (was["body"] != now["body"], body, other),
+        (was["world"] != now["world"], world, w2),
+        (
+            a.controller.ns != problem.ns,
+            f"NS {a.controller.ns} (dim {dim})",
+            f"NS {problem.ns} (dim {problem.dim})",
+        ),
+        (a.engine != b.engine, f"engine {a.engine!r}", f"{b.engine!r}"),
+        (a.precision != b.precision, f"precision {a.precision}", f"{b.precision}"),
+    ):
+        if differ:
+            same = " (the same name, another definition)" if it == this else ""
+            return f"{it}{same}, not this problem's {this}"
+    return ""
+
+
+def _stored_state(cp: Checkpoint | None, told: int, what: str) -> Any:
+    """The state an outside run's checkpoint holds, checked to follow its
+    last generation (`told` stored), or None where it has none."""
+    if cp is None:
+        return None
+    d = state_of(cp, EXTERNAL, FORMAT["format"])
+    if cp.next_gen != told or "state" not in d:
+        raise StickleError(
+            f"{what}: its checkpoint follows generation {cp.next_gen - 1}, not "
+            f"its last stored ({told - 1}): the file is damaged"
+        )
+    return from_plain(d["state"], f"{what}: its stored state")
