@@ -89,7 +89,7 @@ def to_plain(value: Any, where: str = "state", depth: int = 0) -> Any:
         return out
     if isinstance(value, list | tuple):
         return [to_plain(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
-    raise _refused(where, f"is a {type(value).__name__}")
+    raise _refused(where, f"is of type {type(value).__name__}")
 
 
 def _stored_array(data: dict, where: str) -> np.ndarray:
