@@ -338,3 +338,38 @@ def test_a_killed_script_resumed_is_a_run_show_and_export_read(
         info = store.run()
         assert info.status == "done"
         assert [g for g, _ in store.provenance(info.run_id)] == [0, 3]
+
+
+def _cma_state(es) -> dict:
+    return {"mean": es.mean, "sigma": es.sigma, "C": es.sm.C}
+
+
+def _cma_generation(es, problem, rec) -> None:
+    X = np.array(es.ask())
+    loss = problem.loss(X)
+    es.tell(list(X), list(loss))
+    rec.generation(X, -loss, state=_cma_state(es))
+
+
+def test_pycma_goes_on_from_its_stored_mean_sigma_and_covariance(problem, tmp_path):
+    run = tmp_path / "cma"
+    options = {"popsize": 6, "seed": 1, "verbose": -9}
+    es = cma.CMAEvolutionStrategy(problem.x0(0), problem.sigma0, options)
+    with stickles.Recorder(run, problem, optimiser="pycma") as rec:
+        for _ in range(3):
+            _cma_generation(es, problem, rec)
+    with stickles.Recorder(run, problem, optimiser="pycma", resume=True) as rec:
+        s = rec.state
+        assert s["mean"].tobytes() == es.mean.tobytes() and s["sigma"] == es.sigma
+        assert s["C"].tobytes() == es.sm.C.tobytes()
+        options["seed"] = 1 + rec.generations
+        again = cma.CMAEvolutionStrategy(s["mean"], s["sigma"], options)
+        again.sm.C = s["C"]
+        again.sm.update_now(-1)
+        B, D = again.sm.B, again.sm.D  # what it samples with: this C
+        assert np.allclose((B * D**2) @ B.T, es.sm.C, rtol=0, atol=1e-12)
+        assert np.array_equal(again.mean, es.mean) and again.sigma == es.sigma
+        for _ in range(rec.generations, 5):
+            _cma_generation(again, problem, rec)
+    with open_store(run) as store:
+        assert len(store.generations(store.run().run_id)) == 5
