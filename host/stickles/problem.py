@@ -235,6 +235,8 @@ class Recorder:
     `generations` say where the optimiser's script goes on from.
     """
 
+    state: Any
+
     def __init__(
         self,
         path: str | Path,
@@ -373,7 +375,7 @@ class Recorder:
         self.optimiser, self.planned, self.seed = optimiser, planned, seed
         self.generations = 0  # told so far
         self.population = 1
-        self.state: Any = None  # the last generation's state, as stored
+        self.state = None  # the last generation's state, as stored
         self._first = 0  # the first generation this session tells
         self._resumed = False  # a stored run reopened (resume=True)
         self._lock: WriterLock | None = None

@@ -97,7 +97,9 @@ class Checkpoint:
     """What resumes a run: the population (n, n_dof, ns, 2) of `next_gen`, not
     yet evaluated, and the strategy's state (a JSON-able dict) after breeding
     it: the paper GA's generator state, or another strategy's self-describing
-    object (stickles.strategies.base)."""
+    object (stickles.strategies.base). An outside optimiser's run
+    (stickles.problem.Recorder): the genomes of the generation `next_gen`
+    follows, and the state its optimiser handed over with it."""
 
     next_gen: int
     population: np.ndarray
