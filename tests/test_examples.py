@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import run_cli
 
 from stickles.results.store import open_store
 
@@ -113,6 +114,29 @@ def test_an_outside_optimiser_runs_and_is_stored(tmp_path, name, engine):
         assert info.status == "done" and info.engine == engine
         assert len(store.generations(info.run_id)) == 2
         assert round(store.best(info.run_id)[2], 3) == seen
+
+
+def test_the_pycma_example_continues_its_run(tmp_path, capsys):
+    _run("pycma_optimiser.py", "--out", "run", *_small("numpy"), cwd=tmp_path)
+    small = _small("numpy")[2:]  # its population and world, 3 generations
+    out = _run(
+        "pycma_optimiser.py",
+        "--out",
+        "run",
+        "--resume",
+        "--generations",
+        "3",
+        *small,
+        cwd=tmp_path,
+    )
+    assert [s.split(":")[0] for s in out.splitlines()] == ["generation 2", "wrote run"]
+    with open_store(tmp_path / "run") as store:
+        info = store.run()
+        assert info.status == "done"
+        assert [g.gen for g in store.generations(info.run_id)] == [0, 1, 2]
+        assert [g for g, _ in store.provenance(info.run_id)] == [0, 2]
+    code, out, err = run_cli(capsys, "show", tmp_path / "run")
+    assert code == 0 and "3 of 3 generations" in out, err
 
 
 def test_optuna_tunes_the_papers_ga(tmp_path):
