@@ -2,6 +2,7 @@
 the run's checkpoint, and the run continued from its own script
 (`Recorder(..., resume=True)`)."""
 
+import base64
 import csv
 import json
 import os
@@ -91,6 +92,9 @@ def test_plain_data_round_trips_exactly():
     back = from_plain(json.loads(json.dumps(to_plain(state))), "state")
     assert _same(state, back)
     assert to_plain((1, (2, 3))) == [1, [2, 3]]  # a tuple comes back a list
+    big_endian = np.arange(-3, 3, dtype=">i4").reshape(2, 3)
+    back = from_plain(to_plain(big_endian), "state")
+    assert back.dtype == np.int32 and np.array_equal(back, big_endian)
     got = to_plain({"f": np.float32(0.1), "i": np.int16(-3), "b": np.bool_(True)})
     assert got == {"f": float(np.float32(0.1)), "i": -3, "b": True}
     assert type(got["i"]) is int and type(got["b"]) is bool
@@ -128,16 +132,21 @@ def test_a_state_that_is_not_data_is_refused(state, needle):
     assert "a state holds only None, bools, ints" in text
 
 
+def _b64(a) -> str:
+    return base64.b64encode(np.asarray(a).tobytes()).decode()
+
+
 @pytest.mark.parametrize(
     "data",
     [
-        {ARRAY: "float64", "shape": [3], "values": [1.0, 2.0]},
-        {ARRAY: "object", "shape": [1], "values": [1]},
-        {ARRAY: "int8", "shape": [1], "values": [300]},
-        {ARRAY: "bool", "shape": [1], "values": [1]},
-        {ARRAY: "float64", "shape": [1], "values": ["1.0"]},
-        {ARRAY: "float64", "shape": [-1], "values": []},
-        {ARRAY: "float64", "shape": [1], "values": [1.0], "code": "x"},
+        {ARRAY: "float64", "shape": [3], "b64": _b64([1.0, 2.0])},
+        {ARRAY: "object", "shape": [1], "b64": _b64([1])},
+        {ARRAY: "float64", "shape": [1], "b64": "not base64!"},
+        {ARRAY: "bool", "shape": [1], "b64": _b64(np.uint8([2]))},
+        {ARRAY: "float64", "shape": [1], "b64": _b64([np.nan])},
+        {ARRAY: "float64", "shape": [1], "values": [1.0]},
+        {ARRAY: "float64", "shape": [-1], "b64": ""},
+        {ARRAY: "float64", "shape": [1], "b64": _b64([1.0]), "code": "x"},
         {"x": float("nan")},
     ],
 )
@@ -262,7 +271,7 @@ def test_a_damaged_stored_state_is_one_error(problem, tmp_path):
                     {
                         "strategy": "external",
                         "format": 1,
-                        "state": {ARRAY: "float64", "shape": [2], "values": [1.0]},
+                        "state": {ARRAY: "float64", "shape": [2], "b64": _b64([1.0])},
                     }
                 ),
             ),

@@ -621,7 +621,9 @@ def _stored_state(cp: Checkpoint | None, told: int, what: str) -> Any:
     if cp is None:
         return None
     d = state_of(cp, EXTERNAL, FORMAT["format"])
-    if cp.next_gen != told or "state" not in d:
+    if "state" not in d:
+        raise StickleError(f"{what}: its checkpoint holds no state (it is damaged)")
+    if cp.next_gen != told:
         raise StickleError(
             f"{what}: its checkpoint follows generation {cp.next_gen - 1}, not "
             f"its last stored ({told - 1}): the file is damaged"

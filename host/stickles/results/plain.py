@@ -12,8 +12,8 @@ float it holds); a numpy array of bools, integers (8 to 64 bits, signed or
 not) or finite floats (16, 32 or 64 bits), of any shape. An array comes back
 as an array of the same shape, dtype (in the machine's byte order) and
 values, bit for bit: it is stored as {ARRAY: dtype name, "shape": [...],
-"values": [...]} (its values flat, in C order), so a dict of the state may
-not hold the key ARRAY itself. Anything else (an object, NaN or infinity,
+"b64": its little-endian bytes in C order, base64}, so a dict of the state
+may not hold the key ARRAY itself. Anything else (an object, NaN or infinity,
 which JSON cannot carry, a complex number, a key that is not a string, a
 dict that holds itself) is one StickleError naming where in the state it
 is. Nothing is pickled or evaluated: what is read back is checked to be of
@@ -21,6 +21,7 @@ these kinds, so a damaged file is a StickleError too.
 """
 
 import math
+from base64 import b64decode, b64encode
 from typing import Any
 
 import numpy as np
@@ -56,7 +57,8 @@ def _array(a: np.ndarray, where: str) -> dict[str, Any]:
         raise _refused(
             where, "is an array holding NaN or infinity, which JSON cannot carry"
         )
-    return {ARRAY: a.dtype.name, "shape": list(a.shape), "values": a.ravel().tolist()}
+    raw = np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<")).tobytes()
+    return {ARRAY: a.dtype.name, "shape": list(a.shape), "b64": b64encode(raw).decode()}
 
 
 def to_plain(value: Any, where: str = "state", depth: int = 0) -> Any:
@@ -93,27 +95,31 @@ def to_plain(value: Any, where: str = "state", depth: int = 0) -> Any:
 
 
 def _stored_array(data: dict, where: str) -> np.ndarray:
-    dtype, shape, values = data.get(ARRAY), data.get("shape"), data.get("values")
+    dtype, shape, text = data.get(ARRAY), data.get("shape"), data.get("b64")
     if (
-        set(data) != {ARRAY, "shape", "values"}
+        set(data) != {ARRAY, "shape", "b64"}
         or dtype not in DTYPES
         or not isinstance(shape, list)
         or not all(type(n) is int and n >= 0 for n in shape)
-        or not isinstance(values, list)
-        or len(values) != math.prod(shape)
+        or not isinstance(text, str)
     ):
         raise StickleError(f"{where} is a damaged array")
-    kind = np.dtype(dtype).kind
-    if kind == "b":
-        ok = all(type(v) is bool for v in values)
-    elif kind == "f":
-        ok = all(type(v) in (int, float) and math.isfinite(v) for v in values)
-    else:
-        info = np.iinfo(dtype)
-        ok = all(type(v) is int and info.min <= v <= info.max for v in values)
-    if not ok:
+    little = np.dtype(dtype).newbyteorder("<")
+    try:
+        raw = b64decode(text, validate=True)
+    except ValueError:
+        raise StickleError(f"{where} is a damaged array (not base64)") from None
+    if len(raw) != little.itemsize * math.prod(shape):
+        raise StickleError(
+            f"{where} is a damaged array ({len(raw)} bytes, not those of {dtype} "
+            f"{shape})"
+        )
+    a = np.frombuffer(raw, dtype=little).reshape(shape)
+    if (little.kind == "f" and not np.isfinite(a).all()) or (
+        little.kind == "b" and (np.frombuffer(raw, np.uint8) > 1).any()
+    ):
         raise StickleError(f"{where} is a damaged array (values not {dtype})")
-    return np.array(values, dtype=dtype).reshape(shape)
+    return a.astype(little.newbyteorder("="))
 
 
 def from_plain(data: Any, where: str, depth: int = 0) -> Any:
