@@ -20,6 +20,7 @@ import stickles
 from stickles.config import load_experiment
 from stickles.errors import StickleError
 from stickles.evolve import evolve
+from stickles.replay.from_run import run_scenes
 from stickles.results.plain import ARRAY, MAX_DEPTH, from_plain, to_plain
 from stickles.results.store import open_store
 
@@ -92,6 +93,12 @@ def test_plain_data_round_trips_exactly():
     back = from_plain(json.loads(json.dumps(to_plain(state))), "state")
     assert _same(state, back)
     assert to_plain((1, (2, 3))) == [1, [2, 3]]  # a tuple comes back a list
+    rng = np.random.default_rng(7)
+    rng.standard_normal(3)
+    again = np.random.default_rng(0)
+    stored = json.loads(json.dumps(to_plain(rng.bit_generator.state)))
+    again.bit_generator.state = from_plain(stored, "state")
+    assert np.array_equal(again.random(5), rng.random(5))  # the same draws on
     big_endian = np.arange(-3, 3, dtype=">i4").reshape(2, 3)
     back = from_plain(to_plain(big_endian), "state")
     assert back.dtype == np.int32 and np.array_equal(back, big_endian)
@@ -347,6 +354,9 @@ def test_a_killed_script_resumed_is_a_run_show_and_export_read(
         info = store.run()
         assert info.status == "done"
         assert [g for g, _ in store.provenance(info.run_id)] == [0, 3]
+        best = store.best(info.run_id)[2]
+    _, scenes, warnings = run_scenes(run, "best", top=1)
+    assert warnings == [] and scenes[0].scores[0] == best  # re-simulated
 
 
 def _cma_state(es) -> dict:
