@@ -207,7 +207,7 @@ class RunFolderExists(StickleError):
 
 def _summary(stats: GenerationStats, total: int, build: float) -> str:
     width = len(str(total - 1))
-    built = f", kernel build {build:.2f} s apart" if build > 0 else ""
+    built = f", kernel build {build:.2f} s not counted" if build > 0 else ""
     return (
         f"gen {stats.gen:>{width}}  best {stats.best:7.3f}  "
         f"mean {stats.mean:7.3f}  median {stats.median:7.3f}  "
