@@ -13,8 +13,9 @@ from typing import Any
 
 import pytest
 from cdp import Browser, find_chromium
-from helpers import cannot_run_here
+from helpers import PROBLEM_FRAMES, cannot_run_here
 
+from stickles import Problem
 from stickles.engines.reference import ReferenceEngine
 from stickles.errors import StickleError
 
@@ -81,3 +82,10 @@ def browser():
         b = Browser(exe, profile)
         yield b
         b.close()
+
+
+@pytest.fixture(scope="module")
+def problem():
+    """A small numpy-engine Problem (NS 2, PROBLEM_FRAMES frames) for the
+    outside-optimiser tests."""
+    return Problem("stickle", "rotating", ns=2, frames=PROBLEM_FRAMES, engine="numpy")

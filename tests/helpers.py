@@ -396,3 +396,13 @@ def decode(scene: dict, n_vertices: int) -> np.ndarray:
     steps = np.array(scene["step_mm"], dtype=np.float64)[:, None, None, None]
     mm = q * steps + offsets
     return mm.transpose(0, 3, 2, 1) / 1000.0
+
+
+PROBLEM_FRAMES = 30  # frames of the conftest's `problem`
+
+
+def draw(problem, n: int, seed: int):
+    """n candidates (n, problem.dim) around the problem's start point, at
+    its scale, from `seed`."""
+    rng = np.random.default_rng(seed)
+    return problem.x0(seed) + problem.sigma0 * rng.standard_normal((n, problem.dim))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import one_error, run_cli
+from helpers import PROBLEM_FRAMES, draw, one_error, run_cli
 
 import stickles
 from stickles.config import Setup, load_experiment
@@ -17,18 +17,6 @@ from stickles.replay.from_run import run_scenes
 from stickles.results.store import open_store
 from stickles.strategies.ga import random_genomes
 from stickles.strategies.registry import EXTERNAL
-
-FRAMES = 30
-
-
-@pytest.fixture(scope="module")
-def problem():
-    return stickles.Problem("stickle", "rotating", ns=2, frames=FRAMES, engine="numpy")
-
-
-def _draw(problem, n, seed):
-    rng = np.random.default_rng(seed)
-    return problem.x0(seed) + problem.sigma0 * rng.standard_normal((n, problem.dim))
 
 
 def _one_line(e: pytest.ExceptionInfo, *needles: str) -> str:
@@ -45,7 +33,7 @@ def _one_line(e: pytest.ExceptionInfo, *needles: str) -> str:
 def test_problem_maps_flat_rows_onto_genomes_and_back(problem):
     n_dof = problem.body.n_dof
     assert problem.dim == n_dof * 2 * 2 == 72
-    X = _draw(problem, 5, 1)
+    X = draw(problem, 5, 1)
     g = problem.genomes(X)
     assert g.shape == (5, n_dof, 2, 2)
     # row-major: joint, sine, then amplitude and phase
@@ -72,7 +60,7 @@ def test_x0_and_sigma0_are_the_papers_generation_0(problem):
 
 
 def test_evaluate_is_metres_to_maximise_in_one_launch(problem, monkeypatch):
-    X = _draw(problem, 6, 2)
+    X = draw(problem, 6, 2)
     want = evaluate(problem.genomes(X), problem.body, problem.world, "numpy").fitness
     engine = problem.engine
     calls = []
@@ -128,7 +116,7 @@ def _record(problem, path, generations=3, n=8, **kw):
     best = -np.inf
     with stickles.Recorder(path, problem, optimiser="random", **kw) as rec:
         for g in range(generations):
-            X = _draw(problem, n, g)
+            X = draw(problem, n, g)
             f = problem.evaluate(X)
             rec.generation(X, f)
             best = max(best, float(f.max()))
@@ -148,12 +136,12 @@ def test_a_recorded_run_reads_as_ours(problem, tmp_path, capsys):
         assert exp.external.optimiser == "random"
         assert exp.external.settings == settings
         assert exp.external.population == 8
-        assert setup.world.frames == FRAMES
+        assert setup.world.frames == PROBLEM_FRAMES
         gen, index, stored_best, genome = store.best(info.run_id)
         assert stored_best == best
         genomes, fitness = store.population(info.run_id, 1)
-        assert np.array_equal(genomes, problem.genomes(_draw(problem, 8, 1)))
-        assert np.array_equal(fitness, problem.evaluate(_draw(problem, 8, 1)))
+        assert np.array_equal(genomes, problem.genomes(draw(problem, 8, 1)))
+        assert np.array_equal(fitness, problem.evaluate(draw(problem, 8, 1)))
         assert store.provenance(info.run_id)[0][0] == 0
         assert store.checkpoint(info.run_id) is None
     _, scenes, warnings = run_scenes(run, "best", top=1)
@@ -200,7 +188,7 @@ def test_a_stopped_recording_keeps_its_generations(problem, tmp_path, stop):
     with pytest.raises(type(stop) if isinstance(stop, Exception) else stop):
         with stickles.Recorder(run, problem, optimiser="cut") as rec:
             for g in range(2):
-                X = _draw(problem, 4, g)
+                X = draw(problem, 4, g)
                 rec.generation(X, problem.evaluate(X))
             raise stop
     with open_store(run) as store:
@@ -210,7 +198,7 @@ def test_a_stopped_recording_keeps_its_generations(problem, tmp_path, stop):
 
 
 def _hostile(problem, rec):
-    X = _draw(problem, 4, 9)
+    X = draw(problem, 4, 9)
     f = problem.evaluate(X)
     bad_f = f.copy()
     bad_f[2] = np.nan
@@ -230,13 +218,13 @@ def _hostile(problem, rec):
 def test_hostile_input_is_one_error_and_keeps_what_was_told(problem, tmp_path):
     run = tmp_path / "hostile"
     with stickles.Recorder(run, problem, optimiser="h") as rec:
-        X = _draw(problem, 4, 0)
+        X = draw(problem, 4, 0)
         rec.generation(X, problem.evaluate(X))
         for args, needle in _hostile(problem, rec):
             with pytest.raises(StickleError) as e:
                 rec.generation(*args)
             _one_line(e, "Recorder.generation", needle)
-        X = _draw(problem, 4, 1)
+        X = draw(problem, 4, 1)
         rec.generation(X, problem.evaluate(X))
     with open_store(run) as store:
         info = store.run()
@@ -248,7 +236,7 @@ def test_an_uncaught_bad_generation_leaves_the_file_whole(problem, tmp_path):
     run = tmp_path / "uncaught"
     with pytest.raises(StickleError, match="fitness must be finite"):
         with stickles.Recorder(run, problem, optimiser="h") as rec:
-            X = _draw(problem, 4, 0)
+            X = draw(problem, 4, 0)
             rec.generation(X, problem.evaluate(X))
             rec.generation(X, np.full(4, np.inf))
     with open_store(run) as store:
@@ -288,7 +276,7 @@ def test_recorder_checks_its_own_arguments(problem, tmp_path):
     _one_line(e, "optimiser", "must name the optimiser")
     rec = stickles.Recorder(tmp_path / "c", problem, optimiser="x")
     with pytest.raises(StickleError, match="in a `with`"):
-        rec.generation(_draw(problem, 2, 0), np.zeros(2))
+        rec.generation(draw(problem, 2, 0), np.zeros(2))
     assert not (tmp_path / "c").exists()
 
 
@@ -301,7 +289,7 @@ def test_an_experiment_naming_external_is_not_run(tmp_path, small):
 
 def test_an_opencl_run_replays_to_the_metres_its_script_saw(tmp_path):
     try:
-        problem = stickles.Problem(ns=2, frames=FRAMES, engine="opencl")
+        problem = stickles.Problem(ns=2, frames=PROBLEM_FRAMES, engine="opencl")
     except StickleError as e:  # no OpenCL platform here
         pytest.skip(f"OpenCL engine unavailable: {e}")
     run = tmp_path / "cl"

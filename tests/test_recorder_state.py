@@ -14,7 +14,7 @@ from pathlib import Path
 import cma
 import numpy as np
 import pytest
-from helpers import one_error, run_cli
+from helpers import PROBLEM_FRAMES, draw, one_error, run_cli
 
 import stickles
 from stickles.config import load_experiment
@@ -24,18 +24,7 @@ from stickles.replay.from_run import run_scenes
 from stickles.results.plain import ARRAY, MAX_DEPTH, from_plain, to_plain
 from stickles.results.store import open_store
 
-FRAMES = 30
 HOST = Path(stickles.__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def problem():
-    return stickles.Problem("stickle", "rotating", ns=2, frames=FRAMES, engine="numpy")
-
-
-def _draw(problem, n, seed):
-    rng = np.random.default_rng(seed)
-    return problem.x0(seed) + problem.sigma0 * rng.standard_normal((n, problem.dim))
 
 
 def _same(a, b) -> bool:
@@ -169,7 +158,7 @@ def _record(problem, run, gens, n=6, **kw):
     state = None
     with stickles.Recorder(run, problem, optimiser="walk", **kw) as rec:
         for g in range(gens):
-            X = _draw(problem, n, g)
+            X = draw(problem, n, g)
             state = {"g": g, "mean": X.mean(axis=0), "rows": X.astype(np.float32)}
             rec.generation(X, problem.evaluate(X), state=state)
     return rec, state
@@ -184,11 +173,11 @@ def test_the_state_is_stored_and_given_back_on_resume(problem, tmp_path):
     assert again.run_id == rec.run_id and again.seed == 0
     with again:
         rich = _rich_state()
-        X = _draw(problem, 6, 2)
+        X = draw(problem, 6, 2)
         again.generation(X, problem.evaluate(X), state=rich)
     assert _same(stickles.Recorder(run, problem, "walk", resume=True).state, rich)
     with stickles.Recorder(run, problem, optimiser="walk", resume=True) as more:
-        X = _draw(problem, 6, 3)
+        X = draw(problem, 6, 3)
         more.generation(X, problem.evaluate(X))  # no state: none is kept
     after = stickles.Recorder(run, problem, optimiser="walk", resume=True)
     assert after.generations == 4 and after.state is None
@@ -203,12 +192,12 @@ def test_the_state_is_stored_and_given_back_on_resume(problem, tmp_path):
 def test_a_bad_state_stores_nothing_and_keeps_the_last(problem, tmp_path):
     run = tmp_path / "bad"
     with stickles.Recorder(run, problem, optimiser="walk") as rec:
-        X = _draw(problem, 4, 0)
+        X = draw(problem, 4, 0)
         rec.generation(X, problem.evaluate(X), state={"m": X.mean(axis=0)})
         kept = rec.state
         for bad in ({"es": cma}, {"m": np.full(3, np.nan)}, [1, {2: 3}]):
             with pytest.raises(StickleError) as e:
-                rec.generation(_draw(problem, 4, 1), np.zeros(4), state=bad)
+                rec.generation(draw(problem, 4, 1), np.zeros(4), state=bad)
             assert "\n" not in str(e.value)
             assert str(e.value).startswith("Recorder.generation: state")
         assert rec.generations == 1 and _same(rec.state, kept)
@@ -222,7 +211,7 @@ def test_resume_refuses_another_problem_or_optimiser(problem, tmp_path, small):
     refusals = [
         (dict(optimiser="pycma"), "optimiser 'walk', not 'pycma'"),
         (
-            dict(problem=stickles.Problem(ns=3, frames=FRAMES, engine="numpy")),
+            dict(problem=stickles.Problem(ns=3, frames=PROBLEM_FRAMES, engine="numpy")),
             "NS 2 (dim 72), not this problem's NS 3 (dim 108)",
         ),
         (
@@ -232,7 +221,7 @@ def test_resume_refuses_another_problem_or_optimiser(problem, tmp_path, small):
         (
             dict(
                 problem=stickles.Problem(
-                    world="torso-locked", ns=2, frames=FRAMES, engine="numpy"
+                    world="torso-locked", ns=2, frames=PROBLEM_FRAMES, engine="numpy"
                 )
             ),
             "world 'rotating' (30 frames), not this problem's world 'torso-locked'",
@@ -312,7 +301,7 @@ def test_a_killed_script_resumed_is_a_run_show_and_export_read(
 ):
     run = tmp_path / "killed"
     script = tmp_path / "script.py"
-    script.write_text(KILLED.format(frames=FRAMES, run=run))
+    script.write_text(KILLED.format(frames=PROBLEM_FRAMES, run=run))
     done = subprocess.run(
         [sys.executable, str(script)],
         env={**os.environ, "PYTHONPATH": str(HOST)},
