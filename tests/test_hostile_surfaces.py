@@ -423,7 +423,7 @@ SHORT_TIMEOUT = (
 def test_an_unreachable_scheduler_is_one_line_within_the_timeout(sweep_files, tmp_path):
     """A worker and a sweep's client give up after the timeout (made short
     here) with one line, and no log line from distributed unless -v; no
-    half-made client is left to time out at exit."""
+    half-made client is left to time out at exit, and no results file made."""
     pytest.importorskip("distributed")
     env = {**os.environ, "PYTHONPATH": str(HOST)}
     unreachable = "tcp://127.0.0.1:1"
@@ -461,6 +461,7 @@ def test_an_unreachable_scheduler_is_one_line_within_the_timeout(sweep_files, tm
         if name != "worker -v":
             assert err.strip().splitlines() == [last], (name, err)
     assert "distributed.worker - INFO" in done["worker -v"][1]
+    assert not (tmp_path / "s.db").exists()  # the scheduler first, then the file
 
 
 def test_show_heatmap_of_a_file_of_several_runs_needs_a_run_id(

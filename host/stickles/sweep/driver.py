@@ -191,6 +191,21 @@ def check_options(
     return path
 
 
+def _cluster(scheduler: str | None):
+    """The Dask cluster at `scheduler` (None: none), connected or one
+    StickleError."""
+    if scheduler is None:
+        return None
+    from .dask import DaskCluster
+
+    return DaskCluster(scheduler)
+
+
+def _closing(cluster) -> contextlib.AbstractContextManager:
+    """Closes `cluster` (None: nothing) on leaving."""
+    return contextlib.nullcontext() if cluster is None else contextlib.closing(cluster)
+
+
 def run_sweep(
     sweep: Sweep,
     db: str | Path,
@@ -233,7 +248,8 @@ def run_sweep(
     t0 = time.perf_counter()
     make_parents(db, "--db")
     spec = sweep.spec
-    with WriterLock(db), Store(db) as store:
+    cluster = _cluster(scheduler)  # first: one it cannot reach leaves no file
+    with _closing(cluster), WriterLock(db), Store(db) as store:
         store.sync_less()
         register(store, sweep)
         done = done_ids(store, sweep.sweep_id)
@@ -255,7 +271,6 @@ def run_sweep(
         ours = [p for p in todo if not is_outside(p)]
         started: set[str] = set()
         finished: set[str] = set()
-        cluster = None
         try:
             with terminal.progress(console, remaining=True) as progress:
                 writer = _Writer(store, sweep, plans, progress, on_generation, finished)
@@ -273,10 +288,7 @@ def run_sweep(
                     for shard in shards:
                         starting(shard)
                         writer.take(run_shard(shard, writer.take, flush_seconds))
-                elif ours and scheduler is not None:
-                    from .dask import DaskCluster
-
-                    cluster = DaskCluster(scheduler)
+                elif ours and cluster is not None:
                     size = shard_runs
                     if size is None:
                         spread = math.ceil(len(ours) / max(1, cluster.workers()))
@@ -295,9 +307,6 @@ def run_sweep(
             with contextlib.suppress(StickleError, OSError):
                 mark_interrupted(store, sorted(started - finished))
             raise
-        finally:
-            if cluster is not None:
-                cluster.close()
     return SweepOutcome(
         len(sweep.runs),
         skipped,
