@@ -702,6 +702,11 @@ def test_the_dashboard_serves_its_own_routes_only_and_follows_its_file(
         assert ask("GET", "/")[0] == 200
         assert data()["status"]["sweeps"][0]["runs"]["done"] == 8
         assert ask("GET", "/figure7.png")[1].startswith(b"\x89PNG")
+        with open_store(shown) as store:
+            run_id = store.runs()[0].run_id
+        status, body = ask("GET", f"/replay/{run_id}/99")
+        assert status == 404 and body.startswith(b"error: ") and b"\n" not in body
+        assert f"run {run_id} has no generation 99 (written: 0..".encode() in body
         for path in (
             "/../shown.db",
             "/shown.db",

@@ -290,6 +290,12 @@ class Dashboard:
         with open_store(self.db) as store:
             if not store.has_run(run_id):
                 raise StickleError(f"{self.db}: no run {run_id!r}")
+            written = [g.gen for g in store.generations(run_id)]
+        if gen not in written:
+            held = f"{written[0]}..{written[-1]}" if written else "none yet"
+            raise StickleError(
+                f"{self.db}: run {run_id} has no generation {gen} (written: {held})"
+            )
         setup, scenes, _ = run_scenes(self.db, str(gen), 1, run_id)
         title = f"stickles replay: run {run_id[:8]}, generation {gen}"
         return page_html(scenes, setup.world, setup.body, title)
