@@ -2,6 +2,7 @@
 says how a block is marked, shrunk or skipped), and the facts they state are
 the code's."""
 
+import ast
 import csv
 import importlib.util
 import json
@@ -252,3 +253,22 @@ def test_the_cli_page_is_markdown_without_boxes():
             for name in param.opts:
                 if name.startswith("-"):
                     assert f"`{name}" in page or f", {name}" in page, (words, name)
+
+
+def test_every_package_docstring_names_its_modules():
+    """A newcomer reads a folder's `__init__` first: it names every module
+    the folder holds (the top-level modules are named by architecture.md)."""
+    import stickles
+
+    top = Path(stickles.__file__).parent
+    architecture = (ROOT / "docs" / "architecture.md").read_text()
+    unnamed = []
+    for init in sorted(top.glob("*/__init__.py")):
+        doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+        for module in sorted(init.parent.glob("*.py")):
+            if module.stem != "__init__" and not re.search(rf"\b{module.stem}\b", doc):
+                unnamed.append(f"{init.parent.name}/{module.name}")
+    for module in sorted(top.glob("*.py")):
+        if module.stem.strip("_") and module.stem not in architecture:
+            unnamed.append(module.name)
+    assert unnamed == []

@@ -6,6 +6,10 @@
     reference  the numpy reference engine (docs/physics.md, clear)
     opencl     the OpenCL engine (kernels/stickleworld.cl)
     layout     jobs packed into the kernel's buffers, the gene lanes
+    inputs     the host-computed inputs both engines share (float64, rounded
+               once to the working precision) and the genomes' check
+    icd        OpenCL platforms installed from the package index (Intel's
+               runtime, Oclgrind) registered with the ICD loader
 
 ENGINES: each engine by name (`EngineEntry`: its class, loaded when first
 asked for, its default precision and its options); the command line's engine

@@ -7,7 +7,10 @@ It stands on the claims (`stickles.claims`) and the per-run measures
               `sweep report`
     status    a sweep's progress: runs, generations, rate, ETA, the live
               writer (the `--json` format)
-    serve     the live page of a sweep (dashboard.html) and its routes
+    serve     the live page of any results file (dashboard.html), its
+              routes and `stickles serve`
+    board     what the page is sent: runs-table rows by page, cells' bands,
+              Figure 7's layout, the time per host
     live      the claims' verdicts on the live page, each once its cells
               are done
     results   any results file's runs, generations and cells as rows and

@@ -4,6 +4,9 @@
     driver    a sweep run locally or on a Dask cluster, its progress written
               as it goes, resumable from every run's last written generation
     plan      its cells, runs, shards and estimated time, without running
+    calibrate this device's pace for the estimate: one build and launches
+              of a shard's size
+    outside   the runs of a cell an outside optimiser drives
     lockstep  a shard's runs, one launch a generation, in slices
     flock     runs bred together as whole arrays, from generation 0 or
               their checkpoints
